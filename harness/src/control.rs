@@ -1,0 +1,369 @@
+//! Keypose control: PerAct2's move-arm-then-gripper mode. Inverse kinematics (damped least squares on
+//! MuJoCo's site Jacobians, solved in Rust with nalgebra), a smooth joint-space path for both arms together,
+//! the 3DFA re-send protocol (up to 2 tries until the tip is within 5 mm), then the grippers.
+
+use crate::timing::{Stage, Timer};
+use anyhow::Result;
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use policy::{Action, Arm, ArmKeypose};
+use scenes::{ArmIds, Robot, Sim, SimState};
+use serde::{Deserialize, Serialize};
+
+/// Tunables of the controller; defaults follow PerAct2/3DFA where those say something.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ControlConfig {
+    /// Physics steps per control tick (2 ms timestep: one tick is 20 ms).
+    pub tick_steps: usize,
+    /// Joint speed limit of the planned path, rad/s.
+    pub max_joint_speed: f64,
+    pub min_move_s: f64,
+    pub settle_s: f64,
+    pub gripper_s: f64,
+    /// A target counts as reached within this distance (3DFA: 5 mm) …
+    pub reach_tol_m: f64,
+    /// … and this rotation (radians).
+    pub reach_tol_rad: f64,
+    /// Tries per keypose before moving on (3DFA's max_tries).
+    pub max_tries: u32,
+    /// Targets outside this world box are rejected (PerAct2 rejects targets outside its workspace).
+    pub workspace_min: [f64; 3],
+    pub workspace_max: [f64; 3],
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        ControlConfig {
+            tick_steps: 10,
+            max_joint_speed: 1.5,
+            min_move_s: 0.3,
+            settle_s: 0.2,
+            gripper_s: 0.5,
+            reach_tol_m: 0.005,
+            reach_tol_rad: 0.05,
+            max_tries: 2,
+            // The task area (0.25, 0, 0.752) ±0.5 m in x, ±0.65 m in y, up to 1 m above the table.
+            workspace_min: [-0.25, -0.65, 0.752],
+            workspace_max: [0.75, 0.65, 1.752],
+        }
+    }
+}
+
+/// What happened to one keypose, per arm (index 0 = left, 1 = right).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct KeyposeOutcome {
+    pub tries: u32,
+    pub reached: [bool; 2],
+    /// Remaining position error after the last try, metres.
+    pub pos_err: [f64; 2],
+    /// Why an arm did not move (invalid, out of workspace, no IK solution); None when it moved.
+    pub rejected: [Option<String>; 2],
+    /// Notes such as a normalised quaternion.
+    pub notes: Vec<String>,
+    /// The task succeeded during this keypose (checked at every phase end).
+    pub success: bool,
+}
+
+type Jac = SMatrix<f64, 6, 7>;
+
+/// Rotation error as an axis-angle vector (world frame) that takes `current` to `target`.
+fn rot_error(target: &Matrix3<f64>, current: &Matrix3<f64>) -> Vector3<f64> {
+    let r = nalgebra::Rotation3::from_matrix_unchecked(target * current.transpose());
+    r.scaled_axis()
+}
+
+fn arm_jacobian(k: &scenes::SiteKinematics, arm: &ArmIds, nv: usize) -> Jac {
+    let mut j = Jac::zeros();
+    for (c, &dof) in arm.dof_adr.iter().enumerate() {
+        for r in 0..3 {
+            j[(r, c)] = k.jacp[r * nv + dof];
+            j[(r + 3, c)] = k.jacr[r * nv + dof];
+        }
+    }
+    j
+}
+
+/// Validated target of one arm.
+struct Target {
+    pos: Vector3<f64>,
+    rot: Matrix3<f64>,
+}
+
+/// Checks a policy's keypose: finite numbers, a usable quaternion (normalised when off by more than 1e-3),
+/// inside the workspace.
+fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: Arm) -> Result<Target, String> {
+    if kp.position.iter().chain(kp.quat_xyzw.iter()).any(|v| !v.is_finite()) {
+        return Err(format!("non-finite target {:?} {:?}", kp.position, kp.quat_xyzw));
+    }
+    let [x, y, z, w] = kp.quat_xyzw;
+    let norm = (x * x + y * y + z * z + w * w).sqrt();
+    if norm < 1e-6 {
+        return Err("zero quaternion".into());
+    }
+    if (norm - 1.0).abs() > 1e-3 {
+        notes.push(format!("{}: quaternion norm {norm:.4} normalised", arm.name()));
+    }
+    let p = kp.position;
+    for i in 0..3 {
+        if p[i] < cfg.workspace_min[i] || p[i] > cfg.workspace_max[i] {
+            return Err(format!("target {:?} outside the workspace {:?}..{:?}", p, cfg.workspace_min, cfg.workspace_max));
+        }
+    }
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+    Ok(Target { pos: Vector3::from(p), rot: *q.to_rotation_matrix().matrix() })
+}
+
+/// Solves IK for the given arms together (one FK crossing per iteration serves both). Returns per arm the
+/// joint solution, or None when no solution within tolerance was found from any start.
+fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)], cfg: &ControlConfig) -> Result<Vec<Option<[f64; 7]>>> {
+    let nv = sim.model.nv;
+    let sites: Vec<usize> = targets.iter().map(|(a, _)| robot.arms[*a].tcp_site).collect();
+    let mut result: Vec<Option<[f64; 7]>> = vec![None; targets.len()];
+    // Starts: the current configuration, then home, then home with the elbow/wrist perturbed.
+    let home = scenes::robot::HOME_JOINTS;
+    let starts: [[f64; 7]; 3] = [[f64::NAN; 7], home, {
+        let mut h = home;
+        h[0] += 0.6;
+        h[3] -= 0.4;
+        h[5] += 0.4;
+        h
+    }];
+    for start in starts {
+        let pending: Vec<usize> = (0..targets.len()).filter(|&i| result[i].is_none()).collect();
+        if pending.is_empty() {
+            break;
+        }
+        let mut q = qpos.to_vec();
+        if !start[0].is_nan() {
+            for &i in &pending {
+                let arm = &robot.arms[targets[i].0];
+                for j in 0..7 {
+                    q[arm.qpos_adr[j]] = start[j];
+                }
+            }
+        }
+        let mut done = vec![false; targets.len()];
+        for _iter in 0..100 {
+            let kin = sim.site_kinematics(&q, &sites)?;
+            let mut all_done = true;
+            for &i in &pending {
+                if done[i] {
+                    continue;
+                }
+                let (a, t) = &targets[i];
+                let arm = &robot.arms[*a];
+                let ep = t.pos - kin[i].pos;
+                let er = rot_error(&t.rot, &kin[i].rot);
+                if ep.norm() < 2e-4 && er.norm() < 2e-3 {
+                    done[i] = true;
+                    continue;
+                }
+                all_done = false;
+                let j = arm_jacobian(&kin[i], arm, nv);
+                let mut e = SVector::<f64, 6>::zeros();
+                e.fixed_rows_mut::<3>(0).copy_from(&ep);
+                e.fixed_rows_mut::<3>(3).copy_from(&er);
+                let lambda2 = 1e-4;
+                let jjt = j * j.transpose() + SMatrix::<f64, 6, 6>::identity() * lambda2;
+                let Some(inv) = jjt.try_inverse() else { break };
+                let jpinv = j.transpose() * inv;
+                let mut dq = jpinv * e;
+                // Null-space pull toward home keeps the elbow and wrist away from their limits.
+                let qa: SVector<f64, 7> = SVector::from(arm.joints(&q));
+                let pull = (SVector::from(home) - qa) * 0.05;
+                dq += (SMatrix::<f64, 7, 7>::identity() - jpinv * j) * pull;
+                let n = dq.norm();
+                if n > 0.5 {
+                    dq *= 0.5 / n;
+                }
+                for k in 0..7 {
+                    let [lo, hi] = arm.joint_range[k];
+                    let adr = arm.qpos_adr[k];
+                    q[adr] = (q[adr] + dq[k]).clamp(lo + 1e-3, hi - 1e-3);
+                }
+            }
+            if all_done {
+                break;
+            }
+        }
+        // Accept what is within the reach tolerance (joint limits can stop DLS short of its inner tolerance).
+        let kin = sim.site_kinematics(&q, &sites)?;
+        for &i in &pending {
+            let (a, t) = &targets[i];
+            let ok = (t.pos - kin[i].pos).norm() < cfg.reach_tol_m * 0.5 && rot_error(&t.rot, &kin[i].rot).norm() < cfg.reach_tol_rad * 0.5;
+            if ok {
+                result[i] = Some(robot.arms[*a].joints(&q));
+            }
+        }
+    }
+    Ok(result)
+}
+
+/// Minimum-jerk time scaling.
+fn min_jerk(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+}
+
+/// The benchmark's record of an episode's physics calls: initial state, then per tick the step count and
+/// the control vector written before it.
+#[derive(Default, Clone, Debug)]
+pub struct StepLog {
+    pub qpos: Vec<f64>,
+    pub qvel: Vec<f64>,
+    pub chunks: Vec<usize>,
+    pub ctrls: Vec<f64>,
+}
+
+/// Drives the two arms. Owns the commanded control vector, so gripper and joint targets persist across
+/// keyposes.
+pub struct Executor {
+    pub robot: Robot,
+    pub cfg: ControlConfig,
+    ctrl: Vec<f64>,
+    /// Every tick's (mj_step count, ctrl) when the benchmark records them for its bare replay.
+    pub step_log: Option<StepLog>,
+}
+
+impl Executor {
+    pub fn new(robot: Robot, cfg: ControlConfig) -> Executor {
+        Executor { robot, cfg, ctrl: Vec::new(), step_log: None }
+    }
+
+    /// Puts both arms at home (qpos and ctrl) after the simulation was reset.
+    pub fn home(&mut self, sim: &mut Sim) -> Result<()> {
+        let mut q = sim.qpos()?;
+        let mut u = sim.ctrl()?;
+        self.robot.set_home(&mut q, &mut u);
+        sim.set_qpos(&q)?;
+        sim.set_ctrl(&u)?;
+        sim.forward()?;
+        self.ctrl = u;
+        Ok(())
+    }
+
+    fn tick(&mut self, sim: &mut Sim, timer: &mut Timer) -> Result<()> {
+        let _t = timer.start(Stage::Physics);
+        if let Some(log) = &mut self.step_log {
+            log.chunks.push(self.cfg.tick_steps);
+            log.ctrls.extend_from_slice(&self.ctrl);
+        }
+        sim.set_ctrl_and_step(&self.ctrl, self.cfg.tick_steps)
+    }
+
+    fn ticks(&self, seconds: f64, sim: &Sim) -> usize {
+        (seconds / (sim.model.timestep * self.cfg.tick_steps as f64)).ceil().max(1.0) as usize
+    }
+
+    /// Executes one bimanual keypose. `success` is evaluated at every phase end; once it holds, the rest is
+    /// skipped.
+    pub fn execute(
+        &mut self,
+        sim: &mut Sim,
+        action: &Action,
+        success: &mut dyn FnMut(&SimState) -> bool,
+        timer: &mut Timer,
+    ) -> Result<KeyposeOutcome> {
+        let mut out = KeyposeOutcome { tries: 0, reached: [false; 2], pos_err: [f64::NAN; 2], rejected: [None, None], notes: Vec::new(), success: false };
+        let mut targets: Vec<(usize, Target)> = Vec::new();
+        for arm in Arm::BOTH {
+            match validate(action.arm(arm), &self.cfg, &mut out.notes, arm) {
+                Ok(t) => targets.push((arm.index(), t)),
+                Err(e) => out.rejected[arm.index()] = Some(e),
+            }
+        }
+        for attempt in 0..self.cfg.max_tries {
+            let pending: Vec<usize> = (0..targets.len()).filter(|&i| !out.reached[targets[i].0]).collect();
+            if pending.is_empty() {
+                break;
+            }
+            out.tries = attempt + 1;
+            let q = sim.qpos()?;
+            let sol = {
+                let _t = timer.start(Stage::Control);
+                let sub: Vec<(usize, Target)> = pending.iter().map(|&i| (targets[i].0, Target { pos: targets[i].1.pos, rot: targets[i].1.rot })).collect();
+                solve_ik(sim, &self.robot, &q, &sub, &self.cfg)?
+            };
+            let mut goal = self.ctrl.clone();
+            let mut moved = false;
+            for (k, &i) in pending.iter().enumerate() {
+                let a = targets[i].0;
+                match sol[k] {
+                    Some(qs) => {
+                        let arm = &self.robot.arms[a];
+                        for j in 0..7 {
+                            goal[arm.actuators[j]] = qs[j];
+                        }
+                        moved = true;
+                    }
+                    None if attempt == 0 => out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into()),
+                    None => {}
+                }
+            }
+            if moved {
+                self.move_to(sim, &goal, timer)?;
+            }
+            // Measure how close each arm got.
+            let state = sim.state()?;
+            for &i in &pending {
+                let (a, t) = &targets[i];
+                if out.rejected[*a].is_some() {
+                    continue;
+                }
+                let arm = &self.robot.arms[*a];
+                let ep = (t.pos - arm.tcp_pos(&state)).norm();
+                let er = rot_error(&t.rot, &arm.tcp_rot(&state)).norm();
+                out.pos_err[*a] = ep;
+                out.reached[*a] = ep <= self.cfg.reach_tol_m && er <= self.cfg.reach_tol_rad;
+            }
+            if success(&state) {
+                out.success = true;
+                return Ok(out);
+            }
+            if targets.iter().all(|(a, _)| out.reached[*a] || out.rejected[*a].is_some()) {
+                break;
+            }
+        }
+        // Then the grippers, for arms whose keypose was valid.
+        let mut changed = false;
+        for (a, _) in &targets {
+            let arm = &self.robot.arms[*a];
+            let want = if action.arm(if *a == 0 { Arm::Left } else { Arm::Right }).gripper_open { scenes::robot::FINGER_OPEN } else { 0.0 };
+            if (self.ctrl[arm.gripper_actuator] - want).abs() > 1e-9 {
+                self.ctrl[arm.gripper_actuator] = want;
+                changed = true;
+            }
+        }
+        if changed {
+            for _ in 0..self.ticks(self.cfg.gripper_s, sim) {
+                self.tick(sim, timer)?;
+            }
+            let state = sim.state()?;
+            out.success = success(&state);
+        }
+        Ok(out)
+    }
+
+    /// Smooth joint-space path from the current commanded joints to `goal`, then a settle.
+    fn move_to(&mut self, sim: &mut Sim, goal: &[f64], timer: &mut Timer) -> Result<()> {
+        let start = self.ctrl.clone();
+        let max_delta = start.iter().zip(goal).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let duration = (max_delta / self.cfg.max_joint_speed).max(self.cfg.min_move_s);
+        let n = self.ticks(duration, sim);
+        for k in 1..=n {
+            let s = min_jerk(k as f64 / n as f64);
+            for i in 0..self.ctrl.len() {
+                self.ctrl[i] = start[i] + s * (goal[i] - start[i]);
+            }
+            self.tick(sim, timer)?;
+        }
+        for _ in 0..self.ticks(self.cfg.settle_s, sim) {
+            self.tick(sim, timer)?;
+        }
+        Ok(())
+    }
+
+    /// The commanded gripper state per arm (what the policy last asked for).
+    pub fn commanded_open(&self, arm: usize) -> bool {
+        self.ctrl[self.robot.arms[arm].gripper_actuator] > 0.5 * scenes::robot::FINGER_OPEN
+    }
+}

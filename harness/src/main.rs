@@ -1,0 +1,263 @@
+//! `harness`: evaluate bimanual keypose policies on the PerAct2 tasks in MuJoCo.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use harness::control::ControlConfig;
+use harness::observe::{ALL_CAMERAS, DEFAULT_CAMERAS};
+use harness::records::{RunConfig, HARNESS_VERSION};
+use harness::runner::{run, PolicyFactory, RunRequest};
+use harness::table::{load_measured, Table};
+use scenes::RenderSettings;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(name = "harness", version, about = "Evaluate bimanual keypose policies on the 13 PerAct2 tasks, rebuilt in MuJoCo")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run episodes of a task (or all tasks) against a policy; writes episodes.jsonl and summary.json.
+    Run(RunArgs),
+    /// Success-rate table in the layout of the MV-Actor paper's Table 1, cited baselines beside measured rows.
+    Table(TableArgs),
+    /// Per-episode time split by stage, and the overhead against the same MuJoCo calls made bare.
+    Bench(BenchArgs),
+    /// List tasks, policies and cameras.
+    List,
+}
+
+#[derive(Args, Clone)]
+struct SimArgs {
+    /// Cameras rendered per observation (comma-separated).
+    #[arg(long, value_delimiter = ',', default_values_t = DEFAULT_CAMERAS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
+    cameras: Vec<String>,
+    /// Image width and height in pixels.
+    #[arg(long, default_value_t = 256)]
+    image_size: usize,
+    /// Render shadows (slow on software GL).
+    #[arg(long)]
+    shadows: bool,
+    #[arg(long)]
+    reflections: bool,
+    /// 4× multisampling.
+    #[arg(long)]
+    multisample: bool,
+    /// Also render per-pixel geom segmentation.
+    #[arg(long)]
+    segmentation: bool,
+    /// Maximum keyposes per episode (PerAct2, 3DFA and MV-Actor use 25).
+    #[arg(long, default_value_t = 25)]
+    max_keyposes: u32,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Task name (see `harness list`), or `all`.
+    #[arg(long)]
+    task: String,
+    #[arg(long, default_value_t = 100)]
+    episodes: u64,
+    /// Policy: oracle (the task expert) or noop.
+    #[arg(long, default_value = "oracle")]
+    policy: String,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Fixed variation for every episode (default: drawn per episode from its seed).
+    #[arg(long)]
+    variation: Option<u32>,
+    /// Worker threads (default: number of cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Output directory (default: results/runs/<task>-<policy>-seed<S>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Row label in tables (default: the policy name).
+    #[arg(long)]
+    label: Option<String>,
+    #[arg(long)]
+    no_progress: bool,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum Format {
+    Markdown,
+    Latex,
+    Csv,
+    All,
+}
+
+#[derive(Args)]
+struct TableArgs {
+    /// Result directories (or summary.json files) to add as measured rows.
+    dirs: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Format::Markdown)]
+    format: Format,
+    /// Also write table.md, table.tex and table.csv into this directory.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[arg(long, default_value = "lift_ball")]
+    task: String,
+    #[arg(long, default_value_t = 10)]
+    episodes: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
+    tasks::find(name).with_context(|| format!("unknown task `{name}`; valid tasks: {}", tasks::names().join(", ")))
+}
+
+fn policy_factory(name: &str) -> Result<PolicyFactory> {
+    if policy::make_builtin(name).is_none() {
+        bail!("unknown policy `{name}`; valid policies: {}", policy::BUILTIN_POLICIES.join(", "));
+    }
+    let name = name.to_string();
+    Ok(Arc::new(move || Ok(policy::make_builtin(&name).expect("checked above"))))
+}
+
+fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
+    for c in &sim.cameras {
+        if !ALL_CAMERAS.contains(&c.as_str()) {
+            bail!("unknown camera `{c}`; valid cameras: {}", ALL_CAMERAS.join(", "));
+        }
+    }
+    if sim.image_size == 0 || sim.image_size > 1024 {
+        bail!("--image-size must be between 1 and 1024 (got {})", sim.image_size);
+    }
+    Ok(RunConfig {
+        task: task.into(),
+        policy: policy.into(),
+        seed,
+        variation,
+        max_keyposes: sim.max_keyposes,
+        cameras: sim.cameras.clone(),
+        render: RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample },
+        segmentation: sim.segmentation,
+        control: ControlConfig::default(),
+        harness_version: HARNESS_VERSION.into(),
+        mujoco_version: scenes::mujoco_version()?,
+    })
+}
+
+fn cmd_run(a: RunArgs) -> Result<()> {
+    // Validate everything before touching the output directory.
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
+    let make_policy = policy_factory(&a.policy)?;
+    if let Some(v) = a.variation {
+        for s in &specs {
+            if v >= s.variations {
+                bail!("--variation {v} is out of range for {} (it has {} variation(s): 0..{})", s.name, s.variations, s.variations - 1);
+            }
+        }
+    }
+    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if workers == 0 {
+        bail!("--workers must be at least 1");
+    }
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, a.policy, a.seed)));
+    let mut summaries = Vec::new();
+    for spec in &specs {
+        let config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
+        let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
+        let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
+        let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, extra })?;
+        let mut s = serde_json::to_value(&res.summary)?;
+        if let Some(label) = &a.label {
+            s["label"] = serde_json::json!(label);
+            std::fs::write(res.out.join("summary.json"), serde_json::to_string_pretty(&s)?)?;
+        }
+        let w = &res.summary.wilson95;
+        println!(
+            "{}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",
+            spec.name,
+            res.summary.successes,
+            res.summary.episodes,
+            100.0 * res.summary.success_rate,
+            100.0 * w[0],
+            100.0 * w[1],
+            a.policy,
+            res.newly_run,
+            res.resumed,
+            res.out.display()
+        );
+        summaries.push(s);
+    }
+    if specs.len() > 1 {
+        let all = serde_json::json!({ "tasks": summaries, "policy": a.policy, "label": a.label.clone().unwrap_or(a.policy.clone()) });
+        std::fs::create_dir_all(&out)?;
+        std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
+        println!("per-task summaries combined in {}", out.join("summary.json").display());
+    }
+    Ok(())
+}
+
+fn cmd_table(a: TableArgs) -> Result<()> {
+    let measured = load_measured(&a.dirs)?;
+    let table = Table::build(&measured)?;
+    let md = table.to_markdown();
+    let tex = table.to_latex();
+    let csv = table.to_csv();
+    match a.format {
+        Format::Markdown => print!("{md}"),
+        Format::Latex => print!("{tex}"),
+        Format::Csv => print!("{csv}"),
+        Format::All => print!("{md}\n{tex}\n{csv}"),
+    }
+    if let Some(dir) = a.out {
+        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::write(dir.join("table.md"), &md)?;
+        std::fs::write(dir.join("table.tex"), &tex)?;
+        std::fs::write(dir.join("table.csv"), &csv)?;
+        eprintln!("wrote table.md, table.tex, table.csv to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<()> {
+    let spec = find_task(&a.task)?;
+    let config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
+    let rep = harness::bench::run_bench(spec, &config, a.episodes.max(1))?;
+    rep.print(spec.name);
+    Ok(())
+}
+
+fn cmd_list() {
+    println!("tasks:");
+    for t in tasks::REGISTRY {
+        println!("  {:<24} {}  ({} variation(s))", t.name, t.abbr, t.variations);
+    }
+    println!("policies: {}", policy::BUILTIN_POLICIES.join(", "));
+    println!("cameras: {} (default: {})", ALL_CAMERAS.join(", "), DEFAULT_CAMERAS.join(","));
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        Cmd::Run(a) => cmd_run(a),
+        Cmd::Table(a) => cmd_table(a),
+        Cmd::Bench(a) => cmd_bench(a),
+        Cmd::List => {
+            cmd_list();
+            Ok(())
+        }
+    };
+    if let Err(e) = r {
+        eprintln!("harness: error: {e:#}");
+        std::process::exit(2);
+    }
+}

@@ -1,0 +1,254 @@
+//! Run configuration, per-episode records and the run summary, and the run directory that holds them.
+//!
+//! `episodes.jsonl` is append-only: one JSON object per finished episode, written with a single write and
+//! flushed before the next episode is reported, so a killed run loses at most the episodes in flight.
+//! `config.json` pins the configuration a directory belongs to; a rerun with the same configuration resumes
+//! (finished episodes are kept and skipped), a different one is refused rather than mixed in.
+
+use crate::control::{ControlConfig, KeyposeOutcome};
+use crate::timing::Timings;
+use anyhow::{bail, Context, Result};
+use scenes::RenderSettings;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Everything that decides an episode's outcome. Two runs with equal configs give equal outcomes per
+/// episode, whatever the worker count; so a directory is identified by its config (episode count and
+/// workers are not part of it: a run can be extended, and any worker count resumes it).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RunConfig {
+    pub task: String,
+    pub policy: String,
+    pub seed: u64,
+    /// A fixed variation, or None to draw one per episode from its seed (as PerAct2 does).
+    pub variation: Option<u32>,
+    pub max_keyposes: u32,
+    pub cameras: Vec<String>,
+    #[serde(with = "render_serde")]
+    pub render: RenderSettings,
+    pub segmentation: bool,
+    pub control: ControlConfig,
+    pub harness_version: String,
+    pub mujoco_version: String,
+}
+
+mod render_serde {
+    use scenes::RenderSettings;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+    #[derive(Serialize, Deserialize)]
+    struct R {
+        width: usize,
+        height: usize,
+        shadows: bool,
+        reflections: bool,
+        multisample: bool,
+    }
+    pub fn serialize<S: Serializer>(r: &RenderSettings, s: S) -> Result<S::Ok, S::Error> {
+        R { width: r.width, height: r.height, shadows: r.shadows, reflections: r.reflections, multisample: r.multisample }.serialize(s)
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<RenderSettings, D::Error> {
+        let r = R::deserialize(d)?;
+        Ok(RenderSettings { width: r.width, height: r.height, shadows: r.shadows, reflections: r.reflections, multisample: r.multisample })
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct EpisodeRecord {
+    pub task: String,
+    pub episode: u64,
+    pub seed: u64,
+    pub variation: u32,
+    pub instruction: String,
+    pub policy: String,
+    pub success: bool,
+    pub keyposes: u32,
+    pub failure_reason: Option<String>,
+    pub wall_s: f64,
+    #[serde(default, skip_deserializing)]
+    pub timings: Timings,
+    #[serde(default, skip_deserializing)]
+    pub keypose_log: Vec<KeyposeOutcome>,
+}
+
+impl EpisodeRecord {
+    /// The part of a record that must be identical between runs of the same configuration.
+    pub fn outcome(&self) -> (u64, u64, u32, bool, u32, Option<String>) {
+        (self.episode, self.seed, self.variation, self.success, self.keyposes, self.failure_reason.clone())
+    }
+}
+
+/// Wilson score interval for a binomial proportion at 95%.
+pub fn wilson95(successes: u64, n: u64) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let n = n as f64;
+    let p = successes as f64 / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct VariationStats {
+    pub episodes: u64,
+    pub successes: u64,
+    pub success_rate: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub task: String,
+    pub task_abbr: String,
+    pub policy: String,
+    pub label: String,
+    pub episodes: u64,
+    pub successes: u64,
+    pub success_rate: f64,
+    pub wilson95: [f64; 2],
+    pub per_variation: BTreeMap<u32, VariationStats>,
+    pub mean_keyposes: f64,
+    pub failure_reasons: BTreeMap<String, u64>,
+    pub harness_version: String,
+    pub mujoco_version: String,
+    pub mean_episode_wall_s: f64,
+    pub config: serde_json::Value,
+    pub policy_metadata: serde_json::Value,
+}
+
+impl Summary {
+    pub fn from_records(records: &[EpisodeRecord], config: &RunConfig, abbr: &str, full_config: serde_json::Value, policy_metadata: serde_json::Value) -> Summary {
+        let n = records.len() as u64;
+        let s = records.iter().filter(|r| r.success).count() as u64;
+        let mut per_variation: BTreeMap<u32, VariationStats> = BTreeMap::new();
+        let mut failure_reasons = BTreeMap::new();
+        for r in records {
+            let v = per_variation.entry(r.variation).or_insert(VariationStats { episodes: 0, successes: 0, success_rate: 0.0 });
+            v.episodes += 1;
+            v.successes += r.success as u64;
+            if let Some(f) = &r.failure_reason {
+                // Group by the reason's kind, not its numbers.
+                let key: String = f.split(':').next().unwrap_or(f).trim().to_string();
+                *failure_reasons.entry(key).or_insert(0) += 1;
+            }
+        }
+        for v in per_variation.values_mut() {
+            v.success_rate = v.successes as f64 / v.episodes as f64;
+        }
+        let mean = |f: &dyn Fn(&EpisodeRecord) -> f64| if n == 0 { 0.0 } else { records.iter().map(f).sum::<f64>() / n as f64 };
+        Summary {
+            task: config.task.clone(),
+            task_abbr: abbr.into(),
+            policy: config.policy.clone(),
+            label: config.policy.clone(),
+            episodes: n,
+            successes: s,
+            success_rate: if n == 0 { 0.0 } else { s as f64 / n as f64 },
+            wilson95: wilson95(s, n),
+            per_variation,
+            mean_keyposes: mean(&|r| r.keyposes as f64),
+            failure_reasons,
+            harness_version: config.harness_version.clone(),
+            mujoco_version: config.mujoco_version.clone(),
+            mean_episode_wall_s: mean(&|r| r.wall_s),
+            config: full_config,
+            policy_metadata,
+        }
+    }
+}
+
+/// A run directory: config.json, episodes.jsonl (append-only), summary.json.
+pub struct RunDir {
+    pub path: PathBuf,
+    file: File,
+    /// Records already in the file, by episode index.
+    pub done: BTreeMap<u64, EpisodeRecord>,
+}
+
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+impl RunDir {
+    /// Opens (creating, or resuming) a run directory for `config`. Refuses a directory that holds a run of
+    /// another configuration, and never rewrites records already written.
+    pub fn open(path: &Path, config: &RunConfig) -> Result<RunDir> {
+        std::fs::create_dir_all(path).with_context(|| format!("cannot create the output directory {} (choose a writable --out)", path.display()))?;
+        let cfg_path = path.join("config.json");
+        let episodes_path = path.join("episodes.jsonl");
+        if cfg_path.exists() {
+            let text = std::fs::read_to_string(&cfg_path)?;
+            let existing: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", cfg_path.display()))?;
+            let ours = serde_json::to_value(config)?;
+            if existing != ours {
+                let diff: Vec<String> = match (existing.as_object(), ours.as_object()) {
+                    (Some(a), Some(b)) => b.keys().filter(|k| a.get(*k) != b.get(*k)).map(|k| format!("{k}: {} → {}", a.get(k).map(|v| v.to_string()).unwrap_or("absent".into()), b[k])).collect(),
+                    _ => vec!["(unreadable)".into()],
+                };
+                bail!(
+                    "{} already holds a run with a different configuration ({}); refusing to mix runs: choose another --out or delete that directory",
+                    path.display(),
+                    diff.join("; ")
+                );
+            }
+        } else if episodes_path.exists() {
+            bail!("{} holds episodes.jsonl but no config.json; refusing to append to a run of unknown configuration", path.display());
+        } else {
+            write_atomic(&cfg_path, &serde_json::to_string_pretty(config)?).with_context(|| format!("the output directory {} is not writable (choose a writable --out)", path.display()))?;
+        }
+        let done = Self::load_records(&episodes_path)?;
+        let file = OpenOptions::new().create(true).append(true).open(&episodes_path).with_context(|| format!("cannot open {} for appending", episodes_path.display()))?;
+        Ok(RunDir { path: path.to_path_buf(), file, done })
+    }
+
+    /// Reads the finished episodes. A trailing partial line (a run killed mid-write) is cut off; any other
+    /// unreadable line is an error, since silently skipping it would lose or duplicate an episode.
+    fn load_records(path: &Path) -> Result<BTreeMap<u64, EpisodeRecord>> {
+        let mut done = BTreeMap::new();
+        if !path.exists() {
+            return Ok(done);
+        }
+        let bytes = std::fs::read(path)?;
+        let complete = bytes.iter().rposition(|&b| b == b'\n').map(|i| i + 1).unwrap_or(0);
+        if complete < bytes.len() {
+            eprintln!("harness: {}: dropping a partial last line ({} bytes) left by an interrupted run", path.display(), bytes.len() - complete);
+            let f = OpenOptions::new().write(true).open(path)?;
+            f.set_len(complete as u64)?;
+        }
+        for (i, line) in BufReader::new(&bytes[..complete]).lines().enumerate() {
+            let line = line?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let r: EpisodeRecord = serde_json::from_str(&line).with_context(|| format!("{} line {} is not an episode record", path.display(), i + 1))?;
+            if done.insert(r.episode, r).is_some() {
+                bail!("{} records episode twice (line {}); the file was edited by hand?", path.display(), i + 1);
+            }
+        }
+        Ok(done)
+    }
+
+    /// Appends one record and flushes it to the OS before returning.
+    pub fn append(&mut self, r: &EpisodeRecord) -> Result<()> {
+        let mut line = serde_json::to_string(r)?;
+        line.push('\n');
+        self.file.write_all(line.as_bytes())?;
+        self.file.flush()?;
+        self.done.insert(r.episode, r.clone());
+        Ok(())
+    }
+
+    pub fn write_summary(&self, summary: &Summary) -> Result<()> {
+        write_atomic(&self.path.join("summary.json"), &serde_json::to_string_pretty(summary)?)
+    }
+}

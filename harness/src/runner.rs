@@ -1,0 +1,121 @@
+//! Runs the episodes of one task over worker threads. Each worker owns its own MuJoCo data and renderer;
+//! mujoco releases the GIL inside mj_step and rendering, so threads scale. Episode outcomes depend only on
+//! (run seed, task, episode), so worker count and scheduling order do not change any result.
+
+use crate::episode::Worker;
+use crate::records::{EpisodeRecord, RunConfig, RunDir, Summary};
+use anyhow::{anyhow, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
+use tasks::TaskSpec;
+
+/// Makes a fresh policy instance for a worker.
+pub type PolicyFactory = Arc<dyn Fn() -> Result<Box<dyn policy::Policy>> + Send + Sync>;
+
+pub struct RunRequest {
+    pub spec: &'static TaskSpec,
+    pub config: RunConfig,
+    pub make_policy: PolicyFactory,
+    pub episodes: u64,
+    pub workers: usize,
+    pub out: PathBuf,
+    pub progress: bool,
+    /// Extra facts for the summary's `config` (episodes, workers, command line).
+    pub extra: serde_json::Value,
+}
+
+pub struct RunResult {
+    pub summary: Summary,
+    pub newly_run: u64,
+    pub resumed: u64,
+    pub out: PathBuf,
+}
+
+pub fn run(req: RunRequest) -> Result<RunResult> {
+    let mut dir = RunDir::open(&req.out, &req.config)?;
+    let pending: Vec<u64> = (0..req.episodes).filter(|e| !dir.done.contains_key(e)).collect();
+    let resumed = req.episodes - pending.len() as u64;
+    let bar = if req.progress { ProgressBar::new(req.episodes) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} eps · {msg} · {elapsed_precise} (ETA {eta})")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(req.spec.name.to_string());
+    let count = |d: &RunDir| d.done.range(0..req.episodes).filter(|(_, r)| r.success).count();
+    let update = |bar: &ProgressBar, d: &RunDir| {
+        let n = d.done.range(0..req.episodes).count();
+        bar.set_position(n as u64);
+        bar.set_message(format!("success {:.1}%", if n == 0 { 0.0 } else { 100.0 * count(d) as f64 / n as f64 }));
+    };
+    update(&bar, &dir);
+
+    let mut policy_metadata = serde_json::Value::Null;
+    let mut first_error: Option<anyhow::Error> = None;
+    if !pending.is_empty() {
+        let workers = req.workers.clamp(1, pending.len());
+        let next = Arc::new(AtomicUsize::new(0));
+        let stop = Arc::new(AtomicBool::new(false));
+        let pending = Arc::new(pending);
+        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, serde_json::Value)>>();
+        let mut handles = Vec::new();
+        for _ in 0..workers {
+            let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
+            let (spec, config, make_policy) = (req.spec, req.config.clone(), req.make_policy.clone());
+            handles.push(std::thread::spawn(move || {
+                let mut worker = match make_policy().and_then(|p| Worker::new(spec, p, &config, false)) {
+                    Ok(w) => w,
+                    Err(e) => {
+                        let _ = tx.send(Err(e));
+                        return;
+                    }
+                };
+                while !stop.load(Ordering::Relaxed) {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&ep) = pending.get(i) else { break };
+                    let r = worker.run_episode(ep).map(|r| (r, worker.policy.metadata()));
+                    if tx.send(r).is_err() {
+                        break;
+                    }
+                }
+            }));
+        }
+        drop(tx);
+        for msg in rx {
+            match msg {
+                Ok((rec, meta)) => {
+                    if let Err(e) = dir.append(&rec) {
+                        first_error.get_or_insert(e);
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                    policy_metadata = meta;
+                    update(&bar, &dir);
+                }
+                Err(e) => {
+                    // A harness failure (not a policy failure): stop handing out episodes, keep what is written.
+                    first_error.get_or_insert(e);
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+        for h in handles {
+            h.join().map_err(|_| anyhow!("a worker thread panicked"))?;
+        }
+    }
+    bar.finish();
+    if let Some(e) = first_error {
+        return Err(e.context(format!("run stopped; the {} episodes recorded so far in {} are kept", dir.done.len(), dir.path.display())));
+    }
+    let records: Vec<EpisodeRecord> = dir.done.range(0..req.episodes).map(|(_, r)| r.clone()).collect();
+    let mut full = serde_json::to_value(&req.config)?;
+    if let (Some(obj), Some(extra)) = (full.as_object_mut(), req.extra.as_object()) {
+        for (k, v) in extra {
+            obj.insert(k.clone(), v.clone());
+        }
+    }
+    let summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
+    dir.write_summary(&summary)?;
+    Ok(RunResult { summary, newly_run: req.episodes - resumed, resumed, out: req.out })
+}

@@ -1,0 +1,9 @@
+//! The contract between the harness and a policy: what a policy sees (`Observation`), what it returns
+//! (`Action`, one keypose per arm), and the `Policy` trait. Tasks and the harness depend on these types, not
+//! on each other. The built-in policies live in `policies`.
+pub mod policies;
+pub mod seed;
+pub mod types;
+
+pub use policies::{make_builtin, BUILTIN_POLICIES};
+pub use types::*;

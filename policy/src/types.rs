@@ -1,0 +1,185 @@
+//! Observation, action and policy types. Frames: world frame, metres, quaternions x,y,z,w (as PerAct2, 3DFA
+//! and MV-Actor use them). Arms are always ordered (left, right) in arrays.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Arm {
+    Left,
+    Right,
+}
+
+impl Arm {
+    pub const BOTH: [Arm; 2] = [Arm::Left, Arm::Right];
+    pub fn index(self) -> usize {
+        match self {
+            Arm::Left => 0,
+            Arm::Right => 1,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Arm::Left => "left",
+            Arm::Right => "right",
+        }
+    }
+}
+
+/// One arm's keypose target: where the tool centre point (between the fingertips) should be, how it is
+/// oriented (tool z = approach direction, tool y = finger opening direction), and the gripper state to
+/// actuate once the arm is there.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArmKeypose {
+    pub position: [f64; 3],
+    pub quat_xyzw: [f64; 4],
+    pub gripper_open: bool,
+    /// Recorded and passed through; the harness does not plan around collisions.
+    pub ignore_collisions: bool,
+}
+
+/// A bimanual action: one keypose per arm, executed together (move both arms, then both grippers).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Action {
+    pub left: ArmKeypose,
+    pub right: ArmKeypose,
+}
+
+impl Action {
+    pub fn arm(&self, arm: Arm) -> &ArmKeypose {
+        match arm {
+            Arm::Left => &self.left,
+            Arm::Right => &self.right,
+        }
+    }
+    pub fn arm_mut(&mut self, arm: Arm) -> &mut ArmKeypose {
+        match arm {
+            Arm::Left => &mut self.left,
+            Arm::Right => &mut self.right,
+        }
+    }
+}
+
+/// One arm's proprioceptive state at a keypose.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArmState {
+    pub position: [f64; 3],
+    pub quat_xyzw: [f64; 4],
+    pub gripper_open: bool,
+}
+
+impl ArmState {
+    /// [x, y, z, qx, qy, qz, qw, open] as 3DFA and MV-Actor feed it.
+    pub fn to_vec8(&self) -> [f64; 8] {
+        let p = self.position;
+        let q = self.quat_xyzw;
+        [p[0], p[1], p[2], q[0], q[1], q[2], q[3], if self.gripper_open { 1.0 } else { 0.0 }]
+    }
+}
+
+/// One camera's view. Images are row-major, rows top-first.
+#[derive(Clone, Debug)]
+pub struct CameraObservation {
+    pub name: String,
+    pub width: usize,
+    pub height: usize,
+    /// H×W×3 RGB.
+    pub rgb: Vec<u8>,
+    /// H×W metric depth along the optical axis (z-depth), metres; 0 = invalid.
+    pub depth: Vec<f32>,
+    /// H×W geom ids, -1 = background.
+    pub segmentation: Vec<i32>,
+    /// OpenCV pinhole intrinsics: pixel (u, v) with (0, 0) the centre of the top-left pixel.
+    pub intrinsics: [[f64; 3]; 3],
+    /// Camera-to-world 4×4 in the OpenCV camera convention (x right, y down, z forward).
+    pub extrinsics: [[f64; 4]; 4],
+    /// H×W world-frame points back-projected from `depth`; NaN where depth is invalid (never the camera
+    /// origin), so "depth == 0" and "point is NaN" always agree.
+    pub point_cloud: Vec<[f32; 3]>,
+}
+
+impl CameraObservation {
+    /// Back-projects `depth` through the intrinsics and extrinsics into world-frame points.
+    pub fn compute_point_cloud(&mut self) {
+        let k = &self.intrinsics;
+        let t = &self.extrinsics;
+        let (fx, fy, cx, cy) = (k[0][0], k[1][1], k[0][2], k[1][2]);
+        let mut out = Vec::with_capacity(self.depth.len());
+        for v in 0..self.height {
+            for u in 0..self.width {
+                let z = self.depth[v * self.width + u] as f64;
+                if !(z > 0.0) || !z.is_finite() {
+                    out.push([f32::NAN; 3]);
+                    continue;
+                }
+                let x = (u as f64 - cx) * z / fx;
+                let y = (v as f64 - cy) * z / fy;
+                let mut p = [0f32; 3];
+                for (i, pi) in p.iter_mut().enumerate() {
+                    *pi = (t[i][0] * x + t[i][1] * y + t[i][2] * z + t[i][3]) as f32;
+                }
+                out.push(p);
+            }
+        }
+        self.point_cloud = out;
+    }
+}
+
+/// Everything a policy sees at one keypose step.
+#[derive(Clone, Debug)]
+pub struct Observation {
+    pub task: String,
+    pub variation: u32,
+    pub episode: u64,
+    /// Keypose step, 0-based.
+    pub step: u32,
+    pub instruction: String,
+    /// The configured cameras (empty when the policy declared it needs none).
+    pub cameras: Vec<CameraObservation>,
+    /// History of arm states at the last 3 keyposes, oldest first (`proprio[2]` is now); at the start of an
+    /// episode the initial state fills the history. Inner index: [left, right].
+    pub proprio: [[ArmState; 2]; 3],
+    /// The task expert's next keypose from true simulator state; only filled for policies that ask for it
+    /// (the oracle), None when the expert's plan is complete.
+    pub expert: Option<Action>,
+}
+
+/// What a policy needs computed for its observations; the harness skips the rest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ObservationNeeds {
+    pub cameras: bool,
+    pub expert: bool,
+}
+
+/// Facts about the episode a policy is reset for.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EpisodeInfo {
+    pub task: String,
+    pub variation: u32,
+    pub episode: u64,
+    pub seed: u64,
+    pub instruction: String,
+}
+
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum PolicyError {
+    /// The policy ends the episode deliberately (e.g. the expert's plan is complete).
+    #[error("policy stopped: {0}")]
+    Stop(String),
+    /// The policy failed on this episode; the run goes on.
+    #[error("policy error: {0}")]
+    Failed(String),
+}
+
+/// A bimanual keypose policy. One instance serves one worker: it is reset before each episode and asked for
+/// one action per keypose step.
+pub trait Policy: Send {
+    fn name(&self) -> String;
+    fn needs(&self) -> ObservationNeeds;
+    fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError>;
+    fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError>;
+    /// Free-form facts for the run summary (e.g. a remote server's metadata).
+    fn metadata(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+}

@@ -1,0 +1,181 @@
+# The Python half of the MuJoCo bridge, embedded into the harness binary (scenes/src/sim.rs).
+#
+# It exists so that every crossing from Rust into Python does a chunk of work: one call steps N physics steps,
+# one call renders every requested view, one call evaluates forward kinematics and Jacobians of all tool sites.
+# Arrays come back as preallocated numpy arrays that Rust reads through the buffer protocol. No control
+# logic lives here: the control loop, IK and keypose logic are in Rust.
+import time
+
+import numpy as np
+import mujoco
+
+
+def version():
+    return mujoco.__version__
+
+
+class Sim:
+    def __init__(self, xml_path):
+        self.m = mujoco.MjModel.from_xml_path(xml_path)
+        self.d = mujoco.MjData(self.m)
+        # A second MjData for IK: forward kinematics at candidate joint vectors without touching the episode.
+        self.ik = mujoco.MjData(self.m)
+        self._gl = None
+        self.contact_buf = np.zeros((0, 3), dtype=np.float64)
+
+    # ---- model tables, read once by Rust -------------------------------------------------------------------
+    def names(self, objtype):
+        t = getattr(mujoco.mjtObj, objtype)
+        n = {
+            "mjOBJ_BODY": self.m.nbody,
+            "mjOBJ_JOINT": self.m.njnt,
+            "mjOBJ_GEOM": self.m.ngeom,
+            "mjOBJ_SITE": self.m.nsite,
+            "mjOBJ_ACTUATOR": self.m.nu,
+            "mjOBJ_CAMERA": self.m.ncam,
+        }[objtype]
+        return [mujoco.mj_id2name(self.m, t, i) or "" for i in range(n)]
+
+    def model_arrays(self):
+        m = self.m
+        return {
+            "jnt_qposadr": np.asarray(m.jnt_qposadr, dtype=np.int64),
+            "jnt_dofadr": np.asarray(m.jnt_dofadr, dtype=np.int64),
+            "jnt_type": np.asarray(m.jnt_type, dtype=np.int64),
+            "jnt_range": np.ascontiguousarray(m.jnt_range, dtype=np.float64).ravel(),
+            "geom_bodyid": np.asarray(m.geom_bodyid, dtype=np.int64),
+            "jnt_bodyid": np.asarray(m.jnt_bodyid, dtype=np.int64),
+            "body_parentid": np.asarray(m.body_parentid, dtype=np.int64),
+            "body_rootid": np.asarray(m.body_rootid, dtype=np.int64),
+            "actuator_ctrlrange": np.ascontiguousarray(m.actuator_ctrlrange, dtype=np.float64).ravel(),
+            "actuator_trnid": np.ascontiguousarray(m.actuator_trnid[:, 0], dtype=np.int64),
+            "cam_fovy": np.asarray(m.cam_fovy, dtype=np.float64),
+            "dims": np.array([m.nq, m.nv, m.nu, m.nbody, m.ngeom, m.nsite, m.ncam], dtype=np.int64),
+            "timestep": np.array([m.opt.timestep], dtype=np.float64),
+        }
+
+    # ---- physics ---------------------------------------------------------------------------------------------
+    def reset(self):
+        mujoco.mj_resetData(self.m, self.d)
+
+    def forward(self):
+        mujoco.mj_forward(self.m, self.d)
+
+    def step(self, n):
+        mujoco.mj_step(self.m, self.d, nstep=n)
+
+    def contacts(self):
+        """(ncon, 3) array of geom1, geom2, penetration distance (negative when penetrating)."""
+        c = self.d.contact
+        n = self.d.ncon
+        out = np.empty((n, 3), dtype=np.float64)
+        if n:
+            out[:, 0:2] = c.geom[:n]
+            out[:, 2] = c.dist[:n]
+        return out
+
+    def fk_sites(self, site_ids, out):
+        """FK at self.ik.qpos (written by Rust): per site pos(3), xmat(9), jacp(3*nv), jacr(3*nv) into out."""
+        m, d = self.m, self.ik
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        nv = m.nv
+        stride = 12 + 6 * nv
+        for k, sid in enumerate(site_ids):
+            base = k * stride
+            out[base:base + 3] = d.site_xpos[sid]
+            out[base + 3:base + 12] = d.site_xmat[sid]
+            jacp = out[base + 12:base + 12 + 3 * nv].reshape(3, nv)
+            jacr = out[base + 12 + 3 * nv:base + stride].reshape(3, nv)
+            mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+
+    # ---- rendering -------------------------------------------------------------------------------------------
+    def setup_render(self, width, height, shadows, reflections, multisample):
+        """One offscreen GL context per Sim (so per worker thread). Cheapest faithful settings by default:
+        on software GL shadows and multisampling dominate the cost."""
+        m = self.m
+        m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+        m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+        m.vis.quality.offsamples = 4 if multisample else 0
+        self.width, self.height = width, height
+        self._gl = mujoco.GLContext(int(m.vis.global_.offwidth), int(m.vis.global_.offheight))
+        self._gl.make_current()
+        self.scn = mujoco.MjvScene(m, maxgeom=10000)
+        self.opt = mujoco.MjvOption()
+        self.pert = mujoco.MjvPerturb()
+        self.cam = mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.ctx)
+        self.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
+        self.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = bool(reflections)
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        extent = m.stat.extent
+        self.znear = m.vis.map.znear * extent
+        self.zfar = m.vis.map.zfar * extent
+        self._rgb = np.empty((height, width, 3), dtype=np.uint8)
+        self._depth = np.empty((height, width), dtype=np.float32)
+
+    def render(self, cam_ids, want_rgb, want_depth, want_seg, rgb_out, depth_out, seg_out):
+        """Renders each camera once for RGB and depth together (mjr_render then mjr_readPixels), and once more
+        for segmentation only if asked. Writes into (V,H,W,3) u8, (V,H,W) f32 metric z-depth (0 = no surface),
+        (V,H,W) i32 geom ids (-1 = background). Rows are top-first."""
+        self._gl.make_current()
+        m, d, scn = self.m, self.d, self.scn
+        near, far = self.znear, self.zfar
+        for v, cid in enumerate(cam_ids):
+            self.cam.fixedcamid = cid
+            mujoco.mjv_updateScene(m, d, self.opt, self.pert, self.cam, mujoco.mjtCatBit.mjCAT_ALL, scn)
+            if want_rgb or want_depth:
+                mujoco.mjr_render(self.rect, scn, self.ctx)
+                mujoco.mjr_readPixels(self._rgb if want_rgb else None, self._depth if want_depth else None,
+                                      self.rect, self.ctx)
+                if want_rgb:
+                    rgb_out[v] = self._rgb[::-1]
+                if want_depth:
+                    raw = self._depth[::-1]
+                    # OpenGL depth buffer -> metric distance along the optical axis.
+                    z = near / (1.0 - raw * (1.0 - near / far))
+                    z[raw >= 1.0] = 0.0
+                    depth_out[v] = z
+            if want_seg:
+                scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+                scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+                mujoco.mjr_render(self.rect, scn, self.ctx)
+                mujoco.mjr_readPixels(self._rgb, None, self.rect, self.ctx)
+                scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = False
+                scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = False
+                px = self._rgb[::-1].astype(np.int32)
+                idx = px[..., 0] + px[..., 1] * 256 + px[..., 2] * 65536 - 1
+                lut = np.full(scn.ngeom + 1, -1, dtype=np.int32)
+                for i in range(scn.ngeom):
+                    g = scn.geoms[i]
+                    if g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                        lut[i] = g.objid
+                idx[(idx < 0) | (idx >= scn.ngeom)] = scn.ngeom
+                seg_out[v] = lut[idx]
+
+
+def bare_replay(sim, qpos, qvel, ctrls, step_chunks, render_calls, cam_ids):
+    """The same mj_step and render calls an episode made, from the same initial state with the same control
+    sequence, issued directly from Python with no harness logic in between: the denominator of the
+    benchmark's overhead ratio. Returns (physics_s, render_s)."""
+    d = sim.d
+    mujoco.mj_resetData(sim.m, d)
+    d.qpos[:] = qpos
+    d.qvel[:] = qvel
+    mujoco.mj_forward(sim.m, d)
+    ctrls = np.asarray(ctrls, dtype=np.float64).reshape(len(step_chunks), sim.m.nu)
+    t0 = time.perf_counter()
+    for k, n in enumerate(step_chunks):
+        d.ctrl[:] = ctrls[k]
+        mujoco.mj_step(sim.m, d, nstep=int(n))
+    t1 = time.perf_counter()
+    V = len(cam_ids)
+    rgb = np.empty((V, sim.height, sim.width, 3), dtype=np.uint8)
+    depth = np.empty((V, sim.height, sim.width), dtype=np.float32)
+    seg = np.empty((V, sim.height, sim.width), dtype=np.int32)
+    for _ in range(render_calls):
+        sim.render(cam_ids, True, True, False, rgb, depth, seg)
+    t2 = time.perf_counter()
+    return t1 - t0, t2 - t1

@@ -1,0 +1,124 @@
+//! The two Pandas as the harness sees them: ids of joints, actuators, tool sites and finger geoms, resolved
+//! by name from the naming convention of `mjcf/bimanual_panda.xml` (prefix `left_` / `right_`).
+
+use crate::sim::{ModelInfo, ObjKind, SimState};
+use anyhow::{Context, Result};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// Both arms start here (PerAct2's dual_panda initial joints).
+pub const HOME_JOINTS: [f64; 7] = [0.0, 0.1745, 0.0, -0.8727, 0.0, 1.2217, 0.7854];
+/// Finger opening (per finger, metres) when the gripper is fully open; the gripper actuator's ctrl is the
+/// commanded per-finger opening.
+pub const FINGER_OPEN: f64 = 0.04;
+/// "Open" as RLBench reports it: open amount above 95%.
+pub const OPEN_FRACTION: f64 = 0.95;
+
+#[derive(Clone, Debug)]
+pub struct ArmIds {
+    pub prefix: &'static str,
+    pub qpos_adr: [usize; 7],
+    pub dof_adr: [usize; 7],
+    pub joint_range: [[f64; 2]; 7],
+    pub actuators: [usize; 7],
+    pub gripper_actuator: usize,
+    pub finger_qpos_adr: [usize; 2],
+    /// Geoms of each finger (the two sides of a grasp).
+    pub finger_geoms: [Vec<usize>; 2],
+    /// Every body of the arm (links, hand, fingers), for "touched by this arm" tests.
+    pub bodies: Vec<usize>,
+    pub tcp_site: usize,
+}
+
+impl ArmIds {
+    fn resolve(m: &ModelInfo, prefix: &'static str) -> Result<ArmIds> {
+        let mut qpos_adr = [0; 7];
+        let mut dof_adr = [0; 7];
+        let mut joint_range = [[0.0; 2]; 7];
+        let mut actuators = [0; 7];
+        for i in 0..7 {
+            let j = m.id(ObjKind::Joint, &format!("{prefix}joint{}", i + 1))?;
+            qpos_adr[i] = m.jnt_qposadr[j];
+            dof_adr[i] = m.jnt_dofadr[j];
+            joint_range[i] = m.jnt_range[j];
+            actuators[i] = m.id(ObjKind::Actuator, &format!("{prefix}act{}", i + 1))?;
+        }
+        let mut finger_qpos_adr = [0; 2];
+        let mut finger_geoms: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
+        for f in 0..2 {
+            let j = m.id(ObjKind::Joint, &format!("{prefix}finger_joint{}", f + 1))?;
+            finger_qpos_adr[f] = m.jnt_qposadr[j];
+            let body = m.jnt_bodyid[j];
+            finger_geoms[f] = (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], body)).collect();
+        }
+        let base = m.id(ObjKind::Body, &format!("{prefix}link0")).or_else(|_| m.id(ObjKind::Body, &format!("{prefix}base")))?;
+        let bodies = (0..m.nbody).filter(|&b| m.body_is_under(b, base)).collect();
+        Ok(ArmIds {
+            prefix,
+            qpos_adr,
+            dof_adr,
+            joint_range,
+            actuators,
+            gripper_actuator: m.id(ObjKind::Actuator, &format!("{prefix}gripper"))?,
+            finger_qpos_adr,
+            finger_geoms,
+            bodies,
+            tcp_site: m.id(ObjKind::Site, &format!("{prefix}tcp"))?,
+        })
+    }
+
+    pub fn joints(&self, qpos: &[f64]) -> [f64; 7] {
+        std::array::from_fn(|i| qpos[self.qpos_adr[i]])
+    }
+
+    /// Mean per-finger opening in metres.
+    pub fn finger_opening(&self, qpos: &[f64]) -> f64 {
+        0.5 * (qpos[self.finger_qpos_adr[0]] + qpos[self.finger_qpos_adr[1]])
+    }
+
+    pub fn gripper_is_open(&self, qpos: &[f64]) -> bool {
+        self.finger_opening(qpos) > OPEN_FRACTION * FINGER_OPEN
+    }
+
+    pub fn tcp_pos(&self, s: &SimState) -> Vector3<f64> {
+        Vector3::from(s.site_xpos[self.tcp_site])
+    }
+
+    pub fn tcp_rot(&self, s: &SimState) -> Matrix3<f64> {
+        Matrix3::from_row_slice(&s.site_xmat[self.tcp_site])
+    }
+
+    pub fn tcp_quat(&self, s: &SimState) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_matrix(&self.tcp_rot(s))
+    }
+}
+
+/// Both arms, indexed like `policy::Arm` (0 = left, 1 = right).
+#[derive(Clone, Debug)]
+pub struct Robot {
+    pub arms: [ArmIds; 2],
+}
+
+impl Robot {
+    pub fn from_model(m: &ModelInfo) -> Result<Robot> {
+        Ok(Robot {
+            arms: [
+                ArmIds::resolve(m, "left_").context("resolving the left Panda in the scene")?,
+                ArmIds::resolve(m, "right_").context("resolving the right Panda in the scene")?,
+            ],
+        })
+    }
+
+    /// Writes the home configuration (arms at HOME_JOINTS, fingers open) into `qpos` and `ctrl`.
+    pub fn set_home(&self, qpos: &mut [f64], ctrl: &mut [f64]) {
+        for arm in &self.arms {
+            for i in 0..7 {
+                qpos[arm.qpos_adr[i]] = HOME_JOINTS[i];
+                ctrl[arm.actuators[i]] = HOME_JOINTS[i];
+            }
+            for &a in &arm.finger_qpos_adr {
+                qpos[a] = FINGER_OPEN;
+            }
+            ctrl[arm.gripper_actuator] = FINGER_OPEN;
+        }
+    }
+}

@@ -1,0 +1,500 @@
+//! `Sim`: one MuJoCo model with its MjData (and an offscreen renderer), owned by one worker thread.
+//!
+//! Every method is one chunky crossing into Python (see bridge.py); arrays move through the buffer protocol.
+//! mujoco releases the GIL inside mj_step and rendering, so several `Sim`s on several threads run in parallel.
+
+use crate::python_env;
+use anyhow::{anyhow, bail, Context, Result};
+use nalgebra::{Matrix3, Vector3};
+use pyo3::buffer::PyBuffer;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyModule};
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::OnceLock;
+
+static BRIDGE_SRC: &str = include_str!("bridge.py");
+
+/// Kinds of named MuJoCo objects the harness looks up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ObjKind {
+    Body,
+    Joint,
+    Geom,
+    Site,
+    Actuator,
+    Camera,
+}
+
+impl ObjKind {
+    fn mj_name(self) -> &'static str {
+        match self {
+            ObjKind::Body => "mjOBJ_BODY",
+            ObjKind::Joint => "mjOBJ_JOINT",
+            ObjKind::Geom => "mjOBJ_GEOM",
+            ObjKind::Site => "mjOBJ_SITE",
+            ObjKind::Actuator => "mjOBJ_ACTUATOR",
+            ObjKind::Camera => "mjOBJ_CAMERA",
+        }
+    }
+    const ALL: [ObjKind; 6] = [ObjKind::Body, ObjKind::Joint, ObjKind::Geom, ObjKind::Site, ObjKind::Actuator, ObjKind::Camera];
+}
+
+/// Static model tables, read once at load.
+#[derive(Clone, Debug)]
+pub struct ModelInfo {
+    pub nq: usize,
+    pub nv: usize,
+    pub nu: usize,
+    pub nbody: usize,
+    pub ngeom: usize,
+    pub nsite: usize,
+    pub ncam: usize,
+    pub timestep: f64,
+    pub jnt_qposadr: Vec<usize>,
+    pub jnt_dofadr: Vec<usize>,
+    pub jnt_type: Vec<i64>,
+    pub jnt_range: Vec<[f64; 2]>,
+    pub geom_bodyid: Vec<usize>,
+    pub jnt_bodyid: Vec<usize>,
+    pub body_parentid: Vec<usize>,
+    pub body_rootid: Vec<usize>,
+    pub actuator_ctrlrange: Vec<[f64; 2]>,
+    /// Joint (or tendon) each actuator drives.
+    pub actuator_trnid: Vec<usize>,
+    pub cam_fovy_deg: Vec<f64>,
+    names: HashMap<ObjKind, Vec<String>>,
+}
+
+impl ModelInfo {
+    /// Id of a named object, with an error that names what exists when it does not.
+    pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize> {
+        let names = &self.names[&kind];
+        names.iter().position(|n| n == name).ok_or_else(|| {
+            anyhow!("the scene has no {kind:?} named `{name}` (it has: {})", names.iter().filter(|n| !n.is_empty()).cloned().collect::<Vec<_>>().join(", "))
+        })
+    }
+    pub fn name(&self, kind: ObjKind, id: usize) -> &str {
+        &self.names[&kind][id]
+    }
+    pub fn names(&self, kind: ObjKind) -> &[String] {
+        &self.names[&kind]
+    }
+    /// Whether `body` is `ancestor` or lies below it in the kinematic tree.
+    pub fn body_is_under(&self, mut body: usize, ancestor: usize) -> bool {
+        loop {
+            if body == ancestor {
+                return true;
+            }
+            if body == 0 {
+                return false;
+            }
+            body = self.body_parentid[body];
+        }
+    }
+}
+
+/// Rendering settings. Defaults are the cheapest faithful ones (no shadows, reflections or multisampling).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: usize,
+    pub height: usize,
+    pub shadows: bool,
+    pub reflections: bool,
+    pub multisample: bool,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings { width: 256, height: 256, shadows: false, reflections: false, multisample: false }
+    }
+}
+
+/// One camera's raw render: image rows top-first, OpenCV pinhole intrinsics, camera-to-world extrinsics in the
+/// OpenCV camera convention (x right, y down, z forward).
+#[derive(Clone, Debug)]
+pub struct RenderedView {
+    pub camera: String,
+    pub width: usize,
+    pub height: usize,
+    pub rgb: Vec<u8>,
+    /// Metric z-depth in metres, 0 where no surface was hit.
+    pub depth: Vec<f32>,
+    /// Geom id per pixel, -1 for background.
+    pub segmentation: Vec<i32>,
+    pub intrinsics: [[f64; 3]; 3],
+    pub extrinsics: [[f64; 4]; 4],
+}
+
+/// Which images a render call produces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderWhat {
+    pub rgb: bool,
+    pub depth: bool,
+    pub segmentation: bool,
+}
+
+/// Forward kinematics and Jacobians of one site at a joint vector (see `Sim::site_kinematics`).
+#[derive(Clone, Debug)]
+pub struct SiteKinematics {
+    pub pos: Vector3<f64>,
+    pub rot: Matrix3<f64>,
+    /// 3×nv translational and rotational Jacobians, row-major.
+    pub jacp: Vec<f64>,
+    pub jacr: Vec<f64>,
+}
+
+/// A contact between two geoms; `dist` < 0 means penetration.
+#[derive(Clone, Copy, Debug)]
+pub struct Contact {
+    pub geom1: usize,
+    pub geom2: usize,
+    pub dist: f64,
+}
+
+/// What success conditions and experts read: positions and orientations of everything, joint positions and
+/// contacts, copied out of MjData in one go.
+#[derive(Clone, Debug, Default)]
+pub struct SimState {
+    pub time: f64,
+    pub qpos: Vec<f64>,
+    pub qvel: Vec<f64>,
+    pub xpos: Vec<[f64; 3]>,
+    /// Body orientations, quaternion w,x,y,z (MuJoCo order).
+    pub xquat: Vec<[f64; 4]>,
+    pub site_xpos: Vec<[f64; 3]>,
+    pub site_xmat: Vec<[f64; 9]>,
+    pub contacts: Vec<Contact>,
+}
+
+/// Process-wide handle to the bridge module; imported once.
+fn bridge(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
+    static MODULE: OnceLock<Py<PyModule>> = OnceLock::new();
+    if let Some(m) = MODULE.get() {
+        return Ok(m.bind(py).clone());
+    }
+    let m = PyModule::from_code(py, &std::ffi::CString::new(BRIDGE_SRC).unwrap(), c"bridge.py", c"harness_bridge")?;
+    let _ = MODULE.set(m.clone().unbind());
+    Ok(m)
+}
+
+/// Initialises the embedded interpreter once: EGL for headless rendering, provisioned packages on sys.path.
+pub fn init_python() -> Result<()> {
+    static INIT: OnceLock<Result<(), String>> = OnceLock::new();
+    INIT.get_or_init(|| {
+        let dir = python_env::packages_dir().map_err(|e| format!("{e:#}"))?;
+        // Must be set before mujoco is first imported; a user's explicit choice wins.
+        if std::env::var_os("MUJOCO_GL").is_none() {
+            std::env::set_var("MUJOCO_GL", "egl");
+        }
+        if std::env::var_os("PYOPENGL_PLATFORM").is_none() {
+            std::env::set_var("PYOPENGL_PLATFORM", std::env::var("MUJOCO_GL").unwrap_or_default());
+        }
+        Python::attach(|py| -> PyResult<()> {
+            let sys = py.import("sys")?;
+            sys.getattr("path")?.call_method1("insert", (0, dir.to_string_lossy().to_string()))?;
+            py.import("mujoco")?;
+            bridge(py)?;
+            Ok(())
+        })
+        .map_err(|e| {
+            let msg = e.to_string();
+            if msg.contains("EGL") || msg.contains("libEGL") || msg.contains("OpenGL") {
+                format!("cannot initialise headless rendering ({msg}); install EGL and Mesa (Debian: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgles2)")
+            } else {
+                format!("cannot import mujoco from {} ({msg}); delete that directory to reprovision it", dir.display())
+            }
+        })
+    })
+    .clone()
+    .map_err(|e| anyhow!(e))
+}
+
+/// Version of the mujoco package actually loaded.
+pub fn mujoco_version() -> Result<String> {
+    init_python()?;
+    Python::attach(|py| -> PyResult<String> { bridge(py)?.getattr("version")?.call0()?.extract() }).map_err(py_err)
+}
+
+pub(crate) fn py_err(e: PyErr) -> anyhow::Error {
+    Python::attach(|py| {
+        let tb = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();
+        anyhow!("python: {e}\n{tb}")
+    })
+}
+
+pub struct Sim {
+    obj: Py<PyAny>,
+    pub model: ModelInfo,
+    render: Option<RenderSettings>,
+    // Views of MjData arrays (numpy arrays alias MuJoCo's memory for the life of the MjData).
+    qpos: Py<PyAny>,
+    qvel: Py<PyAny>,
+    ctrl: Py<PyAny>,
+    ik_qpos: Py<PyAny>,
+    xpos: Py<PyAny>,
+    xquat: Py<PyAny>,
+    site_xpos: Py<PyAny>,
+    site_xmat: Py<PyAny>,
+    cam_xpos: Py<PyAny>,
+    cam_xmat: Py<PyAny>,
+}
+
+fn read_f64(py: Python<'_>, obj: &Py<PyAny>) -> PyResult<Vec<f64>> {
+    PyBuffer::<f64>::get(obj.bind(py))?.to_vec(py)
+}
+
+/// The `i`th of equally sized views in a stacked buffer (empty when that image was not rendered).
+fn view_slice<T: Clone>(buf: &[T], i: usize, n: usize) -> Vec<T> {
+    if buf.is_empty() { Vec::new() } else { buf[i * n..(i + 1) * n].to_vec() }
+}
+
+fn chunk<const N: usize>(v: &[f64]) -> Vec<[f64; N]> {
+    v.chunks_exact(N).map(|c| c.try_into().unwrap()).collect()
+}
+
+impl Sim {
+    /// Loads an MJCF file. `render` None means this Sim never renders (no GL context is created).
+    pub fn load(xml: &Path, render: Option<RenderSettings>) -> Result<Sim> {
+        init_python()?;
+        if !xml.is_file() {
+            bail!("scene file {} does not exist", xml.display());
+        }
+        Python::attach(|py| -> PyResult<Sim> {
+            let b = bridge(py)?;
+            let obj = b.getattr("Sim")?.call1((xml.to_string_lossy().to_string(),))?;
+            let arrays = obj.call_method0("model_arrays")?;
+            let arrays = arrays.cast::<PyDict>()?;
+            let get_i = |k: &str| -> PyResult<Vec<usize>> {
+                Ok(PyBuffer::<i64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py)?.into_iter().map(|x| x as usize).collect())
+            };
+            let get_f = |k: &str| -> PyResult<Vec<f64>> { PyBuffer::<f64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py) };
+            let dims = get_i("dims")?;
+            let mut names = HashMap::new();
+            for kind in ObjKind::ALL {
+                let v: Vec<String> = obj.call_method1("names", (kind.mj_name(),))?.extract()?;
+                names.insert(kind, v);
+            }
+            let model = ModelInfo {
+                nq: dims[0],
+                nv: dims[1],
+                nu: dims[2],
+                nbody: dims[3],
+                ngeom: dims[4],
+                nsite: dims[5],
+                ncam: dims[6],
+                timestep: get_f("timestep")?[0],
+                jnt_qposadr: get_i("jnt_qposadr")?,
+                jnt_dofadr: get_i("jnt_dofadr")?,
+                jnt_type: PyBuffer::<i64>::get(&arrays.get_item("jnt_type")?.unwrap())?.to_vec(py)?,
+                jnt_range: chunk::<2>(&get_f("jnt_range")?),
+                geom_bodyid: get_i("geom_bodyid")?,
+                jnt_bodyid: get_i("jnt_bodyid")?,
+                body_parentid: get_i("body_parentid")?,
+                body_rootid: get_i("body_rootid")?,
+                actuator_ctrlrange: chunk::<2>(&get_f("actuator_ctrlrange")?),
+                actuator_trnid: get_i("actuator_trnid")?,
+                cam_fovy_deg: get_f("cam_fovy")?,
+                names,
+            };
+            let d = obj.getattr("d")?;
+            let ik = obj.getattr("ik")?;
+            let field = |o: &Bound<'_, PyAny>, n: &str| -> PyResult<Py<PyAny>> { Ok(o.getattr(n)?.unbind()) };
+            if let Some(r) = &render {
+                obj.call_method1("setup_render", (r.width, r.height, r.shadows, r.reflections, r.multisample))?;
+            }
+            Ok(Sim {
+                model,
+                render: render.clone(),
+                qpos: field(&d, "qpos")?,
+                qvel: field(&d, "qvel")?,
+                ctrl: field(&d, "ctrl")?,
+                ik_qpos: field(&ik, "qpos")?,
+                xpos: field(&d, "xpos")?,
+                xquat: field(&d, "xquat")?,
+                site_xpos: field(&d, "site_xpos")?,
+                site_xmat: field(&d, "site_xmat")?,
+                cam_xpos: field(&d, "cam_xpos")?,
+                cam_xmat: field(&d, "cam_xmat")?,
+                obj: obj.unbind(),
+            })
+        })
+        .map_err(py_err)
+        .with_context(|| format!("loading scene {}", xml.display()))
+    }
+
+    fn call0(&self, name: &str) -> Result<()> {
+        Python::attach(|py| self.obj.bind(py).call_method0(name).map(|_| ())).map_err(py_err)
+    }
+
+    /// mj_resetData: the model's default state, zero time, cleared warm start.
+    pub fn reset(&mut self) -> Result<()> {
+        self.call0("reset")
+    }
+
+    /// mj_forward: recompute positions, contacts and sensors from qpos/qvel without advancing time.
+    pub fn forward(&mut self) -> Result<()> {
+        self.call0("forward")
+    }
+
+    /// `n` physics steps in one call (mj_step with nstep; the GIL is released inside).
+    pub fn step(&mut self, n: usize) -> Result<()> {
+        Python::attach(|py| self.obj.bind(py).call_method1("step", (n,)).map(|_| ())).map_err(py_err)
+    }
+
+    pub fn qpos(&self) -> Result<Vec<f64>> {
+        Python::attach(|py| read_f64(py, &self.qpos)).map_err(py_err)
+    }
+    pub fn qvel(&self) -> Result<Vec<f64>> {
+        Python::attach(|py| read_f64(py, &self.qvel)).map_err(py_err)
+    }
+    pub fn ctrl(&self) -> Result<Vec<f64>> {
+        Python::attach(|py| read_f64(py, &self.ctrl)).map_err(py_err)
+    }
+    pub fn set_qpos(&mut self, q: &[f64]) -> Result<()> {
+        Python::attach(|py| PyBuffer::<f64>::get(self.qpos.bind(py))?.copy_from_slice(py, q)).map_err(py_err)
+    }
+    pub fn set_qvel(&mut self, v: &[f64]) -> Result<()> {
+        Python::attach(|py| PyBuffer::<f64>::get(self.qvel.bind(py))?.copy_from_slice(py, v)).map_err(py_err)
+    }
+    pub fn set_ctrl(&mut self, u: &[f64]) -> Result<()> {
+        Python::attach(|py| PyBuffer::<f64>::get(self.ctrl.bind(py))?.copy_from_slice(py, u)).map_err(py_err)
+    }
+
+    /// Writes `ctrl` and then steps `n` times: the control loop's one crossing per tick.
+    pub fn set_ctrl_and_step(&mut self, u: &[f64], n: usize) -> Result<()> {
+        Python::attach(|py| -> PyResult<()> {
+            PyBuffer::<f64>::get(self.ctrl.bind(py))?.copy_from_slice(py, u)?;
+            self.obj.bind(py).call_method1("step", (n,))?;
+            Ok(())
+        })
+        .map_err(py_err)
+    }
+
+    /// Copies positions, orientations, joint state and contacts out of MjData.
+    pub fn state(&self) -> Result<SimState> {
+        Python::attach(|py| -> PyResult<SimState> {
+            let obj = self.obj.bind(py);
+            let contacts = obj.call_method0("contacts")?;
+            let c = PyBuffer::<f64>::get(&contacts)?.to_vec(py)?;
+            let time: f64 = obj.getattr("d")?.getattr("time")?.extract()?;
+            Ok(SimState {
+                time,
+                qpos: read_f64(py, &self.qpos)?,
+                qvel: read_f64(py, &self.qvel)?,
+                xpos: chunk::<3>(&read_f64(py, &self.xpos)?),
+                xquat: chunk::<4>(&read_f64(py, &self.xquat)?),
+                site_xpos: chunk::<3>(&read_f64(py, &self.site_xpos)?),
+                site_xmat: chunk::<9>(&read_f64(py, &self.site_xmat)?),
+                contacts: c
+                    .chunks_exact(3)
+                    .map(|r| Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] })
+                    .collect(),
+            })
+        })
+        .map_err(py_err)
+    }
+
+    /// Forward kinematics of `sites` at joint vector `qpos`, on a scratch MjData (the episode is untouched).
+    pub fn site_kinematics(&self, qpos: &[f64], sites: &[usize]) -> Result<Vec<SiteKinematics>> {
+        let nv = self.model.nv;
+        let stride = 12 + 6 * nv;
+        let flat = Python::attach(|py| -> PyResult<Vec<f64>> {
+            PyBuffer::<f64>::get(self.ik_qpos.bind(py))?.copy_from_slice(py, qpos)?;
+            let np = py.import("numpy")?;
+            let out = np.call_method1("zeros", (sites.len() * stride,))?;
+            self.obj.bind(py).call_method1("fk_sites", (sites.to_vec(), &out))?;
+            PyBuffer::<f64>::get(&out)?.to_vec(py)
+        })
+        .map_err(py_err)?;
+        Ok(flat
+            .chunks_exact(stride)
+            .map(|s| SiteKinematics {
+                pos: Vector3::new(s[0], s[1], s[2]),
+                rot: Matrix3::from_row_slice(&s[3..12]),
+                jacp: s[12..12 + 3 * nv].to_vec(),
+                jacr: s[12 + 3 * nv..].to_vec(),
+            })
+            .collect())
+    }
+
+    pub fn render_settings(&self) -> Option<&RenderSettings> {
+        self.render.as_ref()
+    }
+
+    /// Renders the named cameras at the current state.
+    pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<RenderedView>> {
+        let settings = self.render.clone().ok_or_else(|| anyhow!("this Sim was loaded without rendering"))?;
+        let (w, h, v) = (settings.width, settings.height, cameras.len());
+        let (rgb, depth, seg, cam_pos, cam_mat) = Python::attach(|py| -> PyResult<_> {
+            let np = py.import("numpy")?;
+            let rgb = np.call_method1("zeros", ((v, h, w, 3), "uint8"))?;
+            let depth = np.call_method1("zeros", ((v, h, w), "float32"))?;
+            let seg = np.call_method1("zeros", ((v, h, w), "int32"))?;
+            self.obj.bind(py).call_method1(
+                "render",
+                (cameras.to_vec(), what.rgb, what.depth, what.segmentation, &rgb, &depth, &seg),
+            )?;
+            Ok((
+                if what.rgb { PyBuffer::<u8>::get(&rgb)?.to_vec(py)? } else { Vec::new() },
+                if what.depth { PyBuffer::<f32>::get(&depth)?.to_vec(py)? } else { Vec::new() },
+                if what.segmentation { PyBuffer::<i32>::get(&seg)?.to_vec(py)? } else { Vec::new() },
+                read_f64(py, &self.cam_xpos)?,
+                read_f64(py, &self.cam_xmat)?,
+            ))
+        })
+        .map_err(py_err)?;
+        let px = w * h;
+        Ok(cameras
+            .iter()
+            .enumerate()
+            .map(|(i, &cid)| {
+                RenderedView {
+                    camera: self.model.name(ObjKind::Camera, cid).to_string(),
+                    width: w,
+                    height: h,
+                    rgb: view_slice(&rgb, i, px * 3),
+                    depth: view_slice(&depth, i, px),
+                    segmentation: view_slice(&seg, i, px),
+                    intrinsics: intrinsics(self.model.cam_fovy_deg[cid], w, h),
+                    extrinsics: extrinsics(&cam_pos[cid * 3..cid * 3 + 3], &cam_mat[cid * 9..cid * 9 + 9]),
+                }
+            })
+            .collect())
+    }
+
+    /// The benchmark's denominator: the given mj_step chunks and render calls, issued bare from Python.
+    pub fn bare_replay(&mut self, qpos: &[f64], qvel: &[f64], ctrls: &[f64], step_chunks: &[usize], render_calls: usize, cameras: &[usize]) -> Result<(f64, f64)> {
+        Python::attach(|py| -> PyResult<(f64, f64)> {
+            bridge(py)?
+                .getattr("bare_replay")?
+                .call1((self.obj.bind(py), qpos.to_vec(), qvel.to_vec(), ctrls.to_vec(), step_chunks.to_vec(), render_calls, cameras.to_vec()))?
+                .extract()
+        })
+        .map_err(py_err)
+    }
+}
+
+/// OpenCV pinhole intrinsics of a MuJoCo camera: `fovy` is vertical, pixels are square, and pixel (0,0)'s
+/// centre is at coordinate (0,0), so the principal point sits at ((W-1)/2, (H-1)/2).
+pub fn intrinsics(fovy_deg: f64, width: usize, height: usize) -> [[f64; 3]; 3] {
+    let f = 0.5 * height as f64 / (0.5 * fovy_deg.to_radians()).tan();
+    [[f, 0.0, (width as f64 - 1.0) / 2.0], [0.0, f, (height as f64 - 1.0) / 2.0], [0.0, 0.0, 1.0]]
+}
+
+/// Camera-to-world transform in the OpenCV camera convention: MuJoCo cameras look along their −z with y up,
+/// so the OpenCV axes are (x, −y, −z) of MuJoCo's camera frame.
+pub fn extrinsics(pos: &[f64], xmat: &[f64]) -> [[f64; 4]; 4] {
+    let r = Matrix3::from_row_slice(xmat);
+    let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    let rc = r * flip;
+    let mut t = [[0.0; 4]; 4];
+    for i in 0..3 {
+        for j in 0..3 {
+            t[i][j] = rc[(i, j)];
+        }
+        t[i][3] = pos[i];
+    }
+    t[3][3] = 1.0;
+    t
+}

@@ -1,0 +1,56 @@
+//! The PerAct2 tasks. A task is one file here plus its MJCF in `scenes/mjcf/`, registered once in
+//! `REGISTRY`. Following dm_control's composer, a task receives its random state explicitly (a ChaCha RNG
+//! seeded by the harness from run seed, task and episode) and never touches a global RNG; following
+//! RLBench, success is a tree of small condition objects (`conditions`).
+
+pub mod conditions;
+pub mod geometry;
+mod lift_ball;
+
+use anyhow::Result;
+use policy::Action;
+use rand_chacha::ChaCha8Rng;
+use scenes::{ModelInfo, Robot, Sim, SimState};
+
+/// What one episode's setup decided.
+#[derive(Clone, Debug)]
+pub struct EpisodeSetup {
+    pub variation: u32,
+    pub instruction: String,
+}
+
+/// One task, bound to a loaded scene. One instance serves one worker for many episodes.
+pub trait Task: Send {
+    /// Places the task's objects for a new episode. The harness has already reset the simulation and put
+    /// both arms at home; the task samples its randomisation from `rng` and writes the state into `sim`.
+    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup>;
+    /// Whether the success conditions all hold in this state (latched conditions remember earlier states,
+    /// so call it on every state the harness checks, in order).
+    fn success(&mut self, state: &SimState) -> bool;
+    /// The expert's keypose for step `step` of the current episode, from true simulator state; None when
+    /// the expert's plan is complete.
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action>;
+}
+
+/// Static facts about a task and how to build it.
+pub struct TaskSpec {
+    /// PerAct2 name without the `bimanual_` prefix, e.g. `lift_ball`.
+    pub name: &'static str,
+    /// The column abbreviation of the papers' tables, e.g. `LB`.
+    pub abbr: &'static str,
+    /// MJCF file in `scenes/mjcf/`.
+    pub scene: &'static str,
+    pub variations: u32,
+    pub build: fn(&ModelInfo, &Robot) -> Result<Box<dyn Task>>,
+}
+
+/// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
+pub static REGISTRY: &[TaskSpec] = &[lift_ball::SPEC];
+
+pub fn find(name: &str) -> Option<&'static TaskSpec> {
+    REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))
+}
+
+pub fn names() -> Vec<&'static str> {
+    REGISTRY.iter().map(|t| t.name).collect()
+}

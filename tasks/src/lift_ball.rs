@@ -1,0 +1,94 @@
+//! PerAct2 `bimanual_lift_ball` (LB): a 0.30 m ball, mass 1 kg, squeezed from ±y between the two grippers
+//! (held by contact alone, it is not graspable) and lifted until its centre is at world z ≥ 0.95.
+
+use crate::conditions::{Condition, LiftedAbove};
+use crate::geometry::{keypose, place_root, tool_orientation, TABLE_Z};
+use crate::{EpisodeSetup, Task, TaskSpec};
+use anyhow::Result;
+use nalgebra::Vector3;
+use policy::Action;
+use rand_chacha::ChaCha8Rng;
+use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
+
+pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, build };
+
+const RADIUS: f64 = 0.15;
+/// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
+const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
+const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
+const SUCCESS_Z: f64 = 0.95;
+/// Expert geometry: how far outside the surface the approach starts, how deep the squeeze presses, how
+/// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press.
+const APPROACH_GAP: f64 = 0.10;
+const SQUEEZE_DEPTH: f64 = 0.03;
+const LIFT: f64 = 0.20;
+/// Contact height below the ball centre: squeezing slightly below the equator lets the grippers carry the
+/// ball from underneath as well as by friction.
+const CONTACT_BELOW_CENTER: f64 = 0.02;
+
+struct LiftBall {
+    ball_body: usize,
+    ball_qpos: usize,
+    success: LiftedAbove,
+    plan: Vec<Action>,
+}
+
+fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
+    let ball_body = m.id(ObjKind::Body, "ball")?;
+    let joint = m.id(ObjKind::Joint, "ball_joint")?;
+    Ok(Box::new(LiftBall { ball_body, ball_qpos: m.jnt_qposadr[joint], success: LiftedAbove { body: ball_body, z: SUCCESS_Z }, plan: Vec::new() }))
+}
+
+impl Task for LiftBall {
+    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, _variation: u32) -> Result<EpisodeSetup> {
+        let (root, yaw) = place_root(rng, MAX_YAW);
+        let rot = crate::geometry::yaw(yaw);
+        let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, RADIUS);
+        let mut q = sim.qpos()?;
+        let a = self.ball_qpos;
+        q[a..a + 3].copy_from_slice(center.as_slice());
+        // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
+        let qb = rot.into_inner();
+        q[a + 3..a + 7].copy_from_slice(&[qb.w, qb.i, qb.j, qb.k]);
+        sim.set_qpos(&q)?;
+        sim.forward()?;
+        self.success.reset();
+        self.plan = expert_plan(center, rot * Vector3::y());
+        let _ = self.ball_body;
+        Ok(EpisodeSetup { variation: 0, instruction: "Lift the ball".into() })
+    }
+
+    fn success(&mut self, state: &SimState) -> bool {
+        self.success.check(state)
+    }
+
+    fn expert(&mut self, _state: &SimState, step: u32) -> Option<Action> {
+        self.plan.get(step as usize).copied()
+    }
+}
+
+/// PerAct2's four zipped steps: approach from ±y (task frame), close in on the surface, squeeze, lift.
+/// `y_axis` is the task root's y axis in the world; the right arm comes from −y, the left from +y.
+fn expert_plan(center: Vector3<f64>, y_axis: Vector3<f64>) -> Vec<Action> {
+    let contact_z = center.z - CONTACT_BELOW_CENTER;
+    let at = |side: f64, dist: f64, lift: f64| {
+        let mut p = center - y_axis * side * dist;
+        p.z = contact_z + lift;
+        p
+    };
+    let up = Vector3::z();
+    let right_rot = tool_orientation(y_axis, up);
+    let left_rot = tool_orientation(-y_axis, up);
+    let surface = (RADIUS * RADIUS - CONTACT_BELOW_CENTER * CONTACT_BELOW_CENTER).sqrt();
+    let step = |dist: f64, lift: f64| Action {
+        right: keypose(at(1.0, dist, lift), &right_rot, false),
+        left: keypose(at(-1.0, dist, lift), &left_rot, false),
+    };
+    let _ = TABLE_Z;
+    vec![
+        step(surface + APPROACH_GAP, 0.0),
+        step(surface + 0.01, 0.0),
+        step(surface - SQUEEZE_DEPTH, 0.0),
+        step(surface - SQUEEZE_DEPTH, LIFT),
+    ]
+}
