@@ -82,10 +82,22 @@ fn arm_jacobian(k: &scenes::SiteKinematics, arm: &ArmIds, nv: usize) -> Jac {
     j
 }
 
-/// Validated target of one arm.
+/// Validated target of one arm. A parallel-jaw gripper looks the same after a half turn about its approach
+/// axis, so `rot` and `rot · Rz(π)` are equally good targets: IK tries both, and reaching either counts.
+#[derive(Clone)]
 struct Target {
     pos: Vector3<f64>,
     rot: Matrix3<f64>,
+}
+
+impl Target {
+    fn flipped(&self) -> Matrix3<f64> {
+        self.rot * Matrix3::from_diagonal(&Vector3::new(-1.0, -1.0, 1.0))
+    }
+    /// Rotation error to the nearer of the two equivalent orientations.
+    fn rot_err(&self, current: &Matrix3<f64>) -> f64 {
+        rot_error(&self.rot, current).norm().min(rot_error(&self.flipped(), current).norm())
+    }
 }
 
 /// Checks a policy's keypose: finite numbers, a usable quaternion (normalised when off by more than 1e-3),
@@ -127,7 +139,9 @@ fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)],
         h[5] += 0.4;
         h
     }];
-    for start in starts {
+    // Each start with the target as given, then half-turned about the approach axis.
+    let attempts = starts.iter().flat_map(|s| [(*s, false), (*s, true)]);
+    for (start, flip) in attempts {
         let pending: Vec<usize> = (0..targets.len()).filter(|&i| result[i].is_none()).collect();
         if pending.is_empty() {
             break;
@@ -152,7 +166,7 @@ fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)],
                 let (a, t) = &targets[i];
                 let arm = &robot.arms[*a];
                 let ep = t.pos - kin[i].pos;
-                let er = rot_error(&t.rot, &kin[i].rot);
+                let er = rot_error(&if flip { t.flipped() } else { t.rot }, &kin[i].rot);
                 if ep.norm() < 2e-4 && er.norm() < 2e-3 {
                     done[i] = true;
                     continue;
@@ -189,7 +203,7 @@ fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)],
         let kin = sim.site_kinematics(&q, &sites)?;
         for &i in &pending {
             let (a, t) = &targets[i];
-            let ok = (t.pos - kin[i].pos).norm() < cfg.reach_tol_m * 0.5 && rot_error(&t.rot, &kin[i].rot).norm() < cfg.reach_tol_rad * 0.5;
+            let ok = (t.pos - kin[i].pos).norm() < cfg.reach_tol_m * 0.5 && t.rot_err(&kin[i].rot) < cfg.reach_tol_rad * 0.5;
             if ok {
                 result[i] = Some(robot.arms[*a].joints(&q));
             }
@@ -280,7 +294,7 @@ impl Executor {
             let q = sim.qpos()?;
             let sol = {
                 let _t = timer.start(Stage::Control);
-                let sub: Vec<(usize, Target)> = pending.iter().map(|&i| (targets[i].0, Target { pos: targets[i].1.pos, rot: targets[i].1.rot })).collect();
+                let sub: Vec<(usize, Target)> = pending.iter().map(|&i| targets[i].clone()).collect();
                 solve_ik(sim, &self.robot, &q, &sub, &self.cfg)?
             };
             let mut goal = self.ctrl.clone();
@@ -311,7 +325,7 @@ impl Executor {
                 }
                 let arm = &self.robot.arms[*a];
                 let ep = (t.pos - arm.tcp_pos(&state)).norm();
-                let er = rot_error(&t.rot, &arm.tcp_rot(&state)).norm();
+                let er = t.rot_err(&arm.tcp_rot(&state));
                 out.pos_err[*a] = ep;
                 out.reached[*a] = ep <= self.cfg.reach_tol_m && er <= self.cfg.reach_tol_rad;
             }
