@@ -130,15 +130,19 @@ fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)],
     let nv = sim.model.nv;
     let sites: Vec<usize> = targets.iter().map(|(a, _)| robot.arms[*a].tcp_site).collect();
     let mut result: Vec<Option<[f64; 7]>> = vec![None; targets.len()];
-    // Starts: the current configuration, then home, then home with the elbow/wrist perturbed.
+    // Starts: the current configuration, home, then home with the shoulder, elbow and wrist swung (a fixed
+    // list, so IK stays deterministic).
     let home = scenes::robot::HOME_JOINTS;
-    let starts: [[f64; 7]; 3] = [[f64::NAN; 7], home, {
-        let mut h = home;
-        h[0] += 0.6;
-        h[3] -= 0.4;
-        h[5] += 0.4;
-        h
-    }];
+    let offsets: [[f64; 7]; 7] = [
+        [0.0; 7],
+        [0.7, 0.0, 0.0, -0.4, 0.0, 0.4, 0.0],
+        [-0.7, 0.0, 0.0, -0.4, 0.0, 0.4, 0.0],
+        [0.0, 0.4, 0.0, 0.5, 0.0, 0.3, 1.5],
+        [0.0, 0.4, 0.0, 0.5, 0.0, 0.3, -1.5],
+        [1.2, -0.3, -0.8, -0.8, 0.8, 0.6, 0.0],
+        [-1.2, -0.3, 0.8, -0.8, -0.8, 0.6, 0.0],
+    ];
+    let starts: Vec<[f64; 7]> = std::iter::once([f64::NAN; 7]).chain(offsets.iter().map(|o| std::array::from_fn(|i| home[i] + o[i]))).collect();
     // Each start with the target as given, then half-turned about the approach axis.
     let attempts = starts.iter().flat_map(|s| [(*s, false), (*s, true)]);
     for (start, flip) in attempts {
@@ -309,7 +313,10 @@ impl Executor {
                         }
                         moved = true;
                     }
-                    None if attempt == 0 => out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into()),
+                    None if attempt == 0 => {
+                        if std::env::var_os("DEBUG_IK").is_some() { eprintln!("IK fail arm {a}: pos {:?} rot {:?}", targets[i].1.pos, targets[i].1.rot); }
+                        out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into())
+                    }
                     None => {}
                 }
             }

@@ -68,7 +68,9 @@ impl Task for LiftBall {
 }
 
 /// PerAct2's four zipped steps: approach from ±y (task frame), close in on the surface, squeeze, lift.
-/// `y_axis` is the task root's y axis in the world; the right arm comes from −y, the left from +y.
+/// `y_axis` is the task root's y axis in the world; the right arm comes from −y, the left from +y. The
+/// grippers close at the approach pose so that the fingers press on the ball as one flat pad (open fingers
+/// would straddle the sphere).
 fn expert_plan(center: Vector3<f64>, y_axis: Vector3<f64>) -> Vec<Action> {
     let contact_z = center.z - CONTACT_BELOW_CENTER;
     let at = |side: f64, dist: f64, lift: f64| {
