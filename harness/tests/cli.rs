@@ -1,0 +1,139 @@
+//! The `harness` binary end to end: determinism across runs and worker counts, resuming a killed run,
+//! and refusing bad input without touching results already written.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn harness(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_harness")).args(args).output().expect("harness runs")
+}
+
+fn records(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+/// Per-episode outcome, sorted by episode: what must not depend on run, order or worker count.
+fn outcomes(dir: &Path) -> Vec<(u64, bool, u64, Value, Value)> {
+    let mut v: Vec<_> = records(dir)
+        .iter()
+        .map(|r| (r["episode"].as_u64().unwrap(), r["success"].as_bool().unwrap(), r["keyposes"].as_u64().unwrap(), r["failure_reason"].clone(), r["keypose_log"].clone()))
+        .collect();
+    v.sort_by_key(|o| o.0);
+    v
+}
+
+fn run_ok(args: &[&str]) -> Output {
+    let o = harness(args);
+    assert!(o.status.success(), "harness {args:?} failed:\n{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+#[test]
+fn same_seed_same_outcomes_whatever_the_worker_count() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    let c = tmp.path().join("c");
+    for (dir, workers) in [(&a, "1"), (&b, "1"), (&c, "2")] {
+        run_ok(&["run", "--task", "lift_ball", "--episodes", "6", "--seed", "3", "--workers", workers, "--no-progress", "--out", dir.to_str().unwrap()]);
+    }
+    let oa = outcomes(&a);
+    assert_eq!(oa.len(), 6);
+    assert_eq!(oa, outcomes(&b), "two runs with the same seed differ");
+    assert_eq!(oa, outcomes(&c), "--workers 1 and --workers 2 differ");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    for key in ["task", "policy", "episodes", "successes", "success_rate", "wilson95", "harness_version", "mujoco_version", "config"] {
+        assert!(!s[key].is_null(), "summary lacks {key}");
+    }
+    assert_eq!(s["mujoco_version"], "4.0.1");
+    assert_eq!(s["episodes"], 6);
+    // A different seed gives different episodes.
+    run_ok(&["run", "--task", "lift_ball", "--episodes", "2", "--seed", "4", "--no-progress", "--out", tmp.path().join("d").to_str().unwrap()]);
+    let seeds = |d: &Path| records(d).iter().map(|r| r["seed"].as_u64().unwrap()).collect::<std::collections::BTreeSet<_>>();
+    assert!(seeds(&a).is_disjoint(&seeds(&tmp.path().join("d"))));
+}
+
+#[test]
+fn killed_run_resumes_with_every_episode_recorded_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let d = dir.to_str().unwrap();
+    let args = ["run", "--task", "lift_ball", "--policy", "noop", "--episodes", "8", "--workers", "2", "--no-progress", "--out", d];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_harness")).args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    // Kill it once some, but not all, episodes are written.
+    let t0 = Instant::now();
+    loop {
+        let n = std::fs::read_to_string(dir.join("episodes.jsonl")).map(|s| s.lines().count()).unwrap_or(0);
+        if n >= 2 {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no episode written");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = records(&dir).len();
+    assert!(before < 8, "the run finished before it could be killed");
+    let out = run_ok(&args);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("resumed"));
+    let mut eps: Vec<u64> = records(&dir).iter().map(|r| r["episode"].as_u64().unwrap()).collect();
+    eps.sort();
+    assert_eq!(eps, (0..8).collect::<Vec<_>>(), "every episode exactly once");
+    // The resumed run's episodes match an uninterrupted run's.
+    let fresh = tmp.path().join("fresh");
+    let mut fargs = args.to_vec();
+    let last = fargs.len() - 1;
+    fargs[last] = fresh.to_str().unwrap();
+    run_ok(&fargs);
+    assert_eq!(outcomes(&dir), outcomes(&fresh));
+}
+
+#[test]
+fn bad_input_is_refused_without_touching_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let d = dir.to_str().unwrap();
+    run_ok(&["run", "--task", "lift_ball", "--episodes", "2", "--no-progress", "--out", d]);
+    let snapshot = |p: &Path| ["episodes.jsonl", "summary.json", "config.json"].map(|f| std::fs::read(p.join(f)).unwrap());
+    let before = snapshot(&dir);
+
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["run", "--task", "lift_bal", "--out", d], "valid tasks: lift_ball"),
+        (vec!["run", "--task", "lift_ball", "--policy", "oracel", "--out", d], "valid policies: oracle, noop"),
+        (vec!["run", "--task", "lift_ball", "--episodes", "0", "--out", d], "--episodes must be at least 1"),
+        (vec!["run", "--task", "lift_ball", "--episodes", "2", "--seed", "9", "--no-progress", "--out", d], "different configuration"),
+        (vec!["run", "--task", "lift_ball", "--episodes", "2", "--policy", "noop", "--no-progress", "--out", d], "different configuration"),
+        (vec!["run", "--task", "lift_ball", "--cameras", "front,nose", "--out", d], "unknown camera `nose`"),
+        (vec!["run", "--task", "lift_ball", "--variation", "3", "--out", d], "out of range"),
+    ];
+    for (args, expect) in cases {
+        let o = harness(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} should fail");
+        assert!(err.contains(expect), "{args:?}: expected `{expect}` in:\n{err}");
+    }
+    assert_eq!(before, snapshot(&dir), "a refused command changed existing results");
+
+    // An unwritable --out: a path below a regular file.
+    let file = tmp.path().join("plain-file");
+    std::fs::write(&file, "x").unwrap();
+    let bad = file.join("out");
+    let o = harness(&["run", "--task", "lift_ball", "--episodes", "1", "--no-progress", "--out", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("writable --out"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn table_of_a_measured_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    run_ok(&["run", "--task", "lift_ball", "--episodes", "2", "--no-progress", "--label", "oracle (this harness)", "--out", dir.to_str().unwrap()]);
+    let o = run_ok(&["table", dir.to_str().unwrap()]);
+    let md = String::from_utf8_lossy(&o.stdout);
+    assert!(md.contains("| oracle (this harness) |"), "{md}");
+    assert!(md.contains("3DFA"));
+    let o = run_ok(&["table", "--format", "csv", dir.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).lines().any(|l| l.starts_with("oracle (this harness),")));
+}
