@@ -313,10 +313,7 @@ impl Executor {
                         }
                         moved = true;
                     }
-                    None if attempt == 0 => {
-                        if std::env::var_os("DEBUG_IK").is_some() { eprintln!("IK fail arm {a}: pos {:?} rot {:?}", targets[i].1.pos, targets[i].1.rot); }
-                        out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into())
-                    }
+                    None if attempt == 0 => out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into()),
                     None => {}
                 }
             }

@@ -3,11 +3,13 @@
   Task files include this file and add their objects in their own <worldbody>.
 
   Written from the published Franka Panda kinematics (standard DH body tree); geometry is
-  primitive capsules/boxes, no meshes.  Generated from /tmp/scene_work/gen.py (scratch) so that
-  both arms stay identical; see README.md in this directory for the rationale and evidence.
+  primitive capsules/boxes/cylinders, no meshes.  Link masses are the published Panda link
+  masses spread over the capsules (inertia derived from the geoms).  The two arm sections were
+  emitted from one template and are identical except for the name prefix and base pose: keep it
+  that way when editing.  See README.md in this directory for the rationale and the evidence.
 
   World frame: RLBench task roots sit at (0.25, 0, 0.752); the tabletop surface is z = 0.752.
-  Right base (-0.3, -0.3, 0.752), yaw 0 deg; left base (-0.3, 0.3, 0.752), yaw 0 deg.  Both face +x.
+  Right base (-0.2, -0.15, 0.752), yaw 0 deg; left base (-0.2, 0.15, 0.752), yaw 0 deg.  Both face +x.
   The right arm works the -y half, the left arm the +y half.
 
   qpos layout (nq = 18 before task objects):
@@ -119,41 +121,48 @@
 
     <!-- Static cameras (MuJoCo cameras look along their -z, y up).  All see the task area
          (0.25, 0, 0.752) +- 0.3 m. -->
-    <camera name="front" pos="1.35 0 1.55" xyaxes="0.0000 1.0000 -0.0000 -0.4614 0.0000 0.8872" fovy="45" mode="fixed"/>
-    <camera name="overhead" pos="0.35 0 2.15" xyaxes="0.0000 -1.0000 -0.0000 0.9975 0.0000 -0.0713" fovy="45" mode="fixed"/>
-    <camera name="over_shoulder_left" pos="-0.45 0.95 1.75" xyaxes="-0.8192 -0.5735 0.0000 0.3630 -0.5185 0.7742" fovy="45" mode="fixed"/>
-    <camera name="over_shoulder_right" pos="-0.45 -0.95 1.75" xyaxes="0.8192 -0.5735 0.0000 0.3630 0.5185 0.7742" fovy="45" mode="fixed"/>
+    <camera name="front" pos="1.35 0 1.55" xyaxes="0.0000 1.0000 -0.0000 -0.4302 0.0000 0.9027" fovy="45" mode="fixed"/>
+    <camera name="overhead" pos="0.65 0 2.2" xyaxes="0.0000 -1.0000 -0.0000 0.9720 0.0000 -0.2349" fovy="45" mode="fixed"/>
+    <camera name="over_shoulder_left" pos="-0.45 0.85 1.9" xyaxes="-0.7682 -0.6402 0.0000 0.4481 -0.5377 0.7142" fovy="45" mode="fixed"/>
+    <camera name="over_shoulder_right" pos="-0.45 -0.85 1.9" xyaxes="0.7682 -0.6402 0.0000 0.4481 0.5377 0.7142" fovy="45" mode="fixed"/>
 
     <!-- ===================== RIGHT ARM (prefix "right_") ===================== -->
-    <body name="right_link0" childclass="panda" pos="-0.3 -0.3 0.752" quat="1.000000 0 0 0.000000">
+    <body name="right_link0" childclass="panda" pos="-0.2 -0.15 0.752" quat="1.000000 0 0 0.000000">
       <site name="right_base" class="marker" size="0.01"/>
-      <!-- link0 is welded to the world (static), so it never collides with the table. -->
+      <!-- link0 is welded to the world (static), so MuJoCo never tests it against the table. -->
       <geom class="link_col" type="cylinder" size="0.075" fromto="0 0 0 0 0 0.14" material="right_dark"/>
       <geom class="link_col" type="box" size="0.07 0.06 0.04" pos="-0.07 0 0.04" material="right_dark"/>
       <geom class="visual" type="cylinder" size="0.09 0.003" pos="0 0 0.003" material="right_dark"/>
+      <!-- link1: 0.333 above the base, joint 1 about z -->
       <body name="right_link1" pos="0 0 0.333" gravcomp="1">
         <joint name="right_joint1" range="-2.8973 2.8973"/>
         <geom class="link_col" type="capsule" size="0.065" fromto="0 0 -0.19 0 0 -0.02" mass="4.970" material="right_white"/>
+        <!-- link2: rotated -90 deg about x (joint 2 = shoulder pitch) -->
         <body name="right_link2" pos="0 0 0" quat="0.707107 -0.707107 0 0" gravcomp="1">
           <joint name="right_joint2" range="-1.7628 1.7628"/>
           <geom class="link_col" type="capsule" size="0.065" fromto="0 0 -0.06 0 0 0.06" mass="0.302" material="right_white"/>
           <geom class="link_col" type="capsule" size="0.06" fromto="0 0 0 0 -0.2 0" mass="0.348" material="right_white"/>
+          <!-- link3: (0, -0.316, 0), +90 deg about x (joint 3 about the upper arm) -->
           <body name="right_link3" pos="0 -0.316 0" quat="0.707107 0.707107 0 0" gravcomp="1">
             <joint name="right_joint3" range="-2.8973 2.8973"/>
             <geom class="link_col" type="capsule" size="0.06" fromto="0 0 -0.12 0 0 0" mass="1.952" material="right_white"/>
             <geom class="link_col" type="capsule" size="0.055" fromto="0 0 0 0.0825 0 0" mass="1.278" material="right_white"/>
+            <!-- link4: (0.0825, 0, 0), +90 deg about x (joint 4 = elbow) -->
             <body name="right_link4" pos="0.0825 0 0" quat="0.707107 0.707107 0 0" gravcomp="1">
               <joint name="right_joint4" range="-3.0718 -0.0698"/>
               <geom class="link_col" type="capsule" size="0.06" fromto="0 0 -0.055 0 0 0.055" mass="1.824" material="right_white"/>
               <geom class="link_col" type="capsule" size="0.055" fromto="0 0 0 -0.0825 0.12 0" mass="1.766" material="right_white"/>
+              <!-- link5: (-0.0825, 0.384, 0), -90 deg about x (joint 5 about the forearm) -->
               <body name="right_link5" pos="-0.0825 0.384 0" quat="0.707107 -0.707107 0 0" gravcomp="1">
                 <joint name="right_joint5" range="-2.8973 2.8973"/>
                 <geom class="link_col" type="capsule" size="0.05" fromto="0 0 -0.26 0 0 0" mass="0.892" material="right_white"/>
                 <geom class="link_col" type="capsule" size="0.04" fromto="0 0.075 -0.22 0 0.075 -0.08" mass="0.338" material="right_white"/>
+                <!-- link6: +90 deg about x (joint 6 = wrist pitch) -->
                 <body name="right_link6" pos="0 0 0" quat="0.707107 0.707107 0 0" gravcomp="1">
                   <joint name="right_joint6" range="-0.0175 3.7525"/>
                   <geom class="link_col" type="capsule" size="0.05" fromto="0 0 -0.04 0 0 0.03" mass="0.890" material="right_white"/>
                   <geom class="link_col" type="capsule" size="0.045" fromto="0 0 0 0.088 0 0" mass="0.780" material="right_white"/>
+                  <!-- link7: (0.088, 0, 0), +90 deg about x (joint 7 = flange roll) -->
                   <body name="right_link7" pos="0.088 0 0" quat="0.707107 0.707107 0 0" gravcomp="1">
                     <joint name="right_joint7" range="-2.8973 2.8973"/>
                     <geom class="link_col" type="cylinder" size="0.042" fromto="0 0 -0.03 0 0 0.09" mass="0.740" material="right_white"/>
@@ -166,7 +175,7 @@
                       <site name="right_tcp" class="marker" pos="0 0 0.1034"/>
                       <!-- Wrist camera: behind the finger roots, offset along hand +x and tilted 6 deg toward
                            the approach axis, so the fingers sit at the lower image edge.  Image right = hand +y. -->
-                      <camera name="wrist_right" pos="0.05 0 0.02" xyaxes="0 1 0 0.9945 0 0.1045" fovy="60"/>
+                      <camera name="wrist_right" pos="0.05 0 0.04" xyaxes="0 1 0 0.9945 0 0.1045" fovy="60"/>
                       <body name="right_finger1" pos="0 0 0.0584" gravcomp="1">
                         <joint name="right_finger_joint1" class="finger" axis="0 1 0"/>
                         <geom class="finger_col" type="box" size="0.01 0.006 0.02" pos="0 0.011 0.02" mass="0.04" material="right_dark"/>
@@ -190,35 +199,42 @@
     </body>
 
     <!-- ===================== LEFT ARM (prefix "left_") ===================== -->
-    <body name="left_link0" childclass="panda" pos="-0.3 0.3 0.752" quat="1.000000 0 0 0.000000">
+    <body name="left_link0" childclass="panda" pos="-0.2 0.15 0.752" quat="1.000000 0 0 0.000000">
       <site name="left_base" class="marker" size="0.01"/>
-      <!-- link0 is welded to the world (static), so it never collides with the table. -->
+      <!-- link0 is welded to the world (static), so MuJoCo never tests it against the table. -->
       <geom class="link_col" type="cylinder" size="0.075" fromto="0 0 0 0 0 0.14" material="left_dark"/>
       <geom class="link_col" type="box" size="0.07 0.06 0.04" pos="-0.07 0 0.04" material="left_dark"/>
       <geom class="visual" type="cylinder" size="0.09 0.003" pos="0 0 0.003" material="left_dark"/>
+      <!-- link1: 0.333 above the base, joint 1 about z -->
       <body name="left_link1" pos="0 0 0.333" gravcomp="1">
         <joint name="left_joint1" range="-2.8973 2.8973"/>
         <geom class="link_col" type="capsule" size="0.065" fromto="0 0 -0.19 0 0 -0.02" mass="4.970" material="left_white"/>
+        <!-- link2: rotated -90 deg about x (joint 2 = shoulder pitch) -->
         <body name="left_link2" pos="0 0 0" quat="0.707107 -0.707107 0 0" gravcomp="1">
           <joint name="left_joint2" range="-1.7628 1.7628"/>
           <geom class="link_col" type="capsule" size="0.065" fromto="0 0 -0.06 0 0 0.06" mass="0.302" material="left_white"/>
           <geom class="link_col" type="capsule" size="0.06" fromto="0 0 0 0 -0.2 0" mass="0.348" material="left_white"/>
+          <!-- link3: (0, -0.316, 0), +90 deg about x (joint 3 about the upper arm) -->
           <body name="left_link3" pos="0 -0.316 0" quat="0.707107 0.707107 0 0" gravcomp="1">
             <joint name="left_joint3" range="-2.8973 2.8973"/>
             <geom class="link_col" type="capsule" size="0.06" fromto="0 0 -0.12 0 0 0" mass="1.952" material="left_white"/>
             <geom class="link_col" type="capsule" size="0.055" fromto="0 0 0 0.0825 0 0" mass="1.278" material="left_white"/>
+            <!-- link4: (0.0825, 0, 0), +90 deg about x (joint 4 = elbow) -->
             <body name="left_link4" pos="0.0825 0 0" quat="0.707107 0.707107 0 0" gravcomp="1">
               <joint name="left_joint4" range="-3.0718 -0.0698"/>
               <geom class="link_col" type="capsule" size="0.06" fromto="0 0 -0.055 0 0 0.055" mass="1.824" material="left_white"/>
               <geom class="link_col" type="capsule" size="0.055" fromto="0 0 0 -0.0825 0.12 0" mass="1.766" material="left_white"/>
+              <!-- link5: (-0.0825, 0.384, 0), -90 deg about x (joint 5 about the forearm) -->
               <body name="left_link5" pos="-0.0825 0.384 0" quat="0.707107 -0.707107 0 0" gravcomp="1">
                 <joint name="left_joint5" range="-2.8973 2.8973"/>
                 <geom class="link_col" type="capsule" size="0.05" fromto="0 0 -0.26 0 0 0" mass="0.892" material="left_white"/>
                 <geom class="link_col" type="capsule" size="0.04" fromto="0 0.075 -0.22 0 0.075 -0.08" mass="0.338" material="left_white"/>
+                <!-- link6: +90 deg about x (joint 6 = wrist pitch) -->
                 <body name="left_link6" pos="0 0 0" quat="0.707107 0.707107 0 0" gravcomp="1">
                   <joint name="left_joint6" range="-0.0175 3.7525"/>
                   <geom class="link_col" type="capsule" size="0.05" fromto="0 0 -0.04 0 0 0.03" mass="0.890" material="left_white"/>
                   <geom class="link_col" type="capsule" size="0.045" fromto="0 0 0 0.088 0 0" mass="0.780" material="left_white"/>
+                  <!-- link7: (0.088, 0, 0), +90 deg about x (joint 7 = flange roll) -->
                   <body name="left_link7" pos="0.088 0 0" quat="0.707107 0.707107 0 0" gravcomp="1">
                     <joint name="left_joint7" range="-2.8973 2.8973"/>
                     <geom class="link_col" type="cylinder" size="0.042" fromto="0 0 -0.03 0 0 0.09" mass="0.740" material="left_white"/>
@@ -231,7 +247,7 @@
                       <site name="left_tcp" class="marker" pos="0 0 0.1034"/>
                       <!-- Wrist camera: behind the finger roots, offset along hand +x and tilted 6 deg toward
                            the approach axis, so the fingers sit at the lower image edge.  Image right = hand +y. -->
-                      <camera name="wrist_left" pos="0.05 0 0.02" xyaxes="0 1 0 0.9945 0 0.1045" fovy="60"/>
+                      <camera name="wrist_left" pos="0.05 0 0.04" xyaxes="0 1 0 0.9945 0 0.1045" fovy="60"/>
                       <body name="left_finger1" pos="0 0 0.0584" gravcomp="1">
                         <joint name="left_finger_joint1" class="finger" axis="0 1 0"/>
                         <geom class="finger_col" type="box" size="0.01 0.006 0.02" pos="0 0.011 0.02" mass="0.04" material="left_dark"/>

@@ -20,23 +20,24 @@ const SUCCESS_Z: f64 = 0.95;
 /// Expert geometry: how far outside the surface the approach starts, how deep the squeeze presses, how
 /// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press.
 const APPROACH_GAP: f64 = 0.10;
-const SQUEEZE_DEPTH: f64 = 0.03;
+const SQUEEZE_DEPTH: f64 = 0.025;
 const LIFT: f64 = 0.20;
 /// Contact height below the ball centre: squeezing slightly below the equator lets the grippers carry the
 /// ball from underneath as well as by friction.
-const CONTACT_BELOW_CENTER: f64 = 0.02;
+const CONTACT_BELOW_CENTER: f64 = 0.01;
 
 struct LiftBall {
     ball_body: usize,
     ball_qpos: usize,
     success: LiftedAbove,
-    plan: Vec<Action>,
+    /// The expert's squeeze axis (world).
+    squeeze_axis: Vector3<f64>,
 }
 
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
     let ball_body = m.id(ObjKind::Body, "ball")?;
     let joint = m.id(ObjKind::Joint, "ball_joint")?;
-    Ok(Box::new(LiftBall { ball_body, ball_qpos: m.jnt_qposadr[joint], success: LiftedAbove { body: ball_body, z: SUCCESS_Z }, plan: Vec::new() }))
+    Ok(Box::new(LiftBall { ball_body, ball_qpos: m.jnt_qposadr[joint], success: LiftedAbove { body: ball_body, z: SUCCESS_Z }, squeeze_axis: Vector3::y() }))
 }
 
 impl Task for LiftBall {
@@ -53,8 +54,9 @@ impl Task for LiftBall {
         sim.set_qpos(&q)?;
         sim.forward()?;
         self.success.reset();
-        self.plan = expert_plan(center, rot * Vector3::y());
-        let _ = self.ball_body;
+        // A sphere looks the same at every yaw, so the expert squeezes along world y whatever the root's
+        // yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes the right arm out of reach).
+        self.squeeze_axis = Vector3::y();
         Ok(EpisodeSetup { variation: 0, instruction: "Lift the ball".into() })
     }
 
@@ -62,8 +64,10 @@ impl Task for LiftBall {
         self.success.check(state)
     }
 
-    fn expert(&mut self, _state: &SimState, step: u32) -> Option<Action> {
-        self.plan.get(step as usize).copied()
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        // Each keypose is placed around where the ball is now, so a ball nudged by the approach is still
+        // squeezed evenly from both sides.
+        expert_keypose(Vector3::from(state.xpos[self.ball_body]), self.squeeze_axis, step)
     }
 }
 
@@ -71,8 +75,9 @@ impl Task for LiftBall {
 /// `y_axis` is the task root's y axis in the world; the right arm comes from −y, the left from +y. The
 /// grippers close at the approach pose so that the fingers press on the ball as one flat pad (open fingers
 /// would straddle the sphere).
-fn expert_plan(center: Vector3<f64>, y_axis: Vector3<f64>) -> Vec<Action> {
-    let contact_z = center.z - CONTACT_BELOW_CENTER;
+fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, index: u32) -> Option<Action> {
+    // Heights are relative to the resting ball, so the lift is LIFT whatever the squeeze did to the ball.
+    let contact_z = TABLE_Z + RADIUS - CONTACT_BELOW_CENTER;
     let at = |side: f64, dist: f64, lift: f64| {
         let mut p = center - y_axis * side * dist;
         p.z = contact_z + lift;
@@ -86,11 +91,11 @@ fn expert_plan(center: Vector3<f64>, y_axis: Vector3<f64>) -> Vec<Action> {
         right: keypose(at(1.0, dist, lift), &right_rot, false),
         left: keypose(at(-1.0, dist, lift), &left_rot, false),
     };
-    let _ = TABLE_Z;
-    vec![
-        step(surface + APPROACH_GAP, 0.0),
-        step(surface + 0.01, 0.0),
-        step(surface - SQUEEZE_DEPTH, 0.0),
-        step(surface - SQUEEZE_DEPTH, LIFT),
-    ]
+    match index {
+        0 => Some(step(surface + APPROACH_GAP, 0.0)),
+        1 => Some(step(surface + 0.01, 0.0)),
+        2 => Some(step(surface - SQUEEZE_DEPTH, 0.0)),
+        3 => Some(step(surface - SQUEEZE_DEPTH, LIFT)),
+        _ => None,
+    }
 }
