@@ -64,6 +64,13 @@ class Sim:
     def step(self, n):
         mujoco.mj_step(self.m, self.d, nstep=n)
 
+    def set_geom_rgba(self, geom_id, rgba):
+        """Per-episode colours (variations): the model's rgba, which rendering and segmentation read."""
+        self.m.geom_rgba[geom_id] = rgba
+
+    def set_geom_size(self, geom_id, size):
+        self.m.geom_size[geom_id] = size
+
     def contacts(self):
         """(ncon, 3) array of geom1, geom2, penetration distance (negative when penetrating)."""
         c = self.d.contact

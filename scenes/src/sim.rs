@@ -371,6 +371,23 @@ impl Sim {
         .map_err(py_err)
     }
 
+    /// Sets a geom's colour in the model (for colour variations; affects RGB, not segmentation).
+    pub fn set_geom_rgba(&mut self, geom: usize, rgba: [f32; 4]) -> Result<()> {
+        Python::attach(|py| self.obj.bind(py).call_method1("set_geom_rgba", (geom, rgba.to_vec())).map(|_| ())).map_err(py_err)
+    }
+
+    /// Writes a free joint's pose (position, quaternion w,x,y,z) into qpos and zeroes its velocity.
+    pub fn set_free_pose(&mut self, joint: usize, pos: [f64; 3], quat_wxyz: [f64; 4]) -> Result<()> {
+        let (qa, va) = (self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]);
+        let mut q = self.qpos()?;
+        q[qa..qa + 3].copy_from_slice(&pos);
+        q[qa + 3..qa + 7].copy_from_slice(&quat_wxyz);
+        self.set_qpos(&q)?;
+        let mut v = self.qvel()?;
+        v[va..va + 6].fill(0.0);
+        self.set_qvel(&v)
+    }
+
     /// Copies positions, orientations, joint state and contacts out of MjData.
     pub fn state(&self) -> Result<SimState> {
         Python::attach(|py| -> PyResult<SimState> {

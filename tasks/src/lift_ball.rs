@@ -28,7 +28,7 @@ const CONTACT_BELOW_CENTER: f64 = 0.01;
 
 struct LiftBall {
     ball_body: usize,
-    ball_qpos: usize,
+    ball_joint: usize,
     success: LiftedAbove,
     /// The expert's squeeze axis (world).
     squeeze_axis: Vector3<f64>,
@@ -37,7 +37,7 @@ struct LiftBall {
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
     let ball_body = m.id(ObjKind::Body, "ball")?;
     let joint = m.id(ObjKind::Joint, "ball_joint")?;
-    Ok(Box::new(LiftBall { ball_body, ball_qpos: m.jnt_qposadr[joint], success: LiftedAbove { body: ball_body, z: SUCCESS_Z }, squeeze_axis: Vector3::y() }))
+    Ok(Box::new(LiftBall { ball_body, ball_joint: joint, success: LiftedAbove { body: ball_body, z: SUCCESS_Z }, squeeze_axis: Vector3::y() }))
 }
 
 impl Task for LiftBall {
@@ -45,13 +45,9 @@ impl Task for LiftBall {
         let (root, yaw) = place_root(rng, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
         let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, RADIUS);
-        let mut q = sim.qpos()?;
-        let a = self.ball_qpos;
-        q[a..a + 3].copy_from_slice(center.as_slice());
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         let qb = rot.into_inner();
-        q[a + 3..a + 7].copy_from_slice(&[qb.w, qb.i, qb.j, qb.k]);
-        sim.set_qpos(&q)?;
+        sim.set_free_pose(self.ball_joint, center.into(), [qb.w, qb.i, qb.j, qb.k])?;
         sim.forward()?;
         self.success.reset();
         // A sphere looks the same at every yaw, so the expert squeezes along world y whatever the root's
