@@ -39,6 +39,7 @@ pub fn render_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, time
                 intrinsics: v.intrinsics,
                 extrinsics: v.extrinsics,
                 point_cloud: Vec::new(),
+                masks: Vec::new(),
             };
             c.compute_point_cloud();
             c

@@ -2,6 +2,7 @@
 //! (`Action`, one keypose per arm), and the `Policy` trait. Tasks and the harness depend on these types, not
 //! on each other. The built-in policies live in `policies`.
 pub mod policies;
+pub mod repair;
 pub mod seed;
 pub mod types;
 

@@ -77,8 +77,19 @@ impl ArmState {
     }
 }
 
+/// The pixels one depth-corruption model acted on in one view (H×W, row-major, true = acted on). Removal
+/// models (`range`, `material`, `shadow`, `edge`, `hole`, `block`) record the region they removed: depth is
+/// 0 there in the observation (a pixel may be in several masks). `flying` records pixels whose depth was
+/// replaced by a mix of foreground and background. Noise and quantization touch every valid pixel and
+/// record no mask. Names are stable: scoring by region (e.g. the MV-Actor all/miss/obs split) keys on them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DepthMask {
+    pub name: String,
+    pub pixels: Vec<bool>,
+}
+
 /// One camera's view. Images are row-major, rows top-first.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct CameraObservation {
     pub name: String,
     pub width: usize,
@@ -96,9 +107,16 @@ pub struct CameraObservation {
     /// H×W world-frame points back-projected from `depth`; NaN where depth is invalid (never the camera
     /// origin), so "depth == 0" and "point is NaN" always agree.
     pub point_cloud: Vec<[f32; 3]>,
+    /// The depth-corruption masks of this view, in the order the models ran; empty when depth is clean.
+    pub masks: Vec<DepthMask>,
 }
 
 impl CameraObservation {
+    /// The mask a corruption model recorded, by name (see `DepthMask`).
+    pub fn mask(&self, name: &str) -> Option<&[bool]> {
+        self.masks.iter().find(|m| m.name == name).map(|m| m.pixels.as_slice())
+    }
+
     /// Back-projects `depth` through the intrinsics and extrinsics into world-frame points.
     pub fn compute_point_cloud(&mut self) {
         let k = &self.intrinsics;

@@ -33,6 +33,7 @@ class Sim:
             "mjOBJ_SITE": self.m.nsite,
             "mjOBJ_ACTUATOR": self.m.nu,
             "mjOBJ_CAMERA": self.m.ncam,
+            "mjOBJ_MATERIAL": self.m.nmat,
         }[objtype]
         return [mujoco.mj_id2name(self.m, t, i) or "" for i in range(n)]
 
@@ -44,6 +45,7 @@ class Sim:
             "jnt_type": np.asarray(m.jnt_type, dtype=np.int64),
             "jnt_range": np.ascontiguousarray(m.jnt_range, dtype=np.float64).ravel(),
             "geom_bodyid": np.asarray(m.geom_bodyid, dtype=np.int64),
+            "geom_matid": np.asarray(m.geom_matid, dtype=np.int64),
             "jnt_bodyid": np.asarray(m.jnt_bodyid, dtype=np.int64),
             "body_parentid": np.asarray(m.body_parentid, dtype=np.int64),
             "body_rootid": np.asarray(m.body_rootid, dtype=np.int64),

@@ -24,6 +24,7 @@ pub enum ObjKind {
     Site,
     Actuator,
     Camera,
+    Material,
 }
 
 impl ObjKind {
@@ -35,9 +36,10 @@ impl ObjKind {
             ObjKind::Site => "mjOBJ_SITE",
             ObjKind::Actuator => "mjOBJ_ACTUATOR",
             ObjKind::Camera => "mjOBJ_CAMERA",
+            ObjKind::Material => "mjOBJ_MATERIAL",
         }
     }
-    const ALL: [ObjKind; 6] = [ObjKind::Body, ObjKind::Joint, ObjKind::Geom, ObjKind::Site, ObjKind::Actuator, ObjKind::Camera];
+    const ALL: [ObjKind; 7] = [ObjKind::Body, ObjKind::Joint, ObjKind::Geom, ObjKind::Site, ObjKind::Actuator, ObjKind::Camera, ObjKind::Material];
 }
 
 /// Static model tables, read once at load.
@@ -56,6 +58,8 @@ pub struct ModelInfo {
     pub jnt_type: Vec<i64>,
     pub jnt_range: Vec<[f64; 2]>,
     pub geom_bodyid: Vec<usize>,
+    /// Material of each geom, None when it has none (the depth-corruption stage reads material names).
+    pub geom_matid: Vec<Option<usize>>,
     pub jnt_bodyid: Vec<usize>,
     pub body_parentid: Vec<usize>,
     pub body_rootid: Vec<usize>,
@@ -289,6 +293,7 @@ impl Sim {
                 jnt_type: PyBuffer::<i64>::get(&arrays.get_item("jnt_type")?.unwrap())?.to_vec(py)?,
                 jnt_range: chunk::<2>(&get_f("jnt_range")?),
                 geom_bodyid: get_i("geom_bodyid")?,
+                geom_matid: PyBuffer::<i64>::get(&arrays.get_item("geom_matid")?.unwrap())?.to_vec(py)?.into_iter().map(|m| usize::try_from(m).ok()).collect(),
                 jnt_bodyid: get_i("jnt_bodyid")?,
                 body_parentid: get_i("body_parentid")?,
                 body_rootid: get_i("body_rootid")?,
