@@ -2,6 +2,7 @@
 //! observe → act → execute, ending early on success.
 
 use crate::control::{Executor, KeyposeOutcome};
+use crate::depth::DepthStage;
 use crate::observe::{arm_states, camera_ids, render_cameras};
 use crate::records::{EpisodeRecord, RunConfig};
 use crate::timing::{Stage, Timer};
@@ -25,6 +26,8 @@ pub struct Worker {
     pub config: RunConfig,
     /// Render the cameras even when the policy does not ask for them (the benchmark does).
     pub force_render: bool,
+    /// Depth corruption applied to the views the policy sees.
+    pub depth: DepthStage,
 }
 
 impl Worker {
@@ -34,7 +37,8 @@ impl Worker {
         let robot = Robot::from_model(&sim.model)?;
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
-        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), force_render })
+        let depth = DepthStage::new(crate::depth::parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height)?, &sim.model);
+        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), force_render, depth })
     }
 
     /// Runs episode `index` of the run. Errors are harness failures (the simulator broke); a failing policy
@@ -80,7 +84,17 @@ impl Worker {
         let mut reason = reset.err().map(|e| e.to_string());
         let mut success = false;
         while reason.is_none() && record.keyposes < self.config.max_keyposes {
-            let cameras = if needs.cameras || self.force_render { render_cameras(&mut self.sim, &self.cameras, self.config.segmentation, &mut timer)? } else { Vec::new() };
+            let cameras = if needs.cameras || self.force_render {
+                let corrupt = needs.cameras && !self.depth.spec.is_none();
+                let segmentation = self.config.segmentation || (corrupt && self.depth.needs_segmentation());
+                let mut views = render_cameras(&mut self.sim, &self.cameras, segmentation, &mut timer)?;
+                if corrupt {
+                    self.depth.apply(&mut views, self.config.seed, self.spec.name, index, record.keyposes, self.config.segmentation, &mut timer)?;
+                }
+                views
+            } else {
+                Vec::new()
+            };
             let expert = if needs.expert { self.task.expert(&state, record.keyposes) } else { None };
             let obs = Observation {
                 task: info.task.clone(),

@@ -2,6 +2,7 @@
 //! The `harness` binary (src/main.rs) is a thin CLI over these modules.
 pub mod bench;
 pub mod control;
+pub mod depth;
 pub mod episode;
 pub mod observe;
 pub mod records;

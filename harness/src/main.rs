@@ -80,6 +80,10 @@ struct RunArgs {
     label: Option<String>,
     #[arg(long)]
     no_progress: bool,
+    /// Depth corruption of what the policy sees: a preset (none, paper, d405, d435, realsense) or a spec
+    /// such as "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
+    #[arg(long, default_value = "none")]
+    depth_corruption: String,
     #[command(flatten)]
     sim: SimArgs,
 }
@@ -145,6 +149,7 @@ fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim:
         cameras: sim.cameras.clone(),
         render: RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample },
         segmentation: sim.segmentation,
+        depth_corruption: "none".into(),
         control: ControlConfig::default(),
         harness_version: HARNESS_VERSION.into(),
         mujoco_version: scenes::mujoco_version()?,
@@ -169,12 +174,17 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if workers == 0 {
         bail!("--workers must be at least 1");
     }
+    let depth_spec = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    if !depth_spec.is_none() && !make_policy()?.needs().cameras {
+        eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption changes nothing it sees (recorded all the same)", a.policy);
+    }
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, a.policy, a.seed)));
     let mut summaries = Vec::new();
     for spec in &specs {
-        let config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
+        let mut config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
+        config.depth_corruption = depth_spec.text.clone();
         let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
-        let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
+        let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
         let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, extra })?;
         let mut s = serde_json::to_value(&res.summary)?;
         if let Some(label) = &a.label {

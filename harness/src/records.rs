@@ -32,9 +32,16 @@ pub struct RunConfig {
     #[serde(with = "render_serde")]
     pub render: RenderSettings,
     pub segmentation: bool,
+    /// The `--depth-corruption` spec applied to what the policy sees ("none": clean depth). See `depth`.
+    #[serde(default = "no_depth_corruption")]
+    pub depth_corruption: String,
     pub control: ControlConfig,
     pub harness_version: String,
     pub mujoco_version: String,
+}
+
+fn no_depth_corruption() -> String {
+    "none".into()
 }
 
 mod render_serde {

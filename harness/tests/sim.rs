@@ -24,6 +24,7 @@ fn config(policy: &str) -> RunConfig {
         cameras: vec!["front".into(), "wrist_left".into(), "wrist_right".into()],
         render: RenderSettings::default(),
         segmentation: false,
+        depth_corruption: "none".into(),
         control: ControlConfig::default(),
         harness_version: HARNESS_VERSION.into(),
         mujoco_version: scenes::mujoco_version().unwrap(),
