@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod control;
 pub mod depth;
+pub mod depth_eval;
 pub mod episode;
 pub mod observe;
 pub mod records;

@@ -28,6 +28,47 @@ enum Cmd {
     Bench(BenchArgs),
     /// List tasks, policies and cameras.
     List,
+    /// Depth-repair error table (the MV-Actor paper's Table 4 layout) on expert episodes with corrupted depth.
+    DepthEval(DepthEvalArgs),
+    /// Per-view cost of each depth-corruption model, preset and repair method (one thread).
+    BenchDepth(BenchDepthArgs),
+}
+
+#[derive(Args)]
+struct DepthEvalArgs {
+    #[arg(long)]
+    task: String,
+    #[arg(long, default_value_t = 10)]
+    episodes: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Corruption spec or preset (see `run --depth-corruption`).
+    #[arg(long, default_value = "paper")]
+    depth_corruption: String,
+    /// Repair methods to score (comma-separated).
+    #[arg(long, value_delimiter = ',', default_values_t = policy::repair::REPAIR_METHODS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
+    repair: Vec<String>,
+    /// Where depth_eval.{md,tex,csv,json} go (default: results/depth-eval/<task>-seed<S>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+#[derive(Args)]
+struct BenchDepthArgs {
+    #[arg(long, default_value = "lift_ball")]
+    task: String,
+    /// Expert episodes whose views are timed.
+    #[arg(long, default_value_t = 2)]
+    episodes: u64,
+    #[arg(long, default_value_t = 5)]
+    reps: usize,
+    /// Corruption of the views the repairs are timed on.
+    #[arg(long, default_value = "paper")]
+    depth_corruption: String,
+    #[command(flatten)]
+    sim: SimArgs,
 }
 
 #[derive(Args, Clone)]
@@ -246,6 +287,35 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     Ok(())
 }
 
+fn cmd_depth_eval(a: DepthEvalArgs) -> Result<()> {
+    let spec = find_task(&a.task)?;
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let corruption = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let repairs = a.repair.iter().map(|r| policy::repair::Repair::parse(r).map_err(anyhow::Error::msg)).collect::<Result<Vec<_>>>()?;
+    let config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", spec.name, a.seed)));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let rep = harness::depth_eval::run_depth_eval(harness::depth_eval::DepthEvalRequest { spec, config, corruption, repairs, episodes: a.episodes })?;
+    let md = rep.to_markdown()?;
+    std::fs::write(out.join("depth_eval.md"), &md)?;
+    std::fs::write(out.join("depth_eval.tex"), rep.to_latex()?)?;
+    std::fs::write(out.join("depth_eval.csv"), rep.to_csv()?)?;
+    std::fs::write(out.join("depth_eval.json"), serde_json::to_string_pretty(&rep)?)?;
+    print!("{md}");
+    eprintln!("wrote depth_eval.md, .tex, .csv, .json to {}", out.display());
+    Ok(())
+}
+
+fn cmd_bench_depth(a: BenchDepthArgs) -> Result<()> {
+    let spec = find_task(&a.task)?;
+    let corruption = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let config = make_config(spec.name, "oracle", 0, None, &a.sim)?;
+    harness::depth::bench::run_depth_bench(spec, &config, a.episodes.max(1), a.reps.max(1), &corruption)?.print();
+    Ok(())
+}
+
 fn cmd_list() {
     println!("tasks:");
     for t in tasks::REGISTRY {
@@ -265,6 +335,8 @@ fn main() {
             cmd_list();
             Ok(())
         }
+        Cmd::DepthEval(a) => cmd_depth_eval(a),
+        Cmd::BenchDepth(a) => cmd_bench_depth(a),
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");

@@ -58,7 +58,7 @@ pub const DAGGER: &str = "†";
 /// The paper's two halves, as ranges of [`COLUMNS`].
 const HALVES: [Range<usize>; 2] = [0..7, 7..14];
 
-const DATA: &str = include_str!("../data/mv_actor_tables.json");
+pub(crate) const DATA: &str = include_str!("../data/mv_actor_tables.json");
 
 /// One measured success rate: one policy (row) on one task (column).
 #[derive(Debug, Clone, PartialEq)]
@@ -524,21 +524,22 @@ fn rank(rows: &mut [Row]) {
 // ---------------------------------------------------------------------------
 // Rendering
 
+/// Output formats with markup (shared with `depth_eval`'s tables).
 #[derive(Clone, Copy, PartialEq)]
-enum Format {
+pub(crate) enum Format {
     Markdown,
     Latex,
 }
 
 impl Format {
-    fn dash(self) -> &'static str {
+    pub(crate) fn dash(self) -> &'static str {
         match self {
             Format::Markdown => "-",
             Format::Latex => "--",
         }
     }
 
-    fn escape(self, s: &str) -> String {
+    pub(crate) fn escape(self, s: &str) -> String {
         let mut out = String::with_capacity(s.len());
         for ch in s.chars() {
             match (self, ch) {
@@ -570,7 +571,7 @@ impl Format {
         }
     }
 
-    fn line(self, cells: &[String]) -> String {
+    pub(crate) fn line(self, cells: &[String]) -> String {
         match self {
             Format::Markdown => format!("| {} |\n", cells.join(" | ")),
             Format::Latex => format!("{} \\\\\n", cells.join(" & ")),
@@ -710,7 +711,7 @@ impl Table {
 }
 
 /// RFC 4180 quoting: only when needed, doubling embedded quotes.
-fn csv_field(s: &str) -> String {
+pub(crate) fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

@@ -122,21 +122,25 @@ impl CameraObservation {
         let k = &self.intrinsics;
         let t = &self.extrinsics;
         let (fx, fy, cx, cy) = (k[0][0], k[1][1], k[0][2], k[1][2]);
-        let mut out = Vec::with_capacity(self.depth.len());
+        // Reuse the previous buffer: recomputed after every depth corruption or repair, and a fresh 0.8 MB
+        // allocation per view costs more page faults than the arithmetic.
+        let mut out = std::mem::take(&mut self.point_cloud);
+        out.clear();
+        out.resize(self.depth.len(), [f32::NAN; 3]);
+        // p = z·ray(u, v) + origin with the world-frame ray R·[(u−cx)/fx, (v−cy)/fy, 1]: per row a base ray,
+        // per pixel one more column step, so each point costs three multiply-adds.
+        let col = |j: usize| [t[0][j], t[1][j], t[2][j]];
+        let (rx, ry, rz) = (col(0), col(1), col(2));
+        let steps: Vec<[f64; 3]> = (0..self.width).map(|u| rx.map(|r| r * (u as f64 - cx) / fx)).collect();
         for v in 0..self.height {
-            for u in 0..self.width {
-                let z = self.depth[v * self.width + u] as f64;
-                if !(z > 0.0) || !z.is_finite() {
-                    out.push([f32::NAN; 3]);
-                    continue;
+            let b = (v as f64 - cy) / fy;
+            let base: [f64; 3] = std::array::from_fn(|i| ry[i] * b + rz[i]);
+            let row = &self.depth[v * self.width..(v + 1) * self.width];
+            for ((&zf, p), s) in row.iter().zip(&mut out[v * self.width..(v + 1) * self.width]).zip(&steps) {
+                let z = zf as f64;
+                if z > 0.0 && z.is_finite() {
+                    *p = [(z * (base[0] + s[0]) + t[0][3]) as f32, (z * (base[1] + s[1]) + t[1][3]) as f32, (z * (base[2] + s[2]) + t[2][3]) as f32];
                 }
-                let x = (u as f64 - cx) * z / fx;
-                let y = (v as f64 - cy) * z / fy;
-                let mut p = [0f32; 3];
-                for (i, pi) in p.iter_mut().enumerate() {
-                    *pi = (t[i][0] * x + t[i][1] * y + t[i][2] * z + t[i][3]) as f32;
-                }
-                out.push(p);
             }
         }
         self.point_cloud = out;

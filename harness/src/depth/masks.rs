@@ -5,9 +5,34 @@ use super::spec::BlockShape;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-/// i.i.d. dropout: each pixel is in the mask with probability `rate`.
+/// i.i.d. dropout: each pixel is in the mask with probability `rate`. Sparse rates draw the gaps between
+/// holes (geometric, the same distribution as per-pixel draws) instead of one number per pixel.
 pub fn holes(n: usize, rate: f32, rng: &mut ChaCha8Rng) -> Vec<bool> {
-    (0..n).map(|_| rng.random::<f32>() < rate).collect()
+    let p = rate as f64;
+    if p > 0.25 {
+        return (0..n).map(|_| rng.random::<f64>() < p).collect();
+    }
+    let mut m = vec![false; n];
+    if p <= 0.0 {
+        return m;
+    }
+    let log_q = (1.0 - p).ln();
+    let mut i = 0usize;
+    loop {
+        // Failures before the next success: floor(ln U / ln(1 − p)), U uniform in (0, 1].
+        let u = 1.0 - rng.random::<f64>();
+        let gap = (u.ln() / log_q).floor();
+        if gap >= (n - i) as f64 {
+            break;
+        }
+        i += gap as usize;
+        m[i] = true;
+        i += 1;
+        if i >= n {
+            break;
+        }
+    }
+    m
 }
 
 /// One block-missing region: its bounding box (the drawn size) and its shape.

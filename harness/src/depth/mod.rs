@@ -9,6 +9,7 @@
 //! `reflective_metal`) or `transparent` (e.g. `transparent_glass`) is reflective or transparent for the
 //! `material` model; the model finds its pixels through segmentation.
 
+pub mod bench;
 pub mod masks;
 pub mod sensor;
 pub mod spec;
@@ -80,7 +81,7 @@ pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seed: u64, t
     }
     let (w, h) = (view.width, view.height);
     let n = w * h;
-    let clean = view.depth.clone();
+    let clean = std::mem::take(&mut view.depth);
     let fx = view.intrinsics[0][0] as f32;
     let mut depth = clean.clone();
     let mut out_masks: Vec<DepthMask> = Vec::new();
@@ -122,8 +123,10 @@ pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seed: u64, t
     }
     // Noise or quantization far beyond the working range could leave a value no sensor reports; such a pixel
     // is out of range, so it joins (or forms) the range mask.
-    let bad: Vec<bool> = depth.iter().map(|z| !(z.is_finite() && *z >= 0.0)).collect();
-    if bad.iter().any(|&b| b) {
+    // Finite and ≥ +0 ⇔ the bit pattern is below +∞'s (negatives have the sign bit; NaN and ∞ lie above), a
+    // form the compiler vectorizes.
+    if depth.iter().map(|z| z.to_bits()).max().unwrap_or(0) >= f32::INFINITY.to_bits() {
+        let bad: Vec<bool> = depth.iter().map(|z| !(z.is_finite() && *z >= 0.0)).collect();
         match out_masks.iter_mut().find(|m| m.name == "range") {
             Some(m) => m.pixels.iter_mut().zip(&bad).for_each(|(p, &b)| *p |= b),
             None => out_masks.push(DepthMask { name: "range".into(), pixels: bad.clone() }),
@@ -148,9 +151,8 @@ impl DepthStage {
         DepthStage { spec, tags: MaterialTags::from_model(model) }
     }
 
-    /// Whether any camera's models need segmentation to be rendered.
     pub fn needs_segmentation(&self) -> bool {
-        self.spec.sections.iter().any(|s| s.models.iter().any(|m| matches!(m, Model::Material { .. })))
+        self.spec.needs_segmentation()
     }
 
     /// Corrupts every view of one keypose step. Segmentation rendered only for the corruption is dropped

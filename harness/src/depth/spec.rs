@@ -42,7 +42,7 @@ pub const SENSORS: &[Sensor] = &[
 /// `realsense`: D405 on the wrist cameras and D435 on the others, as a real bimanual rig would mount them.
 pub const PRESETS: &[(&str, &str)] = &[
     ("none", ""),
-    ("paper", "holes:0.01,blocks:4x(28-60px)"),
+    ("paper", "holes:0.01,blocks:5x(28-60px)"),
     ("d405", "range:d405,material:reflective=0.5:transparent=1,shadow:d405,edge:0.02:drop=0.6:fly=0.1,axial:d405,quant:d405"),
     ("d435", "range:d435,material:reflective=0.5:transparent=1,shadow:d435,edge:0.02:drop=0.5:fly=0.1,axial:d435,quant:d435"),
     ("realsense", "wrist_*=d405;d435"),
@@ -450,6 +450,11 @@ impl Spec {
     /// The models applied to one camera's views (empty: that camera's depth stays clean).
     pub fn models_for(&self, camera: &str) -> &[Model] {
         self.sections.iter().find(|s| s.scope.as_ref().is_none_or(|sc| sc.matches(camera))).map(|s| s.models.as_slice()).unwrap_or(&[])
+    }
+
+    /// Whether some camera's models read segmentation (the material model does).
+    pub fn needs_segmentation(&self) -> bool {
+        self.sections.iter().any(|s| s.models.iter().any(|m| matches!(m, Model::Material { .. })))
     }
 
     pub fn is_none(&self) -> bool {

@@ -70,19 +70,21 @@ impl Level {
         l
     }
 
-    /// Solves for the unknown pixels with `sweeps` over-relaxed Gauss–Seidel sweeps from the current q.
-    fn solve(&mut self, p: &GuidedParams, sweeps: usize) {
+    /// Solves for the unknown pixels with `sweeps` over-relaxed Gauss–Seidel sweeps from the current q, kept
+    /// within `bounds`: the exact solution obeys the maximum principle (it lies between the smallest and
+    /// largest known value), and clamping stops over-relaxation from overshooting to a near-zero 1/z.
+    fn solve(&mut self, p: &GuidedParams, sweeps: usize, bounds: [f32; 2]) {
         const NEIGHBOURS: [(i64, i64, f32); 8] = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0), (-1, -1, 0.5), (1, -1, 0.5), (-1, 1, 0.5), (1, 1, 0.5)];
         let inv2s2 = 1.0 / (2.0 * p.sigma_color * p.sigma_color);
-        // Precomputed stencils of the unknown pixels: (pixel, [(neighbour, weight)], weight sum).
-        let mut stencils: Vec<(usize, [(usize, f32); 8], usize, f32)> = Vec::new();
+        // Stencils of the unknown pixels: (pixel, neighbours, count), weights normalised to sum 1.
+        let mut stencils: Vec<(u32, [(u32, f32); 8], u8)> = Vec::new();
         for y in 0..self.h as i64 {
             for x in 0..self.w as i64 {
                 let i = (y * self.w as i64 + x) as usize;
                 if self.known[i] {
                     continue;
                 }
-                let mut st = [(0usize, 0f32); 8];
+                let mut st = [(0u32, 0f32); 8];
                 let (mut k, mut sum) = (0, 0f32);
                 for &(dx, dy, sw) in &NEIGHBOURS {
                     let (xx, yy) = (x + dx, y + dy);
@@ -92,17 +94,19 @@ impl Level {
                     let j = (yy * self.w as i64 + xx) as usize;
                     let d2: f32 = (0..3).map(|c| (self.rgb[i][c] - self.rgb[j][c]).powi(2)).sum();
                     let wgt = sw * (-d2 * inv2s2).exp().max(p.min_weight);
-                    st[k] = (j, wgt);
+                    st[k] = (j as u32, wgt);
                     k += 1;
                     sum += wgt;
                 }
-                stencils.push((i, st, k, sum));
+                st[..k].iter_mut().for_each(|e| e.1 /= sum);
+                stencils.push((i as u32, st, k as u8));
             }
         }
         for _ in 0..sweeps {
-            for (i, st, k, sum) in &stencils {
-                let avg: f32 = st[..*k].iter().map(|&(j, wgt)| wgt * self.q[j]).sum::<f32>() / sum;
-                self.q[*i] += p.omega * (avg - self.q[*i]);
+            for (i, st, k) in &stencils {
+                let avg: f32 = st[..*k as usize].iter().map(|&(j, wgt)| wgt * self.q[j as usize]).sum();
+                let q = &mut self.q[*i as usize];
+                *q = (*q + p.omega * (avg - *q)).clamp(bounds[0], bounds[1]);
             }
         }
     }
@@ -116,6 +120,8 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
     if !known.iter().any(|&k| k) {
         return vec![0.0; n];
     }
+    let known_inv = (0..n).filter(|&i| known[i]).map(|i| 1.0 / input.depth[i]);
+    let bounds = known_inv.fold([f32::INFINITY, 0f32], |b, q| [b[0].min(q), b[1].max(q)]);
     let base = Level {
         w,
         h,
@@ -137,7 +143,7 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
             coarsest.q[i] = mean;
         }
     }
-    coarsest.solve(p, p.coarse_sweeps);
+    coarsest.solve(p, p.coarse_sweeps, bounds);
     for l in (0..levels.len() - 1).rev() {
         let (upper, lower) = levels.split_at_mut(l + 1);
         let (fine, coarse) = (&mut upper[l], &lower[0]);
@@ -149,7 +155,7 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
                 }
             }
         }
-        fine.solve(p, p.sweeps);
+        fine.solve(p, p.sweeps, bounds);
     }
     let fine = &levels[0];
     (0..n).map(|i| if fine.q[i] > 0.0 { 1.0 / fine.q[i] } else { 0.0 }).collect()

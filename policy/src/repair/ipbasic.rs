@@ -5,8 +5,9 @@
 //! surface win. Its multiscale variant dilates each depth bin with its own kernel (near objects are larger in
 //! the image); then it closes small gaps, fills empties from a 7×7 dilation and large holes from a 31×31 one,
 //! and smooths with a 5×5 median and a 5×5 Gaussian. Rescaled here: bins at 0.3 and 0.8 m instead of 15 and
-//! 30 m, an inversion offset of 4 m instead of 100 m, and a 15×15 large fill repeated until no hole is left
-//! (blocks here reach 60 px; one 31×31 pass would leave their centres empty). The "extend the top rows"
+//! 30 m, an inversion offset of 4 m instead of 100 m, a 15×15 large fill whose window doubles until no hole
+//! is left (blocks here reach 60 px; one 31×31 pass would leave their centres empty), and a 3×3 median and
+//! Gaussian for images about a fifth of KITTI's width. The "extend the top rows"
 //! step is KITTI-specific (the LiDAR does not see the top of the image) and is left out. The smoothing is
 //! computed only where it reaches a filled pixel: the caller keeps every observed pixel as it was.
 
@@ -18,13 +19,15 @@ pub struct IpBasicParams {
     pub bins: [f32; 2],
     /// Inversion offset (m); raised to just beyond the farthest valid pixel when that is farther.
     pub max_depth: f32,
-    /// Half-width of the square large-hole dilation (7 = 15×15).
+    /// Half-width of the first square large-hole dilation (7 = 15×15); it doubles on each further pass.
     pub large_fill_radius: usize,
+    /// Half-width of the final median and Gaussian (IP-Basic: 2, i.e. 5×5, at KITTI's 1242 px width).
+    pub smooth_radius: usize,
 }
 
 impl Default for IpBasicParams {
     fn default() -> Self {
-        IpBasicParams { bins: [0.3, 0.8], max_depth: 4.0, large_fill_radius: 7 }
+        IpBasicParams { bins: [0.3, 0.8], max_depth: 4.0, large_fill_radius: 7, smooth_radius: 1 }
     }
 }
 
@@ -36,46 +39,103 @@ struct Img {
     h: usize,
 }
 
+/// Running max (or min) over windows of 2r+1 samples, outside the signal ignored, in O(n) whatever r (van
+/// Herk 1992; Gil & Werman 1993): block-wise prefix and suffix extrema over the padded signal.
+struct RunningExtremum {
+    x: Vec<f32>,
+    g: Vec<f32>,
+    h: Vec<f32>,
+}
+
+impl RunningExtremum {
+    fn run<F: Fn(f32, f32) -> f32>(&mut self, src: &[f32], dst: &mut [f32], r: usize, pick: F, identity: f32) {
+        let n = src.len();
+        let k = 2 * r + 1;
+        let m = n + 2 * r;
+        self.x.clear();
+        self.x.resize(r, identity);
+        self.x.extend_from_slice(src);
+        self.x.resize(m, identity);
+        self.g.resize(m, identity);
+        self.h.resize(m, identity);
+        let (x, g, h) = (&self.x, &mut self.g, &mut self.h);
+        for start in (0..m).step_by(k) {
+            let end = (start + k).min(m);
+            g[start] = x[start];
+            for i in start + 1..end {
+                g[i] = pick(g[i - 1], x[i]);
+            }
+            h[end - 1] = x[end - 1];
+            for i in (start..end - 1).rev() {
+                h[i] = pick(h[i + 1], x[i]);
+            }
+        }
+        for (j, d) in dst.iter_mut().enumerate() {
+            *d = pick(h[j], g[j + k - 1]);
+        }
+    }
+}
+
 impl Img {
-    /// Max filter with the kernel {(dx, dy) : |dx|,|dy| ≤ r, inside(dx, dy)}.
-    fn dilate_kernel(&self, src: &[f32], r: i64, inside: impl Fn(i64, i64) -> bool) -> Vec<f32> {
-        let (w, h) = (self.w as i64, self.h as i64);
-        let offsets: Vec<(i64, i64)> = (-r..=r).flat_map(|dy| (-r..=r).map(move |dx| (dx, dy))).filter(|&(dx, dy)| inside(dx, dy)).collect();
+    /// Square max (or min) filter of half-width r, separable, outside the image ignored.
+    fn square<F: Fn(f32, f32) -> f32 + Copy>(&self, src: &[f32], r: usize, pick: F, identity: f32) -> Vec<f32> {
+        let (w, h) = (self.w, self.h);
+        let mut ext = RunningExtremum { x: Vec::new(), g: Vec::new(), h: Vec::new() };
+        let mut tmp = vec![0f32; src.len()];
+        for (s, d) in src.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+            ext.run(s, d, r, pick, identity);
+        }
         let mut out = vec![0f32; src.len()];
-        for y in 0..h {
-            for x in 0..w {
-                let mut m = 0f32;
-                for &(dx, dy) in &offsets {
-                    let (xx, yy) = (x + dx, y + dy);
-                    if xx >= 0 && yy >= 0 && xx < w && yy < h {
-                        m = m.max(src[(yy * w + xx) as usize]);
-                    }
-                }
-                out[(y * w + x) as usize] = m;
+        let (mut col, mut res) = (vec![0f32; h], vec![0f32; h]);
+        for x in 0..w {
+            for y in 0..h {
+                col[y] = tmp[y * w + x];
+            }
+            ext.run(&col, &mut res, r, pick, identity);
+            for y in 0..h {
+                out[y * w + x] = res[y];
             }
         }
         out
     }
 
-    /// Separable square max (or min) filter of half-width r; outside the image is ignored.
-    fn square(&self, src: &[f32], r: usize, pick: fn(f32, f32) -> f32) -> Vec<f32> {
-        let (w, h) = (self.w, self.h);
-        let mut tmp = vec![0f32; src.len()];
-        for y in 0..h {
-            let row = &src[y * w..(y + 1) * w];
-            for x in 0..w {
-                let (a, b) = (x.saturating_sub(r), (x + r).min(w - 1));
-                tmp[y * w + x] = row[a..=b].iter().copied().reduce(pick).unwrap();
+    fn dilate(&self, src: &[f32], r: usize) -> Vec<f32> {
+        self.square(src, r, f32::max, f32::NEG_INFINITY)
+    }
+
+    fn erode(&self, src: &[f32], r: usize) -> Vec<f32> {
+        self.square(src, r, f32::min, f32::INFINITY)
+    }
+
+    /// Max filter with the diamond |dx| + |dy| ≤ r, as r dilations by the 3×3 cross (their Minkowski sum):
+    /// each a horizontal 3-max per row, then the max with the rows above and below.
+    fn dilate_diamond(&self, src: &[f32], r: usize) -> Vec<f32> {
+        let w = self.w;
+        let mut cur = src.to_vec();
+        let mut next = vec![0f32; src.len()];
+        for _ in 0..r {
+            for (row_in, row_out) in cur.chunks_exact(w).zip(next.chunks_exact_mut(w)) {
+                row_out[0] = row_in[0].max(*row_in.get(1).unwrap_or(&row_in[0]));
+                for x in 1..w - 1 {
+                    row_out[x] = row_in[x - 1].max(row_in[x]).max(row_in[x + 1]);
+                }
+                if w > 1 {
+                    row_out[w - 1] = row_in[w - 2].max(row_in[w - 1]);
+                }
             }
-        }
-        let mut out = vec![0f32; src.len()];
-        for y in 0..h {
-            let (a, b) = (y.saturating_sub(r), (y + r).min(h - 1));
-            for x in 0..w {
-                out[y * w + x] = (a..=b).map(|yy| tmp[yy * w + x]).reduce(pick).unwrap();
+            let rows = cur.len() / w;
+            for y in 0..rows {
+                let out = &mut next[y * w..(y + 1) * w];
+                if y > 0 {
+                    out.iter_mut().zip(&cur[(y - 1) * w..y * w]).for_each(|(o, &a)| *o = o.max(a));
+                }
+                if y + 1 < rows {
+                    out.iter_mut().zip(&cur[(y + 1) * w..(y + 2) * w]).for_each(|(o, &b)| *o = o.max(b));
+                }
             }
+            std::mem::swap(&mut cur, &mut next);
         }
-        out
+        cur
     }
 }
 
@@ -93,24 +153,27 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
     let inv: Vec<f32> = (0..n).map(|i| if known[i] { max_d - input.depth[i] } else { 0.0 }).collect();
 
     // Multiscale dilation by depth bin; nearer bins are applied last, so they win.
-    let bin = |lo: f32, hi: f32| -> Vec<f32> { (0..n).map(|i| if known[i] && input.depth[i] >= lo && input.depth[i] < hi { inv[i] } else { 0.0 }).collect() };
-    let far = img.dilate_kernel(&bin(p.bins[1], f32::INFINITY), 1, |dx, dy| dx.abs() + dy.abs() <= 1);
-    let mid = img.dilate_kernel(&bin(p.bins[0], p.bins[1]), 2, |dx, dy| dx.abs() + dy.abs() <= 2);
-    let near = img.dilate_kernel(&bin(0.0, p.bins[0]), 3, |dx, dy| dx.abs() + dy.abs() <= 3);
+    // Kernels: far 3×3 cross (diamond of radius 1), middle 5×5 diamond, near 7×7 diamond.
     let mut s = inv.clone();
-    for layer in [&far, &mid, &near] {
-        for (si, &li) in s.iter_mut().zip(layer.iter()) {
+    for (lo, hi, radius) in [(p.bins[1], f32::INFINITY, 1), (p.bins[0], p.bins[1], 2), (0.0, p.bins[0], 3)] {
+        let in_bin = |i: usize| known[i] && input.depth[i] >= lo && input.depth[i] < hi;
+        if !(0..n).any(in_bin) {
+            continue;
+        }
+        let layer: Vec<f32> = (0..n).map(|i| if in_bin(i) { inv[i] } else { 0.0 }).collect();
+        for (si, li) in s.iter_mut().zip(img.dilate_diamond(&layer, radius)) {
             if li > EMPTY {
                 *si = li;
             }
         }
     }
 
-    // Close small gaps (5×5), then fill empties from a 7×7 dilation, then large holes until none is left.
-    let closed = img.square(&img.square(&s, 2, f32::max), 2, f32::min);
-    s = closed;
+    // Close small gaps (5×5), then fill empties from a 7×7 dilation, then large holes: a 15×15 dilation whose
+    // window doubles on each further pass (the filter's cost does not depend on its size), so a hole of any
+    // size closes in a few passes.
+    s = img.erode(&img.dilate(&s, 2), 2);
     let fill_from = |s: &mut Vec<f32>, r: usize| {
-        let d = img.square(s, r, f32::max);
+        let d = img.dilate(s, r);
         for (si, di) in s.iter_mut().zip(d) {
             if *si <= EMPTY {
                 *si = di;
@@ -118,22 +181,20 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
         }
     };
     fill_from(&mut s, 3);
-    for _ in 0..(w.max(h) / p.large_fill_radius.max(1) + 1) {
-        if !s.iter().any(|&v| v <= EMPTY) {
-            break;
-        }
-        fill_from(&mut s, p.large_fill_radius.max(1));
+    let mut r = p.large_fill_radius.max(1);
+    while s.iter().any(|&v| v <= EMPTY) && r < 2 * w.max(h) {
+        fill_from(&mut s, r);
+        r *= 2;
     }
 
-    // 5×5 median, then 5×5 Gaussian (σ 1.1, OpenCV's default for that size), both only where they reach a
-    // pixel to fill: the median is needed within 2 px of one, the Gaussian at the pixel itself.
-    let to_fill: Vec<bool> = (0..n).map(|i| input.invalid[i]).collect();
-    let near_fill = {
-        let f: Vec<f32> = to_fill.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect();
-        img.square(&f, 2, f32::max)
-    };
+    // Median, then Gaussian (OpenCV's default σ for the size), both of side 2·smooth_radius + 1 and only
+    // where they reach a pixel to fill: the median within smooth_radius of one, the Gaussian at it.
+    let sr = p.smooth_radius;
+    let to_fill = input.invalid;
+    let near_fill = img.dilate(&to_fill.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect::<Vec<f32>>(), sr);
+    let window = |y: usize, x: usize| (y.saturating_sub(sr)..=(y + sr).min(h - 1)).flat_map(move |yy| (x.saturating_sub(sr)..=(x + sr).min(w - 1)).map(move |xx| (yy, xx)));
     let mut med = s.clone();
-    let mut win = Vec::with_capacity(25);
+    let mut win = Vec::with_capacity((2 * sr + 1).pow(2));
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
@@ -141,16 +202,15 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
                 continue;
             }
             win.clear();
-            for yy in y.saturating_sub(2)..=(y + 2).min(h - 1) {
-                for xx in x.saturating_sub(2)..=(x + 2).min(w - 1) {
-                    win.push(s[yy * w + xx]);
-                }
-            }
+            win.extend(window(y, x).map(|(yy, xx)| s[yy * w + xx]));
             let k = win.len() / 2;
             med[i] = *win.select_nth_unstable_by(k, f32::total_cmp).1;
         }
     }
-    let g = [0.0856f32, 0.2417, 0.3453, 0.2417, 0.0856]; // 5-tap Gaussian, σ = 1.1, normalised
+    let ksize = 2 * sr + 1;
+    let sigma = 0.3 * ((ksize as f32 - 1.0) * 0.5 - 1.0) + 0.8;
+    let taps: Vec<f32> = (0..=sr).map(|d| (-((d as f32).powi(2)) / (2.0 * sigma * sigma)).exp()).collect();
+    let gauss = |d: usize| taps[d];
     let mut out = vec![0f32; n];
     for y in 0..h {
         for x in 0..w {
@@ -159,21 +219,12 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
                 continue;
             }
             let (mut acc, mut wsum) = (0f32, 0f32);
-            for (ky, gy) in g.iter().enumerate() {
-                let yy = y as i64 + ky as i64 - 2;
-                if yy < 0 || yy >= h as i64 {
-                    continue;
-                }
-                for (kx, gx) in g.iter().enumerate() {
-                    let xx = x as i64 + kx as i64 - 2;
-                    if xx < 0 || xx >= w as i64 {
-                        continue;
-                    }
-                    let v = med[yy as usize * w + xx as usize];
-                    if v > EMPTY {
-                        acc += gy * gx * v;
-                        wsum += gy * gx;
-                    }
+            for (yy, xx) in window(y, x) {
+                let v = med[yy * w + xx];
+                if v > EMPTY {
+                    let g = gauss(yy.abs_diff(y)) * gauss(xx.abs_diff(x));
+                    acc += g * v;
+                    wsum += g;
                 }
             }
             out[i] = if wsum > 0.0 { max_d - acc / wsum } else { 0.0 };
