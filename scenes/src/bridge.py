@@ -125,6 +125,17 @@ class Sim:
         self._rgb = np.empty((height, width, 3), dtype=np.uint8)
         self._depth = np.empty((height, width), dtype=np.float32)
 
+    def close(self):
+        """Frees the renderer with its own GL context current. Left to the garbage collector, the MjrContext
+        would delete its GL objects (framebuffers, textures: small integer names that every context reuses)
+        in whatever context is current on the collecting thread, i.e. another worker's, and corrupt its
+        renders."""
+        if self._gl is not None:
+            self._gl.make_current()
+            self.ctx.free()
+            self._gl.free()
+            self._gl = None
+
     def render(self, cam_ids, want_rgb, want_depth, want_seg, rgb_out, depth_out, seg_out):
         """Renders each camera once for RGB and depth together (mjr_render then mjr_readPixels), and once more
         for segmentation only if asked. Writes into (V,H,W,3) u8, (V,H,W) f32 metric z-depth (0 = no surface),

@@ -497,6 +497,15 @@ impl Sim {
     }
 }
 
+impl Drop for Sim {
+    /// Frees the renderer on this thread, with its own GL context current (see bridge.py `close`).
+    fn drop(&mut self) {
+        if self.render.is_some() {
+            let _ = Python::attach(|py| self.obj.bind(py).call_method0("close").map(|_| ()));
+        }
+    }
+}
+
 /// OpenCV pinhole intrinsics of a MuJoCo camera: `fovy` is vertical, pixels are square, and pixel (0,0)'s
 /// centre is at coordinate (0,0), so the principal point sits at ((W-1)/2, (H-1)/2).
 pub fn intrinsics(fovy_deg: f64, width: usize, height: usize) -> [[f64; 3]; 3] {
