@@ -406,7 +406,7 @@ impl DepthEvalReport {
     fn caption(&self) -> Vec<String> {
         let t = self.pooled_truth();
         let mut lines = vec![format!(
-            "Depth repair on {}: {} expert episodes ({} succeeded), {} views of {}×{} px from {}, seed {}; corruption `{}` = `{}`.",
+            "Depth repair on {}: {} expert episodes ({} succeeded), {} views of {}×{} px from {}, seed {}; corruption \"{}\" = {}.",
             self.task,
             self.episodes,
             self.expert_successes,

@@ -163,7 +163,7 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_images::plane_with_box;
+    use super::super::test_images::{plane_with_box, rect_mask};
     use super::super::{nearest_fill, RepairInput};
     use super::*;
 
@@ -172,7 +172,7 @@ mod tests {
         let (w, h) = (64, 48);
         let (depth, rgb) = plane_with_box(w, h);
         // A block over the box's right edge and the plane beside it.
-        let invalid: Vec<bool> = (0..w * h).map(|i| (28..48).contains(&(i % w)) && (14..26).contains(&(i / w))).collect();
+        let invalid = rect_mask(w, h, 28..48, 14..26);
         let input = RepairInput { width: w, height: h, depth: &depth, rgb: &rgb, invalid: &invalid };
         let out = rgb_guided_fill(&input, &GuidedParams::default());
         let near = nearest_fill(&input);

@@ -235,7 +235,7 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_images::plane_with_box;
+    use super::super::test_images::{plane_with_box, rect_mask};
     use super::*;
 
     #[test]
@@ -243,7 +243,7 @@ mod tests {
         let (w, h) = (64, 48);
         let (depth, rgb) = plane_with_box(w, h);
         // A 9×9 hole in the plane, away from the box.
-        let invalid: Vec<bool> = (0..w * h).map(|i| (44..53).contains(&(i % w)) && (30..39).contains(&(i / w))).collect();
+        let invalid = rect_mask(w, h, 44..53, 30..39);
         let out = ip_basic_fill(&RepairInput { width: w, height: h, depth: &depth, rgb: &rgb, invalid: &invalid }, &IpBasicParams::default());
         for i in (0..w * h).filter(|&i| invalid[i]) {
             assert!((out[i] - depth[i]).abs() < 0.02, "pixel {i}: {} vs {}", out[i], depth[i]);

@@ -134,6 +134,11 @@ pub(crate) mod test_images {
         }
         (depth, rgb)
     }
+
+    /// The mask of the rectangle of columns `xs` and rows `ys`.
+    pub fn rect_mask(w: usize, h: usize, xs: std::ops::Range<usize>, ys: std::ops::Range<usize>) -> Vec<bool> {
+        (0..w * h).map(|i| xs.contains(&(i % w)) && ys.contains(&(i / w))).collect()
+    }
 }
 
 #[cfg(test)]
