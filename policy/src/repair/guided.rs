@@ -28,7 +28,7 @@ pub struct GuidedParams {
 
 impl Default for GuidedParams {
     fn default() -> Self {
-        GuidedParams { sigma_color: 6.0, min_weight: 1e-4, sweeps: 12, coarse_sweeps: 200, omega: 1.6 }
+        GuidedParams { sigma_color: 6.0, min_weight: 1e-4, sweeps: 8, coarse_sweeps: 200, omega: 1.6 }
     }
 }
 
@@ -76,35 +76,35 @@ impl Level {
     fn solve(&mut self, p: &GuidedParams, sweeps: usize, bounds: [f32; 2]) {
         const NEIGHBOURS: [(i64, i64, f32); 8] = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0), (-1, -1, 0.5), (1, -1, 0.5), (-1, 1, 0.5), (1, 1, 0.5)];
         let inv2s2 = 1.0 / (2.0 * p.sigma_color * p.sigma_color);
-        // Stencils of the unknown pixels: (pixel, neighbours, count), weights normalised to sum 1.
-        let mut stencils: Vec<(u32, [(u32, f32); 8], u8)> = Vec::new();
+        // Stencils of the unknown pixels: (pixel, 8 neighbours, their weights normalised to sum 1). Missing
+        // neighbours at the border get weight 0 (pointing at the pixel itself), so every stencil has 8 taps
+        // and the sweep has no branches.
+        let mut stencils: Vec<(u32, [u32; 8], [f32; 8])> = Vec::new();
         for y in 0..self.h as i64 {
             for x in 0..self.w as i64 {
                 let i = (y * self.w as i64 + x) as usize;
                 if self.known[i] {
                     continue;
                 }
-                let mut st = [(0u32, 0f32); 8];
-                let (mut k, mut sum) = (0, 0f32);
-                for &(dx, dy, sw) in &NEIGHBOURS {
+                let (mut idx, mut wts) = ([i as u32; 8], [0f32; 8]);
+                for (k, &(dx, dy, sw)) in NEIGHBOURS.iter().enumerate() {
                     let (xx, yy) = (x + dx, y + dy);
                     if xx < 0 || yy < 0 || xx >= self.w as i64 || yy >= self.h as i64 {
                         continue;
                     }
                     let j = (yy * self.w as i64 + xx) as usize;
                     let d2: f32 = (0..3).map(|c| (self.rgb[i][c] - self.rgb[j][c]).powi(2)).sum();
-                    let wgt = sw * (-d2 * inv2s2).exp().max(p.min_weight);
-                    st[k] = (j as u32, wgt);
-                    k += 1;
-                    sum += wgt;
+                    idx[k] = j as u32;
+                    wts[k] = sw * (-d2 * inv2s2).exp().max(p.min_weight);
                 }
-                st[..k].iter_mut().for_each(|e| e.1 /= sum);
-                stencils.push((i as u32, st, k as u8));
+                let sum: f32 = wts.iter().sum();
+                wts.iter_mut().for_each(|w| *w /= sum);
+                stencils.push((i as u32, idx, wts));
             }
         }
         for _ in 0..sweeps {
-            for (i, st, k) in &stencils {
-                let avg: f32 = st[..*k as usize].iter().map(|&(j, wgt)| wgt * self.q[j as usize]).sum();
+            for (i, idx, wts) in &stencils {
+                let avg: f32 = idx.iter().zip(wts).map(|(&j, &wgt)| wgt * self.q[j as usize]).sum();
                 let q = &mut self.q[*i as usize];
                 *q = (*q + p.omega * (avg - *q)).clamp(bounds[0], bounds[1]);
             }

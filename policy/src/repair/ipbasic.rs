@@ -77,24 +77,40 @@ impl RunningExtremum {
 }
 
 impl Img {
-    /// Square max (or min) filter of half-width r, separable, outside the image ignored.
+    /// Square max (or min) filter of half-width r, separable, outside the image ignored: van Herk / Gil-
+    /// Werman along each row, then the same recurrence down the columns with whole rows as the elements
+    /// (contiguous, so the element-wise extrema vectorize).
     fn square<F: Fn(f32, f32) -> f32 + Copy>(&self, src: &[f32], r: usize, pick: F, identity: f32) -> Vec<f32> {
         let (w, h) = (self.w, self.h);
+        let r = r.min(w.max(h)); // a wider window sees the whole image anyway
         let mut ext = RunningExtremum { x: Vec::new(), g: Vec::new(), h: Vec::new() };
         let mut tmp = vec![0f32; src.len()];
         for (s, d) in src.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
             ext.run(s, d, r, pick, identity);
         }
+        // Down the columns: padded row i is tmp row i − r inside the image, identity outside.
+        let k = 2 * r + 1;
+        let m = h + 2 * r;
+        let ident = vec![identity; w];
+        let row = |i: usize| if i >= r && i < r + h { &tmp[(i - r) * w..(i - r + 1) * w] } else { &ident[..] };
+        let (mut g, mut hh) = (vec![identity; m * w], vec![identity; m * w]);
+        let combine = |dst: &mut [f32], a: &[f32], b: &[f32]| dst.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (&x, &y))| *d = pick(x, y));
+        for start in (0..m).step_by(k) {
+            let end = (start + k).min(m);
+            g[start * w..(start + 1) * w].copy_from_slice(row(start));
+            for i in start + 1..end {
+                let (prev, cur) = g.split_at_mut(i * w);
+                combine(&mut cur[..w], &prev[(i - 1) * w..], row(i));
+            }
+            hh[(end - 1) * w..end * w].copy_from_slice(row(end - 1));
+            for i in (start..end - 1).rev() {
+                let (cur, next) = hh.split_at_mut((i + 1) * w);
+                combine(&mut cur[i * w..], &next[..w], row(i));
+            }
+        }
         let mut out = vec![0f32; src.len()];
-        let (mut col, mut res) = (vec![0f32; h], vec![0f32; h]);
-        for x in 0..w {
-            for y in 0..h {
-                col[y] = tmp[y * w + x];
-            }
-            ext.run(&col, &mut res, r, pick, identity);
-            for y in 0..h {
-                out[y * w + x] = res[y];
-            }
+        for (y, o) in out.chunks_exact_mut(w).enumerate() {
+            combine(o, &hh[y * w..(y + 1) * w], &g[(y + k - 1) * w..(y + k) * w]);
         }
         out
     }
@@ -237,6 +253,32 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
 mod tests {
     use super::super::test_images::{plane_with_box, rect_mask};
     use super::*;
+
+    #[test]
+    fn square_and_diamond_filters_match_brute_force() {
+        let (w, h) = (23, 17);
+        let img = Img { w, h };
+        let src: Vec<f32> = (0..w * h).map(|i| ((i * 7919) % 101) as f32).collect();
+        let brute = |r: i64, inside: &dyn Fn(i64, i64) -> bool, max: bool| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| {
+                    let (x, y) = ((i % w) as i64, (i / w) as i64);
+                    let vals = (-r..=r).flat_map(|dy| (-r..=r).map(move |dx| (dx, dy))).filter(|&(dx, dy)| inside(dx, dy)).filter_map(|(dx, dy)| {
+                        let (xx, yy) = (x + dx, y + dy);
+                        (xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64).then(|| src[yy as usize * w + xx as usize])
+                    });
+                    if max { vals.fold(f32::NEG_INFINITY, f32::max) } else { vals.fold(f32::INFINITY, f32::min) }
+                })
+                .collect()
+        };
+        for r in [1usize, 2, 3, 7, 40] {
+            assert_eq!(img.dilate(&src, r), brute(r as i64, &|_, _| true, true), "dilate r={r}");
+            assert_eq!(img.erode(&src, r), brute(r as i64, &|_, _| true, false), "erode r={r}");
+        }
+        for r in [1usize, 2, 3] {
+            assert_eq!(img.dilate_diamond(&src, r), brute(r as i64, &|dx, dy| dx.abs() + dy.abs() <= r as i64, true), "diamond r={r}");
+        }
+    }
 
     #[test]
     fn fills_a_hole_in_a_plane_closely() {
