@@ -43,7 +43,8 @@ pub struct Block {
     pub y0: usize,
     pub width: usize,
     pub height: usize,
-    /// Blob outline r(θ) = r0·(1 + Σ_k a_k cos(kθ + φ_k)) for k = 2, 3, 4 (unused for rectangles).
+    /// Blob outline r(θ) = r0·(1 + Σ_k a_k cos(kθ + φ_k)) for k = 2, 3, 4 (unused for rectangles), with each
+    /// harmonic stored as (a_k cos φ_k, a_k sin φ_k).
     r0: f32,
     harmonics: [(f32, f32); 3],
 }
@@ -59,9 +60,21 @@ impl Block {
         }
         let dx = x as f32 - (self.x0 as f32 + (self.width as f32 - 1.0) / 2.0);
         let dy = y as f32 - (self.y0 as f32 + (self.height as f32 - 1.0) / 2.0);
-        let th = dy.atan2(dx);
-        let r = self.r0 * (1.0 + self.harmonics.iter().enumerate().map(|(k, (a, ph))| a * ((k as f32 + 2.0) * th + ph).cos()).sum::<f32>());
-        dx * dx + dy * dy <= r * r
+        let d2 = dx * dx + dy * dy;
+        if d2 == 0.0 {
+            return true;
+        }
+        // cos kθ and sin kθ by the angle-addition recurrence from cos θ, sin θ (no trigonometric calls):
+        // a cos(kθ + φ) = (a cos φ) cos kθ − (a sin φ) sin kθ.
+        let d = d2.sqrt();
+        let (c1, s1) = (dx / d, dy / d);
+        let (mut c, mut s) = (c1 * c1 - s1 * s1, 2.0 * c1 * s1);
+        let mut shape = 1.0;
+        for &(ac, as_) in &self.harmonics {
+            shape += ac * c - as_ * s;
+            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+        }
+        d <= self.r0 * shape
     }
 }
 
@@ -91,8 +104,9 @@ pub fn draw_blocks(width: usize, height: usize, count: usize, size: [usize; 2], 
                     (s, s)
                 }
             };
-            let harmonics: [(f32, f32); 3] = std::array::from_fn(|_| (rng.random_range(0.0..BLOB_AMPLITUDE / 3.0), rng.random_range(0.0..std::f32::consts::TAU)));
-            let total: f32 = harmonics.iter().map(|h| h.0).sum();
+            let polar: [(f32, f32); 3] = std::array::from_fn(|_| (rng.random_range(0.0..BLOB_AMPLITUDE / 3.0), rng.random_range(0.0..std::f32::consts::TAU)));
+            let total: f32 = polar.iter().map(|h| h.0).sum();
+            let harmonics = polar.map(|(a, ph)| (a * ph.cos(), a * ph.sin()));
             let x0 = rng.random_range(0..=width - bw);
             let y0 = rng.random_range(0..=height - bh);
             Block { shape, x0, y0, width: bw, height: bh, r0: (bw as f32 / 2.0) / (1.0 + total), harmonics }

@@ -37,7 +37,7 @@ pub const SENSORS: &[Sensor] = &[
 ];
 
 /// Named specs. `paper`: MV-Actor's two removal masks (its parameters are unpublished; see README: sparse
-/// holes at 1% and four blocks of 28–60 px covering about a tenth of a 256×256 view, which reproduces the
+/// holes at 1% and five blocks of 28–60 px covering about a tenth of a 256×256 view, which reproduces the
 /// structure of its "sensor only" row). `d405`/`d435`: the realistic models with that sensor's constants.
 /// `realsense`: D405 on the wrist cameras and D435 on the others, as a real bimanual rig would mount them.
 pub const PRESETS: &[(&str, &str)] = &[
