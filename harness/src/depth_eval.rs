@@ -10,6 +10,7 @@
 //! - `miss`: inside the block-missing mask (the paper's "miss");
 //! - `obs`: valid in the corrupted input, i.e. outside every removal mask (the paper's "obs");
 //! - `hole`: sparse holes outside the blocks; `removed`: every pixel the corruption removed.
+//!
 //! Pooled numbers pool pixels, not per-view means. `Δobs` is the mean change a method made to obs pixels
 //! (0 by the repair contract; reported so that no method can score by smoothing what was observed).
 

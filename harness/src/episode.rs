@@ -89,7 +89,8 @@ impl Worker {
                 let segmentation = self.config.segmentation || (corrupt && self.depth.needs_segmentation());
                 let mut views = render_cameras(&mut self.sim, &self.cameras, segmentation, &mut timer)?;
                 if corrupt {
-                    self.depth.apply(&mut views, self.config.seed, self.spec.name, index, record.keyposes, self.config.segmentation, &mut timer)?;
+                    let at = crate::depth::StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
+                    self.depth.apply(&mut views, &at, self.config.segmentation, &mut timer)?;
                 }
                 views
             } else {

@@ -139,6 +139,14 @@ pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seed: u64, t
     Ok(())
 }
 
+/// Which keypose step of which episode a set of views belongs to (with the camera, what seeds a view).
+pub struct StepKey<'a> {
+    pub run_seed: u64,
+    pub task: &'a str,
+    pub episode: u64,
+    pub step: u32,
+}
+
 /// The corruption stage of one worker: the parsed spec and the scene's material tags.
 #[derive(Clone, Debug)]
 pub struct DepthStage {
@@ -157,13 +165,13 @@ impl DepthStage {
 
     /// Corrupts every view of one keypose step. Segmentation rendered only for the corruption is dropped
     /// afterwards (`keep_segmentation` false), so the policy sees what its configuration asked for.
-    pub fn apply(&self, views: &mut [CameraObservation], run_seed: u64, task: &str, episode: u64, step: u32, keep_segmentation: bool, timer: &mut Timer) -> Result<()> {
+    pub fn apply(&self, views: &mut [CameraObservation], at: &StepKey<'_>, keep_segmentation: bool, timer: &mut Timer) -> Result<()> {
         if self.spec.is_none() {
             return Ok(());
         }
         let _t = timer.start(Stage::Render);
         for v in views.iter_mut() {
-            let seed = view_seed(run_seed, task, episode, &v.name, step);
+            let seed = view_seed(at.run_seed, at.task, at.episode, &v.name, at.step);
             corrupt_view(v, self.spec.models_for(&v.name), seed, &self.tags)?;
             if !keep_segmentation {
                 v.segmentation = Vec::new();

@@ -55,9 +55,7 @@ impl Level {
                             qs += self.q[j];
                             nq += 1;
                         }
-                        for k in 0..3 {
-                            c[k] += self.rgb[j][k];
-                        }
+                        c.iter_mut().zip(self.rgb[j]).for_each(|(a, b)| *a += b);
                         nc += 1.0;
                     }
                 }
