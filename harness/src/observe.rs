@@ -25,25 +25,9 @@ pub fn camera_ids(sim: &Sim, names: &[String]) -> Result<Vec<usize>> {
 /// Renders the cameras and back-projects each depth image into a world-frame point cloud.
 pub fn render_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
     let _t = timer.start(Stage::Render);
-    let views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation })?;
-    Ok(views
-        .into_iter()
-        .map(|v| {
-            let mut c = CameraObservation {
-                name: v.camera,
-                width: v.width,
-                height: v.height,
-                rgb: v.rgb,
-                depth: v.depth,
-                segmentation: v.segmentation,
-                intrinsics: v.intrinsics,
-                extrinsics: v.extrinsics,
-                point_cloud: Vec::new(),
-            };
-            c.compute_point_cloud();
-            c
-        })
-        .collect())
+    let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation })?;
+    views.iter_mut().for_each(CameraObservation::compute_point_cloud);
+    Ok(views)
 }
 
 /// Both arms' tool pose and measured gripper state, [left, right].

@@ -5,7 +5,7 @@ pub mod robot;
 pub mod sim;
 
 pub use robot::{ArmIds, Robot};
-pub use sim::{init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, RenderedView, Sim, SimState, SiteKinematics};
+pub use sim::{init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics};
 
 use std::path::PathBuf;
 

@@ -6,6 +6,7 @@
 use crate::python_env;
 use anyhow::{anyhow, bail, Context, Result};
 use nalgebra::{Matrix3, Vector3};
+use policy::CameraObservation;
 use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
@@ -108,22 +109,6 @@ impl Default for RenderSettings {
     fn default() -> Self {
         RenderSettings { width: 256, height: 256, shadows: false, reflections: false, multisample: false }
     }
-}
-
-/// One camera's raw render: image rows top-first, OpenCV pinhole intrinsics, camera-to-world extrinsics in the
-/// OpenCV camera convention (x right, y down, z forward).
-#[derive(Clone, Debug)]
-pub struct RenderedView {
-    pub camera: String,
-    pub width: usize,
-    pub height: usize,
-    pub rgb: Vec<u8>,
-    /// Metric z-depth in metres, 0 where no surface was hit.
-    pub depth: Vec<f32>,
-    /// Geom id per pixel, -1 for background.
-    pub segmentation: Vec<i32>,
-    pub intrinsics: [[f64; 3]; 3],
-    pub extrinsics: [[f64; 4]; 4],
 }
 
 /// Which images a render call produces.
@@ -440,7 +425,9 @@ impl Sim {
     }
 
     /// Renders the named cameras at the current state.
-    pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<RenderedView>> {
+    /// Renders the cameras at the current state; the point clouds are left empty (see
+    /// `CameraObservation::compute_point_cloud`).
+    pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<CameraObservation>> {
         let settings = self.render.clone().ok_or_else(|| anyhow!("this Sim was loaded without rendering"))?;
         let (w, h, v) = (settings.width, settings.height, cameras.len());
         let (rgb, depth, seg, cam_pos, cam_mat) = Python::attach(|py| -> PyResult<_> {
@@ -466,8 +453,8 @@ impl Sim {
             .iter()
             .enumerate()
             .map(|(i, &cid)| {
-                RenderedView {
-                    camera: self.model.name(ObjKind::Camera, cid).to_string(),
+                CameraObservation {
+                    name: self.model.name(ObjKind::Camera, cid).to_string(),
                     width: w,
                     height: h,
                     rgb: view_slice(&rgb, i, px * 3),
@@ -475,6 +462,7 @@ impl Sim {
                     segmentation: view_slice(&seg, i, px),
                     intrinsics: intrinsics(self.model.cam_fovy_deg[cid], w, h),
                     extrinsics: extrinsics(&cam_pos[cid * 3..cid * 3 + 3], &cam_mat[cid * 9..cid * 9 + 9]),
+                    point_cloud: Vec::new(),
                 }
             })
             .collect())
