@@ -61,9 +61,20 @@ struct RunArgs {
     task: String,
     #[arg(long, default_value_t = 100)]
     episodes: u64,
-    /// Policy: oracle (the task expert) or noop.
+    /// Policy: oracle (the task expert), noop, python:PATH.py:ClassName, python:module.path:ClassName, or
+    /// ws://HOST:PORT (an openpi-protocol policy server).
     #[arg(long, default_value = "oracle")]
     policy: String,
+    /// Constructor argument of a python: policy, key=value (repeatable).
+    #[arg(long = "policy-arg", value_parser = parse_key_value)]
+    policy_args: Vec<(String, String)>,
+    /// Seconds an external policy may take per action before the episode fails.
+    #[arg(long, default_value_t = 300.0)]
+    policy_timeout: f64,
+    /// Extra directory on the embedded Python's sys.path for a python: policy's packages (repeatable;
+    /// PYTHONPATH works too).
+    #[arg(long = "python-path")]
+    python_path: Vec<PathBuf>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Fixed variation for every episode (default: drawn per episode from its seed).
@@ -119,12 +130,17 @@ fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
     tasks::find(name).with_context(|| format!("unknown task `{name}`; valid tasks: {}", tasks::names().join(", ")))
 }
 
-fn policy_factory(name: &str) -> Result<PolicyFactory> {
-    if policy::make_builtin(name).is_none() {
-        bail!("unknown policy `{name}`; valid policies: {}", policy::BUILTIN_POLICIES.join(", "));
-    }
-    let name = name.to_string();
-    Ok(Arc::new(move || Ok(policy::make_builtin(&name).expect("checked above"))))
+fn parse_key_value(s: &str) -> Result<(String, String), String> {
+    s.split_once('=').map(|(k, v)| (k.trim().to_string(), v.to_string())).filter(|(k, _)| !k.is_empty()).ok_or_else(|| format!("`{s}` is not key=value"))
+}
+
+/// Checks the policy by building it once (a python: class is loaded, a server is reached), then returns a
+/// factory that builds one instance per worker.
+fn policy_factory(spec: &policy::PolicySpec) -> Result<PolicyFactory> {
+    scenes::init_python()?;
+    policy::make(spec).map_err(anyhow::Error::msg)?;
+    let spec = spec.clone();
+    Ok(Arc::new(move || policy::make(&spec).map_err(anyhow::Error::msg)))
 }
 
 fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
@@ -145,6 +161,8 @@ fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim:
         cameras: sim.cameras.clone(),
         render: RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample },
         segmentation: sim.segmentation,
+        policy_args: Vec::new(),
+        policy_timeout_s: 300.0,
         control: ControlConfig::default(),
         harness_version: HARNESS_VERSION.into(),
         mujoco_version: scenes::mujoco_version()?,
@@ -157,7 +175,13 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
-    let make_policy = policy_factory(&a.policy)?;
+    if !(a.policy_timeout > 0.0) {
+        bail!("--policy-timeout must be positive");
+    }
+    scenes::init_python()?;
+    scenes::sim::extend_sys_path(&a.python_path)?;
+    let pspec = policy::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let make_policy = policy_factory(&pspec)?;
     if let Some(v) = a.variation {
         for s in &specs {
             if v >= s.variations {
@@ -169,10 +193,13 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if workers == 0 {
         bail!("--workers must be at least 1");
     }
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, a.policy, a.seed)));
+    let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, policy_slug, a.seed)));
     let mut summaries = Vec::new();
     for spec in &specs {
-        let config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
+        let mut config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
+        config.policy_args = a.policy_args.clone();
+        config.policy_timeout_s = a.policy_timeout;
         let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
         let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, extra })?;

@@ -24,6 +24,9 @@ pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
 pub struct RunConfig {
     pub task: String,
     pub policy: String,
+    /// `--policy-arg` pairs of a python: policy.
+    pub policy_args: Vec<(String, String)>,
+    pub policy_timeout_s: f64,
     pub seed: u64,
     /// A fixed variation, or None to draw one per episode from its seed (as PerAct2 does).
     pub variation: Option<u32>,

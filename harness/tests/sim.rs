@@ -18,6 +18,8 @@ fn config(policy: &str) -> RunConfig {
     RunConfig {
         task: "lift_ball".into(),
         policy: policy.into(),
+        policy_args: Vec::new(),
+        policy_timeout_s: 300.0,
         seed: 0,
         variation: None,
         max_keyposes: 25,

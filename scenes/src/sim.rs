@@ -195,6 +195,20 @@ pub fn init_python() -> Result<()> {
     .map_err(|e| anyhow!(e))
 }
 
+/// Appends directories to the embedded interpreter's sys.path (a user's own packages, after the pinned
+/// ones so that the harness's numpy and mujoco win).
+pub fn extend_sys_path(dirs: &[std::path::PathBuf]) -> Result<()> {
+    init_python()?;
+    Python::attach(|py| -> PyResult<()> {
+        let path = py.import("sys")?.getattr("path")?;
+        for d in dirs {
+            path.call_method1("append", (d.to_string_lossy().to_string(),))?;
+        }
+        Ok(())
+    })
+    .map_err(py_err)
+}
+
 /// Version of the mujoco package actually loaded.
 pub fn mujoco_version() -> Result<String> {
     init_python()?;

@@ -1,0 +1,254 @@
+//! `--policy ws://HOST:PORT`: a client of openpi's policy-server protocol, so existing servers (openpi,
+//! LeRobot, BEHAVIOR and others speak it) can be evaluated unchanged.
+//!
+//! Protocol: on connect the server sends its metadata (msgpack); each request is one msgpack map of the
+//! observation, numpy arrays in openpi's `msgpack_numpy` encoding (a map with binary keys `__ndarray__`,
+//! `data`, `dtype`, `shape`), answered by one binary frame holding the action map; a text frame is a server
+//! error. openpi has no reset message: servers see `step == 0` at the start of each episode.
+//!
+//! Failure handling: a lost connection is re-established with backoff and the request re-sent once (a
+//! server restarted between episodes is picked up again); a request that gets no answer within the
+//! timeout fails that episode, and the connection is dropped so a late answer cannot be taken for the
+//! next request's.
+
+use crate::contract::{action_from_array, action_from_fields, encode_observation, Array, DType, Field};
+use crate::types::*;
+use rmpv::Value;
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+type Conn = WebSocket<MaybeTlsStream<TcpStream>>;
+
+pub struct WebsocketPolicy {
+    url: String,
+    conn: Option<Conn>,
+    timeout: Duration,
+    metadata: serde_json::Value,
+    /// Bytes of the last request, for the benchmark.
+    pub last_request_bytes: usize,
+}
+
+/// Backoff between reconnection attempts: about 3 s in all before a request is given up.
+const BACKOFF_MS: [u64; 5] = [100, 200, 400, 800, 1600];
+
+fn bin(s: &str) -> Value {
+    Value::Binary(s.as_bytes().to_vec())
+}
+
+fn ndarray(a: Array) -> Value {
+    Value::Map(vec![
+        (bin("__ndarray__"), Value::Boolean(true)),
+        (bin("data"), Value::Binary(a.data)),
+        (bin("dtype"), Value::String(a.dtype.numpy().into())),
+        (bin("shape"), Value::Array(a.shape.iter().map(|&d| Value::from(d as u64)).collect())),
+    ])
+}
+
+/// Encodes an observation as openpi's msgpack_numpy would.
+pub fn encode_request(obs: &Observation) -> Vec<u8> {
+    let map = encode_observation(obs)
+        .into_iter()
+        .map(|(k, f)| {
+            let v = match f {
+                Field::Array(a) => ndarray(a),
+                Field::Str(s) => Value::String(s.into()),
+                Field::Int(i) => Value::from(i),
+                Field::StrList(v) => Value::Array(v.into_iter().map(|s| Value::String(s.into())).collect()),
+            };
+            (Value::String(k.into()), v)
+        })
+        .collect();
+    let mut buf = Vec::new();
+    rmpv::encode::write_value(&mut buf, &Value::Map(map)).expect("writing to a Vec cannot fail");
+    buf
+}
+
+fn key_is(k: &Value, name: &str) -> bool {
+    match k {
+        Value::String(s) => s.as_str() == Some(name),
+        Value::Binary(b) => b == name.as_bytes(),
+        _ => false,
+    }
+}
+
+fn get<'a>(map: &'a [(Value, Value)], name: &str) -> Option<&'a Value> {
+    map.iter().find(|(k, _)| key_is(k, name)).map(|(_, v)| v)
+}
+
+/// A numeric value (openpi ndarray, nested list or number) as (shape, f64 values).
+fn numeric(v: &Value) -> Result<(Vec<usize>, Vec<f64>), String> {
+    match v {
+        Value::Map(m) if get(m, "__ndarray__").is_some() => {
+            let dtype = get(m, "dtype").and_then(|d| d.as_str()).ok_or("ndarray without dtype")?;
+            let dtype = DType::from_numpy(dtype).ok_or_else(|| format!("unsupported dtype {dtype}"))?;
+            let shape: Vec<usize> = get(m, "shape").and_then(|s| s.as_array()).ok_or("ndarray without shape")?.iter().map(|d| d.as_u64().unwrap_or(0) as usize).collect();
+            let data = match get(m, "data") {
+                Some(Value::Binary(b)) => b.clone(),
+                _ => return Err("ndarray without data".into()),
+            };
+            if data.len() != shape.iter().product::<usize>() * dtype.size() {
+                return Err(format!("ndarray data of {} bytes does not match shape {shape:?} {dtype:?}", data.len()));
+            }
+            Ok((shape.clone(), Array { dtype, shape, data }.to_f64()))
+        }
+        Value::Map(m) if get(m, "__npgeneric__").is_some() => numeric(get(m, "data").ok_or("npgeneric without data")?),
+        Value::Array(items) => {
+            let parts: Vec<(Vec<usize>, Vec<f64>)> = items.iter().map(numeric).collect::<Result<_, _>>()?;
+            let inner = parts.first().map(|p| p.0.clone()).unwrap_or_default();
+            if parts.iter().any(|p| p.0 != inner) {
+                return Err("ragged nested list".into());
+            }
+            let mut shape = vec![parts.len()];
+            shape.extend(inner);
+            Ok((shape, parts.into_iter().flat_map(|p| p.1).collect()))
+        }
+        Value::F64(x) => Ok((vec![], vec![*x])),
+        Value::F32(x) => Ok((vec![], vec![*x as f64])),
+        Value::Integer(i) => Ok((vec![], vec![i.as_f64().unwrap_or(f64::NAN)])),
+        Value::Boolean(b) => Ok((vec![], vec![*b as u8 as f64])),
+        other => Err(format!("not a number or array: {other}")),
+    }
+}
+
+/// Decodes the server's answer: `{"actions": array}` / `{"action": array}` (openpi's convention), the
+/// named-field map, or a bare array.
+pub fn decode_action(bytes: &[u8]) -> Result<Action, PolicyError> {
+    let bad = |m: String| PolicyError::Failed(format!("invalid action from the policy server: {m}"));
+    let v = rmpv::decode::read_value(&mut &bytes[..]).map_err(|e| bad(format!("not msgpack ({e})")))?;
+    let arr = |v: &Value| numeric(v).map_err(bad).and_then(|(s, x)| action_from_array(&s, &x));
+    match &v {
+        Value::Map(m) if get(m, "__ndarray__").is_none() => {
+            if let Some(a) = get(m, "actions").or_else(|| get(m, "action")) {
+                return arr(a);
+            }
+            action_from_fields(&|k| get(m, k).and_then(|x| numeric(x).ok()))
+        }
+        other => arr(other),
+    }
+}
+
+fn to_json(v: &Value) -> serde_json::Value {
+    match v {
+        Value::Nil => serde_json::Value::Null,
+        Value::Boolean(b) => (*b).into(),
+        Value::Integer(i) => i.as_i64().map(Into::into).or_else(|| i.as_u64().map(Into::into)).unwrap_or(serde_json::Value::Null),
+        Value::F32(x) => (*x as f64).into(),
+        Value::F64(x) => (*x).into(),
+        Value::String(s) => s.as_str().unwrap_or("").into(),
+        Value::Binary(b) => format!("<{} bytes>", b.len()).into(),
+        Value::Array(a) => a.iter().map(to_json).collect(),
+        Value::Map(m) => {
+            if get(m, "__ndarray__").is_some() {
+                return serde_json::json!({ "ndarray_shape": get(m, "shape").map(to_json) });
+            }
+            m.iter().map(|(k, v)| (k.as_str().map(String::from).unwrap_or_else(|| String::from_utf8_lossy(k.as_slice().unwrap_or(b"?")).into()), to_json(v))).collect::<serde_json::Map<_, _>>().into()
+        }
+        Value::Ext(..) => serde_json::Value::Null,
+    }
+}
+
+impl WebsocketPolicy {
+    /// Connects (with backoff) and reads the server's metadata; an unreachable server is an error here,
+    /// before any episode runs.
+    pub fn connect(url: &str, timeout: Duration) -> Result<WebsocketPolicy, String> {
+        let mut p = WebsocketPolicy { url: url.into(), conn: None, timeout, metadata: serde_json::Value::Null, last_request_bytes: 0 };
+        p.ensure_connected().map_err(|e| format!("cannot reach the policy server at {url}: {e} (start the server first, e.g. policy/examples/serve_policy.py)"))?;
+        Ok(p)
+    }
+
+    fn open(&self) -> Result<(Conn, serde_json::Value), String> {
+        let (mut ws, _) = tungstenite::connect(self.url.as_str()).map_err(|e| e.to_string())?;
+        set_timeout(&mut ws, Some(self.timeout));
+        match ws.read().map_err(|e| format!("no metadata from the server: {e}"))? {
+            Message::Binary(b) => {
+                let v = rmpv::decode::read_value(&mut &b[..]).map_err(|e| format!("metadata is not msgpack: {e}"))?;
+                Ok((ws, to_json(&v)))
+            }
+            Message::Text(t) => Err(format!("server error: {t}")),
+            other => Err(format!("unexpected first frame {other:?}")),
+        }
+    }
+
+    fn ensure_connected(&mut self) -> Result<(), String> {
+        if self.conn.is_some() {
+            return Ok(());
+        }
+        let mut last = String::new();
+        for (i, wait) in std::iter::once(0).chain(BACKOFF_MS).enumerate() {
+            std::thread::sleep(Duration::from_millis(wait));
+            match self.open() {
+                Ok((c, meta)) => {
+                    self.conn = Some(c);
+                    self.metadata = meta;
+                    return Ok(());
+                }
+                Err(e) => last = format!("{e} (after {} attempts)", i + 1),
+            }
+        }
+        Err(last)
+    }
+
+    /// One request/response; Err(true, msg) when the connection broke (worth one reconnect).
+    fn round_trip(&mut self, request: &[u8]) -> Result<Action, (bool, PolicyError)> {
+        let conn = self.conn.as_mut().expect("connected");
+        if let Err(e) = conn.send(Message::Binary(request.to_vec().into())) {
+            return Err((true, PolicyError::Failed(format!("policy server connection lost: {e}"))));
+        }
+        let t0 = Instant::now();
+        loop {
+            match conn.read() {
+                Ok(Message::Binary(b)) => return decode_action(&b).map_err(|e| (false, e)),
+                Ok(Message::Text(t)) => return Err((false, PolicyError::Failed(format!("policy server error: {}", t.as_str().trim())))),
+                Ok(Message::Ping(_) | Message::Pong(_) | Message::Frame(_)) => continue,
+                Ok(Message::Close(_)) => return Err((true, PolicyError::Failed("policy server closed the connection".into()))),
+                Err(tungstenite::Error::Io(e)) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                    return Err((false, PolicyError::Failed(format!("policy timeout: no answer from {} within {:.1} s (--policy-timeout)", self.url, t0.elapsed().as_secs_f64()))));
+                }
+                Err(e) => return Err((true, PolicyError::Failed(format!("policy server connection lost: {e}")))),
+            }
+        }
+    }
+}
+
+fn set_timeout(ws: &mut Conn, t: Option<Duration>) {
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        let _ = s.set_read_timeout(t);
+        let _ = s.set_write_timeout(t);
+    }
+}
+
+impl Policy for WebsocketPolicy {
+    fn name(&self) -> String {
+        self.url.clone()
+    }
+    fn needs(&self) -> ObservationNeeds {
+        ObservationNeeds { cameras: true, expert: false }
+    }
+    fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
+        Ok(())
+    }
+    fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
+        let request = encode_request(obs);
+        self.last_request_bytes = request.len();
+        for attempt in 0..2 {
+            self.ensure_connected().map_err(|e| PolicyError::Failed(format!("policy server {} unreachable: {e}", self.url)))?;
+            match self.round_trip(&request) {
+                Ok(a) => return Ok(a),
+                Err((broken, e)) => {
+                    // After a timeout or a broken connection the stream may still deliver a stale answer:
+                    // start the next request on a fresh connection.
+                    self.conn = None;
+                    if !broken || attempt == 1 {
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        unreachable!()
+    }
+    fn metadata(&self) -> serde_json::Value {
+        serde_json::json!({ "adapter": "openpi-websocket", "url": self.url, "server_metadata": self.metadata })
+    }
+}
