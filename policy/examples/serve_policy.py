@@ -47,7 +47,7 @@ def main():
     ap.add_argument("--policy", required=True, help="PATH.py:ClassName or module.path:ClassName")
     ap.add_argument("--arg", action="append", default=[], help="constructor argument key=value")
     ap.add_argument("--host", default="127.0.0.1")
-    ap.add_argument("--port", type=int, default=8765)
+    ap.add_argument("--port", type=int, default=8765, help="0 picks a free port (printed on the first line)")
     args = ap.parse_args()
     kwargs = dict((k, parse_value(v)) for k, v in (a.split("=", 1) for a in args.arg))
     policy = load_policy(args.policy, kwargs)
@@ -68,7 +68,8 @@ def main():
                 ws.send(f"{type(e).__name__}: {e}{where}")
 
     with websockets.sync.server.serve(handle, args.host, args.port, compression=None, max_size=None) as server:
-        print(f"serving {args.policy} on ws://{args.host}:{args.port}", flush=True)
+        port = server.socket.getsockname()[1]
+        print(f"serving {args.policy} on ws://{args.host}:{port}", flush=True)
         server.serve_forever()
 
 

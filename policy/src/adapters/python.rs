@@ -52,8 +52,8 @@ def parse(r):
     a = np.asarray(r, dtype=np.float64)
     return ("array", list(a.shape), a.ravel().tolist())
 
-def describe(e):
-    tb = traceback.extract_tb(e.__traceback__)
+def describe(e, tb=None):
+    tb = traceback.extract_tb(tb or e.__traceback__)
     where = f" at {os.path.basename(tb[-1].filename)}:{tb[-1].lineno}" if tb else ""
     return f"{type(e).__name__}: {e}{where}"
 "#;
@@ -74,7 +74,8 @@ fn arg_value<'py>(py: Python<'py>, v: &str) -> Bound<'py, PyAny> {
     if let Ok(i) = v.parse::<i64>() {
         return i.into_pyobject(py).unwrap().into_any();
     }
-    if let Ok(f) = v.parse::<f64>() {
+    // Only numerals become floats: Rust would also read "nan" or "inf" as numbers.
+    if let (Ok(f), true) = (v.parse::<f64>(), v.bytes().any(|b| b.is_ascii_digit())) {
         return f.into_pyobject(py).unwrap().into_any();
     }
     match v {
@@ -85,7 +86,7 @@ fn arg_value<'py>(py: Python<'py>, v: &str) -> Bound<'py, PyAny> {
 }
 
 fn describe(py: Python<'_>, glue: &Bound<'_, PyModule>, e: &PyErr) -> String {
-    glue.getattr("describe").and_then(|d| d.call1((e.value(py),))).and_then(|s| s.extract::<String>()).unwrap_or_else(|_| e.to_string())
+    glue.getattr("describe").and_then(|d| d.call1((e.value(py), e.traceback(py)))).and_then(|s| s.extract::<String>()).unwrap_or_else(|_| e.to_string())
 }
 
 impl PythonPolicy {
