@@ -26,6 +26,9 @@ enum Cmd {
     Table(TableArgs),
     /// Per-episode time split by stage, and the overhead against the same MuJoCo calls made bare.
     Bench(BenchArgs),
+    /// Per-step cost of the external-policy adapters (in-process Python, openpi websocket) against a
+    /// direct call, on a real 3-view observation.
+    BenchPolicy(BenchPolicyArgs),
     /// List tasks, policies and cameras.
     List,
 }
@@ -124,6 +127,30 @@ struct BenchArgs {
     seed: u64,
     #[command(flatten)]
     sim: SimArgs,
+}
+
+#[derive(Args)]
+struct BenchPolicyArgs {
+    /// A running openpi-protocol server to include, e.g. one started with
+    /// `python policy/examples/serve_policy.py --policy policy/examples/hold_policy.py:Hold --port 8765`.
+    #[arg(long)]
+    ws: Option<String>,
+    #[arg(long, default_value_t = 200)]
+    iters: usize,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+fn cmd_bench_policy(a: BenchPolicyArgs) -> Result<()> {
+    let config = make_config("lift_ball", "noop", 0, None, &a.sim)?;
+    let r = harness::bench::bench_adapters(&config, a.ws.as_deref(), a.iters.max(1))?;
+    let views = a.sim.cameras.len();
+    println!("bench-policy: {} views of {}×{} RGB-D + point clouds per observation, {} calls each", views, a.sim.image_size, a.sim.image_size, a.iters);
+    for (name, s, bytes) in &r.rows {
+        let b = if *bytes > 0 { format!("  ({:.2} MB per request)", *bytes as f64 / 1e6) } else { String::new() };
+        println!("  {name:<72} {:>8.3} ms per step{b}", 1e3 * s);
+    }
+    Ok(())
 }
 
 fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
@@ -278,6 +305,7 @@ fn main() {
         Cmd::Run(a) => cmd_run(a),
         Cmd::Table(a) => cmd_table(a),
         Cmd::Bench(a) => cmd_bench(a),
+        Cmd::BenchPolicy(a) => cmd_bench_policy(a),
         Cmd::List => {
             cmd_list();
             Ok(())

@@ -49,21 +49,18 @@ pub struct Array {
 }
 
 impl Array {
-    fn from_le<T: Copy, const N: usize>(dtype: DType, shape: Vec<usize>, values: impl IntoIterator<Item = T>, to_le: impl Fn(T) -> [u8; N]) -> Array {
-        let data = values.into_iter().flat_map(to_le).collect();
+    /// Concatenates the raw bytes of per-camera slices: one memcpy each (the wire format is little-endian,
+    /// as are the machines this runs on).
+    fn concat<'a, T: bytemuck::Pod>(dtype: DType, shape: Vec<usize>, parts: impl Iterator<Item = &'a [T]>) -> Array {
+        let mut data = Vec::with_capacity(shape.iter().product::<usize>() * dtype.size());
+        parts.for_each(|p| data.extend_from_slice(bytemuck::cast_slice(p)));
         Array { dtype, shape, data }
     }
-    pub fn f32(shape: Vec<usize>, v: impl IntoIterator<Item = f32>) -> Array {
-        Self::from_le(DType::F32, shape, v, f32::to_le_bytes)
+    pub fn f32(shape: Vec<usize>, v: &[f32]) -> Array {
+        Self::concat(DType::F32, shape, std::iter::once(v))
     }
-    pub fn f64(shape: Vec<usize>, v: impl IntoIterator<Item = f64>) -> Array {
-        Self::from_le(DType::F64, shape, v, f64::to_le_bytes)
-    }
-    pub fn i32(shape: Vec<usize>, v: impl IntoIterator<Item = i32>) -> Array {
-        Self::from_le(DType::I32, shape, v, i32::to_le_bytes)
-    }
-    pub fn u8(shape: Vec<usize>, v: Vec<u8>) -> Array {
-        Array { dtype: DType::U8, shape, data: v }
+    pub fn f64(shape: Vec<usize>, v: &[f64]) -> Array {
+        Self::concat(DType::F64, shape, std::iter::once(v))
     }
     /// The values as f64, whatever the dtype.
     pub fn to_f64(&self) -> Vec<f64> {
@@ -94,16 +91,15 @@ pub fn encode_observation(obs: &Observation) -> Vec<(&'static str, Field)> {
     let v = obs.cameras.len();
     let (h, w) = obs.cameras.first().map(|c| (c.height, c.width)).unwrap_or((0, 0));
     let cams = &obs.cameras;
-    let mut rgb = Vec::with_capacity(v * h * w * 3);
-    cams.iter().for_each(|c| rgb.extend_from_slice(&c.rgb));
+    let proprio: Vec<f64> = obs.proprio.iter().flat_map(|t| t.iter().flat_map(|a| a.to_vec8())).collect();
     let mut out = vec![
-        ("rgb", Field::Array(Array::u8(vec![v, h, w, 3], rgb))),
-        ("depth", Field::Array(Array::f32(vec![v, h, w], cams.iter().flat_map(|c| c.depth.iter().copied())))),
-        ("pcd", Field::Array(Array::f32(vec![v, h, w, 3], cams.iter().flat_map(|c| c.point_cloud.iter().flatten().copied())))),
-        ("intrinsics", Field::Array(Array::f64(vec![v, 3, 3], cams.iter().flat_map(|c| c.intrinsics.into_iter().flatten())))),
-        ("extrinsics", Field::Array(Array::f64(vec![v, 4, 4], cams.iter().flat_map(|c| c.extrinsics.into_iter().flatten())))),
+        ("rgb", Field::Array(Array::concat(DType::U8, vec![v, h, w, 3], cams.iter().map(|c| c.rgb.as_slice())))),
+        ("depth", Field::Array(Array::concat(DType::F32, vec![v, h, w], cams.iter().map(|c| c.depth.as_slice())))),
+        ("pcd", Field::Array(Array::concat(DType::F32, vec![v, h, w, 3], cams.iter().map(|c| c.point_cloud.as_slice())))),
+        ("intrinsics", Field::Array(Array::concat(DType::F64, vec![v, 3, 3], cams.iter().map(|c| c.intrinsics.as_slice())))),
+        ("extrinsics", Field::Array(Array::concat(DType::F64, vec![v, 4, 4], cams.iter().map(|c| c.extrinsics.as_slice())))),
         ("camera_names", Field::StrList(cams.iter().map(|c| c.name.clone()).collect())),
-        ("proprio", Field::Array(Array::f64(vec![3, 2, 8], obs.proprio.iter().flat_map(|t| t.iter().flat_map(|a| a.to_vec8()))))),
+        ("proprio", Field::Array(Array::f64(vec![3, 2, 8], &proprio))),
         ("instruction", Field::Str(obs.instruction.clone())),
         ("task", Field::Str(obs.task.clone())),
         ("variation", Field::Int(obs.variation as i64)),
@@ -111,7 +107,7 @@ pub fn encode_observation(obs: &Observation) -> Vec<(&'static str, Field)> {
         ("step", Field::Int(obs.step as i64)),
     ];
     if cams.iter().all(|c| !c.segmentation.is_empty()) && v > 0 {
-        out.push(("segmentation", Field::Array(Array::i32(vec![v, h, w], cams.iter().flat_map(|c| c.segmentation.iter().copied())))));
+        out.push(("segmentation", Field::Array(Array::concat(DType::I32, vec![v, h, w], cams.iter().map(|c| c.segmentation.as_slice())))));
     }
     out
 }

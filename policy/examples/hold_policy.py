@@ -1,0 +1,15 @@
+"""The smallest useful policy: keep both arms where they are (the Python twin of the built-in `noop`).
+
+A template for your own policy, and what `harness bench-policy` times the adapters with (its own cost is
+negligible, so the measured time is the adapter's).
+"""
+import numpy as np
+
+
+class Hold:
+    def reset(self, task, instruction):
+        pass
+
+    def act(self, obs):
+        now = obs["proprio"][-1]  # (2, 8): left, right × [x, y, z, qx, qy, qz, qw, open]
+        return np.asarray(now, dtype=np.float64)
