@@ -93,7 +93,8 @@ fn example_policy_in_process_and_over_websocket_give_identical_outcomes() {
     run_ok(&["run", "--task", "lift_ball", "--episodes", "4", "--policy", EXAMPLE, "--no-progress", "--out", a.to_str().unwrap()]);
     let ra = records(&a);
     assert_eq!(ra.len(), 4);
-    assert!(ra.values().all(|r| r["success"] == true), "the point-cloud policy should solve lift_ball: {ra:?}");
+    let reasons: Vec<_> = ra.values().map(|r| r["failure_reason"].clone()).collect();
+    assert!(ra.values().all(|r| r["success"] == true), "the point-cloud policy should solve lift_ball: {reasons:?}");
 
     let server = Server::start("policy/examples/lift_ball_pointcloud.py:PointCloudLiftBall", &[], None);
     let b = tmp.path().join("ws");
