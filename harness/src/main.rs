@@ -229,12 +229,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         config.policy_timeout_s = a.policy_timeout;
         let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
-        let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, extra })?;
-        let mut s = serde_json::to_value(&res.summary)?;
-        if let Some(label) = &a.label {
-            s["label"] = serde_json::json!(label);
-            std::fs::write(res.out.join("summary.json"), serde_json::to_string_pretty(&s)?)?;
-        }
+        let label = a.label.clone().unwrap_or_else(|| a.policy.clone());
+        let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, label, extra })?;
+        let s = serde_json::to_value(&res.summary)?;
         let w = &res.summary.wilson95;
         println!(
             "{}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",

@@ -22,6 +22,8 @@ pub struct RunRequest {
     pub workers: usize,
     pub out: PathBuf,
     pub progress: bool,
+    /// Row name in tables.
+    pub label: String,
     /// Extra facts for the summary's `config` (episodes, workers, command line).
     pub extra: serde_json::Value,
 }
@@ -115,7 +117,8 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
             obj.insert(k.clone(), v.clone());
         }
     }
-    let summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
+    let mut summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
+    summary.label = req.label.clone();
     dir.write_summary(&summary)?;
     Ok(RunResult { summary, newly_run: req.episodes - resumed, resumed, out: req.out })
 }
