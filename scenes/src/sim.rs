@@ -443,6 +443,12 @@ impl Sim {
     /// `CameraObservation::compute_point_cloud`).
     pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<CameraObservation>> {
         let settings = self.render.clone().ok_or_else(|| anyhow!("this Sim was loaded without rendering"))?;
+        // One render at a time per process. Each worker has its own GL context, but concurrent rendering
+        // on two threads (mujoco releases the GIL inside mjr_render) made Mesa's software rasteriser
+        // return a different image now and then under load: measured, 1 of 6 loaded runs of 8 camera
+        // episodes diverged with 2 workers, none with 1. Taken before the GIL, so it cannot deadlock.
+        static RENDER_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one_at_a_time = RENDER_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         let (w, h, v) = (settings.width, settings.height, cameras.len());
         let (rgb, depth, seg, cam_pos, cam_mat) = Python::attach(|py| -> PyResult<_> {
             let np = py.import("numpy")?;
