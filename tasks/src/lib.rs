@@ -6,6 +6,7 @@
 pub mod conditions;
 pub mod geometry;
 mod lift_ball;
+mod push_box;
 
 use anyhow::Result;
 use policy::Action;
@@ -45,7 +46,7 @@ pub struct TaskSpec {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[lift_ball::SPEC];
+pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))
