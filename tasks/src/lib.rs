@@ -5,6 +5,7 @@
 
 pub mod conditions;
 pub mod geometry;
+mod dual_push_buttons;
 mod lift_ball;
 mod push_box;
 
@@ -46,7 +47,7 @@ pub struct TaskSpec {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC];
+pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))

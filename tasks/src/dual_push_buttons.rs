@@ -1,0 +1,173 @@
+//! PerAct2 `bimanual_dual_push_buttons` (DB): three buttons whose base colours name the variation; the
+//! right arm presses button0 (in the right half), the left arm button1 (in the left half), button2 is a
+//! distractor. Success is RLBench's ordered, latched condition set: button0 registers first or together
+//! with button1.
+
+use crate::conditions::{Condition, JointMoved, Ordered};
+use crate::geometry::{keypose, tool_orientation, uniform, TABLE_Z, TASK_CENTER};
+use crate::{EpisodeSetup, Task, TaskSpec};
+use anyhow::Result;
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
+use policy::Action;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
+use std::f64::consts::PI;
+
+pub const SPEC: TaskSpec = TaskSpec { name: "dual_push_buttons", abbr: "DB", scene: "dual_push_buttons.xml", variations: 50, build };
+
+/// PerAct2's base colours (its list omits red, the colour of every cap).
+const COLOURS: [(&str, [f32; 3]); 18] = [
+    ("maroon", [0.5, 0.0, 0.0]),
+    ("green", [0.0, 0.5, 0.0]),
+    ("blue", [0.0, 0.0, 1.0]),
+    ("navy", [0.0, 0.0, 0.5]),
+    ("yellow", [1.0, 1.0, 0.0]),
+    ("cyan", [0.0, 1.0, 1.0]),
+    ("magenta", [1.0, 0.0, 1.0]),
+    ("silver", [0.75, 0.75, 0.75]),
+    ("gray", [0.5, 0.5, 0.5]),
+    ("orange", [1.0, 0.5, 0.0]),
+    ("olive", [0.5, 0.5, 0.0]),
+    ("purple", [0.5, 0.0, 0.5]),
+    ("teal", [0.0, 0.5, 0.5]),
+    ("azure", [0.0, 0.5, 1.0]),
+    ("violet", [0.5, 0.0, 1.0]),
+    ("rose", [1.0, 0.0, 0.5]),
+    ("black", [0.0, 0.0, 0.0]),
+    ("white", [1.0, 1.0, 1.0]),
+];
+
+/// The base colours (indices into COLOURS) of buttons 0, 1, 2 in each variation. PerAct2 draws them with
+/// `np.random.default_rng(variation).choice(colours, 3, replace=False)`; this table is that draw, made with
+/// numpy 2.4.6 as `[list(np.random.default_rng(v).choice(18, 3, replace=False)) for v in range(50)]` (the
+/// same indices), so variation v shows the colours it shows in PerAct2.
+const VARIATION_COLOURS: [[usize; 3]; 50] = [
+    [10, 9, 13], [8, 7, 13], [4, 1, 13], [1, 3, 12], [11, 15, 16], [13, 10, 0], [7, 17, 9], [15, 10, 12], [5, 11, 4], [14, 17, 6],
+    [4, 16, 12], [2, 14, 16], [4, 9, 17], [16, 14, 17], [11, 2, 14], [11, 14, 12], [8, 14, 9], [14, 1, 11], [14, 6, 3], [7, 9, 6],
+    [14, 17, 4], [6, 4, 13], [11, 6, 12], [7, 0, 11], [6, 13, 5], [2, 15, 8], [8, 9, 13], [3, 11, 0], [10, 14, 3], [10, 14, 0],
+    [13, 1, 4], [17, 15, 8], [15, 14, 2], [14, 6, 7], [0, 1, 2], [1, 14, 5], [7, 6, 3], [17, 2, 11], [8, 5, 3], [15, 4, 8],
+    [12, 8, 0], [10, 16, 14], [11, 1, 13], [7, 11, 8], [14, 2, 10], [14, 13, 9], [3, 15, 8], [12, 1, 9], [2, 8, 6], [15, 0, 6],
+];
+
+/// Base block half extents (0.1 × 0.1 × 0.021 m).
+const BASE_HALF: [f64; 3] = [0.05, 0.05, 0.0105];
+/// Height of the top plate's surface above the table at rest (base 0.021, travel gap 0.01, wrap 0.01,
+/// plate 0.0017; see the MJCF).
+const PLATE_TOP: f64 = 0.0427;
+/// A joint counts as pressed past this travel (RLBench's JointCondition(joint, 0.001)).
+const PRESSED: f64 = 0.001;
+/// Spawn boundaries in the task frame (the workspace is static, so the root stays at the task centre):
+/// centre y and half extents. PerAct2's `_right` is 0.516 × 0.407 at y −0.2, `_left` the same at y +0.225,
+/// the full one 0.516 × 0.678 (its centre is not recorded; this harness centres it on the task).
+const RIGHT_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, -0.2], [0.258, 0.2035]);
+const LEFT_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, 0.225], [0.258, 0.2035]);
+const FULL_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, 0.0], [0.258, 0.339]);
+/// The distractor is redrawn until its base cannot overlap the other two (centres at least the base's
+/// diagonal apart). PerAct2 samples it without checking, which can interpenetrate its static buttons;
+/// here bases are bodies, and overlapping ones would push each other apart or cover a plate.
+const MIN_DISTRACTOR_DISTANCE: f64 = 0.1 * std::f64::consts::SQRT_2;
+const MAX_DRAWS: usize = 1000;
+/// How far the fingertips reach beyond the tool centre point (the pads' tips).
+const FINGERTIP: f64 = 0.01;
+/// Expert: fingertips this far above the plate before pressing (tcp 0.093 above the table, as PerAct2's
+/// 0.083 above the button's origin), then this far below the plate's rest height (within the 0.01 m
+/// travel). A button within about 0.3 m of its arm's base leaves the hover pose out of reach (pointing
+/// down there needs the elbow past its limit); the arm then stays put and goes straight to the lower,
+/// reachable press pose.
+const HOVER: f64 = 0.04;
+const PRESS_DEPTH: f64 = 0.006;
+
+struct DualPushButtons {
+    button_joints: [usize; 3],
+    base_geoms: [usize; 3],
+    cap_bodies: [usize; 3],
+    success: Ordered,
+}
+
+fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
+    let ids = |fmt: &dyn Fn(usize) -> String, kind: ObjKind| -> Result<[usize; 3]> {
+        Ok([m.id(kind, &fmt(0))?, m.id(kind, &fmt(1))?, m.id(kind, &fmt(2))?])
+    };
+    let travel = ids(&|i| format!("button{i}_joint"), ObjKind::Joint)?;
+    let travel_adr = travel.map(|j| m.jnt_qposadr[j]);
+    Ok(Box::new(DualPushButtons {
+        button_joints: ids(&|i| format!("button{i}_free"), ObjKind::Joint)?,
+        base_geoms: ids(&|i| format!("button{i}_base"), ObjKind::Geom)?,
+        cap_bodies: ids(&|i| format!("button{i}_cap"), ObjKind::Body)?,
+        success: pressed_in_order(travel_adr),
+    }))
+}
+
+/// button0 pressed, then button1 (or both at once): RLBench's ConditionSet([joint0, joint1], order_matters).
+fn pressed_in_order(travel_adr: [usize; 3]) -> Ordered {
+    let pressed = |i: usize| -> Box<dyn Condition> { Box::new(JointMoved { qpos_adr: travel_adr[i], initial: 0.0, delta: PRESSED }) };
+    Ordered::new(vec![pressed(0), pressed(1)])
+}
+
+/// RLBench's SpawnBoundary draw in a boundary plane: a yaw in ±π, then a position that keeps the rotated
+/// base's bounding box inside the boundary. Returns task-frame (x, y) and yaw.
+fn draw_in(rng: &mut ChaCha8Rng, (center, half): ([f64; 2], [f64; 2])) -> (Vector2<f64>, f64) {
+    let a = uniform(rng, -PI, PI);
+    let reach = BASE_HALF[0] * (a.cos().abs() + a.sin().abs());
+    let x = uniform(rng, center[0] - half[0] + reach, center[0] + half[0] - reach);
+    let y = uniform(rng, center[1] - half[1] + reach, center[1] + half[1] - reach);
+    (Vector2::new(x, y), a)
+}
+
+impl Task for DualPushButtons {
+    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup> {
+        let colours = VARIATION_COLOURS[variation as usize];
+        for (geom, c) in self.base_geoms.iter().zip(colours) {
+            let [r, g, b] = COLOURS[c].1;
+            sim.set_geom_rgba(*geom, [r, g, b, 1.0])?;
+        }
+        let right = draw_in(rng, RIGHT_BOUNDARY);
+        let left = draw_in(rng, LEFT_BOUNDARY);
+        let mut distractor = draw_in(rng, FULL_BOUNDARY);
+        let mut draws = 1;
+        while [right.0, left.0].iter().any(|p| (p - distractor.0).norm() < MIN_DISTRACTOR_DISTANCE) {
+            anyhow::ensure!(draws < MAX_DRAWS, "no place for the distractor button after {MAX_DRAWS} draws");
+            distractor = draw_in(rng, FULL_BOUNDARY);
+            draws += 1;
+        }
+        for (joint, (p, a)) in self.button_joints.iter().zip([right, left, distractor]) {
+            let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+            let pos = [TASK_CENTER[0] + p.x, TASK_CENTER[1] + p.y, TABLE_Z + BASE_HALF[2]];
+            sim.set_free_pose(*joint, pos, [rot.w, rot.i, rot.j, rot.k])?;
+        }
+        sim.forward()?;
+        self.success.reset();
+        let (c0, c1) = (COLOURS[colours[0]].0, COLOURS[colours[1]].0);
+        let templates = [
+            format!("push the {c0} and the {c1} buttons"),
+            format!("press the {c0} and the {c1} buttons"),
+            // PerAct2's template, its doubled "the" included.
+            format!("push down the buttons with the {c0} and the the {c1} base"),
+        ];
+        let instruction = templates[rng.random_range(0..templates.len())].clone();
+        Ok(EpisodeSetup { variation, instruction })
+    }
+
+    fn success(&mut self, state: &SimState) -> bool {
+        self.success.check(state)
+    }
+
+    /// PerAct2's two zipped steps: both grippers close above their buttons, then both descend and press.
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let above = match step {
+            0 => HOVER,
+            1 => -PRESS_DEPTH,
+            _ => return None,
+        };
+        // Placed over each cap where it is now (a base nudged by the approach is still pressed centrally).
+        let over = |i: usize| {
+            let mut p = Vector3::from(state.xpos[self.cap_bodies[i]]);
+            p.z = TABLE_Z + PLATE_TOP + FINGERTIP + above;
+            p
+        };
+        // Pointing down; the closed fingertips are a small pad, so the opening axis only matters for reach.
+        let rot = tool_orientation(-Vector3::z(), Vector3::x());
+        Some(Action { right: keypose(over(0), &rot, false), left: keypose(over(1), &rot, false) })
+    }
+}
