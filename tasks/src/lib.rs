@@ -7,6 +7,7 @@ pub mod conditions;
 pub mod geometry;
 mod dual_push_buttons;
 mod lift_ball;
+mod pick_plate;
 mod push_box;
 
 use anyhow::Result;
@@ -47,7 +48,7 @@ pub struct TaskSpec {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC];
+pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC, pick_plate::SPEC];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))
