@@ -99,8 +99,10 @@ fn bad_input_is_refused_without_touching_results() {
     let snapshot = |p: &Path| ["episodes.jsonl", "summary.json", "config.json"].map(|f| std::fs::read(p.join(f)).unwrap());
     let before = snapshot(&dir);
 
+    // The registry lists the tasks in the paper's column order.
+    let valid_tasks = format!("valid tasks: {}", tasks::names().join(", "));
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["run", "--task", "lift_bal", "--out", d], "valid tasks: lift_ball"),
+        (vec!["run", "--task", "lift_bal", "--out", d], &valid_tasks),
         (vec!["run", "--task", "lift_ball", "--policy", "oracel", "--out", d], "valid policies: oracle, noop"),
         (vec!["run", "--task", "lift_ball", "--episodes", "0", "--out", d], "--episodes must be at least 1"),
         (vec!["run", "--task", "lift_ball", "--episodes", "2", "--seed", "9", "--no-progress", "--out", d], "different configuration"),

@@ -1,0 +1,137 @@
+//! dual_push_buttons (DB) on real MuJoCo: seeded placement inside PerAct2's boundaries, the variation's
+//! colours on the bases and in the instruction, the expert presses both buttons, noop none, and the ordered
+//! latched success refuses the wrong order and the distractor.
+
+mod tasks_common;
+
+use policy::Action;
+use scenes::{ObjKind, RenderSettings, RenderWhat, Sim};
+use tasks_common::{assert_oracle_succeeds_and_noop_fails, assert_setup_reproducible, offset_from_center, yaw_of, Bench};
+
+const TABLE_Z: f64 = 0.752;
+
+fn buttons(b: &Bench) -> [usize; 3] {
+    std::array::from_fn(|i| b.id(ObjKind::Body, &format!("button{i}")))
+}
+
+#[test]
+fn setup_is_reproducible_and_stays_in_its_boundaries() {
+    let mut b = Bench::new("dual_push_buttons");
+    assert_setup_reproducible(&mut b, 7);
+    let ids = buttons(&b);
+    for ep in 0..60 {
+        b.start(ep, (ep % 50) as u32);
+        let s = b.state();
+        let p: Vec<[f64; 2]> = ids.iter().map(|&id| offset_from_center(&s, id)).collect();
+        for (i, &id) in ids.iter().enumerate() {
+            // The rotated base's bounding box stays inside its boundary (task frame; the workspace is static).
+            let a = yaw_of(&s, id);
+            let reach = 0.05 * (a.cos().abs() + a.sin().abs());
+            let (y_lo, y_hi) = [(-0.4035, 0.0035), (0.0215, 0.4285), (-0.339, 0.339)][i];
+            assert!(p[i][0].abs() <= 0.258 - reach + 1e-9, "episode {ep} button{i} x {}", p[i][0]);
+            assert!(p[i][1] >= y_lo + reach - 1e-9 && p[i][1] <= y_hi - reach + 1e-9, "episode {ep} button{i} y {}", p[i][1]);
+            assert!((s.xpos[id][2] - (TABLE_Z + 0.0105)).abs() < 1e-9, "bases stand on the table");
+        }
+        for j in 0..2 {
+            let d = ((p[2][0] - p[j][0]).powi(2) + (p[2][1] - p[j][1]).powi(2)).sqrt();
+            assert!(d >= 0.1 * std::f64::consts::SQRT_2 - 1e-9, "episode {ep}: the distractor overlaps button{j}");
+        }
+    }
+}
+
+#[test]
+fn variation_names_the_colours_in_the_instruction() {
+    let mut b = Bench::new("dual_push_buttons");
+    // PerAct2's draws, np.random.default_rng(v).choice(colours, 3, replace=False), for a few variations.
+    let expected = [(0, "olive", "orange"), (1, "gray", "silver"), (13, "black", "violet"), (34, "maroon", "green"), (49, "rose", "maroon")];
+    let mut templates = std::collections::BTreeSet::new();
+    for (ep, &(v, c0, c1)) in expected.iter().cycle().take(30).enumerate() {
+        let setup = b.start(ep as u64, v);
+        assert_eq!(setup.variation, v);
+        let i = &setup.instruction;
+        let ok = [format!("push the {c0} and the {c1} buttons"), format!("press the {c0} and the {c1} buttons"), format!("push down the buttons with the {c0} and the the {c1} base")];
+        let t = ok.iter().position(|o| o == i).unwrap_or_else(|| panic!("variation {v}: unexpected instruction `{i}`"));
+        templates.insert(t);
+    }
+    assert_eq!(templates.len(), 3, "every template is drawn");
+}
+
+#[test]
+fn bases_are_rendered_in_the_variations_colours() {
+    let mut b = Bench::new("dual_push_buttons");
+    let mut sim = Sim::load(&scenes::scene_path(b.spec.scene), Some(RenderSettings::default())).unwrap();
+    // Variation 0 is olive (0.5, 0.5, 0), orange (1, 0.5, 0) and azure (0, 0.5, 1).
+    b.exec.home(&mut sim).unwrap();
+    let seed = policy::seed::episode_seed(0, "dual_push_buttons", 0);
+    b.task.setup(&mut sim, &mut <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed), 0).unwrap();
+    let cam = sim.model.id(ObjKind::Camera, "overhead").unwrap();
+    let view = sim.render(&[cam], RenderWhat { rgb: true, depth: false, segmentation: true }).unwrap().remove(0);
+    let mean = |geom: usize| {
+        let px: Vec<usize> = (0..view.segmentation.len()).filter(|&i| view.segmentation[i] == geom as i32).collect();
+        assert!(px.len() > 20, "base geom {geom} is in view");
+        let m: Vec<f64> = (0..3).map(|c| px.iter().map(|&i| view.rgb[3 * i + c] as f64).sum::<f64>() / px.len() as f64).collect();
+        m
+    };
+    let base = |i: usize| sim.model.id(ObjKind::Geom, &format!("button{i}_base")).unwrap();
+    // Lighting scales and saturates the channels, so compare their order, not their values.
+    let (olive, orange, azure) = (mean(base(0)), mean(base(1)), mean(base(2)));
+    assert!((olive[0] - olive[1]).abs() < 0.1 * olive[0] && olive[2] < 0.3 * olive[0], "olive {olive:?}");
+    assert!(orange[0] > 1.15 * orange[1] && orange[1] > 3.0 * orange[2].max(1.0), "orange {orange:?}");
+    assert!(azure[2] > 1.15 * azure[1] && azure[1] > 3.0 * azure[0].max(1.0), "azure {azure:?}");
+    assert!(olive[0] < 0.9 * orange[0], "olive is the darker of the two: {olive:?} {orange:?}");
+}
+
+#[test]
+fn expert_succeeds_and_noop_fails() {
+    assert_oracle_succeeds_and_noop_fails("dual_push_buttons", 3);
+}
+
+/// Drives the arms with the expert's hover and press keyposes, mixed per arm: each element says, for
+/// (right, left), whether that arm presses in that keypose. Returns whether the task succeeded at the end.
+fn presses(b: &mut Bench, episode: u64, sequence: &[(bool, bool)]) -> bool {
+    b.start(episode, 0);
+    let hover = b.task.expert(&b.state(), 0).unwrap();
+    let press = b.task.expert(&b.state(), 1).unwrap();
+    let mut success = b.execute(&hover);
+    for &(right, left) in sequence {
+        let a = Action { right: if right { press.right } else { hover.right }, left: if left { press.left } else { hover.left } };
+        success = b.execute(&a);
+    }
+    success
+}
+
+#[test]
+fn success_wants_the_right_button_first_or_together() {
+    let mut b = Bench::new("dual_push_buttons");
+    let travel: Vec<usize> = (0..3).map(|i| b.sim.model.jnt_qposadr[b.id(ObjKind::Joint, &format!("button{i}_joint"))]).collect();
+    for ep in 0..2 {
+        assert!(presses(&mut b, ep, &[(true, true)]), "episode {ep}: both together");
+        assert!(presses(&mut b, ep, &[(true, false), (true, true)]), "episode {ep}: right, then left");
+        assert!(!presses(&mut b, ep, &[(false, true), (true, true)]), "episode {ep}: left first must fail");
+        assert!(!presses(&mut b, ep, &[(true, false), (true, false)]), "episode {ep}: the right button alone");
+        // Once out of order, the failure is latched: releasing both and pressing in the right order does
+        // not undo it.
+        assert!(!presses(&mut b, ep, &[(false, true), (false, false), (true, false), (true, true)]), "episode {ep}: latched");
+    }
+    // The distractor is not button1: button0 and button2 down (set directly in the state) is no success.
+    b.start(0, 0);
+    let mut q = b.sim.qpos().unwrap();
+    q[travel[0]] = -0.005;
+    q[travel[2]] = -0.005;
+    b.sim.set_qpos(&q).unwrap();
+    b.sim.forward().unwrap();
+    let s = b.state();
+    assert!(!b.task.success(&s), "button0 and the distractor pressed");
+    // A press shallower than 1 mm does not count.
+    q[travel[2]] = 0.0;
+    q[travel[1]] = -0.0008;
+    b.sim.set_qpos(&q).unwrap();
+    b.sim.forward().unwrap();
+    let s = b.state();
+    assert!(!b.task.success(&s), "button1 moved 0.8 mm");
+    q[travel[1]] = -0.002;
+    b.sim.set_qpos(&q).unwrap();
+    b.sim.forward().unwrap();
+    let s = b.state();
+    assert!(b.task.success(&s), "button1 pressed 2 mm after button0");
+}
