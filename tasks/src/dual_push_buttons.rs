@@ -86,15 +86,15 @@ struct DualPushButtons {
 }
 
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
-    let ids = |fmt: &dyn Fn(usize) -> String, kind: ObjKind| -> Result<[usize; 3]> {
-        Ok([m.id(kind, &fmt(0))?, m.id(kind, &fmt(1))?, m.id(kind, &fmt(2))?])
+    let ids = |kind: ObjKind, part: &str| -> Result<[usize; 3]> {
+        let id = |i: usize| m.id(kind, &format!("button{i}_{part}"));
+        Ok([id(0)?, id(1)?, id(2)?])
     };
-    let travel = ids(&|i| format!("button{i}_joint"), ObjKind::Joint)?;
-    let travel_adr = travel.map(|j| m.jnt_qposadr[j]);
+    let travel_adr = ids(ObjKind::Joint, "joint")?.map(|j| m.jnt_qposadr[j]);
     Ok(Box::new(DualPushButtons {
-        button_joints: ids(&|i| format!("button{i}_free"), ObjKind::Joint)?,
-        base_geoms: ids(&|i| format!("button{i}_base"), ObjKind::Geom)?,
-        cap_bodies: ids(&|i| format!("button{i}_cap"), ObjKind::Body)?,
+        button_joints: ids(ObjKind::Joint, "free")?,
+        base_geoms: ids(ObjKind::Geom, "base")?,
+        cap_bodies: ids(ObjKind::Body, "cap")?,
         success: pressed_in_order(travel_adr),
     }))
 }
