@@ -139,3 +139,24 @@ fn table_of_a_measured_run() {
     let o = run_ok(&["table", "--format", "csv", dir.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).lines().any(|l| l.starts_with("oracle (this harness),")));
 }
+
+/// The CI smoke evaluation: every registered task, 2 oracle episodes each, with the combined summary that
+/// `harness table` turns into one Table 1 row.
+#[test]
+fn smoke_all_tasks_with_the_oracle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("all");
+    let o = run_ok(&["run", "--task", "all", "--episodes", "2", "--policy", "oracle", "--no-progress", "--out", dir.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let all: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let tasks = all["tasks"].as_array().unwrap();
+    assert_eq!(tasks.len(), tasks::REGISTRY.len());
+    for (t, spec) in tasks.iter().zip(tasks::REGISTRY) {
+        assert_eq!(t["task"], spec.name, "summaries follow the paper's column order");
+        assert_eq!(t["successes"], 2, "oracle failed on {}: {stdout}", spec.name);
+    }
+    let table = run_ok(&["table", dir.to_str().unwrap()]);
+    let md = String::from_utf8_lossy(&table.stdout);
+    let row = md.lines().find(|l| l.starts_with("| oracle |")).expect("an oracle row");
+    assert!(row.contains("100.0"), "{row}");
+}
