@@ -26,6 +26,9 @@ enum Cmd {
     Table(TableArgs),
     /// Per-episode time split by stage, and the overhead against the same MuJoCo calls made bare.
     Bench(BenchArgs),
+    /// Per-step cost of the external-policy adapters (in-process Python, openpi websocket) against a
+    /// direct call, on a real 3-view observation.
+    BenchPolicy(BenchPolicyArgs),
     /// List tasks, policies and cameras.
     List,
     /// Depth-repair error table (the MV-Actor paper's Table 4 layout) on expert episodes with corrupted depth.
@@ -102,9 +105,20 @@ struct RunArgs {
     task: String,
     #[arg(long, default_value_t = 100)]
     episodes: u64,
-    /// Policy: oracle (the task expert) or noop.
+    /// Policy: oracle (the task expert), noop, python:PATH.py:ClassName, python:module.path:ClassName, or
+    /// ws://HOST:PORT (an openpi-protocol policy server).
     #[arg(long, default_value = "oracle")]
     policy: String,
+    /// Constructor argument of a python: policy, key=value (repeatable).
+    #[arg(long = "policy-arg", value_parser = parse_key_value)]
+    policy_args: Vec<(String, String)>,
+    /// Seconds an external policy may take per action before the episode fails.
+    #[arg(long, default_value_t = 300.0)]
+    policy_timeout: f64,
+    /// Extra directory on the embedded Python's sys.path for a python: policy's packages (repeatable;
+    /// PYTHONPATH works too).
+    #[arg(long = "python-path")]
+    python_path: Vec<PathBuf>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Fixed variation for every episode (default: drawn per episode from its seed).
@@ -160,16 +174,45 @@ struct BenchArgs {
     sim: SimArgs,
 }
 
+#[derive(Args)]
+struct BenchPolicyArgs {
+    /// A running openpi-protocol server to include, e.g. one started with
+    /// `python policy/examples/serve_policy.py --policy policy/examples/hold_policy.py:Hold --port 8765`.
+    #[arg(long)]
+    ws: Option<String>,
+    #[arg(long, default_value_t = 200)]
+    iters: usize,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+fn cmd_bench_policy(a: BenchPolicyArgs) -> Result<()> {
+    let config = make_config("lift_ball", "noop", 0, None, &a.sim)?;
+    let r = harness::bench::bench_adapters(&config, a.ws.as_deref(), a.iters.max(1))?;
+    let views = a.sim.cameras.len();
+    println!("bench-policy: {} views of {}×{} RGB-D + point clouds per observation, {} calls each", views, a.sim.image_size, a.sim.image_size, a.iters);
+    for (name, s, bytes) in &r.rows {
+        let b = if *bytes > 0 { format!("  ({:.2} MB per request)", *bytes as f64 / 1e6) } else { String::new() };
+        println!("  {name:<72} {:>8.3} ms per step{b}", 1e3 * s);
+    }
+    Ok(())
+}
+
 fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
     tasks::find(name).with_context(|| format!("unknown task `{name}`; valid tasks: {}", tasks::names().join(", ")))
 }
 
-fn policy_factory(name: &str) -> Result<PolicyFactory> {
-    if policy::make_builtin(name).is_none() {
-        bail!("unknown policy `{name}`; valid policies: {}", policy::BUILTIN_POLICIES.join(", "));
-    }
-    let name = name.to_string();
-    Ok(Arc::new(move || Ok(policy::make_builtin(&name).expect("checked above"))))
+fn parse_key_value(s: &str) -> Result<(String, String), String> {
+    s.split_once('=').map(|(k, v)| (k.trim().to_string(), v.to_string())).filter(|(k, _)| !k.is_empty()).ok_or_else(|| format!("`{s}` is not key=value"))
+}
+
+/// Checks the policy by building it once (a python: class is loaded, a server is reached), then returns a
+/// factory that builds one instance per worker.
+fn policy_factory(spec: &policy::PolicySpec) -> Result<PolicyFactory> {
+    scenes::init_python()?;
+    policy::make(spec).map_err(anyhow::Error::msg)?;
+    let spec = spec.clone();
+    Ok(Arc::new(move || policy::make(&spec).map_err(anyhow::Error::msg)))
 }
 
 fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
@@ -191,6 +234,8 @@ fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim:
         render: RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample },
         segmentation: sim.segmentation,
         depth_corruption: "none".into(),
+        policy_args: Vec::new(),
+        policy_timeout_s: 300.0,
         control: ControlConfig::default(),
         harness_version: HARNESS_VERSION.into(),
         mujoco_version: scenes::mujoco_version()?,
@@ -203,7 +248,13 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
-    let make_policy = policy_factory(&a.policy)?;
+    if !(a.policy_timeout > 0.0) {
+        bail!("--policy-timeout must be positive");
+    }
+    scenes::init_python()?;
+    scenes::sim::extend_sys_path(&a.python_path)?;
+    let pspec = policy::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let make_policy = policy_factory(&pspec)?;
     if let Some(v) = a.variation {
         for s in &specs {
             if v >= s.variations {
@@ -216,22 +267,23 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--workers must be at least 1");
     }
     let depth_spec = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
-    if !depth_spec.is_none() && !make_policy()?.needs().cameras {
+    // Only a built-in policy is asked (an external one may be a server to connect to).
+    if !depth_spec.is_none() && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
         eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption changes nothing it sees (recorded all the same)", a.policy);
     }
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, a.policy, a.seed)));
+    let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, policy_slug, a.seed)));
     let mut summaries = Vec::new();
     for spec in &specs {
         let mut config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
+        config.policy_args = a.policy_args.clone();
+        config.policy_timeout_s = a.policy_timeout;
         config.depth_corruption = depth_spec.text.clone();
         let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
-        let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, extra })?;
-        let mut s = serde_json::to_value(&res.summary)?;
-        if let Some(label) = &a.label {
-            s["label"] = serde_json::json!(label);
-            std::fs::write(res.out.join("summary.json"), serde_json::to_string_pretty(&s)?)?;
-        }
+        let label = a.label.clone().unwrap_or_else(|| a.policy.clone());
+        let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, label, extra })?;
+        let s = serde_json::to_value(&res.summary)?;
         let w = &res.summary.wilson95;
         println!(
             "{}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",
@@ -321,7 +373,7 @@ fn cmd_list() {
     for t in tasks::REGISTRY {
         println!("  {:<24} {}  ({} variation(s))", t.name, t.abbr, t.variations);
     }
-    println!("policies: {}", policy::BUILTIN_POLICIES.join(", "));
+    println!("policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT", policy::BUILTIN_POLICIES.join(", "));
     println!("cameras: {} (default: {})", ALL_CAMERAS.join(", "), DEFAULT_CAMERAS.join(","));
 }
 
@@ -331,6 +383,7 @@ fn main() {
         Cmd::Run(a) => cmd_run(a),
         Cmd::Table(a) => cmd_table(a),
         Cmd::Bench(a) => cmd_bench(a),
+        Cmd::BenchPolicy(a) => cmd_bench_policy(a),
         Cmd::List => {
             cmd_list();
             Ok(())

@@ -99,8 +99,10 @@ fn bad_input_is_refused_without_touching_results() {
     let snapshot = |p: &Path| ["episodes.jsonl", "summary.json", "config.json"].map(|f| std::fs::read(p.join(f)).unwrap());
     let before = snapshot(&dir);
 
+    // The registry lists the tasks in the paper's column order.
+    let valid_tasks = format!("valid tasks: {}", tasks::names().join(", "));
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["run", "--task", "lift_bal", "--out", d], "valid tasks: lift_ball"),
+        (vec!["run", "--task", "lift_bal", "--out", d], &valid_tasks),
         (vec!["run", "--task", "lift_ball", "--policy", "oracel", "--out", d], "valid policies: oracle, noop"),
         (vec!["run", "--task", "lift_ball", "--episodes", "0", "--out", d], "--episodes must be at least 1"),
         (vec!["run", "--task", "lift_ball", "--episodes", "2", "--seed", "9", "--no-progress", "--out", d], "different configuration"),
@@ -136,4 +138,25 @@ fn table_of_a_measured_run() {
     assert!(md.contains("3DFA"));
     let o = run_ok(&["table", "--format", "csv", dir.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).lines().any(|l| l.starts_with("oracle (this harness),")));
+}
+
+/// The CI smoke evaluation: every registered task, 2 oracle episodes each, with the combined summary that
+/// `harness table` turns into one Table 1 row.
+#[test]
+fn smoke_all_tasks_with_the_oracle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("all");
+    let o = run_ok(&["run", "--task", "all", "--episodes", "2", "--policy", "oracle", "--no-progress", "--out", dir.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let all: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let tasks = all["tasks"].as_array().unwrap();
+    assert_eq!(tasks.len(), tasks::REGISTRY.len());
+    for (t, spec) in tasks.iter().zip(tasks::REGISTRY) {
+        assert_eq!(t["task"], spec.name, "summaries follow the paper's column order");
+        assert_eq!(t["successes"], 2, "oracle failed on {}: {stdout}", spec.name);
+    }
+    let table = run_ok(&["table", dir.to_str().unwrap()]);
+    let md = String::from_utf8_lossy(&table.stdout);
+    let row = md.lines().find(|l| l.starts_with("| oracle |")).expect("an oracle row");
+    assert!(row.contains("100.0"), "{row}");
 }

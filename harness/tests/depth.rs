@@ -386,6 +386,8 @@ fn config(depth: &str, seed: u64) -> RunConfig {
         render: RenderSettings::default(),
         segmentation: false,
         depth_corruption: depth.into(),
+        policy_args: Vec::new(),
+        policy_timeout_s: 300.0,
         control: ControlConfig::default(),
         harness_version: HARNESS_VERSION.into(),
         mujoco_version: scenes::mujoco_version().unwrap(),

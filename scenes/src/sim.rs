@@ -6,6 +6,7 @@
 use crate::python_env;
 use anyhow::{anyhow, bail, Context, Result};
 use nalgebra::{Matrix3, Vector3};
+use policy::CameraObservation;
 use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
@@ -114,22 +115,6 @@ impl Default for RenderSettings {
     }
 }
 
-/// One camera's raw render: image rows top-first, OpenCV pinhole intrinsics, camera-to-world extrinsics in the
-/// OpenCV camera convention (x right, y down, z forward).
-#[derive(Clone, Debug)]
-pub struct RenderedView {
-    pub camera: String,
-    pub width: usize,
-    pub height: usize,
-    pub rgb: Vec<u8>,
-    /// Metric z-depth in metres, 0 where no surface was hit.
-    pub depth: Vec<f32>,
-    /// Geom id per pixel, -1 for background.
-    pub segmentation: Vec<i32>,
-    pub intrinsics: [[f64; 3]; 3],
-    pub extrinsics: [[f64; 4]; 4],
-}
-
 /// Which images a render call produces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RenderWhat {
@@ -212,6 +197,20 @@ pub fn init_python() -> Result<()> {
     })
     .clone()
     .map_err(|e| anyhow!(e))
+}
+
+/// Appends directories to the embedded interpreter's sys.path (a user's own packages, after the pinned
+/// ones so that the harness's numpy and mujoco win).
+pub fn extend_sys_path(dirs: &[std::path::PathBuf]) -> Result<()> {
+    init_python()?;
+    Python::attach(|py| -> PyResult<()> {
+        let path = py.import("sys")?.getattr("path")?;
+        for d in dirs {
+            path.call_method1("append", (d.to_string_lossy().to_string(),))?;
+        }
+        Ok(())
+    })
+    .map_err(py_err)
 }
 
 /// Version of the mujoco package actually loaded.
@@ -445,8 +444,15 @@ impl Sim {
     }
 
     /// Renders the named cameras at the current state.
-    pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<RenderedView>> {
+    /// Renders the cameras at the current state; the point clouds are left empty (see
+    /// `CameraObservation::compute_point_cloud`).
+    pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<CameraObservation>> {
         let settings = self.render.clone().ok_or_else(|| anyhow!("this Sim was loaded without rendering"))?;
+        // One render at a time per process. Each worker has its own GL context, but concurrent rendering
+        // on two threads (mujoco releases the GIL inside mjr_render) made Mesa's software rasteriser
+        // return a different image now and then under load: measured, 1 of 6 loaded runs of 8 camera
+        // episodes diverged with 2 workers, none with 1. Taken before the GIL, so it cannot deadlock.
+        let _one_at_a_time = RENDER_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         let (w, h, v) = (settings.width, settings.height, cameras.len());
         let (rgb, depth, seg, cam_pos, cam_mat) = Python::attach(|py| -> PyResult<_> {
             let np = py.import("numpy")?;
@@ -471,8 +477,8 @@ impl Sim {
             .iter()
             .enumerate()
             .map(|(i, &cid)| {
-                RenderedView {
-                    camera: self.model.name(ObjKind::Camera, cid).to_string(),
+                CameraObservation {
+                    name: self.model.name(ObjKind::Camera, cid).to_string(),
                     width: w,
                     height: h,
                     rgb: view_slice(&rgb, i, px * 3),
@@ -480,6 +486,8 @@ impl Sim {
                     segmentation: view_slice(&seg, i, px),
                     intrinsics: intrinsics(self.model.cam_fovy_deg[cid], w, h),
                     extrinsics: extrinsics(&cam_pos[cid * 3..cid * 3 + 3], &cam_mat[cid * 9..cid * 9 + 9]),
+                    point_cloud: Vec::new(),
+                    masks: Vec::new(),
                 }
             })
             .collect())
@@ -497,10 +505,15 @@ impl Sim {
     }
 }
 
+/// One render (or renderer teardown) at a time per process; see `Sim::render`.
+static RENDER_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 impl Drop for Sim {
-    /// Frees the renderer on this thread, with its own GL context current (see bridge.py `close`).
+    /// Frees the renderer on this thread, with its own GL context current (see bridge.py `close`), under
+    /// the render lock like any other GL work.
     fn drop(&mut self) {
         if self.render.is_some() {
+            let _one_at_a_time = RENDER_LOCK.lock().unwrap_or_else(|e| e.into_inner());
             let _ = Python::attach(|py| self.obj.bind(py).call_method0("close").map(|_| ()));
         }
     }
