@@ -97,3 +97,36 @@ fn depth_eval_prints_the_table_with_the_papers_structure() {
     }
     assert!(pooled("rgb", 1) < pooled("nearest", 1), "rgb {} vs nearest {}", pooled("rgb", 1), pooled("nearest", 1));
 }
+
+/// Per-episode outcome and keypose log (positions reached, errors), sorted by episode.
+fn logs(dir: &std::path::Path) -> Vec<(u64, bool, String)> {
+    let mut v: Vec<(u64, bool, String)> = std::fs::read_to_string(dir.join("episodes.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .map(|r| (r["episode"].as_u64().unwrap(), r["success"].as_bool().unwrap(), r["keypose_log"].to_string()))
+        .collect();
+    v.sort_by_key(|o| o.0);
+    v
+}
+
+#[test]
+fn a_camera_policy_sees_the_same_corruption_whatever_the_worker_count() {
+    // The repository's camera-only example policy (it fits a sphere to the ball's points), run from the
+    // repository root where its path is relative.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |name: &str, corruption: &str, workers: &str| {
+        let dir = tmp.path().join(name);
+        let args = ["run", "--task", "lift_ball", "--episodes", "4", "--workers", workers, "--no-progress", "--policy", "python:policy/examples/lift_ball_pointcloud.py:PointCloudLiftBall", "--depth-corruption", corruption, "--out", dir.to_str().unwrap()];
+        let o = Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(&root).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        logs(&dir)
+    };
+    let one = run("w1", "realsense", "1");
+    assert_eq!(one.len(), 4);
+    assert_eq!(one, run("w2", "realsense", "2"), "--workers 1 and 2 saw different corrupted views");
+    // The corruption reaches the policy: its keyposes move.
+    let clean = run("clean", "none", "2");
+    assert!(one.iter().zip(&clean).all(|(a, b)| a.2 != b.2));
+}
