@@ -48,3 +48,11 @@ pub fn place_root(rng: &mut ChaCha8Rng, max_yaw: f64) -> (Vector3<f64>, f64) {
     let a = uniform(rng, -max_yaw, max_yaw);
     (Vector3::new(x, y, TABLE_Z), a)
 }
+
+/// Of a gripper orientation and its half turn about the approach axis (the same parallel-jaw grasp), the
+/// one nearer `current`. Asking for that one keeps IK on the arm's present branch instead of sending the
+/// wrist half a turn round, which would wrench whatever the gripper holds.
+pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let turned = rot * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
+    if rot.angle_to(current) <= turned.angle_to(current) { *rot } else { turned }
+}

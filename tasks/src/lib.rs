@@ -5,7 +5,11 @@
 
 pub mod conditions;
 pub mod geometry;
+mod handover;
+mod handover_item;
+mod handover_item_easy;
 mod lift_ball;
+mod lift_tray;
 
 use anyhow::Result;
 use policy::Action;
@@ -45,7 +49,7 @@ pub struct TaskSpec {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[lift_ball::SPEC];
+pub static REGISTRY: &[TaskSpec] = &[lift_ball::SPEC, handover_item::SPEC, lift_tray::SPEC, handover_item_easy::SPEC];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))

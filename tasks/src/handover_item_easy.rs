@@ -1,0 +1,47 @@
+//! PerAct2 `bimanual_handover_item_easy` (HE): one upright red cuboid of 0.04 × 0.04 × 0.08 m in the left
+//! arm's half; the left arm picks it near its top and hands it to the right, which takes its lower half.
+//! RLBench's boundary root here is the item's own plane, so the placement moves only the item (position
+//! and yaw ±22.5°); the handover waypoints stay where they are.
+
+use crate::geometry::{place_root, TABLE_Z};
+use crate::handover::{Handover, HandoverTask, ItemLayout};
+use crate::{EpisodeSetup, TaskSpec};
+use anyhow::Result;
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use scenes::{ModelInfo, ObjKind, Robot, Sim};
+
+pub const SPEC: TaskSpec = TaskSpec { name: "handover_item_easy", abbr: "HE", scene: "handover_item_easy.xml", variations: 1, build };
+
+const INSTRUCTIONS: [&str; 2] = ["bring me the item", "hand over the object"];
+const HALF_HEIGHT: f64 = 0.04;
+/// The item's plane sits at task-root offset (0, 0.225) [TTM]; the harness places it the way it places
+/// every task root (±0.10 m around its nominal position), so the item stays in the left arm's half.
+const ITEM_OFFSET: Vector3<f64> = Vector3::new(0.0, 0.225, 0.0);
+const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
+/// PerAct2 hands over at task z 0.31. The left holds the cuboid 2 cm below its top (pads clear of the
+/// table when picking), which leaves the far half free for the right, whose pads centre 2 cm past the
+/// cuboid's centre.
+const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, TABLE_Z + 0.31), pick_above_center: 0.02, take_beyond_center: 0.02 };
+
+struct Cuboid {
+    joint: usize,
+}
+
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
+    let item = m.id(ObjKind::Body, "item")?;
+    let layout = Cuboid { joint: m.id(ObjKind::Joint, "item_joint")? };
+    Ok(Box::new(HandoverTask::new(layout, HANDOVER, robot, item, vec![m.id(ObjKind::Geom, "item")?], Vec::new())))
+}
+
+impl ItemLayout for Cuboid {
+    fn place(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, _variation: u32) -> Result<EpisodeSetup> {
+        let (root, yaw) = place_root(rng, MAX_YAW);
+        let center = root + ITEM_OFFSET + Vector3::z() * HALF_HEIGHT;
+        let q = crate::geometry::yaw(yaw).into_inner();
+        sim.set_free_pose(self.joint, center.into(), [q.w, q.i, q.j, q.k])?;
+        let instruction = INSTRUCTIONS[rng.random_range(0..INSTRUCTIONS.len())].to_string();
+        Ok(EpisodeSetup { variation: 0, instruction })
+    }
+}
