@@ -17,7 +17,7 @@
     <!-- friction 1.0 (the pads' 1.8 wins when combined; MuJoCo takes the max); condim 4 adds torsional
          friction so a cube squeezed by one pair of pads does not spin about the squeeze axis. -->
     <default class="item">
-      <geom type="box" size="0.02 0.02 0.02" mass="0.064" friction="1.0 0.02 0.0001" condim="4" solref="0.01 1" solimp="0.95 0.99 0.001" rgba="0.5 0.5 0.5 1"/>
+      <geom type="box" size="0.02 0.02 0.02" mass="0.064" friction="1.0 0.02 0.0001" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001" solmix="100" rgba="0.5 0.5 0.5 1"/>
     </default>
   </default>
 

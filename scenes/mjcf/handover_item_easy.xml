@@ -13,7 +13,7 @@
     <body name="item" pos="0.25 0.225 0.792">
       <freejoint name="item_joint"/>
       <!-- friction and condim as handover_item's cubes -->
-      <geom name="item" type="box" size="0.02 0.02 0.04" mass="0.128" friction="1.0 0.02 0.0001" condim="4"
+      <geom name="item" type="box" size="0.02 0.02 0.04" mass="0.128" friction="1.0 0.02 0.0001" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001" solmix="100"
             rgba="1 0 0 1"/>
     </body>
   </worldbody>

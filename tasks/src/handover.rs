@@ -11,28 +11,35 @@ use anyhow::Result;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use policy::Action;
 use rand_chacha::ChaCha8Rng;
-use scenes::{ArmIds, Robot, Sim, SimState};
+use scenes::{ArmIds, ModelInfo, ObjKind, Robot, Sim, SimState};
 
 /// RLBench's `LiftedCondition(item, 0.8)` of both handover tasks (world z of the item's origin).
 const SUCCESS_Z: f64 = 0.8;
-/// How far the grippers stand off their grasp along the approach axis before moving in (and the left
-/// gripper's retreat after letting go).
-const STANDOFF: f64 = 0.12;
-/// Height of the pre-grasp pose above the pick, and how high the left lifts the item straight up before
-/// carrying it to the handover point (clear of the other items).
+/// How far the pre-grasp stands back from the pick along the approach, how high the left lifts the item
+/// straight up before carrying it to the handover point (clear of the other items), and how far the right
+/// waits back from its take (and the left retreats after letting go).
 const ABOVE_PICK: f64 = 0.10;
 const LIFT: f64 = 0.20;
+const STANDOFF: f64 = 0.12;
 /// The left gripper faces −y at the handover (toward the right arm), the right gripper +y (PerAct2's
 /// approach axes for this pair of arms).
 const LEFT_APPROACH: Vector3<f64> = Vector3::new(0.0, -1.0, 0.0);
 const RIGHT_APPROACH: Vector3<f64> = Vector3::new(0.0, 1.0, 0.0);
-/// Finger footprint of an open gripper around its tcp, for choosing the pick axis with the fewest
-/// neighbours under the fingers: fingers reach this far along the opening axis (open pad at 0.04 plus
-/// the finger's thickness) and this far across it (the finger's half width) …
-const FINGER_REACH: f64 = 0.06;
-const FINGER_HALF_WIDTH: f64 = 0.01;
-/// … and a neighbour counts when its circumscribed circle (a 0.04 cube's: 0.02·√2) enters that footprint.
-const NEIGHBOUR_RADIUS: f64 = 0.0283;
+/// Footprint of one open finger around the pick, for keeping fingers off the other items: centred this
+/// far out along the opening axis (open pad at 0.04 plus the finger's thickness), with these half extents
+/// along and across that axis.
+const FINGER_OUT: f64 = 0.0485;
+const FINGER_HALF: [f64; 2] = [0.0085, 0.01];
+/// The other items on the table are HO's 0.04 m cubes; a finger closer to one than this margin is in
+/// its way.
+const NEIGHBOUR_HALF: f64 = 0.02;
+const CLEARANCE: f64 = 0.008;
+/// Near its base the left arm cannot point straight down at table height (the elbow runs out of range),
+/// so the pick approach leans toward the base, up to `MAX_LEAN`, as the item comes within `LEAN_FAR` of
+/// the base, fully at `LEAN_NEAR` (horizontal distances).
+const MAX_LEAN: f64 = 25.0 * std::f64::consts::PI / 180.0;
+const LEAN_NEAR: f64 = 0.30;
+const LEAN_FAR: f64 = 0.45;
 
 /// A tool pose: tcp position and orientation (world).
 type Pose = (Vector3<f64>, UnitQuaternion<f64>);
@@ -56,82 +63,135 @@ pub(crate) trait ItemLayout: Send {
     fn place(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup>;
 }
 
+/// The expert's plan, fixed when the left closes on the item: its pick, how it presents the item, and where
+/// the right waits meanwhile.
+#[derive(Clone, Copy)]
+struct Plan {
+    pick: Pose,
+    present: Pose,
+    wait: Pose,
+}
+
 /// A handover task: a layout, the item to hand over, and the shared expert and success condition.
 pub(crate) struct HandoverTask<L: ItemLayout> {
     layout: L,
     geometry: Handover,
     item: usize,
-    /// Bodies of the other objects on the table (the pick avoids putting fingers on them).
+    /// Bodies of the other items on the table (the pick keeps its fingers off them).
     neighbours: Vec<usize>,
     /// Left then right.
     arms: [ArmIds; 2],
+    left_base: usize,
     success: All,
-    /// The left gripper's pick pose and the right gripper's take pose, fixed when first computed so that
-    /// later keyposes hold them.
-    pick: Option<Pose>,
+    plan: Option<Plan>,
+    /// The right gripper's take, fixed when it closes so that later keyposes hold it.
     take: Option<Pose>,
 }
 
 impl<L: ItemLayout> HandoverTask<L> {
-    pub fn new(layout: L, geometry: Handover, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Self {
+    pub fn new(layout: L, geometry: Handover, m: &ModelInfo, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Result<Self> {
         let [left, right] = robot.arms.clone();
         let success = All(vec![
             Box::new(GraspedBy { arm: right.clone(), object_geoms: item_geoms.clone() }) as Box<dyn Condition>,
             Box::new(Not(Box::new(GraspedBy { arm: left.clone(), object_geoms: item_geoms }))),
             Box::new(LiftedAbove { body: item, z: SUCCESS_Z }),
         ]);
-        HandoverTask { layout, geometry, item, neighbours, arms: [left, right], success, pick: None, take: None }
+        let left_base = m.id(ObjKind::Body, "left_link0")?;
+        Ok(HandoverTask { layout, geometry, item, neighbours, arms: [left, right], left_base, success, plan: None, take: None })
     }
 
-    /// Top-down pick of the item as it stands now: fingers on the pair of side faces with the fewest
-    /// neighbours under the fingers, of equal ones the pair facing closest to ±x (from there the left
-    /// wrist only pitches to present the item toward −y).
-    fn pick_pose(&self, s: &SimState) -> Pose {
+    /// The plan for the item as it stands now.
+    ///
+    /// The pick closes the fingers on a pair of side faces: the pair whose fingers stay clear of the other
+    /// items, of two clear pairs the one facing most nearly across the line to the left arm's base, so
+    /// that the approach can lean toward the base by tilting about the opening axis (pads stay parallel
+    /// to the faces). The presentation turns the left gripper to face −y by the smaller of the two ways
+    /// (fingers opening along x or along z), and the right waits with its fingers across the left's.
+    fn plan(&self, s: &SimState) -> Plan {
         let center = Vector3::from(s.xpos[self.item]);
         let axes = body_axes(s, self.item);
-        let crowding = |u: &Vector3<f64>| {
-            let across = Vector3::z().cross(u);
+        let base = Vector3::from(s.xpos[self.left_base]);
+        let to_base = Vector3::new(base.x - center.x, base.y - center.y, 0.0);
+        let clearance = |u: &Vector3<f64>| {
+            let fingers = [-1.0, 1.0].map(|side| Rect { center: center + u * side * FINGER_OUT, axis: *u, half: FINGER_HALF });
             self.neighbours
                 .iter()
-                .filter(|&&b| {
-                    let d = Vector3::from(s.xpos[b]) - center;
-                    d.dot(u).abs() < FINGER_REACH + NEIGHBOUR_RADIUS && d.dot(&across).abs() < FINGER_HALF_WIDTH + NEIGHBOUR_RADIUS
+                .flat_map(|&b| {
+                    let cube = Rect { center: Vector3::from(s.xpos[b]), axis: body_axes(s, b).column(0).into_owned(), half: [NEIGHBOUR_HALF; 2] };
+                    fingers.each_ref().map(|f| f.gap(&cube))
                 })
-                .count()
+                .fold(f64::INFINITY, f64::min)
         };
-        let side_axes = [0, 1].map(|i| {
-            let a = axes.column(i).into_owned();
-            Vector3::new(a.x, a.y, 0.0).normalize()
+        let across_base = |u: &Vector3<f64>| u.dot(&to_base.normalize()).abs();
+        let [a, b] = [0, 1].map(|i| {
+            let c = axes.column(i);
+            Vector3::new(c.x, c.y, 0.0).normalize()
         });
-        let opening = side_axes
+        let (ca, cb) = (clearance(&a), clearance(&b));
+        let opening = if ca.min(cb) >= CLEARANCE {
+            if across_base(&a) <= across_base(&b) { a } else { b }
+        } else if ca >= cb {
+            a
+        } else {
+            b
+        };
+        let lean = MAX_LEAN * ((LEAN_FAR - to_base.norm()) / (LEAN_FAR - LEAN_NEAR)).clamp(0.0, 1.0);
+        let sideways = Vector3::z().cross(&opening);
+        let toward_base = sideways * sideways.dot(&to_base).signum();
+        let approach = -Vector3::z() * lean.cos() + toward_base * lean.sin();
+        let pick = (center + Vector3::z() * self.geometry.pick_above_center, tool_orientation(approach, opening));
+        let [present, wait] = [(Vector3::x(), Vector3::z()), (Vector3::z(), Vector3::x())]
+            .map(|(left_opening, right_opening)| {
+                let present = (self.geometry.point - LEFT_APPROACH * self.geometry.pick_above_center, tool_orientation(LEFT_APPROACH, left_opening));
+                let take = self.geometry.point + LEFT_APPROACH * self.geometry.take_beyond_center;
+                [present, (take - RIGHT_APPROACH * STANDOFF, tool_orientation(RIGHT_APPROACH, right_opening))]
+            })
             .into_iter()
-            .min_by(|a, b| crowding(a).cmp(&crowding(b)).then(b.x.abs().total_cmp(&a.x.abs())))
-            .expect("two side axes");
-        (center + Vector3::z() * self.geometry.pick_above_center, tool_orientation(-Vector3::z(), opening))
-    }
-
-    /// Left tcp while presenting the item: the item's centre at the handover point, its top (the end the
-    /// left gripper holds) toward +y.
-    fn present_pose(&self) -> Pose {
-        (self.geometry.point - LEFT_APPROACH * self.geometry.pick_above_center, tool_orientation(LEFT_APPROACH, Vector3::x()))
-    }
-
-    /// Where the right gripper waits: in line with its nominal take pose, `STANDOFF` back.
-    fn wait_pose(&self) -> Pose {
-        let take = self.geometry.point + LEFT_APPROACH * self.geometry.take_beyond_center;
-        (take - RIGHT_APPROACH * STANDOFF, tool_orientation(RIGHT_APPROACH, Vector3::z()))
+            .min_by(|x, y| turn_from(&pick.1, &x[0].1).total_cmp(&turn_from(&pick.1, &y[0].1)))
+            .expect("two ways to present");
+        Plan { pick, present, wait }
     }
 
     /// The right gripper's grasp of the item as the left holds it now: along the item's axis that points
-    /// most nearly away from the left gripper, fingers on the faces that face most nearly up and down.
+    /// most nearly away from the left gripper, fingers on the pair of faces the left's fingers leave free.
     fn take_pose(&self, s: &SimState) -> Pose {
         let center = Vector3::from(s.xpos[self.item]);
         let axes = body_axes(s, self.item);
-        let along = (0..3).max_by(|&a, &b| axes.column(a).dot(&LEFT_APPROACH).abs().total_cmp(&axes.column(b).dot(&LEFT_APPROACH).abs())).unwrap();
+        let nearest = |dir: Vector3<f64>, skip: Option<usize>| {
+            (0..3).filter(|&a| Some(a) != skip).max_by(|&a, &b| axes.column(a).dot(&dir).abs().total_cmp(&axes.column(b).dot(&dir).abs())).unwrap()
+        };
+        let along = nearest(LEFT_APPROACH, None);
         let free_end = axes.column(along).into_owned() * axes.column(along).dot(&LEFT_APPROACH).signum();
-        let vertical = (0..3).filter(|&a| a != along).max_by(|&a, &b| axes.column(a).z.abs().total_cmp(&axes.column(b).z.abs())).unwrap();
-        let opening = axes.column(vertical).into_owned();
+        let left_squeeze = nearest(self.arms[0].tcp_rot(s).column(1).into_owned(), Some(along));
+        let opening = axes.column(3 - along - left_squeeze).into_owned();
         (center + free_end * self.geometry.take_beyond_center, tool_orientation(-free_end, opening))
+    }
+}
+
+/// How far a gripper must turn from `from` to `to`, counting a half turn about the approach as no turn.
+fn turn_from(from: &UnitQuaternion<f64>, to: &UnitQuaternion<f64>) -> f64 {
+    nearest_half_turn(to, from).angle_to(from)
+}
+
+/// A rectangle in the horizontal plane (z ignored): centre, the direction of its first side, half extents.
+struct Rect {
+    center: Vector3<f64>,
+    axis: Vector3<f64>,
+    half: [f64; 2],
+}
+
+impl Rect {
+    /// The gap between two rectangles by the separating-axis test: the largest separation along any of
+    /// their side normals, negative when they overlap.
+    fn gap(&self, other: &Rect) -> f64 {
+        let sides = |r: &Rect| {
+            let u = Vector3::new(r.axis.x, r.axis.y, 0.0).normalize();
+            [u, Vector3::z().cross(&u)]
+        };
+        let (sa, sb) = (sides(self), sides(other));
+        let radius = |r: &Rect, s: &[Vector3<f64>; 2], n: &Vector3<f64>| r.half[0] * s[0].dot(n).abs() + r.half[1] * s[1].dot(n).abs();
+        let d = other.center - self.center;
+        sa.iter().chain(sb.iter()).map(|n| (d.x * n.x + d.y * n.y).abs() - radius(self, &sa, n) - radius(other, &sb, n)).fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -146,7 +206,7 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         let setup = self.layout.place(sim, rng, variation)?;
         sim.forward()?;
         self.success.reset();
-        self.pick = None;
+        self.plan = None;
         self.take = None;
         Ok(setup)
     }
@@ -159,27 +219,27 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
     /// 0 left above the item, right waiting; 1 left down and closes; 2 left lifts; 3 left presents the item
     /// at the handover point; 4 right moves in and closes; 5 left opens; 6 left retreats.
     fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
-        // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
-        // keypose rolls a wrist that holds the item.
-        let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tcp_quat(s)), open);
-        // The pick follows the item until the left closes on it (a nudge by the descending fingers is
+        // The plan follows the item until the left closes on it (a nudge by the descending fingers is
         // followed), then stays fixed.
         if step <= 1 {
-            self.pick = Some(self.pick_pose(s));
+            self.plan = Some(self.plan(s));
         }
         if step == 4 {
             self.take = Some(self.take_pose(s));
         }
-        let pick = self.pick?;
-        let present = self.present_pose();
+        let Plan { pick, present, wait } = self.plan?;
+        // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
+        // keypose rolls a wrist that holds the item.
+        let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tcp_quat(s)), open);
+        let approach = pick.1 * Vector3::z();
+        let above = (pick.0 - approach * ABOVE_PICK, pick.1);
+        let lifted = (pick.0 + Vector3::z() * LIFT, pick.1);
         let retreat = (present.0 - LEFT_APPROACH * STANDOFF, present.1);
-        let raised = |lift: f64| (pick.0 + Vector3::z() * lift, pick.1);
-        let wait = pose(1, self.wait_pose(), true);
         let (left, right) = match step {
-            0 => (pose(0, raised(ABOVE_PICK), true), wait),
-            1 => (pose(0, pick, false), wait),
-            2 => (pose(0, raised(LIFT), false), wait),
-            3 => (pose(0, present, false), wait),
+            0 => (pose(0, above, true), pose(1, wait, true)),
+            1 => (pose(0, pick, false), pose(1, wait, true)),
+            2 => (pose(0, lifted, false), pose(1, wait, true)),
+            3 => (pose(0, present, false), pose(1, wait, true)),
             4 => (pose(0, present, false), pose(1, self.take?, false)),
             5 => (pose(0, present, true), pose(1, self.take?, false)),
             6 => (pose(0, retreat, true), pose(1, self.take?, false)),

@@ -50,7 +50,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
     let bodies = ids(ObjKind::Body, "")?;
     let cubes = Cubes { joints: ids(ObjKind::Joint, "_joint")?, geoms: ids(ObjKind::Geom, "")? };
     let target_geoms = vec![cubes.geoms[0]];
-    Ok(Box::new(HandoverTask::new(cubes, HANDOVER, robot, bodies[0], target_geoms, bodies[1..].to_vec())))
+    Ok(Box::new(HandoverTask::new(cubes, HANDOVER, m, robot, bodies[0], target_geoms, bodies[1..].to_vec())?))
 }
 
 impl ItemLayout for Cubes {

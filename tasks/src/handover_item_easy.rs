@@ -32,7 +32,7 @@ struct Cuboid {
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
     let item = m.id(ObjKind::Body, "item")?;
     let layout = Cuboid { joint: m.id(ObjKind::Joint, "item_joint")? };
-    Ok(Box::new(HandoverTask::new(layout, HANDOVER, robot, item, vec![m.id(ObjKind::Geom, "item")?], Vec::new())))
+    Ok(Box::new(HandoverTask::new(layout, HANDOVER, m, robot, item, vec![m.id(ObjKind::Geom, "item")?], Vec::new())?))
 }
 
 impl ItemLayout for Cuboid {

@@ -68,7 +68,10 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
 
 impl LiftTray {
     /// Pinch poses on the tray as it lies now, right then left: on the tray's long axis, `PINCH_INSET` in
-    /// from each end, approaching along that axis with the fingers opening across the plate.
+    /// from each end, fingers opening across the plate. The grippers approach along world ±y whatever the
+    /// tray's yaw (the pads, rotated by at most 22.5° against the end edge, still lie wholly on the plate):
+    /// PerAct2's approach turns with the tray, and at the far corner of the placement area that points the
+    /// far gripper back toward its base, out of reach.
     fn pinch_poses(&self, s: &SimState) -> [Pose; 2] {
         let [w, x, y, z] = s.xquat[self.tray_body];
         let rot = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
@@ -76,8 +79,8 @@ impl LiftTray {
         let (long, normal) = (rot * Vector3::y(), rot * Vector3::z());
         // The right end is at −y (the right arm's half), the left at +y.
         [1.0, -1.0].map(|inward| {
-            let approach = long * inward;
-            (center - approach * (TRAY_HALF_LENGTH - PINCH_INSET), tool_orientation(approach, normal))
+            let approach = Vector3::y() * inward;
+            (center - long * inward * (TRAY_HALF_LENGTH - PINCH_INSET), tool_orientation(approach, normal))
         })
     }
 }
