@@ -1,9 +1,11 @@
 //! Tests on real MuJoCo (no mocks): the scene, the cameras' geometry, IK and control, the lift_ball expert.
 
+mod task_util;
+
 use harness::control::{ControlConfig, Executor};
 use harness::episode::Worker;
 use harness::observe::{render_cameras, ALL_CAMERAS};
-use harness::records::{RunConfig, HARNESS_VERSION};
+use harness::records::RunConfig;
 use harness::timing::Timer;
 use nalgebra::{UnitQuaternion, Vector3};
 use policy::{Action, ArmKeypose};
@@ -15,19 +17,7 @@ fn lift_ball_scene(render: bool) -> Sim {
 }
 
 fn config(policy: &str) -> RunConfig {
-    RunConfig {
-        task: "lift_ball".into(),
-        policy: policy.into(),
-        seed: 0,
-        variation: None,
-        max_keyposes: 25,
-        cameras: vec!["front".into(), "wrist_left".into(), "wrist_right".into()],
-        render: RenderSettings::default(),
-        segmentation: false,
-        control: ControlConfig::default(),
-        harness_version: HARNESS_VERSION.into(),
-        mujoco_version: scenes::mujoco_version().unwrap(),
-    }
+    task_util::config("lift_ball", policy, None)
 }
 
 #[test]

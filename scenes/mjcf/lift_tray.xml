@@ -21,19 +21,21 @@
   </asset>
 
   <worldbody>
-    <!-- Stand: 1 kg so the fingers brushing a post do not shove it. Base 0.004 thick, posts 0.103 long:
-         their tops (0.107 above the table) carry the tray's underside. -->
+    <!-- Stand: 1 kg so the fingers brushing a post do not shove it. Base 0.004 thick; the posts are
+         capsules whose rounded tops (0.107 above the table) carry the tray's underside: one contact per
+         post, where flat-topped cylinders give four each (40 contacts in the resting scene instead of 16,
+         123 instead of 72 us per step). -->
     <body name="stand" pos="0.25 0 0.752">
       <freejoint name="stand_joint"/>
       <geom name="stand_base" type="box" size="0.09 0.14 0.002" pos="0 0 0.002" mass="0.6" material="stand"/>
-      <geom name="post0" type="cylinder" size="0.0045 0.0515" pos="-0.07 -0.13 0.0555" mass="0.05" material="stand"/>
-      <geom name="post1" type="cylinder" size="0.0045 0.0515" pos="-0.07 -0.045 0.0555" mass="0.05" material="stand"/>
-      <geom name="post2" type="cylinder" size="0.0045 0.0515" pos="-0.07 0.045 0.0555" mass="0.05" material="stand"/>
-      <geom name="post3" type="cylinder" size="0.0045 0.0515" pos="-0.07 0.13 0.0555" mass="0.05" material="stand"/>
-      <geom name="post4" type="cylinder" size="0.0045 0.0515" pos="0.07 -0.13 0.0555" mass="0.05" material="stand"/>
-      <geom name="post5" type="cylinder" size="0.0045 0.0515" pos="0.07 -0.045 0.0555" mass="0.05" material="stand"/>
-      <geom name="post6" type="cylinder" size="0.0045 0.0515" pos="0.07 0.045 0.0555" mass="0.05" material="stand"/>
-      <geom name="post7" type="cylinder" size="0.0045 0.0515" pos="0.07 0.13 0.0555" mass="0.05" material="stand"/>
+      <geom name="post0" type="capsule" size="0.0045" fromto="-0.07 -0.13 0.0085 -0.07 -0.13 0.1025" mass="0.05" material="stand"/>
+      <geom name="post1" type="capsule" size="0.0045" fromto="-0.07 -0.045 0.0085 -0.07 -0.045 0.1025" mass="0.05" material="stand"/>
+      <geom name="post2" type="capsule" size="0.0045" fromto="-0.07 0.045 0.0085 -0.07 0.045 0.1025" mass="0.05" material="stand"/>
+      <geom name="post3" type="capsule" size="0.0045" fromto="-0.07 0.13 0.0085 -0.07 0.13 0.1025" mass="0.05" material="stand"/>
+      <geom name="post4" type="capsule" size="0.0045" fromto="0.07 -0.13 0.0085 0.07 -0.13 0.1025" mass="0.05" material="stand"/>
+      <geom name="post5" type="capsule" size="0.0045" fromto="0.07 -0.045 0.0085 0.07 -0.045 0.1025" mass="0.05" material="stand"/>
+      <geom name="post6" type="capsule" size="0.0045" fromto="0.07 0.045 0.0085 0.07 0.045 0.1025" mass="0.05" material="stand"/>
+      <geom name="post7" type="capsule" size="0.0045" fromto="0.07 0.13 0.0085 0.07 0.13 0.1025" mass="0.05" material="stand"/>
     </body>
     <body name="tray" pos="0.25 0 0.862">
       <freejoint name="tray_joint"/>
