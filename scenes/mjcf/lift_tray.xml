@@ -5,9 +5,11 @@
   Item: a 0.04 m cube (0.064 kg, as the 0.04 cubes of the other tasks) at the tray centre.
   Not graspable in RLBench (the tray is held by contact alone), so here too only friction holds it:
   each gripper pinches one short end of the plate between its pads.
-  The posts' layout and the stand's base are not in the reference: the posts stand on a thin base
-  plate, all one free body `stand` (so the task code can place it with the task root), set back
-  0.03 m from the tray's ends so the lower fingers pass under the ends without touching them.
+  Not in the reference: the posts' layout, what they stand on, and what makes up the height between
+  their 0.054 m length [TTM] and the tray's 0.11.  Here the posts reach the tray (0.103 m) from a thin
+  base plate, all one free body `stand` (so the task code can place it with the task root); they sit
+  at x +-0.07, y +-0.045 and +-0.13 in the tray's frame, 0.05 m in from its ends, so that the lower
+  fingers pass under the ends without touching them.
   Nominal pose (task root at (0.25, 0, 0.752), yaw 0): tray centre (0.25, 0, 0.862).
   qpos: stand_joint 18-24, tray_joint 25-31, item_joint 32-38 (x y z qw qx qy qz each).
   Success (task code): tray and item origins at world z >= 1.2, tray held by both grippers.
