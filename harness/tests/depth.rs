@@ -8,13 +8,15 @@ use harness::depth::sensor::axial_sigma;
 use harness::depth::{corrupt_view, view_seed, BlockShape, MaterialTags, Spec, Surface, PRESETS};
 use harness::episode::Worker;
 use harness::observe::{camera_ids, render_cameras, ALL_CAMERAS};
-use harness::records::{RunConfig, HARNESS_VERSION};
+use harness::records::RunConfig;
 use harness::timing::Timer;
 use nalgebra::Vector3;
 use policy::{Action, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
 use rand::SeedableRng;
 use scenes::{ObjKind, RenderSettings, Robot, Sim};
 use std::sync::{Arc, Mutex};
+
+mod task_util;
 
 /// A scene with both arms at home, rendering at 256×256.
 fn scene(file: &str) -> Sim {
@@ -376,22 +378,11 @@ impl Policy for Recording {
 }
 
 fn config(depth: &str, seed: u64) -> RunConfig {
-    RunConfig {
-        task: "lift_ball".into(),
-        policy: "recording".into(),
-        seed,
-        variation: None,
-        max_keyposes: 25,
-        cameras: vec!["front".into(), "wrist_right".into()],
-        render: RenderSettings::default(),
-        segmentation: false,
-        depth_corruption: depth.into(),
-        policy_args: Vec::new(),
-        policy_timeout_s: 300.0,
-        control: ControlConfig::default(),
-        harness_version: HARNESS_VERSION.into(),
-        mujoco_version: scenes::mujoco_version().unwrap(),
-    }
+    let mut c = task_util::config("lift_ball", "recording", None);
+    c.seed = seed;
+    c.cameras = vec!["front".into(), "wrist_right".into()];
+    c.depth_corruption = depth.into();
+    c
 }
 
 fn observe_episode(depth: &str, seed: u64) -> Vec<Observation> {

@@ -1,0 +1,250 @@
+//! What PerAct2's two handover tasks (`handover_item`, `handover_item_easy`) share: the left arm picks an
+//! item from the table and holds it out at a fixed handover point, the right arm takes it, the left lets
+//! go. Success (both tasks): the item held by the right gripper, not by the left, centre at world
+//! z ≥ 0.8. The tasks differ only in what stands on the table (`ItemLayout`) and in the item's shape
+//! (`Handover`).
+
+use crate::conditions::{All, Condition, GraspedBy, LiftedAbove, Not};
+use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
+use crate::{EpisodeSetup, Task};
+use anyhow::Result;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use policy::Action;
+use rand_chacha::ChaCha8Rng;
+use scenes::{ArmIds, ModelInfo, ObjKind, Robot, Sim, SimState};
+
+/// RLBench's `LiftedCondition(item, 0.8)` of both handover tasks (world z of the item's origin).
+const SUCCESS_Z: f64 = 0.8;
+/// How far the pre-grasp stands back from the pick along the approach, how high the left lifts the item
+/// straight up before carrying it to the handover point (clear of the other items), and how far the right
+/// waits back from its take (and the left retreats after letting go).
+const ABOVE_PICK: f64 = 0.10;
+const LIFT: f64 = 0.20;
+const STANDOFF: f64 = 0.12;
+/// The left gripper faces −y at the handover (toward the right arm), the right gripper +y (PerAct2's
+/// approach axes for this pair of arms).
+const LEFT_APPROACH: Vector3<f64> = Vector3::new(0.0, -1.0, 0.0);
+const RIGHT_APPROACH: Vector3<f64> = Vector3::new(0.0, 1.0, 0.0);
+/// Footprint of one open finger around the pick, for keeping fingers off the other items: centred this
+/// far out along the opening axis (open pad at 0.04 plus the finger's thickness), with these half extents
+/// along and across that axis.
+const FINGER_OUT: f64 = 0.0485;
+const FINGER_HALF: [f64; 2] = [0.0085, 0.01];
+/// The other items on the table are HO's 0.04 m cubes; a finger closer to one than this margin is in
+/// its way.
+const NEIGHBOUR_HALF: f64 = 0.02;
+const CLEARANCE: f64 = 0.008;
+/// Near its base the left arm cannot point straight down at table height (the elbow runs out of range),
+/// so the pick approach leans toward the base, up to `MAX_LEAN`, as the item comes within `LEAN_FAR` of
+/// the base, fully at `LEAN_NEAR` (horizontal distances).
+const MAX_LEAN: f64 = 25.0 * std::f64::consts::PI / 180.0;
+const LEAN_NEAR: f64 = 0.30;
+const LEAN_FAR: f64 = 0.45;
+
+/// A tool pose: tcp position and orientation (world).
+type Pose = (Vector3<f64>, UnitQuaternion<f64>);
+
+/// Geometry of one handover: where it happens and where the two grippers take hold of the item.
+pub(crate) struct Handover {
+    /// Where the item's centre is held out for the handover (world; both tasks keep it fixed).
+    pub point: Vector3<f64>,
+    /// Height of the left tcp above the item's centre when picking it from the top.
+    pub pick_above_center: f64,
+    /// Where the right tcp takes the item: this far from its centre toward its free end (the end that
+    /// points away from the left gripper).
+    pub take_beyond_center: f64,
+}
+
+/// What stands on the table and how it is placed: the part of a handover task that differs between the
+/// two PerAct2 variants.
+pub(crate) trait ItemLayout: Send {
+    /// Places the items for a new episode (the handover item is `HandoverTask::item`) and says which
+    /// variation and instruction it drew.
+    fn place(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup>;
+}
+
+/// The expert's plan, fixed when the left closes on the item: its pick, how it presents the item, and where
+/// the right waits meanwhile.
+#[derive(Clone, Copy)]
+struct Plan {
+    pick: Pose,
+    present: Pose,
+    wait: Pose,
+}
+
+/// A handover task: a layout, the item to hand over, and the shared expert and success condition.
+pub(crate) struct HandoverTask<L: ItemLayout> {
+    layout: L,
+    geometry: Handover,
+    item: usize,
+    /// Bodies of the other items on the table (the pick keeps its fingers off them).
+    neighbours: Vec<usize>,
+    /// Left then right.
+    arms: [ArmIds; 2],
+    left_base: usize,
+    success: All,
+    plan: Option<Plan>,
+    /// The right gripper's take, fixed when it closes so that later keyposes hold it.
+    take: Option<Pose>,
+}
+
+impl<L: ItemLayout> HandoverTask<L> {
+    pub fn new(layout: L, geometry: Handover, m: &ModelInfo, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Result<Self> {
+        let [left, right] = robot.arms.clone();
+        let success = All(vec![
+            Box::new(GraspedBy { arm: right.clone(), object_geoms: item_geoms.clone() }) as Box<dyn Condition>,
+            Box::new(Not(Box::new(GraspedBy { arm: left.clone(), object_geoms: item_geoms }))),
+            Box::new(LiftedAbove { body: item, z: SUCCESS_Z }),
+        ]);
+        let left_base = m.id(ObjKind::Body, "left_link0")?;
+        Ok(HandoverTask { layout, geometry, item, neighbours, arms: [left, right], left_base, success, plan: None, take: None })
+    }
+
+    /// The plan for the item as it stands now.
+    ///
+    /// The pick closes the fingers on a pair of side faces: the pair whose fingers stay clear of the other
+    /// items, of two clear pairs the one facing most nearly across the line to the left arm's base, so
+    /// that the approach can lean toward the base by tilting about the opening axis (pads stay parallel
+    /// to the faces). The presentation turns the left gripper to face −y by the smaller of the two ways
+    /// (fingers opening along x or along z), and the right waits with its fingers across the left's.
+    fn plan(&self, s: &SimState) -> Plan {
+        let center = Vector3::from(s.xpos[self.item]);
+        let axes = body_axes(s, self.item);
+        let base = Vector3::from(s.xpos[self.left_base]);
+        let to_base = Vector3::new(base.x - center.x, base.y - center.y, 0.0);
+        let clearance = |u: &Vector3<f64>| {
+            let fingers = [-1.0, 1.0].map(|side| Rect { center: center + u * side * FINGER_OUT, axis: *u, half: FINGER_HALF });
+            self.neighbours
+                .iter()
+                .flat_map(|&b| {
+                    let cube = Rect { center: Vector3::from(s.xpos[b]), axis: body_axes(s, b).column(0).into_owned(), half: [NEIGHBOUR_HALF; 2] };
+                    fingers.each_ref().map(|f| f.gap(&cube))
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let across_base = |u: &Vector3<f64>| u.dot(&to_base.normalize()).abs();
+        let [a, b] = [0, 1].map(|i| {
+            let c = axes.column(i);
+            Vector3::new(c.x, c.y, 0.0).normalize()
+        });
+        let (ca, cb) = (clearance(&a), clearance(&b));
+        let opening = if ca.min(cb) >= CLEARANCE {
+            if across_base(&a) <= across_base(&b) { a } else { b }
+        } else if ca >= cb {
+            a
+        } else {
+            b
+        };
+        let lean = MAX_LEAN * ((LEAN_FAR - to_base.norm()) / (LEAN_FAR - LEAN_NEAR)).clamp(0.0, 1.0);
+        let sideways = Vector3::z().cross(&opening);
+        let toward_base = sideways * sideways.dot(&to_base).signum();
+        let approach = -Vector3::z() * lean.cos() + toward_base * lean.sin();
+        let pick = (center + Vector3::z() * self.geometry.pick_above_center, tool_orientation(approach, opening));
+        let [present, wait] = [(Vector3::x(), Vector3::z()), (Vector3::z(), Vector3::x())]
+            .map(|(left_opening, right_opening)| {
+                let present = (self.geometry.point - LEFT_APPROACH * self.geometry.pick_above_center, tool_orientation(LEFT_APPROACH, left_opening));
+                let take = self.geometry.point + LEFT_APPROACH * self.geometry.take_beyond_center;
+                [present, (take - RIGHT_APPROACH * STANDOFF, tool_orientation(RIGHT_APPROACH, right_opening))]
+            })
+            .into_iter()
+            .min_by(|x, y| turn_from(&pick.1, &x[0].1).total_cmp(&turn_from(&pick.1, &y[0].1)))
+            .expect("two ways to present");
+        Plan { pick, present, wait }
+    }
+
+    /// The right gripper's grasp of the item as the left holds it now: along the item's axis that points
+    /// most nearly away from the left gripper, fingers on the pair of faces the left's fingers leave free.
+    fn take_pose(&self, s: &SimState) -> Pose {
+        let center = Vector3::from(s.xpos[self.item]);
+        let axes = body_axes(s, self.item);
+        let nearest = |dir: Vector3<f64>, skip: Option<usize>| {
+            (0..3).filter(|&a| Some(a) != skip).max_by(|&a, &b| axes.column(a).dot(&dir).abs().total_cmp(&axes.column(b).dot(&dir).abs())).unwrap()
+        };
+        let along = nearest(LEFT_APPROACH, None);
+        let free_end = axes.column(along).into_owned() * axes.column(along).dot(&LEFT_APPROACH).signum();
+        let left_squeeze = nearest(self.arms[0].tcp_rot(s).column(1).into_owned(), Some(along));
+        let opening = axes.column(3 - along - left_squeeze).into_owned();
+        (center + free_end * self.geometry.take_beyond_center, tool_orientation(-free_end, opening))
+    }
+}
+
+/// How far a gripper must turn from `from` to `to`, counting a half turn about the approach as no turn.
+fn turn_from(from: &UnitQuaternion<f64>, to: &UnitQuaternion<f64>) -> f64 {
+    nearest_half_turn(to, from).angle_to(from)
+}
+
+/// A rectangle in the horizontal plane (z ignored): centre, the direction of its first side, half extents.
+struct Rect {
+    center: Vector3<f64>,
+    axis: Vector3<f64>,
+    half: [f64; 2],
+}
+
+impl Rect {
+    /// The gap between two rectangles by the separating-axis test: the largest separation along any of
+    /// their side normals, negative when they overlap.
+    fn gap(&self, other: &Rect) -> f64 {
+        let sides = |r: &Rect| {
+            let u = Vector3::new(r.axis.x, r.axis.y, 0.0).normalize();
+            [u, Vector3::z().cross(&u)]
+        };
+        let (sa, sb) = (sides(self), sides(other));
+        let radius = |r: &Rect, s: &[Vector3<f64>; 2], n: &Vector3<f64>| r.half[0] * s[0].dot(n).abs() + r.half[1] * s[1].dot(n).abs();
+        let d = other.center - self.center;
+        sa.iter().chain(sb.iter()).map(|n| (d.x * n.x + d.y * n.y).abs() - radius(self, &sa, n) - radius(other, &sb, n)).fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// A body's rotation matrix (columns = its axes in the world).
+fn body_axes(s: &SimState, body: usize) -> Matrix3<f64> {
+    let [w, x, y, z] = s.xquat[body];
+    *UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)).to_rotation_matrix().matrix()
+}
+
+impl<L: ItemLayout> Task for HandoverTask<L> {
+    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup> {
+        let setup = self.layout.place(sim, rng, variation)?;
+        sim.forward()?;
+        self.success.reset();
+        self.plan = None;
+        self.take = None;
+        Ok(setup)
+    }
+
+    fn success(&mut self, state: &SimState) -> bool {
+        self.success.check(state)
+    }
+
+    /// PerAct2's six zipped steps, with the right's close and the left's release as two keyposes:
+    /// 0 left above the item, right waiting; 1 left down and closes; 2 left lifts; 3 left presents the item
+    /// at the handover point; 4 right moves in and closes; 5 left opens; 6 left retreats.
+    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+        // The plan follows the item until the left closes on it (a nudge by the descending fingers is
+        // followed), then stays fixed.
+        if step <= 1 {
+            self.plan = Some(self.plan(s));
+        }
+        if step == 4 {
+            self.take = Some(self.take_pose(s));
+        }
+        let Plan { pick, present, wait } = self.plan?;
+        // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
+        // keypose rolls a wrist that holds the item.
+        let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tcp_quat(s)), open);
+        let approach = pick.1 * Vector3::z();
+        let above = (pick.0 - approach * ABOVE_PICK, pick.1);
+        let lifted = (pick.0 + Vector3::z() * LIFT, pick.1);
+        let retreat = (present.0 - LEFT_APPROACH * STANDOFF, present.1);
+        let (left, right) = match step {
+            0 => (pose(0, above, true), pose(1, wait, true)),
+            1 => (pose(0, pick, false), pose(1, wait, true)),
+            2 => (pose(0, lifted, false), pose(1, wait, true)),
+            3 => (pose(0, present, false), pose(1, wait, true)),
+            4 => (pose(0, present, false), pose(1, self.take?, false)),
+            5 => (pose(0, present, true), pose(1, self.take?, false)),
+            6 => (pose(0, retreat, true), pose(1, self.take?, false)),
+            _ => return None,
+        };
+        Some(Action { left, right })
+    }
+}
