@@ -2,30 +2,37 @@
 //! colours on the bases and in the instruction, the expert presses both buttons, noop none, and the ordered
 //! latched success refuses the wrong order and the distractor.
 
-mod tasks_common;
+#[macro_use]
+mod task_util;
 
+use harness::episode::Worker;
 use policy::Action;
-use scenes::{ObjKind, RenderSettings, RenderWhat, Sim};
-use tasks_common::{assert_oracle_succeeds_and_noop_fails, assert_setup_reproducible, offset_from_center, yaw_of, Bench};
+use scenes::{ObjKind, RenderWhat};
+use task_util::*;
+
+const TASK: &str = "dual_push_buttons";
+
+common_task_tests!(TASK);
 
 const TABLE_Z: f64 = 0.752;
 
-fn buttons(b: &Bench) -> [usize; 3] {
-    std::array::from_fn(|i| b.id(ObjKind::Body, &format!("button{i}")))
+fn buttons(w: &Worker) -> [usize; 3] {
+    std::array::from_fn(|i| id(w, ObjKind::Body, &format!("button{i}")))
 }
 
 #[test]
 fn setup_is_reproducible_and_stays_in_its_boundaries() {
-    let mut b = Bench::new("dual_push_buttons");
-    assert_setup_reproducible(&mut b, 7);
-    let ids = buttons(&b);
+    // With the variation fixed, so that episodes 3 and 4 differ by their seed alone (the common test draws it).
+    setup_is_reproducible(TASK, Some(7));
+    let mut w = worker(TASK, "noop", None);
+    let ids = buttons(&w);
     for ep in 0..60 {
-        b.start(ep, (ep % 50) as u32);
-        let s = b.state();
+        setup_episode(&mut w, ep, (ep % 50) as u32);
+        let s = w.sim.state().unwrap();
         let p: Vec<[f64; 2]> = ids.iter().map(|&id| offset_from_center(&s, id)).collect();
         for (i, &id) in ids.iter().enumerate() {
             // The rotated base's bounding box stays inside its boundary (task frame; the workspace is static).
-            let a = yaw_of(&s, id);
+            let a = yaw_of(&s.xquat[id]);
             let reach = 0.05 * (a.cos().abs() + a.sin().abs());
             let (y_lo, y_hi) = [(-0.4035, 0.0035), (0.0215, 0.4285), (-0.339, 0.339)][i];
             assert!(p[i][0].abs() <= 0.258 - reach + 1e-9, "episode {ep} button{i} x {}", p[i][0]);
@@ -41,12 +48,12 @@ fn setup_is_reproducible_and_stays_in_its_boundaries() {
 
 #[test]
 fn variation_names_the_colours_in_the_instruction() {
-    let mut b = Bench::new("dual_push_buttons");
+    let mut w = worker(TASK, "noop", None);
     // PerAct2's draws, np.random.default_rng(v).choice(colours, 3, replace=False), for a few variations.
     let expected = [(0, "olive", "orange"), (1, "gray", "silver"), (13, "black", "violet"), (34, "maroon", "green"), (49, "rose", "maroon")];
     let mut templates = std::collections::BTreeSet::new();
     for (ep, &(v, c0, c1)) in expected.iter().cycle().take(30).enumerate() {
-        let setup = b.start(ep as u64, v);
+        let setup = setup_episode(&mut w, ep as u64, v);
         assert_eq!(setup.variation, v);
         let i = &setup.instruction;
         let ok = [format!("push the {c0} and the {c1} buttons"), format!("press the {c0} and the {c1} buttons"), format!("push down the buttons with the {c0} and the the {c1} base")];
@@ -58,12 +65,10 @@ fn variation_names_the_colours_in_the_instruction() {
 
 #[test]
 fn bases_are_rendered_in_the_variations_colours() {
-    let mut b = Bench::new("dual_push_buttons");
-    let mut sim = Sim::load(&scenes::scene_path(b.spec.scene), Some(RenderSettings::default())).unwrap();
+    let mut w = rendering_worker(TASK);
     // Variation 0 is olive (0.5, 0.5, 0), orange (1, 0.5, 0) and azure (0, 0.5, 1).
-    b.exec.home(&mut sim).unwrap();
-    let seed = policy::seed::episode_seed(0, "dual_push_buttons", 0);
-    b.task.setup(&mut sim, &mut <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed), 0).unwrap();
+    setup_episode(&mut w, 0, 0);
+    let sim = &mut w.sim;
     let cam = sim.model.id(ObjKind::Camera, "overhead").unwrap();
     let view = sim.render(&[cam], RenderWhat { rgb: true, depth: false, segmentation: true }).unwrap().remove(0);
     let mean = |geom: usize| {
@@ -81,57 +86,53 @@ fn bases_are_rendered_in_the_variations_colours() {
     assert!(olive[0] < 0.9 * orange[0], "olive is the darker of the two: {olive:?} {orange:?}");
 }
 
-#[test]
-fn expert_succeeds_and_noop_fails() {
-    assert_oracle_succeeds_and_noop_fails("dual_push_buttons", 3);
-}
-
 /// Drives the arms with the expert's hover and press keyposes, mixed per arm: each element says, for
 /// (right, left), whether that arm presses in that keypose. Returns whether the task succeeded at the end.
-fn presses(b: &mut Bench, episode: u64, sequence: &[(bool, bool)]) -> bool {
-    b.start(episode, 0);
-    let hover = b.task.expert(&b.state(), 0).unwrap();
-    let press = b.task.expert(&b.state(), 1).unwrap();
-    let mut success = b.execute(&hover);
+fn presses(w: &mut Worker, episode: u64, sequence: &[(bool, bool)]) -> bool {
+    setup_episode(w, episode, 0);
+    let s = w.sim.state().unwrap();
+    let hover = w.task.expert(&s, 0).unwrap();
+    let press = w.task.expert(&s, 1).unwrap();
+    let mut success = execute(w, &hover).1;
     for &(right, left) in sequence {
         let a = Action { right: if right { press.right } else { hover.right }, left: if left { press.left } else { hover.left } };
-        success = b.execute(&a);
+        success = execute(w, &a).1;
     }
     success
 }
 
 #[test]
 fn success_wants_the_right_button_first_or_together() {
-    let mut b = Bench::new("dual_push_buttons");
-    let travel: Vec<usize> = (0..3).map(|i| b.sim.model.jnt_qposadr[b.id(ObjKind::Joint, &format!("button{i}_joint"))]).collect();
+    let mut w = worker(TASK, "noop", None);
+    let travel: Vec<usize> = (0..3).map(|i| w.sim.model.jnt_qposadr[id(&w, ObjKind::Joint, &format!("button{i}_joint"))]).collect();
     for ep in 0..2 {
-        assert!(presses(&mut b, ep, &[(true, true)]), "episode {ep}: both together");
-        assert!(presses(&mut b, ep, &[(true, false), (true, true)]), "episode {ep}: right, then left");
-        assert!(!presses(&mut b, ep, &[(false, true), (true, true)]), "episode {ep}: left first must fail");
-        assert!(!presses(&mut b, ep, &[(true, false), (true, false)]), "episode {ep}: the right button alone");
+        assert!(presses(&mut w, ep, &[(true, true)]), "episode {ep}: both together");
+        assert!(presses(&mut w, ep, &[(true, false), (true, true)]), "episode {ep}: right, then left");
+        assert!(!presses(&mut w, ep, &[(false, true), (true, true)]), "episode {ep}: left first must fail");
+        assert!(!presses(&mut w, ep, &[(true, false), (true, false)]), "episode {ep}: the right button alone");
         // Once out of order, the failure is latched: releasing both and pressing in the right order does
         // not undo it.
-        assert!(!presses(&mut b, ep, &[(false, true), (false, false), (true, false), (true, true)]), "episode {ep}: latched");
+        assert!(!presses(&mut w, ep, &[(false, true), (false, false), (true, false), (true, true)]), "episode {ep}: latched");
     }
     // The distractor is not button1: button0 and button2 down (set directly in the state) is no success.
-    b.start(0, 0);
-    let mut q = b.sim.qpos().unwrap();
+    setup_episode(&mut w, 0, 0);
+    let mut q = w.sim.qpos().unwrap();
     q[travel[0]] = -0.005;
     q[travel[2]] = -0.005;
-    b.sim.set_qpos(&q).unwrap();
-    b.sim.forward().unwrap();
-    let s = b.state();
-    assert!(!b.task.success(&s), "button0 and the distractor pressed");
+    w.sim.set_qpos(&q).unwrap();
+    w.sim.forward().unwrap();
+    let s = w.sim.state().unwrap();
+    assert!(!w.task.success(&s), "button0 and the distractor pressed");
     // A press shallower than 1 mm does not count.
     q[travel[2]] = 0.0;
     q[travel[1]] = -0.0008;
-    b.sim.set_qpos(&q).unwrap();
-    b.sim.forward().unwrap();
-    let s = b.state();
-    assert!(!b.task.success(&s), "button1 moved 0.8 mm");
+    w.sim.set_qpos(&q).unwrap();
+    w.sim.forward().unwrap();
+    let s = w.sim.state().unwrap();
+    assert!(!w.task.success(&s), "button1 moved 0.8 mm");
     q[travel[1]] = -0.002;
-    b.sim.set_qpos(&q).unwrap();
-    b.sim.forward().unwrap();
-    let s = b.state();
-    assert!(b.task.success(&s), "button1 pressed 2 mm after button0");
+    w.sim.set_qpos(&q).unwrap();
+    w.sim.forward().unwrap();
+    let s = w.sim.state().unwrap();
+    assert!(w.task.success(&s), "button1 pressed 2 mm after button0");
 }

@@ -43,7 +43,7 @@ fn randomisation_stays_in_range_and_every_variation_is_drawn() {
             // Upright on the table, the rotated footprint inside handover_item_boundary (0.464 × 0.305 at
             // (0.25, 0.225)).
             assert!((p[2] - CUBE_Z).abs() < 1e-9, "cube {i} not on the table: {p:?}");
-            let yaw = yaw_of(p);
+            let yaw = yaw_of(&p[3..]);
             let extent = 0.02 * (yaw.cos().abs() + yaw.sin().abs());
             assert!((p[0] - 0.25).abs() <= 0.232 - extent + 1e-9 && (p[1] - 0.225).abs() <= 0.1525 - extent + 1e-9, "cube {i} outside the boundary: {p:?}");
             for (j, o) in poses.iter().enumerate().skip(i + 1) {
@@ -67,8 +67,7 @@ fn a_fixed_variation_is_used_and_recorded() {
 
 #[test]
 fn the_target_cube_shows_the_variation_colour_and_the_others_the_rest() {
-    let spec = tasks::find(TASK).unwrap();
-    let mut w = Worker::new(spec, policy::make_builtin("noop").unwrap(), &config(TASK, "noop", None), true).unwrap();
+    let mut w = rendering_worker(TASK);
     let cam = camera_ids(&w.sim, &["front".to_string()]).unwrap();
     for k in 0..5 {
         setup_episode(&mut w, k as u64, k);

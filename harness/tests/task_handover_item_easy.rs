@@ -24,7 +24,7 @@ fn randomisation_stays_in_range() {
         assert_eq!(r.variation, 0);
         assert!(["bring me the item", "hand over the object"].contains(&r.instruction.as_str()), "{}", r.instruction);
         let p = free_pose(w, q, "item_joint");
-        spread.record([p[0] - 0.25, p[1] - 0.225, yaw_of(&p)], &format!("episode {ep}"));
+        spread.record([p[0] - 0.25, p[1] - 0.225, yaw_of(&p[3..])], &format!("episode {ep}"));
         assert!((p[2] - (0.752 + 0.04)).abs() < 1e-9 && p[4].abs() < 1e-9 && p[5].abs() < 1e-9, "episode {ep}: {p:?}");
     });
     spread.assert_covered();

@@ -30,12 +30,12 @@ fn randomisation_stays_in_range() {
     for_initial_states(TASK, 40, |w, ep, q, r| {
         assert_eq!((r.variation, r.instruction.as_str()), (0, "Lift the tray"));
         let [stand, tray, item] = ["stand_joint", "tray_joint", "item_joint"].map(|j| free_pose(w, q, j));
-        let yaw = yaw_of(&tray);
+        let yaw = yaw_of(&tray[3..]);
         spread.record([tray[0] - 0.25, tray[1], yaw], &format!("episode {ep}"));
         assert!((tray[2] - TRAY_Z).abs() < 1e-9 && (stand[2] - 0.752).abs() < 1e-9, "episode {ep}: {tray:?} {stand:?}");
         assert!((item[0] - tray[0]).abs() < 1e-9 && (item[1] - tray[1]).abs() < 1e-9 && (item[2] - (TRAY_Z + 0.003 + 0.02)).abs() < 1e-9);
         assert!((stand[0] - tray[0]).abs() < 1e-9 && (stand[1] - tray[1]).abs() < 1e-9);
-        assert!((yaw_of(&stand) - yaw).abs() < 1e-9 && (yaw_of(&item) - yaw).abs() < 1e-9);
+        assert!((yaw_of(&stand[3..]) - yaw).abs() < 1e-9 && (yaw_of(&item[3..]) - yaw).abs() < 1e-9);
     });
     spread.assert_covered();
 }

@@ -1,5 +1,5 @@
 //! What the per-task tests share: a worker on a task's real scene, an episode's initial state as the
-//! harness produces it, and the task expert driven keypose by keypose (all on real MuJoCo).
+//! harness produces it, and the task expert driven keypose by keypose (all on real MuJoCo, no mocks).
 #![allow(dead_code)] // each test file uses its own subset
 
 use harness::control::{ControlConfig, StepLog};
@@ -30,14 +30,28 @@ pub fn config(task: &str, policy: &str, variation: Option<u32>) -> RunConfig {
     }
 }
 
+fn make_worker(task: &str, policy: &str, variation: Option<u32>, render: bool) -> Worker {
+    let spec = tasks::find(task).unwrap_or_else(|| panic!("{task} is registered"));
+    Worker::new(spec, policy::make_builtin(policy).unwrap(), &config(task, policy, variation), render).unwrap()
+}
+
 pub fn worker(task: &str, policy: &str, variation: Option<u32>) -> Worker {
-    let spec = tasks::find(task).unwrap();
-    Worker::new(spec, policy::make_builtin(policy).unwrap(), &config(task, policy, variation), false).unwrap()
+    make_worker(task, policy, variation, false)
+}
+
+/// A noop worker whose scene renders (the default render settings), for checks on the images.
+pub fn rendering_worker(task: &str) -> Worker {
+    make_worker(task, "noop", None, true)
+}
+
+/// Id of a named object of the worker's scene.
+pub fn id(w: &Worker, kind: ObjKind, name: &str) -> usize {
+    w.sim.model.id(kind, name).unwrap()
 }
 
 /// Episode `ep` as the harness starts it (reset, home, task setup from the episode seed, the variation
-/// drawn as the run would): the qpos right after setup and the episode's record. The policy takes one
-/// keypose only, so this is quick.
+/// drawn as the run would, unless the worker's config fixes it): the qpos right after setup and the
+/// episode's record. The policy takes one keypose only, so this is quick.
 pub fn initial_state(w: &mut Worker, ep: u64) -> (Vec<f64>, EpisodeRecord) {
     let max = std::mem::replace(&mut w.config.max_keyposes, 1);
     w.exec.step_log = Some(StepLog::default());
@@ -55,7 +69,8 @@ pub fn for_initial_states(task: &str, episodes: u64, mut check: impl FnMut(&Work
     }
 }
 
-/// Resets and sets up episode `ep` with a given variation, for driving the expert keypose by keypose.
+/// Resets and sets up episode `ep` (run seed 0) with a given variation, for driving the expert keypose by
+/// keypose.
 pub fn setup_episode(w: &mut Worker, ep: u64, variation: u32) -> EpisodeSetup {
     let mut rng = ChaCha8Rng::seed_from_u64(policy::seed::episode_seed(0, w.spec.name, ep));
     w.sim.reset().unwrap();
@@ -82,7 +97,15 @@ pub fn run_expert(w: &mut Worker, steps: std::ops::Range<u32>) -> Vec<(SimState,
         .collect()
 }
 
-/// The oracle succeeds and noop fails on episodes `eps` through the harness's own episode loop.
+/// Steps the physics with the arms holding their current commands, `seconds` long.
+pub fn hold(w: &mut Worker, seconds: f64) {
+    let u = w.sim.ctrl().unwrap();
+    let n = (seconds / w.sim.model.timestep).round() as usize;
+    w.sim.set_ctrl_and_step(&u, n).unwrap();
+}
+
+/// The oracle succeeds and noop fails on episodes `eps` through the harness's own episode loop (the one
+/// the binary's runner calls), so the variation and instruction are drawn as in a real run.
 pub fn oracle_succeeds_and_noop_fails(task: &str, eps: std::ops::Range<u64>) {
     let mut oracle = worker(task, "oracle", None);
     let mut noop = worker(task, "noop", None);
@@ -97,20 +120,27 @@ pub fn oracle_succeeds_and_noop_fails(task: &str, eps: std::ops::Range<u64>) {
 
 /// qpos slice of a free joint (x y z qw qx qy qz).
 pub fn free_pose(w: &Worker, qpos: &[f64], joint: &str) -> [f64; 7] {
-    let adr = w.sim.model.jnt_qposadr[w.sim.model.id(ObjKind::Joint, joint).unwrap()];
+    let adr = w.sim.model.jnt_qposadr[id(w, ObjKind::Joint, joint)];
     qpos[adr..adr + 7].try_into().unwrap()
 }
 
-/// Yaw (rotation about world z) of a free joint's quaternion, for bodies that stand upright.
-pub fn yaw_of(pose: &[f64; 7]) -> f64 {
-    let [w, x, y, z] = [pose[3], pose[4], pose[5], pose[6]];
+/// Yaw (rotation about world z, the heading of the x axis) of a quaternion (w x y z), for bodies that
+/// stand upright: a body's `xquat`, or `&free_pose(..)[3..]`.
+pub fn yaw_of(q: &[f64]) -> f64 {
+    let [w, x, y, z] = [q[0], q[1], q[2], q[3]];
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
+/// World (x, y) of a body relative to the task centre.
+pub fn offset_from_center(s: &SimState, body: usize) -> [f64; 2] {
+    [s.xpos[body][0] - tasks::geometry::TASK_CENTER[0], s.xpos[body][1] - tasks::geometry::TASK_CENTER[1]]
+}
+
 /// Setup is a function of the seed: the same episode twice gives the same state and instruction, another
-/// episode a different state.
-pub fn setup_is_reproducible(task: &str) {
-    let mut w = worker(task, "noop", None);
+/// episode a different state. `variation` fixes the variation (so that the episodes differ by their seed
+/// alone); `None` draws it as a run does.
+pub fn setup_is_reproducible(task: &str, variation: Option<u32>) {
+    let mut w = worker(task, "noop", variation);
     let (a, ra) = initial_state(&mut w, 3);
     let (b, _) = initial_state(&mut w, 4);
     let (a_again, ra_again) = initial_state(&mut w, 3);
@@ -126,8 +156,7 @@ pub fn scene_rests_after_setup(task: &str) {
     for ep in 0..3 {
         setup_episode(&mut w, ep, 0);
         let before = w.sim.state().unwrap();
-        let u = w.sim.ctrl().unwrap();
-        w.sim.set_ctrl_and_step(&u, (1.0 / w.sim.model.timestep).round() as usize).unwrap();
+        hold(&mut w, 1.0);
         let after = w.sim.state().unwrap();
         for b in 0..w.sim.model.nbody {
             let d = (nalgebra::Vector3::from(after.xpos[b]) - nalgebra::Vector3::from(before.xpos[b])).norm();
@@ -168,7 +197,7 @@ macro_rules! common_task_tests {
     ($task:expr) => {
         #[test]
         fn setup_is_reproducible_from_the_seed() {
-            task_util::setup_is_reproducible($task);
+            task_util::setup_is_reproducible($task, None);
         }
         #[test]
         fn the_scene_rests_after_setup() {
