@@ -379,9 +379,4 @@ impl Executor {
         }
         Ok(())
     }
-
-    /// The commanded gripper state per arm (what the policy last asked for).
-    pub fn commanded_open(&self, arm: usize) -> bool {
-        self.ctrl[self.robot.arms[arm].gripper_actuator] > 0.5 * scenes::robot::FINGER_OPEN
-    }
 }

@@ -439,10 +439,6 @@ impl Sim {
             .collect())
     }
 
-    pub fn render_settings(&self) -> Option<&RenderSettings> {
-        self.render.as_ref()
-    }
-
     /// Renders the named cameras at the current state.
     /// Renders the cameras at the current state; the point clouds are left empty (see
     /// `CameraObservation::compute_point_cloud`).
