@@ -216,3 +216,17 @@ fn unreachable_server_and_bad_python_spec_are_refused_before_running() {
         assert!(!out.exists(), "a refused run created its output directory");
     }
 }
+
+#[test]
+fn depth_corruption_masks_reach_external_policies() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = "python:harness/tests/policies/misbehaving.py:RequireMasks";
+    let dir = tmp.path().join("paper");
+    run_ok(&["run", "--task", "lift_ball", "--episodes", "2", "--policy", spec, "--depth-corruption", "paper", "--no-progress", "--out", dir.to_str().unwrap()]);
+    assert!(records(&dir).values().all(|r| r["success"] == true), "{:?}", records(&dir));
+    // Without corruption there are no masks, and the policy says so.
+    let clean = tmp.path().join("clean");
+    run_ok(&["run", "--task", "lift_ball", "--episodes", "1", "--policy", spec, "--no-progress", "--out", clean.to_str().unwrap()]);
+    let r = records(&clean);
+    assert!(r[&0]["failure_reason"].as_str().unwrap().contains("mask_hole missing"), "{:?}", r[&0]);
+}

@@ -87,12 +87,12 @@ pub enum Field {
 }
 
 /// The observation as named fields, in a fixed order (see the README table).
-pub fn encode_observation(obs: &Observation) -> Vec<(&'static str, Field)> {
+pub fn encode_observation(obs: &Observation) -> Vec<(String, Field)> {
     let v = obs.cameras.len();
     let (h, w) = obs.cameras.first().map(|c| (c.height, c.width)).unwrap_or((0, 0));
     let cams = &obs.cameras;
     let proprio: Vec<f64> = obs.proprio.iter().flat_map(|t| t.iter().flat_map(|a| a.to_vec8())).collect();
-    let mut out = vec![
+    let fixed = vec![
         ("rgb", Field::Array(Array::concat(DType::U8, vec![v, h, w, 3], cams.iter().map(|c| c.rgb.as_slice())))),
         ("depth", Field::Array(Array::concat(DType::F32, vec![v, h, w], cams.iter().map(|c| c.depth.as_slice())))),
         ("pcd", Field::Array(Array::concat(DType::F32, vec![v, h, w, 3], cams.iter().map(|c| c.point_cloud.as_slice())))),
@@ -106,8 +106,27 @@ pub fn encode_observation(obs: &Observation) -> Vec<(&'static str, Field)> {
         ("episode", Field::Int(obs.episode as i64)),
         ("step", Field::Int(obs.step as i64)),
     ];
+    let mut out: Vec<(String, Field)> = fixed.into_iter().map(|(k, f)| (k.to_string(), f)).collect();
+    // Depth-corruption masks (`--depth-corruption`): one (V,H,W) uint8 array per mask name, 1 where that
+    // model removed or altered the pixel; a camera without that mask contributes zeros.
+    let mut mask_names: Vec<&str> = Vec::new();
+    for m in cams.iter().flat_map(|c| &c.masks) {
+        if !mask_names.contains(&m.name.as_str()) {
+            mask_names.push(&m.name);
+        }
+    }
+    for name in mask_names {
+        let mut data = Vec::with_capacity(v * h * w);
+        for c in cams {
+            match c.mask(name) {
+                Some(px) => data.extend(px.iter().map(|&b| b as u8)),
+                None => data.resize(data.len() + h * w, 0),
+            }
+        }
+        out.push((format!("mask_{name}"), Field::Array(Array { dtype: DType::U8, shape: vec![v, h, w], data })));
+    }
     if cams.iter().all(|c| !c.segmentation.is_empty()) && v > 0 {
-        out.push(("segmentation", Field::Array(Array::concat(DType::I32, vec![v, h, w], cams.iter().map(|c| c.segmentation.as_slice())))));
+        out.push(("segmentation".into(), Field::Array(Array::concat(DType::I32, vec![v, h, w], cams.iter().map(|c| c.segmentation.as_slice())))));
     }
     out
 }

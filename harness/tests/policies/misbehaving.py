@@ -31,3 +31,18 @@ class Misbehaving(PointCloudLiftBall):
             time.sleep(self.sleep_s)
             return super().act(obs)
         raise AssertionError(self.mode)
+
+
+class RequireMasks(PointCloudLiftBall):
+    """Solves lift_ball, but only if the depth-corruption masks arrive with the observation, aligned with
+    the images: (V, H, W) uint8, and zero depth wherever the block mask is set."""
+
+    def act(self, obs):
+        for key in ("mask_hole", "mask_block"):
+            if key not in obs:
+                raise KeyError(f"{key} missing; keys: {sorted(obs)}")
+            if obs[key].shape != obs["depth"].shape or obs[key].dtype != np.uint8:
+                raise ValueError(f"{key} has shape {obs[key].shape} {obs[key].dtype}")
+        if (obs["depth"][obs["mask_block"] == 1] != 0).any():
+            raise ValueError("depth left inside the block mask")
+        return super().act(obs)
