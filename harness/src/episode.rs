@@ -3,7 +3,7 @@
 
 use crate::control::{Executor, KeyposeOutcome};
 use crate::depth::DepthStage;
-use crate::observe::{arm_states, camera_ids, render_cameras};
+use crate::observe::{arm_states, camera_ids, observe_cameras};
 use crate::records::{EpisodeRecord, RunConfig};
 use crate::timing::{Stage, Timer};
 use anyhow::{Context, Result};
@@ -85,14 +85,10 @@ impl Worker {
         let mut success = false;
         while reason.is_none() && record.keyposes < self.config.max_keyposes {
             let cameras = if needs.cameras || self.force_render {
-                let corrupt = needs.cameras && !self.depth.spec.is_none();
-                let segmentation = self.config.segmentation || (corrupt && self.depth.needs_segmentation());
-                let mut views = render_cameras(&mut self.sim, &self.cameras, segmentation, &mut timer)?;
-                if corrupt {
-                    let at = crate::depth::StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
-                    self.depth.apply(&mut views, &at, self.config.segmentation, &mut timer)?;
-                }
-                views
+                // Only what the policy sees is corrupted (the benchmark's forced renders stay clean).
+                let at = crate::depth::StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
+                let corrupt = (needs.cameras && !self.depth.spec.is_none()).then_some((&self.depth, &at));
+                observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &mut timer)?
             } else {
                 Vec::new()
             };

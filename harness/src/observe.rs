@@ -1,5 +1,6 @@
 //! Building a policy's observation from the simulator: rendered views with point clouds, proprioception.
 
+use crate::depth::{DepthStage, StepKey};
 use crate::timing::{Stage, Timer};
 use anyhow::Result;
 use policy::{ArmState, CameraObservation};
@@ -24,8 +25,22 @@ pub fn camera_ids(sim: &Sim, names: &[String]) -> Result<Vec<usize>> {
 
 /// Renders the cameras and back-projects each depth image into a world-frame point cloud.
 pub fn render_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
+    observe_cameras(sim, cameras, segmentation, None, timer)
+}
+
+/// Renders the cameras, degrades their depth with the corruption stage when one is given, then
+/// back-projects each (final) depth image once. Segmentation the stage needed but the policy did not ask
+/// for (`segmentation` false) is rendered for the stage and dropped afterwards.
+pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, depth: Option<(&DepthStage, &StepKey<'_>)>, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
     let _t = timer.start(Stage::Render);
-    let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation })?;
+    let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
+    let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;
+    if let Some((stage, at)) = depth {
+        stage.apply(&mut views, at)?;
+        if !segmentation {
+            views.iter_mut().for_each(|v| v.segmentation = Vec::new());
+        }
+    }
     views.iter_mut().for_each(CameraObservation::compute_point_cloud);
     Ok(views)
 }

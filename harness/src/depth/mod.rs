@@ -16,7 +16,6 @@ pub mod spec;
 
 pub use spec::{BlockShape, Model, Spec, PRESETS, SENSORS};
 
-use crate::timing::{Stage, Timer};
 use anyhow::{bail, Result};
 use policy::seed::{derive, Part};
 use policy::{CameraObservation, DepthMask};
@@ -76,6 +75,13 @@ pub fn view_seed(run_seed: u64, task: &str, episode: u64, camera: &str, step: u3
 /// Applies `models` to one view in place (the clean depth is the view's depth on entry), records the masks
 /// and recomputes the point cloud. Afterwards every depth is finite and ≥ 0.
 pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seed: u64, tags: &MaterialTags) -> Result<()> {
+    corrupt_depth(view, models, seed, tags)?;
+    view.compute_point_cloud();
+    Ok(())
+}
+
+/// `corrupt_view` without the point cloud, for callers that back-project once afterwards.
+fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seed: u64, tags: &MaterialTags) -> Result<()> {
     if models.is_empty() {
         return Ok(());
     }
@@ -135,7 +141,6 @@ pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seed: u64, t
     }
     view.depth = depth;
     view.masks = out_masks;
-    view.compute_point_cloud();
     Ok(())
 }
 
@@ -163,19 +168,12 @@ impl DepthStage {
         self.spec.needs_segmentation()
     }
 
-    /// Corrupts every view of one keypose step. Segmentation rendered only for the corruption is dropped
-    /// afterwards (`keep_segmentation` false), so the policy sees what its configuration asked for.
-    pub fn apply(&self, views: &mut [CameraObservation], at: &StepKey<'_>, keep_segmentation: bool, timer: &mut Timer) -> Result<()> {
-        if self.spec.is_none() {
-            return Ok(());
-        }
-        let _t = timer.start(Stage::Render);
+    /// Corrupts the depth of every view of one keypose step; the caller back-projects afterwards
+    /// (`observe::observe_cameras`).
+    pub fn apply(&self, views: &mut [CameraObservation], at: &StepKey<'_>) -> Result<()> {
         for v in views.iter_mut() {
             let seed = view_seed(at.run_seed, at.task, at.episode, &v.name, at.step);
-            corrupt_view(v, self.spec.models_for(&v.name), seed, &self.tags)?;
-            if !keep_segmentation {
-                v.segmentation = Vec::new();
-            }
+            corrupt_depth(v, self.spec.models_for(&v.name), seed, &self.tags)?;
         }
         Ok(())
     }
