@@ -345,7 +345,7 @@ impl Executor {
         let mut changed = false;
         for (a, _) in &targets {
             let arm = &self.robot.arms[*a];
-            let want = if action.arm(if *a == 0 { Arm::Left } else { Arm::Right }).gripper_open { scenes::robot::FINGER_OPEN } else { 0.0 };
+            let want = if action.arm(Arm::BOTH[*a]).gripper_open { scenes::robot::FINGER_OPEN } else { 0.0 };
             if (self.ctrl[arm.gripper_actuator] - want).abs() > 1e-9 {
                 self.ctrl[arm.gripper_actuator] = want;
                 changed = true;

@@ -21,7 +21,7 @@ class Sim:
         # A second MjData for IK: forward kinematics at candidate joint vectors without touching the episode.
         self.ik = mujoco.MjData(self.m)
         self._gl = None
-        self.contact_buf = np.zeros((0, 3), dtype=np.float64)
+        self._fk_out = {}
 
     # ---- model tables, read once by Rust -------------------------------------------------------------------
     def names(self, objtype):
@@ -83,13 +83,17 @@ class Sim:
             out[:, 2] = c.dist[:n]
         return out
 
-    def fk_sites(self, site_ids, out):
-        """FK at self.ik.qpos (written by Rust): per site pos(3), xmat(9), jacp(3*nv), jacr(3*nv) into out."""
+    def fk_sites(self, site_ids):
+        """FK at self.ik.qpos (written by Rust): per site pos(3), xmat(9), jacp(3*nv), jacr(3*nv), in a
+        buffer reused across calls (IK calls this every iteration)."""
         m, d = self.m, self.ik
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         nv = m.nv
         stride = 12 + 6 * nv
+        out = self._fk_out.get(len(site_ids))
+        if out is None:
+            out = self._fk_out[len(site_ids)] = np.zeros(len(site_ids) * stride)
         for k, sid in enumerate(site_ids):
             base = k * stride
             out[base:base + 3] = d.site_xpos[sid]
@@ -97,6 +101,7 @@ class Sim:
             jacp = out[base + 12:base + 12 + 3 * nv].reshape(3, nv)
             jacr = out[base + 12 + 3 * nv:base + stride].reshape(3, nv)
             mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+        return out
 
     # ---- rendering -------------------------------------------------------------------------------------------
     def setup_render(self, width, height, shadows, reflections, multisample):

@@ -422,9 +422,7 @@ impl Sim {
         let stride = 12 + 6 * nv;
         let flat = Python::attach(|py| -> PyResult<Vec<f64>> {
             PyBuffer::<f64>::get(self.ik_qpos.bind(py))?.copy_from_slice(py, qpos)?;
-            let np = py.import("numpy")?;
-            let out = np.call_method1("zeros", (sites.len() * stride,))?;
-            self.obj.bind(py).call_method1("fk_sites", (sites.to_vec(), &out))?;
+            let out = self.obj.bind(py).call_method1("fk_sites", (sites.to_vec(),))?;
             PyBuffer::<f64>::get(&out)?.to_vec(py)
         })
         .map_err(py_err)?;
