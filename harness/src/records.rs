@@ -85,13 +85,6 @@ pub struct EpisodeRecord {
     pub keypose_log: Vec<KeyposeOutcome>,
 }
 
-impl EpisodeRecord {
-    /// The part of a record that must be identical between runs of the same configuration.
-    pub fn outcome(&self) -> (u64, u64, u32, bool, u32, Option<String>) {
-        (self.episode, self.seed, self.variation, self.success, self.keyposes, self.failure_reason.clone())
-    }
-}
-
 /// Wilson score interval for a binomial proportion at 95%.
 pub fn wilson95(successes: u64, n: u64) -> [f64; 2] {
     if n == 0 {

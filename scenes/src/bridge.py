@@ -48,7 +48,6 @@ class Sim:
             "geom_matid": np.asarray(m.geom_matid, dtype=np.int64),
             "jnt_bodyid": np.asarray(m.jnt_bodyid, dtype=np.int64),
             "body_parentid": np.asarray(m.body_parentid, dtype=np.int64),
-            "body_rootid": np.asarray(m.body_rootid, dtype=np.int64),
             "actuator_ctrlrange": np.ascontiguousarray(m.actuator_ctrlrange, dtype=np.float64).ravel(),
             "actuator_trnid": np.ascontiguousarray(m.actuator_trnid[:, 0], dtype=np.int64),
             "cam_fovy": np.asarray(m.cam_fovy, dtype=np.float64),

@@ -63,7 +63,6 @@ pub struct ModelInfo {
     pub geom_matid: Vec<Option<usize>>,
     pub jnt_bodyid: Vec<usize>,
     pub body_parentid: Vec<usize>,
-    pub body_rootid: Vec<usize>,
     pub actuator_ctrlrange: Vec<[f64; 2]>,
     /// Joint (or tendon) each actuator drives.
     pub actuator_trnid: Vec<usize>,
@@ -295,7 +294,6 @@ impl Sim {
                 geom_matid: PyBuffer::<i64>::get(&arrays.get_item("geom_matid")?.unwrap())?.to_vec(py)?.into_iter().map(|m| usize::try_from(m).ok()).collect(),
                 jnt_bodyid: get_i("jnt_bodyid")?,
                 body_parentid: get_i("body_parentid")?,
-                body_rootid: get_i("body_rootid")?,
                 actuator_ctrlrange: chunk::<2>(&get_f("actuator_ctrlrange")?),
                 actuator_trnid: get_i("actuator_trnid")?,
                 cam_fovy_deg: get_f("cam_fovy")?,
