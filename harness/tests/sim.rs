@@ -186,7 +186,7 @@ fn episode_setup_is_reproducible_from_the_seed() {
     let spec = tasks::find("lift_ball").unwrap();
     let mut a = Worker::new(spec, policy::make_builtin("noop").unwrap(), &config("noop"), false).unwrap();
     let ball = a.sim.model.id(ObjKind::Body, "ball").unwrap();
-    let mut start = |w: &mut Worker, ep: u64| {
+    let start = |w: &mut Worker, ep: u64| {
         let seed = policy::seed::episode_seed(0, "lift_ball", ep);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         w.sim.reset().unwrap();
