@@ -209,6 +209,7 @@ fn parse_key_value(s: &str) -> Result<(String, String), String> {
 /// Checks the policy by building it once (a python: class is loaded, a server is reached), then returns a
 /// factory that builds one instance per worker.
 fn policy_factory(spec: &policy::PolicySpec) -> Result<PolicyFactory> {
+    // A python: policy needs the interpreter, with the pinned packages on its path, before it loads.
     scenes::init_python()?;
     policy::make(spec).map_err(anyhow::Error::msg)?;
     let spec = spec.clone();
@@ -251,7 +252,6 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if !(a.policy_timeout > 0.0) {
         bail!("--policy-timeout must be positive");
     }
-    scenes::init_python()?;
     scenes::sim::extend_sys_path(&a.python_path)?;
     let pspec = policy::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
     let make_policy = policy_factory(&pspec)?;
