@@ -5,7 +5,9 @@ use crate::sim::{ModelInfo, ObjKind, SimState};
 use anyhow::{Context, Result};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-/// Both arms start here (PerAct2's dual_panda initial joints).
+/// Both arms start here (PerAct2's dual_panda initial joints, as its model stores them: 0.7854 is not
+/// meant to be exactly π/4).
+#[allow(clippy::approx_constant)]
 pub const HOME_JOINTS: [f64; 7] = [0.0, 0.1745, 0.0, -0.8727, 0.0, 1.2217, 0.7854];
 /// Finger opening (per finger, metres) when the gripper is fully open; the gripper actuator's ctrl is the
 /// commanded per-finger opening.
