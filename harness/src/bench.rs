@@ -90,7 +90,8 @@ pub struct AdapterBench {
 }
 
 pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) -> Result<AdapterBench> {
-    use policy::{Policy, PolicySpec};
+    use adapters::PolicySpec;
+    use contract::Policy;
     let spec = tasks::find("lift_ball").expect("lift_ball is registered");
     let mut w = Worker::new(spec, policy::make_builtin("noop").unwrap(), config, true)?;
     w.sim.reset()?;
@@ -98,7 +99,7 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
     let cams = crate::observe::render_cameras(&mut w.sim, &w.cameras, false, &mut crate::timing::Timer::default())?;
     let state = w.sim.state()?;
     let now = crate::observe::arm_states(&w.exec.robot, &state);
-    let obs = policy::Observation { task: "lift_ball".into(), variation: 0, episode: 0, step: 1, instruction: "Lift the ball".into(), cameras: cams, proprio: [now; 3], expert: None };
+    let obs = contract::Observation { task: "lift_ball".into(), variation: 0, episode: 0, step: 1, instruction: "Lift the ball".into(), cameras: cams, proprio: [now; 3], expert: None };
     let per_call = |f: &dyn Fn()| {
         let t0 = Instant::now();
         for _ in 0..iters {
@@ -106,9 +107,9 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
         }
         t0.elapsed().as_secs_f64() / iters as f64
     };
-    let encode_s = per_call(&|| drop(std::hint::black_box(policy::contract::encode_observation(&obs))));
-    let msgpack_s = per_call(&|| drop(std::hint::black_box(policy::adapters::websocket::encode_request(&obs))));
-    let request_bytes = policy::adapters::websocket::encode_request(&obs).len();
+    let encode_s = per_call(&|| drop(std::hint::black_box(adapters::wire::encode_observation(&obs))));
+    let msgpack_s = per_call(&|| drop(std::hint::black_box(adapters::websocket::encode_request(&obs))));
+    let request_bytes = adapters::websocket::encode_request(&obs).len();
     let time = |p: &mut dyn Policy| -> Result<f64> {
         p.act(&obs).map_err(|e| anyhow::anyhow!("{e}"))?;
         let t0 = Instant::now();
@@ -118,7 +119,7 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
         Ok(t0.elapsed().as_secs_f64() / iters as f64)
     };
     let hold = "python:policy/examples/hold_policy.py:Hold";
-    let mk = |s: &str| policy::make(&PolicySpec { spec: s.into(), args: vec![], timeout: std::time::Duration::from_secs(60) }).map_err(anyhow::Error::msg);
+    let mk = |s: &str| adapters::make(&PolicySpec { spec: s.into(), args: vec![], timeout: std::time::Duration::from_secs(60) }).map_err(anyhow::Error::msg);
     let mut rows = vec![
         ("direct (Rust noop)".to_string(), time(&mut *mk("noop")?)?, 0),
         ("encode observation as named arrays (inside both adapters)".to_string(), encode_s, 0),

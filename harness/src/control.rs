@@ -5,7 +5,7 @@
 use crate::timing::{Stage, Timer};
 use anyhow::Result;
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
-use policy::{Action, Arm, ArmKeypose};
+use contract::{Action, Arm, ArmKeypose};
 use scenes::{ArmIds, Robot, Sim, SimState};
 use serde::{Deserialize, Serialize};
 

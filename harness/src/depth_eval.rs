@@ -21,7 +21,7 @@ use crate::records::RunConfig;
 use crate::table::{csv_field, Format, DATA};
 use anyhow::{bail, Result};
 use policy::repair::{Repair, RepairInput};
-use policy::{Action, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use contract::{Action, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
 use serde::Serialize;
 use std::sync::{Arc, Mutex};
 use tasks::TaskSpec;

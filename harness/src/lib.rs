@@ -8,5 +8,6 @@ pub mod episode;
 pub mod observe;
 pub mod records;
 pub mod runner;
+pub mod seed;
 pub mod table;
 pub mod timing;

@@ -208,12 +208,12 @@ fn parse_key_value(s: &str) -> Result<(String, String), String> {
 
 /// Checks the policy by building it once (a python: class is loaded, a server is reached), then returns a
 /// factory that builds one instance per worker.
-fn policy_factory(spec: &policy::PolicySpec) -> Result<PolicyFactory> {
+fn policy_factory(spec: &adapters::PolicySpec) -> Result<PolicyFactory> {
     // A python: policy needs the interpreter, with the pinned packages on its path, before it loads.
     scenes::init_python()?;
-    policy::make(spec).map_err(anyhow::Error::msg)?;
+    adapters::make(spec).map_err(anyhow::Error::msg)?;
     let spec = spec.clone();
-    Ok(Arc::new(move || policy::make(&spec).map_err(anyhow::Error::msg)))
+    Ok(Arc::new(move || adapters::make(&spec).map_err(anyhow::Error::msg)))
 }
 
 fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
@@ -253,7 +253,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--policy-timeout must be positive");
     }
     scenes::sim::extend_sys_path(&a.python_path)?;
-    let pspec = policy::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
     let make_policy = policy_factory(&pspec)?;
     if let Some(v) = a.variation {
         for s in &specs {

@@ -3,7 +3,7 @@
 use crate::depth::{DepthStage, StepKey};
 use crate::timing::{Stage, Timer};
 use anyhow::Result;
-use policy::{ArmState, CameraObservation};
+use contract::{ArmState, CameraObservation};
 use scenes::{ObjKind, RenderWhat, Robot, Sim, SimState};
 
 /// The six PerAct2 cameras; 3DFA and MV-Actor use the first three.

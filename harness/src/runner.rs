@@ -12,7 +12,7 @@ use std::sync::{mpsc, Arc};
 use tasks::TaskSpec;
 
 /// Makes a fresh policy instance for a worker.
-pub type PolicyFactory = Arc<dyn Fn() -> Result<Box<dyn policy::Policy>> + Send + Sync>;
+pub type PolicyFactory = Arc<dyn Fn() -> Result<Box<dyn contract::Policy>> + Send + Sync>;
 
 pub struct RunRequest {
     pub spec: &'static TaskSpec,
@@ -61,7 +61,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         let next = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let pending = Arc::new(pending);
-        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, serde_json::Value)>>();
+        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>)>>();
         let mut handles = Vec::new();
         for _ in 0..workers {
             let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
@@ -92,7 +92,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                         first_error.get_or_insert(e);
                         stop.store(true, Ordering::Relaxed);
                     }
-                    policy_metadata = meta;
+                    policy_metadata = meta.and_then(|m: String| serde_json::from_str(&m).ok()).unwrap_or(serde_json::Value::Null);
                     update(&bar, &dir);
                 }
                 Err(e) => {

@@ -11,7 +11,7 @@ use harness::observe::{camera_ids, render_cameras, ALL_CAMERAS};
 use harness::records::RunConfig;
 use harness::timing::Timer;
 use nalgebra::Vector3;
-use policy::{Action, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use contract::{Action, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
 use rand::SeedableRng;
 use scenes::{ObjKind, RenderSettings, Robot, Sim};
 use std::sync::{Arc, Mutex};
@@ -109,7 +109,7 @@ fn blocks_have_the_requested_count_and_sizes() {
     let mut sim = scene("lift_ball.xml");
     let v = &render(&mut sim, &["front"])[0];
     let c = corrupted(v, &spec("blocks:3x(30-40px):shape=rect"), 9, &MaterialTags::default());
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(policy::seed::derive(9, &[policy::seed::Part::Str("blocks")]));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(harness::seed::derive(9, &[harness::seed::Part::Str("blocks")]));
     let expected = rasterize(256, 256, &draw_blocks(256, 256, 3, [30, 40], BlockShape::Rect, &mut rng));
     assert!(c.mask("block").unwrap() == expected.as_slice());
     let n = count(&expected);

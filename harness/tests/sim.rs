@@ -8,7 +8,7 @@ use harness::observe::{render_cameras, ALL_CAMERAS};
 use harness::records::RunConfig;
 use harness::timing::Timer;
 use nalgebra::{UnitQuaternion, Vector3};
-use policy::{Action, ArmKeypose};
+use contract::{Action, ArmKeypose};
 use rand::{Rng, SeedableRng};
 use scenes::{ObjKind, RenderSettings, Robot, Sim};
 
@@ -187,7 +187,7 @@ fn episode_setup_is_reproducible_from_the_seed() {
     let mut a = Worker::new(spec, policy::make_builtin("noop").unwrap(), &config("noop"), false).unwrap();
     let ball = a.sim.model.id(ObjKind::Body, "ball").unwrap();
     let start = |w: &mut Worker, ep: u64| {
-        let seed = policy::seed::episode_seed(0, "lift_ball", ep);
+        let seed = harness::seed::episode_seed(0, "lift_ball", ep);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         w.sim.reset().unwrap();
         w.exec.home(&mut w.sim).unwrap();

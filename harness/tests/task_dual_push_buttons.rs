@@ -6,7 +6,7 @@
 mod task_util;
 
 use harness::episode::Worker;
-use policy::Action;
+use contract::Action;
 use scenes::{ObjKind, RenderWhat};
 use task_util::*;
 

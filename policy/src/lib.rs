@@ -1,13 +1,7 @@
-//! The contract between the harness and a policy: what a policy sees (`Observation`), what it returns
-//! (`Action`, one keypose per arm), and the `Policy` trait. Tasks and the harness depend on these types, not
-//! on each other. The built-in policies live in `policies`, adapters for external ones in `adapters`.
-pub mod adapters;
-pub mod contract;
+//! The built-in policies (`oracle`, the task expert's upper bound; `noop`, the floor) and the depth-repair
+//! methods a camera policy applies before back-projecting. The contract they implement is the `contract`
+//! crate; adapters for external policies are the `adapters` crate.
 pub mod policies;
 pub mod repair;
-pub mod seed;
-pub mod types;
 
-pub use adapters::{make, PolicySpec};
 pub use policies::{make_builtin, BUILTIN_POLICIES};
-pub use types::*;

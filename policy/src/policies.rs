@@ -1,6 +1,6 @@
 //! The built-in policies: `oracle` (the task's expert, an upper bound) and `noop` (holds still, a lower bound).
 
-use crate::types::*;
+use contract::*;
 
 /// Names accepted by `make_builtin`, for CLI help and error messages.
 pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop"];

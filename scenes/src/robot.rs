@@ -94,7 +94,7 @@ impl ArmIds {
     }
 }
 
-/// Both arms, indexed like `policy::Arm` (0 = left, 1 = right).
+/// Both arms, indexed like `contract::Arm` (0 = left, 1 = right).
 #[derive(Clone, Debug)]
 pub struct Robot {
     pub arms: [ArmIds; 2],

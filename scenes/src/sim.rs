@@ -6,7 +6,7 @@
 use crate::python_env;
 use anyhow::{anyhow, bail, Context, Result};
 use nalgebra::{Matrix3, Vector3};
-use policy::CameraObservation;
+use contract::CameraObservation;
 use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};

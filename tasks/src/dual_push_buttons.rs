@@ -8,7 +8,7 @@ use crate::geometry::{keypose, tool_orientation, uniform, TABLE_Z, TASK_CENTER};
 use crate::{EpisodeSetup, Task, TaskSpec};
 use anyhow::Result;
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
-use policy::Action;
+use contract::Action;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};

@@ -1,7 +1,7 @@
 //! Pose helpers shared by the tasks' setups and experts.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use policy::ArmKeypose;
+use contract::ArmKeypose;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 

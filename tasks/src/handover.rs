@@ -9,7 +9,7 @@ use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
 use crate::{EpisodeSetup, Task};
 use anyhow::Result;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
-use policy::Action;
+use contract::Action;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ArmIds, ModelInfo, ObjKind, Robot, Sim, SimState};
 

@@ -15,7 +15,7 @@ mod pick_plate;
 mod push_box;
 
 use anyhow::Result;
-use policy::Action;
+use contract::Action;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ModelInfo, Robot, Sim, SimState};
 

@@ -9,7 +9,7 @@ use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, 
 use crate::{EpisodeSetup, Task, TaskSpec};
 use anyhow::Result;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use policy::{Action, ArmKeypose};
+use contract::{Action, ArmKeypose};
 use rand_chacha::ChaCha8Rng;
 use scenes::{ArmIds, ModelInfo, ObjKind, Robot, Sim, SimState};
 

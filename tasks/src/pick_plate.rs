@@ -7,7 +7,7 @@ use crate::geometry::{keypose, place_root, tool_orientation, TABLE_Z};
 use crate::{EpisodeSetup, Task, TaskSpec};
 use anyhow::Result;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use policy::Action;
+use contract::Action;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
 

@@ -6,7 +6,7 @@ use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_Z};
 use crate::{EpisodeSetup, Task, TaskSpec};
 use anyhow::Result;
 use nalgebra::{UnitQuaternion, Vector3};
-use policy::Action;
+use contract::Action;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
 

@@ -11,7 +11,7 @@ use crate::observe::ALL_CAMERAS;
 use crate::records::RunConfig;
 use anyhow::Result;
 use policy::repair::{Repair, RepairInput, REPAIR_METHODS};
-use policy::CameraObservation;
+use contract::CameraObservation;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tasks::TaskSpec;

@@ -3,7 +3,7 @@
 //! realistic models), deterministically from a seed derived from (run seed, task, episode, camera, keypose
 //! step). Every model gets its own stream derived from that seed and its name, so adding a model to a spec
 //! does not change the draws of the others. Invalid depth is 0, the point cloud is NaN there, and the view
-//! carries one mask per model (see `policy::DepthMask`) so errors can be scored by region.
+//! carries one mask per model (see `contract::DepthMask`) so errors can be scored by region.
 //!
 //! Material tagging lives in the MJCF: a geom whose material name starts with `reflective` (e.g.
 //! `reflective_metal`) or `transparent` (e.g. `transparent_glass`) is reflective or transparent for the
@@ -17,8 +17,8 @@ pub mod spec;
 pub use spec::{BlockShape, Model, Spec, PRESETS, SENSORS};
 
 use anyhow::{bail, Result};
-use policy::seed::{derive, Part};
-use policy::{CameraObservation, DepthMask};
+use crate::seed::{derive, Part};
+use contract::{CameraObservation, DepthMask};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ModelInfo, ObjKind};

@@ -6,7 +6,7 @@ use harness::control::{ControlConfig, StepLog};
 use harness::episode::Worker;
 use harness::records::{EpisodeRecord, RunConfig, HARNESS_VERSION};
 use harness::timing::Timer;
-use policy::Action;
+use contract::Action;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use scenes::{ObjKind, RenderSettings, SimState};
@@ -73,7 +73,7 @@ pub fn for_initial_states(task: &str, episodes: u64, mut check: impl FnMut(&Work
 /// Resets and sets up episode `ep` (run seed 0) with a given variation, for driving the expert keypose by
 /// keypose.
 pub fn setup_episode(w: &mut Worker, ep: u64, variation: u32) -> EpisodeSetup {
-    let mut rng = ChaCha8Rng::seed_from_u64(policy::seed::episode_seed(0, w.spec.name, ep));
+    let mut rng = ChaCha8Rng::seed_from_u64(harness::seed::episode_seed(0, w.spec.name, ep));
     w.sim.reset().unwrap();
     w.exec.home(&mut w.sim).unwrap();
     w.task.setup(&mut w.sim, &mut rng, variation).unwrap()

@@ -17,7 +17,7 @@ pub use guided::{rgb_guided_fill, GuidedParams};
 pub use ipbasic::{ip_basic_fill, IpBasicParams};
 pub use nearest::nearest_fill;
 
-use crate::CameraObservation;
+use contract::CameraObservation;
 
 /// One depth image to repair; all slices are H×W row-major (RGB H×W×3).
 #[derive(Clone, Copy, Debug)]

@@ -7,8 +7,8 @@
 //! Observation arrays cross as one buffer each (`np.frombuffer` over the bytes, no per-element work).
 //! A call cannot be pre-empted in-process, so the timeout is checked when `act` returns.
 
-use crate::contract::{action_from_array, action_from_fields, encode_observation, Field};
-use crate::types::*;
+use crate::wire::{action_from_array, action_from_fields, encode_observation, Field};
+use contract::*;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyModule};
 use std::ffi::CString;
@@ -167,7 +167,7 @@ impl Policy for PythonPolicy {
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         Python::attach(|py| self.call_act(py, obs))
     }
-    fn metadata(&self) -> serde_json::Value {
-        serde_json::json!({ "adapter": "python", "spec": self.spec })
+    fn metadata(&self) -> Option<String> {
+        Some(serde_json::json!({ "adapter": "python", "spec": self.spec }).to_string())
     }
 }

@@ -11,8 +11,8 @@
 //! timeout fails that episode, and the connection is dropped so a late answer cannot be taken for the
 //! next request's.
 
-use crate::contract::{action_from_array, action_from_fields, encode_observation, Array, DType, Field};
-use crate::types::*;
+use crate::wire::{action_from_array, action_from_fields, encode_observation, Array, DType, Field};
+use contract::*;
 use rmpv::Value;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
@@ -26,8 +26,6 @@ pub struct WebsocketPolicy {
     conn: Option<Conn>,
     timeout: Duration,
     metadata: serde_json::Value,
-    /// Bytes of the last request, for the benchmark.
-    pub last_request_bytes: usize,
 }
 
 /// Backoff between reconnection attempts: about 3 s in all before a request is given up.
@@ -153,7 +151,7 @@ impl WebsocketPolicy {
     /// Connects (with backoff) and reads the server's metadata; an unreachable server is an error here,
     /// before any episode runs.
     pub fn connect(url: &str, timeout: Duration) -> Result<WebsocketPolicy, String> {
-        let mut p = WebsocketPolicy { url: url.into(), conn: None, timeout, metadata: serde_json::Value::Null, last_request_bytes: 0 };
+        let mut p = WebsocketPolicy { url: url.into(), conn: None, timeout, metadata: serde_json::Value::Null };
         p.ensure_connected().map_err(|e| format!("cannot reach the policy server at {url}: {e} (start the server first, e.g. policy/examples/serve_policy.py)"))?;
         Ok(p)
     }
@@ -231,7 +229,6 @@ impl Policy for WebsocketPolicy {
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         let request = encode_request(obs);
-        self.last_request_bytes = request.len();
         for attempt in 0..2 {
             self.ensure_connected().map_err(|e| PolicyError::Failed(format!("policy server {} unreachable: {e}", self.url)))?;
             match self.round_trip(&request) {
@@ -248,7 +245,7 @@ impl Policy for WebsocketPolicy {
         }
         unreachable!()
     }
-    fn metadata(&self) -> serde_json::Value {
-        serde_json::json!({ "adapter": "openpi-websocket", "url": self.url, "server_metadata": self.metadata })
+    fn metadata(&self) -> Option<String> {
+        Some(serde_json::json!({ "adapter": "openpi-websocket", "url": self.url, "server_metadata": self.metadata }).to_string())
     }
 }

@@ -1,3 +1,7 @@
+//! The contract between the harness and a policy: what a policy sees (`Observation`), what it returns
+//! (`Action`, one keypose per arm), and the `Policy` trait. It depends on serde alone, so the simulator,
+//! the tasks and every policy can share it without linking each other.
+//!
 //! Observation, action and policy types. Frames: world frame, metres, quaternions x,y,z,w (as PerAct2, 3DFA
 //! and MV-Actor use them). Arms are always ordered (left, right) in arrays.
 
@@ -200,8 +204,8 @@ pub trait Policy: Send {
     fn needs(&self) -> ObservationNeeds;
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError>;
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError>;
-    /// Free-form facts for the run summary (e.g. a remote server's metadata).
-    fn metadata(&self) -> serde_json::Value {
-        serde_json::Value::Null
+    /// Free-form facts for the run summary (e.g. a remote server's metadata), as a JSON document.
+    fn metadata(&self) -> Option<String> {
+        None
     }
 }

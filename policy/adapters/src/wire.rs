@@ -2,7 +2,7 @@
 //! openpi websocket client): one list of named arrays for the observation, one parser for what comes back.
 //! The README's "Evaluate your own policy" table documents exactly what `encode_observation` produces.
 
-use crate::types::{Action, ArmKeypose, Observation, PolicyError};
+use contract::{Action, ArmKeypose, Observation, PolicyError};
 
 /// Element type of an array, with numpy's dtype string (`np.dtype(s)` round-trips it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

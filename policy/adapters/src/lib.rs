@@ -1,10 +1,11 @@
 //! Adapters for external learned policies: a Python class in the embedded interpreter, or a policy server
-//! speaking openpi's websocket protocol. Both share the observation/action contract in `contract`.
+//! speaking openpi's websocket protocol. Both share the observation/action contract in `wire`.
 pub mod python;
 pub mod websocket;
+pub mod wire;
 
-use crate::policies::make_builtin;
-use crate::types::Policy;
+use contract::Policy;
+use policy::make_builtin;
 use std::time::Duration;
 
 /// What `--policy` and its options say.
@@ -33,7 +34,7 @@ pub fn make(p: &PolicySpec) -> Result<Box<dyn Policy>, String> {
         format!(
             "unknown policy `{}`; valid policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT",
             p.spec,
-            crate::BUILTIN_POLICIES.join(", ")
+            policy::BUILTIN_POLICIES.join(", ")
         )
     })
 }
