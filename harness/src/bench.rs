@@ -2,11 +2,13 @@
 //! harness's overhead as a ratio against the very same mj_step and render calls issued bare from Python
 //! (measured in the same process, right after each episode, so machine noise hits both alike).
 
-use crate::episode::Worker;
+use crate::episode::{EpisodeObserver, Worker};
 use crate::records::RunConfig;
-use crate::timing::Timings;
 use anyhow::Result;
+use robot::{TickObserver, Timings};
+use scenes::bare::{bare_replay, StepLog};
 use std::io::Write;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tasks::TaskSpec;
 
@@ -46,14 +48,38 @@ impl BenchReport {
     }
 }
 
+/// Records an episode's physics calls for the bare replay: the state after setup, then every tick.
+#[derive(Clone, Default)]
+struct Recorder(Arc<Mutex<StepLog>>);
+
+impl EpisodeObserver for Recorder {
+    fn wants_views(&self) -> bool {
+        true
+    }
+    fn on_start(&mut self, sim: &scenes::Sim) -> Result<()> {
+        let mut log = self.0.lock().unwrap();
+        *log = StepLog { qpos: sim.qpos()?, qvel: sim.qvel()?, ..Default::default() };
+        Ok(())
+    }
+}
+
+impl TickObserver for Recorder {
+    fn on_tick(&mut self, ctrl: &[f64], steps: usize) {
+        let mut log = self.0.lock().unwrap();
+        log.chunks.push(steps);
+        log.ctrls.extend_from_slice(ctrl);
+    }
+}
+
 pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize) -> Result<BenchReport> {
     let policy = policy::make_builtin("oracle").expect("oracle is built in");
-    let mut w = Worker::new(spec, policy, config, true)?;
-    let views = w.cameras.len();
+    let recorder = Recorder::default();
+    let mut w = Worker::with_observer(spec, policy, config, Some(Box::new(recorder.clone())))?;
+    w.set_tick_observer(Some(Box::new(recorder.clone())));
+    let views = w.cameras().len();
     let mut rep = BenchReport { episodes, successes: 0, wall_s: 0.0, stages: Timings::default(), bare_physics_s: 0.0, bare_render_s: 0.0, mj_steps: 0, render_calls: 0, views };
     let mut sink = tempfile_sink()?;
     for ep in 0..episodes as u64 {
-        w.exec.step_log = Some(Default::default());
         let t0 = Instant::now();
         let rec = w.run_episode(ep)?;
         let t_rec = Instant::now();
@@ -66,10 +92,11 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize) -
         rep.stages.add(&rec.timings);
         rep.stages.records_s += records_s;
         rep.successes += rec.success as usize;
-        let log = w.exec.step_log.take().unwrap_or_default();
+        let log = std::mem::take(&mut *recorder.0.lock().unwrap());
         rep.mj_steps += log.chunks.iter().sum::<usize>();
         rep.render_calls += rec.keyposes as usize;
-        let (p, r) = w.sim.bare_replay(&log.qpos, &log.qvel, &log.ctrls, &log.chunks, rec.keyposes as usize, &w.cameras)?;
+        let cameras = w.cameras().to_vec();
+        let (p, r) = bare_replay(w.sim_mut(), &log, rec.keyposes as usize, &cameras)?;
         rep.bare_physics_s += p;
         rep.bare_render_s += r;
     }
@@ -89,17 +116,30 @@ pub struct AdapterBench {
     pub rows: Vec<(String, f64, usize)>,
 }
 
+/// Keeps the first observation it is shown.
+#[derive(Clone, Default)]
+struct FirstObservation(Arc<Mutex<Option<contract::Observation>>>);
+
+impl EpisodeObserver for FirstObservation {
+    fn wants_views(&self) -> bool {
+        true
+    }
+    fn on_observation(&mut self, obs: &contract::Observation) -> Result<()> {
+        self.0.lock().unwrap().get_or_insert_with(|| obs.clone());
+        Ok(())
+    }
+}
+
 pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) -> Result<AdapterBench> {
     use adapters::PolicySpec;
     use contract::Policy;
     let spec = tasks::find("lift_ball").expect("lift_ball is registered");
-    let mut w = Worker::new(spec, policy::make_builtin("noop").unwrap(), config, true)?;
-    w.sim.reset()?;
-    w.exec.home(&mut w.sim)?;
-    let cams = crate::observe::render_cameras(&mut w.sim, &w.cameras, false, &mut crate::timing::Timer::default())?;
-    let state = w.sim.state()?;
-    let now = crate::observe::arm_states(&w.exec.robot, &state);
-    let obs = contract::Observation { task: "lift_ball".into(), variation: 0, episode: 0, step: 1, instruction: "Lift the ball".into(), cameras: cams, proprio: [now; 3], expert: None };
+    let first = FirstObservation::default();
+    let mut config = config.clone();
+    config.max_keyposes = 1;
+    let mut w = Worker::with_observer(spec, policy::make_builtin("noop").unwrap(), &config, Some(Box::new(first.clone())))?;
+    w.run_episode(0)?;
+    let obs = first.0.lock().unwrap().take().expect("an episode shows its first observation");
     let per_call = |f: &dyn Fn()| {
         let t0 = Instant::now();
         for _ in 0..iters {

@@ -2,8 +2,8 @@
 //! MV-Actor paper's Table 4 (MAE over all / miss / obs pixels) plus RMSE, AbsRel and the share of pixels
 //! within 5, 10 and 20 mm, per camera and pooled, with the paper's cited rows beside.
 //!
-//! Observations come from expert (oracle) episodes with every camera rendered (`force_render`): a wrapper
-//! around the oracle sees each clean view, corrupts it exactly as `harness run --depth-corruption` would (same
+//! Observations come from expert (oracle) episodes with every camera rendered for an observer (`EpisodeObserver`): it
+//! sees each clean view, corrupts it exactly as `harness run --depth-corruption` would (same
 //! seed for the same run seed, task, episode, camera and step), repairs it with each method and scores the
 //! result against the clean render. Regions, over pixels with a true surface (clean depth > 0):
 //! - `all`: every such pixel;
@@ -16,12 +16,12 @@
 
 use crate::depth::bench::timed;
 use crate::depth::{corrupt_view, view_seed, MaterialTags, Spec};
-use crate::episode::Worker;
+use crate::episode::{EpisodeObserver, Worker};
 use crate::records::RunConfig;
 use crate::table::{csv_field, Format, DATA};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use policy::repair::{Repair, RepairInput};
-use contract::{Action, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use contract::{CameraObservation, Observation};
 use serde::Serialize;
 use std::sync::{Arc, Mutex};
 use tasks::TaskSpec;
@@ -241,33 +241,22 @@ impl Evaluator {
 /// Called with every observation an expert episode produces, and the scene's material tags.
 pub type ObservationSink = Box<dyn FnMut(&Observation, &MaterialTags) -> Result<()> + Send>;
 
-/// The oracle, with every observation it is handed passed to a sink on the way through.
+/// Hands every observation (with clean views rendered for it) to a sink.
 struct Tap {
-    inner: Box<dyn Policy>,
     tags: MaterialTags,
     sink: ObservationSink,
-    error: Arc<Mutex<Option<anyhow::Error>>>,
 }
 
-impl Policy for Tap {
-    fn name(&self) -> String {
-        self.inner.name()
+impl EpisodeObserver for Tap {
+    fn wants_views(&self) -> bool {
+        true
     }
-    fn needs(&self) -> ObservationNeeds {
-        self.inner.needs()
+    fn on_start(&mut self, sim: &scenes::Sim) -> Result<()> {
+        self.tags = MaterialTags::from_model(&sim.model);
+        Ok(())
     }
-    fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError> {
-        self.inner.reset(episode)
-    }
-    fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
-        let mut error = self.error.lock().unwrap();
-        if error.is_none() {
-            if let Err(e) = (self.sink)(obs, &self.tags) {
-                *error = Some(e);
-            }
-        }
-        drop(error);
-        self.inner.act(obs)
+    fn on_observation(&mut self, obs: &Observation) -> Result<()> {
+        (self.sink)(obs, &self.tags)
     }
 }
 
@@ -276,17 +265,12 @@ impl Policy for Tap {
 pub fn for_each_expert_observation(spec: &'static TaskSpec, config: &RunConfig, episodes: u64, sink: ObservationSink) -> Result<u64> {
     let mut config = config.clone();
     config.depth_corruption = "none".into();
-    let mut worker = Worker::new(spec, policy::make_builtin("noop").expect("noop is built in"), &config, true)?;
-    let error = Arc::new(Mutex::new(None));
-    let tags = worker.depth.tags.clone();
-    worker.policy = Box::new(Tap { inner: policy::make_builtin("oracle").expect("oracle is built in"), tags, sink, error: error.clone() });
+    let tap = Tap { tags: MaterialTags::default(), sink };
+    let mut worker = Worker::with_observer(spec, policy::make_builtin("oracle").expect("oracle is built in"), &config, Some(Box::new(tap)))?;
     let mut successes = 0;
     for ep in 0..episodes {
-        let rec = worker.run_episode(ep)?;
+        let rec = worker.run_episode(ep).with_context(|| format!("observation of episode {ep}"))?;
         successes += rec.success as u64;
-        if let Some(e) = error.lock().unwrap().take() {
-            return Err(e.context(format!("observation of episode {ep}")));
-        }
     }
     Ok(successes)
 }

@@ -1,45 +1,87 @@
 //! One worker's episode loop: reset, task setup from the episode seed, then up to 25 keyposes of
 //! observe → act → execute, ending early on success.
 
-use crate::control::{Executor, KeyposeOutcome};
 use crate::depth::DepthStage;
-use crate::observe::{arm_states, camera_ids, observe_cameras};
-use crate::records::{EpisodeRecord, RunConfig};
-use crate::timing::{Stage, Timer};
-use anyhow::{Context, Result};
+use crate::observe::{camera_ids, observe_cameras};
+use crate::records::{EpisodeRecord, KeyposeRecord, RunConfig};
 use crate::seed;
+use anyhow::{Context, Result};
 use contract::{EpisodeInfo, Observation, Policy, PolicyError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use scenes::{Robot, Sim};
+use robot::{Executor, Robot, Stage, TickObserver, Timer};
+use scenes::{SceneWriter, Sim};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
 use tasks::{Task, TaskSpec};
 
+/// Instrumentation of a worker's episodes. Only the benchmarks and `depth-eval` install one; a run has none.
+pub trait EpisodeObserver: Send {
+    /// Render the cameras at every keypose even when the policy sees none (those views stay clean).
+    fn wants_views(&self) -> bool {
+        false
+    }
+    /// Called once the episode is set up, before the first keypose.
+    fn on_start(&mut self, _sim: &Sim) -> Result<()> {
+        Ok(())
+    }
+    /// Called with every observation, before the policy sees it.
+    fn on_observation(&mut self, _obs: &Observation) -> Result<()> {
+        Ok(())
+    }
+}
+
 /// Everything one worker thread owns: its own MjData and renderer (inside `Sim`), task instance and policy.
 pub struct Worker {
-    pub sim: Sim,
-    pub exec: Executor,
-    pub task: Box<dyn Task>,
-    pub spec: &'static TaskSpec,
-    pub policy: Box<dyn Policy>,
-    pub cameras: Vec<usize>,
-    pub config: RunConfig,
-    /// Render the cameras even when the policy does not ask for them (the benchmark does).
-    pub force_render: bool,
+    sim: Sim,
+    exec: Executor,
+    task: Box<dyn Task>,
+    spec: &'static TaskSpec,
+    policy: Box<dyn Policy>,
+    cameras: Vec<usize>,
+    config: RunConfig,
     /// Depth corruption applied to the views the policy sees.
-    pub depth: DepthStage,
+    depth: DepthStage,
+    observer: Option<Box<dyn EpisodeObserver>>,
 }
 
 impl Worker {
-    pub fn new(spec: &'static TaskSpec, policy: Box<dyn Policy>, config: &RunConfig, force_render: bool) -> Result<Worker> {
-        let render = policy.needs().cameras || force_render;
+    pub fn new(spec: &'static TaskSpec, policy: Box<dyn Policy>, config: &RunConfig) -> Result<Worker> {
+        Self::with_observer(spec, policy, config, None)
+    }
+
+    /// A worker whose episodes `observer` watches (it decides at construction whether views are rendered).
+    pub fn with_observer(spec: &'static TaskSpec, policy: Box<dyn Policy>, config: &RunConfig, observer: Option<Box<dyn EpisodeObserver>>) -> Result<Worker> {
+        let render = policy.needs().cameras || observer.as_ref().is_some_and(|o| o.wants_views());
         let sim = Sim::load(&scenes::scene_path(spec.scene), render.then(|| config.render.clone()))?;
         let robot = Robot::from_model(&sim.model)?;
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = DepthStage::new(crate::depth::parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height)?, &sim.model);
-        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), force_render, depth })
+        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer })
+    }
+
+    /// Watches every control tick (the benchmark's bare replay records them).
+    pub fn set_tick_observer(&mut self, observer: Option<Box<dyn TickObserver>>) {
+        self.exec.set_observer(observer);
+    }
+
+    pub fn policy(&self) -> &dyn Policy {
+        &*self.policy
+    }
+    /// The simulation, for instrumentation that replays or renders outside an episode.
+    pub fn sim_mut(&mut self) -> &mut Sim {
+        &mut self.sim
+    }
+    /// Ids of the cameras this worker renders (empty when nothing renders).
+    pub fn cameras(&self) -> &[usize] {
+        &self.cameras
+    }
+    pub fn depth_stage(&self) -> &DepthStage {
+        &self.depth
+    }
+    pub fn robot(&self) -> &Robot {
+        &self.exec.robot
     }
 
     /// Runs episode `index` of the run. Errors are harness failures (the simulator broke); a failing policy
@@ -55,18 +97,20 @@ impl Worker {
         };
         self.sim.reset()?;
         self.exec.home(&mut self.sim)?;
-        let setup = self.task.setup(&mut self.sim, &mut rng, variation)?;
-        if let Some(log) = &mut self.exec.step_log {
-            log.qpos = self.sim.qpos()?;
-            log.qvel = self.sim.qvel()?;
+        let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)?;
+        self.sim.forward()?;
+        // The success condition is the task's for this episode; the harness checks it from here on.
+        episode.success.reset();
+        if let Some(o) = &mut self.observer {
+            o.on_start(&self.sim)?;
         }
-        let info = EpisodeInfo { task: self.spec.name.into(), variation: setup.variation, episode: index, seed: ep_seed, instruction: setup.instruction.clone() };
+        let info = EpisodeInfo { task: self.spec.name.into(), variation: episode.variation, episode: index, seed: ep_seed, instruction: episode.instruction.clone() };
         let mut record = EpisodeRecord {
             task: self.spec.name.into(),
             episode: index,
             seed: ep_seed,
-            variation: setup.variation,
-            instruction: setup.instruction.clone(),
+            variation: episode.variation,
+            instruction: episode.instruction.clone(),
             policy: self.config.policy.clone(),
             success: false,
             keyposes: 0,
@@ -76,17 +120,18 @@ impl Worker {
             keypose_log: Vec::new(),
         };
         let needs = self.policy.needs();
+        let observer_views = self.observer.as_ref().is_some_and(|o| o.wants_views());
         let reset = {
             let _t = timer.start(Stage::Policy);
             guard_policy(|| self.policy.reset(&info))
         };
         let mut state = self.sim.state()?;
-        let mut history = [arm_states(&self.exec.robot, &state); 3];
+        let mut history = [self.exec.robot.arm_states(&state); 3];
         let mut reason = reset.err().map(|e| e.to_string());
         let mut success = false;
         while reason.is_none() && record.keyposes < self.config.max_keyposes {
-            let cameras = if needs.cameras || self.force_render {
-                // Only what the policy sees is corrupted (the benchmark's forced renders stay clean).
+            let cameras = if needs.cameras || observer_views {
+                // Only what the policy sees is corrupted (views rendered for an observer alone stay clean).
                 let at = crate::depth::StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
                 let corrupt = (needs.cameras && !self.depth.spec.is_none()).then_some((&self.depth, &at));
                 observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &mut timer)?
@@ -104,6 +149,9 @@ impl Worker {
                 proprio: history,
                 expert,
             };
+            if let Some(o) = &mut self.observer {
+                o.on_observation(&obs)?;
+            }
             let action = {
                 let _t = timer.start(Stage::Policy);
                 guard_policy(|| self.policy.act(&obs))
@@ -115,13 +163,13 @@ impl Worker {
                     break;
                 }
             };
-            let task = &mut self.task;
-            let outcome: KeyposeOutcome = self.exec.execute(&mut self.sim, &action, &mut |s| task.success(s), &mut timer)?;
+            let condition = &mut episode.success;
+            let outcome = self.exec.execute(&mut self.sim, &action, &mut |s| condition.check(s), &mut timer)?;
             record.keyposes += 1;
             success = outcome.success;
-            record.keypose_log.push(outcome);
+            record.keypose_log.push(KeyposeRecord { action, outcome });
             state = self.sim.state()?;
-            history = [history[1], history[2], arm_states(&self.exec.robot, &state)];
+            history = [history[1], history[2], self.exec.robot.arm_states(&state)];
             if success {
                 break;
             }

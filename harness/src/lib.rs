@@ -1,7 +1,6 @@
 //! The evaluation harness: keypose control, the episode runner, records and summaries, tables, benchmark.
 //! The `harness` binary (src/main.rs) is a thin CLI over these modules.
 pub mod bench;
-pub mod control;
 pub mod depth;
 pub mod depth_eval;
 pub mod episode;
@@ -10,4 +9,3 @@ pub mod records;
 pub mod runner;
 pub mod seed;
 pub mod table;
-pub mod timing;

@@ -2,9 +2,8 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use harness::control::ControlConfig;
 use harness::observe::{ALL_CAMERAS, DEFAULT_CAMERAS};
-use harness::records::{RunConfig, HARNESS_VERSION};
+use harness::records::RunConfig;
 use harness::runner::{run, PolicyFactory, RunRequest};
 use harness::table::{load_measured, Table};
 use scenes::RenderSettings;
@@ -216,31 +215,17 @@ fn policy_factory(spec: &adapters::PolicySpec) -> Result<PolicyFactory> {
     Ok(Arc::new(move || adapters::make(&spec).map_err(anyhow::Error::msg)))
 }
 
+/// `RunConfig::new` with the simulation flags applied, validated.
 fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
-    for c in &sim.cameras {
-        if !ALL_CAMERAS.contains(&c.as_str()) {
-            bail!("unknown camera `{c}`; valid cameras: {}", ALL_CAMERAS.join(", "));
-        }
-    }
-    if sim.image_size == 0 || sim.image_size > 1024 {
-        bail!("--image-size must be between 1 and 1024 (got {})", sim.image_size);
-    }
-    Ok(RunConfig {
-        task: task.into(),
-        policy: policy.into(),
-        seed,
-        variation,
-        max_keyposes: sim.max_keyposes,
-        cameras: sim.cameras.clone(),
-        render: RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample },
-        segmentation: sim.segmentation,
-        depth_corruption: "none".into(),
-        policy_args: Vec::new(),
-        policy_timeout_s: 300.0,
-        control: ControlConfig::default(),
-        harness_version: HARNESS_VERSION.into(),
-        mujoco_version: scenes::mujoco_version()?,
-    })
+    let mut c = RunConfig::new(task, policy)?;
+    c.seed = seed;
+    c.variation = variation;
+    c.max_keyposes = sim.max_keyposes;
+    c.cameras = sim.cameras.clone();
+    c.render = RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample };
+    c.segmentation = sim.segmentation;
+    c.validate()?;
+    Ok(c)
 }
 
 fn cmd_run(a: RunArgs) -> Result<()> {
@@ -252,7 +237,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if !(a.policy_timeout > 0.0) {
         bail!("--policy-timeout must be positive");
     }
-    scenes::sim::extend_sys_path(&a.python_path)?;
+    // The simulation flags are checked before a policy is loaded or a server is reached.
+    make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
+    scenes::extend_sys_path(&a.python_path)?;
     let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
     let make_policy = policy_factory(&pspec)?;
     if let Some(v) = a.variation {

@@ -1,14 +1,12 @@
-//! Building a policy's observation from the simulator: rendered views with point clouds, proprioception.
+//! Building a policy's camera views from the simulator: rendered views, the depth stage, point clouds.
+//! (Proprioception is the robot's: `robot::Robot::arm_states`.)
 
 use crate::depth::{DepthStage, StepKey};
-use crate::timing::{Stage, Timer};
+pub use crate::records::{ALL_CAMERAS, DEFAULT_CAMERAS};
 use anyhow::Result;
-use contract::{ArmState, CameraObservation};
-use scenes::{ObjKind, RenderWhat, Robot, Sim, SimState};
-
-/// The six PerAct2 cameras; 3DFA and MV-Actor use the first three.
-pub const ALL_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
-pub const DEFAULT_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right"];
+use contract::CameraObservation;
+use robot::{Stage, Timer};
+use scenes::{ObjKind, RenderWhat, Sim};
 
 /// Resolves camera names to ids, with an error listing the valid names.
 pub fn camera_ids(sim: &Sim, names: &[String]) -> Result<Vec<usize>> {
@@ -43,13 +41,4 @@ pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, dep
     }
     views.iter_mut().for_each(CameraObservation::compute_point_cloud);
     Ok(views)
-}
-
-/// Both arms' tool pose and measured gripper state, [left, right].
-pub fn arm_states(robot: &Robot, s: &SimState) -> [ArmState; 2] {
-    std::array::from_fn(|i| {
-        let arm = &robot.arms[i];
-        let q = arm.tcp_quat(s);
-        ArmState { position: arm.tcp_pos(s).into(), quat_xyzw: [q.i, q.j, q.k, q.w], gripper_open: arm.gripper_is_open(&s.qpos) }
-    })
 }

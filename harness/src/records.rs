@@ -5,9 +5,9 @@
 //! `config.json` pins the configuration a directory belongs to; a rerun with the same configuration resumes
 //! (finished episodes are kept and skipped), a different one is refused rather than mixed in.
 
-use crate::control::{ControlConfig, KeyposeOutcome};
-use crate::timing::Timings;
 use anyhow::{bail, Context, Result};
+use contract::Action;
+use robot::{ControlConfig, KeyposeOutcome, Timings};
 use scenes::RenderSettings;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -47,6 +47,59 @@ fn no_depth_corruption() -> String {
     "none".into()
 }
 
+/// The six PerAct2 cameras; 3DFA and MV-Actor use the first three.
+pub const ALL_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
+pub const DEFAULT_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right"];
+
+impl RunConfig {
+    /// The one place a run's configuration is made (the CLI and the tests both start here): the defaults of
+    /// `harness run` for `task` and `policy`, with the versions of this harness and the mujoco it loads.
+    pub fn new(task: &str, policy: &str) -> Result<RunConfig> {
+        Ok(RunConfig {
+            task: task.into(),
+            policy: policy.into(),
+            policy_args: Vec::new(),
+            policy_timeout_s: 300.0,
+            seed: 0,
+            variation: None,
+            max_keyposes: 25,
+            cameras: DEFAULT_CAMERAS.iter().map(|s| s.to_string()).collect(),
+            render: RenderSettings::default(),
+            segmentation: false,
+            depth_corruption: no_depth_corruption(),
+            control: ControlConfig::default(),
+            harness_version: HARNESS_VERSION.into(),
+            mujoco_version: scenes::mujoco_version()?,
+        })
+    }
+
+    /// Checks what a user can get wrong, with messages that name the fix.
+    pub fn validate(&self) -> Result<()> {
+        if self.cameras.iter().all(|c| c.trim().is_empty()) {
+            bail!("--cameras names no camera; valid cameras: {}", ALL_CAMERAS.join(", "));
+        }
+        for (i, c) in self.cameras.iter().enumerate() {
+            if !ALL_CAMERAS.contains(&c.as_str()) {
+                bail!("unknown camera `{c}`; valid cameras: {}", ALL_CAMERAS.join(", "));
+            }
+            if self.cameras[..i].contains(c) {
+                bail!("camera `{c}` is named twice in --cameras");
+            }
+        }
+        let size = self.render.width;
+        if size == 0 || size > 1024 || self.render.height != size {
+            bail!("--image-size must be between 1 and 1024 (got {size})");
+        }
+        if self.max_keyposes == 0 {
+            bail!("--max-keyposes must be at least 1");
+        }
+        if !(self.policy_timeout_s > 0.0) {
+            bail!("--policy-timeout must be positive");
+        }
+        Ok(())
+    }
+}
+
 mod render_serde {
     use scenes::RenderSettings;
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -82,7 +135,16 @@ pub struct EpisodeRecord {
     #[serde(default, skip_deserializing)]
     pub timings: Timings,
     #[serde(default, skip_deserializing)]
-    pub keypose_log: Vec<KeyposeOutcome>,
+    pub keypose_log: Vec<KeyposeRecord>,
+}
+
+/// One keypose of an episode: the action the policy returned (ignore_collisions included), then what the
+/// executor made of it.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct KeyposeRecord {
+    pub action: Action,
+    #[serde(flatten)]
+    pub outcome: KeyposeOutcome,
 }
 
 /// Wilson score interval for a binomial proportion at 95%.

@@ -67,7 +67,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
             let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
             let (spec, config, make_policy) = (req.spec, req.config.clone(), req.make_policy.clone());
             handles.push(std::thread::spawn(move || {
-                let mut worker = match make_policy().and_then(|p| Worker::new(spec, p, &config, false)) {
+                let mut worker = match make_policy().and_then(|p| Worker::new(spec, p, &config)) {
                     Ok(w) => w,
                     Err(e) => {
                         let _ = tx.send(Err(e));
@@ -77,7 +77,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                 while !stop.load(Ordering::Relaxed) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&ep) = pending.get(i) else { break };
-                    let r = worker.run_episode(ep).map(|r| (r, worker.policy.metadata()));
+                    let r = worker.run_episode(ep).map(|r| (r, worker.policy().metadata()));
                     if tx.send(r).is_err() {
                         break;
                     }

@@ -4,8 +4,6 @@
 # one call renders every requested view, one call evaluates forward kinematics and Jacobians of all tool sites.
 # Arrays come back as preallocated numpy arrays that Rust reads through the buffer protocol. No control
 # logic lives here: the control loop, IK and keypose logic are in Rust.
-import time
-
 import numpy as np
 import mujoco
 
@@ -46,6 +44,7 @@ class Sim:
             "jnt_range": np.ascontiguousarray(m.jnt_range, dtype=np.float64).ravel(),
             "geom_bodyid": np.asarray(m.geom_bodyid, dtype=np.int64),
             "geom_matid": np.asarray(m.geom_matid, dtype=np.int64),
+            "geom_size": np.ascontiguousarray(m.geom_size, dtype=np.float64).ravel(),
             "jnt_bodyid": np.asarray(m.jnt_bodyid, dtype=np.int64),
             "body_parentid": np.asarray(m.body_parentid, dtype=np.int64),
             "actuator_ctrlrange": np.ascontiguousarray(m.actuator_ctrlrange, dtype=np.float64).ravel(),
@@ -179,27 +178,3 @@ class Sim:
                 idx[(idx < 0) | (idx >= scn.ngeom)] = scn.ngeom
                 seg_out[v] = lut[idx]
 
-
-def bare_replay(sim, qpos, qvel, ctrls, step_chunks, render_calls, cam_ids):
-    """The same mj_step and render calls an episode made, from the same initial state with the same control
-    sequence, issued directly from Python with no harness logic in between: the denominator of the
-    benchmark's overhead ratio. Returns (physics_s, render_s)."""
-    d = sim.d
-    mujoco.mj_resetData(sim.m, d)
-    d.qpos[:] = qpos
-    d.qvel[:] = qvel
-    mujoco.mj_forward(sim.m, d)
-    ctrls = np.asarray(ctrls, dtype=np.float64).reshape(len(step_chunks), sim.m.nu)
-    t0 = time.perf_counter()
-    for k, n in enumerate(step_chunks):
-        d.ctrl[:] = ctrls[k]
-        mujoco.mj_step(sim.m, d, nstep=int(n))
-    t1 = time.perf_counter()
-    V = len(cam_ids)
-    rgb = np.empty((V, sim.height, sim.width, 3), dtype=np.uint8)
-    depth = np.empty((V, sim.height, sim.width), dtype=np.float32)
-    seg = np.empty((V, sim.height, sim.width), dtype=np.int32)
-    for _ in range(render_calls):
-        sim.render(cam_ids, True, True, False, rgb, depth, seg)
-    t2 = time.perf_counter()
-    return t1 - t0, t2 - t1

@@ -1,11 +1,12 @@
 //! MJCF scenes of the PerAct2 tasks (in `mjcf/`) and the bridge to MuJoCo: the official `mujoco` Python
 //! package, embedded through pyo3 and provisioned by the harness itself.
+pub mod bare;
 pub mod python_env;
-pub mod robot;
 pub mod sim;
+mod writer;
 
-pub use robot::{ArmIds, Robot};
-pub use sim::{init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics};
+pub use sim::{extend_sys_path, init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics};
+pub use writer::SceneWriter;
 
 use std::path::PathBuf;
 

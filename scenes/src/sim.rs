@@ -7,6 +7,7 @@ use crate::python_env;
 use anyhow::{anyhow, bail, Context, Result};
 use nalgebra::{Matrix3, Vector3};
 use contract::CameraObservation;
+use nalgebra::UnitQuaternion;
 use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
@@ -61,6 +62,9 @@ pub struct ModelInfo {
     pub geom_bodyid: Vec<usize>,
     /// Material of each geom, None when it has none (the depth-corruption stage reads material names).
     pub geom_matid: Vec<Option<usize>>,
+    /// MuJoCo's per-type size parameters of each geom (box: half extents; sphere: radius; capsule and
+    /// cylinder: radius, half length), so tasks read object sizes from the MJCF instead of restating them.
+    pub geom_size: Vec<[f64; 3]>,
     pub jnt_bodyid: Vec<usize>,
     pub body_parentid: Vec<usize>,
     pub actuator_ctrlrange: Vec<[f64; 2]>,
@@ -83,6 +87,10 @@ impl ModelInfo {
     }
     pub fn names(&self, kind: ObjKind) -> &[String] {
         &self.names[&kind]
+    }
+    /// The size parameters of a named geom (see `geom_size`).
+    pub fn geom_size_of(&self, geom: &str) -> Result<[f64; 3]> {
+        Ok(self.geom_size[self.id(ObjKind::Geom, geom)?])
     }
     /// Whether `body` is `ancestor` or lies below it in the kinematic tree.
     pub fn body_is_under(&self, mut body: usize, ancestor: usize) -> bool {
@@ -226,7 +234,7 @@ pub(crate) fn py_err(e: PyErr) -> anyhow::Error {
 }
 
 pub struct Sim {
-    obj: Py<PyAny>,
+    pub(crate) obj: Py<PyAny>,
     pub model: ModelInfo,
     render: Option<RenderSettings>,
     // Views of MjData arrays (numpy arrays alias MuJoCo's memory for the life of the MjData).
@@ -292,6 +300,7 @@ impl Sim {
                 jnt_range: chunk::<2>(&get_f("jnt_range")?),
                 geom_bodyid: get_i("geom_bodyid")?,
                 geom_matid: PyBuffer::<i64>::get(&arrays.get_item("geom_matid")?.unwrap())?.to_vec(py)?.into_iter().map(|m| usize::try_from(m).ok()).collect(),
+                geom_size: chunk::<3>(&get_f("geom_size")?),
                 jnt_bodyid: get_i("jnt_bodyid")?,
                 body_parentid: get_i("body_parentid")?,
                 actuator_ctrlrange: chunk::<2>(&get_f("actuator_ctrlrange")?),
@@ -378,8 +387,10 @@ impl Sim {
         Python::attach(|py| self.obj.bind(py).call_method1("set_geom_rgba", (geom, rgba.to_vec())).map(|_| ())).map_err(py_err)
     }
 
-    /// Writes a free joint's pose (position, quaternion w,x,y,z) into qpos and zeroes its velocity.
-    pub fn set_free_pose(&mut self, joint: usize, pos: [f64; 3], quat_wxyz: [f64; 4]) -> Result<()> {
+    /// Writes a free joint's pose into qpos and zeroes its velocity. The one place where nalgebra's
+    /// quaternion meets MuJoCo's w,x,y,z order.
+    pub fn set_free_pose(&mut self, joint: usize, pos: [f64; 3], rot: &UnitQuaternion<f64>) -> Result<()> {
+        let quat_wxyz = [rot.w, rot.i, rot.j, rot.k];
         let (qa, va) = (self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]);
         let mut q = self.qpos()?;
         q[qa..qa + 3].copy_from_slice(&pos);
@@ -435,7 +446,6 @@ impl Sim {
             .collect())
     }
 
-    /// Renders the named cameras at the current state.
     /// Renders the cameras at the current state; the point clouds are left empty (see
     /// `CameraObservation::compute_point_cloud`).
     pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<CameraObservation>> {
@@ -483,17 +493,6 @@ impl Sim {
                 }
             })
             .collect())
-    }
-
-    /// The benchmark's denominator: the given mj_step chunks and render calls, issued bare from Python.
-    pub fn bare_replay(&mut self, qpos: &[f64], qvel: &[f64], ctrls: &[f64], step_chunks: &[usize], render_calls: usize, cameras: &[usize]) -> Result<(f64, f64)> {
-        Python::attach(|py| -> PyResult<(f64, f64)> {
-            bridge(py)?
-                .getattr("bare_replay")?
-                .call1((self.obj.bind(py), qpos.to_vec(), qvel.to_vec(), ctrls.to_vec(), step_chunks.to_vec(), render_calls, cameras.to_vec()))?
-                .extract()
-        })
-        .map_err(py_err)
     }
 }
 

@@ -4,7 +4,8 @@
 //! stays met).
 
 use nalgebra::{UnitQuaternion, Vector3};
-use scenes::{ArmIds, SimState};
+use robot::ArmIds;
+use scenes::SimState;
 
 pub trait Condition: Send {
     fn check(&mut self, s: &SimState) -> bool;

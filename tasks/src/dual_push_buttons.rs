@@ -4,14 +4,14 @@
 //! with button1.
 
 use crate::conditions::{Condition, JointMoved, Ordered};
-use crate::geometry::{keypose, tool_orientation, uniform, TABLE_Z, TASK_CENTER};
-use crate::{EpisodeSetup, Task, TaskSpec};
+use crate::geometry::{choose_instruction, keypose, tool_orientation, SpawnBoundary, TABLE_Z, TASK_CENTER};
+use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
-use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use contract::Action;
-use rand::Rng;
+use nalgebra::{UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
+use robot::Robot;
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
 pub const SPEC: TaskSpec = TaskSpec { name: "dual_push_buttons", abbr: "DB", scene: "dual_push_buttons.xml", variations: 50, build };
@@ -50,8 +50,6 @@ const VARIATION_COLOURS: [[usize; 3]; 50] = [
     [12, 8, 0], [10, 16, 14], [11, 1, 13], [7, 11, 8], [14, 2, 10], [14, 13, 9], [3, 15, 8], [12, 1, 9], [2, 8, 6], [15, 0, 6],
 ];
 
-/// Base block half extents (0.1 × 0.1 × 0.021 m).
-const BASE_HALF: [f64; 3] = [0.05, 0.05, 0.0105];
 /// Height of the top plate's surface above the table at rest (base 0.021, travel gap 0.01, wrap 0.01,
 /// plate 0.0017; see the MJCF).
 const PLATE_TOP: f64 = 0.0427;
@@ -60,9 +58,9 @@ const PRESSED: f64 = 0.001;
 /// Spawn boundaries in the task frame (the workspace is static, so the root stays at the task centre):
 /// centre y and half extents. PerAct2's `_right` is 0.516 × 0.407 at y −0.2, `_left` the same at y +0.225,
 /// the full one 0.516 × 0.678 (its centre is not recorded; this harness centres it on the task).
-const RIGHT_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, -0.2], [0.258, 0.2035]);
-const LEFT_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, 0.225], [0.258, 0.2035]);
-const FULL_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, 0.0], [0.258, 0.339]);
+const RIGHT_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, -0.2], half: [0.258, 0.2035] };
+const LEFT_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, 0.225], half: [0.258, 0.2035] };
+const FULL_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, 0.0], half: [0.258, 0.339] };
 /// The distractor is redrawn until its base cannot overlap the other two (centres at least the base's
 /// diagonal apart). PerAct2 samples it without checking, which can interpenetrate its static buttons;
 /// here bases are bodies, and overlapping ones would push each other apart or cover a plate.
@@ -82,7 +80,10 @@ struct DualPushButtons {
     button_joints: [usize; 3],
     base_geoms: [usize; 3],
     cap_bodies: [usize; 3],
-    success: Ordered,
+    /// qpos addresses of the caps' travel joints.
+    travel_adr: [usize; 3],
+    /// Half extents of a button's base block (from the MJCF; all three are alike).
+    base_half: [f64; 3],
 }
 
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
@@ -90,12 +91,13 @@ fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
         let id = |i: usize| m.id(kind, &format!("button{i}_{part}"));
         Ok([id(0)?, id(1)?, id(2)?])
     };
-    let travel_adr = ids(ObjKind::Joint, "joint")?.map(|j| m.jnt_qposadr[j]);
+    let base_geoms = ids(ObjKind::Geom, "base")?;
     Ok(Box::new(DualPushButtons {
         button_joints: ids(ObjKind::Joint, "free")?,
-        base_geoms: ids(ObjKind::Geom, "base")?,
+        base_geoms,
         cap_bodies: ids(ObjKind::Body, "cap")?,
-        success: pressed_in_order(travel_adr),
+        travel_adr: ids(ObjKind::Joint, "joint")?.map(|j| m.jnt_qposadr[j]),
+        base_half: m.geom_size[base_geoms[0]],
     }))
 }
 
@@ -105,39 +107,29 @@ fn pressed_in_order(travel_adr: [usize; 3]) -> Ordered {
     Ordered::new(vec![pressed(0), pressed(1)])
 }
 
-/// RLBench's SpawnBoundary draw in a boundary plane: a yaw in ±π, then a position that keeps the rotated
-/// base's bounding box inside the boundary. Returns task-frame (x, y) and yaw.
-fn draw_in(rng: &mut ChaCha8Rng, (center, half): ([f64; 2], [f64; 2])) -> (Vector2<f64>, f64) {
-    let a = uniform(rng, -PI, PI);
-    let reach = BASE_HALF[0] * (a.cos().abs() + a.sin().abs());
-    let x = uniform(rng, center[0] - half[0] + reach, center[0] + half[0] - reach);
-    let y = uniform(rng, center[1] - half[1] + reach, center[1] + half[1] - reach);
-    (Vector2::new(x, y), a)
-}
-
 impl Task for DualPushButtons {
-    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup> {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
         let colours = VARIATION_COLOURS[variation as usize];
         for (geom, c) in self.base_geoms.iter().zip(colours) {
             let [r, g, b] = COLOURS[c].1;
-            sim.set_geom_rgba(*geom, [r, g, b, 1.0])?;
+            scene.set_geom_rgba(*geom, [r, g, b, 1.0])?;
         }
-        let right = draw_in(rng, RIGHT_BOUNDARY);
-        let left = draw_in(rng, LEFT_BOUNDARY);
-        let mut distractor = draw_in(rng, FULL_BOUNDARY);
+        // Task-frame (x, y) and yaw of each base, kept inside its boundary whatever the yaw.
+        let draw_in = |rng: &mut ChaCha8Rng, boundary: &SpawnBoundary| boundary.sample(rng, self.base_half[0], PI);
+        let right = draw_in(rng, &RIGHT_BOUNDARY);
+        let left = draw_in(rng, &LEFT_BOUNDARY);
+        let mut distractor = draw_in(rng, &FULL_BOUNDARY);
         let mut draws = 1;
         while [right.0, left.0].iter().any(|p| (p - distractor.0).norm() < MIN_DISTRACTOR_DISTANCE) {
             anyhow::ensure!(draws < MAX_DRAWS, "no place for the distractor button after {MAX_DRAWS} draws");
-            distractor = draw_in(rng, FULL_BOUNDARY);
+            distractor = draw_in(rng, &FULL_BOUNDARY);
             draws += 1;
         }
         for (joint, (p, a)) in self.button_joints.iter().zip([right, left, distractor]) {
             let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
-            let pos = [TASK_CENTER[0] + p.x, TASK_CENTER[1] + p.y, TABLE_Z + BASE_HALF[2]];
-            sim.set_free_pose(*joint, pos, [rot.w, rot.i, rot.j, rot.k])?;
+            let pos = Vector3::new(TASK_CENTER[0] + p.x, TASK_CENTER[1] + p.y, TABLE_Z + self.base_half[2]);
+            scene.place_free(*joint, pos, &rot)?;
         }
-        sim.forward()?;
-        self.success.reset();
         let (c0, c1) = (COLOURS[colours[0]].0, COLOURS[colours[1]].0);
         let templates = [
             format!("push the {c0} and the {c1} buttons"),
@@ -145,12 +137,8 @@ impl Task for DualPushButtons {
             // PerAct2's template, its doubled "the" included.
             format!("push down the buttons with the {c0} and the the {c1} base"),
         ];
-        let instruction = templates[rng.random_range(0..templates.len())].clone();
-        Ok(EpisodeSetup { variation, instruction })
-    }
-
-    fn success(&mut self, state: &SimState) -> bool {
-        self.success.check(state)
+        let instruction = choose_instruction(rng, &templates);
+        Ok(Episode { variation, instruction, success: Box::new(pressed_in_order(self.travel_adr)) })
     }
 
     /// PerAct2's two zipped steps: both grippers close above their buttons, then both descend and press.

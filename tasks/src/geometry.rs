@@ -1,8 +1,11 @@
-//! Pose helpers shared by the tasks' setups and experts.
+//! Helpers shared by the tasks' setups and experts: tool orientations and keyposes (nalgebra inside, the
+//! policy contract's x,y,z,w quaternion only at `keypose`), uniform draws, spawn sampling in a boundary,
+//! instruction choice.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use contract::ArmKeypose;
 use rand::Rng;
+pub use robot::nearest_half_turn;
 use rand_chacha::ChaCha8Rng;
 
 /// Tool orientation whose z axis (approach) is `approach` and whose y axis (finger opening) is as close to
@@ -41,7 +44,9 @@ pub const TASK_CENTER: [f64; 3] = [0.25, 0.0, TABLE_Z];
 /// unknown; this harness chooses ±0.10 m around the task centre).
 pub const PLACEMENT_HALF: [f64; 2] = [0.10, 0.10];
 
-/// RLBench's `_place_task`: the task root uniformly in the placement area, yaw uniform in ±`max_yaw`.
+/// RLBench's `_place_task`: the task root uniformly in the placement area, yaw uniform in ±`max_yaw` (drawn
+/// after the position, as this harness has always drawn it; the faithfulness issue rebases it on
+/// `SpawnBoundary` with each task's own bounding box).
 pub fn place_root(rng: &mut ChaCha8Rng, max_yaw: f64) -> (Vector3<f64>, f64) {
     let x = uniform(rng, TASK_CENTER[0] - PLACEMENT_HALF[0], TASK_CENTER[0] + PLACEMENT_HALF[0]);
     let y = uniform(rng, TASK_CENTER[1] - PLACEMENT_HALF[1], TASK_CENTER[1] + PLACEMENT_HALF[1]);
@@ -49,10 +54,29 @@ pub fn place_root(rng: &mut ChaCha8Rng, max_yaw: f64) -> (Vector3<f64>, f64) {
     (Vector3::new(x, y, TABLE_Z), a)
 }
 
-/// Of a gripper orientation and its half turn about the approach axis (the same parallel-jaw grasp), the
-/// one nearer `current`. Asking for that one keeps IK on the arm's present branch instead of sending the
-/// wrist half a turn round, which would wrench whatever the gripper holds.
-pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    let turned = rot * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
-    if rot.angle_to(current) <= turned.angle_to(current) { *rot } else { turned }
+/// RLBench's `SpawnBoundary.sample` in a rectangle of the table plane (centre and half extents, world or task
+/// frame as the caller keeps them): a yaw uniform in ±`max_yaw` first, then a position uniform in the
+/// boundary shrunk by the footprint's rotated extent, so that a square footprint of half side
+/// `footprint_half` stays inside it whatever the yaw. Returns (x, y) and the yaw.
+pub struct SpawnBoundary {
+    pub center: [f64; 2],
+    pub half: [f64; 2],
+}
+
+impl SpawnBoundary {
+    pub fn sample(&self, rng: &mut ChaCha8Rng, footprint_half: f64, max_yaw: f64) -> (nalgebra::Vector2<f64>, f64) {
+        let a = uniform(rng, -max_yaw, max_yaw);
+        let reach = footprint_half * (a.cos().abs() + a.sin().abs());
+        let [cx, cy] = self.center;
+        let [hx, hy] = self.half;
+        let x = uniform(rng, cx - hx + reach, cx + hx - reach);
+        let y = uniform(rng, cy - hy + reach, cy + hy - reach);
+        (nalgebra::Vector2::new(x, y), a)
+    }
+}
+
+/// One of a variation's instruction templates, drawn from the episode's RNG (RLBench's `init_episode`
+/// returns them all; the harness records the one drawn).
+pub fn choose_instruction(rng: &mut ChaCha8Rng, templates: &[String]) -> String {
+    templates[rng.random_range(0..templates.len())].clone()
 }

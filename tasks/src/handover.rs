@@ -6,12 +6,13 @@
 
 use crate::conditions::{All, Condition, GraspedBy, LiftedAbove, Not};
 use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
-use crate::{EpisodeSetup, Task};
+use crate::{Episode, Task};
 use anyhow::Result;
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use contract::Action;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
-use scenes::{ArmIds, ModelInfo, ObjKind, Robot, Sim, SimState};
+use robot::{ArmIds, Robot};
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 /// RLBench's `LiftedCondition(item, 0.8)` of both handover tasks (world z of the item's origin).
 const SUCCESS_Z: f64 = 0.8;
@@ -60,7 +61,13 @@ pub(crate) struct Handover {
 pub(crate) trait ItemLayout: Send {
     /// Places the items for a new episode (the handover item is `HandoverTask::item`) and says which
     /// variation and instruction it drew.
-    fn place(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup>;
+    fn place(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Placed>;
+}
+
+/// What a layout drew for an episode.
+pub(crate) struct Placed {
+    pub variation: u32,
+    pub instruction: String,
 }
 
 /// The expert's plan, fixed when the left closes on the item: its pick, how it presents the item, and where
@@ -77,12 +84,12 @@ pub(crate) struct HandoverTask<L: ItemLayout> {
     layout: L,
     geometry: Handover,
     item: usize,
+    item_geoms: Vec<usize>,
     /// Bodies of the other items on the table (the pick keeps its fingers off them).
     neighbours: Vec<usize>,
     /// Left then right.
     arms: [ArmIds; 2],
     left_base: usize,
-    success: All,
     plan: Option<Plan>,
     /// The right gripper's take, fixed when it closes so that later keyposes hold it.
     take: Option<Pose>,
@@ -90,14 +97,8 @@ pub(crate) struct HandoverTask<L: ItemLayout> {
 
 impl<L: ItemLayout> HandoverTask<L> {
     pub fn new(layout: L, geometry: Handover, m: &ModelInfo, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Result<Self> {
-        let [left, right] = robot.arms.clone();
-        let success = All(vec![
-            Box::new(GraspedBy { arm: right.clone(), object_geoms: item_geoms.clone() }) as Box<dyn Condition>,
-            Box::new(Not(Box::new(GraspedBy { arm: left.clone(), object_geoms: item_geoms }))),
-            Box::new(LiftedAbove { body: item, z: SUCCESS_Z }),
-        ]);
         let left_base = m.id(ObjKind::Body, "left_link0")?;
-        Ok(HandoverTask { layout, geometry, item, neighbours, arms: [left, right], left_base, success, plan: None, take: None })
+        Ok(HandoverTask { layout, geometry, item, item_geoms, neighbours, arms: robot.arms.clone(), left_base, plan: None, take: None })
     }
 
     /// The plan for the item as it stands now.
@@ -202,17 +203,17 @@ fn body_axes(s: &SimState, body: usize) -> Matrix3<f64> {
 }
 
 impl<L: ItemLayout> Task for HandoverTask<L> {
-    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup> {
-        let setup = self.layout.place(sim, rng, variation)?;
-        sim.forward()?;
-        self.success.reset();
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
+        let Placed { variation, instruction } = self.layout.place(scene, rng, variation)?;
         self.plan = None;
         self.take = None;
-        Ok(setup)
-    }
-
-    fn success(&mut self, state: &SimState) -> bool {
-        self.success.check(state)
+        let [left, right] = self.arms.clone();
+        let success = All(vec![
+            Box::new(GraspedBy { arm: right, object_geoms: self.item_geoms.clone() }) as Box<dyn Condition>,
+            Box::new(Not(Box::new(GraspedBy { arm: left, object_geoms: self.item_geoms.clone() }))),
+            Box::new(LiftedAbove { body: self.item, z: SUCCESS_Z }),
+        ]);
+        Ok(Episode { variation, instruction, success: Box::new(success) })
     }
 
     /// PerAct2's six zipped steps, with the right's close and the left's release as two keyposes:

@@ -2,15 +2,15 @@
 //! arm picks the one of the variation's colour and hands it to the right. A static workspace: only the
 //! cubes are placed, each at a random position and yaw inside RLBench's `handover_item_boundary`.
 
-use crate::geometry::{uniform, TABLE_Z};
-use crate::handover::{Handover, HandoverTask, ItemLayout};
-use crate::{EpisodeSetup, TaskSpec};
+use crate::geometry::{choose_instruction, SpawnBoundary, TABLE_Z};
+use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
+use crate::TaskSpec;
 use anyhow::{bail, Result};
 use nalgebra::{Vector2, Vector3};
 use rand::seq::SliceRandom;
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind, Robot, Sim};
+use robot::Robot;
+use scenes::{ModelInfo, ObjKind, SceneWriter};
 use std::f64::consts::PI;
 
 pub const SPEC: TaskSpec = TaskSpec { name: "handover_item", abbr: "HO", scene: "handover_item.xml", variations: COLORS.len() as u32, build };
@@ -24,11 +24,9 @@ const COLORS: [(&str, [f32; 4]); 5] = [
     ("purple", [0.5, 0.0, 0.5, 1.0]),
 ];
 const INSTRUCTIONS: [&str; 2] = ["bring me the {c} item", "hand over the {c} object"];
-const HALF_SIZE: f64 = 0.02;
 /// `handover_item_boundary` [TTM]: 0.464 × 0.305 m centred at task-root offset (0, 0.225), the root
 /// being static at (0.25, 0).
-const BOUNDARY_CENTER: [f64; 2] = [0.25, 0.225];
-const BOUNDARY_HALF: [f64; 2] = [0.232, 0.1525];
+const BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.25, 0.225], half: [0.232, 0.1525] };
 /// RLBench samples each cube with `min_distance=0.05` and rejects collisions; here two cubes never
 /// overlap because their centres are at least the circumscribed diameter apart.
 const MIN_DISTANCE: f64 = 0.05;
@@ -40,6 +38,8 @@ const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, 1.215), 
 struct Cubes {
     joints: [usize; 5],
     geoms: [usize; 5],
+    /// The cubes' half side (from the MJCF; all five are alike).
+    half_size: f64,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
@@ -48,39 +48,37 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
         Ok(v.try_into().unwrap())
     };
     let bodies = ids(ObjKind::Body, "")?;
-    let cubes = Cubes { joints: ids(ObjKind::Joint, "_joint")?, geoms: ids(ObjKind::Geom, "")? };
+    let geoms = ids(ObjKind::Geom, "")?;
+    let cubes = Cubes { joints: ids(ObjKind::Joint, "_joint")?, geoms, half_size: m.geom_size[geoms[0]][0] };
     let target_geoms = vec![cubes.geoms[0]];
     Ok(Box::new(HandoverTask::new(cubes, HANDOVER, m, robot, bodies[0], target_geoms, bodies[1..].to_vec())?))
 }
 
 impl ItemLayout for Cubes {
-    fn place(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup> {
+    fn place(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Placed> {
         let name = COLORS[variation as usize].0;
         let mut others: Vec<usize> = (0..COLORS.len()).filter(|&c| c != variation as usize).collect();
         others.shuffle(rng);
         for (i, c) in std::iter::once(variation as usize).chain(others).enumerate() {
-            sim.set_geom_rgba(self.geoms[i], COLORS[c].1)?;
+            scene.set_geom_rgba(self.geoms[i], COLORS[c].1)?;
         }
-        let min_distance = MIN_DISTANCE.max(2.0 * HALF_SIZE * 2f64.sqrt());
+        let min_distance = MIN_DISTANCE.max(2.0 * self.half_size * 2f64.sqrt());
         let mut placed: Vec<Vector2<f64>> = Vec::new();
         for &joint in &self.joints {
-            let (xy, yaw) = sample_cube(rng, &placed, min_distance)?;
+            let (xy, yaw) = sample_cube(rng, &placed, min_distance, self.half_size)?;
             placed.push(xy);
-            let q = crate::geometry::yaw(yaw).into_inner();
-            sim.set_free_pose(joint, [xy.x, xy.y, TABLE_Z + HALF_SIZE], [q.w, q.i, q.j, q.k])?;
+            scene.place_free(joint, Vector3::new(xy.x, xy.y, TABLE_Z + self.half_size), &crate::geometry::yaw(yaw))?;
         }
-        let instruction = INSTRUCTIONS[rng.random_range(0..INSTRUCTIONS.len())].replace("{c}", name);
-        Ok(EpisodeSetup { variation, instruction })
+        let templates = INSTRUCTIONS.map(|t| t.replace("{c}", name));
+        Ok(Placed { variation, instruction: choose_instruction(rng, &templates) })
     }
 }
 
-/// RLBench's `SpawnBoundary.sample`: yaw uniform in ±π, position uniform with the cube's rotated bounding
-/// box inside the boundary, redrawn while it is too close to a cube already placed.
-fn sample_cube(rng: &mut ChaCha8Rng, placed: &[Vector2<f64>], min_distance: f64) -> Result<(Vector2<f64>, f64)> {
+/// RLBench's `SpawnBoundary.sample` (yaw in ±π, the cube's rotated footprint inside the boundary), redrawn
+/// while it is too close to a cube already placed.
+fn sample_cube(rng: &mut ChaCha8Rng, placed: &[Vector2<f64>], min_distance: f64, half_size: f64) -> Result<(Vector2<f64>, f64)> {
     for _ in 0..MAX_SAMPLES {
-        let yaw = uniform(rng, -PI, PI);
-        let extent = HALF_SIZE * (yaw.cos().abs() + yaw.sin().abs());
-        let xy = Vector2::from(std::array::from_fn(|a| uniform(rng, BOUNDARY_CENTER[a] - BOUNDARY_HALF[a] + extent, BOUNDARY_CENTER[a] + BOUNDARY_HALF[a] - extent)));
+        let (xy, yaw) = BOUNDARY.sample(rng, half_size, PI);
         if placed.iter().all(|p| (p - xy).norm() >= min_distance) {
             return Ok((xy, yaw));
         }

@@ -3,19 +3,18 @@
 //! RLBench's boundary root here is the item's own plane, so the placement moves only the item (position
 //! and yaw ±22.5°); the handover waypoints stay where they are.
 
-use crate::geometry::{place_root, TABLE_Z};
-use crate::handover::{Handover, HandoverTask, ItemLayout};
-use crate::{EpisodeSetup, TaskSpec};
+use crate::geometry::{choose_instruction, place_root, TABLE_Z};
+use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
+use crate::TaskSpec;
 use anyhow::Result;
 use nalgebra::Vector3;
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind, Robot, Sim};
+use robot::Robot;
+use scenes::{ModelInfo, ObjKind, SceneWriter};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "handover_item_easy", abbr: "HE", scene: "handover_item_easy.xml", variations: 1, build };
 
 const INSTRUCTIONS: [&str; 2] = ["bring me the item", "hand over the object"];
-const HALF_HEIGHT: f64 = 0.04;
 /// The item's plane sits at task-root offset (0, 0.225) [TTM]; the harness places it the way it places
 /// every task root (±0.10 m around its nominal position), so the item stays in the left arm's half.
 const ITEM_OFFSET: Vector3<f64> = Vector3::new(0.0, 0.225, 0.0);
@@ -27,21 +26,22 @@ const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, TABLE_Z 
 
 struct Cuboid {
     joint: usize,
+    /// Half height of the upright cuboid (from the MJCF).
+    half_height: f64,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
     let item = m.id(ObjKind::Body, "item")?;
-    let layout = Cuboid { joint: m.id(ObjKind::Joint, "item_joint")? };
+    let layout = Cuboid { joint: m.id(ObjKind::Joint, "item_joint")?, half_height: m.geom_size_of("item")?[2] };
     Ok(Box::new(HandoverTask::new(layout, HANDOVER, m, robot, item, vec![m.id(ObjKind::Geom, "item")?], Vec::new())?))
 }
 
 impl ItemLayout for Cuboid {
-    fn place(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, _variation: u32) -> Result<EpisodeSetup> {
+    fn place(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Placed> {
         let (root, yaw) = place_root(rng, MAX_YAW);
-        let center = root + ITEM_OFFSET + Vector3::z() * HALF_HEIGHT;
-        let q = crate::geometry::yaw(yaw).into_inner();
-        sim.set_free_pose(self.joint, center.into(), [q.w, q.i, q.j, q.k])?;
-        let instruction = INSTRUCTIONS[rng.random_range(0..INSTRUCTIONS.len())].to_string();
-        Ok(EpisodeSetup { variation: 0, instruction })
+        let center = root + ITEM_OFFSET + Vector3::z() * self.half_height;
+        scene.place_free(self.joint, center, &crate::geometry::yaw(yaw))?;
+        let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
+        Ok(Placed { variation: 0, instruction })
     }
 }

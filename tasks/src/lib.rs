@@ -15,25 +15,27 @@ mod pick_plate;
 mod push_box;
 
 use anyhow::Result;
+use conditions::Condition;
 use contract::Action;
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, Robot, Sim, SimState};
+use robot::Robot;
+use scenes::{ModelInfo, SceneWriter, SimState};
 
-/// What one episode's setup decided.
-#[derive(Clone, Debug)]
-pub struct EpisodeSetup {
+/// One episode as its task set it up (RLBench's `init_episode`): the variation, the language instruction
+/// and the success condition for this variation. The harness owns the condition from here on: it checks it
+/// during the episode, in order, on every state it evaluates.
+pub struct Episode {
     pub variation: u32,
     pub instruction: String,
+    pub success: Box<dyn Condition>,
 }
 
 /// One task, bound to a loaded scene. One instance serves one worker for many episodes.
 pub trait Task: Send {
     /// Places the task's objects for a new episode. The harness has already reset the simulation and put
-    /// both arms at home; the task samples its randomisation from `rng` and writes the state into `sim`.
-    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, variation: u32) -> Result<EpisodeSetup>;
-    /// Whether the success conditions all hold in this state (latched conditions remember earlier states,
-    /// so call it on every state the harness checks, in order).
-    fn success(&mut self, state: &SimState) -> bool;
+    /// both arms at home; the task samples its randomisation from `rng` (never a global RNG) and writes the
+    /// state through `scene`; the harness recomputes derived state (mj_forward) afterwards.
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode>;
     /// The expert's keypose for step `step` of the current episode, from true simulator state; None when
     /// the expert's plan is complete.
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action>;
@@ -48,6 +50,7 @@ pub struct TaskSpec {
     /// MJCF file in `scenes/mjcf/`.
     pub scene: &'static str,
     pub variations: u32,
+    /// Resolves the task's ids in a loaded scene (once per worker).
     pub build: fn(&ModelInfo, &Robot) -> Result<Box<dyn Task>>,
 }
 

@@ -1,18 +1,18 @@
 //! PerAct2 `bimanual_lift_ball` (LB): a 0.30 m ball, mass 1 kg, squeezed from ±y between the two grippers
 //! (held by contact alone, it is not graspable) and lifted until its centre is at world z ≥ 0.95.
 
-use crate::conditions::{Condition, LiftedAbove};
+use crate::conditions::LiftedAbove;
 use crate::geometry::{keypose, place_root, tool_orientation, TABLE_Z};
-use crate::{EpisodeSetup, Task, TaskSpec};
+use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
-use nalgebra::Vector3;
 use contract::Action;
+use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
+use robot::Robot;
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, build };
 
-const RADIUS: f64 = 0.15;
 /// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
 const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
@@ -29,41 +29,38 @@ const CONTACT_BELOW_CENTER: f64 = 0.01;
 struct LiftBall {
     ball_body: usize,
     ball_joint: usize,
-    success: LiftedAbove,
+    /// The ball's radius (from the MJCF).
+    radius: f64,
     /// The expert's squeeze axis (world).
     squeeze_axis: Vector3<f64>,
 }
 
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
-    let ball_body = m.id(ObjKind::Body, "ball")?;
-    let joint = m.id(ObjKind::Joint, "ball_joint")?;
-    Ok(Box::new(LiftBall { ball_body, ball_joint: joint, success: LiftedAbove { body: ball_body, z: SUCCESS_Z }, squeeze_axis: Vector3::y() }))
+    Ok(Box::new(LiftBall {
+        ball_body: m.id(ObjKind::Body, "ball")?,
+        ball_joint: m.id(ObjKind::Joint, "ball_joint")?,
+        radius: m.geom_size_of("ball")?[0],
+        squeeze_axis: Vector3::y(),
+    }))
 }
 
 impl Task for LiftBall {
-    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, _variation: u32) -> Result<EpisodeSetup> {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, yaw) = place_root(rng, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
-        let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, RADIUS);
+        let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, self.radius);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
-        let qb = rot.into_inner();
-        sim.set_free_pose(self.ball_joint, center.into(), [qb.w, qb.i, qb.j, qb.k])?;
-        sim.forward()?;
-        self.success.reset();
+        scene.place_free(self.ball_joint, center, &rot)?;
         // A sphere looks the same at every yaw, so the expert squeezes along world y whatever the root's
         // yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes the right arm out of reach).
         self.squeeze_axis = Vector3::y();
-        Ok(EpisodeSetup { variation: 0, instruction: "Lift the ball".into() })
-    }
-
-    fn success(&mut self, state: &SimState) -> bool {
-        self.success.check(state)
+        Ok(Episode { variation: 0, instruction: "Lift the ball".into(), success: Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }) })
     }
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
         // Each keypose is placed around where the ball is now, so a ball nudged by the approach is still
         // squeezed evenly from both sides.
-        expert_keypose(Vector3::from(state.xpos[self.ball_body]), self.squeeze_axis, step)
+        expert_keypose(Vector3::from(state.xpos[self.ball_body]), self.squeeze_axis, self.radius, step)
     }
 }
 
@@ -71,9 +68,9 @@ impl Task for LiftBall {
 /// `y_axis` is the task root's y axis in the world; the right arm comes from −y, the left from +y. The
 /// grippers close at the approach pose so that the fingers press on the ball as one flat pad (open fingers
 /// would straddle the sphere).
-fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, index: u32) -> Option<Action> {
+fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, radius: f64, index: u32) -> Option<Action> {
     // Heights are relative to the resting ball, so the lift is LIFT whatever the squeeze did to the ball.
-    let contact_z = TABLE_Z + RADIUS - CONTACT_BELOW_CENTER;
+    let contact_z = TABLE_Z + radius - CONTACT_BELOW_CENTER;
     let at = |side: f64, dist: f64, lift: f64| {
         let mut p = center - y_axis * side * dist;
         p.z = contact_z + lift;
@@ -82,7 +79,7 @@ fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, index: u32) -> Opt
     let up = Vector3::z();
     let right_rot = tool_orientation(y_axis, up);
     let left_rot = tool_orientation(-y_axis, up);
-    let surface = (RADIUS * RADIUS - CONTACT_BELOW_CENTER * CONTACT_BELOW_CENTER).sqrt();
+    let surface = (radius * radius - CONTACT_BELOW_CENTER * CONTACT_BELOW_CENTER).sqrt();
     let step = |dist: f64, lift: f64| Action {
         right: keypose(at(1.0, dist, lift), &right_rot, false),
         left: keypose(at(-1.0, dist, lift), &left_rot, false),

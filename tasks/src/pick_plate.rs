@@ -2,14 +2,15 @@
 //! its −x rim down, the plate pivots about its foot and the +x rim rises; the right gripper takes the raised
 //! rim and lifts the plate until its centre is at world z ≥ 1.0.
 
-use crate::conditions::{Condition, LiftedAbove};
+use crate::conditions::LiftedAbove;
 use crate::geometry::{keypose, place_root, tool_orientation, TABLE_Z};
-use crate::{EpisodeSetup, Task, TaskSpec};
+use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use contract::Action;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
+use robot::Robot;
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "pick_plate", abbr: "PP", scene: "pick_plate.xml", variations: 1, build };
 
@@ -50,7 +51,6 @@ const LEFT_RETREAT: [f64; 3] = [0.0, 0.2, 0.15];
 struct PickPlate {
     plate_body: usize,
     plate_joint: usize,
-    success: LiftedAbove,
     /// Where the left fingertips press (world), fixed once the press starts.
     press_at: Vector3<f64>,
     /// The right tcp's grasp pose, fixed when the grasp is made.
@@ -58,11 +58,9 @@ struct PickPlate {
 }
 
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
-    let plate_body = m.id(ObjKind::Body, "plate")?;
     Ok(Box::new(PickPlate {
-        plate_body,
+        plate_body: m.id(ObjKind::Body, "plate")?,
         plate_joint: m.id(ObjKind::Joint, "plate_joint")?,
-        success: LiftedAbove { body: plate_body, z: SUCCESS_Z },
         press_at: Vector3::zeros(),
         grasp: (Vector3::zeros(), UnitQuaternion::identity()),
     }))
@@ -87,18 +85,12 @@ fn tilted(pos: Vector3<f64>) -> (Vector3<f64>, UnitQuaternion<f64>) {
 }
 
 impl Task for PickPlate {
-    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, _variation: u32) -> Result<EpisodeSetup> {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // PerAct2 places this task's root without rotation.
         let (root, _) = place_root(rng, 0.0);
         let pos = root + Vector3::new(PLATE_OFFSET[0], PLATE_OFFSET[1], ORIGIN_HEIGHT);
-        sim.set_free_pose(self.plate_joint, pos.into(), [1.0, 0.0, 0.0, 0.0])?;
-        sim.forward()?;
-        self.success.reset();
-        Ok(EpisodeSetup { variation: 0, instruction: "pick up the plate".into() })
-    }
-
-    fn success(&mut self, state: &SimState) -> bool {
-        self.success.check(state)
+        scene.place_free(self.plate_joint, pos, &UnitQuaternion::identity())?;
+        Ok(Episode { variation: 0, instruction: "pick up the plate".into(), success: Box::new(LiftedAbove { body: self.plate_body, z: SUCCESS_Z }) })
     }
 
     /// PerAct2's four zipped steps, the last split in two: (0) left above the −x rim, closing, right far

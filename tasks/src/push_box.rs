@@ -3,22 +3,19 @@
 
 use crate::conditions::Condition;
 use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_Z};
-use crate::{EpisodeSetup, Task, TaskSpec};
+use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
-use nalgebra::{UnitQuaternion, Vector3};
 use contract::Action;
+use nalgebra::{UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind, Robot, Sim, SimState};
+use robot::Robot;
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "push_box", abbr: "PB", scene: "push_box.xml", variations: 1, build };
 
-/// Box half extents (0.384 × 0.192 × 0.128 m).
-const BOX_HALF: [f64; 3] = [0.192, 0.096, 0.064];
 /// Box and target centres relative to the task root ([TTM]).
 const BOX_OFFSET: [f64; 2] = [-0.008, -0.22];
 const TARGET_OFFSET: [f64; 2] = [0.013, 0.296];
-/// The target marker's half thickness (it lies on the table).
-const TARGET_HALF_Z: f64 = 0.0005;
 const MAX_YAW: f64 = 10.0 * std::f64::consts::PI / 180.0;
 /// Where along the box's long side each arm pushes, in the task frame relative to the box centre.
 /// PerAct2 pushes at task x +0.13 (R) and −0.15 (L), but at the end of the push that puts the left hand
@@ -51,6 +48,8 @@ const MAX_PUSHES: u32 = 8;
 struct CoversTargetCentre {
     box_body: usize,
     target_body: usize,
+    /// The box's half extents (from the MJCF).
+    box_half: [f64; 3],
 }
 
 impl Condition for CoversTargetCentre {
@@ -59,8 +58,8 @@ impl Condition for CoversTargetCentre {
         let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let local = q.inverse() * (Vector3::from(s.xpos[self.target_body]) - Vector3::from(s.xpos[self.box_body]));
         // The box's bottom is on the target (within 1 cm): a box tipped onto its side does not count.
-        let on_bottom = (local.z + BOX_HALF[2]).abs() <= 0.01;
-        local.x.abs() <= BOX_HALF[0] && local.y.abs() <= BOX_HALF[1] && on_bottom
+        let on_bottom = (local.z + self.box_half[2]).abs() <= 0.01;
+        local.x.abs() <= self.box_half[0] && local.y.abs() <= self.box_half[1] && on_bottom
     }
 }
 
@@ -69,43 +68,34 @@ struct PushBox {
     box_joint: usize,
     target_body: usize,
     target_joint: usize,
-    success: CoversTargetCentre,
+    /// Half extents of the box and the target marker (from the MJCF; the marker lies on the table).
+    box_half: [f64; 3],
+    target_half: [f64; 3],
     /// The task root's yaw rotation: the push runs along its y axis.
     root_rot: UnitQuaternion<f64>,
 }
 
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
-    let box_body = m.id(ObjKind::Body, "box")?;
-    let target_body = m.id(ObjKind::Body, "target")?;
     Ok(Box::new(PushBox {
-        box_body,
+        box_body: m.id(ObjKind::Body, "box")?,
         box_joint: m.id(ObjKind::Joint, "box_joint")?,
-        target_body,
+        target_body: m.id(ObjKind::Body, "target")?,
         target_joint: m.id(ObjKind::Joint, "target_joint")?,
-        success: CoversTargetCentre { box_body, target_body },
+        box_half: m.geom_size_of("box")?,
+        target_half: m.geom_size_of("target")?,
         root_rot: UnitQuaternion::identity(),
     }))
 }
 
-fn wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
-    [q.w, q.i, q.j, q.k]
-}
-
 impl Task for PushBox {
-    fn setup(&mut self, sim: &mut Sim, rng: &mut ChaCha8Rng, _variation: u32) -> Result<EpisodeSetup> {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, a) = place_root(rng, MAX_YAW);
         self.root_rot = yaw(a);
         let at = |off: [f64; 2], z: f64| root + self.root_rot * Vector3::new(off[0], off[1], 0.0) + Vector3::new(0.0, 0.0, z);
-        let q = wxyz(&self.root_rot);
-        sim.set_free_pose(self.box_joint, at(BOX_OFFSET, BOX_HALF[2]).into(), q)?;
-        sim.set_free_pose(self.target_joint, at(TARGET_OFFSET, TARGET_HALF_Z).into(), q)?;
-        sim.forward()?;
-        self.success.reset();
-        Ok(EpisodeSetup { variation: 0, instruction: "push the box to the red area".into() })
-    }
-
-    fn success(&mut self, state: &SimState) -> bool {
-        self.success.check(state)
+        scene.place_free(self.box_joint, at(BOX_OFFSET, self.box_half[2]), &self.root_rot)?;
+        scene.place_free(self.target_joint, at(TARGET_OFFSET, self.target_half[2]), &self.root_rot)?;
+        let success = CoversTargetCentre { box_body: self.box_body, target_body: self.target_body, box_half: self.box_half };
+        Ok(Episode { variation: 0, instruction: "push the box to the red area".into(), success: Box::new(success) })
     }
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
@@ -124,7 +114,7 @@ impl Task for PushBox {
         // The hands are placed in the task frame around the box's goal for this keypose, so a box that
         // yawed during a push is turned back square by the arm that lags.
         let goal = box_pos + push_axis * advance;
-        let behind = -(BOX_HALF[1] + HAND_HALF_DEPTH - PRESS);
+        let behind = -(self.box_half[1] + HAND_HALF_DEPTH - PRESS);
         let hand = |x: f64| {
             let mut p = goal + self.root_rot * Vector3::new(x, behind, 0.0);
             p.z = TABLE_Z + z;

@@ -2,11 +2,13 @@
 //! MuJoCo's site Jacobians, solved in Rust with nalgebra), a smooth joint-space path for both arms together,
 //! the 3DFA re-send protocol (up to 2 tries until the tip is within 5 mm), then the grippers.
 
+use crate::arms::{Robot, FINGER_OPEN};
+use crate::ik::{solve_ik, Target};
 use crate::timing::{Stage, Timer};
 use anyhow::Result;
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use contract::{Action, Arm, ArmKeypose};
-use scenes::{ArmIds, Robot, Sim, SimState};
+use nalgebra::{UnitQuaternion, Vector3};
+use scenes::{Sim, SimState};
 use serde::{Deserialize, Serialize};
 
 /// Tunables of the controller; defaults follow PerAct2/3DFA where those say something.
@@ -63,43 +65,6 @@ pub struct KeyposeOutcome {
     pub success: bool,
 }
 
-type Jac = SMatrix<f64, 6, 7>;
-
-/// Rotation error as an axis-angle vector (world frame) that takes `current` to `target`.
-fn rot_error(target: &Matrix3<f64>, current: &Matrix3<f64>) -> Vector3<f64> {
-    let r = nalgebra::Rotation3::from_matrix_unchecked(target * current.transpose());
-    r.scaled_axis()
-}
-
-fn arm_jacobian(k: &scenes::SiteKinematics, arm: &ArmIds, nv: usize) -> Jac {
-    let mut j = Jac::zeros();
-    for (c, &dof) in arm.dof_adr.iter().enumerate() {
-        for r in 0..3 {
-            j[(r, c)] = k.jacp[r * nv + dof];
-            j[(r + 3, c)] = k.jacr[r * nv + dof];
-        }
-    }
-    j
-}
-
-/// Validated target of one arm. A parallel-jaw gripper looks the same after a half turn about its approach
-/// axis, so `rot` and `rot · Rz(π)` are equally good targets: IK tries both, and reaching either counts.
-#[derive(Clone)]
-struct Target {
-    pos: Vector3<f64>,
-    rot: Matrix3<f64>,
-}
-
-impl Target {
-    fn flipped(&self) -> Matrix3<f64> {
-        self.rot * Matrix3::from_diagonal(&Vector3::new(-1.0, -1.0, 1.0))
-    }
-    /// Rotation error to the nearer of the two equivalent orientations.
-    fn rot_err(&self, current: &Matrix3<f64>) -> f64 {
-        rot_error(&self.rot, current).norm().min(rot_error(&self.flipped(), current).norm())
-    }
-}
-
 /// Checks a policy's keypose: finite numbers, a usable quaternion (normalised when off by more than 1e-3),
 /// inside the workspace.
 fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: Arm) -> Result<Target, String> {
@@ -121,99 +86,7 @@ fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: 
         }
     }
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-    Ok(Target { pos: Vector3::from(p), rot: *q.to_rotation_matrix().matrix() })
-}
-
-/// Solves IK for the given arms together (one FK crossing per iteration serves both). Returns per arm the
-/// joint solution, or None when no solution within tolerance was found from any start.
-fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)], cfg: &ControlConfig) -> Result<Vec<Option<[f64; 7]>>> {
-    let nv = sim.model.nv;
-    let sites: Vec<usize> = targets.iter().map(|(a, _)| robot.arms[*a].tcp_site).collect();
-    let mut result: Vec<Option<[f64; 7]>> = vec![None; targets.len()];
-    // Starts: the current configuration, home, then home with the shoulder, elbow and wrist swung (a fixed
-    // list, so IK stays deterministic).
-    let home = scenes::robot::HOME_JOINTS;
-    let offsets: [[f64; 7]; 7] = [
-        [0.0; 7],
-        [0.7, 0.0, 0.0, -0.4, 0.0, 0.4, 0.0],
-        [-0.7, 0.0, 0.0, -0.4, 0.0, 0.4, 0.0],
-        [0.0, 0.4, 0.0, 0.5, 0.0, 0.3, 1.5],
-        [0.0, 0.4, 0.0, 0.5, 0.0, 0.3, -1.5],
-        [1.2, -0.3, -0.8, -0.8, 0.8, 0.6, 0.0],
-        [-1.2, -0.3, 0.8, -0.8, -0.8, 0.6, 0.0],
-    ];
-    let starts: Vec<[f64; 7]> = std::iter::once([f64::NAN; 7]).chain(offsets.iter().map(|o| std::array::from_fn(|i| home[i] + o[i]))).collect();
-    // Each start with the target as given, then half-turned about the approach axis.
-    let attempts = starts.iter().flat_map(|s| [(*s, false), (*s, true)]);
-    for (start, flip) in attempts {
-        let pending: Vec<usize> = (0..targets.len()).filter(|&i| result[i].is_none()).collect();
-        if pending.is_empty() {
-            break;
-        }
-        let mut q = qpos.to_vec();
-        if !start[0].is_nan() {
-            for &i in &pending {
-                let arm = &robot.arms[targets[i].0];
-                for j in 0..7 {
-                    q[arm.qpos_adr[j]] = start[j];
-                }
-            }
-        }
-        let mut done = vec![false; targets.len()];
-        for _iter in 0..100 {
-            let kin = sim.site_kinematics(&q, &sites)?;
-            let mut all_done = true;
-            for &i in &pending {
-                if done[i] {
-                    continue;
-                }
-                let (a, t) = &targets[i];
-                let arm = &robot.arms[*a];
-                let ep = t.pos - kin[i].pos;
-                let er = rot_error(&if flip { t.flipped() } else { t.rot }, &kin[i].rot);
-                if ep.norm() < 2e-4 && er.norm() < 2e-3 {
-                    done[i] = true;
-                    continue;
-                }
-                all_done = false;
-                let j = arm_jacobian(&kin[i], arm, nv);
-                let mut e = SVector::<f64, 6>::zeros();
-                e.fixed_rows_mut::<3>(0).copy_from(&ep);
-                e.fixed_rows_mut::<3>(3).copy_from(&er);
-                let lambda2 = 1e-4;
-                let jjt = j * j.transpose() + SMatrix::<f64, 6, 6>::identity() * lambda2;
-                let Some(inv) = jjt.try_inverse() else { break };
-                let jpinv = j.transpose() * inv;
-                let mut dq = jpinv * e;
-                // Null-space pull toward home keeps the elbow and wrist away from their limits.
-                let qa: SVector<f64, 7> = SVector::from(arm.joints(&q));
-                let pull = (SVector::from(home) - qa) * 0.05;
-                dq += (SMatrix::<f64, 7, 7>::identity() - jpinv * j) * pull;
-                let n = dq.norm();
-                if n > 0.5 {
-                    dq *= 0.5 / n;
-                }
-                for k in 0..7 {
-                    let [lo, hi] = arm.joint_range[k];
-                    let adr = arm.qpos_adr[k];
-                    q[adr] = (q[adr] + dq[k]).clamp(lo + 1e-3, hi - 1e-3);
-                }
-            }
-            if all_done {
-                break;
-            }
-        }
-        // Accept what is within the reach tolerance (joint limits can stop DLS short of its inner tolerance).
-        let kin = sim.site_kinematics(&q, &sites)?;
-        for &i in &pending {
-            let (a, t) = &targets[i];
-            let ok = (t.pos - kin[i].pos).norm() < cfg.reach_tol_m * 0.5 && t.rot_err(&kin[i].rot) < cfg.reach_tol_rad * 0.5;
-            if ok {
-                result[i] = Some(robot.arms[*a].joints(&q));
-            }
-        }
-    }
-    Ok(result)
+    Ok(Target::new(Vector3::from(p), &q))
 }
 
 /// Minimum-jerk time scaling.
@@ -222,14 +95,10 @@ fn min_jerk(s: f64) -> f64 {
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 }
 
-/// The benchmark's record of an episode's physics calls: initial state, then per tick the step count and
-/// the control vector written before it.
-#[derive(Default, Clone, Debug)]
-pub struct StepLog {
-    pub qpos: Vec<f64>,
-    pub qvel: Vec<f64>,
-    pub chunks: Vec<usize>,
-    pub ctrls: Vec<f64>,
+/// Sees every control tick (the control vector written, then the number of physics steps taken with it).
+/// Only instrumentation installs one (the benchmark replays the same calls bare); a run has none.
+pub trait TickObserver: Send {
+    fn on_tick(&mut self, ctrl: &[f64], steps: usize);
 }
 
 /// Drives the two arms. Owns the commanded control vector, so gripper and joint targets persist across
@@ -238,13 +107,17 @@ pub struct Executor {
     pub robot: Robot,
     pub cfg: ControlConfig,
     ctrl: Vec<f64>,
-    /// Every tick's (mj_step count, ctrl) when the benchmark records them for its bare replay.
-    pub step_log: Option<StepLog>,
+    observer: Option<Box<dyn TickObserver>>,
 }
 
 impl Executor {
     pub fn new(robot: Robot, cfg: ControlConfig) -> Executor {
-        Executor { robot, cfg, ctrl: Vec::new(), step_log: None }
+        Executor { robot, cfg, ctrl: Vec::new(), observer: None }
+    }
+
+    /// Installs (or with None removes) the tick observer.
+    pub fn set_observer(&mut self, observer: Option<Box<dyn TickObserver>>) {
+        self.observer = observer;
     }
 
     /// Puts both arms at home (qpos and ctrl) after the simulation was reset.
@@ -261,9 +134,8 @@ impl Executor {
 
     fn tick(&mut self, sim: &mut Sim, timer: &mut Timer) -> Result<()> {
         let _t = timer.start(Stage::Physics);
-        if let Some(log) = &mut self.step_log {
-            log.chunks.push(self.cfg.tick_steps);
-            log.ctrls.extend_from_slice(&self.ctrl);
+        if let Some(o) = &mut self.observer {
+            o.on_tick(&self.ctrl, self.cfg.tick_steps);
         }
         sim.set_ctrl_and_step(&self.ctrl, self.cfg.tick_steps)
     }
@@ -345,7 +217,7 @@ impl Executor {
         let mut changed = false;
         for (a, _) in &targets {
             let arm = &self.robot.arms[*a];
-            let want = if action.arm(Arm::BOTH[*a]).gripper_open { scenes::robot::FINGER_OPEN } else { 0.0 };
+            let want = if action.arm(Arm::BOTH[*a]).gripper_open { FINGER_OPEN } else { 0.0 };
             if (self.ctrl[arm.gripper_actuator] - want).abs() > 1e-9 {
                 self.ctrl[arm.gripper_actuator] = want;
                 changed = true;

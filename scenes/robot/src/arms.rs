@@ -1,9 +1,25 @@
 //! The two Pandas as the harness sees them: ids of joints, actuators, tool sites and finger geoms, resolved
 //! by name from the naming convention of `mjcf/bimanual_panda.xml` (prefix `left_` / `right_`).
 
-use crate::sim::{ModelInfo, ObjKind, SimState};
+use scenes::{ModelInfo, ObjKind, SimState};
+use contract::ArmState;
 use anyhow::{Context, Result};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// A parallel-jaw gripper looks the same after a half turn about its approach axis (tool z): the one
+/// definition of that equivalence, used by IK (either orientation is a valid target) and by the experts
+/// (which ask for the one nearer the arm's present orientation).
+pub fn half_turn(rot: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    rot * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+}
+
+/// Of a gripper orientation and its half turn (the same parallel-jaw grasp), the one nearer `current`.
+/// Asking for that one keeps IK on the arm's present branch instead of sending the wrist half a turn round,
+/// which would wrench whatever the gripper holds.
+pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let turned = half_turn(rot);
+    if rot.angle_to(current) <= turned.angle_to(current) { *rot } else { turned }
+}
 
 /// Both arms start here (PerAct2's dual_panda initial joints, as its model stores them: 0.7854 is not
 /// meant to be exactly π/4).
@@ -122,5 +138,16 @@ impl Robot {
             }
             ctrl[arm.gripper_actuator] = FINGER_OPEN;
         }
+    }
+}
+
+impl Robot {
+    /// Both arms' tool pose and measured gripper state, [left, right], as a policy's proprioception.
+    pub fn arm_states(&self, s: &SimState) -> [ArmState; 2] {
+        std::array::from_fn(|i| {
+            let arm = &self.arms[i];
+            let q = arm.tcp_quat(s);
+            ArmState { position: arm.tcp_pos(s).into(), quat_xyzw: [q.i, q.j, q.k, q.w], gripper_open: arm.gripper_is_open(&s.qpos) }
+        })
     }
 }
