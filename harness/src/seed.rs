@@ -43,12 +43,25 @@ pub fn episode_seed(run_seed: u64, task: &str, episode: u64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Seeds are part of every published result: episode i of a run must get the same seed forever. These
+    /// values were read from episodes.jsonl of runs made before this module moved (run seed 4711); any
+    /// change to the derivation breaks them.
     #[test]
-    fn seeds_are_stable_and_distinct() {
+    fn episode_seeds_are_pinned() {
+        assert_eq!(episode_seed(4711, "push_box", 0), 15182695863715064872);
+        assert_eq!(episode_seed(4711, "push_box", 1), 1880974717660573826);
+        assert_eq!(episode_seed(4711, "lift_ball", 0), 14718109833071372391);
+        assert_eq!(episode_seed(4711, "lift_ball", 1), 9934808379003753650);
+    }
+
+    #[test]
+    fn every_part_of_the_path_changes_the_seed() {
         let a = episode_seed(0, "lift_ball", 0);
-        assert_eq!(a, episode_seed(0, "lift_ball", 0));
-        assert_ne!(a, episode_seed(0, "lift_ball", 1));
-        assert_ne!(a, episode_seed(1, "lift_ball", 0));
-        assert_ne!(a, episode_seed(0, "lift_tray", 0));
+        for other in [episode_seed(0, "lift_ball", 1), episode_seed(1, "lift_ball", 0), episode_seed(0, "lift_tray", 0), derive(0, &[Part::Str("episode"), Part::Str("lift_ball")])] {
+            assert_ne!(a, other);
+        }
+        // Strings are length-delimited: "ab" + "c" is not "a" + "bc".
+        assert_ne!(derive(0, &[Part::Str("ab"), Part::Str("c")]), derive(0, &[Part::Str("a"), Part::Str("bc")]));
     }
 }

@@ -210,6 +210,34 @@ impl WebsocketPolicy {
     }
 }
 
+/// Ends a connection with the closing handshake (a close frame, then the server's answering one), so that
+/// the server sees a clean end of the session instead of a dropped socket (a `websockets` server logs
+/// `ConnectionClosedError: no close frame received or sent` otherwise). Bounded by a short timeout: a
+/// server that does not answer is left behind.
+fn close_gracefully(mut ws: Conn) {
+    set_timeout(&mut ws, Some(CLOSE_TIMEOUT));
+    if ws.close(None).is_err() {
+        return;
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < CLOSE_TIMEOUT {
+        match ws.read() {
+            Ok(_) => continue,
+            Err(_) => break, // ConnectionClosed once the server answered, or the timeout.
+        }
+    }
+}
+
+const CLOSE_TIMEOUT: Duration = Duration::from_secs(2);
+
+impl Drop for WebsocketPolicy {
+    fn drop(&mut self) {
+        if let Some(ws) = self.conn.take() {
+            close_gracefully(ws);
+        }
+    }
+}
+
 fn set_timeout(ws: &mut Conn, t: Option<Duration>) {
     if let MaybeTlsStream::Plain(s) = ws.get_mut() {
         let _ = s.set_read_timeout(t);
