@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 #[derive(Parser)]
-#[command(name = "harness", version, about = "Evaluate bimanual keypose policies on the 13 PerAct2 tasks, rebuilt in MuJoCo")]
+#[command(name = "harness", version, about = "Evaluate bimanual keypose policies on the PerAct2 bimanual tasks, rebuilt in MuJoCo (`harness list` names the tasks implemented)")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,

@@ -1,5 +1,6 @@
 //! Runs the episodes of one task over worker threads. Each worker owns its own MuJoCo data and renderer;
-//! mujoco releases the GIL inside mj_step and rendering, so threads scale. Episode outcomes depend only on
+//! mujoco releases the GIL inside mj_step, so physics runs in parallel, while rendering is serialised by a
+//! process-wide lock (see `scenes::Sim::render`), so camera-heavy runs scale less. Episode outcomes depend only on
 //! (run seed, task, episode), so worker count and scheduling order do not change any result.
 
 use crate::episode::Worker;

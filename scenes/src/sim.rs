@@ -1,7 +1,8 @@
 //! `Sim`: one MuJoCo model with its MjData (and an offscreen renderer), owned by one worker thread.
 //!
 //! Every method is one chunky crossing into Python (see bridge.py); arrays move through the buffer protocol.
-//! mujoco releases the GIL inside mj_step and rendering, so several `Sim`s on several threads run in parallel.
+//! mujoco releases the GIL inside mj_step, so several `Sim`s on several threads step in parallel; rendering
+//! takes a process-wide lock (see `Sim::render`), so renders of different `Sim`s run one at a time.
 
 use crate::python_env;
 use anyhow::{anyhow, bail, Context, Result};

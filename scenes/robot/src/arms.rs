@@ -10,7 +10,10 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 /// definition of that equivalence, used by IK (either orientation is a valid target) and by the experts
 /// (which ask for the one nearer the arm's present orientation).
 pub fn half_turn(rot: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    rot * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    // rot · (0, 0, 0, 1): the product with the unit quaternion of a half turn about z, written out so that it
+    // is exact (a permutation with signs; `from_axis_angle(z, π)` carries cos(π/2) ≈ 6e-17 as its w).
+    let q = rot.quaternion();
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(-q.k, q.j, -q.i, q.w))
 }
 
 /// Of a gripper orientation and its half turn (the same parallel-jaw grasp), the one nearer `current`.
@@ -149,5 +152,25 @@ impl Robot {
             let q = arm.tcp_quat(s);
             ArmState { position: arm.tcp_pos(s).into(), quat_xyzw: [q.i, q.j, q.k, q.w], gripper_open: arm.gripper_is_open(&s.qpos) }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_half_turn_turns_the_fingers_round_and_keeps_the_approach() {
+        let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
+        let t = half_turn(&q);
+        let (m, n) = (q.to_rotation_matrix(), t.to_rotation_matrix());
+        assert!((m * Vector3::z() - n * Vector3::z()).norm() < 1e-12, "same approach axis");
+        assert!((m * Vector3::y() + n * Vector3::y()).norm() < 1e-12, "opening axis reversed");
+        assert!((q.angle_to(&t) - std::f64::consts::PI).abs() < 1e-9);
+        assert!(half_turn(&t).angle_to(&q) < 1e-12, "two half turns are none");
+        // The nearer of the pair to an orientation close to the turned one is the turned one.
+        let near_t = t * UnitQuaternion::from_euler_angles(0.05, 0.0, 0.0);
+        assert!(nearest_half_turn(&q, &near_t).angle_to(&t) < 1e-12);
+        assert!(nearest_half_turn(&q, &q).angle_to(&q) < 1e-12);
     }
 }
