@@ -4,9 +4,9 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use harness::control::ControlConfig;
 use harness::observe::{ALL_CAMERAS, DEFAULT_CAMERAS};
-use harness::records::{RunConfig, HARNESS_VERSION};
+use harness::records::{RunAllSummary, RunConfig, HARNESS_VERSION};
 use harness::runner::{run, PolicyFactory, RunRequest};
-use harness::table::{load_measured, Table};
+use harness::table::{load_measured, Layout, Table};
 use scenes::RenderSettings;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -283,7 +283,6 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
         let label = a.label.clone().unwrap_or_else(|| a.policy.clone());
         let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, label, extra })?;
-        let s = serde_json::to_value(&res.summary)?;
         let w = &res.summary.wilson95;
         println!(
             "{}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",
@@ -298,10 +297,10 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             res.resumed,
             res.out.display()
         );
-        summaries.push(s);
+        summaries.push(res.summary);
     }
     if specs.len() > 1 {
-        let all = serde_json::json!({ "tasks": summaries, "policy": a.policy, "label": a.label.clone().unwrap_or(a.policy.clone()) });
+        let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or(a.policy.clone()), tasks: summaries };
         std::fs::create_dir_all(&out)?;
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
         println!("per-task summaries combined in {}", out.join("summary.json").display());
@@ -310,8 +309,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
 }
 
 fn cmd_table(a: TableArgs) -> Result<()> {
-    let measured = load_measured(&a.dirs)?;
-    let table = Table::build(&measured)?;
+    let layout = Layout::registry()?;
+    let measured = load_measured(&layout, &a.dirs)?;
+    let table = Table::build(&layout, &measured)?;
     let md = table.to_markdown();
     let tex = table.to_latex();
     let csv = table.to_csv();

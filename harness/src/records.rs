@@ -106,24 +106,48 @@ pub struct VariationStats {
     pub success_rate: f64,
 }
 
-#[derive(Clone, Debug, Serialize)]
+/// A run's `summary.json`. Read back by `harness table`: only the fields that place a cell (task, policy,
+/// counts) are required, so a summary written by hand or by an older harness loads too.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary {
     pub task: String,
+    #[serde(default)]
     pub task_abbr: String,
     pub policy: String,
+    /// Row name in tables (default: the policy).
+    #[serde(default)]
     pub label: String,
     pub episodes: u64,
     pub successes: u64,
     pub success_rate: f64,
+    #[serde(default)]
     pub wilson95: [f64; 2],
+    #[serde(default)]
     pub per_variation: BTreeMap<u32, VariationStats>,
+    #[serde(default)]
     pub mean_keyposes: f64,
+    #[serde(default)]
     pub failure_reasons: BTreeMap<String, u64>,
+    #[serde(default)]
     pub harness_version: String,
+    #[serde(default)]
     pub mujoco_version: String,
+    #[serde(default)]
     pub mean_episode_wall_s: f64,
+    #[serde(default)]
     pub config: serde_json::Value,
+    #[serde(default)]
     pub policy_metadata: serde_json::Value,
+}
+
+/// The combined `summary.json` of `harness run --task all`: every task's summary, in registry order.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunAllSummary {
+    #[serde(default)]
+    pub policy: String,
+    #[serde(default)]
+    pub label: String,
+    pub tasks: Vec<Summary>,
 }
 
 impl Summary {

@@ -99,7 +99,7 @@ fn bad_input_is_refused_without_touching_results() {
     let snapshot = |p: &Path| ["episodes.jsonl", "summary.json", "config.json"].map(|f| std::fs::read(p.join(f)).unwrap());
     let before = snapshot(&dir);
 
-    // The registry lists the tasks in the paper's column order.
+    // The error lists the registered tasks.
     let valid_tasks = format!("valid tasks: {}", tasks::names().join(", "));
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["run", "--task", "lift_bal", "--out", d], &valid_tasks),
@@ -134,8 +134,17 @@ fn table_of_a_measured_run() {
     run_ok(&["run", "--task", "lift_ball", "--episodes", "2", "--no-progress", "--label", "oracle (this harness)", "--out", dir.to_str().unwrap()]);
     let o = run_ok(&["table", dir.to_str().unwrap()]);
     let md = String::from_utf8_lossy(&o.stdout);
-    assert!(md.contains("| oracle (this harness) |"), "{md}");
-    assert!(md.contains("3DFA"));
+    // The oracle is a reference row: its cells sit in its own section, unmarked, and the paper's marks stay.
+    let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| oracle (this harness) |")).collect();
+    assert_eq!(
+        rows,
+        [
+            "| oracle (this harness) | Reference (not ranked) | 100.0 (1/13) | - | 100.0 | - | - | - | - |",
+            "| oracle (this harness) | Reference (not ranked) | - | - | - | - | - | - | - |"
+        ],
+        "{md}"
+    );
+    assert!(md.contains("| MV-Actor | RGB-D repaired depth | **87.8** | 89.0 | **100.0** |"), "{md}");
     let o = run_ok(&["table", "--format", "csv", dir.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).lines().any(|l| l.starts_with("oracle (this harness),")));
 }
@@ -148,13 +157,17 @@ fn smoke_all_tasks_with_the_oracle() {
     let dir = tmp.path().join("all");
     let o = run_ok(&["run", "--task", "all", "--episodes", "2", "--policy", "oracle", "--no-progress", "--out", dir.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    let all: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    let tasks = all["tasks"].as_array().unwrap();
-    assert_eq!(tasks.len(), tasks::REGISTRY.len());
-    for (t, spec) in tasks.iter().zip(tasks::REGISTRY) {
-        assert_eq!(t["task"], spec.name, "summaries follow the paper's column order");
-        assert_eq!(t["successes"], 2, "oracle failed on {}: {stdout}", spec.name);
+    let all: harness::records::RunAllSummary = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(all.tasks.len(), tasks::REGISTRY.len());
+    for t in &all.tasks {
+        assert_eq!(t.successes, 2, "oracle failed on {}: {stdout}", t.task);
     }
+    // The tasks run in the paper's column order (the data file's task_order; tasks the paper lacks may go anywhere).
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("data/mv_actor_tables.json")).unwrap()).unwrap();
+    let paper: Vec<&str> = data["table1_peract2"]["task_order"].as_array().unwrap().iter().map(|a| a.as_str().unwrap()).collect();
+    let ran: Vec<&str> = all.tasks.iter().map(|t| t.task_abbr.as_str()).filter(|a| paper.contains(a)).collect();
+    let in_paper_order: Vec<&str> = paper.iter().copied().filter(|a| ran.contains(a)).collect();
+    assert_eq!(ran, in_paper_order, "`run --task all` (tasks::REGISTRY) is not in the paper's column order");
     let table = run_ok(&["table", dir.to_str().unwrap()]);
     let md = String::from_utf8_lossy(&table.stdout);
     let row = md.lines().find(|l| l.starts_with("| oracle |")).expect("an oracle row");

@@ -1,14 +1,18 @@
 //! Tests of `harness table`: the cited rows of the paper's Table 1 must come
 //! out exactly, the 3DFA average must be flagged (and nothing else), marks must
-//! match the paper, and measured rows must load, merge and rank correctly.
+//! match the paper, measured rows must load, merge and rank correctly,
+//! reference rows must never be ranked, and columns must follow the data and
+//! the registry.
 
+use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use harness::records::{RunAllSummary, Summary};
 use harness::table::{
-    column_index, load_measured, task_abbr, task_full_name, Mark, MeasuredCell, Table, COLUMNS,
-    MEASURED_CATEGORY, TASK_ORDER,
+    load_measured, Layout, Mark, MeasuredCell, RowKind, Table, MEASURED_CATEGORY,
+    REFERENCE_CATEGORY,
 };
 use serde_json::{json, Value};
 
@@ -20,6 +24,28 @@ fn data() -> Value {
 
 fn cited_rows() -> Vec<Value> {
     data()["table1_peract2"]["rows"].as_array().unwrap().clone()
+}
+
+/// The paper's column order, read from the data file (not from the library).
+fn paper_order() -> Vec<String> {
+    let d = data();
+    d["table1_peract2"]["task_order"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// The registry's tasks, with extra `(name, abbr)` registered after them.
+fn registry_with(extra: &[(&'static str, &'static str)]) -> Layout {
+    Layout::new(
+        tasks::REGISTRY
+            .iter()
+            .map(|t| (t.name, t.abbr))
+            .chain(extra.iter().copied()),
+    )
+    .unwrap()
 }
 
 /// Minimal RFC 4180 reader (quoted fields, doubled quotes), enough to read back our CSV.
@@ -93,47 +119,147 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn write_summary(dir: &Path, summary: Value) -> PathBuf {
+fn write_json(dir: &Path, summary: &impl serde::Serialize) -> PathBuf {
     fs::create_dir_all(dir).unwrap();
     let file = dir.join("summary.json");
-    fs::write(&file, serde_json::to_string_pretty(&summary).unwrap()).unwrap();
+    fs::write(&file, serde_json::to_string_pretty(summary).unwrap()).unwrap();
     file
 }
 
-fn task_summary(task: &str, policy: &str, episodes: u64, successes: u64) -> Value {
-    json!({
-        "task": task, "policy": policy, "episodes": episodes, "successes": successes,
-        "success_rate": successes as f64 / episodes as f64, "wilson95": [0.9, 1.0], "seed": 7
-    })
+/// A summary as the runner writes it (typed), label = policy.
+fn task_summary(task: &str, policy: &str, episodes: u64, successes: u64) -> Summary {
+    Summary {
+        task: task.into(),
+        task_abbr: String::new(),
+        policy: policy.into(),
+        label: policy.into(),
+        episodes,
+        successes,
+        success_rate: successes as f64 / episodes as f64,
+        wilson95: [0.9, 1.0],
+        per_variation: BTreeMap::new(),
+        mean_keyposes: 4.0,
+        failure_reasons: BTreeMap::new(),
+        harness_version: "0.1.0".into(),
+        mujoco_version: "4.0.1".into(),
+        mean_episode_wall_s: 0.1,
+        config: json!({"seed": 7}),
+        policy_metadata: Value::Null,
+    }
+}
+
+fn cell(method: &str, policy: &str, task: &str, pct: f64, src: &str) -> MeasuredCell {
+    MeasuredCell {
+        method: method.into(),
+        policy: policy.into(),
+        task: task.into(),
+        success_pct: pct,
+        episodes: 10,
+        source: src.into(),
+    }
 }
 
 fn col(name: &str) -> usize {
-    column_index(name).unwrap()
+    Layout::paper().column_index(name).unwrap()
 }
 
 #[test]
-fn task_order_and_names_match_data() {
+fn task_order_names_and_halves_match_data() {
     let d = data();
-    let order: Vec<&str> = d["table1_peract2"]["task_order"]
+    let layout = Layout::paper();
+    let abbrs: Vec<&str> = layout.tasks().iter().map(|t| t.abbr.as_str()).collect();
+    assert_eq!(abbrs, paper_order());
+    assert!(layout.tasks().iter().all(|t| t.in_paper));
+    assert_eq!(layout.paper_tasks(), 13);
+    for (abbr, name) in d["table1_peract2"]["task_names"].as_object().unwrap() {
+        assert_eq!(
+            layout.task_abbr(name.as_str().unwrap()),
+            Some(abbr.as_str())
+        );
+        assert_eq!(layout.task_abbr(abbr), Some(abbr.as_str()));
+        assert_eq!(layout.task_full_name(abbr), name.as_str());
+    }
+    assert_eq!(layout.task_abbr("lift_ball"), Some("LB"));
+    assert_eq!(layout.task_abbr("lb"), Some("LB"));
+    assert_eq!(layout.task_abbr("stack_blocks"), None);
+    assert_eq!(layout.column_index("Avg."), Some(0));
+    assert_eq!(layout.columns()[col("TO")], "TO");
+    // The halves are the data file's, column for column.
+    let columns = layout.columns();
+    let halves: Vec<Vec<&str>> = layout
+        .groups()
+        .iter()
+        .map(|g| g.iter().map(|&c| columns[c]).collect())
+        .collect();
+    let want: Vec<Vec<&str>> = d["table1_peract2"]["halves"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|v| v.as_str().unwrap())
+        .map(|h| {
+            h.as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_str().unwrap())
+                .collect()
+        })
         .collect();
-    assert_eq!(order, TASK_ORDER);
-    for (abbr, name) in d["table1_peract2"]["task_names"].as_object().unwrap() {
-        assert_eq!(
-            task_abbr(name.as_str().unwrap()),
-            Some(TASK_ORDER[TASK_ORDER.iter().position(|a| a == abbr).unwrap()])
-        );
-        assert_eq!(task_abbr(abbr).unwrap(), abbr);
-        assert_eq!(task_full_name(abbr), name.as_str());
+    assert_eq!(halves, want);
+}
+
+/// The registry lists its tasks in the paper's column order (its paper tasks
+/// are a subsequence of the data file's task_order, with the paper's names),
+/// and every registered task has a column.
+#[test]
+fn registry_follows_the_papers_column_order() {
+    let order = paper_order();
+    let d = data();
+    let names = &d["table1_peract2"]["task_names"];
+    let layout = Layout::registry().unwrap();
+    let mut next = 0;
+    for t in tasks::REGISTRY {
+        let col = layout
+            .column_index(t.abbr)
+            .unwrap_or_else(|| panic!("{} has no column", t.abbr));
+        assert_eq!(layout.columns()[col], t.abbr);
+        assert_eq!(layout.task_abbr(t.name), Some(t.abbr), "{}", t.name);
+        if let Some(i) = order.iter().position(|a| a == t.abbr) {
+            assert!(
+                i >= next,
+                "tasks::REGISTRY lists {} after a task the paper puts later (paper order: {order:?})",
+                t.abbr
+            );
+            next = i + 1;
+            assert_eq!(
+                names[t.abbr], t.name,
+                "the paper's {} is another task",
+                t.abbr
+            );
+        }
     }
-    assert_eq!(task_abbr("lift_ball"), Some("LB"));
-    assert_eq!(task_abbr("lb"), Some("LB"));
-    assert_eq!(task_abbr("stack_blocks"), None);
-    assert_eq!(column_index("Avg."), Some(0));
-    assert_eq!(COLUMNS[col("TO")], "TO");
+    // Only registered tasks the paper lacks add columns.
+    let extra = tasks::REGISTRY
+        .iter()
+        .filter(|t| !order.iter().any(|a| a == t.abbr));
+    assert_eq!(layout.tasks().len(), order.len() + extra.count());
+}
+
+#[test]
+fn registered_tasks_must_not_clash_with_the_paper() {
+    for (task, clash) in [
+        (("lift_balls", "LB"), "lift_ball (LB) of the paper"),
+        (("lift_ball", "LX"), "lift_ball (LB) of the paper"),
+        (("average", "Avg"), "Avg."),
+    ] {
+        let err = format!("{:#}", Layout::new([task]).unwrap_err());
+        assert!(err.contains(clash), "{task:?}: {err}");
+    }
+    let err = format!("{:#}", Layout::new([("a", "XA"), ("a", "XA")]).unwrap_err());
+    assert!(err.contains("twice"), "{err}");
+    // The paper's own tasks, registered as the paper names them, add nothing.
+    assert_eq!(
+        Layout::new([("lift_ball", "LB")]).unwrap().tasks().len(),
+        13
+    );
 }
 
 #[test]
@@ -152,7 +278,8 @@ fn csv_reproduces_every_cited_row() {
         );
         assert_eq!(rec["episodes"], "");
         let mut n = 0;
-        for abbr in TASK_ORDER {
+        for abbr in paper_order() {
+            let abbr = abbr.as_str();
             let v = &row["per_task"][abbr];
             assert_eq!(rec[abbr], one_decimal(v), "{} {abbr}", rec["method"]);
             n += v.is_number() as usize;
@@ -167,9 +294,10 @@ fn markdown_reproduces_every_cited_row() {
     for row in cited_rows() {
         let method = row["method"].as_str().unwrap();
         let cells = markdown_cells(&md, method);
-        assert_eq!(cells.len(), 3 + TASK_ORDER.len(), "{method}: {cells:?}");
+        assert_eq!(cells.len(), 3 + 13, "{method}: {cells:?}");
         assert_eq!(cells["Category"], row["category"].as_str().unwrap());
-        for abbr in TASK_ORDER {
+        for abbr in paper_order() {
+            let abbr = abbr.as_str();
             let want = match row["per_task"][abbr].as_f64() {
                 Some(x) => format!("{x:.1}"),
                 None => "-".to_string(),
@@ -344,44 +472,48 @@ fn latex_is_two_booktabs_tabulars() {
 #[test]
 fn measured_single_task_row() {
     let dir = temp_dir("single");
-    let file = write_summary(&dir, task_summary("lift_ball", "oracle", 100, 100));
-    let cells = load_measured(std::slice::from_ref(&dir)).unwrap();
+    let file = write_json(&dir, &task_summary("lift_ball", "mine", 100, 100));
+    let layout = Layout::paper();
+    let cells = load_measured(&layout, std::slice::from_ref(&dir)).unwrap();
     assert_eq!(
         cells,
-        [MeasuredCell {
-            method: "oracle".into(),
-            task: "LB".into(),
-            success_pct: 100.0,
+        [cell("mine", "mine", "LB", 100.0, "x")].map(|c| MeasuredCell {
             episodes: 100,
-            source: file.clone()
-        }]
+            source: file.clone(),
+            ..c
+        })
     );
-    let table = Table::build(&cells).unwrap();
+    let table = Table::build(&layout, &cells).unwrap();
     let row = table.rows().last().unwrap();
     assert_eq!(
-        (row.method.as_str(), row.category.as_str()),
-        ("oracle", MEASURED_CATEGORY)
+        (row.method.as_str(), row.category.as_str(), row.kind),
+        ("mine", MEASURED_CATEGORY, RowKind::Measured)
     );
 
     let md = table.to_markdown();
-    let m = markdown_cells(&md, "oracle");
+    let m = markdown_cells(&md, "mine");
     assert_eq!(m["Avg."], "100.0 (1/13)");
     assert_eq!(m["LB"], "**100.0**");
-    for abbr in TASK_ORDER.iter().filter(|a| **a != "LB") {
-        assert_eq!(m[*abbr], "-", "{abbr}");
+    for abbr in paper_order().iter().filter(|a| *a != "LB") {
+        assert_eq!(m[abbr], "-", "{abbr}");
     }
     // Tied with MV-Actor at 100.0: both best; 3DFA stays second.
     assert_eq!(markdown_cells(&md, "MV-Actor")["LB"], "**100.0**");
     assert_eq!(table.row("3DFA").unwrap().mark(col("LB")), Mark::Second);
     assert_eq!(row.mark(0), Mark::Plain);
     assert!(
-        table.notes().iter().any(|n| n.contains("oracle 1/13")),
+        table.notes().iter().any(|n| n.contains("mine 1/13")),
         "{:?}",
         table.notes()
     );
 
     let tex = table.to_latex();
-    assert!(tex.contains(&format!("\\midrule\noracle & {MEASURED_CATEGORY} & 100.0 (1/13) & -- & \\textbf{{100.0}} & -- &")), "{tex}");
+    assert!(
+        tex.contains(&format!(
+            "\\midrule\nmine & {MEASURED_CATEGORY} & 100.0 (1/13) & -- & \\textbf{{100.0}} & -- &"
+        )),
+        "{tex}"
+    );
 
     let csv = csv_records(&table);
     let rec = csv.last().unwrap();
@@ -393,29 +525,45 @@ fn measured_single_task_row() {
     assert_eq!(rec["episodes"], "LB:100");
     assert_eq!(rec["source"], file.display().to_string());
     assert_eq!(rec["avg_cited"], "");
-    assert!(TASK_ORDER
+    assert!(paper_order()
         .iter()
-        .filter(|a| **a != "LB")
-        .all(|a| rec[*a].is_empty()));
+        .filter(|a| *a != "LB")
+        .all(|a| rec[a].is_empty()));
     fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn measured_rows_merge_across_dirs_and_label_wins() {
     let root = temp_dir("merge");
-    let multi = write_summary(
+    let unlabelled = |task, eps, succ| Summary {
+        label: String::new(),
+        ..task_summary(task, "mv_actor", eps, succ)
+    };
+    // A combined summary (`run --task all`) whose entries carry no label: the enclosing label wins.
+    let multi = write_json(
         &root.join("a"),
-        json!({"label": "mine", "tasks": [task_summary("push_box", "mv_actor", 50, 45), task_summary("HO", "mv_actor", 50, 25)]}),
+        &RunAllSummary {
+            policy: "mv_actor".into(),
+            label: "mine".into(),
+            tasks: vec![unlabelled("push_box", 50, 45), unlabelled("HO", 50, 25)],
+        },
     );
-    let single = write_summary(&root.join("b"), {
-        let mut s = task_summary("pick_laptop", "mv_actor", 20, 13);
-        s["label"] = json!("mine");
-        s
-    });
-    let other = write_summary(&root.join("c"), task_summary("lift_ball", "random", 10, 0));
+    let single = write_json(
+        &root.join("b"),
+        &Summary {
+            label: "mine".into(),
+            ..task_summary("pick_laptop", "mv_actor", 20, 13)
+        },
+    );
+    // A minimal hand-written summary (only the fields that place a cell) loads too.
+    let other = write_json(
+        &root.join("c"),
+        &json!({"task": "lift_ball", "policy": "random", "episodes": 10, "successes": 0, "success_rate": 0.0}),
+    );
     // A summary file can be given directly instead of its directory.
-    let cells = load_measured(&[root.join("a"), single.clone(), root.join("c")]).unwrap();
-    let table = Table::build(&cells).unwrap();
+    let layout = Layout::paper();
+    let cells = load_measured(&layout, &[root.join("a"), single.clone(), root.join("c")]).unwrap();
+    let table = Table::build(&layout, &cells).unwrap();
     let measured: Vec<&str> = table
         .rows()
         .iter()
@@ -441,22 +589,29 @@ fn measured_rows_merge_across_dirs_and_label_wins() {
         table.row("random").unwrap().source,
         other.display().to_string()
     );
+    // Counts that contradict the rate are refused.
+    write_json(
+        &root.join("d"),
+        &Summary {
+            successes: 3,
+            ..task_summary("lift_ball", "p", 10, 5)
+        },
+    );
+    let err = format!(
+        "{:#}",
+        load_measured(&layout, &[root.join("d")]).unwrap_err()
+    );
+    assert!(err.contains("3 successes of 10 episodes"), "{err}");
     fs::remove_dir_all(root).unwrap();
 }
 
 #[test]
 fn full_measured_row_is_ranked_in_avg() {
-    let cells: Vec<MeasuredCell> = TASK_ORDER
+    let cells: Vec<MeasuredCell> = paper_order()
         .iter()
-        .map(|t| MeasuredCell {
-            method: "perfect".into(),
-            task: t.to_string(),
-            success_pct: 99.0,
-            episodes: 10,
-            source: "x".into(),
-        })
+        .map(|t| cell("perfect", "python:p.py:P", t, 99.0, "x"))
         .collect();
-    let table = Table::build(&cells).unwrap();
+    let table = Table::build(&Layout::paper(), &cells).unwrap();
     assert_eq!(table.row("perfect").unwrap().mark(0), Mark::Best);
     assert_eq!(table.row("MV-Actor").unwrap().mark(0), Mark::Second);
     assert_eq!(table.row("3DFA").unwrap().mark(0), Mark::Plain);
@@ -466,15 +621,206 @@ fn full_measured_row_is_ranked_in_avg() {
     );
 }
 
+/// The oracle (true simulator state) and noop are shown under their own rule
+/// and category, never marked, and leave the paper's marks as the paper prints
+/// them; a learned policy beside them is still ranked.
+#[test]
+fn reference_rows_are_shown_but_never_ranked() {
+    let full = |method: &str, policy: &str, pct: f64| -> Vec<MeasuredCell> {
+        paper_order()
+            .iter()
+            .map(|t| cell(method, policy, t, pct, "x"))
+            .collect()
+    };
+    // noop given first still goes after the oracle; the learned row goes before both.
+    let mut cells = full("noop", "noop", 0.0);
+    cells.extend(full("oracle (this harness)", "oracle", 100.0));
+    cells.push(cell("mine", "python:m.py:M", "SR", 60.0, "y"));
+    let table = Table::build(&Layout::paper(), &cells).unwrap();
+    let methods: Vec<&str> = table.rows().iter().map(|r| r.method.as_str()).collect();
+    assert_eq!(
+        methods[methods.len() - 3..],
+        ["mine", "oracle (this harness)", "noop"]
+    );
+    let columns = Layout::paper().columns().len();
+    for name in ["oracle (this harness)", "noop"] {
+        let r = table.row(name).unwrap();
+        assert_eq!(
+            (r.kind, r.category.as_str()),
+            (RowKind::Reference, REFERENCE_CATEGORY)
+        );
+        assert!(
+            (0..columns).all(|c| r.mark(c) == Mark::Plain),
+            "{name} is marked"
+        );
+    }
+    // The paper's marks are untouched by a 100.0 oracle (the paper's own table has none).
+    let cited = Table::cited_only();
+    for c in (0..columns).filter(|&c| c != col("SR")) {
+        for r in cited.rows() {
+            assert_eq!(
+                table.row(&r.method).unwrap().mark(c),
+                r.mark(c),
+                "{} column {c}",
+                r.method
+            );
+        }
+    }
+    // The learned row is ranked: its 60.0 beats MV-Actor's 55.0 on SR.
+    assert_eq!(table.row("mine").unwrap().mark(col("SR")), Mark::Best);
+    assert_eq!(table.row("MV-Actor").unwrap().mark(col("SR")), Mark::Second);
+
+    let md = table.to_markdown();
+    let o = markdown_cells(&md, "oracle (this harness)");
+    assert_eq!((o["Avg."].as_str(), o["PB"].as_str()), ("100.0", "100.0"));
+    assert_eq!(o["Category"], REFERENCE_CATEGORY);
+    assert!(table
+        .notes()
+        .iter()
+        .any(|n| n.starts_with(REFERENCE_CATEGORY) && n.contains("simulator state")));
+    let tex = table.to_latex();
+    assert!(
+        tex.contains(&format!(
+            "\\midrule\noracle (this harness) & {REFERENCE_CATEGORY} & 100.0 & 100.0 & 100.0 &"
+        )),
+        "{tex}"
+    );
+    assert!(!tex.contains("\\textbf{100.0} & \\textbf{100.0} & \\textbf{100.0} & \\textbf{100.0}"));
+
+    // One label may not hold a reference policy and a learned one.
+    let err = Table::build(
+        &Layout::paper(),
+        &[
+            cell("r", "oracle", "LB", 1.0, "a.json"),
+            cell("r", "mine", "PB", 1.0, "b.json"),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("mixes") && err.contains("a.json") && err.contains("b.json"),
+        "{err}"
+    );
+}
+
+/// A registered task the paper's Table 1 lacks gets a column in a group of its
+/// own after the paper's halves; it is ranked but not part of Avg.
+#[test]
+fn a_task_the_paper_lacks_gets_its_own_column() {
+    let root = temp_dir("extra");
+    let sb = write_json(
+        &root.join("sb"),
+        &Summary {
+            task_abbr: "SB".into(),
+            ..task_summary("stack_blocks", "mine", 10, 7)
+        },
+    );
+    write_json(&root.join("lb"), &task_summary("lift_ball", "mine", 10, 5));
+    write_json(&root.join("oracle"), &task_summary("SB", "oracle", 10, 10));
+    let dirs = [root.join("sb"), root.join("lb"), root.join("oracle")];
+    // Unknown to a layout without it (the CLI's, while nobody registers it) ...
+    let err = load_measured(&Layout::registry().unwrap(), &dirs)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(&sb.display().to_string()) && err.contains("stack_blocks"),
+        "{err}"
+    );
+    // ... and a column of its own once registered.
+    let layout = registry_with(&[("stack_blocks", "SB")]);
+    let cells = load_measured(&layout, &dirs).unwrap();
+    let table = Table::build(&layout, &cells).unwrap();
+    let mine = table.row("mine").unwrap();
+    assert_eq!(mine.avg(), Some(50.0), "SB is not part of Avg.");
+    assert_eq!(mine.reported(), 1);
+    let sb_col = layout.column_index("SB").unwrap();
+    assert_eq!(sb_col, 14);
+    assert_eq!(
+        (mine.value(sb_col), mine.mark(sb_col)),
+        (Some(70.0), Mark::Best)
+    );
+    assert_eq!(table.row("oracle").unwrap().mark(sb_col), Mark::Plain);
+
+    let md = table.to_markdown();
+    let headers: Vec<&str> = md.lines().filter(|l| l.starts_with("| Method")).collect();
+    assert_eq!(
+        headers,
+        [
+            "| Method | Category | Avg. | PB | LB | DB | PP | ID | BF |",
+            "| Method | Category | HO | PL | SR | SW | LT | HE | TO |",
+            "| Method | Category | SB |",
+        ]
+    );
+    let m = markdown_cells(&md, "mine");
+    assert_eq!(
+        (m["Avg."].as_str(), m["LB"].as_str(), m["SB"].as_str()),
+        ("50.0 (1/13)", "50.0", "**70.0**")
+    );
+    assert_eq!(markdown_cells(&md, "3DFA")["SB"], "-");
+    assert_eq!(markdown_cells(&md, "oracle")["SB"], "100.0");
+    assert!(
+        md.contains("lacks (not part of Avg.): SB (stack\\_blocks)."),
+        "{md}"
+    );
+    let tex = table.to_latex();
+    assert_eq!(tex.matches("\\begin{tabular}").count(), 3);
+    assert!(tex.contains("Method & Category & SB \\\\"), "{tex}");
+    let csv = csv_records(&table);
+    let header = parse_csv(&table.to_csv())[0].clone();
+    assert_eq!(
+        header[header.len() - 5..],
+        ["TO", "SB", "source", "avg_cited", "episodes"]
+    );
+    let rec = csv.iter().find(|r| r["method"] == "mine").unwrap();
+    assert_eq!(
+        (
+            rec["SB"].as_str(),
+            rec["avg_over_tasks"].as_str(),
+            rec["episodes"].as_str()
+        ),
+        ("70.0", "1", "LB:10;SB:10")
+    );
+    fs::remove_dir_all(root).unwrap();
+}
+
+/// The committed summaries in results/reference/ still load, and the committed
+/// tables are what the current code makes of them.
+#[test]
+fn committed_reference_tables_are_regenerated() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reference");
+    let mut dirs: Vec<PathBuf> = fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("summary.json").is_file())
+        .collect();
+    dirs.sort();
+    assert!(dirs.len() >= 14, "{dirs:?}");
+    let layout = Layout::registry().unwrap();
+    let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
+    let prefix = format!("{}/", root.display());
+    let csv = table.to_csv().replace(&prefix, "results/reference/");
+    for (file, text) in [
+        ("table.md", table.to_markdown()),
+        ("table.tex", table.to_latex()),
+        ("table.csv", csv),
+    ] {
+        assert_eq!(
+            fs::read_to_string(root.join(file)).unwrap(),
+            text,
+            "results/reference/{file} is stale: regenerate it with `harness table results/reference/*-seed0 --format all --out results/reference`"
+        );
+    }
+}
+
 #[test]
 fn duplicate_task_is_an_error_naming_both_paths() {
     let root = temp_dir("dup");
-    let a = write_summary(
+    let a = write_json(
         &root.join("run1"),
-        task_summary("lift_ball", "oracle", 100, 98),
+        &task_summary("lift_ball", "oracle", 100, 98),
     );
-    let b = write_summary(&root.join("run2"), task_summary("LB", "oracle", 100, 97));
-    let err = load_measured(&[root.join("run1"), root.join("run2")])
+    let b = write_json(&root.join("run2"), &task_summary("LB", "oracle", 100, 97));
+    let err = load_measured(&Layout::paper(), &[root.join("run1"), root.join("run2")])
         .unwrap_err()
         .to_string();
     assert!(err.contains("oracle") && err.contains("LB"), "{err}");
@@ -483,16 +829,15 @@ fn duplicate_task_is_an_error_naming_both_paths() {
         "{err}"
     );
     // Table::build checks cells from any source the same way.
-    let cell = |task: &str, src: &str| MeasuredCell {
-        method: "p".into(),
-        task: task.into(),
-        success_pct: 50.0,
-        episodes: 2,
-        source: src.into(),
-    };
-    let err = Table::build(&[cell("LB", "one.json"), cell("lift_ball", "two.json")])
-        .unwrap_err()
-        .to_string();
+    let err = Table::build(
+        &Layout::paper(),
+        &[
+            cell("p", "p", "LB", 50.0, "one.json"),
+            cell("p", "p", "lift_ball", 50.0, "two.json"),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         err.contains("one.json") && err.contains("two.json"),
         "{err}"
@@ -503,11 +848,15 @@ fn duplicate_task_is_an_error_naming_both_paths() {
 #[test]
 fn unknown_task_is_an_error_listing_valid_names() {
     let root = temp_dir("unknown");
-    let file = write_summary(
+    let file = write_json(
         &root,
-        json!({"tasks": [task_summary("stack_blocks", "oracle", 10, 1)]}),
+        &RunAllSummary {
+            policy: "oracle".into(),
+            label: "oracle".into(),
+            tasks: vec![task_summary("stack_blocks", "oracle", 10, 1)],
+        },
     );
-    let err = load_measured(std::slice::from_ref(&root))
+    let err = load_measured(&Layout::paper(), std::slice::from_ref(&root))
         .unwrap_err()
         .to_string();
     assert!(err.contains(&file.display().to_string()), "{err}");
@@ -516,17 +865,12 @@ fn unknown_task_is_an_error_listing_valid_names() {
         err.contains("lift_ball (LB)") && err.contains("take_tray_out_of_oven (TO)"),
         "{err}"
     );
-    let cell = MeasuredCell {
-        method: "p".into(),
-        task: "XX".into(),
-        success_pct: 1.0,
-        episodes: 1,
-        source: "s.json".into(),
-    };
-    assert!(Table::build(&[cell])
-        .unwrap_err()
-        .to_string()
-        .contains("s.json"));
+    assert!(
+        Table::build(&Layout::paper(), &[cell("p", "p", "XX", 1.0, "s.json")])
+            .unwrap_err()
+            .to_string()
+            .contains("s.json")
+    );
     fs::remove_dir_all(root).unwrap();
 }
 
@@ -535,7 +879,7 @@ fn missing_summary_is_an_error() {
     let root = temp_dir("missing");
     let err = format!(
         "{:#}",
-        load_measured(std::slice::from_ref(&root)).unwrap_err()
+        load_measured(&Layout::paper(), std::slice::from_ref(&root)).unwrap_err()
     );
     assert!(err.contains("summary.json"), "{err}");
     fs::remove_dir_all(root).unwrap();
