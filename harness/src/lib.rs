@@ -5,7 +5,10 @@ pub mod depth;
 pub mod depth_eval;
 pub mod episode;
 pub mod observe;
-pub mod records;
 pub mod runner;
 pub mod seed;
-pub mod table;
+
+// The run directory's types and the tables are crates of their own; these paths keep `harness::records` and
+// `harness::table` for the binary and the tests.
+pub use records;
+pub use tables as table;

@@ -1,6 +1,6 @@
 //! The table's columns and the cited rows, both driven by data: the paper's
 //! tasks, their order and its two halves come from the embedded
-//! `harness/data/mv_actor_tables.json`; every registered task the paper lacks
+//! `harness/table/data/mv_actor_tables.json`; every registered task the paper lacks
 //! gets a column of its own, in a group after the paper's halves.
 
 use std::collections::BTreeMap;
@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 use anyhow::{anyhow, bail, ensure, Context, Result};
 use serde::Deserialize;
 
-pub(crate) const DATA: &str = include_str!("../../data/mv_actor_tables.json");
+pub const DATA: &str = include_str!("../data/mv_actor_tables.json");
 
 /// Name of the average column (as in the paper's header).
 pub const AVG: &str = "Avg.";

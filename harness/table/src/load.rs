@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, ensure, Context, Result};
 
 use super::layout::Layout;
-use crate::records::{RunAllSummary, Summary};
+use records::{RunAllSummary, Summary};
 
 /// One measured success rate: one policy (row) on one task (column).
 #[derive(Debug, Clone, PartialEq)]

@@ -6,20 +6,20 @@ use super::{Mark, Row, Table, DAGGER};
 
 /// Output formats with markup (shared with `depth_eval`'s tables).
 #[derive(Clone, Copy, PartialEq)]
-pub(crate) enum Format {
+pub enum Format {
     Markdown,
     Latex,
 }
 
 impl Format {
-    pub(crate) fn dash(self) -> &'static str {
+    pub fn dash(self) -> &'static str {
         match self {
             Format::Markdown => "-",
             Format::Latex => "--",
         }
     }
 
-    pub(crate) fn escape(self, s: &str) -> String {
+    pub fn escape(self, s: &str) -> String {
         let mut out = String::with_capacity(s.len());
         for ch in s.chars() {
             match (self, ch) {
@@ -51,7 +51,7 @@ impl Format {
         }
     }
 
-    pub(crate) fn line(self, cells: &[String]) -> String {
+    pub fn line(self, cells: &[String]) -> String {
         match self {
             Format::Markdown => format!("| {} |\n", cells.join(" | ")),
             Format::Latex => format!("{} \\\\\n", cells.join(" & ")),
@@ -201,7 +201,7 @@ impl Table {
 }
 
 /// RFC 4180 quoting: only when needed, doubling embedded quotes.
-pub(crate) fn csv_field(s: &str) -> String {
+pub fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

@@ -3,7 +3,7 @@
 //! (booktabs) and CSV.
 //!
 //! The table holds the baseline rows the paper cites (embedded at compile time
-//! from `harness/data/mv_actor_tables.json`, so the binary never depends on the
+//! from `harness/table/data/mv_actor_tables.json`, so the binary never depends on the
 //! reference material being present), then one row per learned policy measured
 //! by this harness, then the reference rows of the built-in policies, all read
 //! from `summary.json` files written by the runner ([`load_measured`]).
@@ -48,11 +48,11 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 
-pub(crate) use layout::DATA;
+pub use layout::DATA;
 use layout::{fmt_tenths, paper, pct_tenths, to_tenths};
 pub use layout::{Layout, TaskColumn, AVG};
 pub use load::{load_measured, MeasuredCell};
-pub(crate) use render::{csv_field, Format};
+pub use render::{csv_field, Format};
 
 /// Category given to rows of learned policies measured by this harness.
 pub const MEASURED_CATEGORY: &str = "Measured (this harness)";
