@@ -2,52 +2,52 @@
 //! and the success condition against the wrong outcomes (held by the left only, by both, dropped).
 
 #[macro_use]
-mod task_util;
+mod common;
 
-use harness::episode::Worker;
-use scenes::{ObjKind, SimState};
-use task_util::*;
+use common::*;
+use scenes::ObjKind;
 
 const TASK: &str = "handover_item_easy";
 
 common_task_tests!(TASK);
 
-fn held(w: &Worker, s: &SimState, arm: usize) -> bool {
-    tasks::conditions::grasped(s, &w.exec.robot.arms[arm], &[w.sim.model.id(ObjKind::Geom, "item").unwrap()])
-}
+const TABLE_Z: f64 = 0.752;
 
 #[test]
 fn randomisation_stays_in_range() {
+    let mut r = rig(TASK);
+    let half_height = r.sim.model.geom_size_of("item").unwrap()[2];
     // Within ±0.10 m of its nominal place (0.25, 0.225), yaw within ±22.5°, upright on the table.
     let mut spread = Spread::new([0.10, 0.10, 22.5f64.to_radians()]);
-    for_initial_states(TASK, 40, |w, ep, q, r| {
-        assert_eq!(r.variation, 0);
-        assert!(["bring me the item", "hand over the object"].contains(&r.instruction.as_str()), "{}", r.instruction);
-        let p = free_pose(w, q, "item_joint");
+    for ep in 0..40 {
+        let (variation, instruction) = r.setup_drawn(ep);
+        assert_eq!(variation, 0);
+        assert!(["bring me the item", "hand over the object"].contains(&instruction.as_str()), "{instruction}");
+        let p = r.free_pose(&r.sim.qpos().unwrap(), "item_joint");
         spread.record([p[0] - 0.25, p[1] - 0.225, yaw_of(&p[3..])], &format!("episode {ep}"));
-        assert!((p[2] - (0.752 + 0.04)).abs() < 1e-9 && p[4].abs() < 1e-9 && p[5].abs() < 1e-9, "episode {ep}: {p:?}");
-    });
+        assert!((p[2] - (TABLE_Z + half_height)).abs() < 1e-9 && p[4].abs() < 1e-9 && p[5].abs() < 1e-9, "episode {ep}: {p:?}");
+    }
     spread.assert_covered();
 }
 
 #[test]
 fn held_by_the_left_or_by_both_is_not_success_nor_is_dropping_it() {
-    let mut w = worker(TASK, "oracle", None);
-    let item = w.sim.model.id(ObjKind::Body, "item").unwrap();
-    setup_episode(&mut w, 5, 0);
-    let states = run_expert(&mut w, 0..4);
+    let mut r = rig(TASK);
+    let item = r.id(ObjKind::Body, "item");
+    r.setup(5, 0);
+    let states = r.run_expert(0..4);
     assert!(states.iter().all(|(_, ok)| !ok), "success before the handover");
     let (s, _) = &states[3];
-    assert!(held(&w, s, 0) && !held(&w, s, 1) && s.xpos[item][2] > 1.0, "the left should hold the item up high");
-    let (s, ok) = run_expert(&mut w, 4..5).remove(0);
-    assert!(held(&w, &s, 0) && held(&w, &s, 1) && !ok && !w.task.success(&s), "held by both counted as success");
-    let (s, ok) = run_expert(&mut w, 5..6).remove(0);
-    assert!(ok && w.task.success(&s), "the handover did not count");
+    assert!(r.holds(s, 0, "item") && !r.holds(s, 1, "item") && s.xpos[item][2] > 1.0, "the left should hold the item up high");
+    let (s, ok) = r.run_expert(4..5).remove(0);
+    assert!(r.holds(&s, 0, "item") && r.holds(&s, 1, "item") && !ok && !r.success(&s), "held by both counted as success");
+    let (s, ok) = r.run_expert(5..6).remove(0);
+    assert!(ok && r.success(&s), "the handover did not count");
     // The right lets go as well: the item falls to the table, held by nobody.
-    let mut u = w.sim.ctrl().unwrap();
-    u[w.exec.robot.arms[1].gripper_actuator] = scenes::robot::FINGER_OPEN;
-    w.sim.set_ctrl_and_step(&u, 500).unwrap();
-    let s = w.sim.state().unwrap();
-    assert!(!held(&w, &s, 1) && s.xpos[item][2] < 0.8, "the item should have dropped: z {}", s.xpos[item][2]);
-    assert!(!w.task.success(&s), "a dropped item counted as success");
+    let mut u = r.sim.ctrl().unwrap();
+    u[r.exec.robot.arms[1].gripper_actuator] = robot::FINGER_OPEN;
+    r.sim.set_ctrl_and_step(&u, 500).unwrap();
+    let s = r.state();
+    assert!(!r.holds(&s, 1, "item") && s.xpos[item][2] < 0.8, "the item should have dropped: z {}", s.xpos[item][2]);
+    assert!(!r.success(&s), "a dropped item counted as success");
 }

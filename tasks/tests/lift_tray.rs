@@ -3,40 +3,42 @@
 //! behind).
 
 #[macro_use]
-mod task_util;
+mod common;
 
-use harness::episode::Worker;
+use common::*;
+use nalgebra::UnitQuaternion;
 use scenes::{ObjKind, SimState};
-use task_util::*;
 
 const TASK: &str = "lift_tray";
 
 common_task_tests!(TASK);
-const TRAY_Z: f64 = 0.752 + 0.11;
+const TABLE_Z: f64 = 0.752;
+/// The tray's centre 0.11 m above the table (the task's placement, not the MJCF's).
+const TRAY_Z: f64 = TABLE_Z + 0.11;
 
-fn held(w: &Worker, s: &SimState, arm: usize) -> bool {
-    tasks::conditions::grasped(s, &w.exec.robot.arms[arm], &[w.sim.model.id(ObjKind::Geom, "tray").unwrap()])
-}
-
-fn z(w: &Worker, s: &SimState, body: &str) -> f64 {
-    s.xpos[w.sim.model.id(ObjKind::Body, body).unwrap()][2]
+fn z(r: &Rig, s: &SimState, body: &str) -> f64 {
+    s.xpos[r.id(ObjKind::Body, body)][2]
 }
 
 #[test]
 fn randomisation_stays_in_range() {
+    let mut r = rig(TASK);
+    let (tray_half, item_half) = (r.sim.model.geom_size_of("tray").unwrap(), r.sim.model.geom_size_of("item").unwrap());
     // The task root within ±0.10 m of (0.25, 0), yaw within ±22.5°; the stand on the table under the tray,
     // the item on the tray's centre, all turned with the root.
     let mut spread = Spread::new([0.10, 0.10, 22.5f64.to_radians()]);
-    for_initial_states(TASK, 40, |w, ep, q, r| {
-        assert_eq!((r.variation, r.instruction.as_str()), (0, "Lift the tray"));
-        let [stand, tray, item] = ["stand_joint", "tray_joint", "item_joint"].map(|j| free_pose(w, q, j));
+    for ep in 0..40 {
+        let (variation, instruction) = r.setup_drawn(ep);
+        assert_eq!((variation, instruction.as_str()), (0, "Lift the tray"));
+        let q = r.sim.qpos().unwrap();
+        let [stand, tray, item] = ["stand_joint", "tray_joint", "item_joint"].map(|j| r.free_pose(&q, j));
         let yaw = yaw_of(&tray[3..]);
         spread.record([tray[0] - 0.25, tray[1], yaw], &format!("episode {ep}"));
-        assert!((tray[2] - TRAY_Z).abs() < 1e-9 && (stand[2] - 0.752).abs() < 1e-9, "episode {ep}: {tray:?} {stand:?}");
-        assert!((item[0] - tray[0]).abs() < 1e-9 && (item[1] - tray[1]).abs() < 1e-9 && (item[2] - (TRAY_Z + 0.003 + 0.02)).abs() < 1e-9);
+        assert!((tray[2] - TRAY_Z).abs() < 1e-9 && (stand[2] - TABLE_Z).abs() < 1e-9, "episode {ep}: {tray:?} {stand:?}");
+        assert!((item[0] - tray[0]).abs() < 1e-9 && (item[1] - tray[1]).abs() < 1e-9 && (item[2] - (TRAY_Z + tray_half[2] + item_half[2])).abs() < 1e-9, "episode {ep}: item {item:?}");
         assert!((stand[0] - tray[0]).abs() < 1e-9 && (stand[1] - tray[1]).abs() < 1e-9);
         assert!((yaw_of(&stand[3..]) - yaw).abs() < 1e-9 && (yaw_of(&item[3..]) - yaw).abs() < 1e-9);
-    });
+    }
     spread.assert_covered();
 }
 
@@ -44,36 +46,36 @@ fn randomisation_stays_in_range() {
 fn the_tray_carried_with_one_gripper_holding_it_is_not_success() {
     // The expert's keyposes, except that the left gripper never closes: the tray's left end rides up on
     // the left's open lower finger while only the right pinches it.
-    let mut w = worker(TASK, "oracle", None);
-    setup_episode(&mut w, 2, 0);
+    let mut r = rig(TASK);
+    r.setup(2, 0);
     let mut last = None;
     for step in 0..3 {
-        let s = w.sim.state().unwrap();
-        let mut action = w.task.expert(&s, step).unwrap();
+        let s = r.state();
+        let mut action = r.task.expert(&s, step).unwrap();
         action.left.gripper_open = true;
-        let (s, ok) = execute(&mut w, &action);
+        let (s, ok) = r.execute(&action);
         assert!(!ok, "step {step}: success with the left gripper open");
         last = Some(s);
     }
     let s = last.unwrap();
-    assert!(held(&w, &s, 1) && !held(&w, &s, 0), "only the right should hold the tray");
-    assert!(z(&w, &s, "tray") >= 1.2 && z(&w, &s, "item") >= 1.2, "tray and item should be up: {} {}", z(&w, &s, "tray"), z(&w, &s, "item"));
-    assert!(!w.task.success(&s));
+    assert!(r.holds(&s, 1, "tray") && !r.holds(&s, 0, "tray"), "only the right should hold the tray");
+    assert!(z(&r, &s, "tray") >= 1.2 && z(&r, &s, "item") >= 1.2, "tray and item should be up: {} {}", z(&r, &s, "tray"), z(&r, &s, "item"));
+    assert!(!r.success(&s));
 }
 
 #[test]
 fn the_tray_lifted_without_the_item_is_not_success() {
-    let mut w = worker(TASK, "oracle", None);
-    setup_episode(&mut w, 3, 0);
+    let mut r = rig(TASK);
+    let item_half = r.sim.model.geom_size_of("item").unwrap();
+    r.setup(3, 0);
     // Take the item off the tray onto the table beside the stand.
-    let joint = w.sim.model.id(ObjKind::Joint, "item_joint").unwrap();
-    let q = w.sim.qpos().unwrap();
-    let item = free_pose(&w, &q, "item_joint");
-    w.sim.set_free_pose(joint, [item[0] + 0.2, item[1], 0.772], [1.0, 0.0, 0.0, 0.0]).unwrap();
-    w.sim.forward().unwrap();
-    let states = run_expert(&mut w, 0..3);
+    let joint = r.id(ObjKind::Joint, "item_joint");
+    let item = r.free_pose(&r.sim.qpos().unwrap(), "item_joint");
+    r.sim.set_free_pose(joint, [item[0] + 0.2, item[1], TABLE_Z + item_half[2]], &UnitQuaternion::identity()).unwrap();
+    r.sim.forward().unwrap();
+    let states = r.run_expert(0..3);
     assert!(states.iter().all(|(_, ok)| !ok), "success without the item");
     let (s, _) = states.last().unwrap();
-    assert!(held(&w, s, 0) && held(&w, s, 1) && z(&w, s, "tray") >= 1.2, "the tray should be lifted by both");
-    assert!(z(&w, s, "item") < 0.8);
+    assert!(r.holds(s, 0, "tray") && r.holds(s, 1, "tray") && z(&r, s, "tray") >= 1.2, "the tray should be lifted by both");
+    assert!(z(&r, s, "item") < 0.8);
 }

@@ -3,48 +3,51 @@
 //! plate.
 
 #[macro_use]
-mod task_util;
+mod common;
 
+use common::*;
+use nalgebra::UnitQuaternion;
 use scenes::ObjKind;
-use task_util::*;
 
 const TASK: &str = "pick_plate";
 
-// Reproducible setup (variation 0 is the only one), a resting scene, oracle succeeds and noop fails.
+// Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
 
 const TABLE_Z: f64 = 0.752;
+/// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says it).
+const ORIGIN_HEIGHT: f64 = 0.008;
 
 #[test]
 fn setup_stays_in_range() {
-    let mut w = worker(TASK, "noop", None);
-    let plate = id(&w, ObjKind::Body, "plate");
+    let mut r = rig(TASK);
+    let plate = r.id(ObjKind::Body, "plate");
     for ep in 0..50 {
-        assert_eq!(setup_episode(&mut w, ep, 0).instruction, "pick up the plate");
-        let s = w.sim.state().unwrap();
+        assert_eq!(r.setup(ep, 0).1, "pick up the plate");
+        let s = r.state();
         let [x, y] = offset_from_center(&s, plate);
         // The root within ±0.1 m of the task centre, unrotated; the plate at (−0.03, −0.31) from it.
         assert!((x + 0.03).abs() <= 0.1 + 1e-9 && (y + 0.31).abs() <= 0.1 + 1e-9, "episode {ep}: ({x}, {y})");
-        assert!((s.xpos[plate][2] - (TABLE_Z + 0.008)).abs() < 1e-9);
+        assert!((s.xpos[plate][2] - (TABLE_Z + ORIGIN_HEIGHT)).abs() < 1e-9);
         assert_eq!(s.xquat[plate], [1.0, 0.0, 0.0, 0.0], "PerAct2 does not rotate this task");
     }
     // At rest the plate lies still on its foot.
-    setup_episode(&mut w, 0, 0);
-    let dof = w.sim.model.jnt_dofadr[id(&w, ObjKind::Joint, "plate_joint")];
-    let z0 = w.sim.state().unwrap().xpos[plate][2];
-    hold(&mut w, 1.0);
-    let s = w.sim.state().unwrap();
+    r.setup(0, 0);
+    let dof = r.sim.model.jnt_dofadr[r.id(ObjKind::Joint, "plate_joint")];
+    let z0 = r.state().xpos[plate][2];
+    r.hold(1.0);
+    let s = r.state();
     assert!((s.xpos[plate][2] - z0).abs() < 5e-4, "the plate settles in place");
     assert!(s.qvel[dof..dof + 6].iter().all(|v| v.abs() < 1e-3), "the plate comes to rest");
 }
 
 #[test]
 fn success_wants_the_plate_lifted_not_just_tilted() {
-    let mut w = worker(TASK, "oracle", None);
-    let (plate, joint) = (id(&w, ObjKind::Body, "plate"), id(&w, ObjKind::Joint, "plate_joint"));
+    let mut r = rig(TASK);
+    let (plate, joint) = (r.id(ObjKind::Body, "plate"), r.id(ObjKind::Joint, "plate_joint"));
     // The expert without its lift: the rim pressed, grasped and the left hand withdrawn.
-    setup_episode(&mut w, 1, 0);
-    let states = run_expert(&mut w, 0..4);
+    r.setup(1, 0);
+    let states = r.run_expert(0..4);
     assert!(states.iter().all(|(_, ok)| !ok), "success before the lift");
     let (s, _) = states.last().unwrap();
     let [qw, qx, qy, qz] = s.xquat[plate];
@@ -52,10 +55,10 @@ fn success_wants_the_plate_lifted_not_just_tilted() {
     assert!(tilt > 10f64.to_radians(), "the plate is tilted up ({} deg)", tilt.to_degrees());
     // The plate's centre just under and just over 1.0 m (set directly; evaluated before it falls).
     let mut at = |zc: f64| {
-        w.sim.set_free_pose(joint, [0.25, -0.3, zc], [1.0, 0.0, 0.0, 0.0]).unwrap();
-        w.sim.forward().unwrap();
-        let s = w.sim.state().unwrap();
-        w.task.success(&s)
+        r.sim.set_free_pose(joint, [0.25, -0.3, zc], &UnitQuaternion::identity()).unwrap();
+        r.sim.forward().unwrap();
+        let s = r.state();
+        r.success(&s)
     };
     assert!(!at(0.99), "plate centre at 0.99 m");
     assert!(at(1.005), "plate centre at 1.005 m");

@@ -3,11 +3,11 @@
 //! episode's success condition checked the way the harness checks it.
 #![allow(dead_code)] // each test file uses its own subset
 
-use contract::Action;
+use contract::{Action, CameraObservation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use robot::{ControlConfig, Executor, Robot, Timer};
-use scenes::{ObjKind, SceneWriter, Sim, SimState};
+use scenes::{ObjKind, RenderSettings, RenderWhat, SceneWriter, Sim, SimState};
 use tasks::{Episode, Task, TaskSpec};
 
 /// Keyposes an episode gets at most (PerAct2's 25).
@@ -29,8 +29,17 @@ pub fn episode_rng(task: &str, ep: u64) -> ChaCha8Rng {
 }
 
 pub fn rig(task: &str) -> Rig {
+    load(task, None)
+}
+
+/// A rig whose scene renders (the default render settings), for checks on the images.
+pub fn rendering_rig(task: &str) -> Rig {
+    load(task, Some(RenderSettings::default()))
+}
+
+fn load(task: &str, render: Option<RenderSettings>) -> Rig {
     let spec = tasks::find(task).unwrap_or_else(|| panic!("{task} is registered"));
-    let sim = Sim::load(&scenes::scene_path(spec.scene), None).unwrap();
+    let sim = Sim::load(&scenes::scene_path(spec.scene), render).unwrap();
     let robot = Robot::from_model(&sim.model).unwrap();
     let task = (spec.build)(&sim.model, &robot).unwrap();
     Rig { spec, sim, exec: Executor::new(robot, ControlConfig::default()), task, episode: None }
@@ -119,6 +128,17 @@ impl Rig {
         self.sim.set_ctrl_and_step(&u, n).unwrap();
     }
 
+    /// Whether the left (0) or right (1) gripper physically holds the named geom (both fingers on it).
+    pub fn holds(&self, s: &SimState, arm: usize, geom: &str) -> bool {
+        tasks::conditions::grasped(s, &self.exec.robot.arms[arm], &[self.id(ObjKind::Geom, geom)])
+    }
+
+    /// One camera's RGB and segmentation at the current state (a `rendering_rig`'s).
+    pub fn view(&mut self, camera: &str) -> CameraObservation {
+        let cam = self.id(ObjKind::Camera, camera);
+        self.sim.render(&[cam], RenderWhat { rgb: true, depth: false, segmentation: true }).unwrap().remove(0)
+    }
+
     /// qpos slice of a free joint (x y z qw qx qy qz).
     pub fn free_pose(&self, qpos: &[f64], joint: &str) -> [f64; 7] {
         let adr = self.sim.model.jnt_qposadr[self.id(ObjKind::Joint, joint)];
@@ -139,14 +159,19 @@ pub fn offset_from_center(s: &SimState, body: usize) -> [f64; 2] {
 }
 
 /// Setup is a function of the seed: the same episode twice gives the same state and instruction, another
-/// episode a different state.
-pub fn setup_is_reproducible(task: &str) {
+/// episode a different state. `variation` fixes the variation (so that the episodes differ by their seed
+/// alone); `None` draws it per episode as a run does.
+pub fn setup_is_reproducible(task: &str, variation: Option<u32>) {
     let mut r = rig(task);
-    let a = r.setup_drawn(3);
+    let start = |r: &mut Rig, ep: u64| match variation {
+        Some(v) => r.setup(ep, v),
+        None => r.setup_drawn(ep),
+    };
+    let a = start(&mut r, 3);
     let qa = r.sim.qpos().unwrap();
-    r.setup_drawn(4);
+    start(&mut r, 4);
     let qb = r.sim.qpos().unwrap();
-    let a_again = r.setup_drawn(3);
+    let a_again = start(&mut r, 3);
     assert_eq!(qa, r.sim.qpos().unwrap(), "{task}: episode 3 set up twice differs");
     assert_eq!(a, a_again);
     assert_ne!(qa, qb, "{task}: episodes 3 and 4 start the same");
@@ -213,7 +238,7 @@ macro_rules! common_task_tests {
     ($task:expr) => {
         #[test]
         fn setup_is_reproducible_from_the_seed() {
-            common::setup_is_reproducible($task);
+            common::setup_is_reproducible($task, None);
         }
         #[test]
         fn the_scene_rests_after_setup() {
