@@ -28,7 +28,7 @@ fn scene_loads_and_arms_hold_home() {
     }
     let after = sim.state().unwrap();
     for arm in &robot.arms {
-        let d = (arm.tcp_pos(&after) - arm.tcp_pos(&before)).norm();
+        let d = (arm.tip_pos(&after) - arm.tip_pos(&before)).norm();
         assert!(d < 0.002, "{} tcp drifted {d} m at home", arm.prefix);
         assert!(arm.gripper_is_open(&after.qpos));
     }

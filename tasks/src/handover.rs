@@ -163,7 +163,7 @@ impl<L: ItemLayout> HandoverTask<L> {
         };
         let along = nearest(LEFT_APPROACH, None);
         let free_end = axes.column(along).into_owned() * axes.column(along).dot(&LEFT_APPROACH).signum();
-        let left_squeeze = nearest(self.arms[0].tcp_rot(s).column(1).into_owned(), Some(along));
+        let left_squeeze = nearest(self.arms[0].tip_rot(s).column(1).into_owned(), Some(along));
         let opening = axes.column(3 - along - left_squeeze).into_owned();
         (center + free_end * self.geometry.take_beyond_center, tool_orientation(-free_end, opening))
     }
@@ -231,7 +231,7 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         let Plan { pick, present, wait } = self.plan?;
         // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
         // keypose rolls a wrist that holds the item.
-        let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tcp_quat(s)), open);
+        let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tip_quat(s)), open);
         let approach = pick.1 * Vector3::z();
         let above = (pick.0 - approach * ABOVE_PICK, pick.1);
         let lifted = (pick.0 + Vector3::z() * LIFT, pick.1);

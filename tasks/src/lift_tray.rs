@@ -110,7 +110,7 @@ impl Task for LiftTray {
         // Each arm is asked for the half turn of its grasp nearest its present orientation (the tray is
         // pinched the same either way), so that no keypose rolls a wrist that holds the tray.
         let [left, right] = self.pinch?;
-        let near = |i: usize, (p, r): Pose| (p, nearest_half_turn(&r, &self.arms[i].tcp_quat(s)));
+        let near = |i: usize, (p, r): Pose| (p, nearest_half_turn(&r, &self.arms[i].tip_quat(s)));
         let (left, right) = (near(0, left), near(1, right));
         let standoff = |(p, r): Pose| keypose(p - (r * Vector3::z()) * STANDOFF, &r, true);
         let pinched = |(p, r): Pose| keypose(p, &r, false);

@@ -24,10 +24,10 @@ pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64
     if rot.angle_to(current) <= turned.angle_to(current) { *rot } else { turned }
 }
 
-/// Both arms start here (PerAct2's dual_panda initial joints, as its model stores them: 0.7854 is not
-/// meant to be exactly π/4).
+/// Both arms start here: PerAct2's dual_panda initial joints as its scene stores them (10°, −50°, 70°, 45° in
+/// single precision; read back from CoppeliaSim, reference/peract2_layout.md (a)).
 #[allow(clippy::approx_constant)]
-pub const HOME_JOINTS: [f64; 7] = [0.0, 0.1745, 0.0, -0.8727, 0.0, 1.2217, 0.7854];
+pub const HOME_JOINTS: [f64; 7] = [0.0, 0.1745329201221466, 0.0, -0.8726646304130554, 0.0, 1.2217304706573486, 0.7853981256484985];
 /// Finger opening (per finger, metres) when the gripper is fully open; the gripper actuator's ctrl is the
 /// commanded per-finger opening.
 pub const FINGER_OPEN: f64 = 0.04;
@@ -47,7 +47,13 @@ pub struct ArmIds {
     pub finger_geoms: [Vec<usize>; 2],
     /// Every body of the arm (links, hand, fingers), for "touched by this arm" tests.
     pub bodies: Vec<usize>,
-    pub tcp_site: usize,
+    /// RLBench's tool frame (`Panda_*Arm_tip`): action poses and proprioception are this site's.
+    pub tip_site: usize,
+    /// RLBench's attach volume between the fingers (a group-5 geom that never collides): what overlaps it
+    /// is "held" (RLBench's `DetectedCondition` on `Panda_*_gripper_attachProxSensor`).
+    pub attach_geom: usize,
+    /// The hand body: what the rlbench grasp mode welds a held object to.
+    pub hand_body: usize,
 }
 
 impl ArmIds {
@@ -83,7 +89,9 @@ impl ArmIds {
             finger_qpos_adr,
             finger_geoms,
             bodies,
-            tcp_site: m.id(ObjKind::Site, &format!("{prefix}tcp"))?,
+            tip_site: m.id(ObjKind::Site, &format!("{prefix}tip"))?,
+            attach_geom: m.id(ObjKind::Geom, &format!("{prefix}attach"))?,
+            hand_body: m.id(ObjKind::Body, &format!("{prefix}hand"))?,
         })
     }
 
@@ -100,16 +108,16 @@ impl ArmIds {
         self.finger_opening(qpos) > OPEN_FRACTION * FINGER_OPEN
     }
 
-    pub fn tcp_pos(&self, s: &SimState) -> Vector3<f64> {
-        Vector3::from(s.site_xpos[self.tcp_site])
+    pub fn tip_pos(&self, s: &SimState) -> Vector3<f64> {
+        Vector3::from(s.site_xpos[self.tip_site])
     }
 
-    pub fn tcp_rot(&self, s: &SimState) -> Matrix3<f64> {
-        Matrix3::from_row_slice(&s.site_xmat[self.tcp_site])
+    pub fn tip_rot(&self, s: &SimState) -> Matrix3<f64> {
+        Matrix3::from_row_slice(&s.site_xmat[self.tip_site])
     }
 
-    pub fn tcp_quat(&self, s: &SimState) -> UnitQuaternion<f64> {
-        UnitQuaternion::from_matrix(&self.tcp_rot(s))
+    pub fn tip_quat(&self, s: &SimState) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_matrix(&self.tip_rot(s))
     }
 }
 
@@ -149,8 +157,8 @@ impl Robot {
     pub fn arm_states(&self, s: &SimState) -> [ArmState; 2] {
         std::array::from_fn(|i| {
             let arm = &self.arms[i];
-            let q = arm.tcp_quat(s);
-            ArmState { position: arm.tcp_pos(s).into(), quat_xyzw: [q.i, q.j, q.k, q.w], gripper_open: arm.gripper_is_open(&s.qpos) }
+            let q = arm.tip_quat(s);
+            ArmState { position: arm.tip_pos(s).into(), quat_xyzw: [q.i, q.j, q.k, q.w], gripper_open: arm.gripper_is_open(&s.qpos) }
         })
     }
 }

@@ -200,8 +200,8 @@ impl Executor {
                     continue;
                 }
                 let arm = &self.robot.arms[*a];
-                let ep = (t.pos - arm.tcp_pos(&state)).norm();
-                let er = t.rot_err(&arm.tcp_rot(&state));
+                let ep = (t.pos - arm.tip_pos(&state)).norm();
+                let er = t.rot_err(&arm.tip_rot(&state));
                 out.pos_err[*a] = ep;
                 out.reached[*a] = ep <= self.cfg.reach_tol_m && er <= self.cfg.reach_tol_rad;
             }

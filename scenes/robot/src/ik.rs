@@ -55,7 +55,7 @@ impl Target {
 /// joint solution, or None when no solution within tolerance was found from any start.
 pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)], cfg: &ControlConfig) -> Result<Vec<Option<[f64; 7]>>> {
     let nv = sim.model.nv;
-    let sites: Vec<usize> = targets.iter().map(|(a, _)| robot.arms[*a].tcp_site).collect();
+    let sites: Vec<usize> = targets.iter().map(|(a, _)| robot.arms[*a].tip_site).collect();
     let mut result: Vec<Option<[f64; 7]>> = vec![None; targets.len()];
     // Starts: the current configuration, home, then home with the shoulder, elbow and wrist swung (a fixed
     // list, so IK stays deterministic).

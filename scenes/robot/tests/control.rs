@@ -35,7 +35,7 @@ fn ik_and_control_reach_random_reachable_poses() {
                 q[arm.qpos_adr[j]] = (HOME_JOINTS[j] + rng.random_range(-0.6..0.6)).clamp(lo + 0.05, hi - 0.05);
             }
         }
-        let kin = sim.site_kinematics(&q, &[robot.arms[0].tcp_site, robot.arms[1].tcp_site]).unwrap();
+        let kin = sim.site_kinematics(&q, &[robot.arms[0].tip_site, robot.arms[1].tip_site]).unwrap();
         let ws = ControlConfig::default();
         let inside = |p: &Vector3<f64>| (0..3).all(|a| p[a] > ws.workspace_min[a] + 0.05 && p[a] < ws.workspace_max[a] - 0.05);
         let ok = kin.iter().enumerate().all(|(i, k)| inside(&k.pos) && k.pos.z > TABLE_Z + 0.15 && if i == 0 { k.pos.y > 0.05 } else { k.pos.y < -0.05 });
@@ -50,7 +50,7 @@ fn ik_and_control_reach_random_reachable_poses() {
         let out = exec.execute(&mut sim, &action, &mut |_| false, &mut Timer::default()).unwrap();
         let s = sim.state().unwrap();
         for (i, arm) in robot.arms.iter().enumerate() {
-            let err = (arm.tcp_pos(&s) - kin[i].pos).norm();
+            let err = (arm.tip_pos(&s) - kin[i].pos).norm();
             assert!(err < 0.005, "{}: missed a reachable pose by {err} m ({out:?})", arm.prefix);
             assert!(out.reached[i], "{out:?}");
         }
