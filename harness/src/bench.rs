@@ -2,7 +2,7 @@
 //! harness's overhead as a ratio against the very same mj_step and render calls issued bare from Python
 //! (measured in the same process, right after each episode, so machine noise hits both alike).
 
-use crate::episode::{EpisodeObserver, Worker};
+use crate::episode::{EpisodeObserver, FirstObservation, Worker};
 use crate::records::RunConfig;
 use anyhow::Result;
 use robot::{TickObserver, Timings};
@@ -114,20 +114,6 @@ fn tempfile_sink() -> Result<std::fs::File> {
 /// observation of the lift_ball scene.
 pub struct AdapterBench {
     pub rows: Vec<(String, f64, usize)>,
-}
-
-/// Keeps the first observation it is shown.
-#[derive(Clone, Default)]
-struct FirstObservation(Arc<Mutex<Option<contract::Observation>>>);
-
-impl EpisodeObserver for FirstObservation {
-    fn wants_views(&self) -> bool {
-        true
-    }
-    fn on_observation(&mut self, obs: &contract::Observation) -> Result<()> {
-        self.0.lock().unwrap().get_or_insert_with(|| obs.clone());
-        Ok(())
-    }
 }
 
 pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) -> Result<AdapterBench> {

@@ -31,6 +31,21 @@ pub trait EpisodeObserver: Send {
     }
 }
 
+/// Keeps the first observation of an episode, with every configured camera rendered (clean: views rendered
+/// for an observer are never corrupted). `harness snapshot` and `bench-policy` use it.
+#[derive(Clone, Default)]
+pub struct FirstObservation(pub std::sync::Arc<std::sync::Mutex<Option<Observation>>>);
+
+impl EpisodeObserver for FirstObservation {
+    fn wants_views(&self) -> bool {
+        true
+    }
+    fn on_observation(&mut self, obs: &Observation) -> Result<()> {
+        self.0.lock().unwrap().get_or_insert_with(|| obs.clone());
+        Ok(())
+    }
+}
+
 /// Everything one worker thread owns: its own MjData and renderer (inside `Sim`), task instance and policy.
 pub struct Worker {
     sim: Sim,

@@ -7,6 +7,7 @@ pub mod episode;
 pub mod observe;
 pub mod runner;
 pub mod seed;
+pub mod snapshot;
 
 // The run directory's types and the tables are crates of their own; these paths keep `harness::records` and
 // `harness::table` for the binary and the tests.

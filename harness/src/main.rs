@@ -34,6 +34,42 @@ enum Cmd {
     DepthEval(DepthEvalArgs),
     /// Per-view cost of each depth-corruption model, preset and repair method (one thread).
     BenchDepth(BenchDepthArgs),
+    /// Write a task's camera views at the start of an episode as PNGs (RGB, and depth in mm as 16-bit).
+    Snapshot(SnapshotArgs),
+}
+
+#[derive(Args)]
+struct SnapshotArgs {
+    #[arg(long)]
+    task: String,
+    /// Cameras to write (default: all six).
+    #[arg(long, value_delimiter = ',', default_values_t = ALL_CAMERAS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
+    cameras: Vec<String>,
+    #[arg(long, default_value_t = 256)]
+    image_size: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, default_value_t = 0)]
+    episode: u64,
+    #[arg(long)]
+    variation: Option<u32>,
+    /// Output directory (default: results/snapshots/<task>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn cmd_snapshot(a: SnapshotArgs) -> Result<()> {
+    let spec = find_task(&a.task)?;
+    let mut config = RunConfig::new(spec.name, "noop")?;
+    config.cameras = a.cameras.clone();
+    config.render = RenderSettings { width: a.image_size, height: a.image_size, ..RenderSettings::default() };
+    config.seed = a.seed;
+    config.variation = a.variation;
+    config.validate()?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("results/snapshots").join(spec.name));
+    let files = harness::snapshot::snapshot(spec, &config, a.episode, &out)?;
+    println!("{}: {} images in {}", spec.name, files.len(), out.display());
+    Ok(())
 }
 
 #[derive(Args)]
@@ -377,6 +413,7 @@ fn main() {
         }
         Cmd::DepthEval(a) => cmd_depth_eval(a),
         Cmd::BenchDepth(a) => cmd_bench_depth(a),
+        Cmd::Snapshot(a) => cmd_snapshot(a),
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");

@@ -4,7 +4,7 @@
 //! with button1.
 
 use crate::conditions::{Condition, JointMoved, Ordered};
-use crate::geometry::{choose_instruction, keypose, tool_orientation, SpawnBoundary, TABLE_Z, TASK_CENTER};
+use crate::geometry::{choose_instruction, keypose, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -127,7 +127,7 @@ impl Task for DualPushButtons {
         }
         for (joint, (p, a)) in self.button_joints.iter().zip([right, left, distractor]) {
             let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
-            let pos = Vector3::new(TASK_CENTER[0] + p.x, TASK_CENTER[1] + p.y, TABLE_Z + self.base_half[2]);
+            let pos = Vector3::new(TASK_CENTER[0] + p.x, TASK_CENTER[1] + p.y, TABLE_TOP + self.base_half[2]);
             scene.place_free(*joint, pos, &rot)?;
         }
         let (c0, c1) = (COLOURS[colours[0]].0, COLOURS[colours[1]].0);
@@ -151,7 +151,7 @@ impl Task for DualPushButtons {
         // Placed over each cap where it is now (a base nudged by the approach is still pressed centrally).
         let over = |i: usize| {
             let mut p = Vector3::from(state.xpos[self.cap_bodies[i]]);
-            p.z = TABLE_Z + PLATE_TOP + FINGERTIP + above;
+            p.z = TABLE_TOP + PLATE_TOP + FINGERTIP + above;
             p
         };
         // Pointing down; the closed fingertips are a small pad, so the opening axis only matters for reach.

@@ -36,22 +36,27 @@ pub fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()
 }
 
-/// Table top height (PerAct2: every task root sits at z = 0.752).
-pub const TABLE_Z: f64 = 0.752;
-/// Centre of the task area (the RLBench task roots' position).
-pub const TASK_CENTER: [f64; 3] = [0.25, 0.0, TABLE_Z];
-/// Half extents of the area in which a task's boundary root is placed (PerAct2's workspace plane size is
-/// unknown; this harness chooses ±0.10 m around the task centre).
-pub const PLACEMENT_HALF: [f64; 2] = [0.10, 0.10];
+/// Height of PerAct2's task roots (every `bimanual_*.ttm` root sits at z = 0.752, 2 mm above the table top).
+pub const TASK_ROOT_Z: f64 = 0.752;
+/// The table top (PerAct2's scene: 0.7500): objects rest here.
+pub const TABLE_TOP: f64 = 0.750;
+/// Centre of the task area (the RLBench task roots' nominal position, the workspace centre).
+pub const TASK_CENTER: [f64; 3] = [0.25, 0.0, TASK_ROOT_Z];
+/// RLBench's `workspace` plane, in which `_place_task` samples each task's boundary root. Its size is in the
+/// scene file, which is not public; this one is INFERRED from the 100 released lift_ball evaluation starts
+/// (reference/peract2_layout.md (d): the ball's root spans about x 0.10–0.41, y −0.09–0.19 with lift_ball's
+/// bounding box, which fits a plane of about 0.60–0.65 × 0.88 m about (0.25, 0)).
+pub const WORKSPACE: SpawnBoundary = SpawnBoundary { center: [TASK_CENTER[0], TASK_CENTER[1]], half: [0.31, 0.44] };
 
-/// RLBench's `_place_task`: the task root uniformly in the placement area, yaw uniform in ±`max_yaw` (drawn
-/// after the position, as this harness has always drawn it; the faithfulness issue rebases it on
-/// `SpawnBoundary` with each task's own bounding box).
-pub fn place_root(rng: &mut ChaCha8Rng, max_yaw: f64) -> (Vector3<f64>, f64) {
-    let x = uniform(rng, TASK_CENTER[0] - PLACEMENT_HALF[0], TASK_CENTER[0] + PLACEMENT_HALF[0]);
-    let y = uniform(rng, TASK_CENTER[1] - PLACEMENT_HALF[1], TASK_CENTER[1] + PLACEMENT_HALF[1]);
+/// RLBench's `_place_task`: the task's boundary root uniformly in the workspace plane shrunk by the root's
+/// model bounding box (`bbox_min`, `bbox_max`: x and y in the root frame, from PerAct2's models), so that a
+/// wide task moves less; then a yaw uniform in ±`max_yaw`. Returns the root (at TASK_ROOT_Z) and the yaw.
+pub fn place_root(rng: &mut ChaCha8Rng, bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw: f64) -> (Vector3<f64>, f64) {
+    let w = &WORKSPACE;
+    let x = uniform(rng, w.center[0] - w.half[0] - bbox_min[0], w.center[0] + w.half[0] - bbox_max[0]);
+    let y = uniform(rng, w.center[1] - w.half[1] - bbox_min[1], w.center[1] + w.half[1] - bbox_max[1]);
     let a = uniform(rng, -max_yaw, max_yaw);
-    (Vector3::new(x, y, TABLE_Z), a)
+    (Vector3::new(x, y, TASK_ROOT_Z), a)
 }
 
 /// RLBench's `SpawnBoundary.sample` in a rectangle of the table plane (centre and half extents, world or task

@@ -2,7 +2,7 @@
 //! arm picks the one of the variation's colour and hands it to the right. A static workspace: only the
 //! cubes are placed, each at a random position and yaw inside RLBench's `handover_item_boundary`.
 
-use crate::geometry::{choose_instruction, SpawnBoundary, TABLE_Z};
+use crate::geometry::{choose_instruction, SpawnBoundary, TABLE_TOP};
 use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
 use crate::TaskSpec;
 use anyhow::{bail, Result};
@@ -67,7 +67,7 @@ impl ItemLayout for Cubes {
         for &joint in &self.joints {
             let (xy, yaw) = sample_cube(rng, &placed, min_distance, self.half_size)?;
             placed.push(xy);
-            scene.place_free(joint, Vector3::new(xy.x, xy.y, TABLE_Z + self.half_size), &crate::geometry::yaw(yaw))?;
+            scene.place_free(joint, Vector3::new(xy.x, xy.y, TABLE_TOP + self.half_size), &crate::geometry::yaw(yaw))?;
         }
         let templates = INSTRUCTIONS.map(|t| t.replace("{c}", name));
         Ok(Placed { variation, instruction: choose_instruction(rng, &templates) })

@@ -3,7 +3,7 @@
 //! RLBench's boundary root here is the item's own plane, so the placement moves only the item (position
 //! and yaw ±22.5°); the handover waypoints stay where they are.
 
-use crate::geometry::{choose_instruction, place_root, TABLE_Z};
+use crate::geometry::{choose_instruction, place_root, TABLE_TOP};
 use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
 use crate::TaskSpec;
 use anyhow::Result;
@@ -15,14 +15,17 @@ use scenes::{ModelInfo, ObjKind, SceneWriter};
 pub const SPEC: TaskSpec = TaskSpec { name: "handover_item_easy", abbr: "HE", scene: "handover_item_easy.xml", variations: 1, build };
 
 const INSTRUCTIONS: [&str; 2] = ["bring me the item", "hand over the object"];
-/// The item's plane sits at task-root offset (0, 0.225) [TTM]; the harness places it the way it places
-/// every task root (±0.10 m around its nominal position), so the item stays in the left arm's half.
-const ITEM_OFFSET: Vector3<f64> = Vector3::new(0.0, 0.225, 0.0);
+/// The item's offset from its boundary plane's centre [TTM: item (0.0002, 0.2249), plane centre (0, 0.25)].
+const ITEM_OFFSET: Vector3<f64> = Vector3::new(0.0002, -0.0251, 0.0);
+/// RLBench's boundary root here is the plane `handover_item_boundary` (0.4644 × 0.3051): its centre is
+/// sampled in the workspace shrunk by the plane's half sizes (reference/peract2_audit.md, HE).
+const PLANE_MIN: [f64; 2] = [-0.2322, -0.15255];
+const PLANE_MAX: [f64; 2] = [0.2322, 0.15255];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
 /// PerAct2 hands over at task z 0.31. The left holds the cuboid 2 cm below its top (pads clear of the
 /// table when picking), which leaves the far half free for the right, whose pads centre 2 cm past the
 /// cuboid's centre.
-const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, TABLE_Z + 0.31), pick_above_center: 0.02, take_beyond_center: 0.02 };
+const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, TABLE_TOP + 0.31), pick_above_center: 0.02, take_beyond_center: 0.02 };
 
 struct Cuboid {
     joint: usize,
@@ -38,8 +41,8 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
 
 impl ItemLayout for Cuboid {
     fn place(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Placed> {
-        let (root, yaw) = place_root(rng, MAX_YAW);
-        let center = root + ITEM_OFFSET + Vector3::z() * self.half_height;
+        let (root, yaw) = place_root(rng, PLANE_MIN, PLANE_MAX, MAX_YAW);
+        let center = Vector3::new(root.x, root.y, TABLE_TOP + self.half_height) + crate::geometry::yaw(yaw) * ITEM_OFFSET;
         scene.place_free(self.joint, center, &crate::geometry::yaw(yaw))?;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
         Ok(Placed { variation: 0, instruction })

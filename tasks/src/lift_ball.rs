@@ -2,7 +2,7 @@
 //! (held by contact alone, it is not graspable) and lifted until its centre is at world z ≥ 0.95.
 
 use crate::conditions::LiftedAbove;
-use crate::geometry::{keypose, place_root, tool_orientation, TABLE_Z};
+use crate::geometry::{keypose, place_root, tool_orientation, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -15,6 +15,9 @@ pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lif
 
 /// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
 const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+const BBOX_MIN: [f64; 2] = [-0.18, -0.35];
+const BBOX_MAX: [f64; 2] = [0.13, 0.25];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
 const SUCCESS_Z: f64 = 0.95;
 /// Expert geometry: how far outside the surface the approach starts, how deep the squeeze presses, how
@@ -46,7 +49,7 @@ fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
 
 impl Task for LiftBall {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
-        let (root, yaw) = place_root(rng, MAX_YAW);
+        let (root, yaw) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
         let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, self.radius);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
@@ -70,7 +73,7 @@ impl Task for LiftBall {
 /// would straddle the sphere).
 fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, radius: f64, index: u32) -> Option<Action> {
     // Heights are relative to the resting ball, so the lift is LIFT whatever the squeeze did to the ball.
-    let contact_z = TABLE_Z + radius - CONTACT_BELOW_CENTER;
+    let contact_z = TABLE_TOP + radius - CONTACT_BELOW_CENTER;
     let at = |side: f64, dist: f64, lift: f64| {
         let mut p = center - y_axis * side * dist;
         p.z = contact_z + lift;

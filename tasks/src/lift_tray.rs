@@ -16,6 +16,9 @@ use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, build };
 
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+const BBOX_MIN: [f64; 2] = [-0.11, -0.20];
+const BBOX_MAX: [f64; 2] = [0.11, 0.30];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
 const SUCCESS_Z: f64 = 1.2;
 /// Tray centre above the table [TTM: raised about 0.11].
@@ -82,7 +85,7 @@ impl LiftTray {
 
 impl Task for LiftTray {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
-        let (root, angle) = place_root(rng, MAX_YAW);
+        let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
         let tray = root + Vector3::z() * TRAY_HEIGHT;
         scene.place_free(self.stand_joint, root, &rot)?;

@@ -3,7 +3,7 @@
 //! rim and lifts the plate until its centre is at world z ≥ 1.0.
 
 use crate::conditions::LiftedAbove;
-use crate::geometry::{keypose, place_root, tool_orientation, TABLE_Z};
+use crate::geometry::{keypose, place_root, tool_orientation, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -18,6 +18,9 @@ pub const SPEC: TaskSpec = TaskSpec { name: "pick_plate", abbr: "PP", scene: "pi
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
 const ORIGIN_HEIGHT: f64 = 0.008;
 const SUCCESS_Z: f64 = 1.0;
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+const BBOX_MIN: [f64; 2] = [-0.19, -0.38];
+const BBOX_MAX: [f64; 2] = [0.13, 0.13];
 /// The rim (see pick_plate.xml): its mid-surface rises at RIM_SLOPE from the foot to the edge at radius
 /// RIM_EDGE, where it is RIM_EDGE_Z above the plate's origin; it is 3 mm thick.
 const RIM_SLOPE: f64 = 0.4241; // 24.3°
@@ -87,7 +90,7 @@ fn tilted(pos: Vector3<f64>) -> (Vector3<f64>, UnitQuaternion<f64>) {
 impl Task for PickPlate {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // PerAct2 places this task's root without rotation.
-        let (root, _) = place_root(rng, 0.0);
+        let (root, _) = place_root(rng, BBOX_MIN, BBOX_MAX, 0.0);
         let pos = root + Vector3::new(PLATE_OFFSET[0], PLATE_OFFSET[1], ORIGIN_HEIGHT);
         scene.place_free(self.plate_joint, pos, &UnitQuaternion::identity())?;
         Ok(Episode { variation: 0, instruction: "pick up the plate".into(), success: Box::new(LiftedAbove { body: self.plate_body, z: SUCCESS_Z }) })
@@ -110,7 +113,7 @@ impl Task for PickPlate {
         // a half-turn sweep of the fingers past the plate.
         let down = tool_orientation(-Vector3::z(), Vector3::x());
         let left = |fingertips: Vector3<f64>| keypose(fingertips + Vector3::new(0.0, 0.0, FINGERTIP), &down, false);
-        let pressed = Vector3::new(self.press_at.x, self.press_at.y, TABLE_Z + PRESS_DOWN_Z);
+        let pressed = Vector3::new(self.press_at.x, self.press_at.y, TABLE_TOP + PRESS_DOWN_Z);
         // Before the press the right hand lines up with where the raised rim will be.
         let pre_grasp = |back: f64| {
             let (p, r) = tilted(pos);

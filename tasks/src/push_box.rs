@@ -2,7 +2,7 @@
 //! until it covers the red target area's centre.
 
 use crate::conditions::Condition;
-use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_Z};
+use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -16,6 +16,9 @@ pub const SPEC: TaskSpec = TaskSpec { name: "push_box", abbr: "PB", scene: "push
 /// Box and target centres relative to the task root ([TTM]).
 const BOX_OFFSET: [f64; 2] = [-0.008, -0.22];
 const TARGET_OFFSET: [f64; 2] = [0.013, 0.296];
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+const BBOX_MIN: [f64; 2] = [-0.20, -0.40];
+const BBOX_MAX: [f64; 2] = [0.18, 0.40];
 const MAX_YAW: f64 = 10.0 * std::f64::consts::PI / 180.0;
 /// Where along the box's long side each arm pushes, in the task frame relative to the box centre.
 /// PerAct2 pushes at task x +0.13 (R) and −0.15 (L), but at the end of the push that puts the left hand
@@ -89,7 +92,7 @@ fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
 
 impl Task for PushBox {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
-        let (root, a) = place_root(rng, MAX_YAW);
+        let (root, a) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         self.root_rot = yaw(a);
         let at = |off: [f64; 2], z: f64| root + self.root_rot * Vector3::new(off[0], off[1], 0.0) + Vector3::new(0.0, 0.0, z);
         scene.place_free(self.box_joint, at(BOX_OFFSET, self.box_half[2]), &self.root_rot)?;
@@ -117,7 +120,7 @@ impl Task for PushBox {
         let behind = -(self.box_half[1] + HAND_HALF_DEPTH - PRESS);
         let hand = |x: f64| {
             let mut p = goal + self.root_rot * Vector3::new(x, behind, 0.0);
-            p.z = TABLE_Z + z;
+            p.z = TABLE_TOP + z;
             p
         };
         // Pointing down, fingers opening along the box's long side.
