@@ -32,12 +32,13 @@ impl BenchReport {
         let n = self.episodes as f64;
         let per = |x: f64| 1000.0 * x / n;
         let s = &self.stages;
-        let other = self.wall_s - (s.physics_s + s.render_s + s.control_s + s.policy_s + s.records_s);
+        let other = self.wall_s - (s.physics_s + s.render_s + s.control_s + s.success_s + s.policy_s + s.records_s);
         println!("bench: {task}, {} episodes (oracle, {} views RGB-D rendered at every keypose), {} successes", self.episodes, self.views, self.successes);
         println!("  per episode            ms");
         println!("  physics (mj_step)  {:>9.1}   ({} steps/episode, {:.1} µs/step)", per(s.physics_s), self.mj_steps / self.episodes, 1e6 * s.physics_s / self.mj_steps as f64);
         println!("  rendering+pcd      {:>9.1}   ({} render calls/episode)", per(s.render_s), self.render_calls / self.episodes);
         println!("  IK/control         {:>9.1}", per(s.control_s));
+        println!("  success checks     {:>9.1}   (a state read and the condition after every control tick)", per(s.success_s));
         println!("  policy             {:>9.1}", per(s.policy_s));
         println!("  records            {:>9.1}", per(s.records_s));
         println!("  other (state, setup) {:>7.1}", per(other));

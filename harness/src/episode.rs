@@ -68,7 +68,10 @@ impl Worker {
     /// A worker whose episodes `observer` watches (it decides at construction whether views are rendered).
     pub fn with_observer(spec: &'static TaskSpec, policy: Box<dyn Policy>, config: &RunConfig, observer: Option<Box<dyn EpisodeObserver>>) -> Result<Worker> {
         let render = policy.needs().cameras || observer.as_ref().is_some_and(|o| o.wants_views());
-        let sim = Sim::load(&scenes::scene_path(spec.scene), render.then(|| config.render.clone()))?;
+        // The rlbench grasp mode needs a weld per arm and registered graspable; the physical mode loads the
+        // scene as written.
+        let graspables: &[&str] = if config.control.grasp == robot::GraspMode::Rlbench { spec.graspables } else { &[] };
+        let sim = Sim::load_with_graspables(&scenes::scene_path(spec.scene), render.then(|| config.render.clone()), graspables)?;
         let robot = Robot::from_model(&sim.model)?;
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
@@ -115,7 +118,7 @@ impl Worker {
         let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)?;
         self.sim.forward()?;
         // The success condition is the task's for this episode; the harness checks it from here on.
-        episode.success.reset();
+        episode.begin(&mut self.sim)?;
         if let Some(o) = &mut self.observer {
             o.on_start(&self.sim)?;
         }

@@ -128,6 +128,10 @@ struct SimArgs {
     /// Also render per-pixel geom segmentation.
     #[arg(long)]
     segmentation: bool,
+    /// How closed grippers hold objects: `physical` (friction alone) or `rlbench` (a registered graspable
+    /// inside the attach volume is welded to the closing gripper and released when it opens, as RLBench does).
+    #[arg(long, default_value = "physical", value_parser = parse_grasp)]
+    grasp: robot::GraspMode,
     /// Maximum keyposes per episode (PerAct2, 3DFA and MV-Actor use 25).
     #[arg(long, default_value_t = 25)]
     max_keyposes: u32,
@@ -237,6 +241,10 @@ fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
     tasks::find(name).with_context(|| format!("unknown task `{name}`; valid tasks: {}", tasks::names().join(", ")))
 }
 
+fn parse_grasp(s: &str) -> Result<robot::GraspMode, String> {
+    robot::GraspMode::parse(s).ok_or_else(|| format!("`{s}` is not a grasp mode; valid: physical, rlbench"))
+}
+
 fn parse_key_value(s: &str) -> Result<(String, String), String> {
     s.split_once('=').map(|(k, v)| (k.trim().to_string(), v.to_string())).filter(|(k, _)| !k.is_empty()).ok_or_else(|| format!("`{s}` is not key=value"))
 }
@@ -251,6 +259,14 @@ fn policy_factory(spec: &adapters::PolicySpec) -> Result<PolicyFactory> {
     Ok(Arc::new(move || adapters::make(&spec).map_err(anyhow::Error::msg)))
 }
 
+/// A table row's name when `--label` is not given: the policy, and the grasp mode when it is RLBench's.
+fn default_label(policy: &str, grasp: robot::GraspMode) -> String {
+    match grasp {
+        robot::GraspMode::Physical => policy.to_string(),
+        robot::GraspMode::Rlbench => format!("{policy} (rlbench grasp)"),
+    }
+}
+
 /// `RunConfig::new` with the simulation flags applied, validated.
 fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
     let mut c = RunConfig::new(task, policy)?;
@@ -260,6 +276,7 @@ fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim:
     c.cameras = sim.cameras.clone();
     c.render = RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample };
     c.segmentation = sim.segmentation;
+    c.control.grasp = sim.grasp;
     c.validate()?;
     Ok(c)
 }
@@ -304,7 +321,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         config.depth_corruption = depth_spec.text.clone();
         let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
-        let label = a.label.clone().unwrap_or_else(|| a.policy.clone());
+        let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp));
         let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, label, extra })?;
         let w = &res.summary.wilson95;
         println!(
@@ -323,7 +340,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         summaries.push(res.summary);
     }
     if specs.len() > 1 {
-        let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or(a.policy.clone()), tasks: summaries };
+        let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp)), tasks: summaries };
         std::fs::create_dir_all(&out)?;
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
         println!("per-task summaries combined in {}", out.join("summary.json").display());

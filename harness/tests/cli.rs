@@ -110,6 +110,8 @@ fn bad_input_is_refused_without_touching_results() {
         (vec!["run", "--task", "lift_ball", "--cameras", "front,nose", "--out", d], "unknown camera `nose`"),
         (vec!["run", "--task", "lift_ball", "--variation", "3", "--out", d], "out of range"),
         (vec!["run", "--task", "lift_ball", "--max-keyposes", "0", "--out", d], "--max-keyposes must be at least 1"),
+        (vec!["run", "--task", "lift_ball", "--episodes", "2", "--grasp", "rlbench", "--no-progress", "--out", d], "different configuration"),
+        (vec!["run", "--task", "lift_ball", "--grasp", "glue", "--out", d], "valid: physical, rlbench"),
         (vec!["run", "--task", "lift_ball", "--cameras", "front,front", "--out", d], "camera `front` is named twice"),
         (vec!["run", "--task", "lift_ball", "--cameras", "", "--out", d], "--cameras names no camera"),
     ];

@@ -13,9 +13,27 @@ def version():
 
 
 class Sim:
-    def __init__(self, xml_path):
-        self.m = mujoco.MjModel.from_xml_path(xml_path)
+    def __init__(self, xml_path, graspables=()):
+        if graspables:
+            # RLBench's grasp mode: an inactive weld from each hand to each registered graspable body,
+            # `<arm>_grasp_<body>`, switched on when that gripper closes with the body inside its attach
+            # volume and off when it opens (scenes/robot/src/control.rs).
+            spec = mujoco.MjSpec.from_file(xml_path)
+            for arm in ("left", "right"):
+                for body in graspables:
+                    e = spec.add_equality()
+                    e.type = mujoco.mjtEq.mjEQ_WELD
+                    e.objtype = mujoco.mjtObj.mjOBJ_BODY
+                    e.name = f"{arm}_grasp_{body}"
+                    e.name1 = f"{arm}_hand"
+                    e.name2 = body
+                    e.active = False
+            self.m = spec.compile()
+        else:
+            self.m = mujoco.MjModel.from_xml_path(xml_path)
         self.d = mujoco.MjData(self.m)
+        self._pairs = np.zeros((0, 2), dtype=np.int64)
+        self._fromto = np.zeros(6)
         # A second MjData for IK: forward kinematics at candidate joint vectors without touching the episode.
         self.ik = mujoco.MjData(self.m)
         self._gl = None
@@ -32,6 +50,7 @@ class Sim:
             "mjOBJ_ACTUATOR": self.m.nu,
             "mjOBJ_CAMERA": self.m.ncam,
             "mjOBJ_MATERIAL": self.m.nmat,
+            "mjOBJ_EQUALITY": self.m.neq,
         }[objtype]
         return [mujoco.mj_id2name(self.m, t, i) or "" for i in range(n)]
 
@@ -50,7 +69,7 @@ class Sim:
             "actuator_ctrlrange": np.ascontiguousarray(m.actuator_ctrlrange, dtype=np.float64).ravel(),
             "actuator_trnid": np.ascontiguousarray(m.actuator_trnid[:, 0], dtype=np.int64),
             "cam_fovy": np.asarray(m.cam_fovy, dtype=np.float64),
-            "dims": np.array([m.nq, m.nv, m.nu, m.nbody, m.ngeom, m.nsite, m.ncam], dtype=np.int64),
+            "dims": np.array([m.nq, m.nv, m.nu, m.nbody, m.ngeom, m.nsite, m.ncam, m.neq], dtype=np.int64),
             "timestep": np.array([m.opt.timestep], dtype=np.float64),
         }
 
@@ -70,6 +89,44 @@ class Sim:
 
     def set_geom_size(self, geom_id, size):
         self.m.geom_size[geom_id] = size
+
+    def watch_pairs(self, pairs):
+        """Geom pairs whose signed distance every `distances` call reports (RLBench's proximity sensors as
+        overlap tests: a distance <= 0 means the two geoms touch or overlap)."""
+        self._pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+
+    def distances(self):
+        """Signed distance of each watched pair (capped at 1 cm above: only overlap matters)."""
+        m, d, ft = self.m, self.d, self._fromto
+        out = np.empty(len(self._pairs), dtype=np.float64)
+        for k, (a, b) in enumerate(self._pairs):
+            out[k] = mujoco.mj_geomDistance(m, d, int(a), int(b), 0.01, ft)
+        return out
+
+    def geom_distance(self, a, b):
+        return mujoco.mj_geomDistance(self.m, self.d, int(a), int(b), 0.01, self._fromto)
+
+    def attach(self, eq_id):
+        """Switches a grasp weld on, holding body2 where it is now relative to body1 (the hand)."""
+        m, d = self.m, self.d
+        b1, b2 = m.eq_obj1id[eq_id], m.eq_obj2id[eq_id]
+        r1 = d.xmat[b1].reshape(3, 3)
+        rel_pos = r1.T @ (d.xpos[b2] - d.xpos[b1])
+        q1inv = np.zeros(4)
+        mujoco.mju_negQuat(q1inv, d.xquat[b1])
+        rel_quat = np.zeros(4)
+        mujoco.mju_mulQuat(rel_quat, q1inv, d.xquat[b2])
+        m.eq_data[eq_id, 0:3] = 0.0
+        m.eq_data[eq_id, 3:6] = rel_pos
+        m.eq_data[eq_id, 6:10] = rel_quat
+        m.eq_data[eq_id, 10] = 1.0
+        d.eq_active[eq_id] = 1
+
+    def detach(self, eq_id):
+        self.d.eq_active[eq_id] = 0
+
+    def eq_active(self):
+        return np.asarray(self.d.eq_active, dtype=np.uint8)
 
     def contacts(self):
         """(ncon, 3) array of geom1, geom2, penetration distance (negative when penetrating)."""

@@ -28,6 +28,7 @@ pub enum ObjKind {
     Actuator,
     Camera,
     Material,
+    Equality,
 }
 
 impl ObjKind {
@@ -40,9 +41,10 @@ impl ObjKind {
             ObjKind::Actuator => "mjOBJ_ACTUATOR",
             ObjKind::Camera => "mjOBJ_CAMERA",
             ObjKind::Material => "mjOBJ_MATERIAL",
+            ObjKind::Equality => "mjOBJ_EQUALITY",
         }
     }
-    const ALL: [ObjKind; 7] = [ObjKind::Body, ObjKind::Joint, ObjKind::Geom, ObjKind::Site, ObjKind::Actuator, ObjKind::Camera, ObjKind::Material];
+    const ALL: [ObjKind; 8] = [ObjKind::Body, ObjKind::Joint, ObjKind::Geom, ObjKind::Site, ObjKind::Actuator, ObjKind::Camera, ObjKind::Material, ObjKind::Equality];
 }
 
 /// Static model tables, read once at load.
@@ -55,6 +57,7 @@ pub struct ModelInfo {
     pub ngeom: usize,
     pub nsite: usize,
     pub ncam: usize,
+    pub neq: usize,
     pub timestep: f64,
     pub jnt_qposadr: Vec<usize>,
     pub jnt_dofadr: Vec<usize>,
@@ -162,6 +165,18 @@ pub struct SimState {
     pub site_xpos: Vec<[f64; 3]>,
     pub site_xmat: Vec<[f64; 9]>,
     pub contacts: Vec<Contact>,
+    /// Signed distance of each watched geom pair (`Sim::watch_pairs`), capped at 1 cm; ≤ 0 = touching or
+    /// overlapping.
+    pub pair_distances: Vec<((usize, usize), f64)>,
+    /// Which equality constraints are on (the rlbench grasp mode's welds among them).
+    pub eq_active: Vec<bool>,
+}
+
+impl SimState {
+    /// The watched distance between two geoms (in either order), None when the pair is not watched.
+    pub fn distance(&self, a: usize, b: usize) -> Option<f64> {
+        self.pair_distances.iter().find(|((x, y), _)| (*x == a && *y == b) || (*x == b && *y == a)).map(|(_, d)| *d)
+    }
 }
 
 /// Process-wide handle to the bridge module; imported once.
@@ -238,6 +253,8 @@ pub struct Sim {
     pub(crate) obj: Py<PyAny>,
     pub model: ModelInfo,
     render: Option<RenderSettings>,
+    /// The pairs `state` reports distances of (see `watch_pairs`).
+    watched: Vec<(usize, usize)>,
     // Views of MjData arrays (numpy arrays alias MuJoCo's memory for the life of the MjData).
     qpos: Py<PyAny>,
     qvel: Py<PyAny>,
@@ -267,13 +284,19 @@ fn chunk<const N: usize>(v: &[f64]) -> Vec<[f64; N]> {
 impl Sim {
     /// Loads an MJCF file. `render` None means this Sim never renders (no GL context is created).
     pub fn load(xml: &Path, render: Option<RenderSettings>) -> Result<Sim> {
+        Self::load_with_graspables(xml, render, &[])
+    }
+
+    /// Loads an MJCF file with, for each arm and each named graspable body, an inactive weld
+    /// `<arm>_grasp_<body>` from the hand to the body (the rlbench grasp mode switches them).
+    pub fn load_with_graspables(xml: &Path, render: Option<RenderSettings>, graspables: &[&str]) -> Result<Sim> {
         init_python()?;
         if !xml.is_file() {
             bail!("scene file {} does not exist", xml.display());
         }
         Python::attach(|py| -> PyResult<Sim> {
             let b = bridge(py)?;
-            let obj = b.getattr("Sim")?.call1((xml.to_string_lossy().to_string(),))?;
+            let obj = b.getattr("Sim")?.call1((xml.to_string_lossy().to_string(), graspables.to_vec()))?;
             let arrays = obj.call_method0("model_arrays")?;
             let arrays = arrays.cast::<PyDict>()?;
             let get_i = |k: &str| -> PyResult<Vec<usize>> {
@@ -294,6 +317,7 @@ impl Sim {
                 ngeom: dims[4],
                 nsite: dims[5],
                 ncam: dims[6],
+                neq: dims[7],
                 timestep: get_f("timestep")?[0],
                 jnt_qposadr: get_i("jnt_qposadr")?,
                 jnt_dofadr: get_i("jnt_dofadr")?,
@@ -318,6 +342,7 @@ impl Sim {
             Ok(Sim {
                 model,
                 render: render.clone(),
+                watched: Vec::new(),
                 qpos: field(&d, "qpos")?,
                 qvel: field(&d, "qvel")?,
                 ctrl: field(&d, "ctrl")?,
@@ -403,11 +428,40 @@ impl Sim {
     }
 
     /// Copies positions, orientations, joint state and contacts out of MjData.
+    /// Geom pairs whose distances every later `state` reports (RLBench's proximity sensors as overlap tests).
+    pub fn watch_pairs(&mut self, pairs: &[(usize, usize)]) -> Result<()> {
+        let flat: Vec<i64> = pairs.iter().flat_map(|&(a, b)| [a as i64, b as i64]).collect();
+        Python::attach(|py| self.obj.bind(py).call_method1("watch_pairs", (flat,)).map(|_| ())).map_err(py_err)?;
+        self.watched = pairs.to_vec();
+        Ok(())
+    }
+
+    /// Signed distance between two geoms now (capped at 1 cm), on demand.
+    pub fn geom_distance(&self, a: usize, b: usize) -> Result<f64> {
+        Python::attach(|py| self.obj.bind(py).call_method1("geom_distance", (a, b))?.extract()).map_err(py_err)
+    }
+
+    /// Switches equality constraint `eq` (a grasp weld) on, holding its second body where it is now
+    /// relative to the first; `detach` switches it off.
+    pub fn attach(&mut self, eq: usize) -> Result<()> {
+        Python::attach(|py| self.obj.bind(py).call_method1("attach", (eq,)).map(|_| ())).map_err(py_err)
+    }
+    pub fn detach(&mut self, eq: usize) -> Result<()> {
+        Python::attach(|py| self.obj.bind(py).call_method1("detach", (eq,)).map(|_| ())).map_err(py_err)
+    }
+
     pub fn state(&self) -> Result<SimState> {
         Python::attach(|py| -> PyResult<SimState> {
             let obj = self.obj.bind(py);
             let contacts = obj.call_method0("contacts")?;
             let c = PyBuffer::<f64>::get(&contacts)?.to_vec(py)?;
+            let pair_distances = if self.watched.is_empty() {
+                Vec::new()
+            } else {
+                let d = PyBuffer::<f64>::get(&obj.call_method0("distances")?)?.to_vec(py)?;
+                self.watched.iter().copied().zip(d).collect()
+            };
+            let eq_active = if self.model.neq == 0 { Vec::new() } else { PyBuffer::<u8>::get(&obj.call_method0("eq_active")?)?.to_vec(py)?.into_iter().map(|b| b != 0).collect() };
             let time: f64 = obj.getattr("d")?.getattr("time")?.extract()?;
             Ok(SimState {
                 time,
@@ -421,6 +475,8 @@ impl Sim {
                     .chunks_exact(3)
                     .map(|r| Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] })
                     .collect(),
+                pair_distances,
+                eq_active,
             })
         })
         .map_err(py_err)

@@ -1,9 +1,10 @@
 //! Success conditions as small composable objects, after RLBench's `conditions.py`: each reads a
-//! `SimState` and says whether it holds; `All` combines, `Ordered` adds RLBench's sequential, latched
-//! semantics (each condition must hold for the first time no earlier than the previous one, and once met
-//! stays met).
+//! `SimState` and says whether it holds; `All` combines, `Ordered` is RLBench's ordered `ConditionSet`.
+//! RLBench's proximity sensors are geoms of the scene (group 5, never rendered or colliding): `Detected`
+//! holds when any geom of the object overlaps the sensor's (MuJoCo's signed geom distance ≤ 0), as a
+//! CoppeliaSim proximity sensor detects any part of an object's mesh inside its volume. A condition names
+//! the geom pairs it needs (`pairs`); the harness asks the simulator to report them with every state.
 
-use nalgebra::{UnitQuaternion, Vector3};
 use robot::ArmIds;
 use scenes::SimState;
 
@@ -11,6 +12,51 @@ pub trait Condition: Send {
     fn check(&mut self, s: &SimState) -> bool;
     /// Clears latched state at the start of an episode.
     fn reset(&mut self) {}
+    /// Geom pairs whose distances `check` reads from the state (`SimState::distance`).
+    fn pairs(&self, _out: &mut Vec<(usize, usize)>) {}
+}
+
+/// RLBench's `DetectedCondition(obj, sensor)`: some geom of the object overlaps the sensor's volume (a geom
+/// of the scene). `negated`: holds when none does.
+pub struct Detected {
+    pub object_geoms: Vec<usize>,
+    pub sensor: usize,
+    pub negated: bool,
+}
+
+impl Detected {
+    pub fn new(object_geoms: Vec<usize>, sensor: usize) -> Detected {
+        Detected { object_geoms, sensor, negated: false }
+    }
+    pub fn not(object_geoms: Vec<usize>, sensor: usize) -> Detected {
+        Detected { object_geoms, sensor, negated: true }
+    }
+}
+
+/// Whether any of `geoms` overlaps `sensor` in this state. A pair the state does not report counts as apart
+/// (it was not watched: a programming error that the tests of every task would show).
+pub fn overlaps(s: &SimState, geoms: &[usize], sensor: usize) -> bool {
+    geoms.iter().any(|&g| s.distance(g, sensor).is_some_and(|d| d <= 0.0))
+}
+
+impl Condition for Detected {
+    fn check(&mut self, s: &SimState) -> bool {
+        overlaps(s, &self.object_geoms, self.sensor) != self.negated
+    }
+    fn pairs(&self, out: &mut Vec<(usize, usize)>) {
+        out.extend(self.object_geoms.iter().map(|&g| (g, self.sensor)));
+    }
+}
+
+/// RLBench's "held by" (`DetectedCondition(obj, Panda_*_gripper_attachProxSensor)`): the object is inside the
+/// gripper's attach volume, between the fingers; the gripper need not be closed.
+pub fn held_by(arm: &ArmIds, object_geoms: Vec<usize>) -> Detected {
+    Detected::new(object_geoms, arm.attach_geom)
+}
+
+/// Its negation: the object is out of the gripper's attach volume.
+pub fn not_held_by(arm: &ArmIds, object_geoms: Vec<usize>) -> Detected {
+    Detected::not(object_geoms, arm.attach_geom)
 }
 
 /// The object's origin is at or above world height `z` (RLBench's `LiftedCondition`).
@@ -22,25 +68,6 @@ pub struct LiftedAbove {
 impl Condition for LiftedAbove {
     fn check(&mut self, s: &SimState) -> bool {
         s.xpos[self.body][2] >= self.z
-    }
-}
-
-/// The object's origin lies inside an oriented box (RLBench's `DetectedCondition` with a proximity sensor
-/// volume): centre, half extents, and yaw of the box about world z.
-pub struct DetectedInRegion {
-    pub body: usize,
-    pub center: Vector3<f64>,
-    pub half_extents: Vector3<f64>,
-    pub yaw: f64,
-    pub negated: bool,
-}
-
-impl Condition for DetectedInRegion {
-    fn check(&mut self, s: &SimState) -> bool {
-        let p = Vector3::from(s.xpos[self.body]) - self.center;
-        let local = UnitQuaternion::from_euler_angles(0.0, 0.0, -self.yaw) * p;
-        let inside = (0..3).all(|i| local[i].abs() <= self.half_extents[i]);
-        inside != self.negated
     }
 }
 
@@ -69,7 +96,9 @@ impl Condition for GraspedBy {
     }
 }
 
-/// The gripper holds none of the listed graspable objects (RLBench's `NothingGrasped`).
+/// RLBench's `NothingGrasped(gripper)`: the gripper holds none of the listed graspable objects. RLBench
+/// means "has no attached object": in the rlbench grasp mode, none of this gripper's grasp welds is on; a
+/// friction grasp (both fingers on it, gripper closed) of a graspable counts as holding it in either mode.
 pub struct NothingGrasped {
     pub arm: ArmIds,
     pub graspables: Vec<Vec<usize>>,
@@ -77,7 +106,8 @@ pub struct NothingGrasped {
 
 impl Condition for NothingGrasped {
     fn check(&mut self, s: &SimState) -> bool {
-        !self.graspables.iter().any(|g| grasped(s, &self.arm, g))
+        let welded = self.arm.grasp_welds.iter().any(|w| s.eq_active.get(w.eq).copied().unwrap_or(false));
+        !welded && !self.graspables.iter().any(|g| grasped(s, &self.arm, g))
     }
 }
 
@@ -100,15 +130,21 @@ pub struct All(pub Vec<Box<dyn Condition>>);
 impl Condition for All {
     fn check(&mut self, s: &SimState) -> bool {
         // Evaluate every condition (no short circuit) so latched members see every state.
+        #[allow(clippy::unnecessary_fold)]
         self.0.iter_mut().fold(true, |acc, c| c.check(s) && acc)
     }
     fn reset(&mut self) {
         self.0.iter_mut().for_each(|c| c.reset());
     }
+    fn pairs(&self, out: &mut Vec<(usize, usize)>) {
+        self.0.iter().for_each(|c| c.pairs(out));
+    }
 }
 
-/// RLBench's `ConditionSet(order_matters=True)`: conditions must become true in order (several may become
-/// true at the same check), and each one latches once met. Met when all have latched.
+/// RLBench's `ConditionSet(order_matters=True)`: at each check the set advances over consecutive conditions
+/// that hold, starting from the first not yet met, and stops at the first that does not; what it passed
+/// stays met. A later condition that holds early is ignored, not fatal (if it still holds when the ones
+/// before it are met, it is passed at that same check). Met when all are.
 pub struct Ordered {
     conditions: Vec<Box<dyn Condition>>,
     met: usize,
@@ -122,22 +158,17 @@ impl Ordered {
 
 impl Condition for Ordered {
     fn check(&mut self, s: &SimState) -> bool {
-        let states: Vec<bool> = self.conditions.iter_mut().map(|c| c.check(s)).collect();
-        // A later condition that is true while an earlier one has not latched breaks the order for good:
-        // RLBench returns failure as soon as a condition is met out of order.
-        for (i, &ok) in states.iter().enumerate() {
-            if i == self.met && ok {
-                self.met += 1;
-            } else if i > self.met && ok {
-                self.met = usize::MAX / 2; // poisoned: out of order
-                break;
-            }
+        while self.met < self.conditions.len() && self.conditions[self.met].check(s) {
+            self.met += 1;
         }
         self.met == self.conditions.len()
     }
     fn reset(&mut self) {
         self.met = 0;
         self.conditions.iter_mut().for_each(|c| c.reset());
+    }
+    fn pairs(&self, out: &mut Vec<(usize, usize)>) {
+        self.conditions.iter().for_each(|c| c.pairs(out));
     }
 }
 
@@ -150,5 +181,57 @@ impl Condition for Not {
     }
     fn reset(&mut self) {
         self.0.reset()
+    }
+    fn pairs(&self, out: &mut Vec<(usize, usize)>) {
+        self.0.pairs(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A state in which joint `i`'s qpos is `pressed[i]` (1 = moved past the threshold).
+    fn state(pressed: [bool; 2]) -> SimState {
+        SimState { qpos: pressed.iter().map(|&p| if p { 0.005 } else { 0.0 }).collect(), ..Default::default() }
+    }
+
+    fn buttons() -> Ordered {
+        let moved = |i: usize| -> Box<dyn Condition> { Box::new(JointMoved { qpos_adr: i, initial: 0.0, delta: 0.001 }) };
+        Ordered::new(vec![moved(0), moved(1)])
+    }
+
+    /// Feeds the states in order; returns whether the set was met after each.
+    fn run(states: &[[bool; 2]]) -> Vec<bool> {
+        let mut c = buttons();
+        states.iter().map(|s| c.check(&state(*s))).collect()
+    }
+
+    #[test]
+    fn ordered_set_advances_in_order_and_latches() {
+        assert_eq!(run(&[[true, false], [false, false], [false, true]]), [false, false, true], "first, released, then second");
+        assert_eq!(run(&[[true, true]]), [true], "both at the same check");
+    }
+
+    #[test]
+    fn ordered_set_ignores_a_later_condition_met_early() {
+        // The second held before the first, and still held when the first registers: both pass at that check.
+        assert_eq!(run(&[[false, true], [true, true]]), [false, true]);
+        // The second pressed first and released, then the first alone: not yet (the second must hold again).
+        assert_eq!(run(&[[false, true], [false, false], [true, false]]), [false, false, false]);
+        assert_eq!(run(&[[false, true], [false, false], [true, false], [false, true]]), [false, false, false, true]);
+    }
+
+    #[test]
+    fn detected_reads_the_watched_distance_and_negation_inverts_it() {
+        let s = SimState { pair_distances: vec![((3, 9), -0.001), ((4, 9), 0.004)], ..Default::default() };
+        assert!(Detected::new(vec![3], 9).check(&s), "overlapping by 1 mm");
+        assert!(!Detected::new(vec![4], 9).check(&s), "4 mm apart");
+        assert!(Detected::new(vec![4, 3], 9).check(&s), "any geom of the object");
+        assert!(!Detected::not(vec![3], 9).check(&s));
+        assert!(!Detected::new(vec![5], 9).check(&s), "an unwatched pair is not detected");
+        let mut pairs = Vec::new();
+        All(vec![Box::new(Detected::new(vec![3, 4], 9))]).pairs(&mut pairs);
+        assert_eq!(pairs, [(3, 9), (4, 9)]);
     }
 }

@@ -14,7 +14,7 @@ use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec = TaskSpec { name: "dual_push_buttons", abbr: "DB", scene: "dual_push_buttons.xml", variations: 50, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "dual_push_buttons", abbr: "DB", scene: "dual_push_buttons.xml", variations: 50, graspables: &[], build };
 
 /// PerAct2's base colours (its list omits red, the colour of every cap).
 const COLOURS: [(&str, [f32; 3]); 18] = [

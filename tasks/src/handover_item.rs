@@ -13,7 +13,7 @@ use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec = TaskSpec { name: "handover_item", abbr: "HO", scene: "handover_item.xml", variations: COLORS.len() as u32, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "handover_item", abbr: "HO", scene: "handover_item.xml", variations: COLORS.len() as u32, graspables: &["item0", "item1", "item2", "item3", "item4"], build };
 
 /// RLBench's colour list of this task; variation k gives item0 colour k.
 const COLORS: [(&str, [f32; 4]); 5] = [

@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "handover_item_easy", abbr: "HE", scene: "handover_item_easy.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "handover_item_easy", abbr: "HE", scene: "handover_item_easy.xml", variations: 1, graspables: &["item"], build };
 
 const INSTRUCTIONS: [&str; 2] = ["bring me the item", "hand over the object"];
 /// The item's offset from its boundary plane's centre [TTM: item (0.0002, 0.2249), plane centre (0, 0.25)].

@@ -50,8 +50,23 @@ pub struct TaskSpec {
     /// MJCF file in `scenes/mjcf/`.
     pub scene: &'static str,
     pub variations: u32,
+    /// Bodies RLBench registers as graspable for this task (`register_graspable_objects`): what the rlbench
+    /// grasp mode may weld to a closing gripper.
+    pub graspables: &'static [&'static str],
     /// Resolves the task's ids in a loaded scene (once per worker).
     pub build: fn(&ModelInfo, &Robot) -> Result<Box<dyn Task>>,
+}
+
+impl Episode {
+    /// Starts the episode on `sim`: clears the success condition's latched state and has the simulator report
+    /// the geom distances the condition reads with every state. The harness (and the task tests' rig) call
+    /// this right after `Task::setup`.
+    pub fn begin(&mut self, sim: &mut scenes::Sim) -> Result<()> {
+        self.success.reset();
+        let mut pairs = Vec::new();
+        self.success.pairs(&mut pairs);
+        sim.watch_pairs(&pairs)
+    }
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, graspables: &[], build };
 
 /// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
 const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];

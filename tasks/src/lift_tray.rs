@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, graspables: &["item"], build };
 
 /// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
 const BBOX_MIN: [f64; 2] = [-0.11, -0.20];

@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "pick_plate", abbr: "PP", scene: "pick_plate.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "pick_plate", abbr: "PP", scene: "pick_plate.xml", variations: 1, graspables: &["plate"], build };
 
 /// Plate centre relative to the task root ([TTM]); the plate's origin is this high above its bottom.
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "push_box", abbr: "PB", scene: "push_box.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "push_box", abbr: "PB", scene: "push_box.xml", variations: 1, graspables: &["box"], build };
 
 /// Box and target centres relative to the task root ([TTM]).
 const BOX_OFFSET: [f64; 2] = [-0.008, -0.22];

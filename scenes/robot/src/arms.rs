@@ -54,6 +54,18 @@ pub struct ArmIds {
     pub attach_geom: usize,
     /// The hand body: what the rlbench grasp mode welds a held object to.
     pub hand_body: usize,
+    /// The rlbench grasp mode's welds from this hand, one per registered graspable (`<prefix>grasp_<body>`,
+    /// added at load by `Sim::load_with_graspables`); empty when the scene has none.
+    pub grasp_welds: Vec<GraspWeld>,
+}
+
+/// An inactive weld from a hand to a graspable body, and the body's geoms (what must overlap the attach
+/// volume for the weld to switch on).
+#[derive(Clone, Debug)]
+pub struct GraspWeld {
+    pub eq: usize,
+    pub body: usize,
+    pub geoms: Vec<usize>,
 }
 
 impl ArmIds {
@@ -92,6 +104,16 @@ impl ArmIds {
             tip_site: m.id(ObjKind::Site, &format!("{prefix}tip"))?,
             attach_geom: m.id(ObjKind::Geom, &format!("{prefix}attach"))?,
             hand_body: m.id(ObjKind::Body, &format!("{prefix}hand"))?,
+            grasp_welds: m
+                .names(ObjKind::Equality)
+                .iter()
+                .enumerate()
+                .filter_map(|(eq, n)| n.strip_prefix(&format!("{prefix}grasp_")).map(|b| (eq, b.to_string())))
+                .map(|(eq, b)| {
+                    let body = m.id(ObjKind::Body, &b)?;
+                    Ok(GraspWeld { eq, body, geoms: (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], body)).collect() })
+                })
+                .collect::<Result<_>>()?,
         })
     }
 

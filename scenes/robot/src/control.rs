@@ -30,6 +30,37 @@ pub struct ControlConfig {
     /// Targets outside this world box are rejected (PerAct2 rejects targets outside its workspace).
     pub workspace_min: [f64; 3],
     pub workspace_max: [f64; 3],
+    /// How a closed gripper holds an object (`--grasp`).
+    #[serde(default)]
+    pub grasp: GraspMode,
+}
+
+/// How a closed gripper holds an object.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GraspMode {
+    /// By friction between the pads and the object alone (this harness's default).
+    #[default]
+    Physical,
+    /// As RLBench: a registered graspable that overlaps the gripper's attach volume when the gripper has
+    /// closed is welded to the hand, and released when the gripper opens (PyRep's `Gripper.grasp`/`release`).
+    Rlbench,
+}
+
+impl GraspMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            GraspMode::Physical => "physical",
+            GraspMode::Rlbench => "rlbench",
+        }
+    }
+    pub fn parse(s: &str) -> Option<GraspMode> {
+        match s {
+            "physical" => Some(GraspMode::Physical),
+            "rlbench" => Some(GraspMode::Rlbench),
+            _ => None,
+        }
+    }
 }
 
 impl Default for ControlConfig {
@@ -46,6 +77,7 @@ impl Default for ControlConfig {
             // The task area (0.25, 0, 0.752) ±0.5 m in x, ±0.65 m in y, up to 1 m above the table.
             workspace_min: [-0.25, -0.65, 0.752],
             workspace_max: [0.75, 0.65, 1.752],
+            grasp: GraspMode::Physical,
         }
     }
 }
@@ -61,8 +93,12 @@ pub struct KeyposeOutcome {
     pub rejected: [Option<String>; 2],
     /// Notes such as a normalised quaternion.
     pub notes: Vec<String>,
-    /// The task succeeded during this keypose (checked at every phase end).
+    /// The task succeeded during this keypose (checked at every control tick of the arm motion and after
+    /// the gripper phase; the keypose stops at the first success, as RLBench stops the arms).
     pub success: bool,
+    /// Objects the rlbench grasp mode attached (`<arm>:<body>`) or released at this keypose.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grasp_events: Vec<String>,
 }
 
 /// Checks a policy's keypose: finite numbers, a usable quaternion (normalised when off by more than 1e-3),
@@ -140,12 +176,20 @@ impl Executor {
         sim.set_ctrl_and_step(&self.ctrl, self.cfg.tick_steps)
     }
 
+    /// One tick, then the success condition on the state it left.
+    fn tick_and_check(&mut self, sim: &mut Sim, timer: &mut Timer, success: &mut dyn FnMut(&SimState) -> bool) -> Result<bool> {
+        self.tick(sim, timer)?;
+        let _t = timer.start(Stage::Success);
+        Ok(success(&sim.state()?))
+    }
+
     fn ticks(&self, seconds: f64, sim: &Sim) -> usize {
         (seconds / (sim.model.timestep * self.cfg.tick_steps as f64)).ceil().max(1.0) as usize
     }
 
-    /// Executes one bimanual keypose. `success` is evaluated at every phase end; once it holds, the rest is
-    /// skipped.
+    /// Executes one bimanual keypose. `success` is evaluated at every control tick of the arm motion and after
+    /// the gripper phase; once it holds, the keypose stops there (RLBench stops the arms at the first
+    /// success, and the episode ends).
     pub fn execute(
         &mut self,
         sim: &mut Sim,
@@ -153,7 +197,7 @@ impl Executor {
         success: &mut dyn FnMut(&SimState) -> bool,
         timer: &mut Timer,
     ) -> Result<KeyposeOutcome> {
-        let mut out = KeyposeOutcome { tries: 0, reached: [false; 2], pos_err: [f64::NAN; 2], rejected: [None, None], notes: Vec::new(), success: false };
+        let mut out = KeyposeOutcome { tries: 0, reached: [false; 2], pos_err: [f64::NAN; 2], rejected: [None, None], notes: Vec::new(), success: false, grasp_events: Vec::new() };
         let mut targets: Vec<(usize, Target)> = Vec::new();
         for arm in Arm::BOTH {
             match validate(action.arm(arm), &self.cfg, &mut out.notes, arm) {
@@ -189,9 +233,7 @@ impl Executor {
                     None => {}
                 }
             }
-            if moved {
-                self.move_to(sim, &goal, timer)?;
-            }
+            let succeeded = moved && self.move_to(sim, &goal, timer, success)?;
             // Measure how close each arm got.
             let state = sim.state()?;
             for &i in &pending {
@@ -205,7 +247,7 @@ impl Executor {
                 out.pos_err[*a] = ep;
                 out.reached[*a] = ep <= self.cfg.reach_tol_m && er <= self.cfg.reach_tol_rad;
             }
-            if success(&state) {
+            if succeeded || (!moved && success(&state)) {
                 out.success = true;
                 return Ok(out);
             }
@@ -214,27 +256,61 @@ impl Executor {
             }
         }
         // Then the grippers, for arms whose keypose was valid.
-        let mut changed = false;
+        // Arms whose gripper command changes, as (arm, opens).
+        let mut changed: Vec<(usize, bool)> = Vec::new();
         for (a, _) in &targets {
             let arm = &self.robot.arms[*a];
-            let want = if action.arm(Arm::BOTH[*a]).gripper_open { FINGER_OPEN } else { 0.0 };
+            let open = action.arm(Arm::BOTH[*a]).gripper_open;
+            let want = if open { FINGER_OPEN } else { 0.0 };
             if (self.ctrl[arm.gripper_actuator] - want).abs() > 1e-9 {
                 self.ctrl[arm.gripper_actuator] = want;
-                changed = true;
+                changed.push((*a, open));
             }
         }
-        if changed {
+        if !changed.is_empty() {
+            let rlbench = self.cfg.grasp == GraspMode::Rlbench;
+            let opening: Vec<usize> = changed.iter().filter(|c| c.1).map(|c| c.0).collect();
+            let closing: Vec<usize> = changed.iter().filter(|c| !c.1).map(|c| c.0).collect();
+            if rlbench {
+                // An opening gripper lets go of what it holds before the fingers move (PyRep's release).
+                let active = sim.state()?.eq_active;
+                for &a in &opening {
+                    let arm = &self.robot.arms[a];
+                    for w in arm.grasp_welds.iter().filter(|w| active.get(w.eq).copied().unwrap_or(false)) {
+                        sim.detach(w.eq)?;
+                        out.grasp_events.push(format!("{} released {}", Arm::BOTH[a].name(), sim.model.name(scenes::ObjKind::Body, w.body)));
+                    }
+                }
+            }
             for _ in 0..self.ticks(self.cfg.gripper_s, sim) {
                 self.tick(sim, timer)?;
             }
-            let state = sim.state()?;
-            out.success = success(&state);
+            if rlbench {
+                // A closed gripper takes hold of every registered graspable inside its attach volume.
+                for &a in &closing {
+                    let arm = &self.robot.arms[a];
+                    for w in &arm.grasp_welds {
+                        let mut inside = false;
+                        for &g in &w.geoms {
+                            inside |= sim.geom_distance(arm.attach_geom, g)? <= 0.0;
+                        }
+                        if inside {
+                            sim.attach(w.eq)?;
+                            out.grasp_events.push(format!("{} attached {}", Arm::BOTH[a].name(), sim.model.name(scenes::ObjKind::Body, w.body)));
+                        }
+                    }
+                }
+                sim.forward()?;
+            }
+            let _t = timer.start(Stage::Success);
+            out.success = success(&sim.state()?);
         }
         Ok(out)
     }
 
-    /// Smooth joint-space path from the current commanded joints to `goal`, then a settle.
-    fn move_to(&mut self, sim: &mut Sim, goal: &[f64], timer: &mut Timer) -> Result<()> {
+    /// Smooth joint-space path from the current commanded joints to `goal`, then a settle, checking `success`
+    /// after every tick. Returns true when it held (the path stops there).
+    fn move_to(&mut self, sim: &mut Sim, goal: &[f64], timer: &mut Timer, success: &mut dyn FnMut(&SimState) -> bool) -> Result<bool> {
         let start = self.ctrl.clone();
         let max_delta = start.iter().zip(goal).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         let duration = (max_delta / self.cfg.max_joint_speed).max(self.cfg.min_move_s);
@@ -244,11 +320,15 @@ impl Executor {
             for i in 0..self.ctrl.len() {
                 self.ctrl[i] = start[i] + s * (goal[i] - start[i]);
             }
-            self.tick(sim, timer)?;
+            if self.tick_and_check(sim, timer, success)? {
+                return Ok(true);
+            }
         }
         for _ in 0..self.ticks(self.cfg.settle_s, sim) {
-            self.tick(sim, timer)?;
+            if self.tick_and_check(sim, timer, success)? {
+                return Ok(true);
+            }
         }
-        Ok(())
+        Ok(false)
     }
 }

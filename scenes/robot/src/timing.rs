@@ -11,6 +11,8 @@ pub enum Stage {
     Render,
     /// IK and the control loop's own work.
     Control,
+    /// Evaluating the success condition (a state read every control tick).
+    Success,
     Policy,
     /// Writing records.
     Records,
@@ -21,6 +23,8 @@ pub struct Timings {
     pub physics_s: f64,
     pub render_s: f64,
     pub control_s: f64,
+    #[serde(default)]
+    pub success_s: f64,
     pub policy_s: f64,
     pub records_s: f64,
 }
@@ -31,6 +35,7 @@ impl Timings {
             Stage::Physics => &mut self.physics_s,
             Stage::Render => &mut self.render_s,
             Stage::Control => &mut self.control_s,
+            Stage::Success => &mut self.success_s,
             Stage::Policy => &mut self.policy_s,
             Stage::Records => &mut self.records_s,
         }
@@ -39,6 +44,7 @@ impl Timings {
         self.physics_s += o.physics_s;
         self.render_s += o.render_s;
         self.control_s += o.control_s;
+        self.success_s += o.success_s;
         self.policy_s += o.policy_s;
         self.records_s += o.records_s;
     }

@@ -6,7 +6,7 @@
 use contract::{Action, CameraObservation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use robot::{ControlConfig, Executor, Robot, Timer};
+use robot::{ControlConfig, Executor, GraspMode, Robot, Timer};
 use scenes::{ObjKind, RenderSettings, RenderWhat, SceneWriter, Sim, SimState};
 use tasks::{Episode, Task, TaskSpec};
 
@@ -29,20 +29,26 @@ pub fn episode_rng(task: &str, ep: u64) -> ChaCha8Rng {
 }
 
 pub fn rig(task: &str) -> Rig {
-    load(task, None)
+    load(task, None, GraspMode::Physical)
+}
+
+/// A rig whose grippers hold objects in `mode` (the rlbench mode loads the task's grasp welds).
+pub fn rig_in_mode(task: &str, mode: GraspMode) -> Rig {
+    load(task, None, mode)
 }
 
 /// A rig whose scene renders (the default render settings), for checks on the images.
 pub fn rendering_rig(task: &str) -> Rig {
-    load(task, Some(RenderSettings::default()))
+    load(task, Some(RenderSettings::default()), GraspMode::Physical)
 }
 
-fn load(task: &str, render: Option<RenderSettings>) -> Rig {
+fn load(task: &str, render: Option<RenderSettings>, mode: GraspMode) -> Rig {
     let spec = tasks::find(task).unwrap_or_else(|| panic!("{task} is registered"));
-    let sim = Sim::load(&scenes::scene_path(spec.scene), render).unwrap();
+    let graspables: &[&str] = if mode == GraspMode::Rlbench { spec.graspables } else { &[] };
+    let sim = Sim::load_with_graspables(&scenes::scene_path(spec.scene), render, graspables).unwrap();
     let robot = Robot::from_model(&sim.model).unwrap();
     let task = (spec.build)(&sim.model, &robot).unwrap();
-    Rig { spec, sim, exec: Executor::new(robot, ControlConfig::default()), task, episode: None }
+    Rig { spec, sim, exec: Executor::new(robot, ControlConfig { grasp: mode, ..ControlConfig::default() }), task, episode: None }
 }
 
 impl Rig {
@@ -63,7 +69,7 @@ impl Rig {
         self.exec.home(&mut self.sim).unwrap();
         let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation).unwrap();
         self.sim.forward().unwrap();
-        episode.success.reset();
+        episode.begin(&mut self.sim).unwrap();
         let out = (episode.variation, episode.instruction.clone());
         self.episode = Some(episode);
         out
