@@ -81,6 +81,20 @@ class Sim:
             out[:, 2] = c.dist[:n]
         return out
 
+    def contact_forces(self):
+        """(ncon, 9) array of geom1, geom2, penetration distance, then mj_contactForce's 6 components in the
+        contact frame (normal force first; tangential and torsional after, as many as the contact's condim)."""
+        n = self.d.ncon
+        out = np.zeros((n, 9), dtype=np.float64)
+        f = np.zeros(6, dtype=np.float64)
+        for i in range(n):
+            c = self.d.contact[i]
+            mujoco.mj_contactForce(self.m, self.d, i, f)
+            out[i, 0:2] = c.geom
+            out[i, 2] = c.dist
+            out[i, 3:9] = f
+        return out
+
     def fk_sites(self, site_ids):
         """FK at self.ik.qpos (written by Rust): per site pos(3), xmat(9), jacp(3*nv), jacr(3*nv), in a
         buffer reused across calls (IK calls this every iteration)."""

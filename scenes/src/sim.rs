@@ -425,6 +425,17 @@ impl Sim {
         .map_err(py_err)
     }
 
+    /// Every contact with its force as MuJoCo's mj_contactForce gives it: 6 components in the contact frame,
+    /// the normal force (N, ≥ 0) first. For calibration tools (grip force); the control loop never reads it.
+    pub fn contact_forces(&self) -> Result<Vec<(Contact, [f64; 6])>> {
+        Python::attach(|py| -> PyResult<Vec<(Contact, [f64; 6])>> {
+            let out = self.obj.bind(py).call_method0("contact_forces")?;
+            let c = PyBuffer::<f64>::get(&out)?.to_vec(py)?;
+            Ok(c.chunks_exact(9).map(|r| (Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] }, r[3..9].try_into().unwrap())).collect())
+        })
+        .map_err(py_err)
+    }
+
     /// Forward kinematics of `sites` at joint vector `qpos`, on a scratch MjData (the episode is untouched).
     pub fn site_kinematics(&self, qpos: &[f64], sites: &[usize]) -> Result<Vec<SiteKinematics>> {
         let nv = self.model.nv;

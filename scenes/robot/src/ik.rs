@@ -51,6 +51,13 @@ impl Target {
     }
 }
 
+/// One arm's IK for a world target of its tcp (`arm` indexes `Robot::arms`: 0 = left, 1 = right), from `qpos`
+/// and then the executor's fixed starts: the executor's own solver and acceptance, for tools such as the
+/// reachability scan (`cargo run -p calibrate -- reach`). `rot` and its half turn are equally good.
+pub fn solve_arm_ik(sim: &Sim, robot: &Robot, arm: usize, qpos: &[f64], pos: Vector3<f64>, rot: &UnitQuaternion<f64>, cfg: &ControlConfig) -> Result<Option<[f64; 7]>> {
+    Ok(solve_ik(sim, robot, qpos, &[(arm, Target::new(pos, rot))], cfg)?.pop().flatten())
+}
+
 /// Solves IK for the given arms together (one FK crossing per iteration serves both). Returns per arm the
 /// joint solution, or None when no solution within tolerance was found from any start.
 pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)], cfg: &ControlConfig) -> Result<Vec<Option<[f64; 7]>>> {

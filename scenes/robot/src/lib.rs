@@ -10,4 +10,5 @@ pub mod timing;
 
 pub use arms::{half_turn, nearest_half_turn, ArmIds, Robot, FINGER_OPEN, HOME_JOINTS, OPEN_FRACTION};
 pub use control::{ControlConfig, Executor, KeyposeOutcome, TickObserver};
+pub use ik::solve_arm_ik;
 pub use timing::{Stage, Timer, Timings};
