@@ -1,12 +1,13 @@
 //! One worker's episode loop: reset, task setup from the episode seed, then up to 25 keyposes of
 //! observe → act → execute, ending early on success.
 
-use crate::depth::DepthStage;
+use crate::corruption::{self, StepKey};
 use crate::observe::{camera_ids, observe_cameras};
 use crate::records::{EpisodeRecord, KeyposeRecord, RunConfig};
 use crate::seed;
 use anyhow::{Context, Result};
 use contract::{EpisodeInfo, Observation, Policy, PolicyError};
+use depth::{DepthStage, Seeds};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use robot::{Executor, Robot, Stage, TickObserver, Timer};
@@ -57,7 +58,7 @@ impl Worker {
         let robot = Robot::from_model(&sim.model)?;
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
-        let depth = DepthStage::new(crate::depth::parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height)?, &sim.model);
+        let depth = corruption::stage_for_run(config, &sim.model)?;
         Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer })
     }
 
@@ -132,8 +133,9 @@ impl Worker {
         while reason.is_none() && record.keyposes < self.config.max_keyposes {
             let cameras = if needs.cameras || observer_views {
                 // Only what the policy sees is corrupted (views rendered for an observer alone stay clean).
-                let at = crate::depth::StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
-                let corrupt = (needs.cameras && !self.depth.spec.is_none()).then_some((&self.depth, &at));
+                let at = StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
+                let seeds = |camera: &str, model: &str| at.seed(camera, model);
+                let corrupt: Option<(&DepthStage, &Seeds<'_>)> = (needs.cameras && !self.depth.spec.is_none()).then_some((&self.depth, &seeds));
                 observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &mut timer)?
             } else {
                 Vec::new()

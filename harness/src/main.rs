@@ -253,7 +253,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if workers == 0 {
         bail!("--workers must be at least 1");
     }
-    let depth_spec = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let depth_spec = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
     // Only a built-in policy is asked (an external one may be a server to connect to).
     if !depth_spec.is_none() && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
         eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption changes nothing it sees (recorded all the same)", a.policy);
@@ -331,17 +331,13 @@ fn cmd_depth_eval(a: DepthEvalArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let corruption = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let corruption = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
     let repairs = a.repair.iter().map(|r| policy::repair::Repair::parse(r).map_err(anyhow::Error::msg)).collect::<Result<Vec<_>>>()?;
     let config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", spec.name, a.seed)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let rep = harness::depth_eval::run_depth_eval(harness::depth_eval::DepthEvalRequest { spec, config, corruption, repairs, episodes: a.episodes })?;
-    let md = rep.to_markdown()?;
-    std::fs::write(out.join("depth_eval.md"), &md)?;
-    std::fs::write(out.join("depth_eval.tex"), rep.to_latex()?)?;
-    std::fs::write(out.join("depth_eval.csv"), rep.to_csv()?)?;
-    std::fs::write(out.join("depth_eval.json"), serde_json::to_string_pretty(&rep)?)?;
+    let md = harness::depth_eval::write_report(&rep, &out)?;
     print!("{md}");
     eprintln!("wrote depth_eval.md, .tex, .csv, .json to {}", out.display());
     Ok(())
@@ -349,9 +345,9 @@ fn cmd_depth_eval(a: DepthEvalArgs) -> Result<()> {
 
 fn cmd_bench_depth(a: BenchDepthArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
-    let corruption = harness::depth::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let corruption = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
     let config = make_config(spec.name, "oracle", 0, None, &a.sim)?;
-    harness::depth::bench::run_depth_bench(spec, &config, a.episodes.max(1), a.reps.max(1), &corruption)?.print();
+    harness::depth_bench::run_depth_bench(spec, &config, a.episodes.max(1), a.reps.max(1), &corruption)?.print();
     Ok(())
 }
 

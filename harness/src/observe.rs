@@ -1,10 +1,10 @@
 //! Building a policy's camera views from the simulator: rendered views, the depth stage, point clouds.
 //! (Proprioception is the robot's: `robot::Robot::arm_states`.)
 
-use crate::depth::{DepthStage, StepKey};
 pub use crate::records::{ALL_CAMERAS, DEFAULT_CAMERAS};
 use anyhow::Result;
 use contract::CameraObservation;
+use depth::{DepthStage, Seeds};
 use robot::{Stage, Timer};
 use scenes::{ObjKind, RenderWhat, Sim};
 
@@ -26,15 +26,15 @@ pub fn render_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, time
     observe_cameras(sim, cameras, segmentation, None, timer)
 }
 
-/// Renders the cameras, degrades their depth with the corruption stage when one is given, then
-/// back-projects each (final) depth image once. Segmentation the stage needed but the policy did not ask
+/// Renders the cameras, degrades their depth with the corruption stage when one is given (with the seeds of
+/// this step, `corruption::StepKey`), then back-projects each (final) depth image once. Segmentation the stage needed but the policy did not ask
 /// for (`segmentation` false) is rendered for the stage and dropped afterwards.
-pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, depth: Option<(&DepthStage, &StepKey<'_>)>, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
+pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, depth: Option<(&DepthStage, &Seeds<'_>)>, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
     let _t = timer.start(Stage::Render);
     let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
     let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;
-    if let Some((stage, at)) = depth {
-        stage.apply(&mut views, at)?;
+    if let Some((stage, seeds)) = depth {
+        stage.apply(&mut views, seeds)?;
         if !segmentation {
             views.iter_mut().for_each(|v| v.segmentation = Vec::new());
         }

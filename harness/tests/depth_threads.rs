@@ -4,7 +4,7 @@
 //! a renderer used to delete GL objects in another thread's context and corrupt its next frames.)
 
 use harness::observe::{camera_ids, render_cameras};
-use harness::timing::Timer;
+use robot::Timer;
 use scenes::{RenderSettings, Sim};
 
 /// Renders the front camera `n` times and counts renders that differ from the first.

@@ -94,9 +94,9 @@ mod tests {
             let (ax, ay, bx, by) = ((a % w) as i64, (a / w) as i64, (b % w) as i64, (b / w) as i64);
             (ax - bx).pow(2) + (ay - by).pow(2)
         };
-        for i in 0..w * h {
+        for (i, n) in near.iter().enumerate() {
             let best = (0..w * h).filter(|&j| !invalid[j]).map(|j| d2(i, j)).min().unwrap();
-            let j = near[i].unwrap();
+            let j = n.unwrap();
             assert!(!invalid[j]);
             assert_eq!(d2(i, j), best, "pixel {i}");
         }

@@ -161,17 +161,19 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_images::{plane_with_box, rect_mask};
+    use super::super::test_images::rect_mask;
     use super::super::{nearest_fill, RepairInput};
     use super::*;
+    use crate::synthetic::tabletop_view;
 
     #[test]
     fn restores_a_plane_and_stops_at_the_colour_edge() {
         let (w, h) = (64, 48);
-        let (depth, rgb) = plane_with_box(w, h);
+        let v = tabletop_view("front", w, h);
+        let (depth, rgb) = (&v.depth, &v.rgb);
         // A block over the box's right edge and the plane beside it.
-        let invalid = rect_mask(w, h, 28..48, 14..26);
-        let input = RepairInput { width: w, height: h, depth: &depth, rgb: &rgb, invalid: &invalid };
+        let invalid = rect_mask(w, h, 28..48, 20..28);
+        let input = RepairInput { width: w, height: h, depth, rgb, invalid: &invalid };
         let out = rgb_guided_fill(&input, &GuidedParams::default());
         let near = nearest_fill(&input);
         let mae = |o: &[f32]| (0..w * h).filter(|&i| invalid[i]).map(|i| (o[i] - depth[i]).abs() as f64).sum::<f64>() / invalid.iter().filter(|&&b| b).count() as f64;

@@ -1,20 +1,15 @@
-//! `harness bench-depth`: the per-view cost of each corruption model, each preset and each repair method,
-//! on real renders (views along expert episodes), one thread. A model is timed through `corrupt_view`, so
-//! its cost includes the stage's fixed work (copying the clean depth, recording masks, recomputing the
-//! point cloud); the `(stage overhead)` row is that fixed work alone (an empty model list is skipped, so it
-//! is measured with a hole rate of 0). Costs are reported as wall time and as this thread's CPU time: on a
+//! The timing behind `harness bench-depth`: the per-view cost of each corruption model, each preset and
+//! each repair method over a set of views (the harness feeds real renders along expert episodes; any views
+//! do), one thread. A model is timed through `corrupt_view`, so its cost includes the stage's fixed work
+//! (copying the clean depth, recording masks, recomputing the point cloud); the `(stage overhead)` row is
+//! that fixed work alone (an empty model list is skipped, so it is measured with a hole rate of 0). Costs are reported as wall time and as this thread's CPU time: on a
 //! shared machine the wall time includes waiting for a core, the CPU time is the one-core cost.
 
-use super::{corrupt_view, view_seed, MaterialTags, Spec};
-use crate::depth_eval::for_each_expert_observation;
-use crate::observe::ALL_CAMERAS;
-use crate::records::RunConfig;
+use crate::corrupt::{corrupt_view, MaterialTags, Spec};
+use crate::repair::{Repair, RepairInput, REPAIR_METHODS};
 use anyhow::Result;
-use policy::repair::{Repair, RepairInput, REPAIR_METHODS};
 use contract::CameraObservation;
-use std::sync::{Arc, Mutex};
 use std::time::Instant;
-use tasks::TaskSpec;
 
 /// One model per row, with the parameters of the presets.
 pub const BENCH_MODELS: &[&str] = &["holes:0", "range:d435", "material:reflective=0.5:transparent=1", "shadow:d435", "edge:0.02:drop=0.5:fly=0.1", "axial:d435", "quant:d435", "holes:0.01", "blocks:5x(28-60px)"];
@@ -46,6 +41,8 @@ pub struct BenchRow {
 }
 
 pub struct DepthBench {
+    /// Where the views come from, for the report (e.g. "real renders along expert episodes").
+    pub source: String,
     pub views: usize,
     pub reps: usize,
     pub width: usize,
@@ -68,47 +65,37 @@ fn per_view(views: &[CameraObservation], reps: usize, mut f: impl FnMut(usize, u
     Ok((1000.0 * wall / n, 1000.0 * cpu / n))
 }
 
-fn time_corruption(views: &[CameraObservation], spec: &Spec, tags: &MaterialTags, reps: usize) -> Result<(f64, f64)> {
+/// The seed of a model's stream when view `view` is corrupted in repetition `rep`: `seeds(rep, view,
+/// camera, model)`. The repairs run on the views as corrupted with `rep` 0.
+pub type BenchSeeds<'a> = dyn Fn(u64, u64, &str, &str) -> u64 + 'a;
+
+fn time_corruption(views: &[CameraObservation], spec: &Spec, tags: &MaterialTags, reps: usize, seeds: &BenchSeeds<'_>) -> Result<(f64, f64)> {
     per_view(views, reps, |r, i, v| {
         let mut view = v.clone();
-        let seed = view_seed(r as u64, "bench", i as u64, &v.name, 0);
-        let (res, w, c) = timed(|| corrupt_view(&mut view, spec.models_for(&v.name), seed, tags));
+        let (res, w, c) = timed(|| corrupt_view(&mut view, spec.models_for(&v.name), &|cam, model| seeds(r as u64, i as u64, cam, model), tags));
         res.map(|_| (w, c))
     })
 }
 
-/// Renders views along `episodes` expert episodes, then times everything `reps` times over them.
-pub fn run_depth_bench(task: &'static TaskSpec, config: &RunConfig, episodes: u64, reps: usize, repair_input: &Spec) -> Result<DepthBench> {
-    let mut config = config.clone();
-    config.segmentation = true;
-    let collected: Arc<Mutex<(Vec<CameraObservation>, MaterialTags)>> = Arc::default();
-    let sink = collected.clone();
-    for_each_expert_observation(
-        task,
-        &config,
-        episodes,
-        Box::new(move |obs, tags| {
-            let mut c = sink.lock().unwrap();
-            c.0.extend(obs.cameras.iter().cloned());
-            c.1 = tags.clone();
-            Ok(())
-        }),
-    )?;
-    let (views, tags) = std::mem::take(&mut *collected.lock().unwrap());
+/// Times every model of `BENCH_MODELS`, every preset of `BENCH_PRESETS` and every repair method over `views`
+/// (clean renders with segmentation, for the material model), `reps` times; the repairs run on the views
+/// corrupted by `repair_input`. `valid_cameras` are the names a spec's camera patterns may use.
+pub fn run_depth_bench(views: &[CameraObservation], tags: &MaterialTags, valid_cameras: &[&str], reps: usize, repair_input: &Spec, seeds: &BenchSeeds<'_>) -> Result<DepthBench> {
     anyhow::ensure!(!views.is_empty(), "no views were rendered");
     let mut rows = Vec::new();
     for (kind, list) in [("model", BENCH_MODELS), ("preset", BENCH_PRESETS)] {
         for text in list.iter() {
-            let spec = Spec::parse(text, ALL_CAMERAS)?;
+            let spec = Spec::parse(text, valid_cameras)?;
             let name = if *text == "holes:0" { "(stage overhead)".to_string() } else { text.to_string() };
-            let (wall_ms_per_view, cpu_ms_per_view) = time_corruption(&views, &spec, &tags, reps)?;
+            let (wall_ms_per_view, cpu_ms_per_view) = time_corruption(views, &spec, tags, reps, seeds)?;
             rows.push(BenchRow { kind, name, wall_ms_per_view, cpu_ms_per_view });
         }
     }
     // Repairs run on corrupted views, as a policy would get them.
-    let mut corrupted = views.clone();
+    let mut corrupted = views.to_vec();
     for (i, v) in corrupted.iter_mut().enumerate() {
-        corrupt_view(v, repair_input.models_for(&v.name.clone()), view_seed(0, "bench", i as u64, &v.name.clone(), 0), &tags)?;
+        let models = repair_input.models_for(&v.name);
+        corrupt_view(v, models, &|cam, model| seeds(0, i as u64, cam, model), tags)?;
     }
     for name in REPAIR_METHODS {
         let method = Repair::parse(name).map_err(anyhow::Error::msg)?;
@@ -121,14 +108,14 @@ pub fn run_depth_bench(task: &'static TaskSpec, config: &RunConfig, episodes: u6
         })?;
         rows.push(BenchRow { kind: "repair", name: name.to_string(), wall_ms_per_view, cpu_ms_per_view });
     }
-    Ok(DepthBench { views: views.len(), reps, width: config.render.width, height: config.render.height, repair_input: repair_input.text.clone(), rows })
+    Ok(DepthBench { source: String::new(), views: views.len(), reps, width: views[0].width, height: views[0].height, repair_input: repair_input.text.clone(), rows })
 }
 
 impl DepthBench {
     pub fn print(&self) {
         println!(
-            "bench-depth: {} real views of {}×{} px (expert episodes), {} repetitions, one thread; repairs on `{}`-corrupted views",
-            self.views, self.width, self.height, self.reps, self.repair_input
+            "bench-depth: {} views of {}×{} px ({}), {} repetitions, one thread; repairs on `{}`-corrupted views",
+            self.views, self.width, self.height, self.source, self.reps, self.repair_input
         );
         println!("  {:<8} {:<44} {:>12} {:>12}", "kind", "name", "CPU ms/view", "wall ms/view");
         for r in &self.rows {

@@ -1,15 +1,17 @@
 //! The depth-corruption stage: between rendering and the policy, each camera's clean depth is degraded by
 //! the models of a spec (`spec`: language and presets; `masks`: MV-Actor's removal masks; `sensor`: the
-//! realistic models), deterministically from a seed derived from (run seed, task, episode, camera, keypose
-//! step). Every model gets its own stream derived from that seed and its name, so adding a model to a spec
-//! does not change the draws of the others. Invalid depth is 0, the point cloud is NaN there, and the view
-//! carries one mask per model (see `contract::DepthMask`) so errors can be scored by region.
+//! realistic models), deterministically from seeds the caller derives. Every model of a view draws from its
+//! own stream, seeded by the caller's `seeds(camera, model name)`, so adding a model to a spec does not
+//! change the draws of the others. Invalid depth is 0, the point cloud is NaN there, and the view carries
+//! one mask per model (see `contract::DepthMask`) so errors can be scored by region.
 //!
-//! Material tagging lives in the MJCF: a geom whose material name starts with `reflective` (e.g.
+//! The harness derives the seeds from (run seed, task, episode, camera, keypose step, model name) with its
+//! own seed derivation (`harness::corruption::StepKey`); this crate never makes up a seed.
+//!
+//! Material tagging lives in the scene: a geom whose material name starts with `reflective` (e.g.
 //! `reflective_metal`) or `transparent` (e.g. `transparent_glass`) is reflective or transparent for the
-//! `material` model; the model finds its pixels through segmentation.
+//! `material` model (`MaterialTags::from_geom_materials`); the model finds its pixels through segmentation.
 
-pub mod bench;
 pub mod masks;
 pub mod sensor;
 pub mod spec;
@@ -17,11 +19,13 @@ pub mod spec;
 pub use spec::{BlockShape, Model, Spec, PRESETS, SENSORS};
 
 use anyhow::{bail, Result};
-use crate::seed::{derive, Part};
 use contract::{CameraObservation, DepthMask};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use scenes::{ModelInfo, ObjKind};
+
+/// The seed of each model's random stream: `seeds(camera, model)` with the camera's name and the model's
+/// name (`Model::name`). Callers derive it from whatever identifies the view (run, episode, step, ...).
+pub type Seeds<'a> = dyn Fn(&str, &str) -> u64 + 'a;
 
 /// Material classes the `material` model knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,13 +41,12 @@ pub struct MaterialTags {
 }
 
 impl MaterialTags {
-    pub fn from_model(model: &ModelInfo) -> MaterialTags {
-        let names = model.names(ObjKind::Material);
-        let per_geom = model
-            .geom_matid
-            .iter()
-            .map(|m| {
-                let name = m.and_then(|i| names.get(i)).map(String::as_str).unwrap_or("");
+    /// Tags from each geom's material name, in geom-id order (`None`: the geom has no material).
+    pub fn from_geom_materials<'a>(materials: impl IntoIterator<Item = Option<&'a str>>) -> MaterialTags {
+        let per_geom = materials
+            .into_iter()
+            .map(|name| {
+                let name = name.unwrap_or("");
                 if name.starts_with("reflective") {
                     Some(Surface::Reflective)
                 } else if name.starts_with("transparent") {
@@ -67,21 +70,16 @@ impl MaterialTags {
     }
 }
 
-/// The seed of one view's corruption.
-pub fn view_seed(run_seed: u64, task: &str, episode: u64, camera: &str, step: u32) -> u64 {
-    derive(run_seed, &[Part::Str("depth-corruption"), Part::Str(task), Part::U64(episode), Part::Str(camera), Part::U64(step as u64)])
-}
-
 /// Applies `models` to one view in place (the clean depth is the view's depth on entry), records the masks
 /// and recomputes the point cloud. Afterwards every depth is finite and ≥ 0.
-pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seed: u64, tags: &MaterialTags) -> Result<()> {
-    corrupt_depth(view, models, seed, tags)?;
+pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seeds: &Seeds<'_>, tags: &MaterialTags) -> Result<()> {
+    corrupt_depth(view, models, seeds, tags)?;
     view.compute_point_cloud();
     Ok(())
 }
 
 /// `corrupt_view` without the point cloud, for callers that back-project once afterwards.
-fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seed: u64, tags: &MaterialTags) -> Result<()> {
+fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seeds: &Seeds<'_>, tags: &MaterialTags) -> Result<()> {
     if models.is_empty() {
         return Ok(());
     }
@@ -100,7 +98,7 @@ fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seed: u64, tags
         masks.push(DepthMask { name: name.into(), pixels: m });
     };
     for model in models {
-        let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, &[Part::Str(model.name())]));
+        let mut rng = ChaCha8Rng::seed_from_u64(seeds(&view.name, model.name()));
         match *model {
             Model::Range { min, max } => remove(&mut depth, &mut out_masks, "range", sensor::range(&clean, min, max)),
             Model::Material { reflective, transparent } => {
@@ -144,14 +142,6 @@ fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seed: u64, tags
     Ok(())
 }
 
-/// Which keypose step of which episode a set of views belongs to (with the camera, what seeds a view).
-pub struct StepKey<'a> {
-    pub run_seed: u64,
-    pub task: &'a str,
-    pub episode: u64,
-    pub step: u32,
-}
-
 /// The corruption stage of one worker: the parsed spec and the scene's material tags.
 #[derive(Clone, Debug)]
 pub struct DepthStage {
@@ -160,31 +150,31 @@ pub struct DepthStage {
 }
 
 impl DepthStage {
-    pub fn new(spec: Spec, model: &ModelInfo) -> DepthStage {
-        DepthStage { spec, tags: MaterialTags::from_model(model) }
+    pub fn new(spec: Spec, tags: MaterialTags) -> DepthStage {
+        DepthStage { spec, tags }
     }
 
     pub fn needs_segmentation(&self) -> bool {
         self.spec.needs_segmentation()
     }
 
-    /// Corrupts the depth of every view of one keypose step; the caller back-projects afterwards
-    /// (`observe::observe_cameras`).
-    pub fn apply(&self, views: &mut [CameraObservation], at: &StepKey<'_>) -> Result<()> {
+    /// Corrupts the depth of every view of one keypose step, each with its camera's models; the caller
+    /// back-projects afterwards.
+    pub fn apply(&self, views: &mut [CameraObservation], seeds: &Seeds<'_>) -> Result<()> {
         for v in views.iter_mut() {
-            let seed = view_seed(at.run_seed, at.task, at.episode, &v.name, at.step);
-            corrupt_depth(v, self.spec.models_for(&v.name), seed, &self.tags)?;
+            corrupt_depth(v, self.spec.models_for(&v.name), seeds, &self.tags)?;
         }
         Ok(())
     }
 }
 
-/// Parses a `--depth-corruption` spec for the given cameras and image size, with the spec in the error.
-pub fn parse_for_run(text: &str, cameras: &[String], width: usize, height: usize) -> Result<Spec> {
+/// Parses a `--depth-corruption` spec for a run: camera patterns may name any of `valid_cameras`, the run's
+/// `cameras` must be among them, and blocks must fit a `width`×`height` image. The error quotes the spec.
+pub fn parse_for_run(text: &str, valid_cameras: &[&str], cameras: &[String], width: usize, height: usize) -> Result<Spec> {
     let run = || -> Result<Spec> {
-        let spec = Spec::parse(text, crate::observe::ALL_CAMERAS)?;
+        let spec = Spec::parse(text, valid_cameras)?;
         for c in cameras {
-            if !crate::observe::ALL_CAMERAS.contains(&c.as_str()) {
+            if !valid_cameras.contains(&c.as_str()) {
                 bail!("unknown camera `{c}`");
             }
         }

@@ -2,7 +2,8 @@
 //! scene's geometry and writes into `depth` (what the sensor reports so far); removal models return the
 //! region they remove and leave zeroing it to the caller.
 
-use super::MaterialTags;
+use super::{MaterialTags, Surface};
+use crate::filter::{square, Max, Min};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -18,8 +19,8 @@ pub fn material(segmentation: &[i32], tags: &MaterialTags, reflective: f32, tran
         .iter()
         .map(|&g| {
             let rate = match tags.surface(g) {
-                Some(super::Surface::Reflective) => reflective,
-                Some(super::Surface::Transparent) => transparent,
+                Some(Surface::Reflective) => reflective,
+                Some(Surface::Transparent) => transparent,
                 None => return false,
             };
             // A rate of exactly 1 removes every tagged pixel without drawing, 0 none.
@@ -40,7 +41,7 @@ pub fn shadow(clean: &[f32], width: usize, focal: f32, baseline: f32) -> Vec<boo
         let mut leftmost = f32::INFINITY;
         for u in (0..width).rev() {
             let z = row[u];
-            if !(z > 0.0) {
+            if z.is_nan() || z <= 0.0 {
                 continue;
             }
             let ur = u as f32 - fb / z;
@@ -64,7 +65,7 @@ pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, rel
         for x in 0..width {
             let i = y * width + x;
             let z = clean[i];
-            if !(z > 0.0) {
+            if z.is_nan() || z <= 0.0 {
                 continue;
             }
             let tau = threshold.max(relative * z);
@@ -73,40 +74,26 @@ pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, rel
         }
     }
     // Widen the band by (band − 1) px with a square max filter.
-    let r = band.saturating_sub(1);
-    let in_band: Vec<bool> = if r == 0 {
-        edge
+    let in_band = square(&edge, width, band.saturating_sub(1), Max);
+    // A flying pixel's nearest and farthest surface in its 3×3 neighbourhood (only when there can be one).
+    let (near, far) = if fly > 0.0 {
+        let valid_or = |empty: f32| clean.iter().map(|&z| if z > 0.0 { z } else { empty }).collect::<Vec<f32>>();
+        (square(&valid_or(f32::INFINITY), width, 1, Min), square(&valid_or(0.0), width, 1, Max))
     } else {
-        (0..n)
-            .map(|i| {
-                let (x, y) = (i % width, i / width);
-                (y.saturating_sub(r)..=(y + r).min(height - 1)).any(|yy| (x.saturating_sub(r)..=(x + r).min(width - 1)).any(|xx| edge[yy * width + xx]))
-            })
-            .collect()
+        (Vec::new(), Vec::new())
     };
     let (mut dropped, mut flying) = (vec![false; n], vec![false; n]);
     for i in 0..n {
-        if !in_band[i] || !(clean[i] > 0.0) {
+        if !in_band[i] || clean[i].is_nan() || clean[i] <= 0.0 {
             continue;
         }
         let u: f32 = rng.random();
         if u < drop {
             dropped[i] = true;
         } else if u < drop + fly {
-            let (x, y) = (i % width, i / width);
-            let (mut near, mut far) = (f32::INFINITY, 0f32);
-            for yy in y.saturating_sub(1)..=(y + 1).min(height - 1) {
-                for xx in x.saturating_sub(1)..=(x + 1).min(width - 1) {
-                    let zj = clean[yy * width + xx];
-                    if zj > 0.0 {
-                        near = near.min(zj);
-                        far = far.max(zj);
-                    }
-                }
-            }
             let a: f32 = rng.random();
             if depth[i] > 0.0 {
-                depth[i] = a * near + (1.0 - a) * far;
+                depth[i] = a * near[i] + (1.0 - a) * far[i];
                 flying[i] = true;
             }
         }

@@ -1,5 +1,6 @@
 //! Depth repair: fill the invalid pixels of a depth image. A policy chooses whether to repair what it sees
-//! (`repair_camera`); the harness's `depth-eval` scores every method against the clean render.
+//! (`repair_camera`; the `policy` crate re-exports this module); `score` and the harness's `depth-eval`
+//! score every method against the clean render.
 //!
 //! Every method takes the depth image, the RGB image and the mask of pixels to fill, and obeys one contract:
 //! pixels outside the mask come back bit-for-bit unchanged (a repair must not score by smoothing what the
@@ -76,21 +77,27 @@ impl Repair {
         matches!(self, Repair::Rgb(_))
     }
 
-    /// The repaired depth image.
+    /// The repaired depth image: `fill` with the contract enforced (observed pixels bit-for-bit the input's,
+    /// every output finite and ≥ 0).
     pub fn repair(&self, input: &RepairInput<'_>) -> Vec<f32> {
+        keep_observed(input, self.fill(input))
+    }
+
+    /// What the method computes before the contract is enforced: its value at every pixel to fill (values
+    /// at observed pixels are unspecified). For testing a method's own output; policies use `repair`.
+    pub fn fill(&self, input: &RepairInput<'_>) -> Vec<f32> {
         let n = input.width * input.height;
         assert_eq!(input.depth.len(), n, "depth is not H×W");
         assert_eq!(input.invalid.len(), n, "invalid mask is not H×W");
         if self.uses_rgb() {
             assert_eq!(input.rgb.len(), 3 * n, "rgb is not H×W×3");
         }
-        let filled = match self {
+        match self {
             Repair::None => (0..n).map(|i| if input.known(i) { input.depth[i] } else { 0.0 }).collect(),
             Repair::Nearest => nearest_fill(input),
             Repair::IpBasic(p) => ip_basic_fill(input, p),
             Repair::Rgb(p) => rgb_guided_fill(input, p),
-        };
-        keep_observed(input, filled)
+        }
     }
 }
 
@@ -117,24 +124,6 @@ pub fn repair_camera(cam: &mut CameraObservation, method: &Repair) {
 
 #[cfg(test)]
 pub(crate) mod test_images {
-    /// A tilted plane seen by a pinhole camera (1/z is affine in the pixel coordinates), with a
-    /// rectangular box standing on it drawn in another colour.
-    pub fn plane_with_box(w: usize, h: usize) -> (Vec<f32>, Vec<u8>) {
-        let mut depth = vec![0f32; w * h];
-        let mut rgb = vec![0u8; 3 * w * h];
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                let inv = 1.0 / 1.2 + 0.002 * v as f64 + 0.0005 * u as f64;
-                let on_box = (20..36).contains(&u) && (10..30).contains(&v);
-                depth[i] = if on_box { 0.6 } else { (1.0 / inv) as f32 };
-                let c: [u8; 3] = if on_box { [40, 90, 200] } else { [150, 120, 80] };
-                rgb[3 * i..3 * i + 3].copy_from_slice(&c);
-            }
-        }
-        (depth, rgb)
-    }
-
     /// The mask of the rectangle of columns `xs` and rows `ys`.
     pub fn rect_mask(w: usize, h: usize, xs: std::ops::Range<usize>, ys: std::ops::Range<usize>) -> Vec<bool> {
         (0..w * h).map(|i| xs.contains(&(i % w)) && ys.contains(&(i / w))).collect()
@@ -143,31 +132,77 @@ pub(crate) mod test_images {
 
 #[cfg(test)]
 mod tests {
-    use super::test_images::plane_with_box;
+    use super::test_images::rect_mask;
     use super::*;
+    use crate::synthetic::{box_rect, tabletop_view};
 
     fn methods() -> Vec<Repair> {
         REPAIR_METHODS.iter().map(|n| Repair::parse(n).unwrap()).collect()
     }
 
+    /// What each method's own fill (before `keep_observed`) must achieve on the synthetic tabletop: fill every
+    /// pixel it is asked to, and come within `tol` metres of the truth wherever the pixel lies at least
+    /// `bleed` px (Chebyshev) from the other surface across the box outline. IP-Basic's dilations let the
+    /// nearer surface grow into a hole by a few pixels, so it is held to that only beyond them, but its box
+    /// never recedes; nearest may take the other surface where a hole touches the outline.
+    struct Expect {
+        name: &'static str,
+        bleed: usize,
+        tol: f32,
+        box_kept: bool,
+    }
+
+    const EXPECT: [Expect; 3] = [Expect { name: "nearest", bleed: 2, tol: 0.05, box_kept: false }, Expect { name: "ipbasic", bleed: 7, tol: 0.06, box_kept: true }, Expect { name: "rgb", bleed: 0, tol: 0.015, box_kept: true }];
+
     #[test]
-    fn every_method_keeps_observed_pixels_and_fills_the_rest() {
+    fn each_method_fills_every_hole_and_reconstructs_the_plane_and_the_box_edge() {
         let (w, h) = (64, 48);
-        let (depth, rgb) = plane_with_box(w, h);
-        let invalid: Vec<bool> = (0..w * h).map(|i| (i * 7919) % 13 == 0 || ((i % w) / 10 == 3 && (i / w) / 10 == 2)).collect();
-        let input = RepairInput { width: w, height: h, depth: &depth, rgb: &rgb, invalid: &invalid };
-        for m in methods() {
-            let out = m.repair(&input);
-            for i in 0..w * h {
-                assert!(out[i].is_finite() && out[i] >= 0.0, "{}: pixel {i} = {}", m.name(), out[i]);
-                if !invalid[i] {
-                    assert_eq!(out[i].to_bits(), depth[i].to_bits(), "{} changed an observed pixel", m.name());
-                } else if m != Repair::None {
-                    assert!(out[i] > 0.0, "{} left pixel {i} empty", m.name());
+        let v = tabletop_view("front", w, h);
+        let (bx, by) = box_rect(w, h);
+        let on_box = |x: usize, y: usize| bx.contains(&x) && by.contains(&y);
+        // Distance to the nearest pixel on the other side of the box outline.
+        let gap = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            (1..w.max(h))
+                .find(|&r| (y.saturating_sub(r)..=(y + r).min(h - 1)).any(|yy| (x.saturating_sub(r)..=(x + r).min(w - 1)).any(|xx| on_box(xx, yy) != on_box(x, y))))
+                .unwrap_or(usize::MAX)
+        };
+        let sparse: Vec<bool> = (0..w * h).map(|i| v.depth[i] > 0.0 && (i * 7919) % 13 == 0).collect();
+        // 1-px holes everywhere; a 9×9 block in the plane; a block across the box's right edge and the plane.
+        let cases = [("sparse holes", sparse), ("plane block", rect_mask(w, h, 44..53, 32..41)), ("box-edge block", rect_mask(w, h, 28..48, 20..28))];
+        for (case, mask) in &cases {
+            let input = RepairInput { width: w, height: h, depth: &v.depth, rgb: &v.rgb, invalid: mask };
+            let holes: Vec<usize> = (0..w * h).filter(|&i| mask[i]).collect();
+            let none = Repair::None.fill(&input);
+            assert!(holes.iter().all(|&i| none[i] == 0.0), "none filled a pixel of the {case}");
+            for e in &EXPECT {
+                let out = Repair::parse(e.name).unwrap().fill(&input);
+                for &i in &holes {
+                    let (z, truth) = (out[i], v.depth[i]);
+                    let err = (z - truth).abs();
+                    assert!(z.is_finite() && z > 0.0, "{} left pixel {i} of the {case} empty ({z})", e.name);
+                    if gap(i) >= e.bleed {
+                        assert!(err <= e.tol, "{} on the {case}: pixel ({}, {}) is {z} m, truth {truth} m", e.name, i % w, i / w);
+                    }
+                    if e.box_kept && on_box(i % w, i / w) {
+                        assert!(err <= 0.01, "{} on the {case}: box pixel ({}, {}) receded to {z} m", e.name, i % w, i / w);
+                    }
                 }
             }
         }
         assert!(Repair::parse("bilateral").unwrap_err().contains("valid: none, nearest, ipbasic, rgb"));
+    }
+
+    #[test]
+    fn repair_keeps_observed_pixels_bit_for_bit() {
+        let (w, h) = (64, 48);
+        let v = tabletop_view("front", w, h);
+        let invalid = rect_mask(w, h, 28..48, 20..28);
+        let input = RepairInput { width: w, height: h, depth: &v.depth, rgb: &v.rgb, invalid: &invalid };
+        for m in methods() {
+            let out = m.repair(&input);
+            assert!((0..w * h).filter(|&i| !invalid[i]).all(|i| out[i].to_bits() == v.depth[i].to_bits()), "{}", m.name());
+        }
     }
 
     #[test]
