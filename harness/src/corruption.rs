@@ -2,10 +2,10 @@
 //! models, masks) is the `depth` crate. The harness owns the seeds: a view's corruption seed is derived from
 //! (run seed, task, episode, camera, keypose step), and each model's stream from that and the model's name.
 
-use crate::records::{RunConfig, ALL_CAMERAS};
 use crate::seed::{derive, Part};
 use anyhow::Result;
 use depth::{DepthStage, MaterialTags, Spec};
+use records::{RunConfig, ALL_CAMERAS};
 use scenes::{ModelInfo, ObjKind};
 
 /// The scene's material tags, from each geom's material name.

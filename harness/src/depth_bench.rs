@@ -3,12 +3,11 @@
 
 use crate::corruption::StepKey;
 use crate::depth_eval::for_each_expert_observation;
-use crate::observe::ALL_CAMERAS;
-use crate::records::RunConfig;
 use anyhow::Result;
 use contract::CameraObservation;
 use depth::bench::DepthBench;
 use depth::{MaterialTags, Spec};
+use records::{RunConfig, ALL_CAMERAS};
 use std::sync::{Arc, Mutex};
 use tasks::TaskSpec;
 

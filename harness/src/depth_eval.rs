@@ -9,15 +9,15 @@
 
 use crate::corruption::{material_tags, StepKey};
 use crate::episode::{EpisodeObserver, Worker};
-use crate::records::RunConfig;
-use crate::table::{csv_field, Format, DATA};
 use anyhow::{Context, Result};
 use contract::Observation;
 use depth::repair::Repair;
 use depth::score::{cited_rows, DepthEvalReport, Markup, Scorer};
 use depth::{MaterialTags, Spec};
+use records::RunConfig;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
+use tables::{csv_field, Format, DATA};
 use tasks::TaskSpec;
 
 /// Called with every observation an expert episode produces, and the scene's material tags.

@@ -1,6 +1,7 @@
 //! The one square max/min filter (dilation/erosion with a (2r+1)×(2r+1) window, outside the image ignored)
-//! that every user shares: IP-Basic's dilations and closing, the edge model's band and its flying pixels'
-//! nearest and farthest neighbours. Also the diamond dilation IP-Basic's multiscale step uses.
+//! that every user shares: IP-Basic's dilations and closing, the edge model's band (`square`), and the same
+//! window at single pixels for the edge model's flying pixels (`at`). Also the diamond dilation IP-Basic's
+//! multiscale step uses.
 //!
 //! The square filter is separable and O(H·W) whatever r (van Herk 1992; Gil & Werman 1993): block-wise
 //! prefix and suffix extrema over the padded signal along each row, then the same recurrence down the
@@ -97,10 +98,10 @@ impl<T: Copy> Running<T> {
 /// pixels outside the image ignored.
 pub fn square<T: Copy, E: Extremum<T>>(src: &[T], width: usize, r: usize, e: E) -> Vec<T> {
     let w = width;
-    assert!(w > 0 && src.len() % w == 0, "image is not {w} pixels wide");
+    assert!(w > 0 && src.chunks_exact(w).remainder().is_empty(), "image is not {w} pixels wide");
     let h = src.len() / w;
-    if src.is_empty() {
-        return Vec::new();
+    if src.is_empty() || r == 0 {
+        return src.to_vec();
     }
     let r = r.min(w.max(h)); // a wider window sees the whole image anyway
     let id = e.identity();
@@ -134,6 +135,19 @@ pub fn square<T: Copy, E: Extremum<T>>(src: &[T], width: usize, r: usize, e: E) 
         combine(o, &hh[y * w..(y + 1) * w], &g[(y + k - 1) * w..(y + k) * w]);
     }
     out
+}
+
+/// `square` at the one pixel (x, y) of a `width`×`height` image whose pixel j is `value(j)`: for callers that
+/// need the window at a few pixels only (it costs (2r+1)² reads there, where `square` costs a few per pixel
+/// everywhere).
+pub fn at<T: Copy, E: Extremum<T>>(width: usize, height: usize, x: usize, y: usize, r: usize, e: E, value: impl Fn(usize) -> T) -> T {
+    let mut acc = e.identity();
+    for yy in y.saturating_sub(r)..=(y + r).min(height - 1) {
+        for xx in x.saturating_sub(r)..=(x + r).min(width - 1) {
+            acc = e.pick(acc, value(yy * width + xx));
+        }
+    }
+    acc
 }
 
 /// Square max filter (dilation) of half-width r.
@@ -206,6 +220,11 @@ mod tests {
             assert_eq!(erode(&src, w, r), brute(&src, w, r as i64, &|_, _| true, Min), "erode r={r}");
             assert_eq!(square(&bits, w, r, Max), brute(&bits, w, r as i64, &|_, _| true, Max), "bool max r={r}");
             assert_eq!(square(&bits, w, r, Min), brute(&bits, w, r as i64, &|_, _| true, Min), "bool min r={r}");
+            let (max, min) = (dilate(&src, w, r), erode(&src, w, r));
+            for i in 0..w * h {
+                assert_eq!(at(w, h, i % w, i / w, r, Max, |j| src[j]), max[i], "at, max r={r}, pixel {i}");
+                assert_eq!(at(w, h, i % w, i / w, r, Min, |j| src[j]), min[i], "at, min r={r}, pixel {i}");
+            }
         }
         for r in [1usize, 2, 3] {
             assert_eq!(dilate_diamond(&src, w, r), brute(&src, w, r as i64, &|dx, dy| dx.abs() + dy.abs() <= r as i64, Max), "diamond r={r}");

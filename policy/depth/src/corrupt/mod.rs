@@ -13,9 +13,11 @@
 //! `material` model (`MaterialTags::from_geom_materials`); the model finds its pixels through segmentation.
 
 pub mod masks;
+pub mod material;
 pub mod sensor;
 pub mod spec;
 
+pub use material::{MaterialTags, Surface};
 pub use spec::{BlockShape, Model, Spec, PRESETS, SENSORS};
 
 use anyhow::{bail, Result};
@@ -26,49 +28,6 @@ use rand_chacha::ChaCha8Rng;
 /// The seed of each model's random stream: `seeds(camera, model)` with the camera's name and the model's
 /// name (`Model::name`). Callers derive it from whatever identifies the view (run, episode, step, ...).
 pub type Seeds<'a> = dyn Fn(&str, &str) -> u64 + 'a;
-
-/// Material classes the `material` model knows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Surface {
-    Reflective,
-    Transparent,
-}
-
-/// The surface class of every geom, from its material's name.
-#[derive(Clone, Debug, Default)]
-pub struct MaterialTags {
-    per_geom: Vec<Option<Surface>>,
-}
-
-impl MaterialTags {
-    /// Tags from each geom's material name, in geom-id order (`None`: the geom has no material).
-    pub fn from_geom_materials<'a>(materials: impl IntoIterator<Item = Option<&'a str>>) -> MaterialTags {
-        let per_geom = materials
-            .into_iter()
-            .map(|name| {
-                let name = name.unwrap_or("");
-                if name.starts_with("reflective") {
-                    Some(Surface::Reflective)
-                } else if name.starts_with("transparent") {
-                    Some(Surface::Transparent)
-                } else {
-                    None
-                }
-            })
-            .collect();
-        MaterialTags { per_geom }
-    }
-
-    /// The class of a segmentation id (−1 = background: none).
-    pub fn surface(&self, geom: i32) -> Option<Surface> {
-        usize::try_from(geom).ok().and_then(|g| self.per_geom.get(g).copied().flatten())
-    }
-
-    /// Geom ids tagged with `s`.
-    pub fn geoms(&self, s: Surface) -> Vec<usize> {
-        self.per_geom.iter().enumerate().filter(|(_, t)| **t == Some(s)).map(|(i, _)| i).collect()
-    }
-}
 
 /// Applies `models` to one view in place (the clean depth is the view's depth on entry), records the masks
 /// and recomputes the point cloud. Afterwards every depth is finite and ≥ 0.

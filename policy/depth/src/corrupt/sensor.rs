@@ -2,8 +2,8 @@
 //! scene's geometry and writes into `depth` (what the sensor reports so far); removal models return the
 //! region they remove and leave zeroing it to the caller.
 
-use super::{MaterialTags, Surface};
-use crate::filter::{square, Max, Min};
+use super::material::{MaterialTags, Surface};
+use crate::filter::{at, square, Max, Min};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -75,13 +75,6 @@ pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, rel
     }
     // Widen the band by (band − 1) px with a square max filter.
     let in_band = square(&edge, width, band.saturating_sub(1), Max);
-    // A flying pixel's nearest and farthest surface in its 3×3 neighbourhood (only when there can be one).
-    let (near, far) = if fly > 0.0 {
-        let valid_or = |empty: f32| clean.iter().map(|&z| if z > 0.0 { z } else { empty }).collect::<Vec<f32>>();
-        (square(&valid_or(f32::INFINITY), width, 1, Min), square(&valid_or(0.0), width, 1, Max))
-    } else {
-        (Vec::new(), Vec::new())
-    };
     let (mut dropped, mut flying) = (vec![false; n], vec![false; n]);
     for i in 0..n {
         if !in_band[i] || clean[i].is_nan() || clean[i] <= 0.0 {
@@ -91,9 +84,13 @@ pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, rel
         if u < drop {
             dropped[i] = true;
         } else if u < drop + fly {
+            // The nearest and farthest surface in the pixel's 3×3 neighbourhood.
+            let (x, y) = (i % width, i / width);
+            let near = at(width, height, x, y, 1, Min, |j| if clean[j] > 0.0 { clean[j] } else { f32::INFINITY });
+            let far = at(width, height, x, y, 1, Max, |j| if clean[j] > 0.0 { clean[j] } else { 0.0 });
             let a: f32 = rng.random();
             if depth[i] > 0.0 {
-                depth[i] = a * near[i] + (1.0 - a) * far[i];
+                depth[i] = a * near + (1.0 - a) * far;
                 flying[i] = true;
             }
         }

@@ -10,7 +10,7 @@
 //!   upsampled as the starting point of the next finer level. Large blocks then converge in a few sweeps per
 //!   level and a 256×256 view costs milliseconds.
 
-use super::RepairInput;
+use super::input::RepairInput;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuidedParams {
@@ -162,7 +162,8 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::super::test_images::rect_mask;
-    use super::super::{nearest_fill, RepairInput};
+    use super::super::input::RepairInput;
+    use super::super::nearest::nearest_fill;
     use super::*;
     use crate::synthetic::tabletop_view;
 

@@ -11,7 +11,7 @@
 //! step is KITTI-specific (the LiDAR does not see the top of the image) and is left out. The smoothing is
 //! computed only where it reaches a filled pixel: the caller keeps every observed pixel as it was.
 
-use super::RepairInput;
+use super::input::RepairInput;
 use crate::filter::{dilate, dilate_diamond, erode, square, Max};
 
 #[derive(Clone, Copy, Debug, PartialEq)]

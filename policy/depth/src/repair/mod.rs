@@ -11,34 +11,16 @@
 //! - `ipbasic`: IP-Basic's morphological fill (Ku et al., CRV 2018) rescaled for tabletop depth.
 //! - `rgb`: colorization-style RGB-guided fill (after Levin et al. 2004, the NYUv2 fill) in inverse depth.
 mod guided;
+mod input;
 mod ipbasic;
 mod nearest;
 
 pub use guided::{rgb_guided_fill, GuidedParams};
+pub use input::RepairInput;
 pub use ipbasic::{ip_basic_fill, IpBasicParams};
 pub use nearest::nearest_fill;
 
 use contract::CameraObservation;
-
-/// One depth image to repair; all slices are H×W row-major (RGB H×W×3).
-#[derive(Clone, Copy, Debug)]
-pub struct RepairInput<'a> {
-    pub width: usize,
-    pub height: usize,
-    /// Metric z-depth; values at masked pixels are ignored.
-    pub depth: &'a [f32],
-    /// H×W×3 RGB (methods that do not use it ignore it; it may be empty for those).
-    pub rgb: &'a [u8],
-    /// true = fill this pixel.
-    pub invalid: &'a [bool],
-}
-
-impl RepairInput<'_> {
-    /// A pixel the methods may read: not masked and a positive finite depth.
-    pub(crate) fn known(&self, i: usize) -> bool {
-        !self.invalid[i] && self.depth[i] > 0.0 && self.depth[i].is_finite()
-    }
-}
 
 /// A depth-repair method, by its CLI name.
 #[derive(Clone, Copy, Debug, PartialEq)]

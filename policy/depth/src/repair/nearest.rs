@@ -2,7 +2,7 @@
 //! distance. The nearest pixel comes from the exact distance transform of Felzenszwalb & Huttenlocher (2012):
 //! a 1-D pass down each column, then the lower envelope of parabolas along each row, O(H·W) in all.
 
-use super::RepairInput;
+use super::input::RepairInput;
 
 /// Index of the nearest known pixel for every pixel (None when the image has no known pixel).
 pub(crate) fn nearest_known(input: &RepairInput<'_>) -> Vec<Option<usize>> {

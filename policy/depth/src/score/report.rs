@@ -2,8 +2,29 @@
 //! the measured ones. Escaping (the markup's, and the quoting of CSV fields) is the caller's, so that every
 //! table a program writes escapes alike.
 
-use super::{CameraTruth, DepthEvalReport, MethodStats, ALL, MISS, OBS, REGIONS};
+use super::stats::{CameraTruth, MethodStats, ALL, MISS, OBS, REGIONS};
 use anyhow::Result;
+use serde::Serialize;
+
+/// Everything `depth-eval` measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct DepthEvalReport {
+    pub task: String,
+    pub seed: u64,
+    pub episodes: u64,
+    pub expert_successes: u64,
+    pub image_size: [usize; 2],
+    pub corruption: String,
+    pub corruption_expanded: String,
+    pub cameras: Vec<String>,
+    pub methods: Vec<String>,
+    /// [camera]
+    pub truth: Vec<CameraTruth>,
+    /// [method][camera]
+    pub stats: Vec<Vec<MethodStats>>,
+    pub harness_version: String,
+    pub mujoco_version: String,
+}
 
 /// A table markup: Markdown (caption, then a pipe table) or LaTeX (a booktabs tabular, then the caption).
 pub trait Markup {
