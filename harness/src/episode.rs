@@ -118,6 +118,8 @@ impl Worker {
             wall_s: 0.0,
             timings: Default::default(),
             keypose_log: Vec::new(),
+            server: None,
+            lost_attempts: Vec::new(),
         };
         let needs = self.policy.needs();
         let observer_views = self.observer.as_ref().is_some_and(|o| o.wants_views());

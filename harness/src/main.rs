@@ -3,7 +3,8 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use harness::observe::{ALL_CAMERAS, DEFAULT_CAMERAS};
-use harness::records::{RunAllSummary, RunConfig};
+use harness::records::merge::{merge, MergeOptions};
+use harness::records::{DirLock, RunAllSummary, RunConfig, Shard};
 use harness::runner::{run, PolicyFactory, RunRequest};
 use harness::table::{load_measured, Layout, Table};
 use scenes::RenderSettings;
@@ -21,6 +22,9 @@ struct Cli {
 enum Cmd {
     /// Run episodes of a task (or all tasks) against a policy; writes episodes.jsonl and summary.json.
     Run(RunArgs),
+    /// Join the run directories of `run --shard K/N` runs into one run directory (checks that they are parts
+    /// of one configuration and hold every episode exactly once).
+    Merge(MergeArgs),
     /// Success-rate table in the layout of the MV-Actor paper's Table 1, cited baselines beside measured rows.
     Table(TableArgs),
     /// Per-episode time split by stage, and the overhead against the same MuJoCo calls made bare.
@@ -104,8 +108,9 @@ struct RunArgs {
     task: String,
     #[arg(long, default_value_t = 100)]
     episodes: u64,
-    /// Policy: oracle (the task expert), noop, python:PATH.py:ClassName, python:module.path:ClassName, or
-    /// ws://HOST:PORT (an openpi-protocol policy server).
+    /// Policy: oracle (the task expert), noop, python:PATH.py:ClassName, python:module.path:ClassName,
+    /// ws://HOST:PORT (an openpi-protocol policy server), or ws://HOST1:PORT,ws://HOST2:PORT (several servers
+    /// of one policy: worker w uses server w mod S; a lost server's episodes are run again on another).
     #[arg(long, default_value = "oracle")]
     policy: String,
     /// Constructor argument of a python: policy, key=value (repeatable).
@@ -126,9 +131,13 @@ struct RunArgs {
     /// Worker threads (default: number of cores).
     #[arg(long)]
     workers: Option<usize>,
-    /// Output directory (default: results/runs/<task>-<policy>-seed<S>).
+    /// Output directory (default: results/runs/<task>-<policy>-seed<S>[-shard<K>of<N>]).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Run only shard K of N (counted from 1): the episodes i with i mod N = K − 1, into a directory of its
+    /// own; `harness merge` joins the N directories.
+    #[arg(long, value_parser = Shard::parse)]
+    shard: Option<Shard>,
     /// Row label in tables (default: the policy name).
     #[arg(long)]
     label: Option<String>,
@@ -140,6 +149,22 @@ struct RunArgs {
     depth_corruption: String,
     #[command(flatten)]
     sim: SimArgs,
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// The run directories to join (one task's shards, or the directories of `run --task all` shards).
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// The merged run directory (new, or an earlier merge of the same run).
+    #[arg(long)]
+    out: PathBuf,
+    /// The run's episode count (default: the inputs' summaries say it).
+    #[arg(long)]
+    episodes: Option<u64>,
+    /// Row label in tables (default: the inputs').
+    #[arg(long)]
+    label: Option<String>,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -205,14 +230,21 @@ fn parse_key_value(s: &str) -> Result<(String, String), String> {
     s.split_once('=').map(|(k, v)| (k.trim().to_string(), v.to_string())).filter(|(k, _)| !k.is_empty()).ok_or_else(|| format!("`{s}` is not key=value"))
 }
 
-/// Checks the policy by building it once (a python: class is loaded, a server is reached), then returns a
-/// factory that builds one instance per worker.
+/// Checks the policy by building it once (a python: class is loaded, every server is reached), then returns
+/// a factory that builds one instance per worker.
 fn policy_factory(spec: &adapters::PolicySpec) -> Result<PolicyFactory> {
     // A python: policy needs the interpreter, with the pinned packages on its path, before it loads.
     scenes::init_python()?;
-    adapters::make(spec).map_err(anyhow::Error::msg)?;
+    match adapters::servers(&spec.spec).map_err(anyhow::Error::msg)? {
+        Some(urls) if urls.len() > 1 => {
+            for url in urls {
+                adapters::make(&adapters::PolicySpec { spec: url, ..spec.clone() }).map_err(anyhow::Error::msg)?;
+            }
+        }
+        _ => drop(adapters::make(spec).map_err(anyhow::Error::msg)?),
+    }
     let spec = spec.clone();
-    Ok(Arc::new(move || adapters::make(&spec).map_err(anyhow::Error::msg)))
+    Ok(Arc::new(move |w| adapters::make_for_worker(&spec, w).map_err(anyhow::Error::msg)))
 }
 
 /// `RunConfig::new` with the simulation flags applied, validated.
@@ -234,11 +266,20 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
-    if !(a.policy_timeout > 0.0) {
+    if a.policy_timeout.is_nan() || a.policy_timeout <= 0.0 {
         bail!("--policy-timeout must be positive");
     }
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
+    let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
+    let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
+    let shard_slug = a.shard.map(|s| format!("-shard{}of{}", s.index, s.count)).unwrap_or_default();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}{shard_slug}", a.task, policy_slug, a.seed)));
+    let dirs: Vec<PathBuf> = if specs.len() > 1 { specs.iter().map(|s| out.join(s.name)).collect() } else { vec![out.clone()] };
+    // A directory another run holds is refused before the policy loads (and before anything is written).
+    for d in std::iter::once(&out).chain(&dirs) {
+        DirLock::check_free(d)?;
+    }
     scenes::extend_sys_path(&a.python_path)?;
     let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
     let make_policy = policy_factory(&pspec)?;
@@ -258,21 +299,27 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if !depth_spec.is_none() && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
         eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption changes nothing it sees (recorded all the same)", a.policy);
     }
-    let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}", a.task, policy_slug, a.seed)));
+    if servers > 1 && workers < servers {
+        eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
+    }
+    // One owner per directory: the combined summary's directory and every task's, all taken before any runs.
+    let top_lock = if specs.len() > 1 { Some(DirLock::acquire(&out)?) } else { None };
+    let mut locks = dirs.iter().map(|d| DirLock::acquire(d).map(Some)).collect::<Result<Vec<_>>>()?;
     let mut summaries = Vec::new();
-    for spec in &specs {
+    for (k, spec) in specs.iter().enumerate() {
         let mut config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
         config.policy_args = a.policy_args.clone();
         config.policy_timeout_s = a.policy_timeout;
         config.depth_corruption = depth_spec.text.clone();
-        let dir = if specs.len() > 1 { out.join(spec.name) } else { out.clone() };
+        config.shard = a.shard;
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
         let label = a.label.clone().unwrap_or_else(|| a.policy.clone());
-        let res = run(RunRequest { spec, config, make_policy: make_policy.clone(), episodes: a.episodes, workers, out: dir, progress: !a.no_progress, label, extra })?;
+        let (make_policy, out, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
+        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra })?;
         let w = &res.summary.wilson95;
+        let shard = a.shard.map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes)).unwrap_or_default();
         println!(
-            "{}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",
+            "{}{shard}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",
             spec.name,
             res.summary.successes,
             res.summary.episodes,
@@ -286,11 +333,19 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         );
         summaries.push(res.summary);
     }
-    if specs.len() > 1 {
+    if let Some(_held) = top_lock {
         let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or(a.policy.clone()), tasks: summaries };
-        std::fs::create_dir_all(&out)?;
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
         println!("per-task summaries combined in {}", out.join("summary.json").display());
+    }
+    Ok(())
+}
+
+fn cmd_merge(a: MergeArgs) -> Result<()> {
+    let merged = merge(&a.dirs, &a.out, &MergeOptions { episodes: a.episodes, label: a.label })?;
+    for m in &merged {
+        let s = &m.summary;
+        println!("{}: {}/{} successes ({:.1}%) merged from {} directories into {}", s.task, s.successes, s.episodes, 100.0 * s.success_rate, m.inputs, m.out.display());
     }
     Ok(())
 }
@@ -368,6 +423,7 @@ fn main() {
     let cli = Cli::parse();
     let r = match cli.cmd {
         Cmd::Run(a) => cmd_run(a),
+        Cmd::Merge(a) => cmd_merge(a),
         Cmd::Table(a) => cmd_table(a),
         Cmd::Bench(a) => cmd_bench(a),
         Cmd::BenchPolicy(a) => cmd_bench_policy(a),

@@ -1,10 +1,15 @@
 //! Runs the episodes of one task over worker threads. Each worker owns its own MuJoCo data and renderer;
 //! mujoco releases the GIL inside mj_step, so physics runs in parallel, while rendering is serialised by a
 //! process-wide lock (see `scenes::Sim::render`), so camera-heavy runs scale less. Episode outcomes depend only on
-//! (run seed, task, episode), so worker count and scheduling order do not change any result.
+//! (run seed, task, episode), so worker count and scheduling order do not change any result; a `--shard K/N`
+//! run evaluates only the episodes i with i mod N = K − 1 (`records::Shard`).
+//!
+//! Over several policy servers (`--policy ws://A,ws://B`), worker w starts on server w mod S; an episode
+//! that its server's loss ended is run again from its start (same seed) on the worker's next server, at most
+//! once per server, and the record keeps the lost attempts (`lost_attempts`) and the server that ran it.
 
 use crate::episode::Worker;
-use crate::records::{EpisodeRecord, RunConfig, RunDir, Summary};
+use crate::records::{DirLock, EpisodeRecord, LostAttempt, RunConfig, RunDir, Summary};
 use anyhow::{anyhow, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -12,8 +17,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use tasks::TaskSpec;
 
-/// Makes a fresh policy instance for a worker.
-pub type PolicyFactory = Arc<dyn Fn() -> Result<Box<dyn contract::Policy>> + Send + Sync>;
+/// Makes a fresh policy instance for worker `w` (0-based; with several servers, w picks the first one).
+pub type PolicyFactory = Arc<dyn Fn(usize) -> Result<Box<dyn contract::Policy>> + Send + Sync>;
 
 pub struct RunRequest {
     pub spec: &'static TaskSpec,
@@ -22,6 +27,11 @@ pub struct RunRequest {
     pub episodes: u64,
     pub workers: usize,
     pub out: PathBuf,
+    /// The lock of `out`, when the caller took it already (`run --task all` locks every directory first).
+    pub lock: Option<DirLock>,
+    /// Policy servers the workers are spread over (1 for any other policy): a lost server's episode is tried
+    /// on up to this many servers.
+    pub servers: usize,
     pub progress: bool,
     /// Row name in tables.
     pub label: String,
@@ -37,19 +47,22 @@ pub struct RunResult {
 }
 
 pub fn run(req: RunRequest) -> Result<RunResult> {
-    let mut dir = RunDir::open(&req.out, &req.config)?;
-    let pending: Vec<u64> = (0..req.episodes).filter(|e| !dir.done.contains_key(e)).collect();
-    let resumed = req.episodes - pending.len() as u64;
-    let bar = if req.progress { ProgressBar::new(req.episodes) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} eps · {msg} · {elapsed_precise} (ETA {eta})")
-            .unwrap()
-            .progress_chars("=> "),
-    );
+    let lock = match req.lock {
+        Some(l) => l,
+        None => DirLock::acquire(&req.out)?,
+    };
+    let mut dir = RunDir::open_locked(lock, &req.config)?;
+    let shard = req.config.shard;
+    let ours = move |e: &u64| shard.is_none_or(|s| s.contains(*e));
+    let share: Vec<u64> = (0..req.episodes).filter(ours).collect();
+    let pending: Vec<u64> = share.iter().copied().filter(|e| !dir.done.contains_key(e)).collect();
+    let resumed = (share.len() - pending.len()) as u64;
+    let bar = if req.progress { ProgressBar::new(share.len() as u64) } else { ProgressBar::hidden() };
+    bar.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} eps · {msg} · {elapsed_precise} (ETA {eta})").unwrap().progress_chars("=> "));
     bar.set_prefix(req.spec.name.to_string());
-    let count = |d: &RunDir| d.done.range(0..req.episodes).filter(|(_, r)| r.success).count();
+    let count = |d: &RunDir| d.done.range(0..req.episodes).filter(|(e, r)| ours(e) && r.success).count();
     let update = |bar: &ProgressBar, d: &RunDir| {
-        let n = d.done.range(0..req.episodes).count();
+        let n = d.done.range(0..req.episodes).filter(|(e, _)| ours(e)).count();
         bar.set_position(n as u64);
         bar.set_message(format!("success {:.1}%", if n == 0 { 0.0 } else { 100.0 * count(d) as f64 / n as f64 }));
     };
@@ -64,11 +77,12 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         let pending = Arc::new(pending);
         let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>)>>();
         let mut handles = Vec::new();
-        for _ in 0..workers {
+        let servers = req.servers.max(1);
+        for w in 0..workers {
             let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
             let (spec, config, make_policy) = (req.spec, req.config.clone(), req.make_policy.clone());
             handles.push(std::thread::spawn(move || {
-                let mut worker = match make_policy().and_then(|p| Worker::new(spec, p, &config)) {
+                let mut worker = match make_policy(w).and_then(|p| Worker::new(spec, p, &config)) {
                     Ok(w) => w,
                     Err(e) => {
                         let _ = tx.send(Err(e));
@@ -78,7 +92,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                 while !stop.load(Ordering::Relaxed) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&ep) = pending.get(i) else { break };
-                    let r = worker.run_episode(ep).map(|r| (r, worker.policy().metadata()));
+                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, worker.policy().metadata()));
                     if tx.send(r).is_err() {
                         break;
                     }
@@ -111,7 +125,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     if let Some(e) = first_error {
         return Err(e.context(format!("run stopped; the {} episodes recorded so far in {} are kept", dir.done.len(), dir.path.display())));
     }
-    let records: Vec<EpisodeRecord> = dir.done.range(0..req.episodes).map(|(_, r)| r.clone()).collect();
+    let records: Vec<EpisodeRecord> = dir.done.range(0..req.episodes).filter(|(e, _)| ours(e)).map(|(_, r)| r.clone()).collect();
     let mut full = serde_json::to_value(&req.config)?;
     if let (Some(obj), Some(extra)) = (full.as_object_mut(), req.extra.as_object()) {
         for (k, v) in extra {
@@ -121,5 +135,27 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     let mut summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
     summary.label = req.label.clone();
     dir.write_summary(&summary)?;
-    Ok(RunResult { summary, newly_run: req.episodes - resumed, resumed, out: req.out })
+    Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
+}
+
+/// Runs episode `ep`; over several servers, again from its start on the next server while a lost server ended
+/// it (each server at most once). The seed and everything else of the episode stay as they were.
+fn run_with_retries(worker: &mut Worker, ep: u64, servers: usize) -> Result<EpisodeRecord> {
+    let mut lost = Vec::new();
+    loop {
+        let mut r = worker.run_episode(ep)?;
+        if servers < 2 {
+            return Ok(r);
+        }
+        let server = worker.policy().name();
+        let reason = r.failure_reason.clone().filter(|f| adapters::is_server_lost(f));
+        match reason {
+            Some(failure_reason) if lost.len() + 1 < servers => lost.push(LostAttempt { server, failure_reason }),
+            _ => {
+                r.server = Some(server);
+                r.lost_attempts = lost;
+                return Ok(r);
+            }
+        }
+    }
 }

@@ -3,7 +3,13 @@
 //! `episodes.jsonl` is append-only: one JSON object per finished episode, written with a single write and
 //! flushed before the next episode is reported, so a killed run loses at most the episodes in flight.
 //! `config.json` pins the configuration a directory belongs to; a rerun with the same configuration resumes
-//! (finished episodes are kept and skipped), a different one is refused rather than mixed in.
+//! (finished episodes are kept and skipped), a different one is refused rather than mixed in. A run holds the
+//! directory's lock (`lock`) while it writes, so one directory has one owner at a time; `merge` joins the
+//! directories of `--shard K/N` runs into one.
+
+pub mod lock;
+pub mod merge;
+pub mod shard;
 
 use anyhow::{bail, Context, Result};
 use contract::Action;
@@ -14,6 +20,9 @@ use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
+
+pub use lock::DirLock;
+pub use shard::Shard;
 
 pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -41,6 +50,23 @@ pub struct RunConfig {
     pub control: ControlConfig,
     pub harness_version: String,
     pub mujoco_version: String,
+    /// `--shard K/N`: the run holds only episodes i with i mod N = K − 1. Part of a directory's identity (a
+    /// shard resumes only as that shard), but not of the configuration `merge` compares (`IDENTITY_EXCEPT`).
+    /// Absent for an unsharded run, so its config.json is what it was before sharding existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+}
+
+/// The config.json fields that `merge` does not compare: the shards of one run differ in these alone.
+pub const IDENTITY_EXCEPT: &[&str] = &["shard"];
+
+/// The fields in which two configurations (as JSON objects) differ, `name: a → b` (`absent` for a missing
+/// field), leaving out `except`.
+pub fn config_diff(a: &serde_json::Value, b: &serde_json::Value, except: &[&str]) -> Vec<String> {
+    let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else { return vec!["(not a JSON object)".into()] };
+    let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+    let show = |v: Option<&serde_json::Value>| v.map(|v| v.to_string()).unwrap_or_else(|| "absent".into());
+    keys.into_iter().filter(|k| !except.contains(&k.as_str()) && a.get(*k) != b.get(*k)).map(|k| format!("{k}: {} → {}", show(a.get(k)), show(b.get(k)))).collect()
 }
 
 fn no_depth_corruption() -> String {
@@ -70,6 +96,7 @@ impl RunConfig {
             control: ControlConfig::default(),
             harness_version: HARNESS_VERSION.into(),
             mujoco_version: scenes::mujoco_version()?,
+            shard: None,
         })
     }
 
@@ -93,7 +120,7 @@ impl RunConfig {
         if self.max_keyposes == 0 {
             bail!("--max-keyposes must be at least 1");
         }
-        if !(self.policy_timeout_s > 0.0) {
+        if self.policy_timeout_s.is_nan() || self.policy_timeout_s <= 0.0 {
             bail!("--policy-timeout must be positive");
         }
         Ok(())
@@ -136,6 +163,20 @@ pub struct EpisodeRecord {
     pub timings: Timings,
     #[serde(default, skip_deserializing)]
     pub keypose_log: Vec<KeyposeRecord>,
+    /// The policy server that ran this episode (runs over several servers only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub server: Option<String>,
+    /// Earlier attempts of this episode that a lost policy server ended; the episode was then run again from
+    /// its start (same seed) on another server. Empty (and absent from the JSON) for a first-attempt episode.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lost_attempts: Vec<LostAttempt>,
+}
+
+/// An attempt of an episode that ended because its policy server was lost.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct LostAttempt {
+    pub server: String,
+    pub failure_reason: String,
 }
 
 /// One keypose of an episode: the action the policy returned (ignore_collisions included), then what the
@@ -253,15 +294,16 @@ impl Summary {
     }
 }
 
-/// A run directory: config.json, episodes.jsonl (append-only), summary.json.
+/// A run directory: config.json, episodes.jsonl (append-only), summary.json, and the `lock` its owner holds.
 pub struct RunDir {
     pub path: PathBuf,
     file: File,
     /// Records already in the file, by episode index.
     pub done: BTreeMap<u64, EpisodeRecord>,
+    _lock: DirLock,
 }
 
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
@@ -269,10 +311,17 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
 }
 
 impl RunDir {
-    /// Opens (creating, or resuming) a run directory for `config`. Refuses a directory that holds a run of
-    /// another configuration, and never rewrites records already written.
+    /// Opens (creating, or resuming) a run directory for `config`, taking its lock first. Refuses a directory
+    /// that another process holds or that holds a run of another configuration, and never rewrites records
+    /// already written.
     pub fn open(path: &Path, config: &RunConfig) -> Result<RunDir> {
-        std::fs::create_dir_all(path).with_context(|| format!("cannot create the output directory {} (choose a writable --out)", path.display()))?;
+        Self::open_locked(DirLock::acquire(path)?, config)
+    }
+
+    /// `open` with the directory's lock already taken (`harness run --task all` takes all of them first).
+    pub fn open_locked(lock: DirLock, config: &RunConfig) -> Result<RunDir> {
+        let path = lock.dir().to_path_buf();
+        let path = path.as_path();
         let cfg_path = path.join("config.json");
         let episodes_path = path.join("episodes.jsonl");
         if cfg_path.exists() {
@@ -280,10 +329,7 @@ impl RunDir {
             let existing: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", cfg_path.display()))?;
             let ours = serde_json::to_value(config)?;
             if existing != ours {
-                let diff: Vec<String> = match (existing.as_object(), ours.as_object()) {
-                    (Some(a), Some(b)) => b.keys().filter(|k| a.get(*k) != b.get(*k)).map(|k| format!("{k}: {} → {}", a.get(k).map(|v| v.to_string()).unwrap_or("absent".into()), b[k])).collect(),
-                    _ => vec!["(unreadable)".into()],
-                };
+                let diff = config_diff(&existing, &ours, &[]);
                 bail!(
                     "{} already holds a run with a different configuration ({}); refusing to mix runs: choose another --out or delete that directory",
                     path.display(),
@@ -293,16 +339,17 @@ impl RunDir {
         } else if episodes_path.exists() {
             bail!("{} holds episodes.jsonl but no config.json; refusing to append to a run of unknown configuration", path.display());
         } else {
-            write_atomic(&cfg_path, &serde_json::to_string_pretty(config)?).with_context(|| format!("the output directory {} is not writable (choose a writable --out)", path.display()))?;
+            write_atomic(&cfg_path, &serde_json::to_string_pretty(config)?)
+                .with_context(|| format!("the output directory {} is not writable (choose a writable --out)", path.display()))?;
         }
         let done = Self::load_records(&episodes_path)?;
         let file = OpenOptions::new().create(true).append(true).open(&episodes_path).with_context(|| format!("cannot open {} for appending", episodes_path.display()))?;
-        Ok(RunDir { path: path.to_path_buf(), file, done })
+        Ok(RunDir { path: path.to_path_buf(), file, done, _lock: lock })
     }
 
     /// Reads the finished episodes. A trailing partial line (a run killed mid-write) is cut off; any other
     /// unreadable line is an error, since silently skipping it would lose or duplicate an episode.
-    fn load_records(path: &Path) -> Result<BTreeMap<u64, EpisodeRecord>> {
+    pub(crate) fn load_records(path: &Path) -> Result<BTreeMap<u64, EpisodeRecord>> {
         let mut done = BTreeMap::new();
         if !path.exists() {
             return Ok(done);

@@ -10,6 +10,12 @@
 //! server restarted between episodes is picked up again); a request that gets no answer within the
 //! timeout fails that episode, and the connection is dropped so a late answer cannot be taken for the
 //! next request's.
+//!
+//! Several servers of one policy (`ws://A,ws://B`, `connect_servers`): an instance keeps one connection, to
+//! one server at a time. When that server is lost (unreachable after the backoff, or the connection broke
+//! twice), the episode fails with that reason and the instance moves to the next server in the list at the
+//! start of its next episode, so the harness can run the failed episode again elsewhere
+//! (`is_connection_failure` tells such a failure from the policy's own).
 
 use crate::wire::{action_from_array, action_from_fields, encode_observation, Array, DType, Field};
 use contract::*;
@@ -22,7 +28,11 @@ use tungstenite::{Message, WebSocket};
 type Conn = WebSocket<MaybeTlsStream<TcpStream>>;
 
 pub struct WebsocketPolicy {
-    url: String,
+    /// The servers, one for a plain `ws://` policy; `current` is the one in use.
+    urls: Vec<String>,
+    current: usize,
+    /// The current server was lost during the last episode: move on at the next reset.
+    lost: bool,
     conn: Option<Conn>,
     timeout: Duration,
     metadata: serde_json::Value,
@@ -141,7 +151,10 @@ fn to_json(v: &Value) -> serde_json::Value {
             if get(m, "__ndarray__").is_some() {
                 return serde_json::json!({ "ndarray_shape": get(m, "shape").map(to_json) });
             }
-            m.iter().map(|(k, v)| (k.as_str().map(String::from).unwrap_or_else(|| String::from_utf8_lossy(k.as_slice().unwrap_or(b"?")).into()), to_json(v))).collect::<serde_json::Map<_, _>>().into()
+            m.iter()
+                .map(|(k, v)| (k.as_str().map(String::from).unwrap_or_else(|| String::from_utf8_lossy(k.as_slice().unwrap_or(b"?")).into()), to_json(v)))
+                .collect::<serde_json::Map<_, _>>()
+                .into()
         }
         Value::Ext(..) => serde_json::Value::Null,
     }
@@ -151,13 +164,34 @@ impl WebsocketPolicy {
     /// Connects (with backoff) and reads the server's metadata; an unreachable server is an error here,
     /// before any episode runs.
     pub fn connect(url: &str, timeout: Duration) -> Result<WebsocketPolicy, String> {
-        let mut p = WebsocketPolicy { url: url.into(), conn: None, timeout, metadata: serde_json::Value::Null };
+        let mut p = WebsocketPolicy { urls: vec![url.into()], current: 0, lost: false, conn: None, timeout, metadata: serde_json::Value::Null };
         p.ensure_connected().map_err(|e| format!("cannot reach the policy server at {url}: {e} (start the server first, e.g. policy/examples/serve_policy.py)"))?;
         Ok(p)
     }
 
+    /// One instance over several servers of the same policy, starting on `urls[first mod S]`, or the next
+    /// reachable one in the list when that one is down; an error only when none is reachable.
+    pub fn connect_servers(urls: Vec<String>, first: usize, timeout: Duration) -> Result<WebsocketPolicy, String> {
+        let n = urls.len();
+        let mut p = WebsocketPolicy { urls, current: first % n.max(1), lost: false, conn: None, timeout, metadata: serde_json::Value::Null };
+        let mut errors = Vec::new();
+        for _ in 0..n {
+            match p.ensure_connected() {
+                Ok(()) => return Ok(p),
+                Err(e) => errors.push(format!("{}: {e}", p.url())),
+            }
+            p.current = (p.current + 1) % n;
+        }
+        Err(format!("cannot reach any of the policy servers ({}) (start the servers first, e.g. policy/examples/serve_policy.py)", errors.join("; ")))
+    }
+
+    /// The server in use.
+    pub fn url(&self) -> &str {
+        &self.urls[self.current]
+    }
+
     fn open(&self) -> Result<(Conn, serde_json::Value), String> {
-        let (mut ws, _) = tungstenite::connect(self.url.as_str()).map_err(|e| e.to_string())?;
+        let (mut ws, _) = tungstenite::connect(self.url()).map_err(|e| e.to_string())?;
         set_timeout(&mut ws, Some(self.timeout));
         match ws.read().map_err(|e| format!("no metadata from the server: {e}"))? {
             Message::Binary(b) => {
@@ -191,8 +225,9 @@ impl WebsocketPolicy {
     /// One request/response; Err(true, msg) when the connection broke (worth one reconnect).
     fn round_trip(&mut self, request: &[u8]) -> Result<Action, (bool, PolicyError)> {
         let conn = self.conn.as_mut().expect("connected");
+        let url = &self.urls[self.current];
         if let Err(e) = conn.send(Message::Binary(request.to_vec().into())) {
-            return Err((true, PolicyError::Failed(format!("policy server connection lost: {e}"))));
+            return Err((true, PolicyError::Failed(format!("policy server {url} connection lost: {e}"))));
         }
         let t0 = Instant::now();
         loop {
@@ -200,11 +235,11 @@ impl WebsocketPolicy {
                 Ok(Message::Binary(b)) => return decode_action(&b).map_err(|e| (false, e)),
                 Ok(Message::Text(t)) => return Err((false, PolicyError::Failed(format!("policy server error: {}", t.as_str().trim())))),
                 Ok(Message::Ping(_) | Message::Pong(_) | Message::Frame(_)) => continue,
-                Ok(Message::Close(_)) => return Err((true, PolicyError::Failed("policy server closed the connection".into()))),
+                Ok(Message::Close(_)) => return Err((true, PolicyError::Failed(format!("policy server {url} closed the connection")))),
                 Err(tungstenite::Error::Io(e)) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
-                    return Err((false, PolicyError::Failed(format!("policy timeout: no answer from {} within {:.1} s (--policy-timeout)", self.url, t0.elapsed().as_secs_f64()))));
+                    return Err((false, PolicyError::Failed(format!("policy timeout: no answer from {url} within {:.1} s (--policy-timeout)", t0.elapsed().as_secs_f64()))));
                 }
-                Err(e) => return Err((true, PolicyError::Failed(format!("policy server connection lost: {e}")))),
+                Err(e) => return Err((true, PolicyError::Failed(format!("policy server {url} connection lost: {e}")))),
             }
         }
     }
@@ -230,6 +265,12 @@ fn close_gracefully(mut ws: Conn) {
 
 const CLOSE_TIMEOUT: Duration = Duration::from_secs(2);
 
+/// Whether a failure reason is one of this client's lost-server failures (`policy server URL unreachable`,
+/// `… connection lost`, `… closed the connection`), not an answer of the policy.
+pub fn is_connection_failure(reason: &str) -> bool {
+    reason.contains("policy server ") && (reason.contains(" unreachable: ") || reason.contains(" connection lost: ") || reason.ends_with(" closed the connection"))
+}
+
 impl Drop for WebsocketPolicy {
     fn drop(&mut self) {
         if let Some(ws) = self.conn.take() {
@@ -247,18 +288,26 @@ fn set_timeout(ws: &mut Conn, t: Option<Duration>) {
 
 impl Policy for WebsocketPolicy {
     fn name(&self) -> String {
-        self.url.clone()
+        self.url().to_string()
     }
     fn needs(&self) -> ObservationNeeds {
         ObservationNeeds { cameras: true, expert: false }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
+        if std::mem::take(&mut self.lost) {
+            // The last episode lost this server: this one starts on the next (a single server: the same).
+            self.current = (self.current + 1) % self.urls.len();
+            self.conn = None;
+        }
         Ok(())
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         let request = encode_request(obs);
         for attempt in 0..2 {
-            self.ensure_connected().map_err(|e| PolicyError::Failed(format!("policy server {} unreachable: {e}", self.url)))?;
+            if let Err(e) = self.ensure_connected() {
+                self.lost = true;
+                return Err(PolicyError::Failed(format!("policy server {} unreachable: {e}", self.url())));
+            }
             match self.round_trip(&request) {
                 Ok(a) => return Ok(a),
                 Err((broken, e)) => {
@@ -266,6 +315,7 @@ impl Policy for WebsocketPolicy {
                     // start the next request on a fresh connection.
                     self.conn = None;
                     if !broken || attempt == 1 {
+                        self.lost |= broken;
                         return Err(e);
                     }
                 }
@@ -274,6 +324,10 @@ impl Policy for WebsocketPolicy {
         unreachable!()
     }
     fn metadata(&self) -> Option<String> {
-        Some(serde_json::json!({ "adapter": "openpi-websocket", "url": self.url, "server_metadata": self.metadata }).to_string())
+        let mut m = serde_json::json!({ "adapter": "openpi-websocket", "url": self.url(), "server_metadata": self.metadata });
+        if self.urls.len() > 1 {
+            m["servers"] = self.urls.clone().into();
+        }
+        Some(m.to_string())
     }
 }
