@@ -166,7 +166,7 @@ fn smoke_all_tasks_with_the_oracle() {
         assert_eq!(t.successes, 2, "oracle failed on {}: {stdout}", t.task);
     }
     // The tasks run in the paper's column order (the data file's task_order; tasks the paper lacks may go anywhere).
-    let data: Value = serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("data/mv_actor_tables.json")).unwrap()).unwrap();
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("table/data/mv_actor_tables.json")).unwrap()).unwrap();
     let paper: Vec<&str> = data["table1_peract2"]["task_order"].as_array().unwrap().iter().map(|a| a.as_str().unwrap()).collect();
     let ran: Vec<&str> = all.tasks.iter().map(|t| t.task_abbr.as_str()).filter(|a| paper.contains(a)).collect();
     let in_paper_order: Vec<&str> = paper.iter().copied().filter(|a| ran.contains(a)).collect();

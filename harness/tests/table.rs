@@ -18,7 +18,7 @@ use serde_json::{json, Value};
 
 /// The project's copy of the data (the same file the library embeds).
 fn data() -> Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/mv_actor_tables.json");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("table/data/mv_actor_tables.json");
     serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap()
 }
 
