@@ -99,7 +99,9 @@ pub struct All(pub Vec<Box<dyn Condition>>);
 
 impl Condition for All {
     fn check(&mut self, s: &SimState) -> bool {
-        // Evaluate every condition (no short circuit) so latched members see every state.
+        // Evaluate every condition (no short circuit) so latched members see every state: `all` would stop
+        // at the first false one.
+        #[allow(clippy::unnecessary_fold)]
         self.0.iter_mut().fold(true, |acc, c| c.check(s) && acc)
     }
     fn reset(&mut self) {

@@ -165,7 +165,10 @@ pub fn action_from_array(shape: &[usize], values: &[f64]) -> Result<Action, Poli
 
 /// Parses the named-field form: `position` (2,3), `quat_xyzw` (2,4), `gripper_open` (2,), optional
 /// `ignore_collisions` (2,); `get` looks a field up as (shape, values).
-pub fn action_from_fields(get: &dyn Fn(&str) -> Option<(Vec<usize>, Vec<f64>)>) -> Result<Action, PolicyError> {
+/// Looks a named field up as (shape, values as f64).
+pub type FieldLookup<'a> = dyn Fn(&str) -> Option<(Vec<usize>, Vec<f64>)> + 'a;
+
+pub fn action_from_fields(get: &FieldLookup<'_>) -> Result<Action, PolicyError> {
     let field = |name: &str, n: usize| -> Result<Option<Vec<f64>>, PolicyError> {
         match get(name) {
             None => Ok(None),
