@@ -1,6 +1,7 @@
-//! The scene's calibration as runnable tools: the numbers that `scenes/mjcf/README.md` gives for the base
-//! poses (`reach`), the static cameras (`cameras`), the grip force (`grip`) and the physics at rest (`hold`)
-//! are measured here, on the MJCF files as they stand, through the same bridge and IK the harness uses.
+//! The scene's calibration as runnable tools: the numbers that `scenes/mjcf/README.md` gives for the reach of
+//! PerAct2's demonstration waypoints from PerAct2's bases (`reach`), the static cameras (`cameras`), the grip
+//! force (`grip`) and the physics at rest (`hold`) are measured here, on the MJCF files as they stand, through
+//! the same bridge and IK the harness uses.
 //! `main.rs` prints each result as a table; the tests check that the scene still meets its claims.
 pub mod cameras;
 pub mod grip;
