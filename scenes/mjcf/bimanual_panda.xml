@@ -5,8 +5,9 @@
   Written from the published Franka Panda kinematics (standard DH body tree); geometry is
   primitive capsules/boxes/cylinders, no meshes.  Link masses are the published Panda link
   masses spread over the capsules (inertia derived from the geoms).  The two arm sections were
-  emitted from one template and are identical except for the name prefix and base pose: keep it
-  that way when editing.  See README.md in this directory for the rationale and the evidence.
+  emitted from one template and are identical except for the name prefix, the base pose and the
+  collision bits (contype/conaffinity) that let each arm collide with the other: keep it that way when
+  editing (scenes/calibrate's template test checks it).  See README.md in this directory for the rationale and the evidence.
 
   World frame: PerAct2's (rlbench/task_design_bimanual.ttt).  Task roots sit at (0.25, 0, 0.752); the
   table top is z = 0.7500 (x in [-0.50, 1.10], y in [-0.55, 0.55]).  The two Pandas stand on the table at
