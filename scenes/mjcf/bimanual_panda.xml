@@ -2,7 +2,7 @@
   bimanual_panda.xml: shared scene for the MuJoCo port of the PerAct2 bimanual RLBench tasks.
   Task files include this file and add their objects in their own <worldbody>.
 
-  Written from the published Franka Panda kinematics (standard DH body tree); geometry is
+  Written from the Franka Panda kinematics as PerAct2's CoppeliaSim model has them (see below); geometry is
   primitive capsules/boxes/cylinders, no meshes.  Link masses are the published Panda link
   masses spread over the capsules (inertia derived from the geoms).  The two arm sections were
   emitted from one template and are identical except for the name prefix, the base pose and the
