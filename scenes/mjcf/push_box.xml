@@ -32,6 +32,12 @@
       <freejoint name="target_joint"/>
       <geom name="target" type="box" size="0.1665 0.099 0.0005" mass="0.01" contype="0" conaffinity="0"
             material="target"/>
+      <!-- RLBench's success sensor `success0` [TTM]: a 0.10 x 0.10 box, z -0.0051..+0.0049 about the task
+           root (0.752), at the target's centre: the task succeeds when any part of the box overlaps it
+           (its bottom face, once the box's leading edge is within 5 cm of the target's centre).  Group 5:
+           never rendered, never collides. -->
+      <geom name="success0" type="box" size="0.05 0.05 0.005" pos="0 0 0.0014" contype="0" conaffinity="0"
+            group="5" density="0" rgba="0 0 0 0"/>
     </body>
   </worldbody>
 </mujoco>

@@ -4,7 +4,7 @@
 //! z ≥ 0.8. The tasks differ only in what stands on the table (`ItemLayout`) and in the item's shape
 //! (`Handover`).
 
-use crate::conditions::{All, Condition, GraspedBy, LiftedAbove, Not};
+use crate::conditions::{held_by, not_held_by, All, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
 use crate::{Episode, Task};
 use anyhow::Result;
@@ -209,8 +209,10 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         self.take = None;
         let [left, right] = self.arms.clone();
         let success = All(vec![
-            Box::new(GraspedBy { arm: right, object_geoms: self.item_geoms.clone() }) as Box<dyn Condition>,
-            Box::new(Not(Box::new(GraspedBy { arm: left, object_geoms: self.item_geoms.clone() }))),
+            // RLBench: the item inside the right gripper's attach volume and out of the left's (the left must
+            // let go and withdraw), centre above SUCCESS_Z.
+            Box::new(held_by(&right, self.item_geoms.clone())) as Box<dyn Condition>,
+            Box::new(not_held_by(&left, self.item_geoms.clone())),
             Box::new(LiftedAbove { body: self.item, z: SUCCESS_Z }),
         ]);
         Ok(Episode { variation, instruction, success: Box::new(success) })

@@ -4,7 +4,7 @@
 //! register the tray as graspable) and both lift it. Success: tray and item at world z ≥ 1.2, the tray
 //! held by both grippers.
 
-use crate::conditions::{All, Condition, GraspedBy, LiftedAbove};
+use crate::conditions::{held_by, All, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
@@ -98,8 +98,9 @@ impl Task for LiftTray {
         let success = All(vec![
             Box::new(LiftedAbove { body: self.tray_body, z: SUCCESS_Z }) as Box<dyn Condition>,
             Box::new(LiftedAbove { body: self.item_body, z: SUCCESS_Z }),
-            Box::new(GraspedBy { arm: left, object_geoms: self.tray_geoms.clone() }),
-            Box::new(GraspedBy { arm: right, object_geoms: self.tray_geoms.clone() }),
+            // RLBench: the tray detected by both grippers' attach volumes (between the fingers).
+            Box::new(held_by(&left, self.tray_geoms.clone())),
+            Box::new(held_by(&right, self.tray_geoms.clone())),
         ]);
         Ok(Episode { variation: 0, instruction: "Lift the tray".into(), success: Box::new(success) })
     }

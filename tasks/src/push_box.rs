@@ -1,7 +1,7 @@
 //! PerAct2 `bimanual_push_box` (PB): a heavy box pushed along the task's +y by both grippers, side by side,
 //! until it covers the red target area's centre.
 
-use crate::conditions::Condition;
+use crate::conditions::Detected;
 use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
@@ -46,28 +46,11 @@ const DONE_TOL: f64 = 0.01;
 /// Push keyposes at most (0.52 m of push in PUSH_STEP pieces leaves room for slip).
 const MAX_PUSHES: u32 = 8;
 
-/// The target's centre lies under the box's bottom face: RLBench's success sensor is a thin volume at the
-/// target centre on the table, which detects the box only when the box stands over it.
-struct CoversTargetCentre {
-    box_body: usize,
-    target_body: usize,
-    /// The box's half extents (from the MJCF).
-    box_half: [f64; 3],
-}
-
-impl Condition for CoversTargetCentre {
-    fn check(&mut self, s: &SimState) -> bool {
-        let [w, x, y, z] = s.xquat[self.box_body];
-        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-        let local = q.inverse() * (Vector3::from(s.xpos[self.target_body]) - Vector3::from(s.xpos[self.box_body]));
-        // The box's bottom is on the target (within 1 cm): a box tipped onto its side does not count.
-        let on_bottom = (local.z + self.box_half[2]).abs() <= 0.01;
-        local.x.abs() <= self.box_half[0] && local.y.abs() <= self.box_half[1] && on_bottom
-    }
-}
-
 struct PushBox {
     box_body: usize,
+    box_geom: usize,
+    /// RLBench's success sensor at the target's centre (a geom of the target body).
+    sensor: usize,
     box_joint: usize,
     target_body: usize,
     target_joint: usize,
@@ -81,6 +64,8 @@ struct PushBox {
 fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
     Ok(Box::new(PushBox {
         box_body: m.id(ObjKind::Body, "box")?,
+        box_geom: m.id(ObjKind::Geom, "box")?,
+        sensor: m.id(ObjKind::Geom, "success0")?,
         box_joint: m.id(ObjKind::Joint, "box_joint")?,
         target_body: m.id(ObjKind::Body, "target")?,
         target_joint: m.id(ObjKind::Joint, "target_joint")?,
@@ -97,7 +82,8 @@ impl Task for PushBox {
         let at = |off: [f64; 2], z: f64| root + self.root_rot * Vector3::new(off[0], off[1], 0.0) + Vector3::new(0.0, 0.0, z);
         scene.place_free(self.box_joint, at(BOX_OFFSET, self.box_half[2]), &self.root_rot)?;
         scene.place_free(self.target_joint, at(TARGET_OFFSET, self.target_half[2]), &self.root_rot)?;
-        let success = CoversTargetCentre { box_body: self.box_body, target_body: self.target_body, box_half: self.box_half };
+        // RLBench's DetectedCondition(cube, success0): any part of the box over the target's centre square.
+        let success = Detected::new(vec![self.box_geom], self.sensor);
         Ok(Episode { variation: 0, instruction: "push the box to the red area".into(), success: Box::new(success) })
     }
 
