@@ -4,13 +4,13 @@
 //! with button1.
 
 use crate::conditions::{Condition, JointMoved, Ordered};
-use crate::geometry::{choose_instruction, keypose, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
-use robot::Robot;
+use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
@@ -66,13 +66,13 @@ const FULL_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, 0.0], half: [
 /// here bases are bodies, and overlapping ones would push each other apart or cover a plate.
 const MIN_DISTRACTOR_DISTANCE: f64 = 0.1 * std::f64::consts::SQRT_2;
 const MAX_DRAWS: usize = 1000;
-/// How far the fingertips reach beyond the tool centre point (the pads' tips).
-const FINGERTIP: f64 = 0.01;
-/// Expert: fingertips this far above the plate before pressing (tcp 0.093 above the table, as PerAct2's
-/// 0.083 above the button's origin), then this far below the plate's rest height (within the 0.01 m
-/// travel). A button within about 0.3 m of its arm's base leaves the hover pose out of reach (pointing
-/// down there needs the elbow past its limit); the arm then stays put and goes straight to the lower,
-/// reachable press pose.
+/// How far the closed fingertips reach beyond the tool centre point along the approach: RLBench's tip frame
+/// sits 0.2169 m out along joint 7's axis, the pads' tips 0.2204 (hand 0.107, finger 0.0584, pad tip 0.055;
+/// bimanual_panda.xml).
+const FINGERTIP: f64 = 0.0035;
+/// Expert: fingertips this far above the plate before pressing (tcp 0.086 above the table; PerAct2's
+/// waypoint0/1: its tip 0.083 above the button's origin, 0.094 above the table), then this far below the
+/// plate's rest height (within the 0.01 m travel, six times the 1 mm that counts as pressed).
 const HOVER: f64 = 0.04;
 const PRESS_DEPTH: f64 = 0.006;
 
@@ -84,9 +84,11 @@ struct DualPushButtons {
     travel_adr: [usize; 3],
     /// Half extents of a button's base block (from the MJCF; all three are alike).
     base_half: [f64; 3],
+    /// The two arms (left, right), for their present orientations.
+    arms: [ArmIds; 2],
 }
 
-fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let ids = |kind: ObjKind, part: &str| -> Result<[usize; 3]> {
         let id = |i: usize| m.id(kind, &format!("button{i}_{part}"));
         Ok([id(0)?, id(1)?, id(2)?])
@@ -98,6 +100,7 @@ fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
         cap_bodies: ids(ObjKind::Body, "cap")?,
         travel_adr: ids(ObjKind::Joint, "joint")?.map(|j| m.jnt_qposadr[j]),
         base_half: m.geom_size[base_geoms[0]],
+        arms: robot.arms.clone(),
     }))
 }
 
@@ -154,8 +157,13 @@ impl Task for DualPushButtons {
             p.z = TABLE_TOP + PLATE_TOP + FINGERTIP + above;
             p
         };
-        // Pointing down; the closed fingertips are a small pad, so the opening axis only matters for reach.
-        let rot = tool_orientation(-Vector3::z(), Vector3::x());
-        Some(Action { right: keypose(over(0), &rot, false), left: keypose(over(1), &rot, false) })
+        // Pointing down. The closed fingertips are a small pad, so the opening axis matters only for the hands:
+        // a hand is 0.2 m long along it and 0.063 m across. PerAct2's waypoints open along world y; here the
+        // fingers open along x, so the two hands lie side by side with their narrow sides facing across y,
+        // and two buttons near the middle line (their centres are at least 0.118 m apart in y) cannot bring
+        // the hands into each other. Each arm gets the half turn nearest its present orientation.
+        let down = tool_orientation(-Vector3::z(), Vector3::x());
+        let rot = |arm: usize| nearest_half_turn(&down, &self.arms[arm].tip_quat(state));
+        Some(Action { right: keypose(over(0), &rot(1), false), left: keypose(over(1), &rot(0), false) })
     }
 }

@@ -13,7 +13,8 @@ const TASK: &str = "dual_push_buttons";
 
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
+/// The table top: the bases rest on it.
+const TABLE_Z: f64 = tasks::geometry::TABLE_TOP;
 
 fn buttons(r: &Rig) -> [usize; 3] {
     std::array::from_fn(|i| r.id(ObjKind::Body, &format!("button{i}")))
@@ -70,16 +71,23 @@ fn bases_are_rendered_in_the_variations_colours() {
     let mut r = rendering_rig(TASK);
     // Variation 0 is olive (0.5, 0.5, 0), orange (1, 0.5, 0) and azure (0, 0.5, 1).
     r.setup(0, 0);
-    let view = r.view("overhead");
+    let bases: [usize; 3] = std::array::from_fn(|i| r.id(ObjKind::Geom, &format!("button{i}_base")));
+    // The static view that sees all three bases best (the arms at home hide part of the table from each
+    // camera), so that the three colours are compared under the same lighting.
+    let pixels = |view: &contract::CameraObservation, geom: usize| -> Vec<usize> { (0..view.segmentation.len()).filter(|&i| view.segmentation[i] == geom as i32).collect() };
+    let view = ["front", "overhead", "over_shoulder_left", "over_shoulder_right"]
+        .iter()
+        .map(|cam| r.view(cam))
+        .max_by_key(|v| bases.iter().map(|&g| pixels(v, g).len()).min().unwrap())
+        .unwrap();
     let mean = |geom: usize| {
-        let px: Vec<usize> = (0..view.segmentation.len()).filter(|&i| view.segmentation[i] == geom as i32).collect();
+        let px = pixels(&view, geom);
         assert!(px.len() > 20, "base geom {geom} is in view");
         let m: Vec<f64> = (0..3).map(|c| px.iter().map(|&i| view.rgb[3 * i + c] as f64).sum::<f64>() / px.len() as f64).collect();
         m
     };
-    let base = |i: usize| r.id(ObjKind::Geom, &format!("button{i}_base"));
     // Lighting scales and saturates the channels, so compare their order, not their values.
-    let (olive, orange, azure) = (mean(base(0)), mean(base(1)), mean(base(2)));
+    let (olive, orange, azure) = (mean(bases[0]), mean(bases[1]), mean(bases[2]));
     assert!((olive[0] - olive[1]).abs() < 0.1 * olive[0] && olive[2] < 0.3 * olive[0], "olive {olive:?}");
     assert!(orange[0] > 1.15 * orange[1] && orange[1] > 3.0 * orange[2].max(1.0), "orange {orange:?}");
     assert!(azure[2] > 1.15 * azure[1] && azure[1] > 3.0 * azure[0].max(1.0), "azure {azure:?}");

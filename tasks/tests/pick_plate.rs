@@ -14,22 +14,41 @@ const TASK: &str = "pick_plate";
 // Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
+/// The table top: the plate rests on it.
+const TABLE_Z: f64 = tasks::geometry::TABLE_TOP;
 /// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says it).
 const ORIGIN_HEIGHT: f64 = 0.008;
+/// The plate relative to the task root, and the task's model bounding box in the root frame (x, y), from
+/// PerAct2's model (reference/peract2_audit.md §1).
+const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
+const BBOX_MIN: [f64; 2] = [-0.19, -0.38];
+const BBOX_MAX: [f64; 2] = [0.13, 0.13];
 
 #[test]
 fn setup_stays_in_range() {
     let mut r = rig(TASK);
     let plate = r.id(ObjKind::Body, "plate");
+    // RLBench's _place_task: the root uniformly in the workspace plane shrunk by the task's bounding box.
+    let w = &tasks::geometry::WORKSPACE;
+    let range: [(f64, f64); 2] = std::array::from_fn(|a| (w.center[a] - w.half[a] - BBOX_MIN[a], w.center[a] + w.half[a] - BBOX_MAX[a]));
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
     for ep in 0..50 {
         assert_eq!(r.setup(ep, 0).1, "pick up the plate");
         let s = r.state();
-        let [x, y] = offset_from_center(&s, plate);
-        // The root within ±0.1 m of the task centre, unrotated; the plate at (−0.03, −0.31) from it.
-        assert!((x + 0.03).abs() <= 0.1 + 1e-9 && (y + 0.31).abs() <= 0.1 + 1e-9, "episode {ep}: ({x}, {y})");
-        assert!((s.xpos[plate][2] - (TABLE_Z + ORIGIN_HEIGHT)).abs() < 1e-9);
+        // The root inside its range, unrotated; the plate at (−0.03, −0.31) from it, resting on its foot.
+        for a in 0..2 {
+            let root = s.xpos[plate][a] - PLATE_OFFSET[a];
+            assert!(root >= range[a].0 - 1e-9 && root <= range[a].1 + 1e-9, "episode {ep}: root axis {a} at {root}, outside {:?}", range[a]);
+            lo[a] = lo[a].min(root);
+            hi[a] = hi[a].max(root);
+        }
+        assert!((s.xpos[plate][2] - (TABLE_Z + ORIGIN_HEIGHT)).abs() < 1e-9, "the plate rests on the table top");
         assert_eq!(s.xquat[plate], [1.0, 0.0, 0.0, 0.0], "PerAct2 does not rotate this task");
+    }
+    for a in 0..2 {
+        // The draws spread over most of the range.
+        let (mid, half) = (0.5 * (range[a].0 + range[a].1), 0.5 * (range[a].1 - range[a].0));
+        assert!(lo[a] < mid - 0.6 * half && hi[a] > mid + 0.6 * half, "axis {a} covers only {} .. {} of {:?}", lo[a], hi[a], range[a]);
     }
     // At rest the plate lies still on its foot.
     r.setup(0, 0);
