@@ -79,7 +79,8 @@ impl Task for PushBox {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, a) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         self.root_rot = yaw(a);
-        let at = |off: [f64; 2], z: f64| root + self.root_rot * Vector3::new(off[0], off[1], 0.0) + Vector3::new(0.0, 0.0, z);
+        // Offsets in the root's frame; heights above the table top, where the box and the marker rest.
+        let at = |off: [f64; 2], z: f64| Vector3::new(root.x, root.y, TABLE_TOP + z) + self.root_rot * Vector3::new(off[0], off[1], 0.0);
         scene.place_free(self.box_joint, at(BOX_OFFSET, self.box_half[2]), &self.root_rot)?;
         scene.place_free(self.target_joint, at(TARGET_OFFSET, self.target_half[2]), &self.root_rot)?;
         // RLBench's DetectedCondition(cube, success0): any part of the box over the target's centre square.

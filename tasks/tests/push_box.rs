@@ -7,13 +7,13 @@ mod common;
 use nalgebra::{UnitQuaternion, Vector3};
 use scenes::ObjKind;
 use common::*;
+use tasks::geometry::TABLE_TOP;
 
 const TASK: &str = "push_box";
 
 // Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
 
 #[test]
 fn setup_stays_in_range() {
@@ -27,46 +27,54 @@ fn setup_stays_in_range() {
         let a = yaw_of(&s.xquat[box_body]);
         assert!(a.abs() <= 10f64.to_radians() + 1e-9, "episode {ep}: yaw {a}");
         assert!((yaw_of(&s.xquat[target]) - a).abs() < 1e-9, "box and target turn with the same root");
-        // Undo the root's placement: the root lies within ±0.1 m of the task centre, the box and the
-        // target at their PerAct2 offsets from it.
+        // Undo the root's placement: the root lies in RLBench's workspace plane shrunk by push_box's bounding
+        // box (x −0.20…0.18, y −0.40…0.40 about the root): x −0.11…+0.13, y ±0.04 about the task centre; the
+        // box and the target at their PerAct2 offsets from it.
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
         let [bx, by] = offset_from_center(&s, box_body);
         let root = Vector3::new(bx, by, 0.0) - rot * Vector3::new(-0.008, -0.22, 0.0);
-        assert!(root.x.abs() <= 0.1 + 1e-9 && root.y.abs() <= 0.1 + 1e-9, "episode {ep}: root offset {root:?}");
+        assert!(root.x >= -0.11 - 1e-9 && root.x <= 0.13 + 1e-9 && root.y.abs() <= 0.04 + 1e-9, "episode {ep}: root offset {root:?}");
         let [tx, ty] = offset_from_center(&s, target);
         let to_target = rot.inverse() * Vector3::new(tx - bx, ty - by, 0.0);
         assert!((to_target - Vector3::new(0.021, 0.516, 0.0)).norm() < 1e-9, "{to_target:?}");
-        assert!((s.xpos[box_body][2] - (TABLE_Z + box_half[2])).abs() < 1e-9);
+        assert!((s.xpos[box_body][2] - (TABLE_TOP + box_half[2])).abs() < 1e-9);
     }
 }
 
 #[test]
-fn success_wants_the_target_centre_under_the_box() {
+fn success_is_any_part_of_the_box_over_the_target_centre_square() {
     let mut w = rig(TASK);
     let (box_body, target, joint) = (w.id(ObjKind::Body, "box"), w.id(ObjKind::Body, "target"), w.id(ObjKind::Joint, "box_joint"));
     let box_half = w.sim.model.geom_size_of("box").unwrap();
+    // RLBench's success0: a 0.10 × 0.10 square at the target's centre.
+    let sensor_half = w.sim.model.geom_size_of("success0").unwrap();
+    assert_eq!(sensor_half[..2], [0.05, 0.05]);
     w.setup(0, 0);
     let s = w.state();
     assert!(!w.success(&s), "the box starts off the target");
     let centre = Vector3::from(s.xpos[target]);
     let a = yaw_of(&s.xquat[box_body]);
     let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
-    // The box placed with its centre at `offset` (task frame) from the target centre, standing on the table.
+    // The box placed with its centre at `offset` (task frame) from the target centre, resting on the table.
     let mut placed = |offset: Vector3<f64>| {
         let mut p = centre + rot * offset;
-        p.z = TABLE_Z + box_half[2] + offset.z;
+        p.z = TABLE_TOP + box_half[2] + offset.z;
         w.sim.set_free_pose(joint, p.into(), &rot).unwrap();
         w.sim.forward().unwrap();
         let s = w.state();
         w.success(&s)
     };
     assert!(placed(Vector3::zeros()), "box squarely on the target centre");
-    assert!(placed(Vector3::new(0.15, 0.08, 0.0)), "off-centre, but still over the centre point");
-    // Pushed not quite far enough, and too far: the box's edge stops 1 cm short of the centre point.
-    assert!(!placed(Vector3::new(0.0, -(box_half[1] + 0.01), 0.0)), "box short of the target centre");
-    assert!(!placed(Vector3::new(0.0, box_half[1] + 0.01, 0.0)), "box pushed past the target centre");
-    // Right over the centre, but in the air (held, or stacked on something), is not on the target.
-    assert!(!placed(Vector3::new(0.0, 0.0, 0.05)), "box hovering above the target");
+    assert!(placed(Vector3::new(0.15, 0.08, 0.0)), "off-centre, but over the centre square");
+    // RLBench fires once the box's leading edge is within 5 cm of the target's centre: 4 cm short is a
+    // success, 6 cm short is not, and so on the far side and beside it.
+    let reach = box_half[1] + sensor_half[1];
+    assert!(placed(Vector3::new(0.0, -(reach - 0.01), 0.0)), "leading edge 4 cm short of the centre");
+    assert!(!placed(Vector3::new(0.0, -(reach + 0.01), 0.0)), "leading edge 6 cm short of the centre");
+    assert!(!placed(Vector3::new(0.0, reach + 0.01, 0.0)), "pushed past the target's square");
+    assert!(!placed(Vector3::new(box_half[0] + sensor_half[0] + 0.01, 0.0, 0.0)), "beside the target's square");
+    // Over the centre, but lifted clear of the thin sensor (held, or stacked on something), is not on it.
+    assert!(!placed(Vector3::new(0.0, 0.0, 0.02)), "box hovering above the target");
 
     // The expert stopped half-way (its approach and two of its pushes) has not succeeded either.
     w.setup(0, 0);
