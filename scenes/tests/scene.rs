@@ -8,7 +8,8 @@ use scenes::{ObjKind, RenderSettings, RenderWhat, Sim};
 
 /// The six PerAct2 cameras every scene has.
 const CAMERAS: [&str; 6] = ["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
-const TABLE_Z: f64 = 0.752;
+/// The table top (PerAct2: 0.7500).
+const TABLE_Z: f64 = 0.750;
 
 fn lift_ball_scene(render: bool) -> Sim {
     Sim::load(&scenes::scene_path("lift_ball.xml"), render.then(RenderSettings::default)).expect("scene loads")

@@ -71,8 +71,9 @@ fn unreachable_and_invalid_targets_are_rejected_not_fatal() {
     let far = ArmKeypose { position: [0.3, -0.3, 3.0], ..good };
     let out = exec.execute(&mut sim, &Action { left: good, right: far }, &mut |_| false, &mut Timer::default()).unwrap();
     assert!(out.rejected[1].as_deref().unwrap().contains("outside the workspace"), "{out:?}");
-    // Inside the workspace box but beyond the arm's reach.
-    let beyond = ArmKeypose { position: [0.74, -0.64, 0.76], ..good };
+    // Inside the workspace box but beyond the arm's reach: the far corner at the left arm's end, 1.4 m from
+    // the right arm's base.
+    let beyond = ArmKeypose { position: [-0.24, 0.64, 0.76], ..good };
     let out = exec.execute(&mut sim, &Action { left: good, right: beyond }, &mut |_| false, &mut Timer::default()).unwrap();
     assert!(out.rejected[1].as_deref().unwrap().contains("unreachable"), "{out:?}");
     let skewed = ArmKeypose { quat_xyzw: [2.0, 0.0, 0.0, 0.0], ..good };
