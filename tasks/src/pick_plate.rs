@@ -78,8 +78,10 @@ struct PickPlate {
     plate_joint: usize,
     /// The two arms (left, right), for their present orientations.
     arms: [ArmIds; 2],
-    /// Where the left fingertips press (world), fixed once the press starts.
+    /// Where the left fingertips press (world) and the rim's tangent there, fixed once the press starts
+    /// (step 1).
     press_at: Vector3<f64>,
+    press_tangent: Vector3<f64>,
     /// The right tcp's grasp pose, fixed when the grasp is made.
     grasp: (Vector3<f64>, UnitQuaternion<f64>),
 }
@@ -90,6 +92,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         plate_joint: m.id(ObjKind::Joint, "plate_joint")?,
         arms: robot.arms.clone(),
         press_at: Vector3::zeros(),
+        press_tangent: Vector3::y(),
         grasp: (Vector3::zeros(), UnitQuaternion::identity()),
     }))
 }
@@ -148,16 +151,18 @@ impl Task for PickPlate {
         let pos = Vector3::from(state.xpos[self.plate_body]);
         let [w, x, y, z] = state.xquat[self.plate_body];
         let rot = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
-        // The pressed rim: its top at PRESS_RADIUS, opposite the rim to raise.
-        let press_frame = rim_frame(&rot, RAISED + std::f64::consts::PI);
-        if step == 0 {
+        // The pressed rim, opposite the rim to raise: its top at PRESS_RADIUS, aimed at the plate where it lies
+        // until the press starts, then held there while the plate tilts.
+        if step <= 1 {
+            let press_frame = rim_frame(&rot, RAISED + std::f64::consts::PI);
             let rim_top = RIM_EDGE_Z - (RIM_EDGE - PRESS_RADIUS) * RIM_SLOPE.tan() + RIM_HALF_THICKNESS / RIM_SLOPE.cos();
             self.press_at = pos + press_frame * Vector3::new(PRESS_RADIUS, 0.0, rim_top);
+            self.press_tangent = press_frame * Vector3::y();
         }
         // Left pointing down with the fingers opening along the rim's tangent (PerAct2's waypoint0 and 2 open
         // along y, tangent to the −x rim): the hand's long side then lies along the rim instead of reaching
         // over the plate toward the right hand.
-        let down = nearest_half_turn(&tool_orientation(-Vector3::z(), press_frame * Vector3::y()), &self.arms[0].tip_quat(state));
+        let down = nearest_half_turn(&tool_orientation(-Vector3::z(), self.press_tangent), &self.arms[0].tip_quat(state));
         let left = |fingertips: Vector3<f64>| keypose(fingertips + Vector3::new(0.0, 0.0, FINGERTIP), &down, false);
         // The right hand keeps the half turn of its grasp nearest its present orientation, so that no keypose
         // rolls the wrist that holds the rim.

@@ -1,6 +1,7 @@
 //! dual_push_buttons (DB) on real MuJoCo: seeded placement inside PerAct2's boundaries, the variation's
-//! colours on the bases and in the instruction, the expert presses both buttons, noop none, and the ordered
-//! latched success refuses the wrong order and the distractor.
+//! colours on the bases and in the instruction, the expert presses both buttons, noop none, and RLBench's
+//! ordered set wants button0 registered before or together with button1 (an early button1 press is ignored,
+//! not fatal) and is not fooled by the distractor.
 
 #[macro_use]
 mod common;
@@ -116,11 +117,16 @@ fn success_wants_the_right_button_first_or_together() {
     for ep in 0..2 {
         assert!(presses(&mut r, ep, &[(true, true)]), "episode {ep}: both together");
         assert!(presses(&mut r, ep, &[(true, false), (true, true)]), "episode {ep}: right, then left");
-        assert!(!presses(&mut r, ep, &[(false, true), (true, true)]), "episode {ep}: left first must fail");
         assert!(!presses(&mut r, ep, &[(true, false), (true, false)]), "episode {ep}: the right button alone");
-        // Once out of order, the failure is latched: releasing both and pressing in the right order does
-        // not undo it.
-        assert!(!presses(&mut r, ep, &[(false, true), (false, false), (true, false), (true, true)]), "episode {ep}: latched");
+        assert!(!presses(&mut r, ep, &[(false, true), (false, true)]), "episode {ep}: the left button alone");
+        // RLBench's ConditionSet ignores a condition met out of order: the left button pressed first counts
+        // once the right one registers while it is still held...
+        assert!(presses(&mut r, ep, &[(false, true), (true, true)]), "episode {ep}: left first, held as the right registers");
+        // ...but it is not remembered: released before the right press, it has to come again.
+        assert!(!presses(&mut r, ep, &[(false, true), (false, false), (true, false)]), "episode {ep}: left, released, then right alone");
+        assert!(presses(&mut r, ep, &[(false, true), (false, false), (true, false), (true, true)]), "episode {ep}: left, released, right, both");
+        // The right button, once registered, is latched: released, the left press completes the set.
+        assert!(presses(&mut r, ep, &[(true, false), (false, false), (false, true)]), "episode {ep}: right, released, then left");
     }
     // The distractor is not button1: button0 and button2 down (set directly in the state) is no success.
     r.setup(0, 0);

@@ -1,12 +1,13 @@
 //! pick_plate (PP) on real MuJoCo: seeded placement (position only), the expert tilts the plate and lifts
-//! it by the raised rim, noop does not, and the success check is not fooled by a tilted or barely raised
-//! plate.
+//! it by the raised rim (held by friction, or welded in the rlbench grasp mode), noop does not, and the
+//! success check is not fooled by a tilted or barely raised plate.
 
 #[macro_use]
 mod common;
 
 use common::*;
 use nalgebra::UnitQuaternion;
+use robot::GraspMode;
 use scenes::ObjKind;
 
 const TASK: &str = "pick_plate";
@@ -16,6 +17,8 @@ common_task_tests!(TASK);
 
 /// The table top: the plate rests on it.
 const TABLE_Z: f64 = tasks::geometry::TABLE_TOP;
+/// The plate's centre counts as lifted at this height (world).
+const SUCCESS_Z: f64 = 1.0;
 /// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says it).
 const ORIGIN_HEIGHT: f64 = 0.008;
 /// The plate relative to the task root, and the task's model bounding box in the root frame (x, y), from
@@ -81,4 +84,22 @@ fn success_wants_the_plate_lifted_not_just_tilted() {
     };
     assert!(!at(0.99), "plate centre at 0.99 m");
     assert!(at(1.005), "plate centre at 1.005 m");
+}
+
+#[test]
+fn the_right_hand_keeps_the_plate_in_both_grasp_modes() {
+    // By friction alone (physical), and welded at the right's close on the raised rim (rlbench: the rim is
+    // inside the attach volume); either way the lifted plate stays up a second after the success.
+    for mode in [GraspMode::Physical, GraspMode::Rlbench] {
+        let mut r = rig_in_mode(TASK, mode);
+        let plate = r.id(ObjKind::Body, "plate");
+        for ep in 4..6 {
+            r.setup(ep, 0);
+            let (ok, _) = r.expert_episode();
+            assert!(ok, "{mode:?} episode {ep}: the expert failed");
+            r.hold(1.0);
+            let z = r.state().xpos[plate][2];
+            assert!(z > SUCCESS_Z - 0.01, "{mode:?} episode {ep}: the plate dropped to {z}");
+        }
+    }
 }
