@@ -26,7 +26,8 @@
   <worldbody>
     <body name="plate" pos="0.22 -0.31 0.760">
       <freejoint name="plate_joint"/>
-      <!-- 0.2 kg, the mass of a small ceramic side plate; inertia of a thin disc of radius 0.075. -->
+      <!-- 0.2 kg, the mass of a small ceramic side plate (PerAct2's model says 0.000527 kg, 0.5 g, which no
+           plate weighs); inertia of a thin disc of radius 0.075. -->
       <inertial pos="0 0 0" mass="0.2" diaginertia="0.00028 0.00028 0.00056"/>
       <geom name="plate_foot0" class="plate" type="box" size="0.046 0.019 0.002" pos="0 0 -0.0060" quat="1.000000 0 0 0.000000"/>
       <geom name="plate_foot1" class="plate" type="box" size="0.046 0.019 0.002" pos="0 0 -0.0060" quat="0.923880 0 0 0.382683"/>
