@@ -51,7 +51,7 @@ impl Task for LiftBall {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, yaw) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
-        let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, self.radius);
+        let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius) + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;
         // A sphere looks the same at every yaw, so the expert squeezes along world y whatever the root's

@@ -5,7 +5,7 @@
 //! held by both grippers.
 
 use crate::conditions::{held_by, All, Condition, LiftedAbove};
-use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw};
+use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -87,8 +87,10 @@ impl Task for LiftTray {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
-        let tray = root + Vector3::z() * TRAY_HEIGHT;
-        scene.place_free(self.stand_joint, root, &rot)?;
+        // The stand rests on the table top; the tray on the stand's posts.
+        let stand = Vector3::new(root.x, root.y, TABLE_TOP);
+        let tray = stand + Vector3::z() * TRAY_HEIGHT;
+        scene.place_free(self.stand_joint, stand, &rot)?;
         scene.place_free(self.tray_joint, tray, &rot)?;
         // RLBench resets the item onto the tray's centre every episode.
         let item = tray + Vector3::z() * (self.tray_half[2] + self.item_half[2]);

@@ -13,7 +13,7 @@ const TASK: &str = "handover_item";
 
 common_task_tests!(TASK);
 const COLORS: [(&str, [f64; 3]); 5] = [("red", [1.0, 0.0, 0.0]), ("green", [0.0, 1.0, 0.0]), ("blue", [0.0, 0.0, 1.0]), ("yellow", [1.0, 1.0, 0.0]), ("purple", [0.5, 0.0, 0.5])];
-const TABLE_Z: f64 = 0.752;
+use tasks::geometry::TABLE_TOP as TABLE_Z;
 
 fn item(i: usize) -> String {
     format!("item{i}")
@@ -97,8 +97,11 @@ fn held_by_the_left_or_by_both_is_not_success_and_a_distractor_handed_over_is_no
         let (s, ok) = r.run_expert(4..5).remove(0);
         assert!(r.holds(&s, 0, "item0") && r.holds(&s, 1, "item0"), "episode {ep}: both should hold the cube");
         assert!(!ok && !r.success(&s), "episode {ep}: held by both counted as success");
-        // Step 5: the left lets go; that is the success.
+        // Step 5: the left lets go, but the cube is still between its open fingers (RLBench's attach volume):
+        // not yet. Step 6: the left withdraws; that is the success.
         let (s, ok) = r.run_expert(5..6).remove(0);
+        assert!(!ok && !r.success(&s), "episode {ep}: the cube still inside the left's open fingers counted as handed over");
+        let (s, ok) = r.run_expert(6..7).remove(0);
         assert!(ok && r.success(&s), "episode {ep}: the handover did not count");
         // The same grip on a distractor instead: swap the target and cube 1 (the right's fingers close on
         // cube 1 where the target was, the target goes back to the table).

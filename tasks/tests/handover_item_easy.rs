@@ -11,20 +11,22 @@ const TASK: &str = "handover_item_easy";
 
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
+use tasks::geometry::TABLE_TOP as TABLE_Z;
 
 #[test]
 fn randomisation_stays_in_range() {
     let mut r = rig(TASK);
     let half_height = r.sim.model.geom_size_of("item").unwrap()[2];
-    // Within ±0.10 m of its nominal place (0.25, 0.225), yaw within ±22.5°, upright on the table.
-    let mut spread = Spread::new([0.10, 0.10, 22.5f64.to_radians()]);
+    // RLBench samples the item's boundary plane (0.4644 × 0.3051) about the workspace centre, shrunk by the
+    // plane's half sizes (x ±0.078, y ±0.287), and the item sits 2.5 cm from the plane's centre; yaw within
+    // ±22.5°, upright on the table.
+    let mut spread = Spread::new([0.09, 0.315, 22.5f64.to_radians()]);
     for ep in 0..40 {
         let (variation, instruction) = r.setup_drawn(ep);
         assert_eq!(variation, 0);
         assert!(["bring me the item", "hand over the object"].contains(&instruction.as_str()), "{instruction}");
         let p = r.free_pose(&r.sim.qpos().unwrap(), "item_joint");
-        spread.record([p[0] - 0.25, p[1] - 0.225, yaw_of(&p[3..])], &format!("episode {ep}"));
+        spread.record([p[0] - 0.25, p[1], yaw_of(&p[3..])], &format!("episode {ep}"));
         assert!((p[2] - (TABLE_Z + half_height)).abs() < 1e-9 && p[4].abs() < 1e-9 && p[5].abs() < 1e-9, "episode {ep}: {p:?}");
     }
     spread.assert_covered();
@@ -41,7 +43,11 @@ fn held_by_the_left_or_by_both_is_not_success_nor_is_dropping_it() {
     assert!(r.holds(s, 0, "item") && !r.holds(s, 1, "item") && s.xpos[item][2] > 1.0, "the left should hold the item up high");
     let (s, ok) = r.run_expert(4..5).remove(0);
     assert!(r.holds(&s, 0, "item") && r.holds(&s, 1, "item") && !ok && !r.success(&s), "held by both counted as success");
+    // The left opens: the item is still between its open fingers (RLBench's attach volume), not yet; the left
+    // withdraws: the handover.
     let (s, ok) = r.run_expert(5..6).remove(0);
+    assert!(!ok && !r.success(&s), "the item still inside the left's open fingers counted as handed over");
+    let (s, ok) = r.run_expert(6..7).remove(0);
     assert!(ok && r.success(&s), "the handover did not count");
     // The right lets go as well: the item falls to the table, held by nobody.
     let mut u = r.sim.ctrl().unwrap();

@@ -14,7 +14,7 @@ const TASK: &str = "lift_ball";
 // Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
+use tasks::geometry::TABLE_TOP as TABLE_Z;
 
 #[test]
 fn setup_stays_in_range() {
