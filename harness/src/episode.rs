@@ -197,11 +197,7 @@ impl Worker {
             }
         }
         record.success = success;
-        record.failure_reason = if success {
-            None
-        } else {
-            Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes)))
-        };
+        record.failure_reason = if success { None } else { Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes))) };
         record.timings = timer.totals;
         record.wall_s = t0.elapsed().as_secs_f64();
         Ok(record)

@@ -58,7 +58,8 @@ mod tests {
     #[test]
     fn every_part_of_the_path_changes_the_seed() {
         let a = episode_seed(0, "lift_ball", 0);
-        for other in [episode_seed(0, "lift_ball", 1), episode_seed(1, "lift_ball", 0), episode_seed(0, "lift_tray", 0), derive(0, &[Part::Str("episode"), Part::Str("lift_ball")])] {
+        for other in [episode_seed(0, "lift_ball", 1), episode_seed(1, "lift_ball", 0), episode_seed(0, "lift_tray", 0), derive(0, &[Part::Str("episode"), Part::Str("lift_ball")])]
+        {
             assert_ne!(a, other);
         }
         // Strings are length-delimited: "ab" + "c" is not "a" + "bc".

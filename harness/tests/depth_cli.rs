@@ -58,7 +58,8 @@ fn a_run_records_its_depth_corruption() {
 fn depth_eval_prints_the_table_with_the_papers_structure() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("eval");
-    let r = harness(&["depth-eval", "--task", "lift_ball", "--episodes", "2", "--depth-corruption", "paper", "--repair", "none,nearest,ipbasic,rgb", "--out", dir.to_str().unwrap()]);
+    let r =
+        harness(&["depth-eval", "--task", "lift_ball", "--episodes", "2", "--depth-corruption", "paper", "--repair", "none,nearest,ipbasic,rgb", "--out", dir.to_str().unwrap()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let md = String::from_utf8_lossy(&r.stdout);
     assert!(md.contains("| Method | Camera | MAE all (m) | MAE miss (m) | MAE obs (m) |"), "{md}");
@@ -118,7 +119,22 @@ fn a_camera_policy_sees_the_same_corruption_whatever_the_worker_count() {
     let tmp = tempfile::tempdir().unwrap();
     let run = |name: &str, corruption: &str, workers: &str| {
         let dir = tmp.path().join(name);
-        let args = ["run", "--task", "lift_ball", "--episodes", "4", "--workers", workers, "--no-progress", "--policy", "python:policy/examples/lift_ball_pointcloud.py:PointCloudLiftBall", "--depth-corruption", corruption, "--out", dir.to_str().unwrap()];
+        let args = [
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "4",
+            "--workers",
+            workers,
+            "--no-progress",
+            "--policy",
+            "python:policy/examples/lift_ball_pointcloud.py:PointCloudLiftBall",
+            "--depth-corruption",
+            corruption,
+            "--out",
+            dir.to_str().unwrap(),
+        ];
         let o = Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(&root).args(args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         logs(&dir)

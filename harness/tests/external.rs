@@ -59,7 +59,14 @@ impl Server {
         // Port 0: the server picks a free port itself and prints it, so parallel tests never collide.
         let port = port.unwrap_or(0);
         let mut cmd = Command::new("python3");
-        cmd.current_dir(root()).env("PYTHONPATH", server_env()).arg("policy/examples/serve_policy.py").args(["--policy", policy, "--host", "127.0.0.1", "--port", &port.to_string()]);
+        cmd.current_dir(root()).env("PYTHONPATH", server_env()).arg("policy/examples/serve_policy.py").args([
+            "--policy",
+            policy,
+            "--host",
+            "127.0.0.1",
+            "--port",
+            &port.to_string(),
+        ]);
         for a in args {
             cmd.args(["--arg", a]);
         }
@@ -121,7 +128,24 @@ fn misbehaving_policies_fail_their_episode_and_the_run_goes_on() {
         let dir = tmp.path().join(mode);
         let spec = format!("python:{file}");
         let arg = format!("mode={mode}");
-        run_ok(&["run", "--task", "lift_ball", "--episodes", "4", "--policy", &spec, "--policy-arg", &arg, "--policy-arg", "sleep_s=1.5", "--policy-timeout", "1", "--no-progress", "--out", dir.to_str().unwrap()]);
+        run_ok(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "4",
+            "--policy",
+            &spec,
+            "--policy-arg",
+            &arg,
+            "--policy-arg",
+            "sleep_s=1.5",
+            "--policy-timeout",
+            "1",
+            "--no-progress",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
         let r = records(&dir);
         assert_eq!(r.keys().copied().collect::<Vec<_>>(), vec![0, 1, 2, 3], "{mode}: every episode exactly once");
         for (ep, rec) in &r {
@@ -143,7 +167,22 @@ fn server_errors_and_timeouts_fail_episodes_not_the_run() {
         let arg = format!("mode={mode}");
         let server = Server::start("harness/tests/policies/misbehaving.py:Misbehaving", &[&arg, "sleep_s=2.5"], None);
         let dir = tmp.path().join(mode);
-        run_ok(&["run", "--task", "lift_ball", "--episodes", "4", "--workers", "1", "--policy", &server.url, "--policy-timeout", "1", "--no-progress", "--out", dir.to_str().unwrap()]);
+        run_ok(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "4",
+            "--workers",
+            "1",
+            "--policy",
+            &server.url,
+            "--policy-timeout",
+            "1",
+            "--no-progress",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
         let r = records(&dir);
         assert_eq!(r.len(), 4);
         for (ep, rec) in &r {

@@ -10,10 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use harness::records::{RunAllSummary, Summary};
-use harness::table::{
-    load_measured, Layout, Mark, MeasuredCell, RowKind, Table, MEASURED_CATEGORY,
-    REFERENCE_CATEGORY,
-};
+use harness::table::{load_measured, Layout, Mark, MeasuredCell, RowKind, Table, MEASURED_CATEGORY, REFERENCE_CATEGORY};
 use serde_json::{json, Value};
 
 /// The project's copy of the data (the same file the library embeds).
@@ -29,31 +26,19 @@ fn cited_rows() -> Vec<Value> {
 /// The paper's column order, read from the data file (not from the library).
 fn paper_order() -> Vec<String> {
     let d = data();
-    d["table1_peract2"]["task_order"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_str().unwrap().to_string())
-        .collect()
+    d["table1_peract2"]["task_order"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect()
 }
 
 /// The registry's tasks, with extra `(name, abbr)` registered after them.
 fn registry_with(extra: &[(&'static str, &'static str)]) -> Layout {
-    Layout::new(
-        tasks::REGISTRY
-            .iter()
-            .map(|t| (t.name, t.abbr))
-            .chain(extra.iter().copied()),
-    )
-    .unwrap()
+    Layout::new(tasks::REGISTRY.iter().map(|t| (t.name, t.abbr)).chain(extra.iter().copied())).unwrap()
 }
 
 /// Minimal RFC 4180 reader (quoted fields, doubled quotes), enough to read back our CSV.
 fn parse_csv(text: &str) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
     for line in text.lines() {
-        let (mut row, mut field, mut quoted, mut chars) =
-            (Vec::new(), String::new(), false, line.chars().peekable());
+        let (mut row, mut field, mut quoted, mut chars) = (Vec::new(), String::new(), false, line.chars().peekable());
         while let Some(c) = chars.next() {
             match (c, quoted) {
                 ('"', true) if chars.peek() == Some(&'"') => {
@@ -75,10 +60,7 @@ fn parse_csv(text: &str) -> Vec<Vec<String>> {
 fn csv_records(table: &Table) -> Vec<std::collections::HashMap<String, String>> {
     let rows = parse_csv(&table.to_csv());
     let header = rows[0].clone();
-    rows[1..]
-        .iter()
-        .map(|r| header.iter().cloned().zip(r.iter().cloned()).collect())
-        .collect()
+    rows[1..].iter().map(|r| header.iter().cloned().zip(r.iter().cloned()).collect()).collect()
 }
 
 /// The Markdown cells of `method`'s row in both halves, keyed by column name.
@@ -86,11 +68,7 @@ fn markdown_cells(md: &str, method: &str) -> std::collections::HashMap<String, S
     let mut out = std::collections::HashMap::new();
     let mut header: Vec<String> = Vec::new();
     for line in md.lines().filter(|l| l.starts_with('|')) {
-        let cells: Vec<String> = line
-            .trim_matches('|')
-            .split(" | ")
-            .map(|c| c.trim().to_string())
-            .collect();
+        let cells: Vec<String> = line.trim_matches('|').split(" | ").map(|c| c.trim().to_string()).collect();
         if cells[0] == "Method" {
             header = cells;
         } else if cells[0] == method {
@@ -110,11 +88,7 @@ fn one_decimal(v: &Value) -> String {
 
 fn temp_dir(name: &str) -> PathBuf {
     static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "harness-table-{}-{}-{name}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
+    let dir = std::env::temp_dir().join(format!("harness-table-{}-{}-{name}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
     fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -149,14 +123,7 @@ fn task_summary(task: &str, policy: &str, episodes: u64, successes: u64) -> Summ
 }
 
 fn cell(method: &str, policy: &str, task: &str, pct: f64, src: &str) -> MeasuredCell {
-    MeasuredCell {
-        method: method.into(),
-        policy: policy.into(),
-        task: task.into(),
-        success_pct: pct,
-        episodes: 10,
-        source: src.into(),
-    }
+    MeasuredCell { method: method.into(), policy: policy.into(), task: task.into(), success_pct: pct, episodes: 10, source: src.into() }
 }
 
 fn col(name: &str) -> usize {
@@ -172,10 +139,7 @@ fn task_order_names_and_halves_match_data() {
     assert!(layout.tasks().iter().all(|t| t.in_paper));
     assert_eq!(layout.paper_tasks(), 13);
     for (abbr, name) in d["table1_peract2"]["task_names"].as_object().unwrap() {
-        assert_eq!(
-            layout.task_abbr(name.as_str().unwrap()),
-            Some(abbr.as_str())
-        );
+        assert_eq!(layout.task_abbr(name.as_str().unwrap()), Some(abbr.as_str()));
         assert_eq!(layout.task_abbr(abbr), Some(abbr.as_str()));
         assert_eq!(layout.task_full_name(abbr), name.as_str());
     }
@@ -186,23 +150,8 @@ fn task_order_names_and_halves_match_data() {
     assert_eq!(layout.columns()[col("TO")], "TO");
     // The halves are the data file's, column for column.
     let columns = layout.columns();
-    let halves: Vec<Vec<&str>> = layout
-        .groups()
-        .iter()
-        .map(|g| g.iter().map(|&c| columns[c]).collect())
-        .collect();
-    let want: Vec<Vec<&str>> = d["table1_peract2"]["halves"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|h| {
-            h.as_array()
-                .unwrap()
-                .iter()
-                .map(|c| c.as_str().unwrap())
-                .collect()
-        })
-        .collect();
+    let halves: Vec<Vec<&str>> = layout.groups().iter().map(|g| g.iter().map(|&c| columns[c]).collect()).collect();
+    let want: Vec<Vec<&str>> = d["table1_peract2"]["halves"].as_array().unwrap().iter().map(|h| h.as_array().unwrap().iter().map(|c| c.as_str().unwrap()).collect()).collect();
     assert_eq!(halves, want);
 }
 
@@ -217,49 +166,30 @@ fn registry_follows_the_papers_column_order() {
     let layout = Layout::registry().unwrap();
     let mut next = 0;
     for t in tasks::REGISTRY {
-        let col = layout
-            .column_index(t.abbr)
-            .unwrap_or_else(|| panic!("{} has no column", t.abbr));
+        let col = layout.column_index(t.abbr).unwrap_or_else(|| panic!("{} has no column", t.abbr));
         assert_eq!(layout.columns()[col], t.abbr);
         assert_eq!(layout.task_abbr(t.name), Some(t.abbr), "{}", t.name);
         if let Some(i) = order.iter().position(|a| a == t.abbr) {
-            assert!(
-                i >= next,
-                "tasks::REGISTRY lists {} after a task the paper puts later (paper order: {order:?})",
-                t.abbr
-            );
+            assert!(i >= next, "tasks::REGISTRY lists {} after a task the paper puts later (paper order: {order:?})", t.abbr);
             next = i + 1;
-            assert_eq!(
-                names[t.abbr], t.name,
-                "the paper's {} is another task",
-                t.abbr
-            );
+            assert_eq!(names[t.abbr], t.name, "the paper's {} is another task", t.abbr);
         }
     }
     // Only registered tasks the paper lacks add columns.
-    let extra = tasks::REGISTRY
-        .iter()
-        .filter(|t| !order.iter().any(|a| a == t.abbr));
+    let extra = tasks::REGISTRY.iter().filter(|t| !order.iter().any(|a| a == t.abbr));
     assert_eq!(layout.tasks().len(), order.len() + extra.count());
 }
 
 #[test]
 fn registered_tasks_must_not_clash_with_the_paper() {
-    for (task, clash) in [
-        (("lift_balls", "LB"), "lift_ball (LB) of the paper"),
-        (("lift_ball", "LX"), "lift_ball (LB) of the paper"),
-        (("average", "Avg"), "Avg."),
-    ] {
+    for (task, clash) in [(("lift_balls", "LB"), "lift_ball (LB) of the paper"), (("lift_ball", "LX"), "lift_ball (LB) of the paper"), (("average", "Avg"), "Avg.")] {
         let err = format!("{:#}", Layout::new([task]).unwrap_err());
         assert!(err.contains(clash), "{task:?}: {err}");
     }
     let err = format!("{:#}", Layout::new([("a", "XA"), ("a", "XA")]).unwrap_err());
     assert!(err.contains("twice"), "{err}");
     // The paper's own tasks, registered as the paper names them, add nothing.
-    assert_eq!(
-        Layout::new([("lift_ball", "LB")]).unwrap().tasks().len(),
-        13
-    );
+    assert_eq!(Layout::new([("lift_ball", "LB")]).unwrap().tasks().len(), 13);
 }
 
 #[test]
@@ -271,11 +201,7 @@ fn csv_reproduces_every_cited_row() {
         assert_eq!(rec["method"], row["method"].as_str().unwrap());
         assert_eq!(rec["category"], row["category"].as_str().unwrap());
         assert_eq!(rec["avg_cited"], one_decimal(&row["avg_cited"]));
-        assert!(
-            rec["source"].contains("tab:main_results"),
-            "{}",
-            rec["source"]
-        );
+        assert!(rec["source"].contains("tab:main_results"), "{}", rec["source"]);
         assert_eq!(rec["episodes"], "");
         let mut n = 0;
         for abbr in paper_order() {
@@ -307,13 +233,7 @@ fn markdown_reproduces_every_cited_row() {
     }
     // Two halves, laid out as in the paper.
     let headers: Vec<&str> = md.lines().filter(|l| l.starts_with("| Method")).collect();
-    assert_eq!(
-        headers,
-        [
-            "| Method | Category | Avg. | PB | LB | DB | PP | ID | BF |",
-            "| Method | Category | HO | PL | SR | SW | LT | HE | TO |"
-        ]
-    );
+    assert_eq!(headers, ["| Method | Category | Avg. | PB | LB | DB | PP | ID | BF |", "| Method | Category | HO | PL | SR | SW | LT | HE | TO |"]);
 }
 
 #[test]
@@ -329,20 +249,13 @@ fn averages_recomputed_and_only_3dfa_flagged() {
             assert_eq!(r.avg_cited, Some(85.1));
         } else {
             assert!(!r.avg_disagrees(), "{method}");
-            assert!(
-                (r.avg().unwrap() - cited).abs() < 1e-9,
-                "{method}: {:?} vs {cited}",
-                r.avg()
-            );
+            assert!((r.avg().unwrap() - cited).abs() < 1e-9, "{method}: {:?} vs {cited}", r.avg());
         }
     }
     let notes = table.notes();
     let flags: Vec<&String> = notes.iter().filter(|n| n.starts_with('†')).collect();
     assert_eq!(flags.len(), 1, "{notes:?}");
-    assert_eq!(
-        flags[0],
-        "† 3DFA: the paper prints Avg. 85.1; its 13 cells average 86.6."
-    );
+    assert_eq!(flags[0], "† 3DFA: the paper prints Avg. 85.1; its 13 cells average 86.6.");
 
     let md = table.to_markdown();
     assert_eq!(markdown_cells(&md, "3DFA")["Avg."], "<u>86.6</u>†");
@@ -350,56 +263,27 @@ fn averages_recomputed_and_only_3dfa_flagged() {
     assert!(md.contains(flags[0].as_str()));
     let tex = table.to_latex();
     assert!(tex.contains("\\underline{86.6}$^\\dagger$"), "{tex}");
-    assert!(
-        tex.contains("$^\\dagger$ 3DFA: the paper prints Avg. 85.1; its 13 cells average 86.6.")
-    );
+    assert!(tex.contains("$^\\dagger$ 3DFA: the paper prints Avg. 85.1; its 13 cells average 86.6."));
     let csv = csv_records(&table);
     let dfa = csv.iter().find(|r| r["method"] == "3DFA").unwrap();
-    assert_eq!(
-        (dfa["avg"].as_str(), dfa["avg_cited"].as_str()),
-        ("86.6", "85.1")
-    );
+    assert_eq!((dfa["avg"].as_str(), dfa["avg_cited"].as_str()), ("86.6", "85.1"));
 }
 
 #[test]
 fn partial_averages_say_over_how_many() {
     let table = Table::cited_only();
     let md = table.to_markdown();
-    for (method, avg) in [
-        ("DP3", "25.6 (5/13)"),
-        ("KStarDiffuser", "68.3 (5/13)"),
-        ("PPI", "80.8 (7/13)"),
-        ("AnyBimanual", "32.0 (12/13)"),
-    ] {
+    for (method, avg) in [("DP3", "25.6 (5/13)"), ("KStarDiffuser", "68.3 (5/13)"), ("PPI", "80.8 (7/13)"), ("AnyBimanual", "32.0 (12/13)")] {
         assert_eq!(markdown_cells(&md, method)["Avg."], avg);
-        assert_eq!(
-            table.row(method).unwrap().mark(0),
-            Mark::Plain,
-            "partial averages are not ranked"
-        );
+        assert_eq!(table.row(method).unwrap().mark(0), Mark::Plain, "partial averages are not ranked");
     }
     assert_eq!(markdown_cells(&md, "RVT-LF")["Avg."], "10.5");
-    let note = table
-        .notes()
-        .into_iter()
-        .find(|n| n.starts_with("Avg. over fewer"))
-        .unwrap();
-    assert!(
-        note.contains("DP3 5/13")
-            && note.contains("PPI 7/13")
-            && note.contains("AnyBimanual 12/13"),
-        "{note}"
-    );
-    assert!(
-        !note.contains("3DFA") && !note.contains("MV-Actor"),
-        "{note}"
-    );
+    let note = table.notes().into_iter().find(|n| n.starts_with("Avg. over fewer")).unwrap();
+    assert!(note.contains("DP3 5/13") && note.contains("PPI 7/13") && note.contains("AnyBimanual 12/13"), "{note}");
+    assert!(!note.contains("3DFA") && !note.contains("MV-Actor"), "{note}");
     let csv = csv_records(&table);
     let dp3 = csv.iter().find(|r| r["method"] == "DP3").unwrap();
-    assert_eq!(
-        (dp3["avg"].as_str(), dp3["avg_over_tasks"].as_str()),
-        ("25.6", "5")
-    );
+    assert_eq!((dp3["avg"].as_str(), dp3["avg_over_tasks"].as_str()), ("25.6", "5"));
 }
 
 /// Every bold/underline in the paper's Table 1, transcribed from its LaTeX.
@@ -424,14 +308,7 @@ fn marks_match_the_paper() {
     let table = Table::cited_only();
     for (column, best, second) in paper {
         let c = col(column);
-        let with = |m: Mark| -> Vec<&str> {
-            table
-                .rows()
-                .iter()
-                .filter(|r| r.mark(c) == m)
-                .map(|r| r.method.as_str())
-                .collect()
-        };
+        let with = |m: Mark| -> Vec<&str> { table.rows().iter().filter(|r| r.mark(c) == m).map(|r| r.method.as_str()).collect() };
         assert_eq!(with(Mark::Best), [best], "{column} best");
         assert_eq!(with(Mark::Second), [second], "{column} second");
     }
@@ -458,15 +335,10 @@ fn latex_is_two_booktabs_tabulars() {
     assert_eq!(tex.matches("\\midrule").count(), 6);
     assert!(tex.contains("Method & Category & Avg. & PB & LB & DB & PP & ID & BF \\\\"));
     assert!(tex.contains("Method & Category & HO & PL & SR & SW & LT & HE & TO \\\\"));
-    assert!(
-        tex.contains("PPI &  & 80.8 (7/13) & \\textbf{96.7} & 89.3 & -- & -- & 79.7 & -- \\\\"),
-        "{tex}"
-    );
+    assert!(tex.contains("PPI &  & 80.8 (7/13) & \\textbf{96.7} & 89.3 & -- & -- & 79.7 & -- \\\\"), "{tex}");
     assert!(tex.contains("pi0-keypose &  & 43.7 & \\underline{93.0} &"));
     assert!(tex.contains("RVT-LF & RGB-D explicit 3D & 10.5 &"));
-    assert!(
-        tex.contains("MV-Actor & RGB-D repaired depth & \\textbf{87.8} & 89.0 & \\textbf{100.0} &")
-    );
+    assert!(tex.contains("MV-Actor & RGB-D repaired depth & \\textbf{87.8} & 89.0 & \\textbf{100.0} &"));
 }
 
 #[test]
@@ -475,20 +347,10 @@ fn measured_single_task_row() {
     let file = write_json(&dir, &task_summary("lift_ball", "mine", 100, 100));
     let layout = Layout::paper();
     let cells = load_measured(&layout, std::slice::from_ref(&dir)).unwrap();
-    assert_eq!(
-        cells,
-        [cell("mine", "mine", "LB", 100.0, "x")].map(|c| MeasuredCell {
-            episodes: 100,
-            source: file.clone(),
-            ..c
-        })
-    );
+    assert_eq!(cells, [cell("mine", "mine", "LB", 100.0, "x")].map(|c| MeasuredCell { episodes: 100, source: file.clone(), ..c }));
     let table = Table::build(&layout, &cells).unwrap();
     let row = table.rows().last().unwrap();
-    assert_eq!(
-        (row.method.as_str(), row.category.as_str(), row.kind),
-        ("mine", MEASURED_CATEGORY, RowKind::Measured)
-    );
+    assert_eq!((row.method.as_str(), row.category.as_str(), row.kind), ("mine", MEASURED_CATEGORY, RowKind::Measured));
 
     let md = table.to_markdown();
     let m = markdown_cells(&md, "mine");
@@ -501,124 +363,62 @@ fn measured_single_task_row() {
     assert_eq!(markdown_cells(&md, "MV-Actor")["LB"], "**100.0**");
     assert_eq!(table.row("3DFA").unwrap().mark(col("LB")), Mark::Second);
     assert_eq!(row.mark(0), Mark::Plain);
-    assert!(
-        table.notes().iter().any(|n| n.contains("mine 1/13")),
-        "{:?}",
-        table.notes()
-    );
+    assert!(table.notes().iter().any(|n| n.contains("mine 1/13")), "{:?}", table.notes());
 
     let tex = table.to_latex();
-    assert!(
-        tex.contains(&format!(
-            "\\midrule\nmine & {MEASURED_CATEGORY} & 100.0 (1/13) & -- & \\textbf{{100.0}} & -- &"
-        )),
-        "{tex}"
-    );
+    assert!(tex.contains(&format!("\\midrule\nmine & {MEASURED_CATEGORY} & 100.0 (1/13) & -- & \\textbf{{100.0}} & -- &")), "{tex}");
 
     let csv = csv_records(&table);
     let rec = csv.last().unwrap();
     assert_eq!(rec["LB"], "100.0");
-    assert_eq!(
-        (rec["avg"].as_str(), rec["avg_over_tasks"].as_str()),
-        ("100.0", "1")
-    );
+    assert_eq!((rec["avg"].as_str(), rec["avg_over_tasks"].as_str()), ("100.0", "1"));
     assert_eq!(rec["episodes"], "LB:100");
     assert_eq!(rec["source"], file.display().to_string());
     assert_eq!(rec["avg_cited"], "");
-    assert!(paper_order()
-        .iter()
-        .filter(|a| *a != "LB")
-        .all(|a| rec[a].is_empty()));
+    assert!(paper_order().iter().filter(|a| *a != "LB").all(|a| rec[a].is_empty()));
     fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn measured_rows_merge_across_dirs_and_label_wins() {
     let root = temp_dir("merge");
-    let unlabelled = |task, eps, succ| Summary {
-        label: String::new(),
-        ..task_summary(task, "mv_actor", eps, succ)
-    };
+    let unlabelled = |task, eps, succ| Summary { label: String::new(), ..task_summary(task, "mv_actor", eps, succ) };
     // A combined summary (`run --task all`) whose entries carry no label: the enclosing label wins.
-    let multi = write_json(
-        &root.join("a"),
-        &RunAllSummary {
-            policy: "mv_actor".into(),
-            label: "mine".into(),
-            tasks: vec![unlabelled("push_box", 50, 45), unlabelled("HO", 50, 25)],
-        },
-    );
-    let single = write_json(
-        &root.join("b"),
-        &Summary {
-            label: "mine".into(),
-            ..task_summary("pick_laptop", "mv_actor", 20, 13)
-        },
-    );
+    let multi =
+        write_json(&root.join("a"), &RunAllSummary { policy: "mv_actor".into(), label: "mine".into(), tasks: vec![unlabelled("push_box", 50, 45), unlabelled("HO", 50, 25)] });
+    let single = write_json(&root.join("b"), &Summary { label: "mine".into(), ..task_summary("pick_laptop", "mv_actor", 20, 13) });
     // A minimal hand-written summary (only the fields that place a cell) loads too.
-    let other = write_json(
-        &root.join("c"),
-        &json!({"task": "lift_ball", "policy": "random", "episodes": 10, "successes": 0, "success_rate": 0.0}),
-    );
+    let other = write_json(&root.join("c"), &json!({"task": "lift_ball", "policy": "random", "episodes": 10, "successes": 0, "success_rate": 0.0}));
     // A summary file can be given directly instead of its directory.
     let layout = Layout::paper();
     let cells = load_measured(&layout, &[root.join("a"), single.clone(), root.join("c")]).unwrap();
     let table = Table::build(&layout, &cells).unwrap();
-    let measured: Vec<&str> = table
-        .rows()
-        .iter()
-        .filter(|r| r.category == MEASURED_CATEGORY)
-        .map(|r| r.method.as_str())
-        .collect();
+    let measured: Vec<&str> = table.rows().iter().filter(|r| r.category == MEASURED_CATEGORY).map(|r| r.method.as_str()).collect();
     assert_eq!(measured, ["mine", "random"]);
     let mine = table.row("mine").unwrap();
     assert_eq!(mine.value(col("PB")), Some(90.0));
     assert_eq!(mine.value(col("HO")), Some(50.0));
     assert_eq!(mine.value(col("PL")), Some(65.0));
     assert_eq!(mine.avg(), Some(68.3));
-    assert_eq!(
-        mine.source,
-        format!("{}; {}", multi.display(), single.display())
-    );
+    assert_eq!(mine.source, format!("{}; {}", multi.display(), single.display()));
     let csv = csv_records(&table);
-    assert_eq!(
-        csv.iter().find(|r| r["method"] == "mine").unwrap()["episodes"],
-        "PB:50;HO:50;PL:20"
-    );
-    assert_eq!(
-        table.row("random").unwrap().source,
-        other.display().to_string()
-    );
+    assert_eq!(csv.iter().find(|r| r["method"] == "mine").unwrap()["episodes"], "PB:50;HO:50;PL:20");
+    assert_eq!(table.row("random").unwrap().source, other.display().to_string());
     // Counts that contradict the rate are refused.
-    write_json(
-        &root.join("d"),
-        &Summary {
-            successes: 3,
-            ..task_summary("lift_ball", "p", 10, 5)
-        },
-    );
-    let err = format!(
-        "{:#}",
-        load_measured(&layout, &[root.join("d")]).unwrap_err()
-    );
+    write_json(&root.join("d"), &Summary { successes: 3, ..task_summary("lift_ball", "p", 10, 5) });
+    let err = format!("{:#}", load_measured(&layout, &[root.join("d")]).unwrap_err());
     assert!(err.contains("3 successes of 10 episodes"), "{err}");
     fs::remove_dir_all(root).unwrap();
 }
 
 #[test]
 fn full_measured_row_is_ranked_in_avg() {
-    let cells: Vec<MeasuredCell> = paper_order()
-        .iter()
-        .map(|t| cell("perfect", "python:p.py:P", t, 99.0, "x"))
-        .collect();
+    let cells: Vec<MeasuredCell> = paper_order().iter().map(|t| cell("perfect", "python:p.py:P", t, 99.0, "x")).collect();
     let table = Table::build(&Layout::paper(), &cells).unwrap();
     assert_eq!(table.row("perfect").unwrap().mark(0), Mark::Best);
     assert_eq!(table.row("MV-Actor").unwrap().mark(0), Mark::Second);
     assert_eq!(table.row("3DFA").unwrap().mark(0), Mark::Plain);
-    assert_eq!(
-        markdown_cells(&table.to_markdown(), "perfect")["Avg."],
-        "**99.0**"
-    );
+    assert_eq!(markdown_cells(&table.to_markdown(), "perfect")["Avg."], "**99.0**");
 }
 
 /// The oracle (true simulator state) and noop are shown under their own rule
@@ -626,44 +426,25 @@ fn full_measured_row_is_ranked_in_avg() {
 /// them; a learned policy beside them is still ranked.
 #[test]
 fn reference_rows_are_shown_but_never_ranked() {
-    let full = |method: &str, policy: &str, pct: f64| -> Vec<MeasuredCell> {
-        paper_order()
-            .iter()
-            .map(|t| cell(method, policy, t, pct, "x"))
-            .collect()
-    };
+    let full = |method: &str, policy: &str, pct: f64| -> Vec<MeasuredCell> { paper_order().iter().map(|t| cell(method, policy, t, pct, "x")).collect() };
     // noop given first still goes after the oracle; the learned row goes before both.
     let mut cells = full("noop", "noop", 0.0);
     cells.extend(full("oracle (this harness)", "oracle", 100.0));
     cells.push(cell("mine", "python:m.py:M", "SR", 60.0, "y"));
     let table = Table::build(&Layout::paper(), &cells).unwrap();
     let methods: Vec<&str> = table.rows().iter().map(|r| r.method.as_str()).collect();
-    assert_eq!(
-        methods[methods.len() - 3..],
-        ["mine", "oracle (this harness)", "noop"]
-    );
+    assert_eq!(methods[methods.len() - 3..], ["mine", "oracle (this harness)", "noop"]);
     let columns = Layout::paper().columns().len();
     for name in ["oracle (this harness)", "noop"] {
         let r = table.row(name).unwrap();
-        assert_eq!(
-            (r.kind, r.category.as_str()),
-            (RowKind::Reference, REFERENCE_CATEGORY)
-        );
-        assert!(
-            (0..columns).all(|c| r.mark(c) == Mark::Plain),
-            "{name} is marked"
-        );
+        assert_eq!((r.kind, r.category.as_str()), (RowKind::Reference, REFERENCE_CATEGORY));
+        assert!((0..columns).all(|c| r.mark(c) == Mark::Plain), "{name} is marked");
     }
     // The paper's marks are untouched by a 100.0 oracle (the paper's own table has none).
     let cited = Table::cited_only();
     for c in (0..columns).filter(|&c| c != col("SR")) {
         for r in cited.rows() {
-            assert_eq!(
-                table.row(&r.method).unwrap().mark(c),
-                r.mark(c),
-                "{} column {c}",
-                r.method
-            );
+            assert_eq!(table.row(&r.method).unwrap().mark(c), r.mark(c), "{} column {c}", r.method);
         }
     }
     // The learned row is ranked: its 60.0 beats MV-Actor's 55.0 on SR.
@@ -674,33 +455,14 @@ fn reference_rows_are_shown_but_never_ranked() {
     let o = markdown_cells(&md, "oracle (this harness)");
     assert_eq!((o["Avg."].as_str(), o["PB"].as_str()), ("100.0", "100.0"));
     assert_eq!(o["Category"], REFERENCE_CATEGORY);
-    assert!(table
-        .notes()
-        .iter()
-        .any(|n| n.starts_with(REFERENCE_CATEGORY) && n.contains("simulator state")));
+    assert!(table.notes().iter().any(|n| n.starts_with(REFERENCE_CATEGORY) && n.contains("simulator state")));
     let tex = table.to_latex();
-    assert!(
-        tex.contains(&format!(
-            "\\midrule\noracle (this harness) & {REFERENCE_CATEGORY} & 100.0 & 100.0 & 100.0 &"
-        )),
-        "{tex}"
-    );
+    assert!(tex.contains(&format!("\\midrule\noracle (this harness) & {REFERENCE_CATEGORY} & 100.0 & 100.0 & 100.0 &")), "{tex}");
     assert!(!tex.contains("\\textbf{100.0} & \\textbf{100.0} & \\textbf{100.0} & \\textbf{100.0}"));
 
     // One label may not hold a reference policy and a learned one.
-    let err = Table::build(
-        &Layout::paper(),
-        &[
-            cell("r", "oracle", "LB", 1.0, "a.json"),
-            cell("r", "mine", "PB", 1.0, "b.json"),
-        ],
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(
-        err.contains("mixes") && err.contains("a.json") && err.contains("b.json"),
-        "{err}"
-    );
+    let err = Table::build(&Layout::paper(), &[cell("r", "oracle", "LB", 1.0, "a.json"), cell("r", "mine", "PB", 1.0, "b.json")]).unwrap_err().to_string();
+    assert!(err.contains("mixes") && err.contains("a.json") && err.contains("b.json"), "{err}");
 }
 
 /// A registered task the paper's Table 1 lacks gets a column in a group of its
@@ -708,24 +470,13 @@ fn reference_rows_are_shown_but_never_ranked() {
 #[test]
 fn a_task_the_paper_lacks_gets_its_own_column() {
     let root = temp_dir("extra");
-    let sb = write_json(
-        &root.join("sb"),
-        &Summary {
-            task_abbr: "SB".into(),
-            ..task_summary("stack_blocks", "mine", 10, 7)
-        },
-    );
+    let sb = write_json(&root.join("sb"), &Summary { task_abbr: "SB".into(), ..task_summary("stack_blocks", "mine", 10, 7) });
     write_json(&root.join("lb"), &task_summary("lift_ball", "mine", 10, 5));
     write_json(&root.join("oracle"), &task_summary("SB", "oracle", 10, 10));
     let dirs = [root.join("sb"), root.join("lb"), root.join("oracle")];
     // Unknown to a layout without it (the CLI's, while nobody registers it) ...
-    let err = load_measured(&Layout::registry().unwrap(), &dirs)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains(&sb.display().to_string()) && err.contains("stack_blocks"),
-        "{err}"
-    );
+    let err = load_measured(&Layout::registry().unwrap(), &dirs).unwrap_err().to_string();
+    assert!(err.contains(&sb.display().to_string()) && err.contains("stack_blocks"), "{err}");
     // ... and a column of its own once registered.
     let layout = registry_with(&[("stack_blocks", "SB")]);
     let cells = load_measured(&layout, &dirs).unwrap();
@@ -735,51 +486,25 @@ fn a_task_the_paper_lacks_gets_its_own_column() {
     assert_eq!(mine.reported(), 1);
     let sb_col = layout.column_index("SB").unwrap();
     assert_eq!(sb_col, 14);
-    assert_eq!(
-        (mine.value(sb_col), mine.mark(sb_col)),
-        (Some(70.0), Mark::Best)
-    );
+    assert_eq!((mine.value(sb_col), mine.mark(sb_col)), (Some(70.0), Mark::Best));
     assert_eq!(table.row("oracle").unwrap().mark(sb_col), Mark::Plain);
 
     let md = table.to_markdown();
     let headers: Vec<&str> = md.lines().filter(|l| l.starts_with("| Method")).collect();
-    assert_eq!(
-        headers,
-        [
-            "| Method | Category | Avg. | PB | LB | DB | PP | ID | BF |",
-            "| Method | Category | HO | PL | SR | SW | LT | HE | TO |",
-            "| Method | Category | SB |",
-        ]
-    );
+    assert_eq!(headers, ["| Method | Category | Avg. | PB | LB | DB | PP | ID | BF |", "| Method | Category | HO | PL | SR | SW | LT | HE | TO |", "| Method | Category | SB |",]);
     let m = markdown_cells(&md, "mine");
-    assert_eq!(
-        (m["Avg."].as_str(), m["LB"].as_str(), m["SB"].as_str()),
-        ("50.0 (1/13)", "50.0", "**70.0**")
-    );
+    assert_eq!((m["Avg."].as_str(), m["LB"].as_str(), m["SB"].as_str()), ("50.0 (1/13)", "50.0", "**70.0**"));
     assert_eq!(markdown_cells(&md, "3DFA")["SB"], "-");
     assert_eq!(markdown_cells(&md, "oracle")["SB"], "100.0");
-    assert!(
-        md.contains("lacks (not part of Avg.): SB (stack\\_blocks)."),
-        "{md}"
-    );
+    assert!(md.contains("lacks (not part of Avg.): SB (stack\\_blocks)."), "{md}");
     let tex = table.to_latex();
     assert_eq!(tex.matches("\\begin{tabular}").count(), 3);
     assert!(tex.contains("Method & Category & SB \\\\"), "{tex}");
     let csv = csv_records(&table);
     let header = parse_csv(&table.to_csv())[0].clone();
-    assert_eq!(
-        header[header.len() - 5..],
-        ["TO", "SB", "source", "avg_cited", "episodes"]
-    );
+    assert_eq!(header[header.len() - 5..], ["TO", "SB", "source", "avg_cited", "episodes"]);
     let rec = csv.iter().find(|r| r["method"] == "mine").unwrap();
-    assert_eq!(
-        (
-            rec["SB"].as_str(),
-            rec["avg_over_tasks"].as_str(),
-            rec["episodes"].as_str()
-        ),
-        ("70.0", "1", "LB:10;SB:10")
-    );
+    assert_eq!((rec["SB"].as_str(), rec["avg_over_tasks"].as_str(), rec["episodes"].as_str()), ("70.0", "1", "LB:10;SB:10"));
     fs::remove_dir_all(root).unwrap();
 }
 
@@ -788,22 +513,14 @@ fn a_task_the_paper_lacks_gets_its_own_column() {
 #[test]
 fn committed_reference_tables_are_regenerated() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reference");
-    let mut dirs: Vec<PathBuf> = fs::read_dir(&root)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.join("summary.json").is_file())
-        .collect();
+    let mut dirs: Vec<PathBuf> = fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("summary.json").is_file()).collect();
     dirs.sort();
     assert!(dirs.len() >= 14, "{dirs:?}");
     let layout = Layout::registry().unwrap();
     let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
     let prefix = format!("{}/", root.display());
     let csv = table.to_csv().replace(&prefix, "results/reference/");
-    for (file, text) in [
-        ("table.md", table.to_markdown()),
-        ("table.tex", table.to_latex()),
-        ("table.csv", csv),
-    ] {
+    for (file, text) in [("table.md", table.to_markdown()), ("table.tex", table.to_latex()), ("table.csv", csv)] {
         assert_eq!(
             fs::read_to_string(root.join(file)).unwrap(),
             text,
@@ -815,72 +532,33 @@ fn committed_reference_tables_are_regenerated() {
 #[test]
 fn duplicate_task_is_an_error_naming_both_paths() {
     let root = temp_dir("dup");
-    let a = write_json(
-        &root.join("run1"),
-        &task_summary("lift_ball", "oracle", 100, 98),
-    );
+    let a = write_json(&root.join("run1"), &task_summary("lift_ball", "oracle", 100, 98));
     let b = write_json(&root.join("run2"), &task_summary("LB", "oracle", 100, 97));
-    let err = load_measured(&Layout::paper(), &[root.join("run1"), root.join("run2")])
-        .unwrap_err()
-        .to_string();
+    let err = load_measured(&Layout::paper(), &[root.join("run1"), root.join("run2")]).unwrap_err().to_string();
     assert!(err.contains("oracle") && err.contains("LB"), "{err}");
-    assert!(
-        err.contains(&a.display().to_string()) && err.contains(&b.display().to_string()),
-        "{err}"
-    );
+    assert!(err.contains(&a.display().to_string()) && err.contains(&b.display().to_string()), "{err}");
     // Table::build checks cells from any source the same way.
-    let err = Table::build(
-        &Layout::paper(),
-        &[
-            cell("p", "p", "LB", 50.0, "one.json"),
-            cell("p", "p", "lift_ball", 50.0, "two.json"),
-        ],
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(
-        err.contains("one.json") && err.contains("two.json"),
-        "{err}"
-    );
+    let err = Table::build(&Layout::paper(), &[cell("p", "p", "LB", 50.0, "one.json"), cell("p", "p", "lift_ball", 50.0, "two.json")]).unwrap_err().to_string();
+    assert!(err.contains("one.json") && err.contains("two.json"), "{err}");
     fs::remove_dir_all(root).unwrap();
 }
 
 #[test]
 fn unknown_task_is_an_error_listing_valid_names() {
     let root = temp_dir("unknown");
-    let file = write_json(
-        &root,
-        &RunAllSummary {
-            policy: "oracle".into(),
-            label: "oracle".into(),
-            tasks: vec![task_summary("stack_blocks", "oracle", 10, 1)],
-        },
-    );
-    let err = load_measured(&Layout::paper(), std::slice::from_ref(&root))
-        .unwrap_err()
-        .to_string();
+    let file = write_json(&root, &RunAllSummary { policy: "oracle".into(), label: "oracle".into(), tasks: vec![task_summary("stack_blocks", "oracle", 10, 1)] });
+    let err = load_measured(&Layout::paper(), std::slice::from_ref(&root)).unwrap_err().to_string();
     assert!(err.contains(&file.display().to_string()), "{err}");
     assert!(err.contains("stack_blocks"), "{err}");
-    assert!(
-        err.contains("lift_ball (LB)") && err.contains("take_tray_out_of_oven (TO)"),
-        "{err}"
-    );
-    assert!(
-        Table::build(&Layout::paper(), &[cell("p", "p", "XX", 1.0, "s.json")])
-            .unwrap_err()
-            .to_string()
-            .contains("s.json")
-    );
+    assert!(err.contains("lift_ball (LB)") && err.contains("take_tray_out_of_oven (TO)"), "{err}");
+    assert!(Table::build(&Layout::paper(), &[cell("p", "p", "XX", 1.0, "s.json")]).unwrap_err().to_string().contains("s.json"));
     fs::remove_dir_all(root).unwrap();
 }
 
 #[test]
 fn missing_summary_is_an_error() {
     let root = temp_dir("missing");
-    let err = format!(
-        "{:#}",
-        load_measured(&Layout::paper(), std::slice::from_ref(&root)).unwrap_err()
-    );
+    let err = format!("{:#}", load_measured(&Layout::paper(), std::slice::from_ref(&root)).unwrap_err());
     assert!(err.contains("summary.json"), "{err}");
     fs::remove_dir_all(root).unwrap();
 }

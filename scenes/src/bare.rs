@@ -32,9 +32,7 @@ pub fn bare_replay(sim: &mut Sim, log: &StepLog, render_calls: usize, cameras: &
                 m
             }
         };
-        m.getattr("bare_replay")?
-            .call1((sim.obj.bind(py), log.qpos.clone(), log.qvel.clone(), log.ctrls.clone(), log.chunks.clone(), render_calls, cameras.to_vec()))?
-            .extract()
+        m.getattr("bare_replay")?.call1((sim.obj.bind(py), log.qpos.clone(), log.qvel.clone(), log.ctrls.clone(), log.chunks.clone(), render_calls, cameras.to_vec()))?.extract()
     })
     .map_err(py_err)
 }

@@ -15,8 +15,6 @@ pub const SCENES_DIR_ENV: &str = "HARNESS_SCENES_DIR";
 
 /// Path of a scene file by name, e.g. `scene_path("lift_ball.xml")`.
 pub fn scene_path(file: &str) -> PathBuf {
-    let dir = std::env::var_os(SCENES_DIR_ENV)
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("mjcf"));
+    let dir = std::env::var_os(SCENES_DIR_ENV).map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("mjcf"));
     dir.join(file)
 }

@@ -42,10 +42,8 @@ fn cache_root() -> PathBuf {
     if let Some(dir) = std::env::var_os(CACHE_ENV) {
         return PathBuf::from(dir);
     }
-    let base = std::env::var_os("XDG_CACHE_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
-        .unwrap_or_else(std::env::temp_dir);
+    let base =
+        std::env::var_os("XDG_CACHE_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache"))).unwrap_or_else(std::env::temp_dir);
     base.join("bimanual-harness")
 }
 
@@ -61,9 +59,7 @@ fn env_dir_name() -> String {
 /// Returns the directory to put on `sys.path`, provisioning it if needed.
 pub fn packages_dir() -> Result<PathBuf> {
     static DIR: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    DIR.get_or_init(|| resolve().map_err(|e| format!("{e:#}")))
-        .clone()
-        .map_err(|e| anyhow!(e))
+    DIR.get_or_init(|| resolve().map_err(|e| format!("{e:#}"))).clone().map_err(|e| anyhow!(e))
 }
 
 fn resolve() -> Result<PathBuf> {
@@ -92,16 +88,10 @@ fn resolve() -> Result<PathBuf> {
 }
 
 fn install(root: &Path, dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(root)
-        .with_context(|| format!("cannot create the cache directory {} (set {CACHE_ENV} to a writable one)", root.display()))?;
+    std::fs::create_dir_all(root).with_context(|| format!("cannot create the cache directory {} (set {CACHE_ENV} to a writable one)", root.display()))?;
     let tmp = root.join(format!("{}.partial-{}", env_dir_name(), std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    eprintln!(
-        "harness: first run: installing {} for Python {} into {} (one time, about a minute)…",
-        PINNED_PACKAGES.join(" "),
-        linked_python_version(),
-        dir.display()
-    );
+    eprintln!("harness: first run: installing {} for Python {} into {} (one time, about a minute)…", PINNED_PACKAGES.join(" "), linked_python_version(), dir.display());
     let python = linked_python();
     let out = Command::new(python)
         .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-deps", "--target"])

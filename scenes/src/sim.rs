@@ -6,9 +6,9 @@
 
 use crate::python_env;
 use anyhow::{anyhow, bail, Context, Result};
-use nalgebra::{Matrix3, Vector3};
 use contract::CameraObservation;
 use nalgebra::UnitQuaternion;
+use nalgebra::{Matrix3, Vector3};
 use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyModule};
@@ -82,9 +82,10 @@ impl ModelInfo {
     /// Id of a named object, with an error that names what exists when it does not.
     pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize> {
         let names = &self.names[&kind];
-        names.iter().position(|n| n == name).ok_or_else(|| {
-            anyhow!("the scene has no {kind:?} named `{name}` (it has: {})", names.iter().filter(|n| !n.is_empty()).cloned().collect::<Vec<_>>().join(", "))
-        })
+        names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| anyhow!("the scene has no {kind:?} named `{name}` (it has: {})", names.iter().filter(|n| !n.is_empty()).cloned().collect::<Vec<_>>().join(", ")))
     }
     pub fn name(&self, kind: ObjKind, id: usize) -> &str {
         &self.names[&kind][id]
@@ -274,7 +275,11 @@ fn read_f64(py: Python<'_>, obj: &Py<PyAny>) -> PyResult<Vec<f64>> {
 
 /// The `i`th of equally sized views in a stacked buffer (empty when that image was not rendered).
 fn view_slice<T: Clone>(buf: &[T], i: usize, n: usize) -> Vec<T> {
-    if buf.is_empty() { Vec::new() } else { buf[i * n..(i + 1) * n].to_vec() }
+    if buf.is_empty() {
+        Vec::new()
+    } else {
+        buf[i * n..(i + 1) * n].to_vec()
+    }
 }
 
 fn chunk<const N: usize>(v: &[f64]) -> Vec<[f64; N]> {
@@ -299,9 +304,7 @@ impl Sim {
             let obj = b.getattr("Sim")?.call1((xml.to_string_lossy().to_string(), graspables.to_vec()))?;
             let arrays = obj.call_method0("model_arrays")?;
             let arrays = arrays.cast::<PyDict>()?;
-            let get_i = |k: &str| -> PyResult<Vec<usize>> {
-                Ok(PyBuffer::<i64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py)?.into_iter().map(|x| x as usize).collect())
-            };
+            let get_i = |k: &str| -> PyResult<Vec<usize>> { Ok(PyBuffer::<i64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py)?.into_iter().map(|x| x as usize).collect()) };
             let get_f = |k: &str| -> PyResult<Vec<f64>> { PyBuffer::<f64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py) };
             let dims = get_i("dims")?;
             let mut names = HashMap::new();
@@ -471,10 +474,7 @@ impl Sim {
                 xquat: chunk::<4>(&read_f64(py, &self.xquat)?),
                 site_xpos: chunk::<3>(&read_f64(py, &self.site_xpos)?),
                 site_xmat: chunk::<9>(&read_f64(py, &self.site_xmat)?),
-                contacts: c
-                    .chunks_exact(3)
-                    .map(|r| Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] })
-                    .collect(),
+                contacts: c.chunks_exact(3).map(|r| Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] }).collect(),
                 pair_distances,
                 eq_active,
             })
@@ -529,10 +529,7 @@ impl Sim {
             let rgb = np.call_method1("zeros", ((v, h, w, 3), "uint8"))?;
             let depth = np.call_method1("zeros", ((v, h, w), "float32"))?;
             let seg = np.call_method1("zeros", ((v, h, w), "int32"))?;
-            self.obj.bind(py).call_method1(
-                "render",
-                (cameras.to_vec(), what.rgb, what.depth, what.segmentation, &rgb, &depth, &seg),
-            )?;
+            self.obj.bind(py).call_method1("render", (cameras.to_vec(), what.rgb, what.depth, what.segmentation, &rgb, &depth, &seg))?;
             Ok((
                 if what.rgb { PyBuffer::<u8>::get(&rgb)?.to_vec(py)? } else { Vec::new() },
                 if what.depth { PyBuffer::<f32>::get(&depth)?.to_vec(py)? } else { Vec::new() },
@@ -546,19 +543,17 @@ impl Sim {
         Ok(cameras
             .iter()
             .enumerate()
-            .map(|(i, &cid)| {
-                CameraObservation {
-                    name: self.model.name(ObjKind::Camera, cid).to_string(),
-                    width: w,
-                    height: h,
-                    rgb: view_slice(&rgb, i, px * 3),
-                    depth: view_slice(&depth, i, px),
-                    segmentation: view_slice(&seg, i, px),
-                    intrinsics: intrinsics(self.model.cam_fovy_deg[cid], w, h),
-                    extrinsics: extrinsics(&cam_pos[cid * 3..cid * 3 + 3], &cam_mat[cid * 9..cid * 9 + 9]),
-                    point_cloud: Vec::new(),
-                    masks: Vec::new(),
-                }
+            .map(|(i, &cid)| CameraObservation {
+                name: self.model.name(ObjKind::Camera, cid).to_string(),
+                width: w,
+                height: h,
+                rgb: view_slice(&rgb, i, px * 3),
+                depth: view_slice(&depth, i, px),
+                segmentation: view_slice(&seg, i, px),
+                intrinsics: intrinsics(self.model.cam_fovy_deg[cid], w, h),
+                extrinsics: extrinsics(&cam_pos[cid * 3..cid * 3 + 3], &cam_mat[cid * 9..cid * 9 + 9]),
+                point_cloud: Vec::new(),
+                masks: Vec::new(),
             })
             .collect())
     }

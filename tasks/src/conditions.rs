@@ -77,11 +77,9 @@ pub fn grasped(s: &SimState, arm: &ArmIds, object_geoms: &[usize]) -> bool {
     if arm.gripper_is_open(&s.qpos) {
         return false;
     }
-    arm.finger_geoms.iter().all(|finger| {
-        s.contacts.iter().any(|c| {
-            (finger.contains(&c.geom1) && object_geoms.contains(&c.geom2)) || (finger.contains(&c.geom2) && object_geoms.contains(&c.geom1))
-        })
-    })
+    arm.finger_geoms
+        .iter()
+        .all(|finger| s.contacts.iter().any(|c| (finger.contains(&c.geom1) && object_geoms.contains(&c.geom2)) || (finger.contains(&c.geom2) && object_geoms.contains(&c.geom1))))
 }
 
 /// The object is held by this gripper (both fingers in contact, fingers closed on it).

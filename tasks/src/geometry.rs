@@ -2,11 +2,11 @@
 //! policy contract's x,y,z,w quaternion only at `keypose`), uniform draws, spawn sampling in a boundary,
 //! instruction choice.
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use contract::ArmKeypose;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
-pub use robot::nearest_half_turn;
 use rand_chacha::ChaCha8Rng;
+pub use robot::nearest_half_turn;
 
 /// Tool orientation whose z axis (approach) is `approach` and whose y axis (finger opening) is as close to
 /// `opening` as orthogonality allows.

@@ -142,7 +142,11 @@ impl<L: ItemLayout> HandoverTask<L> {
         });
         let (ca, cb) = (clearance(&a), clearance(&b));
         let opening = if ca.min(cb) >= CLEARANCE {
-            if across_base(&a) <= across_base(&b) { a } else { b }
+            if across_base(&a) <= across_base(&b) {
+                a
+            } else {
+                b
+            }
         } else if ca >= cb {
             a
         } else {

@@ -13,16 +13,12 @@ use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec = TaskSpec { name: "handover_item", abbr: "HO", scene: "handover_item.xml", variations: COLORS.len() as u32, graspables: &["item0", "item1", "item2", "item3", "item4"], build };
+pub const SPEC: TaskSpec =
+    TaskSpec { name: "handover_item", abbr: "HO", scene: "handover_item.xml", variations: COLORS.len() as u32, graspables: &["item0", "item1", "item2", "item3", "item4"], build };
 
 /// RLBench's colour list of this task; variation k gives item0 colour k.
-const COLORS: [(&str, [f32; 4]); 5] = [
-    ("red", [1.0, 0.0, 0.0, 1.0]),
-    ("green", [0.0, 1.0, 0.0, 1.0]),
-    ("blue", [0.0, 0.0, 1.0, 1.0]),
-    ("yellow", [1.0, 1.0, 0.0, 1.0]),
-    ("purple", [0.5, 0.0, 0.5, 1.0]),
-];
+const COLORS: [(&str, [f32; 4]); 5] =
+    [("red", [1.0, 0.0, 0.0, 1.0]), ("green", [0.0, 1.0, 0.0, 1.0]), ("blue", [0.0, 0.0, 1.0, 1.0]), ("yellow", [1.0, 1.0, 0.0, 1.0]), ("purple", [0.5, 0.0, 0.5, 1.0])];
 const INSTRUCTIONS: [&str; 2] = ["bring me the {c} item", "hand over the {c} object"];
 /// `handover_item_boundary` [TTM]: 0.464 × 0.305 m centred at task-root offset (0, 0.225), the root
 /// being static at (0.25, 0).

@@ -4,8 +4,8 @@
 //! RLBench, success is a tree of small condition objects (`conditions`).
 
 pub mod conditions;
-pub mod geometry;
 mod dual_push_buttons;
+pub mod geometry;
 mod handover;
 mod handover_item;
 mod handover_item_easy;
@@ -70,15 +70,7 @@ impl Episode {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[
-    push_box::SPEC,
-    lift_ball::SPEC,
-    dual_push_buttons::SPEC,
-    pick_plate::SPEC,
-    handover_item::SPEC,
-    lift_tray::SPEC,
-    handover_item_easy::SPEC,
-];
+pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC, pick_plate::SPEC, handover_item::SPEC, lift_tray::SPEC, handover_item_easy::SPEC];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))

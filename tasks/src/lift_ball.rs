@@ -90,10 +90,7 @@ fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, radius: f64, index
     let right_rot = tool_orientation(y_axis, up);
     let left_rot = tool_orientation(-y_axis, up);
     let surface = (radius * radius - CONTACT_BELOW_CENTER * CONTACT_BELOW_CENTER).sqrt();
-    let step = |dist: f64, lift: f64| Action {
-        right: keypose(at(1.0, dist, lift), &right_rot, false),
-        left: keypose(at(-1.0, dist, lift), &left_rot, false),
-    };
+    let step = |dist: f64, lift: f64| Action { right: keypose(at(1.0, dist, lift), &right_rot, false), left: keypose(at(-1.0, dist, lift), &left_rot, false) };
     match index {
         0 => Some(step(surface + APPROACH_GAP, 0.0)),
         1 => Some(step(surface + 0.01, 0.0)),

@@ -114,7 +114,11 @@ fn rim_grasp(pos: Vector3<f64>, rot: &UnitQuaternion<f64>, theta: f64) -> (Vecto
 fn uphill(rot: &UnitQuaternion<f64>) -> f64 {
     let axis = rot * Vector3::z();
     let up = rot.inverse() * Vector3::new(-axis.x, -axis.y, 0.0);
-    if axis.z.acos() < MIN_TILT { RAISED } else { up.y.atan2(up.x) }
+    if axis.z.acos() < MIN_TILT {
+        RAISED
+    } else {
+        up.y.atan2(up.x)
+    }
 }
 
 /// The plate's frame turned about its axis so that x points at the rim at azimuth `theta`.

@@ -9,7 +9,8 @@ use tasks::conditions::{Condition, Detected};
 fn detection_is_any_overlap_at_the_edges_of_the_sensor_box() {
     let path = scenes::scene_path("test/grasp_cube.xml");
     let mut sim = Sim::load(&path, None).unwrap();
-    let (probe, sensor, joint) = (sim.model.id(ObjKind::Geom, "probe").unwrap(), sim.model.id(ObjKind::Geom, "sensor").unwrap(), sim.model.id(ObjKind::Joint, "probe_joint").unwrap());
+    let (probe, sensor, joint) =
+        (sim.model.id(ObjKind::Geom, "probe").unwrap(), sim.model.id(ObjKind::Geom, "sensor").unwrap(), sim.model.id(ObjKind::Joint, "probe_joint").unwrap());
     sim.watch_pairs(&[(probe, sensor)]).unwrap();
     let centre = Vector3::new(0.25, 0.30, 0.80);
     let (half, cube) = (Vector3::new(0.05, 0.05, 0.01), 0.02);

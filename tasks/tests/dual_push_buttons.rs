@@ -60,7 +60,8 @@ fn variation_names_the_colours_in_the_instruction() {
     for (ep, &(v, c0, c1)) in expected.iter().cycle().take(30).enumerate() {
         let (variation, i) = r.setup(ep as u64, v);
         assert_eq!(variation, v);
-        let ok = [format!("push the {c0} and the {c1} buttons"), format!("press the {c0} and the {c1} buttons"), format!("push down the buttons with the {c0} and the the {c1} base")];
+        let ok =
+            [format!("push the {c0} and the {c1} buttons"), format!("press the {c0} and the {c1} buttons"), format!("push down the buttons with the {c0} and the the {c1} base")];
         let t = ok.iter().position(|o| *o == i).unwrap_or_else(|| panic!("variation {v}: unexpected instruction `{i}`"));
         templates.insert(t);
     }

@@ -45,7 +45,10 @@ fn randomisation_stays_in_range() {
         let root = Vector3::new(tray[0], tray[1], 0.0) - UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * Vector3::new(TRAY_OFFSET[0], TRAY_OFFSET[1], 0.0);
         spread.record([root.x - (lo[0] + hi[0]) / 2.0, root.y - (lo[1] + hi[1]) / 2.0, yaw], &format!("episode {ep}"));
         assert!((tray[2] - TRAY_Z).abs() < 1e-9 && (stand[2] - TABLE_TOP).abs() < 1e-9, "episode {ep}: {tray:?} {stand:?}");
-        assert!((item[0] - tray[0]).abs() < 1e-9 && (item[1] - tray[1]).abs() < 1e-9 && (item[2] - (TRAY_Z + tray_half[2] + item_half[2])).abs() < 1e-9, "episode {ep}: item {item:?}");
+        assert!(
+            (item[0] - tray[0]).abs() < 1e-9 && (item[1] - tray[1]).abs() < 1e-9 && (item[2] - (TRAY_Z + tray_half[2] + item_half[2])).abs() < 1e-9,
+            "episode {ep}: item {item:?}"
+        );
         assert!((stand[0] - tray[0]).abs() < 1e-9 && (stand[1] - tray[1]).abs() < 1e-9);
         assert!((yaw_of(&stand[3..]) - yaw).abs() < 1e-9 && (yaw_of(&item[3..]) - yaw).abs() < 1e-9);
     }

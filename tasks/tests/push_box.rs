@@ -4,16 +4,15 @@
 #[macro_use]
 mod common;
 
+use common::*;
 use nalgebra::{UnitQuaternion, Vector3};
 use scenes::ObjKind;
-use common::*;
 use tasks::geometry::TABLE_TOP;
 
 const TASK: &str = "push_box";
 
 // Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
-
 
 #[test]
 fn setup_stays_in_range() {

@@ -190,21 +190,11 @@ fn resolve(layout: &Layout, cells: &[MeasuredCell]) -> Result<Vec<usize>> {
     let mut seen: BTreeMap<(&str, usize), &Path> = BTreeMap::new();
     let mut out = Vec::with_capacity(cells.len());
     for c in cells {
-        let t = layout
-            .task_index(&c.task)
-            .ok_or_else(|| load::unknown_task(layout, &c.source, &c.task))?;
-        pct_tenths(c.success_pct)
-            .with_context(|| format!("{}: {} on {}", c.source.display(), c.method, c.task))?;
+        let t = layout.task_index(&c.task).ok_or_else(|| load::unknown_task(layout, &c.source, &c.task))?;
+        pct_tenths(c.success_pct).with_context(|| format!("{}: {} on {}", c.source.display(), c.method, c.task))?;
         if let Some(prev) = seen.insert((c.method.as_str(), t), &c.source) {
             let task = &layout.tasks()[t];
-            bail!(
-                "row '{}' has task {} ({}) twice: {} and {}",
-                c.method,
-                task.abbr,
-                task.name,
-                prev.display(),
-                c.source.display()
-            );
+            bail!("row '{}' has task {} ({}) twice: {} and {}", c.method, task.abbr, task.name, prev.display(), c.source.display());
         }
         out.push(t);
     }
@@ -224,18 +214,10 @@ impl Table {
             .rows
             .iter()
             .map(|c| {
-                let mut row = Row::new(
-                    layout,
-                    &c.method,
-                    &c.category,
-                    RowKind::Cited,
-                    p.source.clone(),
-                );
+                let mut row = Row::new(layout, &c.method, &c.category, RowKind::Cited, p.source.clone());
                 row.avg_cited = Some(c.avg_cited);
                 for (abbr, &t) in &c.cells {
-                    let i = layout
-                        .task_index(abbr)
-                        .expect("the layout holds the paper's tasks");
+                    let i = layout.task_index(abbr).expect("the layout holds the paper's tasks");
                     row.tenths[i] = Some(t);
                 }
                 row
@@ -244,11 +226,7 @@ impl Table {
         // Measured rows with the first cell that made each (for error messages and ordering).
         let mut measured_rows: Vec<(Row, &MeasuredCell)> = Vec::new();
         for (c, &t) in measured.iter().zip(&tasks) {
-            let kind = if is_reference_policy(&c.policy) {
-                RowKind::Reference
-            } else {
-                RowKind::Measured
-            };
+            let kind = if is_reference_policy(&c.policy) { RowKind::Reference } else { RowKind::Measured };
             let i = match measured_rows.iter().position(|(r, _)| r.method == c.method) {
                 Some(i) => i,
                 None => {
@@ -256,10 +234,7 @@ impl Table {
                         RowKind::Reference => REFERENCE_CATEGORY,
                         _ => MEASURED_CATEGORY,
                     };
-                    measured_rows.push((
-                        Row::new(layout, &c.method, category, kind, String::new()),
-                        c,
-                    ));
+                    measured_rows.push((Row::new(layout, &c.method, category, kind, String::new()), c));
                     measured_rows.len() - 1
                 }
             };
@@ -289,10 +264,7 @@ impl Table {
         measured_rows.sort_by_key(|(r, c)| (r.kind == RowKind::Reference, builtin(&c.policy)));
         rows.extend(measured_rows.into_iter().map(|(r, _)| r));
         rank(&mut rows);
-        Ok(Table {
-            layout: layout.clone(),
-            rows,
-        })
+        Ok(Table { layout: layout.clone(), rows })
     }
 
     /// The paper's cited rows alone, in the paper's columns.
@@ -333,29 +305,13 @@ impl Table {
             })
             .collect();
         let n = self.layout.paper_tasks();
-        let partial: Vec<String> = self
-            .rows
-            .iter()
-            .filter(|r| r.reported() > 0 && !r.is_full())
-            .map(|r| format!("{} {}/{n}", r.method, r.reported()))
-            .collect();
+        let partial: Vec<String> = self.rows.iter().filter(|r| r.reported() > 0 && !r.is_full()).map(|r| format!("{} {}/{n}", r.method, r.reported())).collect();
         if !partial.is_empty() {
-            notes.push(format!(
-                "Avg. over fewer than {n} tasks (mean of the reported cells only; not ranked): {}.",
-                partial.join(", ")
-            ));
+            notes.push(format!("Avg. over fewer than {n} tasks (mean of the reported cells only; not ranked): {}.", partial.join(", ")));
         }
-        let extra: Vec<String> = self
-            .layout
-            .extra_tasks()
-            .iter()
-            .map(|t| format!("{} ({})", t.abbr, t.name))
-            .collect();
+        let extra: Vec<String> = self.layout.extra_tasks().iter().map(|t| format!("{} ({})", t.abbr, t.name)).collect();
         if !extra.is_empty() {
-            notes.push(format!(
-                "Tasks registered here that the paper's Table 1 lacks (not part of Avg.): {}.",
-                extra.join(", ")
-            ));
+            notes.push(format!("Tasks registered here that the paper's Table 1 lacks (not part of Avg.): {}.", extra.join(", ")));
         }
         if self.rows.iter().any(|r| r.kind == RowKind::Reference) {
             notes.push(format!(
@@ -374,19 +330,11 @@ fn rank(rows: &mut [Row]) {
     };
     for col in 0..ncols {
         let eligible = |r: &Row| r.kind != RowKind::Reference && (col > 0 || r.is_full());
-        let mut distinct: Vec<i64> = rows
-            .iter()
-            .filter(|r| eligible(r))
-            .filter_map(|r| r.value_tenths(col))
-            .collect();
+        let mut distinct: Vec<i64> = rows.iter().filter(|r| eligible(r)).filter_map(|r| r.value_tenths(col)).collect();
         distinct.sort_unstable_by(|a, b| b.cmp(a));
         distinct.dedup();
         for r in rows.iter_mut() {
-            let v = if eligible(r) {
-                r.value_tenths(col)
-            } else {
-                None
-            };
+            let v = if eligible(r) { r.value_tenths(col) } else { None };
             r.marks[col] = match v {
                 Some(v) if Some(&v) == distinct.first() => Mark::Best,
                 Some(v) if Some(&v) == distinct.get(1) => Mark::Second,

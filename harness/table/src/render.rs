@@ -100,11 +100,7 @@ impl Table {
         let columns = self.layout.columns();
         for (h, cols) in self.layout.groups().iter().enumerate() {
             if h > 0 {
-                out.push_str(if f == Format::Latex {
-                    "\n\\vspace{4pt}\n\n"
-                } else {
-                    "\n"
-                });
+                out.push_str(if f == Format::Latex { "\n\\vspace{4pt}\n\n" } else { "\n" });
             }
             let n = cols.len();
             let mut header = vec!["Method".to_string(), "Category".to_string()];
@@ -115,10 +111,7 @@ impl Table {
                     out.push_str(&format!("|:---|:---|{}\n", "---:|".repeat(n)));
                 }
                 Format::Latex => {
-                    out.push_str(&format!(
-                        "\\begin{{tabular}}{{@{{}}ll{}@{{}}}}\n\\toprule\n",
-                        "c".repeat(n)
-                    ));
+                    out.push_str(&format!("\\begin{{tabular}}{{@{{}}ll{}@{{}}}}\n\\toprule\n", "c".repeat(n)));
                     out.push_str(&f.line(&header));
                     out.push_str("\\midrule\n");
                 }
@@ -130,11 +123,7 @@ impl Table {
                     out.push_str("\\midrule\n");
                 }
                 prev = Some(&row.category);
-                let category = if new_group || f == Format::Markdown {
-                    f.escape(&row.category)
-                } else {
-                    String::new()
-                };
+                let category = if new_group || f == Format::Markdown { f.escape(&row.category) } else { String::new() };
                 let mut cells = vec![f.escape(&row.method), category];
                 cells.extend(cols.iter().map(|&c| self.cell_text(row, c, f)));
                 out.push_str(&f.line(&cells));
@@ -146,10 +135,7 @@ impl Table {
         for note in self.notes() {
             match f {
                 Format::Markdown => out.push_str(&format!("\n{}\n", f.escape(&note))),
-                Format::Latex => out.push_str(&format!(
-                    "\n\\par\\smallskip\\noindent{{\\footnotesize {}}}\n",
-                    f.escape(&note)
-                )),
+                Format::Latex => out.push_str(&format!("\n\\par\\smallskip\\noindent{{\\footnotesize {}}}\n", f.escape(&note))),
             }
         }
         out
@@ -165,32 +151,15 @@ impl Table {
         let mut header = vec!["method", "category", "avg", "avg_over_tasks"];
         header.extend(tasks.iter().map(|t| t.abbr.as_str()));
         header.extend(["source", "avg_cited", "episodes"]);
-        let mut out = header
-            .iter()
-            .map(|h| csv_field(h))
-            .collect::<Vec<_>>()
-            .join(",")
-            + "\n";
+        let mut out = header.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(",") + "\n";
         for r in &self.rows {
             let mut f = vec![r.method.clone(), r.category.clone()];
             f.push(r.avg_tenths().map(fmt_tenths).unwrap_or_default());
             f.push(r.reported().to_string());
-            f.extend(
-                r.tenths
-                    .iter()
-                    .map(|t| t.map(fmt_tenths).unwrap_or_default()),
-            );
+            f.extend(r.tenths.iter().map(|t| t.map(fmt_tenths).unwrap_or_default()));
             f.push(r.source.clone());
-            f.push(
-                r.avg_cited
-                    .map(|a| fmt_tenths(to_tenths(a)))
-                    .unwrap_or_default(),
-            );
-            let eps: Vec<String> = tasks
-                .iter()
-                .zip(&r.episodes)
-                .filter_map(|(t, e)| e.map(|e| format!("{}:{e}", t.abbr)))
-                .collect();
+            f.push(r.avg_cited.map(|a| fmt_tenths(to_tenths(a))).unwrap_or_default());
+            let eps: Vec<String> = tasks.iter().zip(&r.episodes).filter_map(|(t, e)| e.map(|e| format!("{}:{e}", t.abbr))).collect();
             f.push(eps.join(";"));
             let quoted: Vec<String> = f.iter().map(|s| csv_field(s)).collect();
             out.push_str(&quoted.join(","));

@@ -105,10 +105,7 @@ impl PythonPolicy {
             for (k, v) in args {
                 kwargs.set_item(k, arg_value(py, v)).map_err(|e| e.to_string())?;
             }
-            let obj = g
-                .getattr("load")
-                .and_then(|f| f.call1((target, class, kwargs)))
-                .map_err(|e| format!("cannot load python policy {spec}: {}", describe(py, &g, &e)))?;
+            let obj = g.getattr("load").and_then(|f| f.call1((target, class, kwargs))).map_err(|e| format!("cannot load python policy {spec}: {}", describe(py, &g, &e)))?;
             for m in ["reset", "act"] {
                 if !obj.hasattr(m).unwrap_or(false) {
                     return Err(format!("python policy {spec} has no method `{m}` (it needs reset(task, instruction) and act(obs))"));
@@ -161,7 +158,11 @@ impl Policy for PythonPolicy {
     fn reset(&mut self, ep: &EpisodeInfo) -> Result<(), PolicyError> {
         Python::attach(|py| {
             let g = self.glue.bind(py);
-            self.obj.bind(py).call_method1("reset", (ep.task.as_str(), ep.instruction.as_str())).map(|_| ()).map_err(|e| PolicyError::Failed(format!("python policy reset raised {}", describe(py, g, &e))))
+            self.obj
+                .bind(py)
+                .call_method1("reset", (ep.task.as_str(), ep.instruction.as_str()))
+                .map(|_| ())
+                .map_err(|e| PolicyError::Failed(format!("python policy reset raised {}", describe(py, g, &e))))
         })
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {

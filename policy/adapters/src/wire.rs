@@ -176,7 +176,8 @@ pub fn action_from_fields(get: &FieldLookup<'_>) -> Result<Action, PolicyError> 
             Some((shape, _)) => Err(bad(format!("field `{name}` must have shape (2, {n}) for (left, right), got {shape:?}"))),
         }
     };
-    let need = |name: &str, n: usize| field(name, n)?.ok_or_else(|| bad(format!("missing field `{name}` (expected position, quat_xyzw, gripper_open[, ignore_collisions], or an array)")));
+    let need =
+        |name: &str, n: usize| field(name, n)?.ok_or_else(|| bad(format!("missing field `{name}` (expected position, quat_xyzw, gripper_open[, ignore_collisions], or an array)")));
     let p = need("position", 3)?;
     let q = need("quat_xyzw", 4)?;
     let g = need("gripper_open", 1)?;

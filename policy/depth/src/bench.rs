@@ -12,7 +12,17 @@ use contract::CameraObservation;
 use std::time::Instant;
 
 /// One model per row, with the parameters of the presets.
-pub const BENCH_MODELS: &[&str] = &["holes:0", "range:d435", "material:reflective=0.5:transparent=1", "shadow:d435", "edge:0.02:drop=0.5:fly=0.1", "axial:d435", "quant:d435", "holes:0.01", "blocks:5x(28-60px)"];
+pub const BENCH_MODELS: &[&str] = &[
+    "holes:0",
+    "range:d435",
+    "material:reflective=0.5:transparent=1",
+    "shadow:d435",
+    "edge:0.02:drop=0.5:fly=0.1",
+    "axial:d435",
+    "quant:d435",
+    "holes:0.01",
+    "blocks:5x(28-60px)",
+];
 pub const BENCH_PRESETS: &[&str] = &["paper", "d405", "d435", "realsense"];
 
 /// CPU time consumed by the calling thread, seconds.

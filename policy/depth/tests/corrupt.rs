@@ -193,7 +193,9 @@ fn material_dropout_removes_exactly_the_tagged_geoms_pixels() {
     assert_eq!(tags.geoms(Surface::Reflective), vec![1]);
     assert_eq!(tags.geoms(Surface::Transparent), vec![2]);
     let on = |i: usize, g: i32| v.segmentation[i] == g;
-    for (text, drops_reflective, drops_transparent) in [("material", true, true), ("material:reflective=0:transparent=1", false, true), ("material:reflective=1:transparent=0", true, false)] {
+    for (text, drops_reflective, drops_transparent) in
+        [("material", true, true), ("material:reflective=0:transparent=1", false, true), ("material:reflective=1:transparent=0", true, false)]
+    {
         let c = corrupted(&v, &spec(text), 5, &tags);
         let m = c.mask("material").unwrap();
         for (i, &dropped) in m.iter().enumerate() {
@@ -221,8 +223,16 @@ fn material_dropout_removes_exactly_the_tagged_geoms_pixels() {
 fn no_corruption_ever_produces_negative_nan_or_infinite_depth() {
     let mut texts: Vec<String> = PRESETS.iter().map(|(n, _)| n.to_string()).collect();
     texts.extend(
-        ["axial:s=50:b=0.001", "quant:step=20:b=0.001", "quant:step=0.001:b=10", "edge:0.001:drop=0.1:fly=0.9:width=3", "range:0.5-0.6,shadow:b=0.5,axial:d405,quant:step=5:b=0.01", "holes:1,blocks:8x(256px)", "range:d405,axial:s=10:b=0.002,quant:d405,paper"]
-            .map(String::from),
+        [
+            "axial:s=50:b=0.001",
+            "quant:step=20:b=0.001",
+            "quant:step=0.001:b=10",
+            "edge:0.001:drop=0.1:fly=0.9:width=3",
+            "range:0.5-0.6,shadow:b=0.5,axial:d405,quant:step=5:b=0.01",
+            "holes:1,blocks:8x(256px)",
+            "range:d405,axial:s=10:b=0.002,quant:d405,paper",
+        ]
+        .map(String::from),
     );
     let views: Vec<(CameraObservation, MaterialTags)> = CAMERAS.iter().map(|c| tagged_view(c)).collect();
     for text in &texts {
@@ -259,7 +269,11 @@ fn range_gate_and_edges_act_where_they_should() {
         let (w, h) = (v.width, v.height);
         for i in 0..drop.len() {
             let (x, y) = (i % w, i / w);
-            let nb: Vec<f32> = [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (i + w < drop.len()).then(|| i + w)].into_iter().flatten().map(|j| v.depth[j]).collect();
+            let nb: Vec<f32> = [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (i + w < drop.len()).then(|| i + w)]
+                .into_iter()
+                .flatten()
+                .map(|j| v.depth[j])
+                .collect();
             let on_edge = nb.iter().any(|&zj| zj > 0.0 && (zj - v.depth[i]).abs() > 0.05);
             if drop[i] || fly[i] {
                 assert!(on_edge && !(drop[i] && fly[i]), "{}: pixel {i} is not at a discontinuity", v.name);
@@ -287,7 +301,8 @@ fn a_spec_for_a_run_checks_cameras_and_image_size() {
         let cams: Vec<String> = cams.iter().map(|c| c.to_string()).collect();
         format!("{:#}", parse_for_run(text, CAMERAS, &cams, size, size).unwrap_err())
     };
-    assert!(err("blocks:2x(100-300px)", &["front"], 256).contains("bad --depth-corruption `blocks:2x(100-300px)`: token `blocks:2x(100-300px):shape=mixed`: a block of up to 300 px does not fit a 256×256 image"));
+    assert!(err("blocks:2x(100-300px)", &["front"], 256)
+        .contains("bad --depth-corruption `blocks:2x(100-300px)`: token `blocks:2x(100-300px):shape=mixed`: a block of up to 300 px does not fit a 256×256 image"));
     assert!(err("paper", &["front", "left_eye"], 256).contains("unknown camera `left_eye`"));
     assert!(err("wrist=d405", &["front"], 256).contains("camera pattern `wrist` in `wrist=d405` matches no camera"));
     assert!(parse_for_run("realsense", CAMERAS, &["front".to_string()], 256, 256).unwrap().models_for("wrist_left").len() == 6);

@@ -1,10 +1,10 @@
 //! The two Pandas as the harness sees them: ids of joints, actuators, tool sites and finger geoms, resolved
 //! by name from the naming convention of `mjcf/bimanual_panda.xml` (prefix `left_` / `right_`).
 
-use scenes::{ModelInfo, ObjKind, SimState};
-use contract::ArmState;
 use anyhow::{Context, Result};
+use contract::ArmState;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use scenes::{ModelInfo, ObjKind, SimState};
 
 /// A parallel-jaw gripper looks the same after a half turn about its approach axis (tool z): the one
 /// definition of that equivalence, used by IK (either orientation is a valid target) and by the experts
@@ -21,7 +21,11 @@ pub fn half_turn(rot: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
 /// which would wrench whatever the gripper holds.
 pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let turned = half_turn(rot);
-    if rot.angle_to(current) <= turned.angle_to(current) { *rot } else { turned }
+    if rot.angle_to(current) <= turned.angle_to(current) {
+        *rot
+    } else {
+        turned
+    }
 }
 
 /// Both arms start here: PerAct2's dual_panda initial joints as its scene stores them (10°, −50°, 70°, 45° in
@@ -152,10 +156,7 @@ pub struct Robot {
 impl Robot {
     pub fn from_model(m: &ModelInfo) -> Result<Robot> {
         Ok(Robot {
-            arms: [
-                ArmIds::resolve(m, "left_").context("resolving the left Panda in the scene")?,
-                ArmIds::resolve(m, "right_").context("resolving the right Panda in the scene")?,
-            ],
+            arms: [ArmIds::resolve(m, "left_").context("resolving the left Panda in the scene")?, ArmIds::resolve(m, "right_").context("resolving the right Panda in the scene")?],
         })
     }
 

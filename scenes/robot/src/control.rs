@@ -190,13 +190,7 @@ impl Executor {
     /// Executes one bimanual keypose. `success` is evaluated at every control tick of the arm motion and after
     /// the gripper phase; once it holds, the keypose stops there (RLBench stops the arms at the first
     /// success, and the episode ends).
-    pub fn execute(
-        &mut self,
-        sim: &mut Sim,
-        action: &Action,
-        success: &mut dyn FnMut(&SimState) -> bool,
-        timer: &mut Timer,
-    ) -> Result<KeyposeOutcome> {
+    pub fn execute(&mut self, sim: &mut Sim, action: &Action, success: &mut dyn FnMut(&SimState) -> bool, timer: &mut Timer) -> Result<KeyposeOutcome> {
         let mut out = KeyposeOutcome { tries: 0, reached: [false; 2], pos_err: [f64::NAN; 2], rejected: [None, None], notes: Vec::new(), success: false, grasp_events: Vec::new() };
         let mut targets: Vec<(usize, Target)> = Vec::new();
         for arm in Arm::BOTH {

@@ -2,11 +2,11 @@
 //! kinematics crossing per iteration serves both arms), solved in Rust with nalgebra, from a fixed list of
 //! starts so that it stays deterministic.
 
+use crate::arms::ArmIds;
 use crate::arms::{half_turn, Robot, HOME_JOINTS};
 use crate::control::ControlConfig;
 use anyhow::Result;
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
-use crate::arms::ArmIds;
 use scenes::Sim;
 
 type Jac = SMatrix<f64, 6, 7>;
@@ -149,4 +149,3 @@ pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize
     }
     Ok(result)
 }
-

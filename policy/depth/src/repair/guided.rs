@@ -161,9 +161,9 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_images::rect_mask;
     use super::super::input::RepairInput;
     use super::super::nearest::nearest_fill;
+    use super::super::test_images::rect_mask;
     use super::*;
     use crate::synthetic::tabletop_view;
 

@@ -134,7 +134,11 @@ mod tests {
         box_kept: bool,
     }
 
-    const EXPECT: [Expect; 3] = [Expect { name: "nearest", bleed: 2, tol: 0.05, box_kept: false }, Expect { name: "ipbasic", bleed: 7, tol: 0.06, box_kept: true }, Expect { name: "rgb", bleed: 0, tol: 0.015, box_kept: true }];
+    const EXPECT: [Expect; 3] = [
+        Expect { name: "nearest", bleed: 2, tol: 0.05, box_kept: false },
+        Expect { name: "ipbasic", bleed: 7, tol: 0.06, box_kept: true },
+        Expect { name: "rgb", bleed: 0, tol: 0.015, box_kept: true },
+    ];
 
     #[test]
     fn each_method_fills_every_hole_and_reconstructs_the_plane_and_the_box_edge() {

@@ -61,12 +61,14 @@ pub fn cited_rows(data: &str) -> Result<Cited> {
     let (s, a, m, o) = (col("setting")?, col("mae_all")?, col("mae_miss")?, col("mae_obs")?);
     let rows = t["rows"].as_array().ok_or_else(|| anyhow::anyhow!("table4_depth_repair has no rows"))?;
     let num = |r: &serde_json::Value, i: usize| r[i].as_f64().ok_or_else(|| anyhow::anyhow!("table4_depth_repair: non-numeric cell"));
-    let rows = rows.iter().map(|r| Ok(CitedRow { setting: r[s].as_str().unwrap_or_default().to_string(), mae: [num(r, a)?, num(r, m)?, num(r, o)?] })).collect::<Result<Vec<_>>>()?;
+    let rows =
+        rows.iter().map(|r| Ok(CitedRow { setting: r[s].as_str().unwrap_or_default().to_string(), mae: [num(r, a)?, num(r, m)?, num(r, o)?] })).collect::<Result<Vec<_>>>()?;
     Ok(Cited { source: t["source"].as_str().unwrap_or("MV-Actor paper, Table 4").to_string(), rows })
 }
 
 /// Column headers of the Markdown and LaTeX tables.
-pub const HEADER: [&str; 11] = ["Method", "Camera", "MAE all (m)", "MAE miss (m)", "MAE obs (m)", "RMSE all (m)", "AbsRel all", "≤5 mm (%)", "≤10 mm (%)", "≤20 mm (%)", "CPU ms/view"];
+pub const HEADER: [&str; 11] =
+    ["Method", "Camera", "MAE all (m)", "MAE miss (m)", "MAE obs (m)", "RMSE all (m)", "AbsRel all", "≤5 mm (%)", "≤10 mm (%)", "≤20 mm (%)", "CPU ms/view"];
 
 impl DepthEvalReport {
     /// Pooled statistics of one method over every camera.
@@ -132,7 +134,11 @@ impl DepthEvalReport {
         let per_cam: Vec<String> = self.cameras.iter().zip(&self.truth).map(|(c, t)| format!("{c} {:.3}", t.mean_depth())).collect();
         lines.push(format!("Mean true depth (m): pooled {:.3}; {}.", t.mean_depth(), per_cam.join(", ")));
         let masks: Vec<String> = t.mask_pixels.iter().map(|(k, v)| format!("{k} {:.1}%", t.share(*v))).collect();
-        lines.push(format!("Mask coverage (share of all pixels): {}; removed in all {:.1}%.", if masks.is_empty() { "none".into() } else { masks.join(", ") }, t.share(t.removed_pixels)));
+        lines.push(format!(
+            "Mask coverage (share of all pixels): {}; removed in all {:.1}%.",
+            if masks.is_empty() { "none".into() } else { masks.join(", ") },
+            t.share(t.removed_pixels)
+        ));
         lines.push("Regions over pixels with a true surface: all; miss = inside the block mask; obs = valid in the corrupted input. RMSE, AbsRel and ≤k mm are over all. Cited rows: MV-Actor Table 4 (its own scenes and masks; MAE only).".into());
         lines
     }
@@ -194,15 +200,40 @@ impl DepthEvalReport {
         for (m, c, s) in self.measured_rows() {
             for (ri, r) in REGIONS.iter().enumerate() {
                 let g = &s.regions[ri];
-                let fields =
-                    [m.clone(), c.clone(), r.to_string(), g.pixels.to_string(), opt(g.mae()), opt(g.rmse()), opt(g.absrel()), opt(g.within_pct(0)), opt(g.within_pct(1)), opt(g.within_pct(2)), opt(s.ms_per_view()), "measured".into()];
+                let fields = [
+                    m.clone(),
+                    c.clone(),
+                    r.to_string(),
+                    g.pixels.to_string(),
+                    opt(g.mae()),
+                    opt(g.rmse()),
+                    opt(g.absrel()),
+                    opt(g.within_pct(0)),
+                    opt(g.within_pct(1)),
+                    opt(g.within_pct(2)),
+                    opt(s.ms_per_view()),
+                    "measured".into(),
+                ];
                 out.push_str(&fields.iter().map(|x| field(x)).collect::<Vec<_>>().join(","));
                 out.push('\n');
             }
         }
         for r in &cited.rows {
             for (ri, region) in ["all", "miss", "obs"].iter().enumerate() {
-                let fields = [r.setting.clone(), String::new(), region.to_string(), String::new(), format!("{:.3}", r.mae[ri]), String::new(), String::new(), String::new(), String::new(), String::new(), String::new(), cited.source.clone()];
+                let fields = [
+                    r.setting.clone(),
+                    String::new(),
+                    region.to_string(),
+                    String::new(),
+                    format!("{:.3}", r.mae[ri]),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    cited.source.clone(),
+                ];
                 out.push_str(&fields.iter().map(|x| field(x)).collect::<Vec<_>>().join(","));
                 out.push('\n');
             }
