@@ -1,7 +1,7 @@
 <!--
   Test-only scene for the depth-corruption tests (harness/tests/depth.rs): lift_ball plus two geoms tagged
   for material-dependent depth dropout. The tag is the material name's prefix: `reflective...` or
-  `transparent...` (see harness/src/depth/mod.rs). Both sit on the table in view of the static cameras.
+  `transparent...` (see policy/depth). Both sit on the table where the front and overhead cameras see them past the arms at home.
 -->
 <mujoco model="depth_materials">
   <include file="../lift_ball.xml"/>
@@ -12,7 +12,7 @@
   </asset>
 
   <worldbody>
-    <geom name="metal_plate" type="box" size="0.09 0.09 0.004" pos="0.45 0.18 0.756" material="reflective_metal"/>
-    <geom name="glass_box" type="box" size="0.04 0.04 0.06" pos="0.48 -0.22 0.812" material="transparent_glass"/>
+    <geom name="metal_plate" type="box" size="0.09 0.09 0.004" pos="0.30 0.30 0.754" material="reflective_metal"/>
+    <geom name="glass_box" type="box" size="0.04 0.04 0.06" pos="0.48 -0.22 0.810" material="transparent_glass"/>
   </worldbody>
 </mujoco>
