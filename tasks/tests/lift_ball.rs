@@ -21,13 +21,14 @@ fn setup_stays_in_range() {
     let mut r = rig(TASK);
     let ball = r.id(ObjKind::Body, "ball");
     let radius = r.sim.model.geom_size_of("ball").unwrap()[0];
-    // Randomisation stays in range: the root within ±0.1 m of (0.25, 0) (the ball 0.056 m from it), the
-    // ball resting on the table.
+    // Randomisation stays in range: the root in RLBench's workspace plane shrunk by lift_ball's bounding box
+    // (x −0.18…0.13, y −0.35…0.25 about the root): x 0.12…0.43, y −0.09…0.19; the ball 0.056 m from the
+    // root, resting on the table.
     for ep in 0..50 {
         let (variation, instruction) = r.setup_drawn(ep);
         assert_eq!((variation, instruction.as_str()), (0, "Lift the ball"));
         let p = r.state().xpos[ball];
-        assert!((p[0] - 0.25).abs() < 0.1 + 0.06 && p[1].abs() < 0.1 + 0.06, "episode {ep}: {p:?}");
+        assert!(p[0] > 0.12 - 0.06 && p[0] < 0.43 + 0.06 && p[1] > -0.09 - 0.06 && p[1] < 0.19 + 0.06, "episode {ep}: {p:?}");
         assert!((p[2] - (TABLE_Z + radius)).abs() < 1e-9, "episode {ep}: {p:?}");
     }
 }

@@ -297,7 +297,9 @@ impl Policy for WebsocketPolicy {
         if std::mem::take(&mut self.lost) {
             // The last episode lost this server: this one starts on the next (a single server: the same).
             self.current = (self.current + 1) % self.urls.len();
-            self.conn = None;
+            if let Some(ws) = self.conn.take() {
+                close_gracefully(ws);
+            }
         }
         Ok(())
     }
@@ -312,8 +314,11 @@ impl Policy for WebsocketPolicy {
                 Ok(a) => return Ok(a),
                 Err((broken, e)) => {
                     // After a timeout or a broken connection the stream may still deliver a stale answer:
-                    // start the next request on a fresh connection.
-                    self.conn = None;
+                    // start the next request on a fresh connection (ending this one with a close frame when the
+                    // server is still there to receive it).
+                    if let Some(ws) = self.conn.take() {
+                        close_gracefully(ws);
+                    }
                     if !broken || attempt == 1 {
                         self.lost |= broken;
                         return Err(e);
