@@ -220,9 +220,6 @@ impl LiftTray {
         [0, 1].map(|arm| {
             let excess: Vec<f64> = poses.iter().map(|p| self.reach_excess(s, arm, p[arm])).collect();
             let i = excess.iter().position(|&e| e == 0.0).unwrap_or_else(|| (0..excess.len()).min_by(|&a, &b| excess[a].total_cmp(&excess[b])).unwrap());
-            if std::env::var("LT_DEBUG").is_ok() {
-                eprintln!("DEBUG arm {arm} turn {:.0} excess {:.3}", self.pinches[i].turn.to_degrees(), excess[i]);
-            }
             self.pinches[i]
         })
     }
