@@ -22,23 +22,23 @@
   </default>
 
   <worldbody>
-    <body name="item0" pos="0.10 0.15 0.772">
+    <body name="item0" pos="0.10 0.15 0.770">
       <freejoint name="item0_joint"/>
       <geom name="item0" class="item"/>
     </body>
-    <body name="item1" pos="0.20 0.15 0.772">
+    <body name="item1" pos="0.20 0.15 0.770">
       <freejoint name="item1_joint"/>
       <geom name="item1" class="item"/>
     </body>
-    <body name="item2" pos="0.30 0.15 0.772">
+    <body name="item2" pos="0.30 0.15 0.770">
       <freejoint name="item2_joint"/>
       <geom name="item2" class="item"/>
     </body>
-    <body name="item3" pos="0.15 0.30 0.772">
+    <body name="item3" pos="0.15 0.30 0.770">
       <freejoint name="item3_joint"/>
       <geom name="item3" class="item"/>
     </body>
-    <body name="item4" pos="0.35 0.30 0.772">
+    <body name="item4" pos="0.35 0.30 0.770">
       <freejoint name="item4_joint"/>
       <geom name="item4" class="item"/>
     </body>

@@ -1,7 +1,8 @@
 <!--
   lift_ball.xml: PerAct2 bimanual_lift_ball in MuJoCo.
   Ball: sphere of diameter 0.30 m, mass 1 kg (RLBench ttm), nominally at task-root offset
-  (-0.025, -0.05, 0.148) = world (0.225, -0.05, 0.902) resting on the table (top z 0.752).
+  (-0.025, -0.05) = world (0.225, -0.05), its centre at 0.900 resting on the table top (z 0.750;
+  the task root is at 0.752).
   Not graspable in RLBench: it is lifted only by squeezing it between the two grippers, so
   here too it is held by contact friction only (no welds).
   Success (task code): ball centre z >= 0.95 (world).
@@ -16,7 +17,7 @@
   </asset>
 
   <worldbody>
-    <body name="ball" pos="0.225 -0.05 0.902">
+    <body name="ball" pos="0.225 -0.05 0.900">
       <freejoint name="ball_joint"/>
       <!-- friction 1.0 (combined with the pads' 1.8 MuJoCo takes the max); condim 4 adds torsional
            friction so the ball does not spin about the axis between the two contacts.

@@ -16,7 +16,7 @@
   </asset>
 
   <worldbody>
-    <body name="box" pos="0.242 -0.22 0.816">
+    <body name="box" pos="0.242 -0.22 0.814">
       <freejoint name="box_joint"/>
       <!-- mass 5 kg: the ttm's mass field reads 50, which two 87 N·m Pandas pushing at arm's length
            could not move against table friction (and which no box this size weighs); 5 kg still needs
@@ -28,7 +28,7 @@
     </body>
     <!-- The target is a marker, not an obstacle: no contacts, and gravcomp on a massless-looking
          free body keeps it exactly where the task places it (nothing else acts on it). -->
-    <body name="target" pos="0.263 0.296 0.7525" gravcomp="1">
+    <body name="target" pos="0.263 0.296 0.7505" gravcomp="1">
       <freejoint name="target_joint"/>
       <geom name="target" type="box" size="0.1665 0.099 0.0005" mass="0.01" contype="0" conaffinity="0"
             material="target"/>

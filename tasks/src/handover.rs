@@ -35,6 +35,14 @@ const FINGER_HALF: [f64; 2] = [0.0085, 0.01];
 /// its way.
 const NEIGHBOUR_HALF: f64 = 0.02;
 const CLEARANCE: f64 = 0.008;
+/// The right's waiting gripper, from its tcp back along its approach to the end of its hand (horizontally),
+/// and how far the item must stand from it for the left's pick to pass it: the left's open hand reaches
+/// 0.10 to either side of the item along its opening axis, the right's hand 0.045 across its own, and a
+/// 1.5 cm margin. An item nearer than that (on the right's side of the table, where RLBench's placement
+/// about the workspace centre puts HE's item in about half the episodes) is picked with the right still at
+/// home; the right moves to its wait once the item is presented.
+const WAIT_HAND_LENGTH: f64 = 0.15;
+const WAIT_CLEARANCE: f64 = 0.16;
 /// Near its base the left arm cannot point straight down at table height (the elbow runs out of range),
 /// so the pick approach leans toward the base, up to `MAX_LEAN`, as the item comes within `LEAN_FAR` of
 /// the base, fully at `LEAN_NEAR` (horizontal distances).
@@ -70,13 +78,15 @@ pub(crate) struct Placed {
     pub instruction: String,
 }
 
-/// The expert's plan, fixed when the left closes on the item: its pick, how it presents the item, and where
-/// the right waits meanwhile.
+/// The expert's plan, fixed when the left closes on the item: its pick, how it presents the item, where the
+/// right waits, and whether it waits there from the start (PerAct2's order) or only once the item is
+/// presented (`late`: the item stands where the left's pick would meet the waiting right).
 #[derive(Clone, Copy)]
 struct Plan {
     pick: Pose,
     present: Pose,
     wait: Pose,
+    late: bool,
 }
 
 /// A handover task: a layout, the item to hand over, and the shared expert and success condition.
@@ -93,12 +103,14 @@ pub(crate) struct HandoverTask<L: ItemLayout> {
     plan: Option<Plan>,
     /// The right gripper's take, fixed when it closes so that later keyposes hold it.
     take: Option<Pose>,
+    /// The right's tool pose at the start, which a late plan holds until the item is presented.
+    start_right: Option<Pose>,
 }
 
 impl<L: ItemLayout> HandoverTask<L> {
     pub fn new(layout: L, geometry: Handover, m: &ModelInfo, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Result<Self> {
         let left_base = m.id(ObjKind::Body, "left_link0")?;
-        Ok(HandoverTask { layout, geometry, item, item_geoms, neighbours, arms: robot.arms.clone(), left_base, plan: None, take: None })
+        Ok(HandoverTask { layout, geometry, item, item_geoms, neighbours, arms: robot.arms.clone(), left_base, plan: None, take: None, start_right: None })
     }
 
     /// The plan for the item as it stands now.
@@ -150,7 +162,13 @@ impl<L: ItemLayout> HandoverTask<L> {
             .into_iter()
             .min_by(|x, y| turn_from(&pick.1, &x[0].1).total_cmp(&turn_from(&pick.1, &y[0].1)))
             .expect("two ways to present");
-        Plan { pick, present, wait }
+        // The item's horizontal distance from the waiting right gripper (the segment from its tcp to the end
+        // of its hand).
+        let back = -(wait.1 * Vector3::z()) * WAIT_HAND_LENGTH;
+        let along = ((center - wait.0).dot(&back) / back.norm_squared()).clamp(0.0, 1.0);
+        let gap = center - (wait.0 + back * along);
+        let late = Vector3::new(gap.x, gap.y, 0.0).norm() < WAIT_CLEARANCE;
+        Plan { pick, present, wait, late }
     }
 
     /// The right gripper's grasp of the item as the left holds it now: along the item's axis that points
@@ -207,6 +225,7 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         let Placed { variation, instruction } = self.layout.place(scene, rng, variation)?;
         self.plan = None;
         self.take = None;
+        self.start_right = None;
         let [left, right] = self.arms.clone();
         let success = All(vec![
             Box::new(GraspedBy { arm: right, object_geoms: self.item_geoms.clone() }) as Box<dyn Condition>,
@@ -218,17 +237,32 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
 
     /// PerAct2's six zipped steps, with the right's close and the left's release as two keyposes:
     /// 0 left above the item, right waiting; 1 left down and closes; 2 left lifts; 3 left presents the item
-    /// at the handover point; 4 right moves in and closes; 5 left opens; 6 left retreats.
+    /// at the handover point; 4 right moves in and closes; 5 left opens; 6 left retreats. With a `late`
+    /// plan the right holds its start pose through 0–3 and moves to its wait in a keypose of its own
+    /// before 4.
     fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+        if step == 0 {
+            self.start_right = Some((self.arms[1].tip_pos(s), self.arms[1].tip_quat(s)));
+        }
         // The plan follows the item until the left closes on it (a nudge by the descending fingers is
         // followed), then stays fixed.
         if step <= 1 {
-            self.plan = Some(self.plan(s));
+            let late = self.plan.map(|p| p.late);
+            let mut plan = self.plan(s);
+            // Whether the right waits late is decided once, at the first keypose.
+            plan.late = late.unwrap_or(plan.late);
+            self.plan = Some(plan);
         }
-        if step == 4 {
+        let Plan { pick, present, wait, late } = self.plan?;
+        // The late plan's extra keypose, then the rest as PerAct2's.
+        let phase = match (late, step) {
+            (true, 4) => None,
+            (true, k) if k > 4 => Some(k - 1),
+            (_, k) => Some(k),
+        };
+        if phase == Some(4) {
             self.take = Some(self.take_pose(s));
         }
-        let Plan { pick, present, wait } = self.plan?;
         // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
         // keypose rolls a wrist that holds the item.
         let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tip_quat(s)), open);
@@ -236,14 +270,16 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         let above = (pick.0 - approach * ABOVE_PICK, pick.1);
         let lifted = (pick.0 + Vector3::z() * LIFT, pick.1);
         let retreat = (present.0 - LEFT_APPROACH * STANDOFF, present.1);
-        let (left, right) = match step {
-            0 => (pose(0, above, true), pose(1, wait, true)),
-            1 => (pose(0, pick, false), pose(1, wait, true)),
-            2 => (pose(0, lifted, false), pose(1, wait, true)),
-            3 => (pose(0, present, false), pose(1, wait, true)),
-            4 => (pose(0, present, false), pose(1, self.take?, false)),
-            5 => (pose(0, present, true), pose(1, self.take?, false)),
-            6 => (pose(0, retreat, true), pose(1, self.take?, false)),
+        let waiting = if late { pose(1, self.start_right?, true) } else { pose(1, wait, true) };
+        let (left, right) = match phase {
+            None => (pose(0, present, false), pose(1, wait, true)),
+            Some(0) => (pose(0, above, true), waiting),
+            Some(1) => (pose(0, pick, false), waiting),
+            Some(2) => (pose(0, lifted, false), waiting),
+            Some(3) => (pose(0, present, false), waiting),
+            Some(4) => (pose(0, present, false), pose(1, self.take?, false)),
+            Some(5) => (pose(0, present, true), pose(1, self.take?, false)),
+            Some(6) => (pose(0, retreat, true), pose(1, self.take?, false)),
             _ => return None,
         };
         Some(Action { left, right })

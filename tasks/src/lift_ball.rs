@@ -23,8 +23,13 @@ const SUCCESS_Z: f64 = 0.95;
 /// Expert geometry: how far outside the surface the approach starts, how deep the squeeze presses, how
 /// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press.
 const APPROACH_GAP: f64 = 0.10;
-const SQUEEZE_DEPTH: f64 = 0.025;
+const SQUEEZE_DEPTH: f64 = 0.008;
 const LIFT: f64 = 0.20;
+/// The squeeze axis: PerAct2's task y (right from −y, left from +y) turned this far toward the line between
+/// the two bases (which face each other along x, the right one at −y): each arm's wrist then stays nearer
+/// its own base, so that the far side of the placement area (a ball 0.6 m out, toward the other arm's
+/// half) is still in reach of both; the right squeezes from −y and +x, the left from +y and −x.
+const SQUEEZE_TURN: f64 = 20.0 * std::f64::consts::PI / 180.0;
 /// Contact height below the ball centre: squeezing slightly below the equator lets the grippers carry the
 /// ball from underneath as well as by friction.
 const CONTACT_BELOW_CENTER: f64 = 0.01;
@@ -34,7 +39,7 @@ struct LiftBall {
     ball_joint: usize,
     /// The ball's radius (from the MJCF).
     radius: f64,
-    /// The expert's squeeze axis (world).
+    /// The expert's squeeze axis (world; the left squeezes from its + end).
     squeeze_axis: Vector3<f64>,
 }
 
@@ -51,12 +56,13 @@ impl Task for LiftBall {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, yaw) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
-        let center = root + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0) + Vector3::new(0.0, 0.0, self.radius);
+        // Resting on the table top (the root is 2 mm above it).
+        let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius) + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;
-        // A sphere looks the same at every yaw, so the expert squeezes along world y whatever the root's
-        // yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes the right arm out of reach).
-        self.squeeze_axis = Vector3::y();
+        // A sphere looks the same at every yaw, so the expert squeezes along one world axis whatever the
+        // root's yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes an arm out of reach).
+        self.squeeze_axis = crate::geometry::yaw(SQUEEZE_TURN) * Vector3::y();
         Ok(Episode { variation: 0, instruction: "Lift the ball".into(), success: Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }) })
     }
 
@@ -68,7 +74,8 @@ impl Task for LiftBall {
 }
 
 /// PerAct2's four zipped steps: approach from ±y (task frame), close in on the surface, squeeze, lift.
-/// `y_axis` is the task root's y axis in the world; the right arm comes from −y, the left from +y. The
+/// `y_axis` is the squeeze axis in the world (horizontal); the right arm comes from its − end, the left
+/// from its + end. The
 /// grippers close at the approach pose so that the fingers press on the ball as one flat pad (open fingers
 /// would straddle the sphere).
 fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, radius: f64, index: u32) -> Option<Action> {

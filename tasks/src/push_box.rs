@@ -20,12 +20,11 @@ const TARGET_OFFSET: [f64; 2] = [0.013, 0.296];
 const BBOX_MIN: [f64; 2] = [-0.20, -0.40];
 const BBOX_MAX: [f64; 2] = [0.18, 0.40];
 const MAX_YAW: f64 = 10.0 * std::f64::consts::PI / 180.0;
-/// Where along the box's long side each arm pushes, in the task frame relative to the box centre.
-/// PerAct2 pushes at task x +0.13 (R) and −0.15 (L), but at the end of the push that puts the left hand
-/// 0.2 m in front of its own base, where pointing down needs the elbow at its limit and the next IK
-/// solution swings the arm through the box; 9 cm further out the left arm keeps a margin.
-const RIGHT_PUSH_X: f64 = 0.14;
-const LEFT_PUSH_X: f64 = -0.06;
+/// Where along the box's long side each arm pushes, in the task frame relative to the box centre: PerAct2's
+/// (waypoints 0–3: task x +0.13 for the right, −0.15 for the left). The two hands, 0.20 m long along the
+/// box's side (their fingers open along it), then stand 8 cm apart; any closer they collide.
+const RIGHT_PUSH_X: f64 = 0.13;
+const LEFT_PUSH_X: f64 = -0.15;
 /// Tool centre height above the table while pushing: the fingertips (1 cm beyond the tcp) clear the
 /// table by 2 cm and the hand, 4.5 cm above the tcp, meets the box face below its top edge.
 const PUSH_Z: f64 = 0.03;
@@ -94,7 +93,8 @@ impl Task for PushBox {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, a) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         self.root_rot = yaw(a);
-        let at = |off: [f64; 2], z: f64| root + self.root_rot * Vector3::new(off[0], off[1], 0.0) + Vector3::new(0.0, 0.0, z);
+        // Box and target rest on the table top (the root is 2 mm above it); `z` is their centre's height above it.
+        let at = |off: [f64; 2], z: f64| Vector3::new(root.x, root.y, TABLE_TOP + z) + self.root_rot * Vector3::new(off[0], off[1], 0.0);
         scene.place_free(self.box_joint, at(BOX_OFFSET, self.box_half[2]), &self.root_rot)?;
         scene.place_free(self.target_joint, at(TARGET_OFFSET, self.target_half[2]), &self.root_rot)?;
         let success = CoversTargetCentre { box_body: self.box_body, target_body: self.target_body, box_half: self.box_half };

@@ -8,12 +8,12 @@ mod common;
 use common::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use scenes::ObjKind;
+use tasks::geometry::TABLE_TOP;
 
 const TASK: &str = "handover_item";
 
 common_task_tests!(TASK);
 const COLORS: [(&str, [f64; 3]); 5] = [("red", [1.0, 0.0, 0.0]), ("green", [0.0, 1.0, 0.0]), ("blue", [0.0, 0.0, 1.0]), ("yellow", [1.0, 1.0, 0.0]), ("purple", [0.5, 0.0, 0.5])];
-const TABLE_Z: f64 = 0.752;
 
 fn item(i: usize) -> String {
     format!("item{i}")
@@ -35,7 +35,7 @@ fn randomisation_stays_in_range_and_every_variation_is_drawn() {
         for (i, p) in poses.iter().enumerate() {
             // Upright on the table, the rotated footprint inside handover_item_boundary (0.464 × 0.305 at
             // (0.25, 0.225)).
-            assert!((p[2] - (TABLE_Z + half)).abs() < 1e-9, "episode {ep}: cube {i} not on the table: {p:?}");
+            assert!((p[2] - (TABLE_TOP + half)).abs() < 1e-9, "episode {ep}: cube {i} not on the table: {p:?}");
             let yaw = yaw_of(&p[3..]);
             let extent = half * (yaw.cos().abs() + yaw.sin().abs());
             assert!((p[0] - 0.25).abs() <= 0.232 - extent + 1e-9 && (p[1] - 0.225).abs() <= 0.1525 - extent + 1e-9, "episode {ep}: cube {i} outside the boundary: {p:?}");

@@ -6,30 +6,41 @@
 mod common;
 
 use common::*;
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector3};
 use scenes::ObjKind;
+use tasks::geometry::{TABLE_TOP, WORKSPACE};
 
 const TASK: &str = "lift_ball";
 
 // Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
+/// PerAct2's model: the task's bounding box in the root frame (x, y), and the ball's offset from the root.
+const BBOX_MIN: [f64; 2] = [-0.18, -0.35];
+const BBOX_MAX: [f64; 2] = [0.13, 0.25];
+const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
 
 #[test]
 fn setup_stays_in_range() {
     let mut r = rig(TASK);
     let ball = r.id(ObjKind::Body, "ball");
     let radius = r.sim.model.geom_size_of("ball").unwrap()[0];
-    // Randomisation stays in range: the root within ±0.1 m of (0.25, 0) (the ball 0.056 m from it), the
-    // ball resting on the table.
+    // Randomisation stays in range: the root (the ball at PerAct2's offset from it, turned with its yaw)
+    // uniform in RLBench's workspace plane shrunk by the model's bounding box, yaw within ±22.5°; the ball
+    // resting on the table.
+    let lo = [0, 1].map(|a| WORKSPACE.center[a] - WORKSPACE.half[a] - BBOX_MIN[a]);
+    let hi = [0, 1].map(|a| WORKSPACE.center[a] + WORKSPACE.half[a] - BBOX_MAX[a]);
+    let mut spread = Spread::new([(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, 22.5f64.to_radians()]);
     for ep in 0..50 {
         let (variation, instruction) = r.setup_drawn(ep);
         assert_eq!((variation, instruction.as_str()), (0, "Lift the ball"));
-        let p = r.state().xpos[ball];
-        assert!((p[0] - 0.25).abs() < 0.1 + 0.06 && p[1].abs() < 0.1 + 0.06, "episode {ep}: {p:?}");
-        assert!((p[2] - (TABLE_Z + radius)).abs() < 1e-9, "episode {ep}: {p:?}");
+        let s = r.state();
+        let (p, a) = (s.xpos[ball], yaw_of(&s.xquat[ball]));
+        let root = Vector3::new(p[0], p[1], 0.0) - UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a) * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
+        spread.record([root.x - (lo[0] + hi[0]) / 2.0, root.y - (lo[1] + hi[1]) / 2.0, a], &format!("episode {ep}"));
+        assert!((p[2] - (TABLE_TOP + radius)).abs() < 1e-9, "episode {ep}: {p:?}");
     }
+    spread.assert_covered();
 }
 
 #[test]
@@ -43,7 +54,7 @@ fn success_wants_the_ball_lifted_not_just_squeezed() {
         let states = r.run_expert(0..3);
         assert!(states.iter().all(|(_, ok)| !ok), "episode {ep}: success before the lift");
         let (s, _) = states.last().unwrap();
-        assert!(s.xpos[ball][2] < TABLE_Z + radius + 0.01, "episode {ep}: the squeeze alone raised the ball to {}", s.xpos[ball][2]);
+        assert!(s.xpos[ball][2] < TABLE_TOP + radius + 0.01, "episode {ep}: the squeeze alone raised the ball to {}", s.xpos[ball][2]);
         // The lift, the expert's fourth and last keypose, is the success.
         let (s, ok) = r.run_expert(3..4).remove(0);
         assert!(ok && r.success(&s), "episode {ep}: the lift did not count (ball at {})", s.xpos[ball][2]);

@@ -7,13 +7,17 @@ mod common;
 use nalgebra::{UnitQuaternion, Vector3};
 use scenes::ObjKind;
 use common::*;
+use tasks::geometry::{TABLE_TOP, WORKSPACE};
 
 const TASK: &str = "push_box";
 
 // Reproducible setup (variation 0 is the only one), a resting scene, the expert succeeds and noop fails.
 common_task_tests!(TASK);
 
-const TABLE_Z: f64 = 0.752;
+/// PerAct2's model: the task's bounding box in the root frame (x, y), and the box's offset from the root.
+const BBOX_MIN: [f64; 2] = [-0.20, -0.40];
+const BBOX_MAX: [f64; 2] = [0.18, 0.40];
+const BOX_OFFSET: [f64; 2] = [-0.008, -0.22];
 
 #[test]
 fn setup_stays_in_range() {
@@ -27,16 +31,19 @@ fn setup_stays_in_range() {
         let a = yaw_of(&s.xquat[box_body]);
         assert!(a.abs() <= 10f64.to_radians() + 1e-9, "episode {ep}: yaw {a}");
         assert!((yaw_of(&s.xquat[target]) - a).abs() < 1e-9, "box and target turn with the same root");
-        // Undo the root's placement: the root lies within ±0.1 m of the task centre, the box and the
-        // target at their PerAct2 offsets from it.
+        // Undo the root's placement: the root lies in RLBench's workspace plane shrunk by the model's
+        // bounding box, the box and the target at their PerAct2 offsets from it.
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
         let [bx, by] = offset_from_center(&s, box_body);
-        let root = Vector3::new(bx, by, 0.0) - rot * Vector3::new(-0.008, -0.22, 0.0);
-        assert!(root.x.abs() <= 0.1 + 1e-9 && root.y.abs() <= 0.1 + 1e-9, "episode {ep}: root offset {root:?}");
+        let root = Vector3::new(s.xpos[box_body][0], s.xpos[box_body][1], 0.0) - rot * Vector3::new(BOX_OFFSET[0], BOX_OFFSET[1], 0.0);
+        for axis in 0..2 {
+            let (lo, hi) = (WORKSPACE.center[axis] - WORKSPACE.half[axis] - BBOX_MIN[axis], WORKSPACE.center[axis] + WORKSPACE.half[axis] - BBOX_MAX[axis]);
+            assert!(root[axis] >= lo - 1e-9 && root[axis] <= hi + 1e-9, "episode {ep}: root {root:?} outside {lo}..{hi} on axis {axis}");
+        }
         let [tx, ty] = offset_from_center(&s, target);
         let to_target = rot.inverse() * Vector3::new(tx - bx, ty - by, 0.0);
         assert!((to_target - Vector3::new(0.021, 0.516, 0.0)).norm() < 1e-9, "{to_target:?}");
-        assert!((s.xpos[box_body][2] - (TABLE_Z + box_half[2])).abs() < 1e-9);
+        assert!((s.xpos[box_body][2] - (TABLE_TOP + box_half[2])).abs() < 1e-9, "episode {ep}: the box does not rest on the table");
     }
 }
 
@@ -54,7 +61,7 @@ fn success_wants_the_target_centre_under_the_box() {
     // The box placed with its centre at `offset` (task frame) from the target centre, standing on the table.
     let mut placed = |offset: Vector3<f64>| {
         let mut p = centre + rot * offset;
-        p.z = TABLE_Z + box_half[2] + offset.z;
+        p.z = TABLE_TOP + box_half[2] + offset.z;
         w.sim.set_free_pose(joint, p.into(), &rot).unwrap();
         w.sim.forward().unwrap();
         let s = w.state();
