@@ -110,6 +110,8 @@ fn bad_input_is_refused_without_touching_results() {
         (vec!["run", "--task", "lift_ball", "--cameras", "front,nose", "--out", d], "unknown camera `nose`"),
         (vec!["run", "--task", "lift_ball", "--variation", "3", "--out", d], "out of range"),
         (vec!["run", "--task", "lift_ball", "--max-keyposes", "0", "--out", d], "--max-keyposes must be at least 1"),
+        (vec!["run", "--task", "lift_ball", "--episodes", "2", "--grasp", "rlbench", "--no-progress", "--out", d], "different configuration"),
+        (vec!["run", "--task", "lift_ball", "--grasp", "glue", "--out", d], "valid: physical, rlbench"),
         (vec!["run", "--task", "lift_ball", "--cameras", "front,front", "--out", d], "camera `front` is named twice"),
         (vec!["run", "--task", "lift_ball", "--cameras", "", "--out", d], "--cameras names no camera"),
     ];
@@ -166,7 +168,7 @@ fn smoke_all_tasks_with_the_oracle() {
         assert_eq!(t.successes, 2, "oracle failed on {}: {stdout}", t.task);
     }
     // The tasks run in the paper's column order (the data file's task_order; tasks the paper lacks may go anywhere).
-    let data: Value = serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("data/mv_actor_tables.json")).unwrap()).unwrap();
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("table/data/mv_actor_tables.json")).unwrap()).unwrap();
     let paper: Vec<&str> = data["table1_peract2"]["task_order"].as_array().unwrap().iter().map(|a| a.as_str().unwrap()).collect();
     let ran: Vec<&str> = all.tasks.iter().map(|t| t.task_abbr.as_str()).filter(|a| paper.contains(a)).collect();
     let in_paper_order: Vec<&str> = paper.iter().copied().filter(|a| ran.contains(a)).collect();

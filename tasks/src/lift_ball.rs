@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, graspables: &[], build };
 
 /// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
 const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
@@ -56,7 +56,6 @@ impl Task for LiftBall {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, yaw) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
-        // Resting on the table top (the root is 2 mm above it).
         let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius) + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;

@@ -6,7 +6,7 @@
 //! reach, that arm comes in turned toward its own side, pinching nearer the end's corner. Success: tray and
 //! item at world z ≥ 1.2, the tray held by both grippers.
 
-use crate::conditions::{All, Condition, GraspedBy, LiftedAbove};
+use crate::conditions::{held_by, All, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, build };
+pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, graspables: &["item"], build };
 
 /// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
 const BBOX_MIN: [f64; 2] = [-0.11, -0.20];
@@ -244,8 +244,9 @@ impl Task for LiftTray {
         let success = All(vec![
             Box::new(LiftedAbove { body: self.tray_body, z: SUCCESS_Z }) as Box<dyn Condition>,
             Box::new(LiftedAbove { body: self.item_body, z: SUCCESS_Z }),
-            Box::new(GraspedBy { arm: left, object_geoms: self.tray_geoms.clone() }),
-            Box::new(GraspedBy { arm: right, object_geoms: self.tray_geoms.clone() }),
+            // RLBench: the tray detected by both grippers' attach volumes (between the fingers).
+            Box::new(held_by(&left, self.tray_geoms.clone())),
+            Box::new(held_by(&right, self.tray_geoms.clone())),
         ]);
         Ok(Episode { variation: 0, instruction: "Lift the tray".into(), success: Box::new(success) })
     }

@@ -70,10 +70,14 @@ fn held_by_the_left_or_by_both_is_not_success_nor_is_dropping_it() {
     assert!(r.holds(s, 0, "item") && !r.holds(s, 1, "item") && s.xpos[item][2] > 1.0, "the left should hold the item up high");
     // The right closes too: held by both is not a handover.
     assert!(r.holds(&closed, 0, "item") && r.holds(&closed, 1, "item") && !ok && !r.success(&closed), "held by both counted as success");
-    // The left lets go: that is the success.
+    // The left opens: the item is still between its open fingers (RLBench's attach volume), not yet; the left
+    // withdraws: the handover.
     let step = states.len() as u32 + 1;
-    let (action, s, ok) = expert_until(&mut r, step, |_| true).remove(0);
-    assert!(action.left.gripper_open && ok && r.success(&s), "the handover did not count");
+    let mut rest = expert_until(&mut r, step, |a| a.left.gripper_open && (Vector3::from(a.left.position) - Vector3::from(states.last().unwrap().0.left.position)).norm() > 0.05);
+    let (_, s, ok) = rest.remove(0);
+    assert!(!ok && !r.success(&s), "the item still inside the left's open fingers counted as handed over");
+    let (_, s, ok) = rest.pop().unwrap();
+    assert!(ok && r.success(&s), "the handover did not count");
     // The right lets go as well: the item falls to the table, held by nobody.
     let mut u = r.sim.ctrl().unwrap();
     u[r.exec.robot.arms[1].gripper_actuator] = robot::FINGER_OPEN;

@@ -48,17 +48,20 @@ fn setup_stays_in_range() {
 }
 
 #[test]
-fn success_wants_the_target_centre_under_the_box() {
+fn success_is_any_part_of_the_box_over_the_target_centre_square() {
     let mut w = rig(TASK);
     let (box_body, target, joint) = (w.id(ObjKind::Body, "box"), w.id(ObjKind::Body, "target"), w.id(ObjKind::Joint, "box_joint"));
     let box_half = w.sim.model.geom_size_of("box").unwrap();
+    // RLBench's success0: a 0.10 × 0.10 square at the target's centre.
+    let sensor_half = w.sim.model.geom_size_of("success0").unwrap();
+    assert_eq!(sensor_half[..2], [0.05, 0.05]);
     w.setup(0, 0);
     let s = w.state();
     assert!(!w.success(&s), "the box starts off the target");
     let centre = Vector3::from(s.xpos[target]);
     let a = yaw_of(&s.xquat[box_body]);
     let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
-    // The box placed with its centre at `offset` (task frame) from the target centre, standing on the table.
+    // The box placed with its centre at `offset` (task frame) from the target centre, resting on the table.
     let mut placed = |offset: Vector3<f64>| {
         let mut p = centre + rot * offset;
         p.z = TABLE_TOP + box_half[2] + offset.z;
@@ -68,12 +71,16 @@ fn success_wants_the_target_centre_under_the_box() {
         w.success(&s)
     };
     assert!(placed(Vector3::zeros()), "box squarely on the target centre");
-    assert!(placed(Vector3::new(0.15, 0.08, 0.0)), "off-centre, but still over the centre point");
-    // Pushed not quite far enough, and too far: the box's edge stops 1 cm short of the centre point.
-    assert!(!placed(Vector3::new(0.0, -(box_half[1] + 0.01), 0.0)), "box short of the target centre");
-    assert!(!placed(Vector3::new(0.0, box_half[1] + 0.01, 0.0)), "box pushed past the target centre");
-    // Right over the centre, but in the air (held, or stacked on something), is not on the target.
-    assert!(!placed(Vector3::new(0.0, 0.0, 0.05)), "box hovering above the target");
+    assert!(placed(Vector3::new(0.15, 0.08, 0.0)), "off-centre, but over the centre square");
+    // RLBench fires once the box's leading edge is within 5 cm of the target's centre: 4 cm short is a
+    // success, 6 cm short is not, and so on the far side and beside it.
+    let reach = box_half[1] + sensor_half[1];
+    assert!(placed(Vector3::new(0.0, -(reach - 0.01), 0.0)), "leading edge 4 cm short of the centre");
+    assert!(!placed(Vector3::new(0.0, -(reach + 0.01), 0.0)), "leading edge 6 cm short of the centre");
+    assert!(!placed(Vector3::new(0.0, reach + 0.01, 0.0)), "pushed past the target's square");
+    assert!(!placed(Vector3::new(box_half[0] + sensor_half[0] + 0.01, 0.0, 0.0)), "beside the target's square");
+    // Over the centre, but lifted clear of the thin sensor (held, or stacked on something), is not on it.
+    assert!(!placed(Vector3::new(0.0, 0.0, 0.02)), "box hovering above the target");
 
     // The expert stopped half-way (its approach and two of its pushes) has not succeeded either.
     w.setup(0, 0);
