@@ -43,12 +43,6 @@ const CLEARANCE: f64 = 0.008;
 /// home; the right moves to its wait once the item is presented.
 const WAIT_HAND_LENGTH: f64 = 0.15;
 const WAIT_CLEARANCE: f64 = 0.16;
-/// Near its base the left arm cannot point straight down at table height (the elbow runs out of range),
-/// so the pick approach leans toward the base, up to `MAX_LEAN`, as the item comes within `LEAN_FAR` of
-/// the base, fully at `LEAN_NEAR` (horizontal distances).
-const MAX_LEAN: f64 = 25.0 * std::f64::consts::PI / 180.0;
-const LEAN_NEAR: f64 = 0.30;
-const LEAN_FAR: f64 = 0.45;
 
 /// A tool pose: tcp position and orientation (world).
 type Pose = (Vector3<f64>, UnitQuaternion<f64>);
@@ -115,11 +109,12 @@ impl<L: ItemLayout> HandoverTask<L> {
 
     /// The plan for the item as it stands now.
     ///
-    /// The pick closes the fingers on a pair of side faces: the pair whose fingers stay clear of the other
-    /// items, of two clear pairs the one facing most nearly across the line to the left arm's base, so
-    /// that the approach can lean toward the base by tilting about the opening axis (pads stay parallel
-    /// to the faces). The presentation turns the left gripper to face −y by the smaller of the two ways
-    /// (fingers opening along x or along z), and the right waits with its fingers across the left's.
+    /// The pick comes straight down (PerAct2's) and closes the fingers on a pair of side faces: the pair
+    /// whose fingers stay clear of the other items, of two clear pairs the one facing most nearly across
+    /// the line to the left arm's base (the wrist turns least from the arm's own heading; the left reaches
+    /// straight down everywhere in both tasks' boundaries, which start 0.26 m out from its base). The
+    /// presentation turns the left gripper to face −y by the smaller of the two ways (fingers opening
+    /// along x or along z), and the right waits with its fingers across the left's.
     fn plan(&self, s: &SimState) -> Plan {
         let center = Vector3::from(s.xpos[self.item]);
         let axes = body_axes(s, self.item);
@@ -148,11 +143,7 @@ impl<L: ItemLayout> HandoverTask<L> {
         } else {
             b
         };
-        let lean = MAX_LEAN * ((LEAN_FAR - to_base.norm()) / (LEAN_FAR - LEAN_NEAR)).clamp(0.0, 1.0);
-        let sideways = Vector3::z().cross(&opening);
-        let toward_base = sideways * sideways.dot(&to_base).signum();
-        let approach = -Vector3::z() * lean.cos() + toward_base * lean.sin();
-        let pick = (center + Vector3::z() * self.geometry.pick_above_center, tool_orientation(approach, opening));
+        let pick = (center + Vector3::z() * self.geometry.pick_above_center, tool_orientation(-Vector3::z(), opening));
         let [present, wait] = [(Vector3::x(), Vector3::z()), (Vector3::z(), Vector3::x())]
             .map(|(left_opening, right_opening)| {
                 let present = (self.geometry.point - LEFT_APPROACH * self.geometry.pick_above_center, tool_orientation(LEFT_APPROACH, left_opening));
