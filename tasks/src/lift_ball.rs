@@ -21,7 +21,10 @@ const BBOX_MAX: [f64; 2] = [0.13, 0.25];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
 const SUCCESS_Z: f64 = 0.95;
 /// Expert geometry: how far outside the surface the approach starts, how deep the squeeze presses, how
-/// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press.
+/// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press
+/// (the fingertips reach 3.5 mm past the tcp); it is shallow because the two arms are not equally strong:
+/// with the ball near one base the far arm's wrist (12 N·m servos) gives way under the near arm's push,
+/// and at 2.5 cm the ball was shoved off the far gripper in 5% of the episodes (8 mm: about 1%).
 const APPROACH_GAP: f64 = 0.10;
 const SQUEEZE_DEPTH: f64 = 0.008;
 const LIFT: f64 = 0.20;

@@ -102,10 +102,12 @@ impl Pinch {
         let clear = |p: &Pinch| {
             // The point t behind the tcp and u across, in (e, s).
             let at = |t: f64, u: f64| (p.inset - t * a.0 + u * b.0, p.side - t * a.1 + u * b.1);
-            let pads = PAD_T.iter().all(|&t| [-PAD_HALF_WIDTH, PAD_HALF_WIDTH].iter().all(|&u| {
-                let (e, s) = at(t, u);
-                inside(e, s, PAD_MARGIN)
-            }));
+            let pads = PAD_T.iter().all(|&t| {
+                [-PAD_HALF_WIDTH, PAD_HALF_WIDTH].iter().all(|&u| {
+                    let (e, s) = at(t, u);
+                    inside(e, s, PAD_MARGIN)
+                })
+            });
             let hand = (0..=20).all(|k| {
                 let t = HAND_FRONT + 0.005 * k as f64;
                 (-4..=4).all(|m| {
