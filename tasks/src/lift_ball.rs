@@ -21,7 +21,10 @@ const BBOX_MAX: [f64; 2] = [0.13, 0.25];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;
 const SUCCESS_Z: f64 = 0.95;
 /// Expert geometry: how far outside the surface the approach starts, how deep the squeeze presses, how
-/// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press.
+/// high the ball is lifted. The squeeze target lies inside the ball so that the position controllers press
+/// (the fingertips reach 3.5 mm past the tcp); it is shallow because the two arms are not equally strong:
+/// with the ball near one base the far arm's wrist (12 N·m servos) gives way under the near arm's push,
+/// and at 2.5 cm the ball was shoved off the far gripper in 5% of the episodes (8 mm: about 1%).
 const APPROACH_GAP: f64 = 0.10;
 const SQUEEZE_DEPTH: f64 = 0.008;
 const LIFT: f64 = 0.20;
@@ -56,7 +59,6 @@ impl Task for LiftBall {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, yaw) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
-        // Resting on the table top (the root is 2 mm above it).
         let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius) + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;

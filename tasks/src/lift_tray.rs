@@ -1,8 +1,10 @@
 //! PerAct2 `bimanual_lift_tray` (LT): a 0.21 × 0.36 m tray (0.45 kg) on posts, long axis along the task
-//! root's y, with a 0.04 m cube at its centre. The right gripper comes from −y, the left from +y; each
-//! pinches one short end of the tray between its pads (held by friction alone, as RLBench does not
-//! register the tray as graspable) and both lift it. Success: tray and item at world z ≥ 1.2, the tray
-//! held by both grippers.
+//! root's y, with a 0.04 m cube at its centre. The right gripper takes the −y end, the left the +y end; each
+//! pinches its end of the tray between its pads (held by friction alone, as RLBench does not register the
+//! tray as graspable) and both lift it. The arms stand at the table's two ends facing each other, so these
+//! are sideways reaches: where PerAct2's approach along the tray's axis is out of an arm's comfortable
+//! reach, that arm comes in turned toward its own side, pinching nearer the end's corner. Success: tray and
+//! item at world z ≥ 1.2, the tray held by both grippers.
 
 use crate::conditions::{held_by, All, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
@@ -39,17 +41,18 @@ const LIFT: f64 = 0.40;
 /// passes over the plate and the item.
 const ABOVE_STANDOFF: f64 = 0.15;
 /// When PerAct2's grasp is out of comfortable reach (the end far out from the arm's base, or the approach
-/// turned back toward the base by the tray's yaw), the approach turns by one of these angles from the long
-/// axis toward the arm's own base (negative: away from it), in this order of preference, the tcp sliding
-/// toward the end's corner as far as the hand needs to stay clear of the plate. Each arm turns only as far
-/// as its own reach needs (a clamped 2 cm pad holds the plate level however far the two pinches are from
-/// being symmetric about its centre).
+/// turned back toward the base by the tray's yaw), the approach turns from the long axis by one of these
+/// angles, in this order of preference, so that the gripper comes in from its own base's side (negative:
+/// from the far side), the tcp sliding toward that corner of the end as far as the hand needs to stay clear
+/// of the plate. Each arm turns only as far as its own reach needs (a clamped 2 cm pad holds the plate
+/// level however far the two pinches are from being symmetric about its centre).
 const TURNS_DEG: [f64; 11] = [0.0, 10.0, -10.0, 20.0, -20.0, 30.0, 40.0, 50.0, 60.0, 75.0, 90.0];
 /// Comfortable reach: the distance from an arm's shoulder (joint 2, 0.333 above its base) to its wrist
 /// (0.21 behind the tcp along the approach, about the wrist's centre). IK reaches horizontal approaches with
-/// the fingers opening vertically over about 0.30–0.70 (a probe of this scene's arms): the approach keeps
-/// inside `APPROACH_BAND`; the pinch and the lift keep inside the narrower `REACH_BAND`, where the arm also
-/// has the stiffness to hold its end of the tray.
+/// the fingers opening vertically at 99% of the poses over 0.30–0.70 of it, 94% over 0.70–0.75 and 60% over
+/// 0.75–0.80 (a probe of this scene's arms over the table at the tray's height): the approach keeps inside
+/// `APPROACH_BAND`; the pinch and the lift keep inside the narrower `REACH_BAND`, where the arm also has the
+/// stiffness to hold its end of the tray.
 const WRIST_BEHIND_TCP: f64 = 0.21;
 const SHOULDER_HEIGHT: f64 = 0.333;
 const REACH_BAND: [f64; 2] = [0.32, 0.70];
