@@ -4,9 +4,9 @@
 #[macro_use]
 mod common;
 
+use common::*;
 use nalgebra::{UnitQuaternion, Vector3};
 use scenes::ObjKind;
-use common::*;
 use tasks::geometry::{TABLE_TOP, WORKSPACE};
 
 const TASK: &str = "push_box";
