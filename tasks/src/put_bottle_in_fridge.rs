@@ -1,0 +1,237 @@
+//! PerAct2 `bimanual_put_bottle_in_fridge` (BF): a static fridge with two hinged doors at the far (+x, +y)
+//! corner of the task area and a bottle standing in the −y half. As PerAct2's demonstration has it, the
+//! right arm opens the top door by its handle (waypoints 0–3) while the left picks the bottle (waypoints
+//! 4–8), then the left carries it across into the top compartment and lets go: the arms cross. Success
+//! (RLBench's): the bottle detected in the `success` box above the middle shelf, and neither gripper
+//! holding anything.
+
+use crate::conditions::{Condition, Detected, NothingGrasped};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, yaw, SpawnBoundary, TABLE_TOP};
+use crate::{Episode, Task, TaskSpec};
+use anyhow::Result;
+use contract::{Action, ArmKeypose};
+use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
+use rand_chacha::ChaCha8Rng;
+use robot::{ArmIds, Robot};
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
+
+pub const SPEC: TaskSpec = TaskSpec { name: "put_bottle_in_fridge", abbr: "BF", scene: "put_bottle_in_fridge.xml", variations: 1, graspables: &["bottle"], build };
+
+const INSTRUCTIONS: [&str; 4] =
+    ["put bottle in fridge", "place the bottle inside the fridge", "open the fridge and put the bottle in there", "open the fridge door, pick up the bottle, and leave it in the fridge"];
+
+/// RLBench's `fridge_root` [TTM]: a plane 0.45 × 0.225 at yaw 45°, which the task sets to world
+/// (0.05, −0.275, 0.752); the bottle is drawn uniformly inside it (its footprint inside), yaw ±π.
+pub const SPAWN_CENTER: [f64; 2] = [0.05, -0.275];
+pub const SPAWN_HALF: [f64; 2] = [0.225, 0.1125];
+pub const SPAWN_YAW: f64 = std::f64::consts::FRAC_PI_4;
+
+/// Expert geometry (this port's; PerAct2's waypoints are for its planner). The left takes the bottle's
+/// body this high above its base (the body is 0.102 tall; PerAct2 takes the neck, which a friction grasp
+/// holds poorly), the tcp this far past the bottle's axis so that the pads (7 mm behind the tcp) centre on
+/// it; the right's tcp this far past the handle bar's axis.
+const GRASP_ABOVE_BASE: f64 = 0.06;
+const TCP_PAST_AXIS: f64 = 0.005;
+/// Pre-grasps stand this far back along the approach, the bottle's first one also this far above.
+const STANDOFF: f64 = 0.10;
+const ABOVE: f64 = 0.08;
+/// The door is swung to this angle (of its 0–90° range) in `SWING_STEPS` keyposes, each planned from the
+/// door's angle as it is then; after letting go the right backs off along its approach, then up.
+const DOOR_OPEN: f64 = 85.0 * std::f64::consts::PI / 180.0;
+const SWING_STEPS: u32 = 6;
+const BACK_OFF: f64 = 0.12;
+/// The bottle goes in upright, its base this far above the middle shelf's top (it is let go there), its
+/// axis this deep in the fridge's frame (the success box spans ±0.096 about the base centre), entered from
+/// this depth in front of it.
+const RELEASE_GAP: f64 = 0.01;
+const INSERT_DEPTH: f64 = -0.02;
+const MOUTH_DEPTH: f64 = -0.27;
+/// The open door stands out 0.344 from the fridge's front (at depth −0.1223) on the −y side, between the
+/// bottle and the mouth: the left passes in front of its free edge, on the fridge's axis this deep.
+const FRONT_DEPTH: f64 = -0.52;
+/// The middle shelf's top in the fridge frame (shelf1 at 0.3746 plus half its 0.0096 thickness).
+const SHELF1_TOP: f64 = 0.3794;
+/// The bottle's origin above its base (the middle of its 0.155 height, as in the model).
+const BOTTLE_HALF_HEIGHT: f64 = 0.0775;
+
+/// The right's keyposes: it waits at home while the left reaches down past it (the right's way to the
+/// handle crosses over the left's home), then to the handle, close on it, swing, let go, back off.
+const R_PRE: u32 = 1;
+const R_GRASP: u32 = 2;
+const R_SWING_END: u32 = R_GRASP + SWING_STEPS;
+const R_RELEASE: u32 = R_SWING_END + 1;
+const R_BACK: u32 = R_RELEASE + 1;
+/// The left's: above the bottle, its pre-grasp, close, lift; then it waits until the right has backed
+/// off, goes round the open door's edge to the fridge's mouth, in, lets go, and backs out.
+const L_GRASP: u32 = 2;
+const L_LIFT: u32 = 3;
+const L_FRONT: u32 = R_BACK + 1;
+const L_MOUTH: u32 = L_FRONT + 1;
+const L_INSERT: u32 = L_MOUTH + 1;
+const L_RELEASE: u32 = L_INSERT + 1;
+const L_OUT: u32 = L_RELEASE + 1;
+
+type Pose = (Vector3<f64>, UnitQuaternion<f64>);
+
+struct PutBottleInFridge {
+    bottle_joint: usize,
+    bottle_body: usize,
+    bottle_geoms: Vec<usize>,
+    fridge_body: usize,
+    door_body: usize,
+    door_qpos: usize,
+    handle_site: usize,
+    hinge_site: usize,
+    success_geom: usize,
+    /// Left then right.
+    arms: [ArmIds; 2],
+    /// Poses kept from the keypose that set them: the left's lifted pose (it waits there) and the right's
+    /// backed-off pose.
+    lifted: Option<Pose>,
+    backed: Option<Pose>,
+}
+
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let top_joint = m.id(ObjKind::Joint, "top_joint")?;
+    Ok(Box::new(PutBottleInFridge {
+        bottle_joint: m.id(ObjKind::Joint, "bottle_joint")?,
+        bottle_body: m.id(ObjKind::Body, "bottle")?,
+        bottle_geoms: vec![m.id(ObjKind::Geom, "bottle_body")?, m.id(ObjKind::Geom, "bottle_neck")?],
+        fridge_body: m.id(ObjKind::Body, "fridge")?,
+        door_body: m.id(ObjKind::Body, "door_top")?,
+        door_qpos: m.jnt_qposadr[top_joint],
+        handle_site: m.id(ObjKind::Site, "handle_top_grasp")?,
+        hinge_site: m.id(ObjKind::Site, "fridge_hinge")?,
+        success_geom: m.id(ObjKind::Geom, "success")?,
+        arms: robot.arms.clone(),
+        lifted: None,
+        backed: None,
+    }))
+}
+
+fn body_rot(s: &SimState, body: usize) -> UnitQuaternion<f64> {
+    let [w, x, y, z] = s.xquat[body];
+    UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+}
+
+impl PutBottleInFridge {
+    /// The right's grasp of the top door's handle with the door at `angle`: the tcp just past the bar,
+    /// approaching into the door, fingers opening across the bar (along the door's width). Computed from the
+    /// door as it is now, turned about the hinge by the difference.
+    fn handle_pose(&self, s: &SimState, angle: f64) -> Pose {
+        let turn = yaw(angle - s.qpos[self.door_qpos]);
+        let rot = turn * body_rot(s, self.door_body);
+        let hinge = Vector3::from(s.site_xpos[self.hinge_site]);
+        let handle = hinge + turn * (Vector3::from(s.site_xpos[self.handle_site]) - hinge);
+        let approach = rot * Vector3::x();
+        (handle + approach * TCP_PAST_AXIS, tool_orientation(approach, rot * Vector3::y()))
+    }
+
+    /// The left's grasp of the bottle where it stands: horizontal, approaching along the fridge's axis (as
+    /// PerAct2's grasp, whose approach points into the fridge: the bottle is carried in without turning the
+    /// wrist), fingers opening horizontally.
+    fn bottle_pose(&self, s: &SimState) -> Pose {
+        let bottle = Vector3::from(s.xpos[self.bottle_body]);
+        let approach = body_rot(s, self.fridge_body) * Vector3::x();
+        let approach = Vector3::new(approach.x, approach.y, 0.0).normalize();
+        let axis_at_grasp = Vector3::new(bottle.x, bottle.y, bottle.z - BOTTLE_HALF_HEIGHT + GRASP_ABOVE_BASE);
+        (axis_at_grasp + approach * TCP_PAST_AXIS, tool_orientation(approach, Vector3::z().cross(&approach)))
+    }
+
+    /// The left's pose with the bottle upright at `depth` on the fridge's axis (fridge frame), its base
+    /// `RELEASE_GAP` above the middle shelf, approaching into the fridge.
+    fn fridge_pose(&self, s: &SimState, depth: f64) -> Pose {
+        let rot = body_rot(s, self.fridge_body);
+        let origin = Vector3::from(s.xpos[self.fridge_body]);
+        let approach = rot * Vector3::x();
+        let axis = origin + rot * Vector3::new(depth, 0.0, SHELF1_TOP + RELEASE_GAP + GRASP_ABOVE_BASE);
+        (axis + approach * TCP_PAST_AXIS, tool_orientation(approach, rot * Vector3::y()))
+    }
+
+    fn right(&mut self, s: &SimState, step: u32) -> ArmKeypose {
+        let arm = &self.arms[1];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
+        let angle = s.qpos[self.door_qpos];
+        match step {
+            0 => kp((arm.tip_pos(s), arm.tip_quat(s)), true),
+            R_PRE => {
+                let (p, r) = self.handle_pose(s, angle);
+                kp((p - (r * Vector3::z()) * STANDOFF, r), true)
+            }
+            R_GRASP => kp(self.handle_pose(s, angle), false),
+            k if k <= R_SWING_END => {
+                // An equal share of what is left of the swing, from where the door is now.
+                let remaining = (R_SWING_END + 1 - k) as f64;
+                kp(self.handle_pose(s, angle + (DOOR_OPEN - angle) / remaining), false)
+            }
+            R_RELEASE => kp(self.handle_pose(s, angle), true),
+            R_BACK => {
+                let (p, r) = self.handle_pose(s, angle);
+                let back = (p - (r * Vector3::z()) * BACK_OFF + Vector3::z() * 0.05, r);
+                self.backed = Some(back);
+                kp(back, true)
+            }
+            _ => kp(self.backed.unwrap_or_else(|| (arm.tip_pos(s), arm.tip_quat(s))), true),
+        }
+    }
+
+    fn left(&mut self, s: &SimState, step: u32) -> Option<ArmKeypose> {
+        let arm = &self.arms[0];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
+        let standoff = |(p, r): Pose, d: f64| (p - (r * Vector3::z()) * d, r);
+        Some(match step {
+            0 => {
+                let (p, r) = standoff(self.bottle_pose(s), STANDOFF);
+                kp((p + Vector3::z() * ABOVE, r), true)
+            }
+            1 => kp(standoff(self.bottle_pose(s), STANDOFF), true),
+            L_GRASP => kp(self.bottle_pose(s), false),
+            L_LIFT => {
+                // Straight up to the height it will carry the bottle in at (and a little more).
+                let (p, r) = (arm.tip_pos(s), arm.tip_quat(s));
+                let z = self.fridge_pose(s, MOUTH_DEPTH).0.z + 0.03;
+                let lifted = (Vector3::new(p.x, p.y, z), r);
+                self.lifted = Some(lifted);
+                kp(lifted, false)
+            }
+            k if k < L_FRONT => kp(self.lifted?, false),
+            L_FRONT => kp(self.fridge_pose(s, FRONT_DEPTH), false),
+            L_MOUTH => kp(self.fridge_pose(s, MOUTH_DEPTH), false),
+            L_INSERT => kp(self.fridge_pose(s, INSERT_DEPTH), false),
+            L_RELEASE => kp((arm.tip_pos(s), arm.tip_quat(s)), true),
+            L_OUT => kp(self.fridge_pose(s, MOUTH_DEPTH), true),
+            _ => return None,
+        })
+    }
+}
+
+impl Task for PutBottleInFridge {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+        // RLBench's SpawnBoundary in fridge_root's plane (its own frame), then into the world.
+        let plane = SpawnBoundary { center: [0.0, 0.0], half: SPAWN_HALF };
+        let radius = scene.model().geom_size[self.bottle_geoms[0]][0];
+        let (local, a) = plane.sample(rng, radius, std::f64::consts::PI);
+        let xy = Vector2::from(SPAWN_CENTER) + nalgebra::Rotation2::new(SPAWN_YAW) * local;
+        scene.place_free(self.bottle_joint, Vector3::new(xy.x, xy.y, TABLE_TOP + BOTTLE_HALF_HEIGHT), &yaw(a))?;
+        self.lifted = None;
+        self.backed = None;
+        let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
+        let [left, right] = self.arms.clone();
+        let graspables = vec![self.bottle_geoms.clone()];
+        let success: Vec<Box<dyn Condition>> = vec![
+            Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)),
+            Box::new(NothingGrasped { arm: right, graspables: graspables.clone() }),
+            Box::new(NothingGrasped { arm: left, graspables }),
+        ];
+        Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
+    }
+
+    /// PerAct2's zipped demonstration: the right opens the top door (pre-handle, grasp, swing along the
+    /// door's arc, let go, back off) while the left picks and lifts the bottle; then the left carries it in
+    /// and lets go. Every target is computed from the door's angle and the bottle's pose of the moment.
+    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+        let left = self.left(s, step)?;
+        let right = self.right(s, step);
+        Some(Action { left, right })
+    }
+}
