@@ -86,13 +86,21 @@
     </body>
 
     <!-- The bottle at the model's place (fridge_root child [TTM]: root (-0.2012, -0.3178)), upright on the
-         table; the task code resamples it.  condim 4 and friction 1 as the other task objects. -->
+         table; the task code resamples it.  condim 4 and friction 1 as the other task objects; stiff
+         contacts (solref 0.004, solimp 0.99-0.999, solmix 100 so they win over the pads' softer setting) as
+         the handover items': with the pads' default the bottle tilts in the grip on the carry's fast moves. -->
     <body name="bottle" pos="0.0488 -0.3178 0.8275">
       <freejoint name="bottle_joint"/>
-      <geom name="bottle_body" type="cylinder" size="0.01785 0.051" pos="0 0 -0.0265" mass="0.1021"
-            friction="1.0 0.02 0.0001" condim="4" material="bottle"/>
+      <!-- The body's side is a capsule (its lower cap inside the base disc) so that the pads meet it through
+           MuJoCo's analytic capsule-box contact; a cylinder's side meets a pad through the general convex
+           collider, one contact point that jumps along the line of contact, and the grasp's contacts flicker.
+           The base disc (the bottom 0.018 of the body) stands it on the table and the shelf. -->
+      <geom name="bottle_body" type="capsule" size="0.01785" fromto="0 0 -0.0595 0 0 0.00635" mass="0.0850"
+            friction="1.0 0.02 0.0001" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001" solmix="100" material="bottle"/>
+      <geom name="bottle_base" type="cylinder" size="0.01785 0.009" pos="0 0 -0.0685" mass="0.0171"
+            friction="1.0 0.02 0.0001" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001" solmix="100" material="bottle"/>
       <geom name="bottle_neck" type="cylinder" size="0.00635 0.0265" pos="0 0 0.051" mass="0.0098"
-            friction="1.0 0.02 0.0001" condim="4" material="bottle"/>
+            friction="1.0 0.02 0.0001" condim="4" solref="0.004 1" solimp="0.99 0.999 0.001" solmix="100" material="bottle"/>
     </body>
   </worldbody>
 </mujoco>

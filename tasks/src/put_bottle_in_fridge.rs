@@ -32,9 +32,17 @@ pub const SPAWN_YAW: f64 = std::f64::consts::FRAC_PI_4;
 /// it; the right's tcp this far past the handle bar's axis.
 const GRASP_ABOVE_BASE: f64 = 0.06;
 const TCP_PAST_AXIS: f64 = 0.005;
+/// The left's pick approach turns clockwise from the fridge's axis (toward world −y, which brings the wrist
+/// toward +y) by the first of these angles at which its wrist (this far behind the tcp) is over the table
+/// (y above −`WRIST_MAX_Y`; the table ends at −0.55) and not over its own base (`WRIST_MIN_REACH` from its
+/// axis): with the wrist out past the table's edge, the arm folds into postures whose hand scrapes the table.
+const PICK_TURNS_DEG: [f64; 7] = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0];
+const WRIST_BEHIND_TCP: f64 = 0.21;
+const WRIST_MAX_Y: f64 = 0.45;
+const WRIST_MIN_REACH: f64 = 0.25;
 /// Pre-grasps stand this far back along the approach, the bottle's first one also this far above.
 const STANDOFF: f64 = 0.10;
-const ABOVE: f64 = 0.08;
+const ABOVE: f64 = 0.30;
 /// The door is swung to this angle (of its 0–90° range) in `SWING_STEPS` keyposes, each planned from the
 /// door's angle as it is then; after letting go the right backs off along its approach, then up.
 const DOOR_OPEN: f64 = 85.0 * std::f64::consts::PI / 180.0;
@@ -43,7 +51,7 @@ const BACK_OFF: f64 = 0.12;
 /// The bottle goes in upright, its base this far above the middle shelf's top (it is let go there), its
 /// axis this deep in the fridge's frame (the success box spans ±0.096 about the base centre), entered from
 /// this depth in front of it.
-const RELEASE_GAP: f64 = 0.01;
+const RELEASE_GAP: f64 = 0.025;
 const INSERT_DEPTH: f64 = -0.02;
 const MOUTH_DEPTH: f64 = -0.27;
 /// The open door stands out 0.344 from the fridge's front (at depth −0.1223) on the −y side, between the
@@ -85,6 +93,8 @@ struct PutBottleInFridge {
     success_geom: usize,
     /// Left then right.
     arms: [ArmIds; 2],
+    /// The left's base (link0).
+    left_base: usize,
     /// Poses kept from the keypose that set them: the left's lifted pose (it waits there) and the right's
     /// backed-off pose.
     lifted: Option<Pose>,
@@ -96,7 +106,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     Ok(Box::new(PutBottleInFridge {
         bottle_joint: m.id(ObjKind::Joint, "bottle_joint")?,
         bottle_body: m.id(ObjKind::Body, "bottle")?,
-        bottle_geoms: vec![m.id(ObjKind::Geom, "bottle_body")?, m.id(ObjKind::Geom, "bottle_neck")?],
+        bottle_geoms: vec![m.id(ObjKind::Geom, "bottle_body")?, m.id(ObjKind::Geom, "bottle_base")?, m.id(ObjKind::Geom, "bottle_neck")?],
         fridge_body: m.id(ObjKind::Body, "fridge")?,
         door_body: m.id(ObjKind::Body, "door_top")?,
         door_qpos: m.jnt_qposadr[top_joint],
@@ -104,6 +114,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         hinge_site: m.id(ObjKind::Site, "fridge_hinge")?,
         success_geom: m.id(ObjKind::Geom, "success")?,
         arms: robot.arms.clone(),
+        left_base: m.id(ObjKind::Body, "left_link0")?,
         lifted: None,
         backed: None,
     }))
@@ -127,14 +138,30 @@ impl PutBottleInFridge {
         (handle + approach * TCP_PAST_AXIS, tool_orientation(approach, rot * Vector3::y()))
     }
 
-    /// The left's grasp of the bottle where it stands: horizontal, approaching along the fridge's axis (as
-    /// PerAct2's grasp, whose approach points into the fridge: the bottle is carried in without turning the
-    /// wrist), fingers opening horizontally.
+    /// The left's grasp of the bottle where it stands: horizontal, fingers opening horizontally,
+    /// approaching along the fridge's axis where the arm's wrist then stays over the table (as PerAct2's
+    /// grasp, whose approach points into the fridge: the bottle is carried in without turning the wrist),
+    /// else turned toward the table's middle by the least of `PICK_TURNS_DEG` that keeps it there.
     fn bottle_pose(&self, s: &SimState) -> Pose {
         let bottle = Vector3::from(s.xpos[self.bottle_body]);
-        let approach = body_rot(s, self.fridge_body) * Vector3::x();
-        let approach = Vector3::new(approach.x, approach.y, 0.0).normalize();
         let axis_at_grasp = Vector3::new(bottle.x, bottle.y, bottle.z - BOTTLE_HALF_HEIGHT + GRASP_ABOVE_BASE);
+        let fridge_axis = body_rot(s, self.fridge_body) * Vector3::x();
+        let base = Vector3::from(s.xpos[self.left_base]);
+        let approach_at = |turn: f64| yaw(-turn.to_radians()) * Vector3::new(fridge_axis.x, fridge_axis.y, 0.0).normalize();
+        let fits = |a: &Vector3<f64>| {
+            let wrist = axis_at_grasp - a * WRIST_BEHIND_TCP;
+            wrist.y >= -WRIST_MAX_Y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
+        };
+        let strategy = std::env::var("BF_STRATEGY").unwrap_or_default();
+        let front = |a: &Vector3<f64>| {
+            let wrist = axis_at_grasp - a * WRIST_BEHIND_TCP;
+            wrist.x >= base.x + 0.05 && wrist.y >= -WRIST_MAX_Y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
+        };
+        let approach = match strategy.as_str() {
+            "radial" => Vector3::new(bottle.x - base.x, bottle.y - base.y, 0.0).normalize(),
+            "front" => (0..=12).map(|k| approach_at(15.0 * k as f64)).find(front).unwrap_or_else(|| approach_at(0.0)),
+            _ => PICK_TURNS_DEG.iter().map(|&t| approach_at(t)).find(fits).unwrap_or_else(|| approach_at(0.0)),
+        };
         (axis_at_grasp + approach * TCP_PAST_AXIS, tool_orientation(approach, Vector3::z().cross(&approach)))
     }
 
