@@ -1,0 +1,388 @@
+//! PerAct2 `bimanual_take_tray_out_of_oven` (TO): an oven with a bottom-hinged door (closed at start,
+//! braked) and a sliding rack with a baking tray on it. As PerAct2's demonstration has it, the right arm
+//! opens the door by its handle, swinging it down along its arc (waypoints 0–3), and the left takes the tray
+//! by its front edge, pulls it out, lifts it and lets it go on the stove top. Success (RLBench's): the tray
+//! no longer detected by the rack's `success` box, and neither gripper holding anything.
+//!
+//! The right lets go of the handle where its wrist would otherwise meet the table (the door 50° open, as far
+//! as PerAct2's demonstration swings it) and presses the door's inner face down the rest of the way, so that
+//! the door lies nearly flat below the tray's height when the left reaches in.
+
+use crate::conditions::{Condition, Detected, NothingGrasped};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
+use crate::{Episode, Task, TaskSpec};
+use anyhow::{bail, Result};
+use contract::{Action, ArmKeypose};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use rand_chacha::ChaCha8Rng;
+use robot::{ArmIds, Robot};
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
+
+pub const SPEC: TaskSpec = TaskSpec { name: "take_tray_out_of_oven", abbr: "TO", scene: "take_tray_out_of_oven.xml", variations: 1, graspables: &["tray"], build };
+
+const INSTRUCTIONS: [&str; 7] = [
+    "take tray out of oven",
+    "open the oven and take the baking tray out",
+    "grasp the handle on the over door, open it, and remove the tray from the oven",
+    "get the baking tray from the oven",
+    "get the tray",
+    "take out the tray",
+    "retrieve the oven tray",
+];
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+/// The boundary root's model yaw [TTM oven_boundary_root: 52.6°]. RLBench turns it by up to ±π/4
+/// (`base_rotation_bounds`); in this layout (the arms at the table's ends facing each other) a turn below
+/// about +10° faces the oven's front toward the left arm and backs it into the right arm's reach (the right's
+/// elbow meets the oven's top when it opens the door: measured, 0 of 4 doors opened at −15° and 0°), so the
+/// turn is drawn in [+10°, +40°] instead: a DEVIATION from RLBench's range, about the middle of its upper
+/// half.
+const ROOT_YAW: f64 = 52.6 * DEG;
+const YAW_OFFSET: f64 = 25.0 * DEG;
+const MAX_YAW: f64 = 15.0 * DEG;
+/// The boundary root's model bounding box (the plane and the oven, x and y along the world axes at the
+/// middle of the drawn yaws, relative to the root), from the MJCF's boxes (which follow the model's AABB).
+const BBOX_MIN: [f64; 2] = [-0.309, -0.210];
+const BBOX_MAX: [f64; 2] = [0.417, 0.641];
+/// The oven's footprint in its own frame (x into it, from the handle's front to the back; y across).
+const FOOTPRINT_MIN: [f64; 2] = [0.114, -0.2966];
+const FOOTPRINT_MAX: [f64; 2] = [0.5945, 0.2834];
+/// RLBench re-samples a placement whose demonstration its planner cannot reach (`_place_task`, up to 5
+/// tries, then the episode is dropped and another drawn). Here a placement is taken when the oven's
+/// footprint keeps `BASE_CLEARANCE` from both arms' bases (link0 axes: the base and link1 are 0.075 in radius,
+/// the shoulder swings wider) and stays on the table, and when each arm's grasp is within comfortable
+/// reach (`REACH_BAND` of its wrist from its shoulder).
+const BASE_CLEARANCE: f64 = 0.20;
+const TABLE_HALF_Y: f64 = 0.55;
+const WRIST_BEHIND_TCP: f64 = 0.21;
+const SHOULDER_HEIGHT: f64 = 0.333;
+const REACH_BAND: [f64; 2] = [0.30, 0.72];
+const MAX_PLACEMENT_TRIES: usize = 200;
+/// The arms' bases (link0, left then right) where `bimanual_panda.xml` stands them (PerAct2's; the scene's
+/// own test checks them), for the placement check, which runs before the scene exists for the episode.
+pub const BASES: [[f64; 3]; 2] = [[-0.2425672, 0.0222053, 0.7502148], [0.7920418, -0.2436097, 0.7502148]];
+
+/// Expert geometry (this port's). The tcps stand this far past the handle bar's axis and this far in from
+/// the tray's front edge (PerAct2 grasps it 2.2 cm in [TTM waypoint5]); pre-grasps stand `STANDOFF` back.
+const HANDLE_TCP_PAST: f64 = 0.004;
+const TRAY_GRASP_IN: f64 = 0.022;
+const MAX_TRAY_TURN: f64 = 35.0 * DEG;
+const STANDOFF: f64 = 0.10;
+/// The door is swung from closed (90°) to `RELEASE_ANGLE` (of RLBench's 0 = open .. 90 = closed) in
+/// `SWING_STEPS` keyposes with the handle held, each planned from the door's angle of the moment; then the
+/// right backs off the handle, closes its gripper above the door's inner face `PUSH_ALONG` from the hinge
+/// and presses it down to `PUSH_ANGLES`.
+const RELEASE_ANGLE: f64 = 40.0 * DEG;
+const SWING_STEPS: u32 = 3;
+const HANDLE_BACK_OFF: f64 = 0.04;
+const PUSH_ALONG: f64 = 0.26;
+const PUSH_ABOVE: f64 = 0.10;
+/// Between backing off the handle and coming down over the door's inner face, the right goes round the
+/// door's top edge: first out in front of it (`EDGE_OUT` beyond it along the oven's depth, `EDGE_UP` above
+/// it) keeping its grasp's orientation, then turning to point down `OVER_EDGE` above it.
+const EDGE_OUT: f64 = 0.12;
+const EDGE_UP: f64 = 0.02;
+const OVER_EDGE: f64 = 0.15;
+const OVER_EDGE_OUT: f64 = 0.05;
+/// The door plate's height from the hinge (MJCF).
+const DOOR_HEIGHT: f64 = 0.342;
+const PUSH_ANGLES: [f64; 2] = [20.0 * DEG, 2.0 * DEG];
+/// The door plate's half thickness (MJCF) and how far the closed fingertips reach past the tcp.
+const DOOR_HALF_THICKNESS: f64 = 0.006;
+const FINGERTIP_PAST_TCP: f64 = 0.004;
+/// The right's retreat, straight up from where it pressed, then to a park beside its base, out of the way of
+/// the left's pull and carry in front of the oven.
+const RETREAT_UP: f64 = 0.15;
+const PARK: [f64; 3] = [0.62, -0.40, 1.30];
+/// The left lifts the tray this far off the rack (the sensor reaches 1.5 cm above the tray's underside),
+/// pulls it out in `PULL_STEPS` keyposes `PULL` in all (its centre then clears the rack's box, whose front
+/// edge the rack carries at most 0.30 out), raises it to `CARRY_Z` above the task root and lays it on the
+/// stove top (0.58): the tcp `OVER_TOP` in from the oven's front face, so that the whole tray is over it,
+/// and lets go there (it drops about 5 cm).
+const LIFT: f64 = 0.025;
+const PULL: f64 = 0.34;
+const PULL_STEPS: u32 = 2;
+const CARRY_Z: f64 = 0.66;
+const OVER_TOP: f64 = 0.03;
+/// The oven's front face in its frame (the MJCF's).
+const FRONT_X: f64 = 0.172;
+
+/// The right's keyposes: to the handle, close on it, swing, let go, back off, above the inner face, press,
+/// retreat. The left's, once the right retreats: in front of the tray's edge, grasp, lift, pull, raise,
+/// over the stove, let go.
+const R_GRASP: u32 = 1;
+const R_SWING_END: u32 = R_GRASP + SWING_STEPS;
+const R_BACK: u32 = R_SWING_END + 1;
+const R_OUT: u32 = R_BACK + 1;
+const R_OVER: u32 = R_OUT + 1;
+const R_ABOVE_DOOR: u32 = R_OVER + 1;
+const R_PRESS_START: u32 = R_ABOVE_DOOR + 1;
+const R_RETREAT: u32 = R_PRESS_START + PUSH_ANGLES.len() as u32;
+const R_PARK: u32 = R_RETREAT + 1;
+const L_ABOVE: u32 = R_PARK + 1;
+const L_PRE: u32 = L_ABOVE + 1;
+const L_GRASP: u32 = L_PRE + 1;
+const L_LIFT: u32 = L_GRASP + 1;
+const L_PULL_END: u32 = L_LIFT + PULL_STEPS;
+const L_RAISE: u32 = L_PULL_END + 1;
+const L_OVER: u32 = L_RAISE + 1;
+const L_RELEASE: u32 = L_OVER + 1;
+
+type Pose = (Vector3<f64>, UnitQuaternion<f64>);
+
+struct TakeTrayOutOfOven {
+    oven_joint: usize,
+    oven_body: usize,
+    door_body: usize,
+    door_qpos: usize,
+    handle_site: usize,
+    tray_joint: usize,
+    tray_body: usize,
+    tray_geoms: Vec<usize>,
+    tray_half: [f64; 3],
+    success_geom: usize,
+    /// Left then right.
+    arms: [ArmIds; 2],
+    /// Poses kept from the keypose that set them: where the right pressed last (it retreats up from there),
+    /// where the left took the tray (the pull and lift are offsets from it).
+    pressed: Option<Pose>,
+    taken: Option<Pose>,
+}
+
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    Ok(Box::new(TakeTrayOutOfOven {
+        oven_joint: m.id(ObjKind::Joint, "oven_joint")?,
+        oven_body: m.id(ObjKind::Body, "oven")?,
+        door_body: m.id(ObjKind::Body, "oven_door")?,
+        door_qpos: m.jnt_qposadr[m.id(ObjKind::Joint, "oven_door_joint")?],
+        handle_site: m.id(ObjKind::Site, "oven_handle_grasp")?,
+        tray_joint: m.id(ObjKind::Joint, "tray_joint")?,
+        tray_body: m.id(ObjKind::Body, "tray")?,
+        tray_geoms: vec![m.id(ObjKind::Geom, "tray")?],
+        tray_half: m.geom_size_of("tray")?,
+        success_geom: m.id(ObjKind::Geom, "success")?,
+        arms: robot.arms.clone(),
+        pressed: None,
+        taken: None,
+    }))
+}
+
+fn rot_of(q: [f64; 4]) -> UnitQuaternion<f64> {
+    let [w, x, y, z] = q;
+    UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+}
+
+/// The tray's place on the rack in the oven's frame [TTM tray: (0.3173, −0.0625, 0.2955)].
+const TRAY_IN_OVEN: [f64; 3] = [0.3173, -0.0625, 0.2955];
+/// The handle grasp in the oven's frame with the door closed (the MJCF's site), for the placement's check.
+const HANDLE_IN_OVEN: [f64; 3] = [0.1226, -0.1570, 0.394];
+
+impl TakeTrayOutOfOven {
+    /// The right's grasp of the handle with the door at `angle` (RLBench's: 90° closed): the tcp just past
+    /// the bar, approaching into the door's outer face, fingers opening across the bar (along the door's
+    /// height). From the door as it is now, turned about the hinge by the difference.
+    fn handle_pose(&self, s: &SimState, angle: f64) -> Pose {
+        let door = rot_of(s.xquat[self.door_body]);
+        let hinge = Vector3::from(s.xpos[self.door_body]);
+        let axis = door * Vector3::y();
+        let turn = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle - s.qpos[self.door_qpos]);
+        let rot = turn * door;
+        let handle = hinge + turn * (Vector3::from(s.site_xpos[self.handle_site]) - hinge);
+        let approach = rot * Vector3::x();
+        (handle + approach * HANDLE_TCP_PAST, tool_orientation(approach, rot * Vector3::z()))
+    }
+
+    /// The right's press on the door's inner face `PUSH_ALONG` from the hinge with the door at `angle`: the
+    /// tcp above that point of the face by `FINGERTIP_PAST_TCP` + `gap`, pointing straight down, fingers
+    /// opening along the hinge (a closed gripper presses with its fingertips).
+    fn press_pose(&self, s: &SimState, angle: f64, gap: f64) -> Pose {
+        let door = rot_of(s.xquat[self.door_body]);
+        let hinge = Vector3::from(s.xpos[self.door_body]);
+        let axis = door * Vector3::y();
+        let turn = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle - s.qpos[self.door_qpos]);
+        let rot = turn * door;
+        let face = hinge + rot * Vector3::new(DOOR_HALF_THICKNESS, 0.0, PUSH_ALONG);
+        (face + Vector3::z() * (FINGERTIP_PAST_TCP + gap), tool_orientation(-Vector3::z(), axis))
+    }
+
+    /// The left's grasp of the tray's front edge where it lies: the tcp `TRAY_GRASP_IN` in from the middle of
+    /// the edge, fingers opening vertically (across the tray), approaching along the oven's depth turned
+    /// toward the left's own line of reach (its base to the edge) by at most `MAX_TRAY_TURN`: straight in,
+    /// the left's elbow rides over the oven's top when the oven faces away from it.
+    fn tray_pose(&self, s: &SimState) -> Pose {
+        let tray = rot_of(s.xquat[self.tray_body]);
+        let inward = tray * Vector3::x();
+        let inward = Vector3::new(inward.x, inward.y, 0.0).normalize();
+        let edge = Vector3::from(s.xpos[self.tray_body]) - inward * self.tray_half[0];
+        let reach = Vector3::new(edge.x - BASES[0][0], edge.y - BASES[0][1], 0.0).normalize();
+        let angle = inward.cross(&reach).z.atan2(inward.dot(&reach)).clamp(-MAX_TRAY_TURN, MAX_TRAY_TURN);
+        let approach = yaw(angle) * inward;
+        (edge + approach * TRAY_GRASP_IN, tool_orientation(approach, Vector3::z()))
+    }
+
+    fn oven_frame(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        (Vector3::from(s.xpos[self.oven_body]), rot_of(s.xquat[self.oven_body]))
+    }
+
+    fn right(&mut self, s: &SimState, step: u32) -> ArmKeypose {
+        let arm = self.arms[1].clone();
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
+        let here = (arm.tip_pos(s), arm.tip_quat(s));
+        let angle = s.qpos[self.door_qpos];
+        let back = |(p, r): Pose, d: f64| (p - (r * Vector3::z()) * d, r);
+        let (_, oven) = self.oven_frame(s);
+        let out = -(oven * Vector3::x());
+        // The door's top edge as it is now (its middle), and the pointing-down orientation of the press.
+        let edge = Vector3::from(s.xpos[self.door_body]) + rot_of(s.xquat[self.door_body]) * Vector3::z() * DOOR_HEIGHT;
+        let down = self.press_pose(s, angle, 0.0).1;
+        match step {
+            0 => kp(back(self.handle_pose(s, angle), STANDOFF), true),
+            R_GRASP => kp(self.handle_pose(s, angle), false),
+            k if k <= R_SWING_END => {
+                // An equal share of what is left of the swing, from where the door is now; the last lets go.
+                let remaining = (R_SWING_END + 1 - k) as f64;
+                kp(self.handle_pose(s, angle + (RELEASE_ANGLE - angle) / remaining), k == R_SWING_END)
+            }
+            R_BACK => kp(back(here, HANDLE_BACK_OFF), true),
+            R_OUT => {
+                // Out in front of the edge at its height, the tcp's sideways place kept.
+                let side = here.0 - edge;
+                let sideways = side - out * side.dot(&out) - Vector3::z() * side.z;
+                kp((edge + sideways + out * EDGE_OUT + Vector3::z() * EDGE_UP, here.1), true)
+            }
+            R_OVER => {
+                let side = here.0 - edge;
+                let sideways = side - out * side.dot(&out) - Vector3::z() * side.z;
+                kp((edge + sideways + out * OVER_EDGE_OUT + Vector3::z() * OVER_EDGE, down), false)
+            }
+            R_ABOVE_DOOR => kp(self.press_pose(s, angle, PUSH_ABOVE), false),
+            k if k < R_RETREAT => {
+                let pose = self.press_pose(s, PUSH_ANGLES[(k - R_PRESS_START) as usize].min(angle), 0.0);
+                self.pressed = Some(pose);
+                kp(pose, false)
+            }
+            R_RETREAT => {
+                let (p, r) = self.pressed.unwrap_or(here);
+                kp((p + Vector3::z() * RETREAT_UP, r), false)
+            }
+            R_PARK => kp((Vector3::from(PARK), self.pressed.map_or(here.1, |p| p.1)), false),
+            _ => kp(here, false),
+        }
+    }
+
+    fn left(&mut self, s: &SimState, step: u32) -> Option<ArmKeypose> {
+        let arm = &self.arms[0];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
+        let here = (arm.tip_pos(s), arm.tip_quat(s));
+        let (origin, oven) = self.oven_frame(s);
+        let back = |(p, r): Pose, d: f64| (p - (r * Vector3::z()) * d, r);
+        let taken = |this: &Self| this.taken.unwrap_or(here);
+        Some(match step {
+            k if k < L_ABOVE => kp(here, true),
+            L_ABOVE => {
+                let (p, r) = back(self.tray_pose(s), STANDOFF);
+                kp((p + Vector3::z() * 0.12, r), true)
+            }
+            L_PRE => kp(back(self.tray_pose(s), STANDOFF), true),
+            L_GRASP => {
+                let pose = self.tray_pose(s);
+                self.taken = Some(pose);
+                kp(pose, false)
+            }
+            L_LIFT => {
+                let (p, r) = taken(self);
+                kp((p + Vector3::z() * LIFT, r), false)
+            }
+            k if k <= L_PULL_END => {
+                // Straight out of the oven along its depth, whatever the grasp's turn.
+                let (p, r) = taken(self);
+                let out = PULL * (k - L_LIFT) as f64 / PULL_STEPS as f64;
+                kp((p + Vector3::z() * LIFT - (oven * Vector3::x()) * out, r), false)
+            }
+            L_RAISE => {
+                let (p, r) = taken(self);
+                let out = p - (oven * Vector3::x()) * PULL;
+                kp((Vector3::new(out.x, out.y, origin.z + CARRY_Z), r), false)
+            }
+            L_OVER => {
+                let (p, r) = taken(self);
+                // Over the stove top: the tcp this far in from the front face along the oven's depth, at the
+                // tray's sideways place.
+                let depth = oven * Vector3::x();
+                let along = (p - origin).dot(&depth);
+                let over = p + depth * (FRONT_X + OVER_TOP - along);
+                kp((Vector3::new(over.x, over.y, origin.z + CARRY_Z), r), false)
+            }
+            L_RELEASE => kp(here, true),
+            _ => return None,
+        })
+    }
+
+    /// Whether a placement of the oven's frame is one the arms can work: the footprint clear of both bases and
+    /// on the table, the handle in the right's comfortable reach and the tray's edge in the left's.
+    fn feasible_at_rest(&self, root: Vector3<f64>, rot: &UnitQuaternion<f64>) -> bool {
+        let corners = [
+            [FOOTPRINT_MIN[0], FOOTPRINT_MIN[1]],
+            [FOOTPRINT_MIN[0], FOOTPRINT_MAX[1]],
+            [FOOTPRINT_MAX[0], FOOTPRINT_MAX[1]],
+            [FOOTPRINT_MAX[0], FOOTPRINT_MIN[1]],
+        ]
+        .map(|[x, y]| root + rot * Vector3::new(x, y, 0.0));
+        if corners.iter().any(|c| c.y.abs() > TABLE_HALF_Y) {
+            return false;
+        }
+        // Distance from a base's axis to the footprint (a rectangle in the oven's frame).
+        let clear = |b: [f64; 3]| {
+            let p = rot.inverse() * (Vector3::from(b) - root);
+            let dx = (FOOTPRINT_MIN[0] - p.x).max(p.x - FOOTPRINT_MAX[0]).max(0.0);
+            let dy = (FOOTPRINT_MIN[1] - p.y).max(p.y - FOOTPRINT_MAX[1]).max(0.0);
+            dx.hypot(dy) >= BASE_CLEARANCE
+        };
+        let depth = rot * Vector3::x();
+        let reach = |arm: usize, tcp: Vector3<f64>| {
+            let shoulder = Vector3::from(BASES[arm]) + Vector3::z() * SHOULDER_HEIGHT;
+            let d = (tcp - depth * WRIST_BEHIND_TCP - shoulder).norm();
+            d >= REACH_BAND[0] && d <= REACH_BAND[1]
+        };
+        let at = |p: [f64; 3]| root + rot * Vector3::from(p);
+        let tray_edge = at(TRAY_IN_OVEN) - depth * (self.tray_half[0] - TRAY_GRASP_IN);
+        clear(BASES[0]) && clear(BASES[1]) && reach(1, at(HANDLE_IN_OVEN)) && reach(0, tray_edge) && reach(0, tray_edge - depth * PULL)
+    }
+}
+
+impl Task for TakeTrayOutOfOven {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+        let mut placed = None;
+        for _ in 0..MAX_PLACEMENT_TRIES {
+            let (root, delta) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
+            let rot = yaw(ROOT_YAW + YAW_OFFSET + delta);
+            if self.feasible_at_rest(root, &rot) {
+                placed = Some((root, rot));
+                break;
+            }
+        }
+        let Some((root, rot)) = placed else { bail!("take_tray_out_of_oven: no feasible oven placement in {MAX_PLACEMENT_TRIES} draws") };
+        scene.place_free(self.oven_joint, root, &rot)?;
+        scene.place_free(self.tray_joint, root + rot * Vector3::from(TRAY_IN_OVEN), &rot)?;
+        self.pressed = None;
+        self.taken = None;
+        let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
+        let [left, right] = self.arms.clone();
+        let graspables = vec![self.tray_geoms.clone()];
+        let success: Vec<Box<dyn Condition>> = vec![
+            Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)),
+            Box::new(NothingGrasped { arm: right, graspables: graspables.clone() }),
+            Box::new(NothingGrasped { arm: left, graspables }),
+        ];
+        Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
+    }
+
+    /// PerAct2's demonstration, zipped: the right opens the door (pre-handle, grasp, swing along the door's
+    /// arc, let go, then presses it flat) while the left waits; then the left takes the tray out and lays it
+    /// on the stove. Every target comes from the door's angle and the tray's pose of the moment.
+    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+        let left = self.left(s, step)?;
+        let right = self.right(s, step);
+        Some(Action { left, right })
+    }
+}
