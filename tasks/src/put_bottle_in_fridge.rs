@@ -17,8 +17,12 @@ use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "put_bottle_in_fridge", abbr: "BF", scene: "put_bottle_in_fridge.xml", variations: 1, graspables: &["bottle"], build };
 
-const INSTRUCTIONS: [&str; 4] =
-    ["put bottle in fridge", "place the bottle inside the fridge", "open the fridge and put the bottle in there", "open the fridge door, pick up the bottle, and leave it in the fridge"];
+const INSTRUCTIONS: [&str; 4] = [
+    "put bottle in fridge",
+    "place the bottle inside the fridge",
+    "open the fridge and put the bottle in there",
+    "open the fridge door, pick up the bottle, and leave it in the fridge",
+];
 
 /// RLBench's `fridge_root` [TTM]: a plane 0.45 × 0.225 at yaw 45°, which the task sets to world
 /// (0.05, −0.275, 0.752); the bottle is drawn uniformly inside it (its footprint inside), yaw ±π.
@@ -152,16 +156,7 @@ impl PutBottleInFridge {
             let wrist = axis_at_grasp - a * WRIST_BEHIND_TCP;
             wrist.y >= -WRIST_MAX_Y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
         };
-        let strategy = std::env::var("BF_STRATEGY").unwrap_or_default();
-        let front = |a: &Vector3<f64>| {
-            let wrist = axis_at_grasp - a * WRIST_BEHIND_TCP;
-            wrist.x >= base.x + 0.05 && wrist.y >= -WRIST_MAX_Y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
-        };
-        let approach = match strategy.as_str() {
-            "radial" => Vector3::new(bottle.x - base.x, bottle.y - base.y, 0.0).normalize(),
-            "front" => (0..=12).map(|k| approach_at(15.0 * k as f64)).find(front).unwrap_or_else(|| approach_at(0.0)),
-            _ => PICK_TURNS_DEG.iter().map(|&t| approach_at(t)).find(fits).unwrap_or_else(|| approach_at(0.0)),
-        };
+        let approach = PICK_TURNS_DEG.iter().map(|&t| approach_at(t)).find(fits).unwrap_or_else(|| approach_at(0.0));
         (axis_at_grasp + approach * TCP_PAST_AXIS, tool_orientation(approach, Vector3::z().cross(&approach)))
     }
 

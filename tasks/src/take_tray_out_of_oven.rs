@@ -36,7 +36,10 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 /// about +10° faces the oven's front toward the left arm and backs it into the right arm's reach (the right's
 /// elbow meets the oven's top when it opens the door: measured, 0 of 4 doors opened at −15° and 0°), so the
 /// turn is drawn in [+10°, +40°] instead: a DEVIATION from RLBench's range, about the middle of its upper
-/// half.
+/// half. Of those draws the feasibility check below keeps nearly none above +28° (the oven comes within
+/// 0.20 of the left's base, or the pulled-out tray beyond the left's reach, since the workspace shrunk by the
+/// oven's bounding box leaves the root only about 0.1 × 0.03 m to move in): the yaws of the episodes spread
+/// over about 62.6°–80°.
 const ROOT_YAW: f64 = 52.6 * DEG;
 const YAW_OFFSET: f64 = 25.0 * DEG;
 const MAX_YAW: f64 = 15.0 * DEG;
@@ -321,13 +324,8 @@ impl TakeTrayOutOfOven {
     /// Whether a placement of the oven's frame is one the arms can work: the footprint clear of both bases and
     /// on the table, the handle in the right's comfortable reach and the tray's edge in the left's.
     fn feasible_at_rest(&self, root: Vector3<f64>, rot: &UnitQuaternion<f64>) -> bool {
-        let corners = [
-            [FOOTPRINT_MIN[0], FOOTPRINT_MIN[1]],
-            [FOOTPRINT_MIN[0], FOOTPRINT_MAX[1]],
-            [FOOTPRINT_MAX[0], FOOTPRINT_MAX[1]],
-            [FOOTPRINT_MAX[0], FOOTPRINT_MIN[1]],
-        ]
-        .map(|[x, y]| root + rot * Vector3::new(x, y, 0.0));
+        let corners = [[FOOTPRINT_MIN[0], FOOTPRINT_MIN[1]], [FOOTPRINT_MIN[0], FOOTPRINT_MAX[1]], [FOOTPRINT_MAX[0], FOOTPRINT_MAX[1]], [FOOTPRINT_MAX[0], FOOTPRINT_MIN[1]]]
+            .map(|[x, y]| root + rot * Vector3::new(x, y, 0.0));
         if corners.iter().any(|c| c.y.abs() > TABLE_HALF_Y) {
             return false;
         }

@@ -1,114 +1,135 @@
-//! `put_bottle_in_fridge` (BF) on real MuJoCo.
+//! `put_bottle_in_fridge` (BF) on real MuJoCo: the bottle's placement in RLBench's `fridge_root` plane, the
+//! expert, and the success condition against the wrong outcomes (the bottle in the fridge but still held,
+//! the bottle on the lower shelf).
 
 #[macro_use]
 mod common;
 
 use common::*;
-use scenes::ObjKind;
+use nalgebra::{UnitQuaternion, Vector3};
+use robot::GraspMode;
+use scenes::{ObjKind, SceneWriter};
 
 const TASK: &str = "put_bottle_in_fridge";
 
 common_task_tests!(TASK);
 
+/// RLBench's `fridge_root` [TTM]: a 0.45 × 0.225 plane at yaw 45°, set to world (0.05, −0.275).
+const PLANE_CENTER: [f64; 2] = [0.05, -0.275];
+const PLANE_HALF: [f64; 2] = [0.225, 0.1125];
+/// The bottle's origin (the middle of its 0.155 height) when it stands on the table top.
+const STANDING_Z: f64 = 0.750 + 0.0775;
+
+#[test]
+fn randomisation_stays_in_range() {
+    let mut r = rig(TASK);
+    let radius = r.sim.model.geom_size_of("bottle_body").unwrap()[0];
+    let c = std::f64::consts::FRAC_1_SQRT_2;
+    let mut spread = Spread::new([PLANE_HALF[0], PLANE_HALF[1], std::f64::consts::PI]);
+    let mut instructions = std::collections::BTreeSet::new();
+    for ep in 0..40 {
+        let (variation, instruction) = r.setup_drawn(ep);
+        assert_eq!(variation, 0);
+        instructions.insert(instruction);
+        let q = r.sim.qpos().unwrap();
+        let bottle = r.free_pose(&q, "bottle_joint");
+        // In the plane's frame (turned 45°), inside it by the bottle's radius at any yaw.
+        let (dx, dy) = (bottle[0] - PLANE_CENTER[0], bottle[1] - PLANE_CENTER[1]);
+        let (u, v) = (c * (dx + dy), c * (dy - dx));
+        assert!(u.abs() <= PLANE_HALF[0] - radius + 1e-9 && v.abs() <= PLANE_HALF[1] - radius + 1e-9, "episode {ep}: bottle at {bottle:?}");
+        assert!((bottle[2] - STANDING_Z).abs() < 1e-9, "episode {ep}: the bottle stands on the table");
+        let up = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(bottle[3], bottle[4], bottle[5], bottle[6])) * Vector3::z();
+        assert!(up.z > 1.0 - 1e-9, "episode {ep}: upright");
+        spread.record([u, v, yaw_of(&bottle[3..])], &format!("episode {ep}"));
+        // Both doors closed at the start.
+        for door in ["top_joint", "bottom_joint"] {
+            assert_eq!(q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, door)]], 0.0, "episode {ep}: {door}");
+        }
+    }
+    assert!(instructions.len() >= 3, "instructions drawn: {instructions:?}");
+    spread.assert_covered();
+}
+
+/// Runs the expert until the keypose at which the left opens its gripper on the bottle (its release),
+/// asserting that the task is not yet a success before it; returns whether the release made it one.
+fn success_only_at_release(mode: GraspMode, ep: u64) -> bool {
+    let mut r = rig_in_mode(TASK, mode);
+    r.setup(ep, 0);
+    let bottle = r.id(ObjKind::Body, "bottle");
+    let mut closed = false;
+    for step in 0..MAX_KEYPOSES {
+        let s = r.state();
+        let action = r.task.expert(&s, step).expect("the expert's plan reaches the release");
+        if closed && action.left.gripper_open {
+            // The bottle is in the fridge, in the left's closed hand: not yet a success.
+            let inside = s.xpos[bottle];
+            assert!(inside[2] > 1.1, "{mode:?} episode {ep}: the bottle is carried into the fridge ({inside:?})");
+            return r.execute(&action).1;
+        }
+        closed |= !action.left.gripper_open;
+        let (_, ok) = r.execute(&action);
+        assert!(!ok, "{mode:?} episode {ep}: success at step {step}, with the bottle still held");
+    }
+    panic!("{mode:?} episode {ep}: the left never let go");
+}
+
+#[test]
+fn the_bottle_in_the_fridge_still_held_is_not_success() {
+    assert!(success_only_at_release(GraspMode::Rlbench, 5), "letting go in the fridge succeeds");
+    assert!(success_only_at_release(GraspMode::Physical, 6), "letting go in the fridge succeeds");
+}
+
+#[test]
+fn the_bottle_on_the_lower_shelf_is_not_success() {
+    let mut r = rig(TASK);
+    r.setup(0, 0);
+    let joint = r.id(ObjKind::Joint, "bottle_joint");
+    let fridge = r.state().xpos[r.id(ObjKind::Body, "fridge")];
+    // On a shelf, upright, 2 cm behind the base's centre (fridge frame x = depth, turned 45°).
+    let mut on_shelf = |r: &mut Rig, shelf_top: f64| {
+        let c = std::f64::consts::FRAC_1_SQRT_2;
+        let p = Vector3::new(fridge[0] + 0.02 * c, fridge[1] + 0.02 * c, 0.752 + shelf_top + 0.0775 + 0.001);
+        SceneWriter::new(&mut r.sim).place_free(joint, p, &UnitQuaternion::identity()).unwrap();
+        r.sim.forward().unwrap();
+        r.hold(0.3);
+        let s = r.state();
+        r.success(&s)
+    };
+    // shelf2 (the bottom door's compartment, top at 0.0394) and shelf1 (top at 0.3794): only the middle
+    // shelf's box counts. Nothing is held in either.
+    assert!(!on_shelf(&mut r, 0.0394), "the bottle on the lower shelf");
+    assert!(on_shelf(&mut r, 0.3794), "the bottle on the middle shelf, released");
+}
+
 #[test]
 #[ignore]
 fn debug_trace() {
-    let mode = if std::env::var("RLB").is_ok() { robot::GraspMode::Rlbench } else { robot::GraspMode::Physical };
+    let mode = if std::env::var("RLB").is_ok() { GraspMode::Rlbench } else { GraspMode::Physical };
     let mut r = rig_in_mode(TASK, mode);
     let eps: Vec<u64> = std::env::var("EPS").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![0, 1]);
     for ep in eps {
         r.setup(ep, 0);
-        if let Ok(xy) = std::env::var("BOTTLE") {
-            let v: Vec<f64> = xy.split(',').map(|x| x.parse().unwrap()).collect();
-            let j = r.id(ObjKind::Joint, "bottle_joint");
-            scenes::SceneWriter::new(&mut r.sim).place_free(j, nalgebra::Vector3::new(v[0], v[1], 0.8275), &nalgebra::UnitQuaternion::identity()).unwrap();
-            r.sim.forward().unwrap();
-        }
         let bottle = r.id(ObjKind::Body, "bottle");
         let door = r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "top_joint")];
         for step in 0..25 {
             let s = r.state();
             let Some(a) = r.task.expert(&s, step) else { break };
-            let (s, ok) = if std::env::var("TICKS").map(|t| t.split(',').any(|x| x == step.to_string())).unwrap_or(false) {
-                let arm = r.exec.robot.arms[0].clone();
-                let bg = vec![r.id(ObjKind::Geom, "bottle_body"), r.id(ObjKind::Geom, "bottle_base"), r.id(ObjKind::Geom, "bottle_neck")];
-                let mut t = 0;
-                r.exec
-                    .execute(&mut r.sim, &a, &mut |s| {
-                        let f: Vec<usize> = arm.finger_geoms.iter().map(|fg| s.contacts.iter().filter(|c| (fg.contains(&c.geom1) && bg.contains(&c.geom2)) || (fg.contains(&c.geom2) && bg.contains(&c.geom1))).count()).collect();
-                        println!("     tick {t} finger contacts {f:?} open {:.4}", arm.finger_opening(&s.qpos));
-                        t += 1;
-                        false
-                    }, &mut robot::Timer::default())
-                    .unwrap();
-                (r.state(), false)
-            } else {
-                r.execute(&a)
-            };
-            if std::env::var("JOINTS").is_ok() {
-                let rot = r.exec.robot.arms[0].tip_rot(&s);
-                println!("   L tip z {:?} y {:?}", rot.column(2).iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>(), rot.column(1).iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
-                let hand = r.id(ObjKind::Body, "left_hand");
-                println!("   L hand at {:?}", s.xpos[hand]);
-                println!("   L joints {:?}", r.exec.robot.arms[0].joints(&s.qpos).map(|v| (v * 100.0).round() / 100.0));
-                for c in &s.contacts {
-                    let b1 = r.sim.model.geom_bodyid[c.geom1];
-                    let b2 = r.sim.model.geom_bodyid[c.geom2];
-                    println!("   contact {} - {} geoms {} {} dist {:.4}", r.sim.model.name(ObjKind::Body, b1), r.sim.model.name(ObjKind::Body, b2), r.sim.model.name(ObjKind::Geom, c.geom1), r.sim.model.name(ObjKind::Geom, c.geom2), c.dist);
-                }
-            }
+            let (s, ok) = r.execute(&a);
             let arms = r.exec.robot.arm_states(&s);
-            let succ = r.id(ObjKind::Geom, "success");
-            let bg = r.id(ObjKind::Geom, "bottle_body");
-            println!("   sensor at {:?} dist {:?}", r.sim.model.geom_size[succ], s.distance(bg, succ));
+            let f = |v: [f64; 3]| v.map(|v| (v * 1000.0).round() / 1000.0);
             println!(
-                "ep {ep} step {step}: ok {ok} door {:.1} bottle {:?} held L {} R {} | L tip {:?} want {:?} | R tip {:?} want {:?}",
+                "ep {ep} step {step}: ok {ok} door {:.1} bottle {:?} held L {} | L {:?} want {:?} | R {:?} want {:?}",
                 s.qpos[door].to_degrees(),
-                s.xpos[bottle].map(|v| (v * 1000.0).round() / 1000.0),
+                f(s.xpos[bottle]),
                 r.holds(&s, 0, "bottle_body"),
-                r.holds(&s, 1, "bottle_body"),
-                arms[0].position.map(|v| (v * 1000.0).round() / 1000.0),
-                a.left.position.map(|v| (v * 1000.0).round() / 1000.0),
-                arms[1].position.map(|v| (v * 1000.0).round() / 1000.0),
-                a.right.position.map(|v| (v * 1000.0).round() / 1000.0),
+                f(arms[0].position),
+                f(a.left.position),
+                f(arms[1].position),
+                f(a.right.position),
             );
             if ok {
                 break;
             }
         }
     }
-}
-
-#[test]
-#[ignore]
-fn debug_pick_sweep() {
-    let mut r = rig(TASK);
-    let mut ok = 0;
-    let mut n = 0;
-    for i in 0..5 {
-        for j in 0..3 {
-            // Points of fridge_root's plane, inset 3 cm.
-            let (u, v) = (-0.195 + 0.0975 * i as f64, -0.08 + 0.08 * j as f64);
-            let c = std::f64::consts::FRAC_1_SQRT_2;
-            let (x, y) = (0.05 + c * (u - v), -0.275 + c * (u + v));
-            r.setup(0, 0);
-            let jnt = r.id(ObjKind::Joint, "bottle_joint");
-            scenes::SceneWriter::new(&mut r.sim).place_free(jnt, nalgebra::Vector3::new(x, y, 0.8275), &nalgebra::UnitQuaternion::identity()).unwrap();
-            r.sim.forward().unwrap();
-            let bottle = r.id(ObjKind::Body, "bottle");
-            for step in 0..4 {
-                let s = r.state();
-                let mut a = r.task.expert(&s, step).unwrap();
-                let home = r.exec.robot.arm_states(&s)[1].clone();
-                a.right = contract::ArmKeypose { position: home.position, quat_xyzw: home.quat_xyzw, gripper_open: true, ignore_collisions: true };
-                r.execute(&a);
-            }
-            let s = r.state();
-            let lifted = s.xpos[bottle][2] > 1.1 && r.holds(&s, 0, "bottle_body");
-            n += 1;
-            ok += lifted as i32;
-            println!("bottle ({x:.3}, {y:.3}): lifted {lifted}");
-        }
-    }
-    println!("{ok}/{n}");
 }
