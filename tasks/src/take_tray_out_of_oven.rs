@@ -340,7 +340,7 @@ impl TakeTrayOutOfOven {
         let reach = |arm: usize, tcp: Vector3<f64>| {
             let shoulder = Vector3::from(BASES[arm]) + Vector3::z() * SHOULDER_HEIGHT;
             let d = (tcp - depth * WRIST_BEHIND_TCP - shoulder).norm();
-            d >= REACH_BAND[0] && d <= REACH_BAND[1]
+            (REACH_BAND[0]..=REACH_BAND[1]).contains(&d)
         };
         let at = |p: [f64; 3]| root + rot * Vector3::from(p);
         let tray_edge = at(TRAY_IN_OVEN) - depth * (self.tray_half[0] - TRAY_GRASP_IN);

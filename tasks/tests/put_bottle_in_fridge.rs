@@ -86,7 +86,7 @@ fn the_bottle_on_the_lower_shelf_is_not_success() {
     let joint = r.id(ObjKind::Joint, "bottle_joint");
     let fridge = r.state().xpos[r.id(ObjKind::Body, "fridge")];
     // On a shelf, upright, 2 cm behind the base's centre (fridge frame x = depth, turned 45°).
-    let mut on_shelf = |r: &mut Rig, shelf_top: f64| {
+    let on_shelf = |r: &mut Rig, shelf_top: f64| {
         let c = std::f64::consts::FRAC_1_SQRT_2;
         let p = Vector3::new(fridge[0] + 0.02 * c, fridge[1] + 0.02 * c, 0.752 + shelf_top + 0.0775 + 0.001);
         SceneWriter::new(&mut r.sim).place_free(joint, p, &UnitQuaternion::identity()).unwrap();

@@ -32,7 +32,7 @@ fn randomisation_stays_in_range() {
         let q = r.sim.qpos().unwrap();
         let oven = r.free_pose(&q, "oven_joint");
         let yaw = yaw_of(&oven[3..]).to_degrees();
-        assert!(yaw >= YAW_RANGE_DEG[0] - 1e-6 && yaw <= YAW_RANGE_DEG[1] + 1e-6, "episode {ep}: oven yaw {yaw}");
+        assert!((YAW_RANGE_DEG[0] - 1e-6..=YAW_RANGE_DEG[1] + 1e-6).contains(&yaw), "episode {ep}: oven yaw {yaw}");
         (lo, hi) = (lo.min(yaw), hi.max(yaw));
         assert!((oven[2] - 0.752).abs() < 1e-9, "episode {ep}: the oven stands on the table");
         // Door closed (RLBench's 90°), rack in, the tray on the rack at the model's place.
