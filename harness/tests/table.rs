@@ -515,9 +515,12 @@ fn committed_reference_tables_are_regenerated() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/reference");
     let mut dirs: Vec<PathBuf> = fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("summary.json").is_file()).collect();
     dirs.sort();
-    // The three reference runs of results/README.md: the oracle in both grasp modes and noop.
+    // The reference runs of results/README.md: the oracle in both grasp modes and noop on every task of
+    // `run --task all` at seed 9090, plus per-task runs of the tasks added later.
     let names: Vec<String> = dirs.iter().map(|d| d.file_name().unwrap().to_string_lossy().into_owned()).collect();
-    assert_eq!(names, ["noop-seed9090", "oracle-physical-seed9090", "oracle-rlbench-seed9090"], "{dirs:?}");
+    for run in ["noop-seed9090", "oracle-physical-seed9090", "oracle-rlbench-seed9090"] {
+        assert!(names.iter().any(|n| n == run), "{run} missing from {dirs:?}");
+    }
     let layout = Layout::registry().unwrap();
     let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
     let prefix = format!("{}/", root.display());
@@ -526,7 +529,7 @@ fn committed_reference_tables_are_regenerated() {
         assert_eq!(
             fs::read_to_string(root.join(file)).unwrap(),
             text,
-            "results/reference/{file} is stale: regenerate it with `harness table results/reference/*-seed9090 --format all --out results/reference`"
+            "results/reference/{file} is stale: regenerate it with `harness table results/reference/*-seed* --format all --out results/reference`"
         );
     }
 }
