@@ -35,6 +35,20 @@ impl<'a> SceneWriter<'a> {
         self.sim.set_qvel(&v)
     }
 
+    /// Sets ball joints' orientations (quaternions relative to their parent bodies), at rest: a chain of
+    /// links (a rope) laid out in one go.
+    pub fn set_ball_joints(&mut self, joints: &[(usize, UnitQuaternion<f64>)]) -> Result<()> {
+        let mut q = self.sim.qpos()?;
+        let mut v = self.sim.qvel()?;
+        for (joint, rot) in joints {
+            let (qa, va) = (self.sim.model.jnt_qposadr[*joint], self.sim.model.jnt_dofadr[*joint]);
+            q[qa..qa + 4].copy_from_slice(&[rot.w, rot.i, rot.j, rot.k]);
+            v[va..va + 3].fill(0.0);
+        }
+        self.sim.set_qpos(&q)?;
+        self.sim.set_qvel(&v)
+    }
+
     /// Sets a geom's colour (colour variations; changes RGB, not segmentation).
     pub fn set_geom_rgba(&mut self, geom: usize, rgba: [f32; 4]) -> Result<()> {
         self.sim.set_geom_rgba(geom, rgba)

@@ -1,0 +1,346 @@
+//! PerAct2 `bimanual_straighten_rope` (SR): an 18-link rope lies on the table in a curve; two green
+//! targets 0.388 m apart mark where its ends go. Success: the head link overlaps `success_head` and the
+//! tail link `success_tail` (RLBench's two DetectedConditions; straightness follows from where the two
+//! boxes are). Nothing is graspable in RLBench: the ends are pinched by friction. The whole task root is
+//! yawed ±π. Expert (PerAct2's demonstration): each arm pinches one end, drags it onto its target,
+//! releases.
+
+use crate::conditions::{All, Condition, Detected};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP, TASK_ROOT_Z, WORKSPACE};
+use crate::{Episode, Task, TaskSpec};
+use anyhow::Result;
+use contract::{Action, ArmKeypose};
+use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
+use rand_chacha::ChaCha8Rng;
+use robot::{ArmIds, Robot};
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
+use std::f64::consts::PI;
+
+pub const SPEC: TaskSpec = TaskSpec { name: "straighten_rope", abbr: "SR", scene: "straighten_rope.xml", variations: 1, graspables: &[], build };
+
+pub const INSTRUCTIONS: [&str; 6] = [
+    "straighten rope",
+    "pull the rope straight",
+    "grasping each end of the rope in turn, leave the rope straight on the table",
+    "pull each end of the rope until is is straight",
+    "tighten the rope",
+    "pull the rope tight",
+];
+
+/// Number of links; link 0 is `head`, link 17 `tail`; the free joint sits on link `ROOT_LINK`.
+pub const LINKS: usize = 18;
+const ROOT_LINK: usize = 9;
+/// PerAct2's link centres in the task-root frame [TTM], head first (`head`, Cylinder1..16, `tail`).
+pub const LINK_CENTRES: [[f64; 2]; LINKS] = [
+    [-0.1467, -0.1661],
+    [-0.1249, -0.1728],
+    [-0.1022, -0.1697],
+    [-0.0831, -0.1573],
+    [-0.0702, -0.1386],
+    [-0.0644, -0.1166],
+    [-0.0666, -0.0940],
+    [-0.0763, -0.0735],
+    [-0.0917, -0.0570],
+    [-0.1084, -0.0419],
+    [-0.1224, -0.0241],
+    [-0.1303, -0.0029],
+    [-0.1306, 0.0198],
+    [-0.1230, 0.0412],
+    [-0.1092, 0.0590],
+    [-0.0912, 0.0729],
+    [-0.0700, 0.0806],
+    [-0.0475, 0.0826],
+];
+/// The success boxes' centres in the root frame [TTM: success_head, success_tail].
+pub const HEAD_TARGET: [f64; 2] = [-0.127, -0.293];
+pub const TAIL_TARGET: [f64; 2] = [-0.127, 0.095];
+/// The model's bounding box in the root frame (x, y): the rope and the two 0.10 × 0.06 boxes [TTM].
+const BBOX_MIN: [f64; 2] = [-0.177, -0.323];
+const BBOX_MAX: [f64; 2] = [-0.036, 0.125];
+/// The curve: PerAct2's turns between links times a scale drawn per episode, plus a small turn per joint
+/// [CHOICE: the issue asks for a randomised curve; RLBench resets the rope to its model pose, scale 1].
+/// Below 0.6 the ends would start within reach of their boxes' inner edges; above 1.15 the curve's ends
+/// come near to crossing the rope.
+pub const BEND_SCALE: [f64; 2] = [0.6, 1.15];
+pub const TURN_NOISE: f64 = 4.0 * PI / 180.0;
+
+/// Expert geometry. The tcp pinches the end link at its centre, 1 mm above the rope's axis (the pads span
+/// 3.5 mm below the tcp to 17.5 mm above it, so they close across the rope's equator and clear the table);
+/// the approach comes from `ABOVE` over it; the drag carries the end `LIFT` above the table (the
+/// joint-space path between keyposes bows by a centimetre or two, which a dragged end at table height
+/// would dig into the table) in pieces of at most `DRAG_STEP`.
+const PINCH_ABOVE_AXIS: f64 = 0.001;
+const ABOVE: f64 = 0.08;
+const LIFT: f64 = 0.025;
+const DRAG_STEP: f64 = 0.10;
+/// Drag keyposes at most (the longest drag, about 0.35 m, takes 4; a tip that lags gets two more).
+const MAX_DRAGS: u32 = 6;
+/// Each end goes this far inside its box's centre toward the other box: the end centres then lie 0.358
+/// m apart, 92% of the rope's 0.389 centre-to-centre length (pulling it to full length fights an
+/// inextensible chain), and each end link still covers its box's centre line by 1.5 cm of its 3 cm half
+/// depth.
+const GOAL_INSET: f64 = 0.015;
+
+/// The expert's phases, in order; `Drag` repeats until both ends are over their goals.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Above,
+    Down,
+    Close,
+    Lift,
+    Drag,
+    Lower,
+    Open,
+    Up,
+    Done,
+}
+
+struct StraightenRope {
+    rope_joint: usize,
+    targets_joint: usize,
+    /// Ball joints of links 0..17 (None for the root link), and each link's body.
+    balls: Vec<Option<usize>>,
+    bodies: Vec<usize>,
+    head_geom: usize,
+    tail_geom: usize,
+    success_head: usize,
+    success_tail: usize,
+    radius: f64,
+    arms: [ArmIds; 2],
+    bases: [usize; 2],
+    /// The root's yaw this episode (targets in the world = root + rot × root-frame offsets).
+    root: Vector3<f64>,
+    root_rot: UnitQuaternion<f64>,
+    root_yaw: f64,
+    /// Which link each arm takes (left, right): 0 (head) or 17 (tail).
+    ends: [usize; 2],
+    phase: Phase,
+    /// Drag keyposes so far.
+    drags: u32,
+    /// Each arm's grasp orientation, fixed when it pinches.
+    grips: Option<[UnitQuaternion<f64>; 2]>,
+}
+
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let mut balls = Vec::new();
+    let mut bodies = Vec::new();
+    for i in 0..LINKS {
+        balls.push(if i == ROOT_LINK { None } else { Some(m.id(ObjKind::Joint, &format!("rope_ball{i}"))?) });
+        bodies.push(m.id(ObjKind::Body, &format!("rope{i}"))?);
+    }
+    Ok(Box::new(StraightenRope {
+        rope_joint: m.id(ObjKind::Joint, "rope_joint")?,
+        targets_joint: m.id(ObjKind::Joint, "targets_joint")?,
+        balls,
+        bodies,
+        head_geom: m.id(ObjKind::Geom, "head")?,
+        tail_geom: m.id(ObjKind::Geom, "tail")?,
+        success_head: m.id(ObjKind::Geom, "success_head")?,
+        success_tail: m.id(ObjKind::Geom, "success_tail")?,
+        radius: m.geom_size_of("head")?[0],
+        arms: robot.arms.clone(),
+        bases: [m.id(ObjKind::Body, "left_link0")?, m.id(ObjKind::Body, "right_link0")?],
+        root: Vector3::zeros(),
+        root_rot: UnitQuaternion::identity(),
+        root_yaw: 0.0,
+        ends: [LINKS - 1, 0],
+        phase: Phase::Above,
+        drags: 0,
+        grips: None,
+    }))
+}
+
+/// Heading (yaw of the head-to-tail direction) of each of PerAct2's links: the mean direction of the two
+/// segments beside it (the one segment at an end).
+pub fn model_headings() -> [f64; LINKS] {
+    let c = LINK_CENTRES;
+    let seg: Vec<f64> = (0..LINKS - 1).map(|i| (c[i + 1][1] - c[i][1]).atan2(c[i + 1][0] - c[i][0])).collect();
+    let mut h = [0.0; LINKS];
+    for i in 0..LINKS {
+        h[i] = match i {
+            0 => seg[0],
+            _ if i == LINKS - 1 => seg[LINKS - 2],
+            _ => {
+                let d = (seg[i] - seg[i - 1] + PI).rem_euclid(2.0 * PI) - PI;
+                seg[i - 1] + d / 2.0
+            }
+        };
+    }
+    h
+}
+
+/// The rope laid out by link headings, in the root frame: each link's centre, the root link at PerAct2's
+/// centre, links `pitch` apart joint to joint (a link's centre is half a pitch from each of its joints).
+pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
+    let u = |a: f64| Vector2::new(a.cos(), a.sin());
+    let mut c = [Vector2::zeros(); LINKS];
+    c[ROOT_LINK] = Vector2::from(LINK_CENTRES[ROOT_LINK]);
+    for i in (0..ROOT_LINK).rev() {
+        c[i] = c[i + 1] - (u(headings[i + 1]) + u(headings[i])) * pitch / 2.0;
+    }
+    for i in ROOT_LINK + 1..LINKS {
+        c[i] = c[i - 1] + (u(headings[i - 1]) + u(headings[i])) * pitch / 2.0;
+    }
+    c
+}
+
+/// RLBench's placement of the task root in the workspace plane, with the footprint turned by the yaw
+/// first: the yaw uniform in ±π, then the root uniform where the model's bounding box, turned, stays
+/// inside the plane. [CHOICE: the project's `place_root` shrinks the plane by the unturned box, which for a
+/// half turn would put the head's target 0.6 m out, off the table.]
+fn place(rng: &mut ChaCha8Rng) -> (Vector3<f64>, f64) {
+    let a = uniform(rng, -PI, PI);
+    let rot = yaw(a);
+    let corners = [[BBOX_MIN[0], BBOX_MIN[1]], [BBOX_MIN[0], BBOX_MAX[1]], [BBOX_MAX[0], BBOX_MIN[1]], [BBOX_MAX[0], BBOX_MAX[1]]].map(|[x, y]| rot * Vector3::new(x, y, 0.0));
+    let lo = |k: usize| corners.iter().map(|c| c[k]).fold(f64::MAX, f64::min);
+    let hi = |k: usize| corners.iter().map(|c| c[k]).fold(f64::MIN, f64::max);
+    let w = &WORKSPACE;
+    let x = uniform(rng, w.center[0] - w.half[0] - lo(0), w.center[0] + w.half[0] - hi(0));
+    let y = uniform(rng, w.center[1] - w.half[1] - lo(1), w.center[1] + w.half[1] - hi(1));
+    (Vector3::new(x, y, TASK_ROOT_Z), a)
+}
+
+impl StraightenRope {
+    /// Writes the rope as laid out by `headings` (root frame) into the scene at the current root.
+    fn write_rope(&self, scene: &mut SceneWriter<'_>, headings: &[f64; LINKS], pitch: f64) -> Result<()> {
+        let centres = lay_out(headings, pitch);
+        let c = self.root_rot * Vector3::new(centres[ROOT_LINK].x, centres[ROOT_LINK].y, 0.0);
+        scene.place_free(self.rope_joint, Vector3::new(self.root.x + c.x, self.root.y + c.y, TABLE_TOP + self.radius), &yaw(self.root_yaw + headings[ROOT_LINK]))?;
+        let balls: Vec<(usize, UnitQuaternion<f64>)> = (0..LINKS)
+            .filter_map(|i| {
+                let parent = if i < ROOT_LINK { i + 1 } else { i.checked_sub(1)? };
+                Some((self.balls[i]?, yaw(headings[i] - headings[parent])))
+            })
+            .collect();
+        scene.set_ball_joints(&balls)
+    }
+
+    /// A root-frame point in the world, on the table top.
+    fn world(&self, p: [f64; 2]) -> Vector3<f64> {
+        let v = self.root_rot * Vector3::new(p[0], p[1], 0.0);
+        Vector3::new(self.root.x + v.x, self.root.y + v.y, TABLE_TOP)
+    }
+
+    /// Where an end's centre goes: `GOAL_INSET` from its box's centre toward the other box.
+    fn goal(&self, link: usize) -> Vector3<f64> {
+        let (own, other) = if link == 0 { (HEAD_TARGET, TAIL_TARGET) } else { (TAIL_TARGET, HEAD_TARGET) };
+        let (own, other) = (self.world(own), self.world(other));
+        own + (other - own).normalize() * GOAL_INSET
+    }
+
+    /// The pinch on link `link` as it lies now: pointing down, the fingers opening across the link.
+    fn pinch(&self, s: &SimState, link: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let b = self.bodies[link];
+        let [w, x, y, z] = s.xquat[b];
+        let axis = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)) * Vector3::x();
+        let across = Vector3::new(-axis.y, axis.x, 0.0);
+        let mut p = Vector3::from(s.xpos[b]);
+        p.z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
+        (p, tool_orientation(-Vector3::z(), across))
+    }
+
+    /// Which end each arm takes (left, right): PerAct2's left takes the tail and the right the head; here,
+    /// as the root turns by up to a half turn, the left takes the end lying (with its goal) nearer the
+    /// left's base along the line from the left base to the right's, so that the arms never cross.
+    fn assign(&self, s: &SimState) -> [usize; 2] {
+        let (left, right) = (Vector3::from(s.xpos[self.bases[0]]), Vector3::from(s.xpos[self.bases[1]]));
+        let along = (right - left).xy().normalize();
+        let at = |link: usize| (Vector3::from(s.xpos[self.bodies[link]]) + self.goal(link)).xy().dot(&along);
+        if at(LINKS - 1) <= at(0) {
+            [LINKS - 1, 0]
+        } else {
+            [0, LINKS - 1]
+        }
+    }
+}
+
+impl Task for StraightenRope {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+        let (root, a) = place(rng);
+        self.root = root;
+        self.root_rot = yaw(a);
+        self.root_yaw = a;
+        let model = model_headings();
+        let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
+        let mut headings = model;
+        for i in (0..ROOT_LINK).rev() {
+            headings[i] = headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+        }
+        for i in ROOT_LINK + 1..LINKS {
+            headings[i] = headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+        }
+        self.write_rope(scene, &headings, PITCH)?;
+        scene.place_free(self.targets_joint, Vector3::new(root.x, root.y, TABLE_TOP), &self.root_rot)?;
+        self.phase = Phase::Above;
+        self.drags = 0;
+        self.grips = None;
+        let success = All(vec![
+            Box::new(Detected::new(vec![self.head_geom], self.success_head)) as Box<dyn Condition>,
+            Box::new(Detected::new(vec![self.tail_geom], self.success_tail)),
+        ]);
+        let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
+        Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
+    }
+
+    /// Re-planned from the rope as it lies at every keypose: above each end, down to it, close, lift it
+    /// 2.5 cm, drag it toward its goal in pieces, lower it, open, up.
+    fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
+        if self.phase == Phase::Above {
+            self.ends = self.assign(s);
+        }
+        let tips = [0, 1].map(|a| self.arms[a].tip_pos(s));
+        // The pinch of each arm, its orientation nearest the arm's present one (no wrist roll).
+        let pinches = [0, 1].map(|a| {
+            let (p, r) = self.pinch(s, self.ends[a]);
+            (p, nearest_half_turn(&r, &self.arms[a].tip_quat(s)))
+        });
+        let lift_z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS + LIFT;
+        let low_z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
+        let goals = [0, 1].map(|a| self.goal(self.ends[a]));
+        let (poses, open): ([Vector3<f64>; 2], bool) = match self.phase {
+            Phase::Above => (pinches.map(|(p, _)| p + Vector3::z() * ABOVE), true),
+            Phase::Down => (pinches.map(|(p, _)| p), true),
+            Phase::Close => {
+                self.grips = Some(pinches.map(|(_, r)| r));
+                (pinches.map(|(p, _)| p), false)
+            }
+            Phase::Lift => (tips.map(|t| Vector3::new(t.x, t.y, lift_z)), false),
+            Phase::Drag => {
+                self.drags += 1;
+                let next = [0, 1].map(|a| {
+                    let mut to = goals[a] - tips[a];
+                    to.z = 0.0;
+                    let n = to.norm();
+                    let step = if n > DRAG_STEP { to * (DRAG_STEP / n) } else { to };
+                    Vector3::new(tips[a].x + step.x, tips[a].y + step.y, lift_z)
+                });
+                (next, false)
+            }
+            Phase::Lower => (goals.map(|g| Vector3::new(g.x, g.y, low_z)), false),
+            Phase::Open => (tips, true),
+            Phase::Up => (tips.map(|t| t + Vector3::z() * ABOVE), true),
+            Phase::Done => return None,
+        };
+        let rots = match (self.phase, self.grips) {
+            (Phase::Above | Phase::Down, _) | (_, None) => pinches.map(|(_, r)| r),
+            (_, Some(g)) => g,
+        };
+        // Next phase: the drag repeats until both tips are over their goals.
+        self.phase = match self.phase {
+            Phase::Above => Phase::Down,
+            Phase::Down => Phase::Close,
+            Phase::Close => Phase::Lift,
+            Phase::Lift => Phase::Drag,
+            Phase::Drag if self.drags >= MAX_DRAGS || (0..2).all(|a| (poses[a] - goals[a]).xy().norm() < 1e-6) => Phase::Lower,
+            Phase::Drag => Phase::Drag,
+            Phase::Lower => Phase::Open,
+            Phase::Open => Phase::Up,
+            Phase::Up | Phase::Done => Phase::Done,
+        };
+        let k = |a: usize| -> ArmKeypose { keypose(poses[a], &rots[a], open) };
+        Some(Action { left: k(0), right: k(1) })
+    }
+}
+
+/// The links' joint-to-joint spacing (PerAct2's 0.0226 m centre to centre).
+pub const PITCH: f64 = 0.0226;
