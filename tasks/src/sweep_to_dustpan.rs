@@ -1,0 +1,274 @@
+//! PerAct2 `bimanual_sweep_to_dustpan` (SW): a broom leans on its holder; five 1 cm dirt pieces lie on
+//! the table in `dirt_boundary`; a dustpan (visual, as in PerAct2) stands at the task's −y end with the
+//! success sensor on it. Success: all five pieces overlap the sensor (RLBench's five DetectedConditions).
+//! A static workspace: only the dirt is placed. Expert (PerAct2's demonstration, from these arms' sides):
+//! the left grasps the broom by its stick, carries it over behind the dirt and sweeps it along −y into
+//! the dustpan's box; the right grasps the dustpan's handle and holds it.
+
+use crate::conditions::{All, Condition, Detected};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP};
+use crate::{Episode, Task, TaskSpec};
+use anyhow::{bail, Result};
+use contract::Action;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector2, Vector3};
+use rand_chacha::ChaCha8Rng;
+use robot::{ArmIds, Robot};
+use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
+use std::f64::consts::PI;
+
+pub const SPEC: TaskSpec =
+    TaskSpec { name: "sweep_to_dustpan", abbr: "SW", scene: "sweep_to_dustpan.xml", variations: 1, graspables: &["broom", "dustpan"], build };
+
+pub const INSTRUCTIONS: [&str; 7] = [
+    "sweep dirt to dustpan",
+    "sweep the dirt up",
+    "use the broom to brush the dirt into the dustpan",
+    "clean up the dirt",
+    "pick up the brush and clean up the table",
+    "grasping the broom by its handle, clear way the dirt from the table",
+    "leave the table clean",
+];
+
+pub const DIRT: usize = 5;
+/// The task root (static).
+const ROOT: [f64; 2] = [0.25, 0.0];
+/// `dirt_boundary` [TTM]: a 0.1935 × 0.2712 m plane at root (0, −0.05).
+pub const DIRT_BOUNDARY: ([f64; 2], [f64; 2]) = ([0.0, -0.05], [0.09675, 0.1356]);
+/// Dirt centres at least this far apart [CHOICE: RLBench samples with `ignore_collisions=True`, so its
+/// cubes may start inside each other and fly apart; here no two 1 cm cubes overlap at any yaw (√2 cm
+/// diagonal) and none starts under the broom's head].
+const DIRT_MIN_DISTANCE: f64 = 0.015;
+const HEAD_CLEARANCE: f64 = 0.005;
+const MAX_SAMPLES: usize = 1000;
+/// The dirt lies on the table (its resting height in this scene, 0.1 mm into the table).
+const DIRT_REST_SINK: f64 = 0.0001;
+
+/// Expert geometry. The left pinches the stick at PerAct2's grasp height (root z 0.325, world 1.077) as
+/// PerAct2 does (`stick_grasp`); the right
+/// pinches the dustpan's handle at the same height approaching from its side (−x). Pre-grasps stand
+/// `STANDOFF` back along the approach.
+const GRASP_Z: f64 = TABLE_TOP + 0.002 + 0.325;
+const STANDOFF: f64 = 0.10;
+const GRASP_PITCH: f64 = 20.0;
+/// PerAct2's pre-grasp for the stick (waypoint0) is 0.083 m toward −y of the grasp, at the same height:
+/// the open fingers slide over the stick sideways.
+const STICK_STANDOFF: f64 = 0.083;
+/// The broom is lifted so its head clears the dirt (1 cm) on the way to the sweep's start, and sweeps
+/// with its head this far above the table (under the dirt's 1 cm, over the joint-space path's bow).
+const CARRY_CLEARANCE: f64 = 0.03;
+/// The lift also takes the broom this far toward −y, off the holder's edge that its stick leans on, before
+/// it is carried along x (sliding the stick along the edge would turn it in the grip).
+const OFF_HOLDER: f64 = 0.05;
+const SWEEP_CLEARANCE: f64 = 0.004;
+/// The sweep: the head centred on PerAct2's sweep line (root x −0.02: waypoints 2–4), starting behind
+/// the dirt, its front face ending `SWEEP_END` (root y) deep in the sensor box (y −0.375..−0.225), in
+/// pieces of at most `SWEEP_STEP` (each re-aimed from the broom as it is held now).
+const SWEEP_X: f64 = -0.02;
+const SWEEP_START_MARGIN: f64 = 0.012;
+const SWEEP_END: f64 = -0.31;
+const SWEEP_STEP: f64 = 0.08;
+const MAX_SWEEPS: u32 = 8;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    PreGrasp,
+    Grasp,
+    Close,
+    Lift,
+    Carry,
+    Behind,
+    Lower,
+    Sweep,
+    Done,
+}
+
+struct SweepToDustpan {
+    dirt_joints: [usize; DIRT],
+    dirt_bodies: [usize; DIRT],
+    dirt_geoms: [usize; DIRT],
+    dirt_half: f64,
+    sensor: usize,
+    broom: usize,
+    head_site: usize,
+    head_half: [f64; 3],
+    dustpan: usize,
+    handle_geom_offset: Vector3<f64>,
+    arms: [ArmIds; 2],
+    phase: Phase,
+    sweeps: u32,
+    /// The broom's orientation when the left closed on it: the sweep keeps it.
+    broom_rot: Option<UnitQuaternion<f64>>,
+    /// The right's hold on the handle, fixed when it closes.
+    right_hold: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
+}
+
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let ids = |kind: ObjKind, suffix: &str| -> Result<[usize; DIRT]> {
+        let v = (0..DIRT).map(|i| m.id(kind, &format!("dirt{i}{suffix}"))).collect::<Result<Vec<_>>>()?;
+        Ok(v.try_into().unwrap())
+    };
+    let dirt_geoms = ids(ObjKind::Geom, "")?;
+    Ok(Box::new(SweepToDustpan {
+        dirt_joints: ids(ObjKind::Joint, "_joint")?,
+        dirt_bodies: ids(ObjKind::Body, "")?,
+        dirt_geoms,
+        dirt_half: m.geom_size[dirt_geoms[0]][0],
+        sensor: m.id(ObjKind::Geom, "success")?,
+        broom: m.id(ObjKind::Body, "broom")?,
+        head_site: m.id(ObjKind::Site, "broom_head")?,
+        head_half: m.geom_size_of("broom_head")?,
+        dustpan: m.id(ObjKind::Body, "dustpan")?,
+        // The handle's axis in the dustpan's frame [MJCF: dustpan_handle at (0.0103, −0.0288)].
+        handle_geom_offset: Vector3::new(0.0103, -0.0288, 0.0),
+        arms: robot.arms.clone(),
+        phase: Phase::PreGrasp,
+        sweeps: 0,
+        broom_rot: None,
+        right_hold: None,
+    }))
+}
+
+fn pose(s: &SimState, body: usize) -> Isometry3<f64> {
+    let [w, x, y, z] = s.xquat[body];
+    Isometry3::from_parts(Translation3::from(Vector3::from(s.xpos[body])), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+}
+
+impl SweepToDustpan {
+    /// The left's grasp on the stick as the broom stands now: on the stick's axis at `GRASP_Z`, PerAct2's
+    /// grasp orientation (waypoint1: pointing down, pitched 20° toward +y, the fingers opening along x,
+    /// across the stick). From the side (approach along +x) this arm's elbow swings into the holder when it
+    /// carries the broom.
+    fn stick_grasp(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let b = pose(s, self.broom);
+        let axis = b.rotation * Vector3::z();
+        let c = b.translation.vector;
+        let p = c + axis * ((GRASP_Z - c.z) / axis.z);
+        let pitch = GRASP_PITCH.to_radians();
+        (p, tool_orientation(Vector3::new(0.0, pitch.sin(), -pitch.cos()), Vector3::x()))
+    }
+
+    /// The right's grasp on the dustpan's handle: at `GRASP_Z`, approaching along −x, opening along y.
+    fn handle_grasp(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let d = pose(s, self.dustpan);
+        let mut p = d * nalgebra::Point3::from(self.handle_geom_offset);
+        p.z = GRASP_Z;
+        (p.coords, tool_orientation(-Vector3::x(), Vector3::y()))
+    }
+
+    /// The left tip's pose that puts the broom's head centre at `head` with the broom turned `rot`, the
+    /// broom held as it is held now (the tip's pose in the broom's frame, from the state).
+    fn tip_for_head(&self, s: &SimState, head: Vector3<f64>, rot: UnitQuaternion<f64>) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let b = pose(s, self.broom);
+        let tip = Isometry3::from_parts(Translation3::from(self.arms[0].tip_pos(s)), self.arms[0].tip_quat(s));
+        let held = b.inverse() * tip;
+        let head_in_broom = b.inverse() * nalgebra::Point3::from(Vector3::from(s.site_xpos[self.head_site]));
+        let broom = Isometry3::from_parts(Translation3::from(head - rot * head_in_broom.coords), rot);
+        let t = broom * held;
+        (t.translation.vector, t.rotation)
+    }
+
+    fn head(&self, s: &SimState) -> Vector3<f64> {
+        Vector3::from(s.site_xpos[self.head_site])
+    }
+
+    /// The head's resting centre height above the table, and the sweep's.
+    fn head_z(&self, clearance: f64) -> f64 {
+        TABLE_TOP + clearance + self.head_half[2]
+    }
+}
+
+impl Task for SweepToDustpan {
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+        // The broom's head as the scene has it at rest (the task never moves the broom): the dirt must not
+        // start under it. Its footprint from the MJCF's resting pose, read from the model's head size.
+        let head_front_y = HEAD_REST_Y - self.head_half[1] - HEAD_CLEARANCE;
+        let head_x = [HEAD_REST_X - self.head_half[0] - HEAD_CLEARANCE, HEAD_REST_X + self.head_half[0] + HEAD_CLEARANCE];
+        let (c, h) = DIRT_BOUNDARY;
+        let mut placed: Vec<Vector2<f64>> = Vec::new();
+        for &joint in &self.dirt_joints {
+            let mut found = None;
+            for _ in 0..MAX_SAMPLES {
+                // RLBench's SpawnBoundary.sample: a yaw in ±π, the cube's rotated footprint inside the plane.
+                let a = uniform(rng, -PI, PI);
+                let reach = self.dirt_half * (a.cos().abs() + a.sin().abs());
+                let p = Vector2::new(ROOT[0] + uniform(rng, c[0] - h[0] + reach, c[0] + h[0] - reach), ROOT[1] + uniform(rng, c[1] - h[1] + reach, c[1] + h[1] - reach));
+                let under_head = p.y + reach > head_front_y && p.x + reach > head_x[0] && p.x - reach < head_x[1];
+                if !under_head && placed.iter().all(|q| (q - p).norm() >= DIRT_MIN_DISTANCE) {
+                    found = Some((p, a));
+                    break;
+                }
+            }
+            let Some((p, a)) = found else { bail!("no free place for a dirt piece after {MAX_SAMPLES} samples") };
+            placed.push(p);
+            scene.place_free(joint, Vector3::new(p.x, p.y, TABLE_TOP + self.dirt_half - DIRT_REST_SINK), &yaw(a))?;
+        }
+        self.phase = Phase::PreGrasp;
+        self.sweeps = 0;
+        self.broom_rot = None;
+        self.right_hold = None;
+        let success = All(self.dirt_geoms.iter().map(|&g| Box::new(Detected::new(vec![g], self.sensor)) as Box<dyn Condition>).collect());
+        let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
+        Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
+    }
+
+    /// Re-planned from the state at every keypose: both pre-grasps; both grasps; close; the broom lifted off
+    /// the holder, carried along x onto the sweep line, back behind the dirt, lowered; then sweeps along −y until the head's front face
+    /// is `SWEEP_END` deep in the sensor's box. The right holds the handle from its close on.
+    fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
+        let near = |arm: usize, (p, r): (Vector3<f64>, UnitQuaternion<f64>)| (p, nearest_half_turn(&r, &self.arms[arm].tip_quat(s)));
+        let stick = near(0, self.stick_grasp(s));
+        let handle = self.right_hold.unwrap_or_else(|| near(1, self.handle_grasp(s)));
+        let back = |(p, r): (Vector3<f64>, UnitQuaternion<f64>)| (p - (r * Vector3::z()) * STANDOFF, r);
+        let head = self.head(s);
+        let rot = self.broom_rot.unwrap_or_else(|| pose(s, self.broom).rotation);
+        let sweep_x = ROOT[0] + SWEEP_X;
+        // The head's start: behind every dirt piece as they lie now (and no nearer the dustpan than the
+        // head stands).
+        let dirt_max_y = self.dirt_bodies.iter().map(|&b| s.xpos[b][1]).fold(f64::MIN, f64::max);
+        let start_y = (dirt_max_y + self.dirt_half * 2f64.sqrt() + self.head_half[1] + SWEEP_START_MARGIN).max(head.y);
+        let end_y = ROOT[1] + SWEEP_END + self.head_half[1];
+        let (left, right_open, left_open) = match self.phase {
+            Phase::PreGrasp => ((stick.0 - Vector3::y() * STICK_STANDOFF, stick.1), true, true),
+            Phase::Grasp => (stick, true, true),
+            Phase::Close => {
+                self.right_hold = Some(handle);
+                (stick, false, false)
+            }
+            Phase::Lift => {
+                self.broom_rot = Some(rot);
+                (self.tip_for_head(s, Vector3::new(head.x, head.y - OFF_HOLDER, self.head_z(CARRY_CLEARANCE)), rot), false, false)
+            }
+            Phase::Carry => (self.tip_for_head(s, Vector3::new(sweep_x, head.y, self.head_z(CARRY_CLEARANCE)), rot), false, false),
+            Phase::Behind => (self.tip_for_head(s, Vector3::new(sweep_x, start_y, self.head_z(CARRY_CLEARANCE)), rot), false, false),
+            Phase::Lower => (self.tip_for_head(s, Vector3::new(sweep_x, head.y, self.head_z(SWEEP_CLEARANCE)), rot), false, false),
+            Phase::Sweep => {
+                self.sweeps += 1;
+                let y = (head.y - SWEEP_STEP).max(end_y);
+                (self.tip_for_head(s, Vector3::new(sweep_x, y, self.head_z(SWEEP_CLEARANCE)), rot), false, false)
+            }
+            Phase::Done => return None,
+        };
+        let right = match self.phase {
+            Phase::PreGrasp => back(handle),
+            _ => handle,
+        };
+        self.phase = match self.phase {
+            Phase::PreGrasp => Phase::Grasp,
+            Phase::Grasp => Phase::Close,
+            Phase::Close => Phase::Lift,
+            Phase::Lift => Phase::Carry,
+            Phase::Carry => Phase::Behind,
+            Phase::Behind => Phase::Lower,
+            Phase::Lower => Phase::Sweep,
+            Phase::Sweep if self.sweeps >= MAX_SWEEPS || head.y - SWEEP_STEP <= end_y => Phase::Done,
+            Phase::Sweep => Phase::Sweep,
+            Phase::Done => Phase::Done,
+        };
+        let (lp, lr) = left;
+        Some(Action { left: keypose(lp, &lr, left_open), right: keypose(right.0, &right.1, right_open) })
+    }
+}
+
+/// Where the broom's head rests in the scene (world x, y: the MJCF's resting pose of the broom).
+const HEAD_REST_X: f64 = 0.0792;
+const HEAD_REST_Y: f64 = 0.0968;
