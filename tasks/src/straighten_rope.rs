@@ -71,6 +71,9 @@ pub const TURN_NOISE: f64 = 4.0 * PI / 180.0;
 /// would dig into the table) in pieces of at most `DRAG_STEP`.
 const PINCH_ABOVE_AXIS: f64 = 0.001;
 const ABOVE: f64 = 0.08;
+/// The first keypose stands this high over each end: the joint-space path from home straight down to
+/// `ABOVE` sweeps the hand through the table or the other arm on far reaches.
+const HIGH: f64 = 0.25;
 const LIFT: f64 = 0.025;
 const DRAG_STEP: f64 = 0.10;
 /// Drag keyposes at most (the longest drag, about 0.35 m, takes 4; a tip that lags gets two more).
@@ -84,6 +87,7 @@ const GOAL_INSET: f64 = 0.015;
 /// The expert's phases, in order; `Drag` repeats until both ends are over their goals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
+    High,
     Above,
     Down,
     Close,
@@ -144,7 +148,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         root_rot: UnitQuaternion::identity(),
         root_yaw: 0.0,
         ends: [LINKS - 1, 0],
-        phase: Phase::Above,
+        phase: Phase::High,
         drags: 0,
         grips: None,
     }))
@@ -271,21 +275,19 @@ impl Task for StraightenRope {
         }
         self.write_rope(scene, &headings, PITCH)?;
         scene.place_free(self.targets_joint, Vector3::new(root.x, root.y, TABLE_TOP), &self.root_rot)?;
-        self.phase = Phase::Above;
+        self.phase = Phase::High;
         self.drags = 0;
         self.grips = None;
-        let success = All(vec![
-            Box::new(Detected::new(vec![self.head_geom], self.success_head)) as Box<dyn Condition>,
-            Box::new(Detected::new(vec![self.tail_geom], self.success_tail)),
-        ]);
+        let success =
+            All(vec![Box::new(Detected::new(vec![self.head_geom], self.success_head)) as Box<dyn Condition>, Box::new(Detected::new(vec![self.tail_geom], self.success_tail))]);
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }
 
-    /// Re-planned from the rope as it lies at every keypose: above each end, down to it, close, lift it
+    /// Re-planned from the rope as it lies at every keypose: high above each end, above it, down to it, close, lift it
     /// 2.5 cm, drag it toward its goal in pieces, lower it, open, up.
     fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
-        if self.phase == Phase::Above {
+        if self.phase == Phase::High {
             self.ends = self.assign(s);
         }
         let tips = [0, 1].map(|a| self.arms[a].tip_pos(s));
@@ -298,6 +300,7 @@ impl Task for StraightenRope {
         let low_z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
         let goals = [0, 1].map(|a| self.goal(self.ends[a]));
         let (poses, open): ([Vector3<f64>; 2], bool) = match self.phase {
+            Phase::High => (pinches.map(|(p, _)| p + Vector3::z() * HIGH), true),
             Phase::Above => (pinches.map(|(p, _)| p + Vector3::z() * ABOVE), true),
             Phase::Down => (pinches.map(|(p, _)| p), true),
             Phase::Close => {
@@ -322,11 +325,12 @@ impl Task for StraightenRope {
             Phase::Done => return None,
         };
         let rots = match (self.phase, self.grips) {
-            (Phase::Above | Phase::Down, _) | (_, None) => pinches.map(|(_, r)| r),
+            (Phase::High | Phase::Above | Phase::Down, _) | (_, None) => pinches.map(|(_, r)| r),
             (_, Some(g)) => g,
         };
         // Next phase: the drag repeats until both tips are over their goals.
         self.phase = match self.phase {
+            Phase::High => Phase::Above,
             Phase::Above => Phase::Down,
             Phase::Down => Phase::Close,
             Phase::Close => Phase::Lift,

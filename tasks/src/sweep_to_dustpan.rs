@@ -16,8 +16,7 @@ use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec =
-    TaskSpec { name: "sweep_to_dustpan", abbr: "SW", scene: "sweep_to_dustpan.xml", variations: 1, graspables: &["broom", "dustpan"], build };
+pub const SPEC: TaskSpec = TaskSpec { name: "sweep_to_dustpan", abbr: "SW", scene: "sweep_to_dustpan.xml", variations: 1, graspables: &["broom", "dustpan"], build };
 
 pub const INSTRUCTIONS: [&str; 7] = [
     "sweep dirt to dustpan",

@@ -1,0 +1,91 @@
+//! straighten_rope (SR) on real MuJoCo: the rope rests where it is laid, and the success test wants both
+//! ends on their boxes (one end on its target, or a straight rope beside the boxes, is not success).
+
+#[macro_use]
+mod common;
+
+use common::*;
+use nalgebra::{UnitQuaternion, Vector3};
+use scenes::{ObjKind, SceneWriter};
+use tasks::geometry::TABLE_TOP;
+
+const TASK: &str = "straighten_rope";
+
+common_task_tests!(TASK);
+
+/// PerAct2's box centres in the root frame, and the links' pitch [TTM].
+const HEAD_TARGET: [f64; 2] = [-0.127, -0.293];
+const TAIL_TARGET: [f64; 2] = [-0.127, 0.095];
+const PITCH: f64 = 0.0226;
+
+/// World (x, y) of a root-frame point, from the targets body (placed with the root).
+fn world(r: &Rig, p: [f64; 2]) -> Vector3<f64> {
+    let s = r.state();
+    let b = r.id(ObjKind::Body, "targets");
+    let [w, x, y, z] = s.xquat[b];
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+    Vector3::from(s.xpos[b]) + rot * Vector3::new(p[0], p[1], 0.0)
+}
+
+/// Lays the rope straight on the table, its head link's centre at `head`, running along `dir`.
+fn lay_straight(r: &mut Rig, head: Vector3<f64>, dir: Vector3<f64>) {
+    let u = dir.normalize();
+    let root = head + u * (9.0 * PITCH);
+    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), u.y.atan2(u.x));
+    let joint = r.id(ObjKind::Joint, "rope_joint");
+    let balls: Vec<_> = (0..18).filter(|&i| i != 9).map(|i| (r.id(ObjKind::Joint, &format!("rope_ball{i}")), UnitQuaternion::identity())).collect();
+    let mut w = SceneWriter::new(&mut r.sim);
+    w.place_free(joint, Vector3::new(root.x, root.y, TABLE_TOP + 0.005), &yaw).unwrap();
+    w.set_ball_joints(&balls).unwrap();
+    r.sim.forward().unwrap();
+}
+
+#[test]
+fn success_wants_each_end_on_its_own_box() {
+    let mut r = rig(TASK);
+    for ep in 0..3 {
+        r.setup(ep, 0);
+        let (h, t) = (world(&r, HEAD_TARGET), world(&r, TAIL_TARGET));
+        let along = (t - h).normalize();
+        // Straight between the boxes, each end 1.5 cm inside its box's centre: success.
+        lay_straight(&mut r, h + along * 0.015, along);
+        r.hold(0.2);
+        let s = r.state();
+        assert!(r.success(&s), "episode {ep}: straight on both boxes");
+        // Only the head on its box, the rope running away from the tail's box: not success.
+        r.setup(ep, 0);
+        lay_straight(&mut r, h, -along);
+        r.hold(0.2);
+        let s = r.state();
+        assert!(!r.success(&s), "episode {ep}: only the head on its target");
+        // Straight and as long as the boxes are apart, but 0.15 m beside them: not success.
+        r.setup(ep, 0);
+        let aside = Vector3::new(-along.y, along.x, 0.0) * 0.15;
+        lay_straight(&mut r, h + along * 0.015 + aside, along);
+        r.hold(0.2);
+        let s = r.state();
+        assert!(!r.success(&s), "episode {ep}: straight beside the boxes");
+        // Head and tail swapped (the rope straight across both boxes the wrong way round): not success.
+        r.setup(ep, 0);
+        lay_straight(&mut r, t - along * 0.015, -along);
+        r.hold(0.2);
+        let s = r.state();
+        assert!(!r.success(&s), "episode {ep}: ends on each other's boxes");
+    }
+}
+
+#[test]
+fn the_rope_starts_in_a_curve_on_the_table_with_its_ends_off_the_boxes() {
+    let mut r = rig(TASK);
+    for ep in 0..20 {
+        r.setup(ep, 0);
+        let s = r.state();
+        let c: Vec<[f64; 3]> = (0..18).map(|i| s.xpos[r.id(ObjKind::Body, &format!("rope{i}"))]).collect();
+        for (i, p) in c.iter().enumerate() {
+            assert!((p[2] - (TABLE_TOP + 0.005)).abs() < 1e-6, "episode {ep}: link {i} at {p:?}");
+        }
+        let chord = ((c[0][0] - c[17][0]).powi(2) + (c[0][1] - c[17][1]).powi(2)).sqrt();
+        assert!(chord < 0.36, "episode {ep}: the rope starts nearly straight ({chord} m end to end)");
+        assert!(!r.success(&s), "episode {ep}: success at the start");
+    }
+}
