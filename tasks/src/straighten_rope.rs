@@ -75,6 +75,13 @@ const ABOVE: f64 = 0.08;
 /// `ABOVE` sweeps the hand through the table or the other arm on far reaches.
 const HIGH: f64 = 0.25;
 const LIFT: f64 = 0.025;
+/// The retreat keypose stands this far from the arm's base (horizontally): at home each tcp stands past
+/// the other's along the table (the left's at x 0.30, y +0.07, the right's at x 0.25, y -0.24, 0.72 above
+/// the table), and a joint-space path from there straight to an end on the other arm's side of the table
+/// (the root turned by about a half turn) drives the hands and forearms into each other.
+const RETREAT: f64 = 0.30;
+/// Assigning the ends by base wants the two arms' lines this far apart in the table plane.
+const CLEAR: f64 = 0.12;
 const DRAG_STEP: f64 = 0.10;
 /// Drag keyposes at most (the longest drag, about 0.35 m, takes 4; a tip that lags gets two more).
 const MAX_DRAGS: u32 = 6;
@@ -87,6 +94,7 @@ const GOAL_INSET: f64 = 0.015;
 /// The expert's phases, in order; `Drag` repeats until both ends are over their goals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
+    Retreat,
     High,
     Above,
     Down,
@@ -148,7 +156,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         root_rot: UnitQuaternion::identity(),
         root_yaw: 0.0,
         ends: [LINKS - 1, 0],
-        phase: Phase::High,
+        phase: Phase::Retreat,
         drags: 0,
         grips: None,
     }))
@@ -243,19 +251,55 @@ impl StraightenRope {
         (p, tool_orientation(-Vector3::z(), across))
     }
 
-    /// Which end each arm takes (left, right): PerAct2's left takes the tail and the right the head; here,
-    /// as the root turns by up to a half turn, the left takes the end lying (with its goal) nearer the
-    /// left's base along the line from the left base to the right's, so that the arms never cross.
+    /// Which end each arm takes (left, right). PerAct2's left takes the tail and the right the head; here,
+    /// as the root turns by up to a half turn, the arms take the ends so that they keep apart: of the two
+    /// assignments, the one whose arms' lines (each base to its end and to that end's goal, in the table
+    /// plane) keep the farther from the other arm's; when both keep `CLEAR` apart, the one where each arm
+    /// takes the end lying (with its goal) nearer its own base along the line between the bases.
     fn assign(&self, s: &SimState) -> [usize; 2] {
-        let (left, right) = (Vector3::from(s.xpos[self.bases[0]]), Vector3::from(s.xpos[self.bases[1]]));
-        let along = (right - left).xy().normalize();
-        let at = |link: usize| (Vector3::from(s.xpos[self.bodies[link]]) + self.goal(link)).xy().dot(&along);
-        if at(LINKS - 1) <= at(0) {
-            [LINKS - 1, 0]
+        let (left, right) = (Vector3::from(s.xpos[self.bases[0]]).xy(), Vector3::from(s.xpos[self.bases[1]]).xy());
+        let end = |link: usize| Vector3::from(s.xpos[self.bodies[link]]).xy();
+        let clearance = |l: usize, r: usize| {
+            let (lp, rp) = ([end(l), self.goal(l).xy()], [end(r), self.goal(r).xy()]);
+            lp.iter().flat_map(|a| rp.iter().map(move |b| segment_distance(left, *a, right, *b))).fold(f64::MAX, f64::min)
+        };
+        let along = (right - left).normalize();
+        let at = |link: usize| (end(link) + self.goal(link).xy()).dot(&along);
+        let by_base = if at(LINKS - 1) <= at(0) { [LINKS - 1, 0] } else { [0, LINKS - 1] };
+        let other = [by_base[1], by_base[0]];
+        let (c_base, c_other) = (clearance(by_base[0], by_base[1]), clearance(other[0], other[1]));
+        if c_base >= CLEAR.min(c_other) {
+            by_base
         } else {
-            [0, LINKS - 1]
+            other
         }
     }
+
+    /// Where each arm's tcp first goes: back over its own side of the table, toward its end, `RETREAT`
+    /// from its base and `HIGH` above the table, so that the arms part before they reach out.
+    fn retreat(&self, s: &SimState, arm: usize) -> Vector3<f64> {
+        let base = Vector3::from(s.xpos[self.bases[arm]]);
+        let mut to = Vector3::from(s.xpos[self.bodies[self.ends[arm]]]) - base;
+        to.z = 0.0;
+        let d = to.norm();
+        let p = base + to * (RETREAT.min(d) / d);
+        Vector3::new(p.x, p.y, TABLE_TOP + HIGH)
+    }
+}
+
+/// The distance between two segments of the table plane (0 when they cross).
+fn segment_distance(a0: Vector2<f64>, a1: Vector2<f64>, b0: Vector2<f64>, b1: Vector2<f64>) -> f64 {
+    let cross = |o: Vector2<f64>, p: Vector2<f64>, q: Vector2<f64>| (p - o).perp(&(q - o));
+    let crosses = cross(a0, a1, b0) * cross(a0, a1, b1) < 0.0 && cross(b0, b1, a0) * cross(b0, b1, a1) < 0.0;
+    if crosses {
+        return 0.0;
+    }
+    let point = |p: Vector2<f64>, s0: Vector2<f64>, s1: Vector2<f64>| {
+        let d = s1 - s0;
+        let t = ((p - s0).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+        (p - (s0 + d * t)).norm()
+    };
+    point(a0, b0, b1).min(point(a1, b0, b1)).min(point(b0, a0, a1)).min(point(b1, a0, a1))
 }
 
 impl Task for StraightenRope {
@@ -275,7 +319,7 @@ impl Task for StraightenRope {
         }
         self.write_rope(scene, &headings, PITCH)?;
         scene.place_free(self.targets_joint, Vector3::new(root.x, root.y, TABLE_TOP), &self.root_rot)?;
-        self.phase = Phase::High;
+        self.phase = Phase::Retreat;
         self.drags = 0;
         self.grips = None;
         let success =
@@ -287,7 +331,7 @@ impl Task for StraightenRope {
     /// Re-planned from the rope as it lies at every keypose: high above each end, above it, down to it, close, lift it
     /// 2.5 cm, drag it toward its goal in pieces, lower it, open, up.
     fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
-        if self.phase == Phase::High {
+        if self.phase == Phase::Retreat {
             self.ends = self.assign(s);
         }
         let tips = [0, 1].map(|a| self.arms[a].tip_pos(s));
@@ -300,6 +344,7 @@ impl Task for StraightenRope {
         let low_z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
         let goals = [0, 1].map(|a| self.goal(self.ends[a]));
         let (poses, open): ([Vector3<f64>; 2], bool) = match self.phase {
+            Phase::Retreat => ([self.retreat(s, 0), self.retreat(s, 1)], true),
             Phase::High => (pinches.map(|(p, _)| p + Vector3::z() * HIGH), true),
             Phase::Above => (pinches.map(|(p, _)| p + Vector3::z() * ABOVE), true),
             Phase::Down => (pinches.map(|(p, _)| p), true),
@@ -325,11 +370,12 @@ impl Task for StraightenRope {
             Phase::Done => return None,
         };
         let rots = match (self.phase, self.grips) {
-            (Phase::High | Phase::Above | Phase::Down, _) | (_, None) => pinches.map(|(_, r)| r),
+            (Phase::Retreat | Phase::High | Phase::Above | Phase::Down, _) | (_, None) => pinches.map(|(_, r)| r),
             (_, Some(g)) => g,
         };
         // Next phase: the drag repeats until both tips are over their goals.
         self.phase = match self.phase {
+            Phase::Retreat => Phase::High,
             Phase::High => Phase::Above,
             Phase::Above => Phase::Down,
             Phase::Down => Phase::Close,
