@@ -80,6 +80,15 @@ const LIFT: f64 = 0.025;
 /// the table), and a joint-space path from there straight to an end on the other arm's side of the table
 /// (the root turned by about a half turn) drives the hands and forearms into each other.
 const RETREAT: f64 = 0.30;
+/// An end whose centre lies farther than this from its goal after the release (it slipped out of the pinch
+/// on the drag) is taken again: both arms go back to `Above` their ends and drag once more, when the episode
+/// has keyposes left for a whole second pass (`KEYPOSE_BUDGET`, PerAct2's 25 keyposes per episode).
+const RETRY_TOL: f64 = 0.015;
+const KEYPOSE_BUDGET: u32 = 25;
+/// Keyposes after the last drag: lower, open, up.
+const AFTER_DRAGS: u32 = 3;
+/// Keyposes of a second pass with one drag: above, down, close, lift, drag, then `AFTER_DRAGS`.
+const SECOND_PASS: u32 = 5 + AFTER_DRAGS;
 /// Assigning the ends by base wants the two arms' lines this far apart in the table plane.
 const CLEAR: f64 = 0.12;
 const DRAG_STEP: f64 = 0.10;
@@ -328,11 +337,22 @@ impl Task for StraightenRope {
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }
 
-    /// Re-planned from the rope as it lies at every keypose: high above each end, above it, down to it, close, lift it
-    /// 2.5 cm, drag it toward its goal in pieces, lower it, open, up.
-    fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
+    /// Re-planned from the rope as it lies at every keypose: each arm back over its own side, high above its
+    /// end, above it, down to it, close, lift it 2.5 cm, drag it toward its goal in pieces, lower it, open,
+    /// up; then, when an end lies off its goal (it slipped out on the drag), above the ends again and a
+    /// second pass.
+    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
         if self.phase == Phase::Retreat {
             self.ends = self.assign(s);
+        }
+        if self.phase == Phase::Done {
+            let off = (0..2).any(|a| (Vector3::from(s.xpos[self.bodies[self.ends[a]]]) - self.goal(self.ends[a])).xy().norm() > RETRY_TOL);
+            if !off || step + SECOND_PASS > KEYPOSE_BUDGET {
+                return None;
+            }
+            self.phase = Phase::Above;
+            self.drags = 0;
+            self.grips = None;
         }
         let tips = [0, 1].map(|a| self.arms[a].tip_pos(s));
         // The pinch of each arm, its orientation nearest the arm's present one (no wrist roll).
@@ -381,7 +401,7 @@ impl Task for StraightenRope {
             Phase::Down => Phase::Close,
             Phase::Close => Phase::Lift,
             Phase::Lift => Phase::Drag,
-            Phase::Drag if self.drags >= MAX_DRAGS || (0..2).all(|a| (poses[a] - goals[a]).xy().norm() < 1e-6) => Phase::Lower,
+            Phase::Drag if self.drags >= MAX_DRAGS || step + 1 + AFTER_DRAGS >= KEYPOSE_BUDGET || (0..2).all(|a| (poses[a] - goals[a]).xy().norm() < 1e-6) => Phase::Lower,
             Phase::Drag => Phase::Drag,
             Phase::Lower => Phase::Open,
             Phase::Open => Phase::Up,
