@@ -14,6 +14,8 @@ mod lift_tray;
 mod pick_plate;
 mod push_box;
 mod put_bottle_in_fridge;
+mod straighten_rope;
+mod sweep_to_dustpan;
 mod take_tray_out_of_oven;
 
 use anyhow::Result;
@@ -79,6 +81,8 @@ pub static REGISTRY: &[TaskSpec] = &[
     pick_plate::SPEC,
     put_bottle_in_fridge::SPEC,
     handover_item::SPEC,
+    straighten_rope::SPEC,
+    sweep_to_dustpan::SPEC,
     lift_tray::SPEC,
     handover_item_easy::SPEC,
     take_tray_out_of_oven::SPEC,
