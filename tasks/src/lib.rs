@@ -11,8 +11,10 @@ mod handover_item;
 mod handover_item_easy;
 mod lift_ball;
 mod lift_tray;
+mod pick_laptop;
 mod pick_plate;
 mod push_box;
+mod put_item_in_drawer;
 
 use anyhow::Result;
 use conditions::Condition;
@@ -70,7 +72,7 @@ impl Episode {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC, pick_plate::SPEC, handover_item::SPEC, lift_tray::SPEC, handover_item_easy::SPEC];
+pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC, pick_plate::SPEC, put_item_in_drawer::SPEC, handover_item::SPEC, pick_laptop::SPEC, lift_tray::SPEC, handover_item_easy::SPEC];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))
