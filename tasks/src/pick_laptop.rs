@@ -59,10 +59,12 @@ const GRIP_DEPTH: f64 = 0.018;
 const PRE_GRASP: f64 = 0.07;
 const PRE_GRASP_ABOVE: f64 = 0.12;
 /// Once pinched, the laptop is tilted up about its rear bottom edge (resting on the holder) in TILT_STEPS
-/// keyposes of 15° to vertical, the hand turning with it so the pads hold it in shear rather than against a
-/// moment, then lifted LIFT straight up: the lid's centre ends about 10 cm above the success height
-/// (PerAct2 lifts the edge to 0.395 above the root, here 0.45).
-const TILT_STEPS: u32 = 6;
+/// keyposes of 15° to 75°, the hand turning with it so the pads hold it mostly in shear rather than against
+/// a moment, then lifted LIFT straight up off the holder: the lid's centre ends about 10 cm above the
+/// success height (PerAct2 lifts the pinched edge to 0.395 above the root, here about 0.38). Tilting on to
+/// vertical takes the lifter's hand over the rear edge, out of its reach for many placements.
+const TILT_STEPS: u32 = 5;
+const TILT_STEP: f64 = 15.0;
 /// The tilt's arc is drawn about a line this far behind the rear edge, so that the grip, moving from pose to
 /// pose along joint-space paths that cut inside the arc, draws the laptop toward itself (its rear edge
 /// sliding a little on the holder) rather than shoving it back along the holder and off it.
@@ -72,7 +74,9 @@ const SHOULDER_HEIGHT: f64 = 0.333;
 const WRIST_BEHIND_TCP: f64 = 0.21;
 /// lift_tray's band of shoulder-to-wrist distances within which IK reaches these poses and the arm holds.
 const REACH_BAND: [f64; 2] = [0.32, 0.70];
-const LIFT: f64 = 0.12;
+/// The pusher slides 1.4 kg on the holder (some 14 N) low over the table: it keeps nearer its shoulder.
+const PUSH_REACH: f64 = 0.65;
+const LIFT: f64 = 0.15;
 /// Where the plain poses are out of reach (the laptop far out toward a corner of the table, or close to a
 /// base), the lifter turns its approach about the vertical by one of TURNS_DEG (the pads pinch a straight
 /// edge at any turn; the fingers stay clear of the holder), and the pusher leans its approach sideways (about
@@ -181,24 +185,25 @@ impl PickLaptop {
         (c + r * Vector3::new(ACROSS, self.base_half[1] + PIVOT_BEHIND, -self.base_half[2]), r * Vector3::x())
     }
 
-    /// The pinch `grip` tilted up about the rear edge by `fraction` of a right angle.
-    fn tilted(pivot: &Vector3<f64>, across: &Vector3<f64>, (g, gq): Pose, fraction: f64) -> Pose {
+    /// The pinch `grip` tilted up about the rear edge by `steps` tilt steps.
+    fn tilted(pivot: &Vector3<f64>, across: &Vector3<f64>, (g, gq): Pose, steps: u32) -> Pose {
         // Front up: a turn about −x of the laptop (its −y edge rises).
-        let tilt = about(-across, std::f64::consts::FRAC_PI_2 * fraction);
+        let tilt = about(-across, (TILT_STEP * steps as f64).to_radians());
         (pivot + tilt * (g - pivot), tilt * gq)
     }
 
     /// The plan whose wrists stray least outside REACH_BAND over the key poses (the pusher behind the rear
-    /// edge and at the push's end; the lifter at its pinch, tilted to vertical, lifted), the laptop as it
+    /// edge and at the push's end; the lifter above its pre-grasp, at it, at its pinch, at every tilt,
+    /// lifted), the laptop as it
     /// lies now (before the push: the push moves it PUSH toward its front). PerAct2's sharing (the lifter is
     /// the arm the front faces: the right at yaw 0) and smaller angles first among equals.
     fn choose_plan(&self, s: &SimState) -> Plan {
         let (c, r) = self.base_pose(s);
         let front = r * -Vector3::y();
         let pushed = front * PUSH;
-        let excess = |arm: usize, (tcp, q): Pose| {
+        let excess = |arm: usize, (tcp, q): Pose, far: f64| {
             let d = (tcp - (q * Vector3::z()) * WRIST_BEHIND_TCP - self.shoulder(s, arm)).norm();
-            (REACH_BAND[0] - d).max(d - REACH_BAND[1]).max(0.0)
+            (REACH_BAND[0] - d).max(d - far).max(0.0)
         };
         let facing = |arm: usize| {
             let d = self.shoulder(s, arm) - c;
@@ -211,13 +216,16 @@ impl PickLaptop {
             let pusher = 1 - lifter;
             for lean in LEANS_DEG.map(f64::to_radians) {
                 let (b, bq) = self.behind(s, lean);
-                let push_cost = excess(pusher, (b, bq)).max(excess(pusher, (b + front * (PUSH_GAP + PUSH), bq)));
+                let push_cost = excess(pusher, (b, bq), PUSH_REACH).max(excess(pusher, (b + front * (PUSH_GAP + PUSH), bq), PUSH_REACH));
                 for turn in TURNS_DEG.map(f64::to_radians) {
                     let (g, gq) = self.front_pinch(s, turn, 0.0);
                     let grip = (g + pushed, gq);
-                    let up = Self::tilted(&(pivot + pushed), &across, grip, 1.0);
+                    let (pre, _) = self.front_pinch(s, turn, PRE_GRASP);
+                    let (pre, above) = ((pre + pushed, gq), (pre + pushed + Vector3::z() * PRE_GRASP_ABOVE, gq));
+                    let tilts = (1..=TILT_STEPS).map(|k| Self::tilted(&(pivot + pushed), &across, grip, k));
+                    let up = Self::tilted(&(pivot + pushed), &across, grip, TILT_STEPS);
                     let lifted = (up.0 + Vector3::z() * LIFT, up.1);
-                    let cost = [grip, up, lifted].into_iter().map(|p| excess(lifter, p)).fold(push_cost, f64::max);
+                    let cost = [above, pre, grip, lifted].into_iter().chain(tilts).map(|p| excess(lifter, p, REACH_BAND[1])).fold(push_cost, f64::max);
                     if best.is_none_or(|(b, _)| cost < b - 1e-9) {
                         best = Some((cost, Plan { lifter, turn, lean }));
                     }
@@ -246,8 +254,8 @@ impl Task for PickLaptop {
     /// PerAct2's demonstration, the two arms one after the other: (0) the pusher, closed, over the rear
     /// edge; (1) down behind it; (2) it pushes the laptop toward its front; (3) it rises off the laptop while
     /// the lifter comes above its pre-grasp; (4) the pusher goes back home, the lifter down to its pre-grasp
-    /// in front of the front edge; (5) the lifter goes in to the pushed edge and closes; (6–11) it tilts the
-    /// laptop up about its rear edge to vertical; (12) it lifts. Each pose is placed on the laptop as it lies
+    /// in front of the front edge; (5) the lifter goes in to the pushed edge and closes; (6–10) it tilts the
+    /// laptop up about its rear edge to 75°; (11) it lifts. Each pose is placed on the laptop as it lies
     /// when the keypose starts (the push's end and the tilt once they begin).
     fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
         if step == 0 {
@@ -282,9 +290,9 @@ impl Task for PickLaptop {
             3 => (stay(pusher_tip + Vector3::z() * PUSHER_RISE, pusher_now, false), kp((pre + Vector3::z() * PRE_GRASP_ABOVE, pre_q), true)),
             4 => (kp(self.pusher_home?, false), kp((pre, pre_q), true)),
             5 => (stay(pusher_tip, pusher_now, false), kp(self.grip?, false)),
-            6..=11 => (stay(pusher_tip, pusher_now, false), kp(Self::tilted(&self.pivot, &self.across, self.grip?, (step - 5) as f64 / TILT_STEPS as f64), false)),
-            12 => {
-                let (p, q) = Self::tilted(&self.pivot, &self.across, self.grip?, 1.0);
+            6..=10 => (stay(pusher_tip, pusher_now, false), kp(Self::tilted(&self.pivot, &self.across, self.grip?, step - 5), false)),
+            11 => {
+                let (p, q) = Self::tilted(&self.pivot, &self.across, self.grip?, TILT_STEPS);
                 (stay(pusher_tip, pusher_now, false), kp((p + Vector3::z() * LIFT, q), false))
             }
             _ => return None,

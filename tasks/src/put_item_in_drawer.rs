@@ -39,8 +39,8 @@ const PULL_STEPS: u32 = 3;
 const PRE_GRASP: f64 = 0.06;
 /// The left comes to its pre-grasp from farther out and a little higher: from home, the joint-space path
 /// straight to the pre-grasp swings the open fingers through the handles of the drawers around it.
-const PRE_GRASP_FAR: f64 = 0.16;
-const PRE_GRASP_RISE: f64 = 0.03;
+const PRE_GRASP_FAR: f64 = 0.22;
+const PRE_GRASP_RISE: f64 = 0.0;
 /// After letting go of the handle the left backs off this far back along its approach and up.
 const LEFT_RETREAT: [f64; 2] = [0.05, 0.08];
 /// The right: its tcp this far above the item before the pick; the item carried at this height above the
