@@ -37,10 +37,11 @@ const CHEST_TOP: f64 = 0.466;
 const PULL: f64 = 0.225;
 const PULL_STEPS: u32 = 3;
 const PRE_GRASP: f64 = 0.06;
-/// The left comes to its pre-grasp from farther out and a little higher: from home, the joint-space path
-/// straight to the pre-grasp swings the open fingers through the handles of the drawers around it.
-const PRE_GRASP_FAR: f64 = 0.22;
-const PRE_GRASP_RISE: f64 = 0.0;
+/// The left comes to its pre-grasp from PRE_GRASP_FAR out, and to there from above the chest's top: from
+/// home, above the chest's front, a joint-space path straight to the pre-grasp swings the open fingers
+/// through the handles of the drawers above the chosen one and pulls them out.
+const PRE_GRASP_FAR: f64 = 0.25;
+const ABOVE_CHEST: f64 = 0.05;
 /// After letting go of the handle the left backs off this far back along its approach and up.
 const LEFT_RETREAT: [f64; 2] = [0.05, 0.08];
 /// The right: its tcp this far above the item before the pick; the item carried at this height above the
@@ -254,11 +255,12 @@ impl Task for PutItemInDrawer {
     }
 
     /// PerAct2's demonstration, both arms at once, each keypose from the state it starts in: (0) the left
-    /// well before the handle, the right above the item; (1) the left at its pre-grasp, the right closes on
-    /// the item; (2) the left closes on the handle while the right lifts the item; (3–5) the left pulls the
-    /// drawer along its joint in three steps to 0.225 m, the right carrying the item over the drawer's
-    /// release point at the last; (6) the left lets go of the handle; (7) the left backs off while the right
-    /// lowers the item into the drawer; (8) the right opens; (9) the right withdraws.
+    /// well out before the chest above its top, the right above the item; (1) the left down to the handle's
+    /// height, the right closes on the item; (2) the left at its pre-grasp, the right lifts the item; (3)
+    /// the left closes on the handle; (4–6) it pulls the drawer along its joint in three steps to 0.225 m,
+    /// the right carrying the item over the drawer's release point at the last; (7) the left lets go of the
+    /// handle; (8) the left backs off while the right lowers the item into the drawer; (9) the right opens;
+    /// (10) the right withdraws.
     fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
         let q_now = s.qpos[self.drawers[self.chosen].qpos_adr];
         let carry_z = s.xpos[self.chest_body][2] + CARRY_Z;
@@ -270,7 +272,7 @@ impl Task for PutItemInDrawer {
         let (right_tip, right_now) = (self.arms[1].tip_pos(s), self.arms[1].tip_quat(s));
         let left_rot = nearest_half_turn(&Self::handle_rot(&out, &up, self.turn), &left_now);
         let approach = left_rot * Vector3::z();
-        if step == 2 {
+        if step == 3 {
             self.grasp_q = q_now;
         }
         if step == 1 {
@@ -283,35 +285,32 @@ impl Task for PutItemInDrawer {
             let target_q = self.grasp_q + PULL * k as f64 / PULL_STEPS as f64;
             keypose(handle + out * (target_q - q_now), &left_rot, false)
         };
-        // Over the release point at the carry height, and the release point, each with the right's orientation
-        // for it (the cube turns with the hand; in the drawer its turn does not matter).
-        let right_at = |tcp: Vector3<f64>| keypose(tcp, &nearest_half_turn(&self.right_rot(s, &[tcp], &self.across_from_right(s, &tcp)), &right_now), false);
+        // Over the release point at the carry height, and the release point: the fingers opening across the
+        // drawer (PerAct2's waypoint5, along the root's x), so that the hand's long side stays parallel to
+        // the chest's front while it goes down past the drawers above, tipped as its reach needs.
+        let across_drawer = quat(s.xquat[self.drawers[self.chosen].body]) * Vector3::x();
+        let right_at = |tcp: Vector3<f64>| keypose(tcp, &nearest_half_turn(&self.right_rot(s, &[tcp], &across_drawer), &right_now), false);
         let over = |q: f64| {
             let p = self.drop_point(s, q);
             Vector3::new(p.x, p.y, carry_z)
         };
+        let carry = |(p, r): Pose| keypose(Vector3::new(p.x, p.y, carry_z), &r, false);
         let (left, right) = match step {
             0 => {
                 let (p, r) = self.item_grasp(s, carry_z);
-                (keypose(handle - approach * PRE_GRASP_FAR + up * PRE_GRASP_RISE, &left_rot, true), keypose(p + Vector3::z() * ABOVE_ITEM, &nearest_half_turn(&r, &right_now), true))
+                let out_high = handle - approach * PRE_GRASP_FAR;
+                let high = s.xpos[self.chest_body][2] + CHEST_TOP + ABOVE_CHEST;
+                (keypose(Vector3::new(out_high.x, out_high.y, high), &left_rot, true), keypose(p + Vector3::z() * ABOVE_ITEM, &nearest_half_turn(&r, &right_now), true))
             }
-            1 => {
-                let (p, r) = self.pick?;
-                (keypose(handle - approach * PRE_GRASP, &left_rot, true), keypose(p, &r, false))
-            }
-            2 => {
-                let (p, r) = self.pick?;
-                (keypose(handle, &left_rot, false), keypose(Vector3::new(p.x, p.y, carry_z), &r, false))
-            }
-            3 | 4 => {
-                let (p, r) = self.pick?;
-                (pull(step - 2), keypose(Vector3::new(p.x, p.y, carry_z), &r, false))
-            }
-            5 => (pull(3), right_at(over(self.grasp_q + PULL))),
-            6 => (keypose(left_tip, &left_now, true), right_at(over(q_now))),
-            7 => (keypose(left_tip - approach * LEFT_RETREAT[0] + Vector3::z() * LEFT_RETREAT[1], &left_now, true), right_at(self.drop_point(s, q_now))),
-            8 => (keypose(left_tip, &left_now, true), keypose(right_tip, &right_now, true)),
-            9 => (keypose(left_tip, &left_now, true), keypose(right_tip + Vector3::z() * RIGHT_RETREAT, &right_now, true)),
+            1 => (keypose(handle - approach * PRE_GRASP_FAR, &left_rot, true), keypose(self.pick?.0, &self.pick?.1, false)),
+            2 => (keypose(handle - approach * PRE_GRASP, &left_rot, true), carry(self.pick?)),
+            3 => (keypose(handle, &left_rot, false), carry(self.pick?)),
+            4 | 5 => (pull(step - 3), carry(self.pick?)),
+            6 => (pull(3), right_at(over(self.grasp_q + PULL))),
+            7 => (keypose(left_tip, &left_now, true), right_at(over(q_now))),
+            8 => (keypose(left_tip - approach * LEFT_RETREAT[0] + Vector3::z() * LEFT_RETREAT[1], &left_now, true), right_at(self.drop_point(s, q_now))),
+            9 => (keypose(left_tip, &left_now, true), keypose(right_tip, &right_now, true)),
+            10 => (keypose(left_tip, &left_now, true), keypose(right_tip + Vector3::z() * RIGHT_RETREAT, &right_now, true)),
             _ => return None,
         };
         Some(Action { left, right })
