@@ -72,7 +72,17 @@ impl Episode {
 }
 
 /// Every implemented task, in the column order of PerAct2's Table 1. Registering a task is one line here.
-pub static REGISTRY: &[TaskSpec] = &[push_box::SPEC, lift_ball::SPEC, dual_push_buttons::SPEC, pick_plate::SPEC, put_item_in_drawer::SPEC, handover_item::SPEC, pick_laptop::SPEC, lift_tray::SPEC, handover_item_easy::SPEC];
+pub static REGISTRY: &[TaskSpec] = &[
+    push_box::SPEC,
+    lift_ball::SPEC,
+    dual_push_buttons::SPEC,
+    pick_plate::SPEC,
+    put_item_in_drawer::SPEC,
+    handover_item::SPEC,
+    pick_laptop::SPEC,
+    lift_tray::SPEC,
+    handover_item_easy::SPEC,
+];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
     REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))

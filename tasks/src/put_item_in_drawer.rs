@@ -15,12 +15,12 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec =
-    TaskSpec { name: "put_item_in_drawer", abbr: "ID", scene: "put_item_in_drawer.xml", variations: OPTIONS.len() as u32, graspables: &["item"], build };
+pub const SPEC: TaskSpec = TaskSpec { name: "put_item_in_drawer", abbr: "ID", scene: "put_item_in_drawer.xml", variations: OPTIONS.len() as u32, graspables: &["item"], build };
 
 /// RLBench's `['bottom', 'middle', 'top'][variation]`: the drawer, its joint, handle and sensor.
 const OPTIONS: [&str; 3] = ["bottom", "middle", "top"];
-const INSTRUCTIONS: [&str; 4] = ["put the item in the {o} drawer", "put the block away in the {o} drawer", "open the {o} drawer and place the block inside of it", "leave the block in the {o} drawer"];
+const INSTRUCTIONS: [&str; 4] =
+    ["put the item in the {o} drawer", "put the block away in the {o} drawer", "open the {o} drawer and place the block inside of it", "leave the block in the {o} drawer"];
 /// The task's model bounding box in the root frame (x, y) [TTM]: the chest's shell x −0.166…0.216,
 /// y −0.439…, and the demonstration waypoints up to the pulled handle at y 0.195 (the models' boxes hold
 /// their waypoint dummies, as lift_tray's y −0.20…0.30 reaches its pre-grasps).

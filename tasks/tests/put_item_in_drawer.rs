@@ -37,7 +37,8 @@ fn randomisation_stays_in_range_and_variations_name_their_drawer() {
         let (variation, instruction) = r.setup_drawn(ep);
         seen[variation as usize] = true;
         let o = OPTIONS[variation as usize];
-        let templates = ["put the item in the {o} drawer", "put the block away in the {o} drawer", "open the {o} drawer and place the block inside of it", "leave the block in the {o} drawer"];
+        let templates =
+            ["put the item in the {o} drawer", "put the block away in the {o} drawer", "open the {o} drawer and place the block inside of it", "leave the block in the {o} drawer"];
         assert!(templates.iter().any(|t| t.replace("{o}", o) == instruction), "episode {ep}: `{instruction}` for variation {variation}");
         let q = r.sim.qpos().unwrap();
         let chest = r.free_pose(&q, "chest_joint");
