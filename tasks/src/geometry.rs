@@ -59,6 +59,23 @@ pub fn place_root(rng: &mut ChaCha8Rng, bbox_min: [f64; 2], bbox_max: [f64; 2], 
     (Vector3::new(x, y, TASK_ROOT_Z), a)
 }
 
+/// `place_root` for a task turned by up to a full turn: the yaw drawn first, then the root uniform in the
+/// workspace plane shrunk by the axis-aligned extent of the model's bounding box turned by that yaw, as
+/// RLBench's `SpawnBoundary.sample` keeps a turned object's box inside the plane (`SpawnBoundary::sample`
+/// does the same for objects). With small yaws the two differ little; at ±π the unturned box would let the
+/// model hang past the plane by its own depth.
+pub fn place_root_turned(rng: &mut ChaCha8Rng, bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw: f64) -> (Vector3<f64>, f64) {
+    let a = uniform(rng, -max_yaw, max_yaw);
+    let (c, s) = (a.cos(), a.sin());
+    let corners = [[bbox_min[0], bbox_min[1]], [bbox_min[0], bbox_max[1]], [bbox_max[0], bbox_min[1]], [bbox_max[0], bbox_max[1]]].map(|[x, y]| [c * x - s * y, s * x + c * y]);
+    let lo = [0, 1].map(|i| corners.iter().map(|p| p[i]).fold(f64::MAX, f64::min));
+    let hi = [0, 1].map(|i| corners.iter().map(|p| p[i]).fold(f64::MIN, f64::max));
+    let w = &WORKSPACE;
+    let x = uniform(rng, w.center[0] - w.half[0] - lo[0], w.center[0] + w.half[0] - hi[0]);
+    let y = uniform(rng, w.center[1] - w.half[1] - lo[1], w.center[1] + w.half[1] - hi[1]);
+    (Vector3::new(x, y, TASK_ROOT_Z), a)
+}
+
 /// RLBench's `SpawnBoundary.sample` in a rectangle of the table plane (centre and half extents, world or task
 /// frame as the caller keeps them): a yaw uniform in ±`max_yaw` first, then a position uniform in the
 /// boundary shrunk by the footprint's rotated extent, so that a square footprint of half side

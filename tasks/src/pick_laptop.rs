@@ -11,7 +11,7 @@
 //! every placement is worked.
 
 use crate::conditions::LiftedAbove;
-use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
+use crate::geometry::{keypose, nearest_half_turn, place_root_turned, tool_orientation, yaw, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -238,7 +238,8 @@ impl PickLaptop {
 
 impl Task for PickLaptop {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
-        let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
+        // The root's yaw spans a full turn: the workspace is shrunk by the box turned by it.
+        let (root, angle) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
         let on_table = |o: [f64; 2], z: f64| Vector3::new(root.x, root.y, z) + rot * Vector3::new(o[0], o[1], 0.0);
         let holder_z = TABLE_TOP + self.holder_half[2];
