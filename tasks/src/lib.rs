@@ -11,9 +11,11 @@ mod handover_item;
 mod handover_item_easy;
 mod lift_ball;
 mod lift_tray;
+mod pick_laptop;
 mod pick_plate;
 mod push_box;
 mod put_bottle_in_fridge;
+mod put_item_in_drawer;
 mod straighten_rope;
 mod sweep_to_dustpan;
 mod take_tray_out_of_oven;
@@ -79,8 +81,10 @@ pub static REGISTRY: &[TaskSpec] = &[
     lift_ball::SPEC,
     dual_push_buttons::SPEC,
     pick_plate::SPEC,
+    put_item_in_drawer::SPEC,
     put_bottle_in_fridge::SPEC,
     handover_item::SPEC,
+    pick_laptop::SPEC,
     straighten_rope::SPEC,
     sweep_to_dustpan::SPEC,
     lift_tray::SPEC,
