@@ -14,7 +14,7 @@ use robot::{Executor, Robot, Stage, TickObserver, Timer};
 use scenes::{SceneWriter, Sim};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
-use tasks::{Task, TaskSpec};
+use tasks::{Stages, Task, TaskSpec};
 
 /// Instrumentation of a worker's episodes. Only the benchmarks and `depth-eval` install one; a run has none.
 pub trait EpisodeObserver: Send {
@@ -59,6 +59,8 @@ pub struct Worker {
     /// Depth corruption applied to the views the policy sees.
     depth: DepthStage,
     observer: Option<Box<dyn EpisodeObserver>>,
+    /// The stages the task declared for its last episode (empty before the first).
+    stage_names: Vec<&'static str>,
 }
 
 impl Worker {
@@ -77,12 +79,17 @@ impl Worker {
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = corruption::stage_for_run(config, &sim.model)?;
-        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer })
+        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer, stage_names: Vec::new() })
     }
 
     /// Watches every control tick (the benchmark's bare replay records them).
     pub fn set_tick_observer(&mut self, observer: Option<Box<dyn TickObserver>>) {
         self.exec.set_observer(observer);
+    }
+
+    /// The stages of the task's last episode, in order (see `tasks::Task::stages`).
+    pub fn stage_names(&self) -> &[&'static str] {
+        &self.stage_names
     }
 
     pub fn policy(&self) -> &dyn Policy {
@@ -118,8 +125,11 @@ impl Worker {
         self.exec.home(&mut self.sim)?;
         let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)?;
         self.sim.forward()?;
-        // The success condition is the task's for this episode; the harness checks it from here on.
-        episode.begin(&mut self.sim)?;
+        // The success condition is the task's for this episode; the harness checks it from here on, and the
+        // task's stages (the staged score) with every state it checks.
+        let mut stages = Stages::new(self.task.stages());
+        episode.begin_with_stages(&mut self.sim, &mut stages)?;
+        self.stage_names = stages.names().to_vec();
         if let Some(o) = &mut self.observer {
             o.on_start(&self.sim)?;
         }
@@ -133,6 +143,10 @@ impl Worker {
             policy: self.config.policy.clone(),
             success: false,
             keyposes: 0,
+            stage: 0,
+            stages: stages.len() as u32,
+            stage_name: None,
+            staged_score: 0.0,
             failure_reason: None,
             wall_s: 0.0,
             timings: Default::default(),
@@ -186,7 +200,16 @@ impl Worker {
                 }
             };
             let condition = &mut episode.success;
-            let outcome = self.exec.execute(&mut self.sim, &action, &mut |s| condition.check(s), &mut timer)?;
+            let staged = &mut stages;
+            let outcome = self.exec.execute(
+                &mut self.sim,
+                &action,
+                &mut |s| {
+                    staged.check(s);
+                    condition.check(s)
+                },
+                &mut timer,
+            )?;
             record.keyposes += 1;
             success = outcome.success;
             record.keypose_log.push(KeyposeRecord { action, outcome });
@@ -197,6 +220,10 @@ impl Worker {
             }
         }
         record.success = success;
+        let reached = stages.reached(success);
+        record.stage = reached as u32;
+        record.stage_name = reached.checked_sub(1).map(|k| stages.names()[k].to_string());
+        record.staged_score = Stages::score(reached, stages.len());
         record.failure_reason = if success { None } else { Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes))) };
         record.timings = timer.totals;
         record.wall_s = t0.elapsed().as_secs_f64();

@@ -224,6 +224,10 @@ struct TableArgs {
     /// Also write table.md, table.tex and table.csv into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also print the staged scores in the layout of the MV-Actor paper's Table 2 beside the success table
+    /// (and write table_staged.md with --out).
+    #[arg(long)]
+    staged: bool,
 }
 
 #[derive(Args)]
@@ -416,8 +420,15 @@ fn cmd_table(a: TableArgs) -> Result<()> {
         Format::Csv => print!("{csv}"),
         Format::All => print!("{md}\n{tex}\n{csv}"),
     }
+    let staged = if a.staged { Some(harness::table::staged_markdown(&layout, &harness::table::load_staged(&layout, &a.dirs)?)?) } else { None };
+    if let Some(s) = &staged {
+        print!("\n{s}");
+    }
     if let Some(dir) = a.out {
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        if let Some(s) = &staged {
+            std::fs::write(dir.join("table_staged.md"), s)?;
+        }
         std::fs::write(dir.join("table.md"), &md)?;
         std::fs::write(dir.join("table.tex"), &tex)?;
         std::fs::write(dir.join("table.csv"), &csv)?;

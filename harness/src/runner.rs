@@ -70,12 +70,13 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
 
     let mut policy_metadata = serde_json::Value::Null;
     let mut first_error: Option<anyhow::Error> = None;
+    let mut stage_names: Vec<&'static str> = Vec::new();
     if !pending.is_empty() {
         let workers = req.workers.clamp(1, pending.len());
         let next = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let pending = Arc::new(pending);
-        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>)>>();
+        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>, Vec<&'static str>)>>();
         let mut handles = Vec::new();
         let servers = req.servers.max(1);
         for w in 0..workers {
@@ -92,7 +93,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                 while !stop.load(Ordering::Relaxed) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&ep) = pending.get(i) else { break };
-                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, worker.policy().metadata()));
+                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, worker.policy().metadata(), worker.stage_names().to_vec()));
                     if tx.send(r).is_err() {
                         break;
                     }
@@ -102,7 +103,8 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         drop(tx);
         for msg in rx {
             match msg {
-                Ok((rec, meta)) => {
+                Ok((rec, meta, names)) => {
+                    stage_names = names;
                     if let Err(e) = dir.append(&rec) {
                         first_error.get_or_insert(e);
                         stop.store(true, Ordering::Relaxed);
@@ -134,8 +136,14 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     }
     let mut summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
     summary.label = req.label.clone();
+    // A resumed run that ran nothing now keeps the stage names its earlier summary had.
+    summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names.iter().map(|s| s.to_string()).collect() };
     dir.write_summary(&summary)?;
     Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
+}
+
+fn previous_stage_names(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("summary.json")).ok().and_then(|t| serde_json::from_str::<Summary>(&t).ok()).map(|s| s.stage_names).unwrap_or_default()
 }
 
 /// Runs episode `ep`; over several servers, again from its start on the next server while a lost server ended

@@ -171,6 +171,47 @@ impl Condition for Ordered {
     }
 }
 
+/// Any of the conditions at the same moment (each is evaluated, so latched members see every state).
+pub struct Any(pub Vec<Box<dyn Condition>>);
+
+impl Condition for Any {
+    fn check(&mut self, s: &SimState) -> bool {
+        #[allow(clippy::unnecessary_fold)]
+        self.0.iter_mut().fold(false, |acc, c| c.check(s) || acc)
+    }
+    fn reset(&mut self) {
+        self.0.iter_mut().for_each(|c| c.reset());
+    }
+    fn pairs(&self, out: &mut Vec<(usize, usize)>) {
+        self.0.iter().for_each(|c| c.pairs(out));
+    }
+}
+
+/// Some geom of the arm's gripper (hand and fingers) touches one of `object_geoms` (a contact in this state):
+/// a gripper pressing or pushing an object it does not hold (a stage of the staged score; RLBench has no such
+/// condition).
+pub struct TouchedBy {
+    pub gripper_geoms: Vec<usize>,
+    pub object_geoms: Vec<usize>,
+}
+
+/// The geoms of an arm's gripper: its hand and both fingers.
+pub fn gripper_geoms(m: &scenes::ModelInfo, arm: &ArmIds) -> Vec<usize> {
+    (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], arm.hand_body)).collect()
+}
+
+impl Condition for TouchedBy {
+    fn check(&mut self, s: &SimState) -> bool {
+        let (a, b) = (&self.gripper_geoms, &self.object_geoms);
+        s.contacts.iter().any(|c| (a.contains(&c.geom1) && b.contains(&c.geom2)) || (a.contains(&c.geom2) && b.contains(&c.geom1)))
+    }
+}
+
+/// The geoms of a body (an object's collision and visual geoms), for conditions on the whole object.
+pub fn body_geoms(m: &scenes::ModelInfo, body: usize) -> Vec<usize> {
+    (0..m.ngeom).filter(|&g| m.geom_bodyid[g] == body).collect()
+}
+
 /// Negation of a condition.
 pub struct Not(pub Box<dyn Condition>);
 

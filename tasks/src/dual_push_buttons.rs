@@ -5,7 +5,7 @@
 
 use crate::conditions::{Condition, JointMoved, Ordered};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -156,6 +156,12 @@ fn pressed_in_order(travel_adr: [usize; 3]) -> Ordered {
 }
 
 impl Task for DualPushButtons {
+    /// Two stages: the first button pressed, then both in order (the success condition).
+    fn stages(&self) -> Vec<Stage> {
+        let first = JointMoved { qpos_adr: self.travel_adr[0], initial: 0.0, delta: PRESSED };
+        vec![("the first button pressed", Box::new(first)), ("both buttons pressed in order", Box::new(pressed_in_order(self.travel_adr)))]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
         let colours = VARIATION_COLOURS[variation as usize];
         for (geom, c) in self.base_geoms.iter().zip(colours) {

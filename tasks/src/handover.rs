@@ -6,7 +6,7 @@
 
 use crate::conditions::{held_by, not_held_by, All, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
-use crate::{Episode, Task};
+use crate::{Episode, Stage, Task};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -215,20 +215,39 @@ fn body_axes(s: &SimState, body: usize) -> Matrix3<f64> {
     *UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)).to_rotation_matrix().matrix()
 }
 
-impl<L: ItemLayout> Task for HandoverTask<L> {
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
-        let Placed { variation, instruction } = self.layout.place(scene, rng, variation)?;
-        self.plan = None;
-        self.take = None;
-        self.start_right = None;
+impl<L: ItemLayout> HandoverTask<L> {
+    /// RLBench's success of both handover tasks.
+    fn success(&self) -> All {
         let [left, right] = self.arms.clone();
-        let success = All(vec![
+        All(vec![
             // RLBench: the item inside the right gripper's attach volume and out of the left's (the left must
             // let go and withdraw), centre above SUCCESS_Z.
             Box::new(held_by(&right, self.item_geoms.clone())) as Box<dyn Condition>,
             Box::new(not_held_by(&left, self.item_geoms.clone())),
             Box::new(LiftedAbove { body: self.item, z: SUCCESS_Z }),
-        ]);
+        ])
+    }
+}
+
+impl<L: ItemLayout> Task for HandoverTask<L> {
+    /// Three stages: the left holds the item, the right has taken it from the left (held by the right, out
+    /// of the left's attach volume), then the success condition (also lifted).
+    fn stages(&self) -> Vec<Stage> {
+        let [left, right] = &self.arms;
+        let item = || self.item_geoms.clone();
+        vec![
+            ("the left holds the item", Box::new(held_by(left, item())) as Box<dyn Condition>),
+            ("the right has taken it from the left", Box::new(All(vec![Box::new(held_by(right, item())), Box::new(not_held_by(left, item()))]))),
+            ("the item lifted by the right", Box::new(self.success())),
+        ]
+    }
+
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
+        let Placed { variation, instruction } = self.layout.place(scene, rng, variation)?;
+        self.plan = None;
+        self.take = None;
+        self.start_right = None;
+        let success = self.success();
         Ok(Episode { variation, instruction, success: Box::new(success) })
     }
 

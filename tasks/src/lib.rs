@@ -39,6 +39,75 @@ pub trait Task: Send {
     /// The expert's keypose for step `step` of the current episode, from true simulator state; None when
     /// the expert's plan is complete.
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action>;
+    /// The stages of the current episode's staged score (MV-Actor's Table 2), in order, each a named
+    /// condition; the last one is the task's success. Called right after `setup`. The default declares none:
+    /// the success condition is then the only stage (score 0 or 1).
+    fn stages(&self) -> Vec<Stage> {
+        Vec::new()
+    }
+}
+
+/// One stage of a staged score: what it means, and the condition that says it was reached.
+pub type Stage = (&'static str, Box<dyn Condition>);
+
+/// Tracks how far an episode got through its task's stages. Like RLBench's ordered `ConditionSet`, at every
+/// check it advances over consecutive stages that hold, starting from the first not yet reached; a stage
+/// once reached stays reached. The success condition decides the last stage: an episode that succeeded
+/// reached every stage, one that did not reached at most all but the last.
+pub struct Stages {
+    names: Vec<&'static str>,
+    conditions: Vec<Box<dyn Condition>>,
+    met: usize,
+}
+
+impl Stages {
+    /// The declared stages, or the single stage `success` when none are.
+    pub fn new(declared: Vec<Stage>) -> Stages {
+        if declared.is_empty() {
+            return Stages { names: vec!["success"], conditions: Vec::new(), met: 0 };
+        }
+        let (names, conditions) = declared.into_iter().unzip();
+        Stages { names, conditions, met: 0 }
+    }
+    pub fn names(&self) -> &[&'static str] {
+        &self.names
+    }
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+    /// Clears what was reached (the start of an episode).
+    pub fn reset(&mut self) {
+        self.met = 0;
+        self.conditions.iter_mut().for_each(|c| c.reset());
+    }
+    fn pairs(&self, out: &mut Vec<(usize, usize)>) {
+        self.conditions.iter().for_each(|c| c.pairs(out));
+    }
+    /// Advances over the stages that hold in `s` (call it with every state the success condition sees).
+    pub fn check(&mut self, s: &SimState) {
+        while self.met < self.conditions.len() && self.conditions[self.met].check(s) {
+            self.met += 1;
+        }
+    }
+    /// Stages reached, given whether the episode succeeded (0..=len).
+    pub fn reached(&self, success: bool) -> usize {
+        if success {
+            self.len()
+        } else {
+            self.met.min(self.len() - 1)
+        }
+    }
+    /// The partial score of `reached` of `of` stages as MV-Actor's Table 2 counts it: 0.5 per stage of a
+    /// two-stage task, 0.33, 0.66 and 1.0 for a three-stage one (k/n truncated to two decimals; all stages 1).
+    pub fn score(reached: usize, of: usize) -> f64 {
+        if of == 0 || reached >= of {
+            return if of == 0 { 0.0 } else { 1.0 };
+        }
+        (100 * reached / of) as f64 / 100.0
+    }
 }
 
 /// Static facts about a task and how to build it.
@@ -62,9 +131,18 @@ impl Episode {
     /// the geom distances the condition reads with every state. The harness (and the task tests' rig) call
     /// this right after `Task::setup`.
     pub fn begin(&mut self, sim: &mut scenes::Sim) -> Result<()> {
+        self.begin_with_stages(sim, &mut Stages::new(Vec::new()))
+    }
+
+    /// `begin`, also clearing the episode's stages and watching the geom pairs their conditions read.
+    pub fn begin_with_stages(&mut self, sim: &mut scenes::Sim, stages: &mut Stages) -> Result<()> {
         self.success.reset();
+        stages.reset();
         let mut pairs = Vec::new();
         self.success.pairs(&mut pairs);
+        stages.pairs(&mut pairs);
+        pairs.sort_unstable();
+        pairs.dedup();
         sim.watch_pairs(&pairs)
     }
 }

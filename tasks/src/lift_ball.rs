@@ -1,9 +1,9 @@
 //! PerAct2 `bimanual_lift_ball` (LB): a 0.30 m ball, mass 1 kg, squeezed from ±y between the two grippers
 //! (held by contact alone, it is not graspable) and lifted until its centre is at world z ≥ 0.95.
 
-use crate::conditions::LiftedAbove;
+use crate::conditions::{body_geoms, gripper_geoms, All, Condition, LiftedAbove, TouchedBy};
 use crate::geometry::{keypose, place_root, tool_orientation, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::Vector3;
@@ -44,11 +44,17 @@ struct LiftBall {
     radius: f64,
     /// The expert's squeeze axis (world; the left squeezes from its + end).
     squeeze_axis: Vector3<f64>,
+    /// Geoms of the two grippers (left, right) and of the ball, for the staged score.
+    grippers: [Vec<usize>; 2],
+    ball_geoms: Vec<usize>,
 }
 
-fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let ball_body = m.id(ObjKind::Body, "ball")?;
     Ok(Box::new(LiftBall {
-        ball_body: m.id(ObjKind::Body, "ball")?,
+        grippers: robot.arms.each_ref().map(|a| gripper_geoms(m, a)),
+        ball_geoms: body_geoms(m, ball_body),
+        ball_body,
         ball_joint: m.id(ObjKind::Joint, "ball_joint")?,
         radius: m.geom_size_of("ball")?[0],
         squeeze_axis: Vector3::y(),
@@ -66,6 +72,12 @@ impl Task for LiftBall {
         // root's yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes an arm out of reach).
         self.squeeze_axis = crate::geometry::yaw(SQUEEZE_TURN) * Vector3::y();
         Ok(Episode { variation: 0, instruction: "Lift the ball".into(), success: Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }) })
+    }
+
+    /// Two stages: both grippers on the ball, then the ball lifted (the success condition).
+    fn stages(&self) -> Vec<Stage> {
+        let touch = |a: usize| Box::new(TouchedBy { gripper_geoms: self.grippers[a].clone(), object_geoms: self.ball_geoms.clone() }) as Box<dyn Condition>;
+        vec![("both grippers squeeze the ball", Box::new(All(vec![touch(0), touch(1)]))), ("the ball lifted", Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }))]
     }
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {

@@ -6,9 +6,9 @@
 //! reach, that arm comes in turned toward its own side, pinching nearer the end's corner. Success: tray and
 //! item at world z ≥ 1.2, the tray held by both grippers.
 
-use crate::conditions::{held_by, All, Condition, LiftedAbove};
+use crate::conditions::{held_by, All, Any, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -228,7 +228,32 @@ impl LiftTray {
     }
 }
 
+impl LiftTray {
+    /// RLBench's success: tray and item lifted, the tray between both grippers' fingers.
+    fn success(&self) -> All {
+        let [left, right] = self.arms.clone();
+        All(vec![
+            Box::new(LiftedAbove { body: self.tray_body, z: SUCCESS_Z }) as Box<dyn Condition>,
+            Box::new(LiftedAbove { body: self.item_body, z: SUCCESS_Z }),
+            // RLBench: the tray detected by both grippers' attach volumes (between the fingers).
+            Box::new(held_by(&left, self.tray_geoms.clone())),
+            Box::new(held_by(&right, self.tray_geoms.clone())),
+        ])
+    }
+}
+
 impl Task for LiftTray {
+    /// Three stages (as the MV-Actor paper stages its real-robot lift_plate): one gripper holds the tray,
+    /// both hold it, tray and item lifted (the success condition).
+    fn stages(&self) -> Vec<Stage> {
+        let held = |a: usize| Box::new(held_by(&self.arms[a], self.tray_geoms.clone())) as Box<dyn Condition>;
+        vec![
+            ("one gripper holds the tray", Box::new(Any(vec![held(0), held(1)]))),
+            ("both grippers hold the tray", Box::new(All(vec![held(0), held(1)]))),
+            ("tray and item lifted", Box::new(self.success())),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
@@ -242,14 +267,7 @@ impl Task for LiftTray {
         scene.place_free(self.item_joint, item, &rot)?;
         self.chosen = None;
         self.pinch = None;
-        let [left, right] = self.arms.clone();
-        let success = All(vec![
-            Box::new(LiftedAbove { body: self.tray_body, z: SUCCESS_Z }) as Box<dyn Condition>,
-            Box::new(LiftedAbove { body: self.item_body, z: SUCCESS_Z }),
-            // RLBench: the tray detected by both grippers' attach volumes (between the fingers).
-            Box::new(held_by(&left, self.tray_geoms.clone())),
-            Box::new(held_by(&right, self.tray_geoms.clone())),
-        ]);
+        let success = self.success();
         Ok(Episode { variation: 0, instruction: "Lift the tray".into(), success: Box::new(success) })
     }
 

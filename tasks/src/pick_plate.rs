@@ -3,9 +3,9 @@
 //! the right gripper, from its own side (+x), takes the raised rim and lifts the plate until its centre is
 //! at world z ≥ 1.0.
 
-use crate::conditions::LiftedAbove;
+use crate::conditions::{body_geoms, gripper_geoms, held_by, Condition, LiftedAbove, TouchedBy};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -84,11 +84,17 @@ struct PickPlate {
     press_tangent: Vector3<f64>,
     /// The right tcp's grasp pose, fixed when the grasp is made.
     grasp: (Vector3<f64>, UnitQuaternion<f64>),
+    /// Geoms of the left gripper and of the plate, for the staged score.
+    left_gripper: Vec<usize>,
+    plate_geoms: Vec<usize>,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let plate_body = m.id(ObjKind::Body, "plate")?;
     Ok(Box::new(PickPlate {
-        plate_body: m.id(ObjKind::Body, "plate")?,
+        left_gripper: gripper_geoms(m, &robot.arms[0]),
+        plate_geoms: body_geoms(m, plate_body),
+        plate_body,
         plate_joint: m.id(ObjKind::Joint, "plate_joint")?,
         arms: robot.arms.clone(),
         press_at: Vector3::zeros(),
@@ -137,6 +143,18 @@ fn tilted(pos: Vector3<f64>, rot: &UnitQuaternion<f64>, theta: f64) -> (Vector3<
 }
 
 impl Task for PickPlate {
+    /// Three stages (as the MV-Actor paper stages its real-robot lift_plate): the left presses the plate's
+    /// rim, the right takes the raised rim (inside its attach volume), the plate lifted (the success
+    /// condition).
+    fn stages(&self) -> Vec<Stage> {
+        let press = TouchedBy { gripper_geoms: self.left_gripper.clone(), object_geoms: self.plate_geoms.clone() };
+        vec![
+            ("the left presses the rim", Box::new(press) as Box<dyn Condition>),
+            ("the right holds the raised rim", Box::new(held_by(&self.arms[1], self.plate_geoms.clone()))),
+            ("the plate lifted", Box::new(LiftedAbove { body: self.plate_body, z: SUCCESS_Z })),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // PerAct2 places this task's root without rotation.
         let (root, _) = place_root(rng, BBOX_MIN, BBOX_MAX, 0.0);

@@ -1,9 +1,9 @@
 //! PerAct2 `bimanual_push_box` (PB): a heavy box pushed along the task's +y by both grippers, side by side,
 //! until it covers the red target area's centre.
 
-use crate::conditions::Detected;
+use crate::conditions::{body_geoms, gripper_geoms, All, Condition, Detected, TouchedBy};
 use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -58,10 +58,16 @@ struct PushBox {
     target_half: [f64; 3],
     /// The task root's yaw rotation: the push runs along its y axis.
     root_rot: UnitQuaternion<f64>,
+    /// Geoms of the two grippers (left, right) and of the box, for the staged score.
+    grippers: [Vec<usize>; 2],
+    box_geoms: Vec<usize>,
 }
 
-fn build(m: &ModelInfo, _robot: &Robot) -> Result<Box<dyn Task>> {
+fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let box_body = m.id(ObjKind::Body, "box")?;
     Ok(Box::new(PushBox {
+        grippers: robot.arms.each_ref().map(|a| gripper_geoms(m, a)),
+        box_geoms: body_geoms(m, box_body),
         box_body: m.id(ObjKind::Body, "box")?,
         box_geom: m.id(ObjKind::Geom, "box")?,
         sensor: m.id(ObjKind::Geom, "success0")?,
@@ -85,6 +91,12 @@ impl Task for PushBox {
         // RLBench's DetectedCondition(cube, success0): any part of the box over the target's centre square.
         let success = Detected::new(vec![self.box_geom], self.sensor);
         Ok(Episode { variation: 0, instruction: "push the box to the red area".into(), success: Box::new(success) })
+    }
+
+    /// Two stages: both grippers against the box, then RLBench's success (the box over the target).
+    fn stages(&self) -> Vec<Stage> {
+        let touch = |a: usize| Box::new(TouchedBy { gripper_geoms: self.grippers[a].clone(), object_geoms: self.box_geoms.clone() }) as Box<dyn Condition>;
+        vec![("both grippers push the box", Box::new(All(vec![touch(0), touch(1)]))), ("the box covers the target", Box::new(Detected::new(vec![self.box_geom], self.sensor)))]
     }
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {

@@ -157,6 +157,17 @@ pub struct EpisodeRecord {
     pub policy: String,
     pub success: bool,
     pub keyposes: u32,
+    /// Staged score (MV-Actor's Table 2): stages of the task the episode reached, of `stages` declared (the
+    /// task's `Task::stages`, in order; a task that declares none has the one stage `success`), the name of
+    /// the furthest reached (None for none) and its partial score.
+    #[serde(default)]
+    pub stage: u32,
+    #[serde(default)]
+    pub stages: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage_name: Option<String>,
+    #[serde(default)]
+    pub staged_score: f64,
     pub failure_reason: Option<String>,
     pub wall_s: f64,
     #[serde(default, skip_deserializing)]
@@ -207,6 +218,9 @@ pub struct VariationStats {
     pub episodes: u64,
     pub successes: u64,
     pub success_rate: f64,
+    /// Mean staged score of the variation's episodes (see `EpisodeRecord::staged_score`).
+    #[serde(default)]
+    pub mean_staged_score: f64,
 }
 
 /// A run's `summary.json`. Read back by `harness table`: only the fields that place a cell (task, policy,
@@ -225,6 +239,15 @@ pub struct Summary {
     pub success_rate: f64,
     #[serde(default)]
     pub wilson95: [f64; 2],
+    /// Mean staged score over the episodes (MV-Actor's Table 2 scoring, in [0, 1]).
+    #[serde(default)]
+    pub mean_staged_score: f64,
+    /// How many episodes reached each number of stages (index k: k stages reached).
+    #[serde(default)]
+    pub stage_counts: Vec<u64>,
+    /// The task's stages in order (`Task::stages`), as the episodes of this run declared them.
+    #[serde(default)]
+    pub stage_names: Vec<String>,
     #[serde(default)]
     pub per_variation: BTreeMap<u32, VariationStats>,
     #[serde(default)]
@@ -259,10 +282,17 @@ impl Summary {
         let s = records.iter().filter(|r| r.success).count() as u64;
         let mut per_variation: BTreeMap<u32, VariationStats> = BTreeMap::new();
         let mut failure_reasons = BTreeMap::new();
+        let mut stage_counts: Vec<u64> = Vec::new();
         for r in records {
-            let v = per_variation.entry(r.variation).or_insert(VariationStats { episodes: 0, successes: 0, success_rate: 0.0 });
+            let v = per_variation.entry(r.variation).or_insert(VariationStats { episodes: 0, successes: 0, success_rate: 0.0, mean_staged_score: 0.0 });
             v.episodes += 1;
             v.successes += r.success as u64;
+            v.mean_staged_score += r.staged_score;
+            let k = r.stage as usize;
+            if stage_counts.len() <= k {
+                stage_counts.resize(k + 1, 0);
+            }
+            stage_counts[k] += 1;
             if let Some(f) = &r.failure_reason {
                 // Group by the reason's kind, not its numbers.
                 let key: String = f.split(':').next().unwrap_or(f).trim().to_string();
@@ -271,6 +301,7 @@ impl Summary {
         }
         for v in per_variation.values_mut() {
             v.success_rate = v.successes as f64 / v.episodes as f64;
+            v.mean_staged_score /= v.episodes as f64;
         }
         let mean = |f: &dyn Fn(&EpisodeRecord) -> f64| if n == 0 { 0.0 } else { records.iter().map(f).sum::<f64>() / n as f64 };
         Summary {
@@ -282,6 +313,9 @@ impl Summary {
             successes: s,
             success_rate: if n == 0 { 0.0 } else { s as f64 / n as f64 },
             wilson95: wilson95(s, n),
+            mean_staged_score: mean(&|r| r.staged_score),
+            stage_counts,
+            stage_names: Vec::new(),
             per_variation,
             mean_keyposes: mean(&|r| r.keyposes as f64),
             failure_reasons,

@@ -42,6 +42,7 @@
 mod layout;
 mod load;
 mod render;
+mod staged;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -53,6 +54,7 @@ use layout::{fmt_tenths, paper, pct_tenths, to_tenths};
 pub use layout::{Layout, TaskColumn, AVG};
 pub use load::{load_measured, MeasuredCell};
 pub use render::{csv_field, Format};
+pub use staged::{load_staged, staged_markdown, StagedCell};
 
 /// Category given to rows of learned policies measured by this harness.
 pub const MEASURED_CATEGORY: &str = "Measured (this harness)";

@@ -1,0 +1,124 @@
+//! Staged scores (MV-Actor's Table 2): every task's stages, tracked at every control tick as the harness
+//! tracks them, advance in order along the expert's episode; an episode cut short after a stage was
+//! reached stands at that stage and not the next; a successful one reached them all.
+
+mod common;
+
+use common::{rig, MAX_KEYPOSES};
+use robot::Timer;
+use tasks::Stages;
+
+/// Runs the expert on episode 0 of `task`, tracking its stages; returns the stages reached after each
+/// keypose (as an episode ended there would count them) and whether the episode succeeded.
+fn staged_expert(task: &str) -> (Vec<usize>, bool, usize) {
+    let mut r = rig(task);
+    r.setup_drawn(0);
+    let mut stages = Stages::new(r.task.stages());
+    // The rig's `setup` began the episode with the success condition's pairs only; watch the stages' too.
+    r.episode.as_mut().unwrap().begin_with_stages(&mut r.sim, &mut stages).unwrap();
+    let n = stages.len();
+    let mut after = Vec::new();
+    for step in 0..MAX_KEYPOSES {
+        let state = r.state();
+        let Some(action) = r.task.expert(&state, step) else { break };
+        let condition = &mut r.episode.as_mut().unwrap().success;
+        let out = r
+            .exec
+            .execute(
+                &mut r.sim,
+                &action,
+                &mut |s| {
+                    stages.check(s);
+                    condition.check(s)
+                },
+                &mut Timer::default(),
+            )
+            .unwrap();
+        after.push(stages.reached(out.success));
+        if out.success {
+            return (after, true, n);
+        }
+    }
+    (after, false, n)
+}
+
+fn check(task: &str, expect_stages: usize) {
+    let (after, success, n) = staged_expert(task);
+    assert_eq!(n, expect_stages, "{task} declares {expect_stages} stages");
+    assert!(success, "{task}: the expert succeeds ({after:?})");
+    assert!(after.windows(2).all(|w| w[0] <= w[1]), "{task}: stages never go back: {after:?}");
+    assert_eq!(*after.last().unwrap(), n, "{task}: a successful episode reached every stage");
+    assert_eq!(after[0], 0, "{task}: the first keypose (an approach) reaches no stage: {after:?}");
+    // A partial episode: ended after the first keypose that reached stage k < n, it stands at k, not k + 1.
+    let (cut, &k) = after.iter().enumerate().find(|(_, &k)| k > 0 && k < n).unwrap_or_else(|| panic!("{task}: some keypose ends partway: {after:?}"));
+    assert!(k < n && after[..cut].iter().all(|&j| j < k), "{task}: stage {k} first reached at keypose {cut}: {after:?}");
+    assert!(Stages::score(k, n) < 1.0 && Stages::score(k, n) > 0.0);
+}
+
+#[test]
+fn stage_scores_follow_table2() {
+    assert_eq!([Stages::score(1, 2), Stages::score(2, 2)], [0.5, 1.0]);
+    assert_eq!([Stages::score(0, 3), Stages::score(1, 3), Stages::score(2, 3), Stages::score(3, 3)], [0.0, 0.33, 0.66, 1.0]);
+    // A task that declares no stages has one: the success condition.
+    let s = Stages::new(Vec::new());
+    assert_eq!((s.len(), s.reached(false), s.reached(true)), (1, 0, 1));
+}
+
+#[test]
+fn lift_ball_squeezed_is_stage_one_of_two() {
+    let (after, _, _) = staged_expert("lift_ball");
+    // Approach, close in (1 cm off the surface), squeeze, lift: squeezed by the third keypose, lifted only by
+    // the fourth.
+    assert_eq!(after, [0, 0, 1, 2]);
+}
+
+#[test]
+fn handover_stages_in_order() {
+    check("handover_item", 3);
+    check("handover_item_easy", 3);
+}
+
+#[test]
+fn lift_tray_and_pick_plate_stages() {
+    check("lift_tray", 3);
+    check("pick_plate", 3);
+}
+
+#[test]
+fn push_box_and_buttons_stages() {
+    check("push_box", 2);
+    // The expert presses both buttons in one keypose; a state with only the first pressed is stage 1 of 2.
+    let (after, success, n) = staged_expert("dual_push_buttons");
+    assert!(success && n == 2 && after.last() == Some(&2), "{after:?}");
+    let mut r = rig("dual_push_buttons");
+    r.setup_drawn(0);
+    let mut stages = Stages::new(r.task.stages());
+    r.episode.as_mut().unwrap().begin_with_stages(&mut r.sim, &mut stages).unwrap();
+    let first = r.sim.model.jnt_qposadr[r.id(scenes::ObjKind::Joint, "button0_joint")];
+    let second = r.sim.model.jnt_qposadr[r.id(scenes::ObjKind::Joint, "button1_joint")];
+    let mut s = r.state();
+    s.qpos[second] = 0.005;
+    stages.check(&s);
+    assert_eq!(stages.reached(false), 0, "the second button alone is no stage");
+    s.qpos[second] = 0.0;
+    s.qpos[first] = 0.005;
+    stages.check(&s);
+    assert_eq!(stages.reached(false), 1, "the first button pressed");
+    s.qpos[second] = 0.005;
+    stages.check(&s);
+    assert_eq!(stages.reached(false), 1, "both pressed, yet no success: the last stage is the success condition's");
+    assert_eq!(stages.reached(true), 2);
+}
+
+#[test]
+fn noop_reaches_no_stage() {
+    let mut r = rig("handover_item");
+    r.setup_drawn(1);
+    let mut stages = Stages::new(r.task.stages());
+    r.episode.as_mut().unwrap().begin_with_stages(&mut r.sim, &mut stages).unwrap();
+    for _ in 0..3 {
+        r.hold(0.5);
+        stages.check(&r.state());
+    }
+    assert_eq!(stages.reached(false), 0);
+}
