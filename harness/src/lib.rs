@@ -2,10 +2,12 @@
 //! The `harness` binary (src/main.rs) is a thin CLI over these modules.
 pub mod bench;
 pub mod corruption;
+pub mod dataset;
 pub mod depth_bench;
 pub mod depth_eval;
 pub mod episode;
 pub mod observe;
+pub mod offline;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;

@@ -40,6 +40,96 @@ enum Cmd {
     BenchDepth(BenchDepthArgs),
     /// Write a task's camera views at the start of an episode as PNGs (RGB, and depth in mm as 16-bit).
     Snapshot(SnapshotArgs),
+    /// Run the expert and write its successful demonstrations as a dataset: 3DFA's PerAct2 zarr (keyframe
+    /// rows) or LeRobot v2.1 (dense frames with keyframe flags, images embedded as PNG).
+    Collect(CollectArgs),
+    /// Offline action metrics (the MV-Actor paper's Table 3) of a policy on a collected 3dfa dataset.
+    OfflineEval(OfflineEvalArgs),
+}
+
+#[derive(Args)]
+struct CollectArgs {
+    /// Task name, or `all`.
+    #[arg(long)]
+    task: String,
+    /// Successful demonstrations per task.
+    #[arg(long, default_value_t = 10)]
+    episodes: u64,
+    /// Episodes tried per task at most (default: 4 × --episodes).
+    #[arg(long)]
+    max_attempts: Option<u64>,
+    /// 3dfa (3DFA's PerAct2 zarr) or lerobot (LeRobot v2.1).
+    #[arg(long)]
+    format: String,
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// LeRobot frames per second (a divisor of the 50 Hz control rate).
+    #[arg(long, default_value_t = 10)]
+    fps: u32,
+    /// 3DFA split name: the zarr is <out>/<split>.zarr.
+    #[arg(long, default_value = "train")]
+    split: String,
+    #[arg(long)]
+    no_progress: bool,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+#[derive(Args)]
+struct OfflineEvalArgs {
+    /// A directory `harness collect --format 3dfa` wrote.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Policy (as `run --policy`).
+    #[arg(long, default_value = "oracle")]
+    policy: String,
+    #[arg(long = "policy-arg", value_parser = parse_key_value)]
+    policy_args: Vec<(String, String)>,
+    #[arg(long, default_value_t = 300.0)]
+    policy_timeout: f64,
+    #[arg(long = "python-path")]
+    python_path: Vec<PathBuf>,
+    /// Also write the metrics as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn cmd_collect(a: CollectArgs) -> Result<()> {
+    let format = harness::dataset::Format::parse(&a.format).with_context(|| format!("--format must be 3dfa or lerobot, not `{}`", a.format))?;
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
+    let tasks = specs.iter().map(|s| Ok((*s, make_config(s.name, "oracle", a.seed, None, &a.sim)?))).collect::<Result<Vec<_>>>()?;
+    let info = harness::dataset::collect(harness::dataset::CollectRequest {
+        tasks,
+        demos: a.episodes,
+        max_attempts: a.max_attempts.unwrap_or(4 * a.episodes),
+        format,
+        out: a.out.clone(),
+        fps: a.fps,
+        split: a.split.clone(),
+        progress: !a.no_progress,
+    })?;
+    for t in &info.tasks {
+        println!("{}: {} demos of {} tried ({} failed)", t.task, t.demos, t.attempts, t.failed);
+    }
+    println!("dataset ({}) in {}", a.format, a.out.display());
+    Ok(())
+}
+
+fn cmd_offline_eval(a: OfflineEvalArgs) -> Result<()> {
+    scenes::extend_sys_path(&a.python_path)?;
+    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let make = policy_factory(&pspec)?;
+    let rep = harness::offline::offline_eval(&a.dataset, &a.policy, &|| make(0))?;
+    print!("{}", rep.to_markdown());
+    if let Some(out) = a.out {
+        std::fs::write(&out, serde_json::to_string_pretty(&rep)?).with_context(|| format!("cannot write {}", out.display()))?;
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -494,6 +584,8 @@ fn main() {
         Cmd::DepthEval(a) => cmd_depth_eval(a),
         Cmd::BenchDepth(a) => cmd_bench_depth(a),
         Cmd::Snapshot(a) => cmd_snapshot(a),
+        Cmd::Collect(a) => cmd_collect(a),
+        Cmd::OfflineEval(a) => cmd_offline_eval(a),
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");

@@ -23,6 +23,13 @@ pub const PINNED_PACKAGES: &[&str] = &[
     "pyopengl==3.1.10",
 ];
 
+/// The dataset writers and readers (`harness collect`, `offline-eval`): zarr-python 2 (3DFA's loader uses its
+/// `DirectoryStore` and `LRUStoreCache`, which zarr 3 removed) with numcodecs' Blosc, and pyarrow for LeRobot's
+/// parquet, with their pure-Python dependencies (installed without dependency resolution, so every one is
+/// listed). numpy is the pinned one above. Installed on first use only, into a directory of their own.
+pub const DATASET_PACKAGES: &[&str] =
+    &["zarr==2.18.7", "numcodecs==0.15.2", "asciitree==1.0.0", "fasteners==0.20", "deprecated==1.3.1", "wrapt==2.5.2", "pyarrow==22.0.0"];
+
 /// Environment variable naming an existing directory (site-packages or a `--target` dir) that already holds
 /// the packages; provisioning is then skipped.
 pub const PYTHONPATH_ENV: &str = "HARNESS_PYTHON_PACKAGES";
@@ -49,11 +56,27 @@ fn cache_root() -> PathBuf {
 
 /// Directory name that changes whenever the interpreter version or a pin changes.
 fn env_dir_name() -> String {
+    format!("py{}-mujoco{}-{:08x}", linked_python_version(), MUJOCO_VERSION, pins_hash(PINNED_PACKAGES))
+}
+
+fn pins_hash(pins: &[&str]) -> u32 {
     let mut h: u64 = 0xcbf29ce484222325;
-    for b in PINNED_PACKAGES.join(" ").bytes() {
+    for b in pins.join(" ").bytes() {
         h = (h ^ b as u64).wrapping_mul(0x100000001b3);
     }
-    format!("py{}-mujoco{}-{:08x}", linked_python_version(), MUJOCO_VERSION, h as u32)
+    h as u32
+}
+
+/// A directory holding `pins` (installed on first use, like the pinned packages) for an optional feature
+/// named `label`, e.g. the dataset writers; the caller puts it on `sys.path`.
+pub fn feature_packages_dir(label: &str, pins: &[&str]) -> Result<PathBuf> {
+    let root = cache_root();
+    let name = format!("py{}-{label}-{:08x}", linked_python_version(), pins_hash(pins));
+    let dir = root.join(&name);
+    if !dir.join(".complete").is_file() {
+        install_into(&root, &dir, &name, pins)?;
+    }
+    Ok(dir)
 }
 
 /// Returns the directory to put on `sys.path`, provisioning it if needed.
@@ -88,15 +111,19 @@ fn resolve() -> Result<PathBuf> {
 }
 
 fn install(root: &Path, dir: &Path) -> Result<()> {
+    install_into(root, dir, &env_dir_name(), PINNED_PACKAGES)
+}
+
+fn install_into(root: &Path, dir: &Path, name: &str, pins: &[&str]) -> Result<()> {
     std::fs::create_dir_all(root).with_context(|| format!("cannot create the cache directory {} (set {CACHE_ENV} to a writable one)", root.display()))?;
-    let tmp = root.join(format!("{}.partial-{}", env_dir_name(), std::process::id()));
+    let tmp = root.join(format!("{name}.partial-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    eprintln!("harness: first run: installing {} for Python {} into {} (one time, about a minute)…", PINNED_PACKAGES.join(" "), linked_python_version(), dir.display());
+    eprintln!("harness: first use: installing {} for Python {} into {} (one time, about a minute)…", pins.join(" "), linked_python_version(), dir.display());
     let python = linked_python();
     let out = Command::new(python)
         .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-deps", "--target"])
         .arg(&tmp)
-        .args(PINNED_PACKAGES)
+        .args(pins)
         .output()
         .with_context(|| format!("cannot run `{python} -m pip`: install pip for that interpreter (Debian: apt-get install python3-pip)"))?;
     if !out.status.success() {
@@ -107,7 +134,7 @@ fn install(root: &Path, dir: &Path) -> Result<()> {
         }
         bail!("installing the pinned Python packages failed (is PyPI reachable?):\n{stderr}");
     }
-    std::fs::write(tmp.join(".complete"), PINNED_PACKAGES.join("\n"))?;
+    std::fs::write(tmp.join(".complete"), pins.join("\n"))?;
     match std::fs::rename(&tmp, dir) {
         Ok(()) => {}
         // Another process finished the same install first: theirs is as good as ours.

@@ -237,6 +237,23 @@ pub fn extend_sys_path(dirs: &[std::path::PathBuf]) -> Result<()> {
     .map_err(py_err)
 }
 
+/// Provisions the packages of an optional feature (`python_env::feature_packages_dir`) and appends their
+/// directory to the embedded interpreter's sys.path (once per process).
+pub fn add_feature_packages(label: &str, pins: &[&str]) -> Result<std::path::PathBuf> {
+    init_python()?;
+    let dir = python_env::feature_packages_dir(label, pins)?;
+    let d = dir.to_string_lossy().to_string();
+    Python::attach(|py| -> PyResult<()> {
+        let path = py.import("sys")?.getattr("path")?;
+        if !path.contains(&d)? {
+            path.call_method1("append", (d,))?;
+        }
+        Ok(())
+    })
+    .map_err(py_err)?;
+    Ok(dir)
+}
+
 /// Version of the mujoco package actually loaded.
 pub fn mujoco_version() -> Result<String> {
     init_python()?;

@@ -135,6 +135,10 @@ fn min_jerk(s: f64) -> f64 {
 /// Only instrumentation installs one (the benchmark replays the same calls bare); a run has none.
 pub trait TickObserver: Send {
     fn on_tick(&mut self, ctrl: &[f64], steps: usize);
+    /// After the tick's physics steps, with the simulation (to read or render the state the tick left).
+    fn after_tick(&mut self, _sim: &mut Sim) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Drives the two arms. Owns the commanded control vector, so gripper and joint targets persist across
@@ -173,7 +177,11 @@ impl Executor {
         if let Some(o) = &mut self.observer {
             o.on_tick(&self.ctrl, self.cfg.tick_steps);
         }
-        sim.set_ctrl_and_step(&self.ctrl, self.cfg.tick_steps)
+        sim.set_ctrl_and_step(&self.ctrl, self.cfg.tick_steps)?;
+        if let Some(o) = &mut self.observer {
+            o.after_tick(sim)?;
+        }
+        Ok(())
     }
 
     /// One tick, then the success condition on the state it left.

@@ -1,0 +1,285 @@
+//! `harness offline-eval`: the MV-Actor paper's offline action metrics (Table 3) on a collected 3DFA
+//! dataset. Each keyframe row's observation (cameras, proprioception, instruction) is handed to the policy,
+//! whose keypose is scored against the row's `action`.
+//!
+//! The oracle needs true simulator state, which a dataset does not hold, so every demo is re-simulated from
+//! its recorded seed with the configuration it was collected with, through the ordinary episode loop: at
+//! keyframe k the simulation stands exactly where the demo stood (the episode is deterministic given its
+//! seed), the policy under test gets row k's observation (with the expert's keypose from the re-simulated
+//! state, which only the oracle reads), and the simulation is then driven by the demo's own action (teacher
+//! forcing), so the next keyframe is the demo's next keyframe whatever the policy predicted. A re-simulated
+//! expert keypose that differs from the recorded action means the replay diverged: that is an error.
+//!
+//! Metrics, as 3DFA computes them (`utils/trainers/utils.py` `compute_metrics`), per hand and keyframe:
+//! pos_l2 = ‖p̂ − p‖₂ (m); pos_acc = share with pos_l2 < 0.01 m; rot_l1 = min(‖q̂ − q‖₁, ‖q̂ + q‖₁) over the
+//! xyzw quaternion (sign-symmetric); rot_acc = share with rot_l1 < 0.025; gripper = share with
+//! (ô ≥ 0.5) = (o ≥ 0.5). The predicted quaternion is normalised first (the executor does the same).
+
+use crate::dataset::{read_info, DemoRecord, Format, Zarr3dfaData, PERACT2_TASKS};
+use crate::episode::Worker;
+use anyhow::{bail, Context, Result};
+use contract::{Action, ArmState, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+/// Thresholds of 3DFA's `compute_metrics` (`pos_acc_001`, `rot_acc_0025`).
+pub const POS_ACC_M: f64 = 0.01;
+pub const ROT_ACC_L1: f64 = 0.025;
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Metrics {
+    /// Keyframe rows scored (each counts both hands).
+    pub rows: u64,
+    /// Rows the policy returned no action for (an error or a stop); they count as misses with the
+    /// policy's action taken as "stay where the arms are".
+    pub failed: u64,
+    pub pos_l2: f64,
+    pub pos_acc: f64,
+    pub rot_l1: f64,
+    pub rot_acc: f64,
+    pub gripper_acc: f64,
+}
+
+#[derive(Default, Clone)]
+struct Sums {
+    n: u64,
+    rows: u64,
+    failed: u64,
+    pos_l2: f64,
+    pos_ok: u64,
+    rot_l1: f64,
+    rot_ok: u64,
+    grip_ok: u64,
+}
+
+impl Sums {
+    fn add(&mut self, pred: &[f64; 8], gt: &[f32]) {
+        let d: f64 = (0..3).map(|i| (pred[i] - gt[i] as f64).powi(2)).sum::<f64>().sqrt();
+        let norm = (3..7).map(|i| pred[i] * pred[i]).sum::<f64>().sqrt().max(1e-12);
+        let q: Vec<f64> = (3..7).map(|i| pred[i] / norm).collect();
+        let minus: f64 = (0..4).map(|i| (q[i] - gt[3 + i] as f64).abs()).sum();
+        let plus: f64 = (0..4).map(|i| (q[i] + gt[3 + i] as f64).abs()).sum();
+        let r = minus.min(plus);
+        self.n += 1;
+        self.pos_l2 += d;
+        self.pos_ok += (d < POS_ACC_M) as u64;
+        self.rot_l1 += r;
+        self.rot_ok += (r < ROT_ACC_L1) as u64;
+        self.grip_ok += ((pred[7] >= 0.5) == (gt[7] >= 0.5)) as u64;
+    }
+    fn merge(&mut self, o: &Sums) {
+        self.n += o.n;
+        self.rows += o.rows;
+        self.failed += o.failed;
+        self.pos_l2 += o.pos_l2;
+        self.pos_ok += o.pos_ok;
+        self.rot_l1 += o.rot_l1;
+        self.rot_ok += o.rot_ok;
+        self.grip_ok += o.grip_ok;
+    }
+    fn metrics(&self) -> Metrics {
+        let n = self.n.max(1) as f64;
+        Metrics {
+            rows: self.rows,
+            failed: self.failed,
+            pos_l2: self.pos_l2 / n,
+            pos_acc: self.pos_ok as f64 / n,
+            rot_l1: self.rot_l1 / n,
+            rot_acc: self.rot_ok as f64 / n,
+            gripper_acc: self.grip_ok as f64 / n,
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct OfflineReport {
+    pub policy: String,
+    pub dataset: String,
+    pub oracle_source: &'static str,
+    pub per_task: BTreeMap<String, Metrics>,
+    pub pooled: Metrics,
+}
+
+impl OfflineReport {
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("Offline action metrics (MV-Actor Table 3; 3DFA's definitions) of `{}` on {}\n\n", self.policy, self.dataset);
+        s.push_str("| task | rows | pos_l2 (m) | pos_acc@0.01 (%) | rot_l1 | rot_acc@0.025 (%) | gripper (%) |\n|---|---:|---:|---:|---:|---:|---:|\n");
+        let line = |name: &str, m: &Metrics| {
+            format!("| {name} | {} | {:.4} | {:.1} | {:.4} | {:.1} | {:.1} |\n", m.rows, m.pos_l2, 100.0 * m.pos_acc, m.rot_l1, 100.0 * m.rot_acc, 100.0 * m.gripper_acc)
+        };
+        for (t, m) in &self.per_task {
+            s.push_str(&line(t, m));
+        }
+        s.push_str(&line("pooled", &self.pooled));
+        s
+    }
+}
+
+/// The observation data of one keyframe row, as the dataset holds it.
+struct Row {
+    cameras: Vec<CameraObservation>,
+    proprio: [[ArmState; 2]; 3],
+    action: [f32; 16],
+}
+
+#[derive(Default)]
+struct ReplayState {
+    rows: Vec<Row>,
+    /// Per row: the policy's prediction as 2×8, or None when it gave none.
+    predictions: Vec<Option<[[f64; 8]; 2]>>,
+    diverged: Option<String>,
+}
+
+/// Wraps the policy under test: hands it the dataset's observation of each keyframe, keeps its prediction,
+/// and drives the simulation with the demo's recorded action.
+struct Replay {
+    inner: Box<dyn Policy>,
+    state: Arc<Mutex<ReplayState>>,
+}
+
+fn to8(k: &contract::ArmKeypose) -> [f64; 8] {
+    ArmState { position: k.position, quat_xyzw: k.quat_xyzw, gripper_open: k.gripper_open }.to_vec8()
+}
+
+fn keypose(v: &[f32]) -> contract::ArmKeypose {
+    let f = |i: usize| v[i] as f64;
+    contract::ArmKeypose { position: [f(0), f(1), f(2)], quat_xyzw: [f(3), f(4), f(5), f(6)], gripper_open: v[7] >= 0.5, ignore_collisions: false }
+}
+
+impl Policy for Replay {
+    fn name(&self) -> String {
+        format!("replay({})", self.inner.name())
+    }
+    fn needs(&self) -> ObservationNeeds {
+        ObservationNeeds { cameras: false, expert: true }
+    }
+    fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError> {
+        self.inner.reset(episode)
+    }
+    fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
+        let mut st = self.state.lock().unwrap();
+        let k = obs.step as usize;
+        let Some(row) = st.rows.get(k) else { return Err(PolicyError::Stop("the demo's keyframes are done".into())) };
+        let needs = self.inner.needs();
+        let dataset_obs = Observation {
+            cameras: if needs.cameras { row.cameras.clone() } else { Vec::new() },
+            proprio: row.proprio,
+            expert: if needs.expert { obs.expert } else { None },
+            ..obs.clone()
+        };
+        let recorded = Action { left: keypose(&row.action[..8]), right: keypose(&row.action[8..]) };
+        if let Some(e) = obs.expert {
+            let (a, b) = ([to8(&e.left), to8(&e.right)], [to8(&recorded.left), to8(&recorded.right)]);
+            let off = (0..2).flat_map(|h| (0..8).map(move |i| (h, i))).map(|(h, i)| (a[h][i] - b[h][i]).abs()).fold(0.0, f64::max);
+            // The recorded action is float32: the re-simulated one agrees to float32 rounding.
+            if off > 1e-5 && st.diverged.is_none() {
+                st.diverged = Some(format!("keyframe {k}: the re-simulated expert keypose differs from the recorded action by {off:.2e}"));
+            }
+        }
+        drop(st);
+        let pred = self.inner.act(&dataset_obs).ok().map(|a| [to8(&a.left), to8(&a.right)]);
+        self.state.lock().unwrap().predictions.push(pred);
+        Ok(recorded)
+    }
+}
+
+fn rows_of(data: &Zarr3dfaData, demo: &DemoRecord, cameras: &[String]) -> Vec<Row> {
+    let [ncam, _, h, w] = data.shape("rgb")[1..] else { panic!("rgb rows are (cams, 3, H, W)") };
+    let (rgb, depth, prop, action, extr, intr) = (data.u8("rgb"), data.f32("depth"), data.f32("proprioception"), data.f32("action"), data.f32("extrinsics"), data.f32("intrinsics"));
+    (demo.first_row as usize..(demo.first_row + demo.rows) as usize)
+        .map(|r| {
+            let cams = (0..ncam)
+                .map(|c| {
+                    let img = &rgb[(r * ncam + c) * 3 * h * w..(r * ncam + c + 1) * 3 * h * w];
+                    let mut hwc = vec![0u8; 3 * h * w];
+                    for ch in 0..3 {
+                        for p in 0..h * w {
+                            hwc[p * 3 + ch] = img[ch * h * w + p];
+                        }
+                    }
+                    let e = &extr[(r * ncam + c) * 16..(r * ncam + c + 1) * 16];
+                    let k = &intr[(r * ncam + c) * 9..(r * ncam + c + 1) * 9];
+                    let mut view = CameraObservation {
+                        name: cameras.get(c).cloned().unwrap_or_default(),
+                        width: w,
+                        height: h,
+                        rgb: hwc,
+                        depth: depth[(r * ncam + c) * h * w..(r * ncam + c + 1) * h * w].to_vec(),
+                        intrinsics: std::array::from_fn(|i| std::array::from_fn(|j| k[i * 3 + j] as f64)),
+                        extrinsics: std::array::from_fn(|i| std::array::from_fn(|j| e[i * 4 + j] as f64)),
+                        ..Default::default()
+                    };
+                    view.compute_point_cloud();
+                    view
+                })
+                .collect();
+            let p = &prop[r * 48..(r + 1) * 48];
+            let arm = |o: usize| ArmState { position: [p[o] as f64, p[o + 1] as f64, p[o + 2] as f64], quat_xyzw: std::array::from_fn(|i| p[o + 3 + i] as f64), gripper_open: p[o + 7] >= 0.5 };
+            let proprio = std::array::from_fn(|t| [arm(t * 16), arm(t * 16 + 8)]);
+            Row { cameras: cams, proprio, action: action[r * 16..(r + 1) * 16].try_into().unwrap() }
+        })
+        .collect()
+}
+
+/// Scores `make_policy`'s policy on every keyframe of the 3DFA dataset in `dir`.
+pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Result<Box<dyn Policy>>) -> Result<OfflineReport> {
+    let (info, demos) = read_info(dir)?;
+    if info.format != Format::Dfa3 {
+        bail!("offline-eval reads a 3dfa dataset; {} holds a {:?} one", dir.display(), info.format);
+    }
+    let data = Zarr3dfaData::read(&dir.join(format!("{}.zarr", info.split))).context("reading the zarr")?;
+    let action = data.f32("action");
+    let mut per_task = BTreeMap::new();
+    let mut pooled = Sums::default();
+    for t in &info.tasks {
+        let spec = tasks::find(&t.task).with_context(|| format!("the dataset's task {} is not registered", t.task))?;
+        let state = Arc::new(Mutex::new(ReplayState::default()));
+        let replay = Replay { inner: make_policy()?, state: state.clone() };
+        let mut worker = Worker::new(spec, Box::new(replay), &t.config)?;
+        let mut sums = Sums::default();
+        for demo in demos.iter().filter(|d| d.task == t.task) {
+            let tid = data.u8("task_id")[demo.first_row as usize];
+            if PERACT2_TASKS[tid as usize] != format!("bimanual_{}", t.task) {
+                bail!("demo {} of {}: row {} has task_id {tid}", demo.episode, t.task, demo.first_row);
+            }
+            {
+                let mut st = state.lock().unwrap();
+                *st = ReplayState { rows: rows_of(&data, demo, &info.cameras), ..Default::default() };
+            }
+            let record = worker.run_episode(demo.episode)?;
+            if record.seed != demo.seed {
+                bail!("{} episode {}: re-simulated with seed {}, recorded {}", t.task, demo.episode, record.seed, demo.seed);
+            }
+            let st = state.lock().unwrap();
+            if let Some(d) = &st.diverged {
+                bail!("{} episode {} (seed {}): the replay diverged from the demo: {d}", t.task, demo.episode, demo.seed);
+            }
+            if st.predictions.len() as u64 != demo.rows {
+                bail!("{} episode {}: {} keyframes replayed of {} rows ({:?})", t.task, demo.episode, st.predictions.len(), demo.rows, record.failure_reason);
+            }
+            for (k, pred) in st.predictions.iter().enumerate() {
+                let r = demo.first_row as usize + k;
+                let gt = &action[r * 16..(r + 1) * 16];
+                sums.rows += 1;
+                let pred = pred.unwrap_or_else(|| {
+                    sums.failed += 1;
+                    let p = st.rows[k].proprio[2];
+                    [p[0].to_vec8(), p[1].to_vec8()]
+                });
+                sums.add(&pred[0], &gt[..8]);
+                sums.add(&pred[1], &gt[8..]);
+            }
+        }
+        pooled.merge(&sums);
+        per_task.insert(t.task.clone(), sums.metrics());
+    }
+    Ok(OfflineReport {
+        policy: policy_name.into(),
+        dataset: dir.display().to_string(),
+        oracle_source: "re-simulated from each demo's recorded seed, teacher-forced with the recorded actions",
+        per_task,
+        pooled: pooled.metrics(),
+    })
+}
