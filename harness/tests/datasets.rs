@@ -1,0 +1,98 @@
+//! `harness collect` and `harness offline-eval` end to end: lift_ball demos in both formats, read back by the
+//! real readers in their own Python environment (zarr-python 2.18 as 3DFA's loader opens it, pyarrow for
+//! LeRobot v2.1), checked against a `harness run` of the same episodes; the offline metrics of the oracle
+//! (perfect) and noop (not) on the 3DFA export; staged scores in a run's records and summary.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn harness(args: &[&str]) -> Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_harness")).args(args).output().expect("harness runs");
+    assert!(o.status.success(), "harness {args:?} failed:\n{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+fn readers_env() -> PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let cache = std::env::var_os("HARNESS_CACHE_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(std::env::var("HOME").unwrap()).join(".cache/bimanual-harness"));
+        let dir = cache.join("dataset-readers-zarr2.18.7-pyarrow22");
+        let st = Command::new("bash").arg(root().join("harness/tests/datasets/setup_readers_env.sh")).arg(&dir).status().unwrap();
+        assert!(st.success(), "could not install the readers' environment");
+        dir
+    })
+    .clone()
+}
+
+fn check(script: &str, dataset: &Path, run: &Path) {
+    let o = Command::new("python3")
+        .env("PYTHONPATH", readers_env())
+        .arg(root().join("harness/tests/datasets").join(script))
+        .arg(dataset)
+        .arg(run.join("episodes.jsonl"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{script} failed:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    eprintln!("{}", String::from_utf8_lossy(&o.stdout));
+}
+
+/// Two lift_ball episodes at 128 px: the run they are checked against (same seed, oracle) and the dataset.
+fn collected(format: &str, tmp: &Path) -> (PathBuf, PathBuf) {
+    let run = tmp.join("run");
+    if !run.join("summary.json").exists() {
+        harness(&["run", "--task", "lift_ball", "--episodes", "2", "--seed", "11", "--policy", "oracle", "--workers", "1", "--no-progress", "--out", run.to_str().unwrap()]);
+    }
+    let out = tmp.join(format);
+    harness(&["collect", "--task", "lift_ball", "--episodes", "2", "--seed", "11", "--format", format, "--image-size", "128", "--no-progress", "--out", out.to_str().unwrap()]);
+    (out, run)
+}
+
+#[test]
+fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, run) = collected("3dfa", tmp.path());
+    check("check_3dfa.py", &data, &run);
+    let metrics = |policy: &str| -> Value {
+        let out = tmp.path().join(format!("{policy}.json"));
+        harness(&["offline-eval", "--dataset", data.to_str().unwrap(), "--policy", policy, "--out", out.to_str().unwrap()]);
+        serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+    };
+    let oracle = &metrics("oracle")["pooled"];
+    assert_eq!(oracle["rows"], 8, "2 demos of 4 keyframe rows: {oracle}");
+    assert!(oracle["pos_l2"].as_f64().unwrap() < 1e-6 && oracle["rot_l1"].as_f64().unwrap() < 1e-6, "{oracle}");
+    for k in ["pos_acc", "rot_acc", "gripper_acc"] {
+        assert_eq!(oracle[k], 1.0, "oracle {k}: {oracle}");
+    }
+    let noop = &metrics("noop")["pooled"];
+    assert!(noop["pos_l2"].as_f64().unwrap() > 0.05 && noop["pos_acc"].as_f64().unwrap() < 0.5 && noop["gripper_acc"].as_f64().unwrap() < 1.0, "{noop}");
+}
+
+#[test]
+fn lift_ball_lerobot_export_loads_in_pyarrow() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, run) = collected("lerobot", tmp.path());
+    check("check_lerobot.py", &data, &run);
+}
+
+#[test]
+fn runs_record_stages_and_summaries_their_mean() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (oracle, noop) = (tmp.path().join("oracle"), tmp.path().join("noop"));
+    harness(&["run", "--task", "lift_ball", "--episodes", "1", "--policy", "oracle", "--workers", "1", "--no-progress", "--out", oracle.to_str().unwrap()]);
+    harness(&["run", "--task", "lift_ball", "--episodes", "1", "--max-keyposes", "2", "--policy", "noop", "--workers", "1", "--no-progress", "--out", noop.to_str().unwrap()]);
+    let summary = |d: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap() };
+    let (so, sn) = (summary(&oracle), summary(&noop));
+    assert_eq!((so["mean_staged_score"].as_f64(), sn["mean_staged_score"].as_f64()), (Some(1.0), Some(0.0)));
+    assert_eq!(so["stage_names"], serde_json::json!(["both grippers squeeze the ball", "the ball lifted"]));
+    assert_eq!(so["per_variation"]["0"]["mean_staged_score"], 1.0);
+    let rec: Value = serde_json::from_str(std::fs::read_to_string(oracle.join("episodes.jsonl")).unwrap().lines().next().unwrap()).unwrap();
+    assert_eq!((rec["stage"].as_u64(), rec["stages"].as_u64(), rec["stage_name"].as_str()), (Some(2), Some(2), Some("the ball lifted")));
+    let table = String::from_utf8(harness(&["table", "--staged", oracle.to_str().unwrap(), noop.to_str().unwrap()]).stdout).unwrap();
+    assert!(table.contains("| oracle | 100.0 |") && table.contains("| noop | 0.0 |") && table.contains("LB: both grippers squeeze the ball (0.50) → the ball lifted (1.00)"), "{table}");
+}
