@@ -208,10 +208,17 @@ impl TickObserver for Shared {
         let robot = c.robot.clone().expect("set before the episode");
         c.ticks += 1;
         c.joints_now = joints8(&robot, &sim.qpos()?);
-        if c.stride > 0 && c.ticks % c.stride == 0 {
+        if c.stride > 0 && c.ticks.is_multiple_of(c.stride) {
             let state = sim.state()?;
             let views = sim.render(&c.cameras, RenderWhat { rgb: true, depth: false, segmentation: false })?;
-            let frame = Frame { tick: c.ticks, joints: flat16(&c.joints_now), eef: state16(&robot.arm_states(&state)), command: None, rgb: views.into_iter().map(|v| v.rgb).collect(), keypose: c.step };
+            let frame = Frame {
+                tick: c.ticks,
+                joints: flat16(&c.joints_now),
+                eef: state16(&robot.arm_states(&state)),
+                command: None,
+                rgb: views.into_iter().map(|v| v.rgb).collect(),
+                keypose: c.step,
+            };
             c.frames.push(frame);
         }
         Ok(())
@@ -517,15 +524,18 @@ pub fn read_info(dir: &Path) -> Result<(CollectInfo, Vec<DemoRecord>)> {
     Ok((info, demos))
 }
 
-/// A 3DFA zarr's arrays as flat vectors with their shapes (float16 arrays widened to f32, exactly).
+/// One array read from a zarr: its raw little-endian bytes, shape and numpy dtype name.
+pub type RawArray = (Vec<u8>, Vec<usize>, String);
+
+/// A 3DFA zarr's arrays as they are stored (`f32` widens float16 exactly).
 pub struct Zarr3dfaData {
-    pub arrays: BTreeMap<String, (Vec<u8>, Vec<usize>, String)>,
+    pub arrays: BTreeMap<String, RawArray>,
 }
 
 impl Zarr3dfaData {
     pub fn read(path: &Path) -> Result<Zarr3dfaData> {
         init_writers()?;
-        let arrays = Python::attach(|py| -> PyResult<BTreeMap<String, (Vec<u8>, Vec<usize>, String)>> {
+        let arrays = Python::attach(|py| -> PyResult<BTreeMap<String, RawArray>> {
             let m = io_module(py)?;
             let raw: BTreeMap<String, (Bound<'_, PyBytes>, Vec<usize>, String)> = m.getattr("read_3dfa")?.call1((path.to_string_lossy().to_string(),))?.extract()?;
             Ok(raw.into_iter().map(|(k, (b, s, d))| (k, (b.as_bytes().to_vec(), s, d))).collect())

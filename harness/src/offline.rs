@@ -187,7 +187,8 @@ impl Policy for Replay {
 
 fn rows_of(data: &Zarr3dfaData, demo: &DemoRecord, cameras: &[String]) -> Vec<Row> {
     let [ncam, _, h, w] = data.shape("rgb")[1..] else { panic!("rgb rows are (cams, 3, H, W)") };
-    let (rgb, depth, prop, action, extr, intr) = (data.u8("rgb"), data.f32("depth"), data.f32("proprioception"), data.f32("action"), data.f32("extrinsics"), data.f32("intrinsics"));
+    let (rgb, depth, prop, action, extr, intr) =
+        (data.u8("rgb"), data.f32("depth"), data.f32("proprioception"), data.f32("action"), data.f32("extrinsics"), data.f32("intrinsics"));
     (demo.first_row as usize..(demo.first_row + demo.rows) as usize)
         .map(|r| {
             let cams = (0..ncam)
@@ -216,7 +217,11 @@ fn rows_of(data: &Zarr3dfaData, demo: &DemoRecord, cameras: &[String]) -> Vec<Ro
                 })
                 .collect();
             let p = &prop[r * 48..(r + 1) * 48];
-            let arm = |o: usize| ArmState { position: [p[o] as f64, p[o + 1] as f64, p[o + 2] as f64], quat_xyzw: std::array::from_fn(|i| p[o + 3 + i] as f64), gripper_open: p[o + 7] >= 0.5 };
+            let arm = |o: usize| ArmState {
+                position: [p[o] as f64, p[o + 1] as f64, p[o + 2] as f64],
+                quat_xyzw: std::array::from_fn(|i| p[o + 3 + i] as f64),
+                gripper_open: p[o + 7] >= 0.5,
+            };
             let proprio = std::array::from_fn(|t| [arm(t * 16), arm(t * 16 + 8)]);
             Row { cameras: cams, proprio, action: action[r * 16..(r + 1) * 16].try_into().unwrap() }
         })

@@ -94,5 +94,8 @@ fn runs_record_stages_and_summaries_their_mean() {
     let rec: Value = serde_json::from_str(std::fs::read_to_string(oracle.join("episodes.jsonl")).unwrap().lines().next().unwrap()).unwrap();
     assert_eq!((rec["stage"].as_u64(), rec["stages"].as_u64(), rec["stage_name"].as_str()), (Some(2), Some(2), Some("the ball lifted")));
     let table = String::from_utf8(harness(&["table", "--staged", oracle.to_str().unwrap(), noop.to_str().unwrap()]).stdout).unwrap();
-    assert!(table.contains("| oracle | 100.0 |") && table.contains("| noop | 0.0 |") && table.contains("LB: both grippers squeeze the ball (0.50) → the ball lifted (1.00)"), "{table}");
+    assert!(
+        table.contains("| oracle | 100.0 |") && table.contains("| noop | 0.0 |") && table.contains("LB: both grippers squeeze the ball (0.50) → the ball lifted (1.00)"),
+        "{table}"
+    );
 }

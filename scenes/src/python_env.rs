@@ -27,8 +27,7 @@ pub const PINNED_PACKAGES: &[&str] = &[
 /// `DirectoryStore` and `LRUStoreCache`, which zarr 3 removed) with numcodecs' Blosc, and pyarrow for LeRobot's
 /// parquet, with their pure-Python dependencies (installed without dependency resolution, so every one is
 /// listed). numpy is the pinned one above. Installed on first use only, into a directory of their own.
-pub const DATASET_PACKAGES: &[&str] =
-    &["zarr==2.18.7", "numcodecs==0.15.2", "asciitree==1.0.0", "fasteners==0.20", "deprecated==1.3.1", "wrapt==2.5.2", "pyarrow==22.0.0"];
+pub const DATASET_PACKAGES: &[&str] = &["zarr==2.18.7", "numcodecs==0.15.2", "asciitree==1.0.0", "fasteners==0.20", "deprecated==1.3.1", "wrapt==2.5.2", "pyarrow==22.0.0"];
 
 /// Environment variable naming an existing directory (site-packages or a `--target` dir) that already holds
 /// the packages; provisioning is then skipped.

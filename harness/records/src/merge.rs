@@ -267,7 +267,11 @@ fn write_plan(p: Plan, lock: DirLock) -> Result<MergedTask> {
     let mut summary = Summary::from_records(&records, &config, &abbr, full, metadata);
     summary.label =
         p.label.clone().or_else(|| p.inputs.iter().find_map(|i| i.summary_field("label").and_then(Value::as_str).map(String::from))).unwrap_or_else(|| config.policy.clone());
-    summary.stage_names = p.inputs.iter().find_map(|i| i.summary_field("stage_names").and_then(|v| serde_json::from_value::<Vec<String>>(v.clone()).ok()).filter(|v| !v.is_empty())).unwrap_or_default();
+    summary.stage_names = p
+        .inputs
+        .iter()
+        .find_map(|i| i.summary_field("stage_names").and_then(|v| serde_json::from_value::<Vec<String>>(v.clone()).ok()).filter(|v| !v.is_empty()))
+        .unwrap_or_default();
     write_atomic(&out.join("summary.json"), &serde_json::to_string_pretty(&summary)?)?;
     let provenance: Vec<Value> = p
         .inputs

@@ -31,8 +31,11 @@ pub fn load_staged(layout: &Layout, paths: &[PathBuf]) -> Result<Vec<StagedCell>
         let file = if p.is_dir() { p.join("summary.json") } else { p.clone() };
         let text = fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
         let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
-        let all: RunAllSummary =
-            if v.get("tasks").is_some() { serde_json::from_value(v)? } else { RunAllSummary { policy: String::new(), label: String::new(), tasks: vec![serde_json::from_value::<Summary>(v)?] } };
+        let all: RunAllSummary = if v.get("tasks").is_some() {
+            serde_json::from_value(v)?
+        } else {
+            RunAllSummary { policy: String::new(), label: String::new(), tasks: vec![serde_json::from_value::<Summary>(v)?] }
+        };
         for s in &all.tasks {
             let abbr = layout.task_abbr(&s.task).ok_or_else(|| anyhow!("{}: unknown task {}", file.display(), s.task))?.to_string();
             let method = [&s.label, &all.label, &s.policy, &all.policy].into_iter().find(|n| !n.is_empty()).cloned().unwrap_or_default();
@@ -71,7 +74,9 @@ pub fn staged_markdown(layout: &Layout, cells: &[StagedCell]) -> Result<String> 
             methods.push(&c.method);
         }
     }
-    out.push_str("Staged scores (%), MV-Actor Table 2 layout: S = 100 × mean over episodes of the staged score (0.5 per stage of a two-stage task; 0.33, 0.66, 1.0 for three stages).\n\n");
+    out.push_str(
+        "Staged scores (%), MV-Actor Table 2 layout: S = 100 × mean over episodes of the staged score (0.5 per stage of a two-stage task; 0.33, 0.66, 1.0 for three stages).\n\n",
+    );
     out.push_str(&format!("| Method | Avg. | {} |\n", tasks.join(" | ")));
     out.push_str(&format!("|---|---:|{}\n", tasks.iter().map(|_| "---:|").collect::<String>()));
     for m in &methods {
