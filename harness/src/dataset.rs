@@ -125,7 +125,8 @@ struct Keyframe {
     tick: u64,
 }
 
-/// A dense frame (LeRobot): the state after `tick` control ticks, the command of the tick that follows.
+/// A dense frame (LeRobot): the state after `tick` control ticks, the command of the tick that follows and
+/// the keypose step that command belongs to.
 struct Frame {
     tick: u64,
     joints: [f32; 16],
@@ -187,7 +188,7 @@ impl EpisodeObserver for Shared {
 impl TickObserver for Shared {
     fn on_tick(&mut self, ctrl: &[f64], _steps: usize) {
         let mut c = self.0.lock().unwrap();
-        let ticks = c.ticks;
+        let (ticks, step) = (c.ticks, c.step);
         let Some(robot) = c.robot.clone() else { return };
         if let Some(f) = c.frames.last_mut().filter(|f| f.tick == ticks && f.command.is_none()) {
             let arm = |a: usize| {
@@ -201,6 +202,9 @@ impl TickObserver for Shared {
             };
             let (l, r) = (arm(0), arm(1));
             f.command = Some(std::array::from_fn(|i| if i < 8 { l[i] } else { r[i - 8] }));
+            // The frame belongs to the keypose its command executes (a frame on a keyframe's tick was
+            // rendered before that keyframe's observation, under the previous step).
+            f.keypose = step;
         }
     }
     fn after_tick(&mut self, sim: &mut Sim) -> Result<()> {

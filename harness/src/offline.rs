@@ -7,7 +7,8 @@
 //! keyframe k the simulation stands exactly where the demo stood (the episode is deterministic given its
 //! seed), the policy under test gets row k's observation (with the expert's keypose from the re-simulated
 //! state, which only the oracle reads), and the simulation is then driven by the demo's own action (teacher
-//! forcing), so the next keyframe is the demo's next keyframe whatever the policy predicted. A re-simulated
+//! forcing: the expert's keypose, which is the demo's action at full precision), so the next keyframe is the
+//! demo's next keyframe whatever the policy predicted. A re-simulated
 //! expert keypose that differs from the recorded action means the replay diverged: that is an error.
 //!
 //! Metrics, as 3DFA computes them (`utils/trainers/utils.py` `compute_metrics`), per hand and keyframe:
@@ -20,7 +21,6 @@ use crate::episode::Worker;
 use anyhow::{bail, Context, Result};
 use contract::{Action, ArmState, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
 use serde::Serialize;
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
@@ -98,7 +98,8 @@ pub struct OfflineReport {
     pub policy: String,
     pub dataset: String,
     pub oracle_source: &'static str,
-    pub per_task: BTreeMap<String, Metrics>,
+    /// In the dataset's task order.
+    pub per_task: Vec<(String, Metrics)>,
     pub pooled: Metrics,
 }
 
@@ -181,17 +182,46 @@ impl Policy for Replay {
         drop(st);
         let pred = self.inner.act(&dataset_obs).ok().map(|a| [to8(&a.left), to8(&a.right)]);
         self.state.lock().unwrap().predictions.push(pred);
-        Ok(recorded)
+        // The simulation follows the demo: the expert's keypose from the re-simulated state is the demo's
+        // action at full precision (the dataset holds it as float32; executing the rounded one would nudge
+        // the physics by ~1e-8 m, which contacts amplify over later keyposes).
+        Ok(obs.expert.unwrap_or(recorded))
     }
 }
 
-fn rows_of(data: &Zarr3dfaData, demo: &DemoRecord, cameras: &[String]) -> Vec<Row> {
-    let [ncam, _, h, w] = data.shape("rgb")[1..] else { panic!("rgb rows are (cams, 3, H, W)") };
-    let (rgb, depth, prop, action, extr, intr) =
-        (data.u8("rgb"), data.f32("depth"), data.f32("proprioception"), data.f32("action"), data.f32("extrinsics"), data.f32("intrinsics"));
+/// The dataset's arrays, widened to f32 once.
+struct Arrays<'a> {
+    shape: [usize; 3],
+    rgb: &'a [u8],
+    depth: Vec<f32>,
+    prop: Vec<f32>,
+    action: Vec<f32>,
+    extr: Vec<f32>,
+    intr: Vec<f32>,
+}
+
+impl<'a> Arrays<'a> {
+    fn new(data: &'a Zarr3dfaData) -> Arrays<'a> {
+        let [ncam, _, h, w] = data.shape("rgb")[1..] else { panic!("rgb rows are (cams, 3, H, W)") };
+        Arrays {
+            shape: [ncam, h, w],
+            rgb: data.u8("rgb"),
+            depth: data.f32("depth"),
+            prop: data.f32("proprioception"),
+            action: data.f32("action"),
+            extr: data.f32("extrinsics"),
+            intr: data.f32("intrinsics"),
+        }
+    }
+}
+
+/// The rows of one demo; the camera views only when the policy sees cameras (`with_views`).
+fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bool) -> Vec<Row> {
+    let [ncam, h, w] = a.shape;
+    let (rgb, depth, prop, action, extr, intr) = (a.rgb, &a.depth, &a.prop, &a.action, &a.extr, &a.intr);
     (demo.first_row as usize..(demo.first_row + demo.rows) as usize)
         .map(|r| {
-            let cams = (0..ncam)
+            let cams = (0..if with_views { ncam } else { 0 })
                 .map(|c| {
                     let img = &rgb[(r * ncam + c) * 3 * h * w..(r * ncam + c + 1) * 3 * h * w];
                     let mut hwc = vec![0u8; 3 * h * w];
@@ -235,13 +265,16 @@ pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Res
         bail!("offline-eval reads a 3dfa dataset; {} holds a {:?} one", dir.display(), info.format);
     }
     let data = Zarr3dfaData::read(&dir.join(format!("{}.zarr", info.split))).context("reading the zarr")?;
-    let action = data.f32("action");
-    let mut per_task = BTreeMap::new();
+    let arrays = Arrays::new(&data);
+    let action = &arrays.action;
+    let mut per_task = Vec::new();
     let mut pooled = Sums::default();
     for t in &info.tasks {
         let spec = tasks::find(&t.task).with_context(|| format!("the dataset's task {} is not registered", t.task))?;
         let state = Arc::new(Mutex::new(ReplayState::default()));
-        let replay = Replay { inner: make_policy()?, state: state.clone() };
+        let inner = make_policy()?;
+        let with_views = inner.needs().cameras;
+        let replay = Replay { inner, state: state.clone() };
         let mut worker = Worker::new(spec, Box::new(replay), &t.config)?;
         let mut sums = Sums::default();
         for demo in demos.iter().filter(|d| d.task == t.task) {
@@ -251,7 +284,7 @@ pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Res
             }
             {
                 let mut st = state.lock().unwrap();
-                *st = ReplayState { rows: rows_of(&data, demo, &info.cameras), ..Default::default() };
+                *st = ReplayState { rows: rows_of(&arrays, demo, &info.cameras, with_views), ..Default::default() };
             }
             let record = worker.run_episode(demo.episode)?;
             if record.seed != demo.seed {
@@ -278,7 +311,7 @@ pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Res
             }
         }
         pooled.merge(&sums);
-        per_task.insert(t.task.clone(), sums.metrics());
+        per_task.push((t.task.clone(), sums.metrics()));
     }
     Ok(OfflineReport {
         policy: policy_name.into(),

@@ -2,9 +2,10 @@
 @30bcf1a: datasets/utils.py read_zarr_with_cache, datasets/base.py BaseDataset, datasets/rlbench.py
 Peract2Dataset), then against the run it came from. Runs in its own environment (zarr 2.18 + numcodecs).
 
-usage: check_3dfa.py DATASET RUN_EPISODES_JSONL
+usage: check_3dfa.py DATASET RUN (episodes.jsonl, or a `run --task all` directory)
 """
 import json
+import os
 import random
 import sys
 
@@ -23,7 +24,12 @@ PERACT2_TASKS = [
 root, run_file = sys.argv[1], sys.argv[2]
 collect = json.load(open(f"{root}/collect.json"))
 demos = [json.loads(l) for l in open(f"{root}/demos.jsonl")]
-run = {json.loads(l)["episode"]: json.loads(l) for l in open(run_file)}
+run = {}
+# The run: one task's directory (episodes.jsonl) or a `run --task all` directory (one per task).
+for f in [run_file] if os.path.isfile(run_file) else [os.path.join(run_file, t, "episodes.jsonl") for t in sorted(os.listdir(run_file)) if os.path.isdir(os.path.join(run_file, t))]:
+    for l in open(f):
+        r = json.loads(l)
+        run[(r["task"], r["episode"])] = r
 size = collect["image_size"]
 
 # read_zarr_with_cache, as the loader opens it.
@@ -51,12 +57,13 @@ for key, (shape, dtype) in expect.items():
 
 # Peract2Dataset.__getitem__ over chunk_size rows (what training does), with its instruction lookup.
 instructions = json.load(open(f"{root}/instructions.json"))
+collected = {t["task"] for t in collect["tasks"]}
 chunk = 2
 for i in range(n // chunk):
     idx = i * chunk
     tasks = [PERACT2_TASKS[int(t)] for t in annos["task_id"][idx:idx + chunk]]
     instr = [random.choice(instructions[PERACT2_TASKS[int(t)]][str(int(v))]) for t, v in zip(annos["task_id"][idx:idx + chunk], annos["variation"][idx:idx + chunk])]
-    assert all(t == "bimanual_lift_ball" for t in tasks) and instr == ["Lift the ball"] * chunk, (tasks, instr)
+    assert all(t.removeprefix("bimanual_") in collected for t in tasks) and all(isinstance(s, str) and s for s in instr), (tasks, instr)
     for key in ["rgb", "depth", "proprioception", "action", "extrinsics", "intrinsics"]:
         assert annos[key][idx:idx + chunk].shape[0] == chunk
 
@@ -67,7 +74,10 @@ E, K = annos["extrinsics"][:].astype(np.float64), annos["intrinsics"][:].astype(
 
 # Value ranges the loader and 3DFA's model assume.
 assert rgb.std() > 10 and rgb.max() > 200, "images are not blank"
-assert np.isfinite(depth).all() and depth.min() > 0.0 and depth.max() < 10.0, (depth.min(), depth.max())
+# Metric depth; 0 marks a pixel with no surface within the clip range (the harness's invalid value: a finger
+# inside a wrist camera's near plane), which must stay rare.
+assert np.isfinite(depth).all() and depth.min() >= 0.0 and depth.max() < 10.0, (depth.min(), depth.max())
+assert (depth == 0).mean() < 1e-4, (depth == 0).mean()
 for v in (prop, action):
     q = v[..., 3:7]
     assert np.allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-4), "unit xyzw quaternions"
@@ -77,12 +87,15 @@ assert np.allclose(E[:, :, 3], [0, 0, 0, 1], atol=1e-3), "camera-to-world 4x4"
 R = E[:, :, :3, :3]
 assert np.allclose(R @ R.transpose(0, 1, 3, 2), np.eye(3), atol=3e-3), "rotations (float16)"
 assert np.allclose(K[:, :, 2], [0, 0, 1]) and (K[:, :, 0, 0] > 0).all(), "pinhole K"
-assert (annos["task_id"][:] == PERACT2_TASKS.index("bimanual_lift_ball")).all() and (annos["variation"][:] == 0).all()
+for d in demos:
+    rows = slice(d["first_row"], d["first_row"] + d["rows"])
+    assert (annos["task_id"][rows] == PERACT2_TASKS.index("bimanual_" + d["task"])).all() and (annos["variation"][rows] == d["variation"]).all(), d
+    assert d["instruction"] in instructions["bimanual_" + d["task"]][str(d["variation"])]
 
 # Against the run: each demo is a successful run episode with its seed and variation, its rows one per
 # keypose, the action rows the keyposes the run's expert commanded.
 for d in demos:
-    r = run[d["episode"]]
+    r = run[(d["task"], d["episode"])]
     assert r["success"] and r["seed"] == d["seed"] and r["variation"] == d["variation"] and r["keyposes"] == d["rows"], (d, r["seed"])
     rows = range(d["first_row"], d["first_row"] + d["rows"])
     for k, row in enumerate(rows):
@@ -104,6 +117,9 @@ for d in demos:
             assert np.array_equal(aj[row], pj[row + 1]), row
         assert np.allclose(pj[row, 0, :, 7], prop[row, 2, :, 7]), "joint rows carry the same gripper state"
 
+if collected != {"lift_ball"}:
+    print(f"3dfa ok: {n} rows of {len(demos)} demos")
+    sys.exit(0)
 # Depth back-projects to the ball: at keyframe 3 (after the squeeze) the tcps press on either side of the
 # 0.30 m ball, so its centre is about their midpoint, and the front camera sees its surface 0.15 m from it.
 d = demos[0]

@@ -1,9 +1,10 @@
 """Checks a `harness collect --format lerobot` dataset as LeRobot v2.1 (the version openpi reads) lays it out,
 with pyarrow in its own environment (the lerobot package itself pulls torch), then against the run.
 
-usage: check_lerobot.py DATASET RUN_EPISODES_JSONL
+usage: check_lerobot.py DATASET RUN (episodes.jsonl, or a `run --task all` directory)
 """
 import json
+import os
 import struct
 import sys
 
@@ -16,7 +17,12 @@ episodes = [json.loads(l) for l in open(f"{root}/meta/episodes.jsonl")]
 tasks = [json.loads(l) for l in open(f"{root}/meta/tasks.jsonl")]
 stats = [json.loads(l) for l in open(f"{root}/meta/episodes_stats.jsonl")]
 demos = [json.loads(l) for l in open(f"{root}/demos.jsonl")]
-run = {json.loads(l)["episode"]: json.loads(l) for l in open(run_file)}
+run = {}
+# The run: one task's directory (episodes.jsonl) or a `run --task all` directory (one per task).
+for f in [run_file] if os.path.isfile(run_file) else [os.path.join(run_file, t, "episodes.jsonl") for t in sorted(os.listdir(run_file)) if os.path.isdir(os.path.join(run_file, t))]:
+    for l in open(f):
+        r = json.loads(l)
+        run[(r["task"], r["episode"])] = r
 
 assert info["codebase_version"] == "v2.1" and info["total_episodes"] == len(episodes) == len(demos) == len(stats) > 0
 assert info["total_frames"] == sum(e["length"] for e in episodes) and info["total_tasks"] == len(tasks)
@@ -59,7 +65,7 @@ for e, s, d in zip(episodes, stats, demos):
     assert np.allclose(s["stats"]["observation.state"]["mean"], state.mean(0), atol=1e-5)
     # Against the run: the demo's episode with its seed, one keyframe flag per keypose, the keypose index
     # counting up through them, the eef keypose the expert commanded, and the joint command leading the state.
-    r = run[d["episode"]]
+    r = run[(d["task"], d["episode"])]
     assert r["success"] and r["seed"] == d["seed"] and e["tasks"] == [r["instruction"]]
     kf = np.array(col["keyframe"])
     kp = np.array(col["keypose_index"])
@@ -73,8 +79,10 @@ for e, s, d in zip(episodes, stats, demos):
     act = np.array(col["action"], np.float32)
     joints = [list(range(0, 7)), list(range(8, 15))]
     for j in joints:
-        # The joint command of frame t is where the state of frame t+1 is heading: within a few degrees.
-        assert np.abs(act[:-1, j] - state[1:, j]).max() < 0.15, np.abs(act[:-1, j] - state[1:, j]).max()
+        # The joint command of frame t is where the state of frame t+1 is heading: close on average, never
+        # far (the position servos lag a fast move by a few tenths of a radian at most).
+        lag = np.abs(act[:-1, j] - state[1:, j])
+        assert lag.mean() < 0.05 and lag.max() < 0.5, (lag.mean(), lag.max())
     eef = np.array(col["observation.eef_pose"], np.float32)
     assert np.allclose(np.linalg.norm(eef[:, 3:7], axis=1), 1, atol=1e-4)
 print(f"lerobot ok: {len(episodes)} episodes, {index} frames")
