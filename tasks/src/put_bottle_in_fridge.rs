@@ -43,6 +43,11 @@ const TCP_PAST_AXIS: f64 = 0.005;
 const PICK_TURNS_DEG: [f64; 7] = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0];
 const WRIST_BEHIND_TCP: f64 = 0.21;
 const WRIST_MAX_Y: f64 = 0.45;
+/// The 30° turn may take its wrist out to this y (still 5 cm inside the table's edge): the 45° turn after
+/// it approaches along world +x with the wrist straight to −y of the arm's base, which the arm reaches only
+/// with its shoulder (joint 2) at its limit, so that on the move in to the grasp IK jumps to another branch
+/// and the hand sweeps past the bottle (bottles about (−0.1…−0.01, −0.44…−0.40)).
+const WRIST_MAX_Y_AT_30: f64 = 0.50;
 const WRIST_MIN_REACH: f64 = 0.25;
 /// Pre-grasps stand this far back along the approach, the bottle's first one also this far above.
 const STANDOFF: f64 = 0.10;
@@ -152,11 +157,12 @@ impl PutBottleInFridge {
         let fridge_axis = body_rot(s, self.fridge_body) * Vector3::x();
         let base = Vector3::from(s.xpos[self.left_base]);
         let approach_at = |turn: f64| yaw(-turn.to_radians()) * Vector3::new(fridge_axis.x, fridge_axis.y, 0.0).normalize();
-        let fits = |a: &Vector3<f64>| {
-            let wrist = axis_at_grasp - a * WRIST_BEHIND_TCP;
-            wrist.y >= -WRIST_MAX_Y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
+        let fits = |turn: f64| {
+            let wrist = axis_at_grasp - approach_at(turn) * WRIST_BEHIND_TCP;
+            let max_y = if turn == 30.0 { WRIST_MAX_Y_AT_30 } else { WRIST_MAX_Y };
+            wrist.y >= -max_y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
         };
-        let approach = PICK_TURNS_DEG.iter().map(|&t| approach_at(t)).find(fits).unwrap_or_else(|| approach_at(0.0));
+        let approach = approach_at(PICK_TURNS_DEG.iter().copied().find(|&t| fits(t)).unwrap_or(0.0));
         (axis_at_grasp + approach * TCP_PAST_AXIS, tool_orientation(approach, Vector3::z().cross(&approach)))
     }
 

@@ -133,3 +133,19 @@ fn debug_trace() {
         }
     }
 }
+
+/// Bottles at the far −y end of the plane, where the pick approach turns 30° or more (seed 9191's episodes
+/// 5, 19, 38, 43, 51, 65 and 98, which the 45° turn's move in to the grasp lost): the whole expert succeeds.
+#[test]
+fn bottles_at_the_far_end_are_put_in() {
+    let mut r = rig(TASK);
+    let spots = [(-0.050, -0.430), (-0.084, -0.397), (-0.069, -0.397), (-0.052, -0.413), (-0.085, -0.407), (-0.047, -0.412), (-0.076, -0.404)];
+    for (x, y) in spots {
+        r.setup(0, 0);
+        let joint = r.id(ObjKind::Joint, "bottle_joint");
+        SceneWriter::new(&mut r.sim).place_free(joint, Vector3::new(x, y, STANDING_Z), &UnitQuaternion::identity()).unwrap();
+        r.sim.forward().unwrap();
+        let (ok, keyposes) = r.expert_episode();
+        assert!(ok, "the bottle at ({x}, {y}): no success after {keyposes} keyposes");
+    }
+}
