@@ -102,6 +102,14 @@ pub struct NothingGrasped {
     pub graspables: Vec<Vec<usize>>,
 }
 
+impl NothingGrasped {
+    /// Neither arm holds any of `graspables`: RLBench's pair of `NothingGrasped` conditions, one per gripper.
+    pub fn both(arms: &[ArmIds; 2], graspables: Vec<Vec<usize>>) -> [Box<dyn Condition>; 2] {
+        let [left, right] = arms.clone();
+        [Box::new(NothingGrasped { arm: right, graspables: graspables.clone() }), Box::new(NothingGrasped { arm: left, graspables })]
+    }
+}
+
 impl Condition for NothingGrasped {
     fn check(&mut self, s: &SimState) -> bool {
         let welded = self.arm.grasp_welds.iter().any(|w| s.eq_active.get(w.eq).copied().unwrap_or(false));

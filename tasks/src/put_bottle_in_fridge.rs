@@ -244,13 +244,8 @@ impl Task for PutBottleInFridge {
         self.lifted = None;
         self.backed = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        let [left, right] = self.arms.clone();
-        let graspables = vec![self.bottle_geoms.clone()];
-        let success: Vec<Box<dyn Condition>> = vec![
-            Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)),
-            Box::new(NothingGrasped { arm: right, graspables: graspables.clone() }),
-            Box::new(NothingGrasped { arm: left, graspables }),
-        ];
+        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.bottle_geoms.clone()]);
+        let success: Vec<Box<dyn Condition>> = vec![Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)), right_released, left_released];
         Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
     }
 

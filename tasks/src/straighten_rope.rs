@@ -6,7 +6,7 @@
 //! releases.
 
 use crate::conditions::{All, Condition, Detected};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP, TASK_ROOT_Z, WORKSPACE};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, tool_orientation, uniform, yaw, TABLE_TOP};
 use crate::{Episode, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -205,22 +205,6 @@ pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
     c
 }
 
-/// RLBench's placement of the task root in the workspace plane, with the footprint turned by the yaw
-/// first: the yaw uniform in ±π, then the root uniform where the model's bounding box, turned, stays
-/// inside the plane. [CHOICE: the project's `place_root` shrinks the plane by the unturned box, which for a
-/// half turn would put the head's target 0.6 m out, off the table.]
-fn place(rng: &mut ChaCha8Rng) -> (Vector3<f64>, f64) {
-    let a = uniform(rng, -PI, PI);
-    let rot = yaw(a);
-    let corners = [[BBOX_MIN[0], BBOX_MIN[1]], [BBOX_MIN[0], BBOX_MAX[1]], [BBOX_MAX[0], BBOX_MIN[1]], [BBOX_MAX[0], BBOX_MAX[1]]].map(|[x, y]| rot * Vector3::new(x, y, 0.0));
-    let lo = |k: usize| corners.iter().map(|c| c[k]).fold(f64::MAX, f64::min);
-    let hi = |k: usize| corners.iter().map(|c| c[k]).fold(f64::MIN, f64::max);
-    let w = &WORKSPACE;
-    let x = uniform(rng, w.center[0] - w.half[0] - lo(0), w.center[0] + w.half[0] - hi(0));
-    let y = uniform(rng, w.center[1] - w.half[1] - lo(1), w.center[1] + w.half[1] - hi(1));
-    (Vector3::new(x, y, TASK_ROOT_Z), a)
-}
-
 impl StraightenRope {
     /// Writes the rope as laid out by `headings` (root frame) into the scene at the current root.
     fn write_rope(&self, scene: &mut SceneWriter<'_>, headings: &[f64; LINKS], pitch: f64) -> Result<()> {
@@ -313,7 +297,9 @@ fn segment_distance(a0: Vector2<f64>, a1: Vector2<f64>, b0: Vector2<f64>, b1: Ve
 
 impl Task for StraightenRope {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
-        let (root, a) = place(rng);
+        // RLBench's placement with the footprint turned by the yaw (a half turn of the unturned box would put
+        // the head's target 0.6 m out, off the table).
+        let (root, a) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, PI);
         self.root = root;
         self.root_rot = yaw(a);
         self.root_yaw = a;

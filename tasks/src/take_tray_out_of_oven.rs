@@ -365,13 +365,8 @@ impl Task for TakeTrayOutOfOven {
         self.pressed = None;
         self.taken = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        let [left, right] = self.arms.clone();
-        let graspables = vec![self.tray_geoms.clone()];
-        let success: Vec<Box<dyn Condition>> = vec![
-            Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)),
-            Box::new(NothingGrasped { arm: right, graspables: graspables.clone() }),
-            Box::new(NothingGrasped { arm: left, graspables }),
-        ];
+        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
+        let success: Vec<Box<dyn Condition>> = vec![Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)), right_released, left_released];
         Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
     }
 
