@@ -47,6 +47,8 @@ pub struct ArmIds {
     pub actuators: [usize; 7],
     pub gripper_actuator: usize,
     pub finger_qpos_adr: [usize; 2],
+    /// The finger joints' velocity addresses (the gripper phase ends once they have stopped).
+    pub finger_dof_adr: [usize; 2],
     /// Geoms of each finger (the two sides of a grasp).
     pub finger_geoms: [Vec<usize>; 2],
     /// Every body of the arm (links, hand, fingers), for "touched by this arm" tests.
@@ -86,10 +88,12 @@ impl ArmIds {
             actuators[i] = m.id(ObjKind::Actuator, &format!("{prefix}act{}", i + 1))?;
         }
         let mut finger_qpos_adr = [0; 2];
+        let mut finger_dof_adr = [0; 2];
         let mut finger_geoms: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
         for f in 0..2 {
             let j = m.id(ObjKind::Joint, &format!("{prefix}finger_joint{}", f + 1))?;
             finger_qpos_adr[f] = m.jnt_qposadr[j];
+            finger_dof_adr[f] = m.jnt_dofadr[j];
             let body = m.jnt_bodyid[j];
             finger_geoms[f] = (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], body)).collect();
         }
@@ -103,6 +107,7 @@ impl ArmIds {
             actuators,
             gripper_actuator: m.id(ObjKind::Actuator, &format!("{prefix}gripper"))?,
             finger_qpos_adr,
+            finger_dof_adr,
             finger_geoms,
             bodies,
             tip_site: m.id(ObjKind::Site, &format!("{prefix}tip"))?,

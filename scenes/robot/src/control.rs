@@ -19,8 +19,22 @@ pub struct ControlConfig {
     /// Joint speed limit of the planned path, rad/s.
     pub max_joint_speed: f64,
     pub min_move_s: f64,
+    /// Settle after a path: the arms catch up with the commanded end of the path. It has no early end: the
+    /// joint servos lag the path by 35-60 mrad at its end and close that with a time constant of about
+    /// 0.1 s, so no arm is within 2 mrad before the 0.2 s are over (measured on lift_tray).
     pub settle_s: f64,
+    /// Longest gripper phase.
     pub gripper_s: f64,
+    /// The gripper phase ends early, after at least `gripper_min_s`, once every finger that was commanded
+    /// has slowed below `finger_stop_m_s` for two ticks: closed on an object, or fully open or closed. RLBench
+    /// does the same (it actuates the gripper until its joints stop). A closing gripper stops after about
+    /// 0.18 s (lift_tray), so the phase takes about a third of `gripper_s`. 0 disables the early end; the
+    /// fields are absent from the configs of runs made before the early end existed, which always took the
+    /// whole `gripper_s` (hence `serde(default)`: they read as disabled).
+    #[serde(default)]
+    pub finger_stop_m_s: f64,
+    #[serde(default)]
+    pub gripper_min_s: f64,
     /// A target counts as reached within this distance (3DFA: 5 mm) …
     pub reach_tol_m: f64,
     /// … and this rotation (radians).
@@ -71,6 +85,8 @@ impl Default for ControlConfig {
             min_move_s: 0.3,
             settle_s: 0.2,
             gripper_s: 0.5,
+            finger_stop_m_s: 0.001,
+            gripper_min_s: 0.1,
             reach_tol_m: 0.005,
             reach_tol_rad: 0.05,
             max_tries: 2,
@@ -284,8 +300,18 @@ impl Executor {
                     }
                 }
             }
-            for _ in 0..self.ticks(self.cfg.gripper_s, sim) {
+            let min_ticks = self.ticks(self.cfg.gripper_min_s, sim);
+            let mut still = 0;
+            for k in 1..=self.ticks(self.cfg.gripper_s, sim) {
                 self.tick(sim, timer)?;
+                if self.cfg.finger_stop_m_s > 0.0 {
+                    let qvel = sim.qvel()?;
+                    let moving = changed.iter().any(|&(a, _)| self.robot.arms[a].finger_dof_adr.iter().any(|&d| qvel[d].abs() >= self.cfg.finger_stop_m_s));
+                    still = if moving { 0 } else { still + 1 };
+                    if still >= 2 && k >= min_ticks {
+                        break;
+                    }
+                }
             }
             if rlbench {
                 // A closed gripper takes hold of every registered graspable inside its attach volume.

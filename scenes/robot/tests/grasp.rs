@@ -85,3 +85,43 @@ fn the_physical_mode_welds_nothing_and_holds_by_friction() {
     assert!(close.grasp_events.is_empty());
     assert!(z > 0.89, "a centred friction grasp lifts the cube too: z {z}");
 }
+
+/// Counts control ticks (the executor's tick observer).
+struct TickCount(std::sync::Arc<std::sync::atomic::AtomicUsize>);
+
+impl robot::TickObserver for TickCount {
+    fn on_tick(&mut self, _ctrl: &[f64], _steps: usize) {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// The ticks of the close keypose of a physical pick with `cfg`, the cube's height after the lift, and the
+/// right fingers' speed when the close keypose ended.
+fn close_ticks(cfg: ControlConfig) -> (usize, f64, f64) {
+    let mut r = rig(GraspMode::Physical, 0.0);
+    r.exec.cfg = cfg;
+    r.right_to([0.35, -0.25, 0.90], true);
+    r.right_to([0.35, -0.25, 0.775], true);
+    let ticks = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    r.exec.set_observer(Some(Box::new(TickCount(ticks.clone()))));
+    r.right_to([0.35, -0.25, 0.775], false);
+    r.exec.set_observer(None);
+    let qvel = r.sim.qvel().unwrap();
+    let speed = r.robot.arms[1].finger_dof_adr.iter().map(|&d| qvel[d].abs()).fold(0.0, f64::max);
+    r.right_to([0.35, -0.25, 0.925], false);
+    (ticks.load(std::sync::atomic::Ordering::Relaxed), r.cube_z(), speed)
+}
+
+#[test]
+fn the_gripper_phase_ends_when_the_fingers_stop() {
+    let early = ControlConfig::default();
+    let full = ControlConfig { finger_stop_m_s: 0.0, ..ControlConfig::default() };
+    let (n_early, z_early, v_early) = close_ticks(early.clone());
+    let (n_full, z_full, _) = close_ticks(full);
+    // The same path and settle either way; the gripper phase is gripper_s (25 ticks) when it waits it out.
+    let gripper_ticks = (early.gripper_s / 0.02).round() as usize;
+    assert!(n_early + gripper_ticks / 3 <= n_full, "the phase ends well before gripper_s: {n_early} vs {n_full} ticks");
+    assert!(n_early + gripper_ticks > n_full, "and after gripper_min_s: {n_early} vs {n_full} ticks");
+    assert!(v_early < early.finger_stop_m_s, "the fingers had stopped on the cube: {v_early} m/s");
+    assert!(z_early > 0.89 && z_full > 0.89, "the grasp holds the cube up either way: {z_early} {z_full}");
+}
