@@ -10,9 +10,9 @@
 //! where that shortens the farther arm's reach (most laptops facing the left's side of the table), so that
 //! every placement is worked.
 
-use crate::conditions::LiftedAbove;
+use crate::conditions::{Any, Condition, GraspedBy, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root_turned, tool_orientation, yaw, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
@@ -32,6 +32,9 @@ const MAX_YAW: f64 = std::f64::consts::PI;
 const HOLDER_OFFSET: [f64; 2] = [-0.014, -0.074];
 const BASE_OFFSET: [f64; 2] = [-0.029, -0.093];
 const SUCCESS_Z: f64 = 1.0;
+/// The staged score's second stage: the base's centre this far above where it rests on the holder (a tilt of
+/// about 9° about its rear edge, the front edge some 4 cm up; the expert's first tilt keypose is 15°).
+const TILTED: f64 = 0.02;
 /// PerAct2's lid joint position when closed (104°, pick_laptop.xml's `ref`).
 const LID_CLOSED: f64 = 1.8151;
 /// Across the laptop, both grippers work this far from the base's centre (PerAct2's waypoints at x −0.039,
@@ -107,6 +110,8 @@ struct PickLaptop {
     base_half: [f64; 3],
     lid_half: [f64; 3],
     holder_half: [f64; 3],
+    /// The base's and the lid's geoms (what a pinch of the stacked edge touches).
+    laptop_geoms: Vec<usize>,
     arms: [ArmIds; 2],
     bases: [usize; 2],
     /// The episode's plan, chosen at the first keypose.
@@ -131,6 +136,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         base_half: m.geom_size_of("base")?,
         lid_half: m.geom_size_of("lid")?,
         holder_half: m.geom_size_of("laptop_holder")?,
+        laptop_geoms: vec![m.id(ObjKind::Geom, "base")?, m.id(ObjKind::Geom, "lid")?],
         arms: robot.arms.clone(),
         bases: [m.id(ObjKind::Body, "left_link0")?, m.id(ObjKind::Body, "right_link0")?],
         plan: Plan { lifter: 1, turn: 0.0, lean: 0.0 },
@@ -237,6 +243,24 @@ impl PickLaptop {
 }
 
 impl Task for PickLaptop {
+    /// Three stages: the laptop pinched by a gripper (both fingers on it, closed: physical, since RLBench
+    /// registers nothing graspable here and an attach volume would count the pusher's closed fingers, which
+    /// point along the push, against the rear edge); then the laptop tilted up off the holder (its base's
+    /// centre TILTED above its rest); then RLBench's success (the lid's centre at 1.0). Either arm may lift
+    /// (the expert picks the lifter at its first keypose, after this is called). The push that makes the
+    /// front edge pinchable is no stage of its own: no condition here says how far it overhangs, and a pinch
+    /// is what the push is for. An edge that slips out during the tilt stands at the first stage, a laptop
+    /// dropped on the lift at the second.
+    fn stages(&self) -> Vec<Stage> {
+        let pinched = |a: usize| Box::new(GraspedBy { arm: self.arms[a].clone(), object_geoms: self.laptop_geoms.clone() }) as Box<dyn Condition>;
+        let rest = TABLE_TOP + 2.0 * self.holder_half[2] + self.base_half[2];
+        vec![
+            ("a gripper pinches the laptop", Box::new(Any(vec![pinched(0), pinched(1)]))),
+            ("the laptop tilted up off the holder", Box::new(LiftedAbove { body: self.laptop_body, z: rest + TILTED })),
+            ("the laptop lifted", Box::new(LiftedAbove { body: self.lid_body, z: SUCCESS_Z })),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // The root's yaw spans a full turn: the workspace is shrunk by the box turned by it.
         let (root, angle) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);

@@ -5,9 +5,9 @@
 //! (RLBench's): the bottle detected in the `success` box above the middle shelf, and neither gripper
 //! holding anything.
 
-use crate::conditions::{Condition, Detected, NothingGrasped};
+use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, yaw, SpawnBoundary, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
@@ -56,6 +56,8 @@ const ABOVE: f64 = 0.30;
 /// door's angle as it is then; after letting go the right backs off along its approach, then up.
 const DOOR_OPEN: f64 = 85.0 * std::f64::consts::PI / 180.0;
 const SWING_STEPS: u32 = 6;
+/// The staged score's first stage: the top door swung open past this angle (half its 90° range).
+const DOOR_OPENED: f64 = 45.0 * std::f64::consts::PI / 180.0;
 const BACK_OFF: f64 = 0.12;
 /// The bottle goes in upright, its base this far above the middle shelf's top (it is let go there), its
 /// axis this deep in the fridge's frame (the success box spans ±0.096 about the base centre), entered from
@@ -135,6 +137,12 @@ fn body_rot(s: &SimState, body: usize) -> UnitQuaternion<f64> {
 }
 
 impl PutBottleInFridge {
+    /// RLBench's success: the bottle in the `success` box, neither gripper holding it.
+    fn success(&self) -> All {
+        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.bottle_geoms.clone()]);
+        All(vec![Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)), right_released, left_released])
+    }
+
     /// The right's grasp of the top door's handle with the door at `angle`: the tcp just past the bar,
     /// approaching into the door, fingers opening across the bar (along the door's width). Computed from the
     /// door as it is now, turned about the hinge by the difference.
@@ -234,6 +242,20 @@ impl PutBottleInFridge {
 }
 
 impl Task for PutBottleInFridge {
+    /// Three stages, the instruction's "open the fridge door, pick up the bottle, and leave it in the
+    /// fridge": the top door swung past DOOR_OPENED (half open: the right's part); then the bottle held by
+    /// the left (its attach volume) with the door open; then RLBench's success (the bottle in, let go). The
+    /// expert's left takes the bottle while the right swings the door (PerAct2's zipped demonstration), so at
+    /// the tick the door passes 45° the second stage holds too; a door opened with the bottle missed or
+    /// dropped stands at the first, a bottle carried to a closed door at none.
+    fn stages(&self) -> Vec<Stage> {
+        vec![
+            ("the fridge door opened", Box::new(JointMoved { qpos_adr: self.door_qpos, initial: 0.0, delta: DOOR_OPENED }) as Box<dyn Condition>),
+            ("the left holds the bottle", Box::new(held_by(&self.arms[0], self.bottle_geoms.clone()))),
+            ("the bottle in the fridge, let go", Box::new(self.success())),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // RLBench's SpawnBoundary in fridge_root's plane (its own frame), then into the world.
         let plane = SpawnBoundary { center: [0.0, 0.0], half: SPAWN_HALF };
@@ -244,9 +266,7 @@ impl Task for PutBottleInFridge {
         self.lifted = None;
         self.backed = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.bottle_geoms.clone()]);
-        let success: Vec<Box<dyn Condition>> = vec![Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)), right_released, left_released];
-        Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
+        Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
     }
 
     /// PerAct2's zipped demonstration: the right opens the top door (pre-handle, grasp, swing along the

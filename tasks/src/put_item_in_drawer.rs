@@ -5,9 +5,9 @@
 //! drawer. Success: the cube detected in the chosen drawer's success sensor (a box that moves with its
 //! drawer); releasing it and closing the drawer are not needed.
 
-use crate::conditions::Detected;
+use crate::conditions::{held_by, Condition, Detected, JointMoved};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -72,6 +72,10 @@ const WRIST_BEHIND_TCP: f64 = 0.21;
 const REACH: f64 = 0.70;
 const TIPS_DEG: [f64; 6] = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0];
 const TURNS_DEG: [f64; 9] = [0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0];
+/// The staged score's first stage: the chosen drawer pulled out this far (of its 0.30 travel, PerAct2 pulls
+/// it 0.225). The gap between the drawer above's front and this drawer's front wall is then q − 0.0335
+/// (DRAWER_ABOVE_FRONT − DRAWER_INNER_FRONT) = 6.65 cm: the 4 cm cube with the fingers round it fits in.
+const DRAWER_OPENED: f64 = 0.10;
 
 /// A tool pose: tcp position and orientation (world).
 type Pose = (Vector3<f64>, UnitQuaternion<f64>);
@@ -234,6 +238,22 @@ impl PutItemInDrawer {
 }
 
 impl Task for PutItemInDrawer {
+    /// Three stages, the task's two sub-goals before its success (the instruction's "open the drawer and
+    /// place the block inside of it"): the chosen drawer opened (its joint DRAWER_OPENED out, enough for the
+    /// cube to go in); then the item held by the right (its attach volume) with the drawer open; then
+    /// RLBench's success, the item in that drawer's sensor. The expert takes the item before it pulls the
+    /// drawer (both at once, as PerAct2's demonstration), so at the tick the drawer passes DRAWER_OPENED the
+    /// second stage holds too; a policy that opens the drawer and drops or never takes the item stands at
+    /// the first, one that takes the item but never opens the drawer at none.
+    fn stages(&self) -> Vec<Stage> {
+        let d = &self.drawers[self.chosen];
+        vec![
+            ("the drawer opened", Box::new(JointMoved { qpos_adr: d.qpos_adr, initial: 0.0, delta: DRAWER_OPENED }) as Box<dyn Condition>),
+            ("the right holds the item", Box::new(held_by(&self.arms[1], self.item_geoms.clone()))),
+            ("the item in the drawer", Box::new(Detected::new(self.item_geoms.clone(), d.sensor))),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
         let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);

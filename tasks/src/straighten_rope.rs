@@ -5,9 +5,9 @@
 //! yawed ±π. Expert (PerAct2's demonstration): each arm pinches one end, drags it onto its target,
 //! releases.
 
-use crate::conditions::{All, Condition, Detected};
+use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
@@ -206,6 +206,11 @@ pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
 }
 
 impl StraightenRope {
+    /// RLBench's two conditions: the head on `success_head`, the tail on `success_tail`.
+    fn ends_on_targets(&self) -> Vec<Box<dyn Condition>> {
+        vec![Box::new(Detected::new(vec![self.head_geom], self.success_head)), Box::new(Detected::new(vec![self.tail_geom], self.success_tail))]
+    }
+
     /// Writes the rope as laid out by `headings` (root frame) into the scene at the current root.
     fn write_rope(&self, scene: &mut SceneWriter<'_>, headings: &[f64; LINKS], pitch: f64) -> Result<()> {
         let centres = lay_out(headings, pitch);
@@ -296,6 +301,29 @@ fn segment_distance(a0: Vector2<f64>, a1: Vector2<f64>, b0: Vector2<f64>, b1: Ve
 }
 
 impl Task for StraightenRope {
+    /// Three stages: an end pinched by a gripper (both fingers on the end link, closed: nothing is graspable
+    /// here, the ends are held by friction); then an end brought onto its target; then both on theirs (the
+    /// success). Which arm takes which end is the expert's choice at its first keypose, and a policy may take
+    /// the ends in turn ("grasping each end of the rope in turn"), so the first stage asks for any end in any
+    /// gripper and the second for either end. "Brought onto" and not just "on": with the curve drawn per
+    /// episode the tail starts on its box in about half the episodes (137 of episodes 0–299 of the tests'
+    /// seeds; the head in none), so the second stage is RLBench's condition for that end ordered after its
+    /// negation (`Ordered`), both checked only from the first pinch on (the stage's turn): an end that starts
+    /// on its box counts once it has left it and come back. An episode whose ends were taken but slipped out
+    /// on the drag stands at the first stage, one that brought one end home at the second.
+    fn stages(&self) -> Vec<Stage> {
+        let pinched = |a: usize, g: usize| Box::new(GraspedBy { arm: self.arms[a].clone(), object_geoms: vec![g] }) as Box<dyn Condition>;
+        let (h, t) = (self.head_geom, self.tail_geom);
+        let brought = |g: usize, sensor: usize| {
+            Box::new(Ordered::new(vec![Box::new(Not(Box::new(Detected::new(vec![g], sensor)))), Box::new(Detected::new(vec![g], sensor))])) as Box<dyn Condition>
+        };
+        vec![
+            ("a gripper pinches an end", Box::new(Any(vec![pinched(0, h), pinched(0, t), pinched(1, h), pinched(1, t)]))),
+            ("an end brought onto its target", Box::new(Any(vec![brought(h, self.success_head), brought(t, self.success_tail)]))),
+            ("both ends on their targets", Box::new(All(self.ends_on_targets()))),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // RLBench's placement with the footprint turned by the yaw (a half turn of the unturned box would put
         // the head's target 0.6 m out, off the table).
@@ -317,8 +345,7 @@ impl Task for StraightenRope {
         self.phase = Phase::Retreat;
         self.drags = 0;
         self.grips = None;
-        let success =
-            All(vec![Box::new(Detected::new(vec![self.head_geom], self.success_head)) as Box<dyn Condition>, Box::new(Detected::new(vec![self.tail_geom], self.success_tail))]);
+        let success = All(self.ends_on_targets());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }

@@ -5,9 +5,9 @@
 //! the left grasps the broom by its stick, carries it over behind the dirt and sweeps it along −y into
 //! the dustpan's box; the right grasps the dustpan's handle and holds it.
 
-use crate::conditions::{All, Condition, Detected};
+use crate::conditions::{held_by, All, Any, Condition, Detected};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::Action;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector2, Vector3};
@@ -88,6 +88,7 @@ struct SweepToDustpan {
     dirt_half: f64,
     sensor: usize,
     broom: usize,
+    broom_geoms: Vec<usize>,
     head_site: usize,
     head_half: [f64; 3],
     dustpan: usize,
@@ -114,6 +115,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         dirt_half: m.geom_size[dirt_geoms[0]][0],
         sensor: m.id(ObjKind::Geom, "success")?,
         broom: m.id(ObjKind::Body, "broom")?,
+        broom_geoms: vec![m.id(ObjKind::Geom, "broom_stick")?, m.id(ObjKind::Geom, "broom_head")?],
         head_site: m.id(ObjKind::Site, "broom_head")?,
         head_half: m.geom_size_of("broom_head")?,
         dustpan: m.id(ObjKind::Body, "dustpan")?,
@@ -133,6 +135,11 @@ fn pose(s: &SimState, body: usize) -> Isometry3<f64> {
 }
 
 impl SweepToDustpan {
+    /// RLBench's five conditions: each dirt piece on the dustpan's sensor.
+    fn dirt_in(&self) -> Vec<Box<dyn Condition>> {
+        self.dirt_geoms.iter().map(|&g| Box::new(Detected::new(vec![g], self.sensor)) as Box<dyn Condition>).collect()
+    }
+
     /// The left's grasp on the stick as the broom stands now: on the stick's axis at `GRASP_Z`, PerAct2's
     /// grasp orientation (waypoint1: pointing down, pitched 20° toward +y, the fingers opening along x,
     /// across the stick). From the side (approach along +x) this arm's elbow swings into the holder when it
@@ -177,6 +184,20 @@ impl SweepToDustpan {
 }
 
 impl Task for SweepToDustpan {
+    /// Three stages: the broom held by the left (its attach volume on the stick, RLBench's "held": the
+    /// broom is graspable); then some dirt in the dustpan (any of the five pieces on the sensor); then all
+    /// five (the success). The right's hold on the dustpan is no stage: nothing pushes the dustpan here
+    /// (visual as in PerAct2, kept in place by gravcomp), so the dirt goes in whether it is held or not. A
+    /// broom taken but swept past the dirt stands at the first, a sweep that leaves pieces behind at the
+    /// second.
+    fn stages(&self) -> Vec<Stage> {
+        vec![
+            ("the left holds the broom", Box::new(held_by(&self.arms[0], self.broom_geoms.clone())) as Box<dyn Condition>),
+            ("a dirt piece in the dustpan", Box::new(Any(self.dirt_in()))),
+            ("all five in the dustpan", Box::new(All(self.dirt_in()))),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // The broom's head as the scene has it at rest (the task never moves the broom): the dirt must not
         // start under it. Its footprint from the MJCF's resting pose, read from the model's head size.
@@ -205,7 +226,7 @@ impl Task for SweepToDustpan {
         self.sweeps = 0;
         self.broom_rot = None;
         self.right_hold = None;
-        let success = All(self.dirt_geoms.iter().map(|&g| Box::new(Detected::new(vec![g], self.sensor)) as Box<dyn Condition>).collect());
+        let success = All(self.dirt_in());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }

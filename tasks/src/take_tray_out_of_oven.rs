@@ -8,9 +8,9 @@
 //! as PerAct2's demonstration swings it) and presses the door's inner face down the rest of the way, so that
 //! the door lies nearly flat below the tray's height when the left reaches in.
 
-use crate::conditions::{Condition, Detected, NothingGrasped};
+use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
-use crate::{Episode, Task, TaskSpec};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -90,6 +90,10 @@ const OVER_EDGE_OUT: f64 = 0.05;
 /// The door plate's height from the hinge (MJCF).
 const DOOR_HEIGHT: f64 = 0.342;
 const PUSH_ANGLES: [f64; 2] = [20.0 * DEG, 2.0 * DEG];
+/// The door closed (the joint's `ref`: RLBench's 90°), and the staged score's first stage: swung down from
+/// there by more than this (half its range; the expert lets go of the handle at 50°).
+const DOOR_CLOSED: f64 = 90.0 * DEG;
+const DOOR_OPENED: f64 = 45.0 * DEG;
 /// The door plate's half thickness (MJCF) and how far the closed fingertips reach past the tcp.
 const DOOR_HALF_THICKNESS: f64 = 0.006;
 const FINGERTIP_PAST_TCP: f64 = 0.004;
@@ -181,6 +185,12 @@ const TRAY_IN_OVEN: [f64; 3] = [0.3173, -0.0625, 0.2955];
 const HANDLE_IN_OVEN: [f64; 3] = [0.1226, -0.1570, 0.394];
 
 impl TakeTrayOutOfOven {
+    /// RLBench's success: the tray out of the rack's `success` box, neither gripper holding it.
+    fn success(&self) -> All {
+        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
+        All(vec![Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)), right_released, left_released])
+    }
+
     /// The right's grasp of the handle with the door at `angle` (RLBench's: 90° closed): the tcp just past
     /// the bar, approaching into the door's outer face, fingers opening across the bar (along the door's
     /// height). From the door as it is now, turned about the hinge by the difference.
@@ -349,6 +359,19 @@ impl TakeTrayOutOfOven {
 }
 
 impl Task for TakeTrayOutOfOven {
+    /// Three stages, the instruction's "grasp the handle on the oven door, open it, and remove the tray":
+    /// the door swung down past DOOR_OPENED from closed (the right's part, PerAct2's waypoints 0–3); then the
+    /// tray held by the left (its attach volume, the grasp of its front edge); then RLBench's success (the
+    /// tray out of the rack's box, let go). The expert does them in this order, one arm after the other; a
+    /// tray dropped inside the oven or a grasp that misses stands at the first.
+    fn stages(&self) -> Vec<Stage> {
+        vec![
+            ("the oven door opened", Box::new(JointMoved { qpos_adr: self.door_qpos, initial: DOOR_CLOSED, delta: DOOR_OPENED }) as Box<dyn Condition>),
+            ("the left holds the tray", Box::new(held_by(&self.arms[0], self.tray_geoms.clone()))),
+            ("the tray out of the oven, let go", Box::new(self.success())),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let mut placed = None;
         for _ in 0..MAX_PLACEMENT_TRIES {
@@ -365,9 +388,7 @@ impl Task for TakeTrayOutOfOven {
         self.pressed = None;
         self.taken = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
-        let success: Vec<Box<dyn Condition>> = vec![Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)), right_released, left_released];
-        Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
+        Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
     }
 
     /// PerAct2's demonstration, zipped: the right opens the door (pre-handle, grasp, swing along the door's
