@@ -41,6 +41,21 @@ pub const TASK_ROOT_Z: f64 = 0.752;
 /// The table top (PerAct2's scene: 0.7500): objects rest here.
 pub const TABLE_TOP: f64 = 0.750;
 /// Centre of the task area (the RLBench task roots' nominal position, the workspace centre).
+/// The arms' bases (link0, left then right) where `bimanual_panda.xml` stands them (PerAct2's; the scene's
+/// own test checks them), for placement checks that run before the episode's scene exists.
+pub const ARM_BASES: [[f64; 3]; 2] = [[-0.2425672, 0.0222053, 0.7502148], [0.7920418, -0.2436097, 0.7502148]];
+/// The Panda's shoulder (joint 2's axis) above its base.
+pub const SHOULDER_HEIGHT: f64 = 0.333;
+/// The wrist (the last joints' centre) behind the tcp, along the approach.
+pub const WRIST_BEHIND_TCP: f64 = 0.21;
+
+/// Distance from arm `arm`'s shoulder to its wrist when its tcp is at `tcp` approaching along `approach`
+/// (a unit vector): a grasp is comfortably reachable when this lies in a task's reach band.
+pub fn shoulder_to_wrist(arm: usize, tcp: Vector3<f64>, approach: Vector3<f64>) -> f64 {
+    let shoulder = Vector3::from(ARM_BASES[arm]) + Vector3::z() * SHOULDER_HEIGHT;
+    (tcp - approach * WRIST_BEHIND_TCP - shoulder).norm()
+}
+
 pub const TASK_CENTER: [f64; 3] = [0.25, 0.0, TASK_ROOT_Z];
 /// RLBench's `workspace` plane, in which `_place_task` samples each task's boundary root. Its size is in the
 /// scene file, which is not public; this one is INFERRED from the 100 released lift_ball evaluation starts

@@ -6,7 +6,7 @@
 //! releases.
 
 use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, tool_orientation, uniform, yaw, TABLE_TOP};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation, uniform, yaw, TABLE_TOP};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -54,13 +54,16 @@ pub const LINK_CENTRES: [[f64; 2]; LINKS] = [
 /// The success boxes' centres in the root frame [TTM: success_head, success_tail].
 pub const HEAD_TARGET: [f64; 2] = [-0.127, -0.293];
 pub const TAIL_TARGET: [f64; 2] = [-0.127, 0.095];
+/// The success boxes' half sizes in the table plane [TTM: 0.10 x 0.06 m].
+pub const SUCCESS_HALF: [f64; 2] = [0.05, 0.03];
 /// The model's bounding box in the root frame (x, y): the rope and the two 0.10 × 0.06 boxes [TTM].
 const BBOX_MIN: [f64; 2] = [-0.177, -0.323];
 const BBOX_MAX: [f64; 2] = [-0.036, 0.125];
 /// The curve: PerAct2's turns between links times a scale drawn per episode, plus a small turn per joint
 /// [CHOICE: the issue asks for a randomised curve; RLBench resets the rope to its model pose, scale 1].
 /// Below 0.6 the ends would start within reach of their boxes' inner edges; above 1.15 the curve's ends
-/// come near to crossing the rope.
+/// come near to crossing the rope. Within the range, a draw with an end near its box is redrawn
+/// (`START_CLEARANCE`): before that, the tail started on its box in 137 of episodes 0-299.
 pub const BEND_SCALE: [f64; 2] = [0.6, 1.15];
 pub const TURN_NOISE: f64 = 4.0 * PI / 180.0;
 
@@ -190,6 +193,53 @@ pub fn model_headings() -> [f64; LINKS] {
     h
 }
 
+/// Comfortable reach: the wrist's distance from the shoulder for a downward pinch (as the oven task's
+/// band; the right's IK failed on ends whose wrists stood 0.80-0.87 m from its shoulder).
+const REACH_BAND: [f64; 2] = [0.25, 0.72];
+const MAX_PLACEMENT_TRIES: usize = 200;
+
+/// An end link this close to its success box at the start is redrawn (PerAct2's model rope starts with its
+/// tail about 3 cm off its box in x and its head 12 cm off; an end already on its box halves the task).
+pub const START_CLEARANCE: f64 = 0.01;
+
+/// The start curve: PerAct2's turns between links times a scale drawn per episode, plus a small turn per
+/// joint, redrawn (up to 100 times, from the episode's random state) until each end link lies at least
+/// `START_CLEARANCE` off its own box.
+fn draw_curve(rng: &mut ChaCha8Rng, radius: f64) -> Result<[f64; LINKS]> {
+    let model = model_headings();
+    for _ in 0..100 {
+        let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
+        let mut headings = model;
+        for i in (0..ROOT_LINK).rev() {
+            headings[i] = headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+        }
+        for i in ROOT_LINK + 1..LINKS {
+            headings[i] = headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+        }
+        let c = lay_out(&headings, PITCH);
+        let gaps = [(0, HEAD_TARGET), (LINKS - 1, TAIL_TARGET)].map(|(i, target)| end_gap(c[i], headings[i], target, radius));
+        if gaps.iter().all(|&g| g >= START_CLEARANCE) {
+            return Ok(headings);
+        }
+    }
+    anyhow::bail!("straighten_rope: no start curve with both ends {START_CLEARANCE} m off their boxes in 100 draws")
+}
+
+/// How far an end link (a capsule of `radius` along `heading` through `centre`, a pitch long) lies from its
+/// success box (`SUCCESS_HALF` about `target`) in the table plane, root frame: the least distance over
+/// points along its axis, less the radius.
+pub fn end_gap(centre: Vector2<f64>, heading: f64, target: [f64; 2], radius: f64) -> f64 {
+    let axis = Vector2::new(heading.cos(), heading.sin());
+    (0..=8)
+        .map(|k| {
+            let p = centre + axis * PITCH * (k as f64 / 8.0 - 0.5);
+            let d = Vector2::new(((p.x - target[0]).abs() - SUCCESS_HALF[0]).max(0.0), ((p.y - target[1]).abs() - SUCCESS_HALF[1]).max(0.0));
+            d.norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+        - radius
+}
+
 /// The rope laid out by link headings, in the root frame: each link's centre, the root link at PerAct2's
 /// centre, links `pitch` apart joint to joint (a link's centre is half a pitch from each of its joints).
 pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
@@ -250,7 +300,8 @@ impl StraightenRope {
     }
 
     /// Which end each arm takes (left, right). PerAct2's left takes the tail and the right the head; here,
-    /// as the root turns by up to a half turn, the arms take the ends so that they keep apart: of the two
+    /// as the root turns by up to a half turn: the one assignment within both arms' reach when only one is
+    /// (`workable`); otherwise the arms take the ends so that they keep apart: of the two
     /// assignments, the one whose arms' lines (each base to its end and to that end's goal, in the table
     /// plane) keep the farther from the other arm's; when both keep `CLEAR` apart, the one where each arm
     /// takes the end lying (with its goal) nearer its own base along the line between the bases.
@@ -265,12 +316,26 @@ impl StraightenRope {
         let at = |link: usize| (end(link) + self.goal(link).xy()).dot(&along);
         let by_base = if at(LINKS - 1) <= at(0) { [LINKS - 1, 0] } else { [0, LINKS - 1] };
         let other = [by_base[1], by_base[0]];
+        let workable = |[l, r]: [usize; 2]| self.workable(l, Vector3::from(s.xpos[self.bodies[l]]), r, Vector3::from(s.xpos[self.bodies[r]]));
+        match (workable(by_base), workable(other)) {
+            (true, false) => return by_base,
+            (false, true) => return other,
+            _ => {}
+        }
         let (c_base, c_other) = (clearance(by_base[0], by_base[1]), clearance(other[0], other[1]));
         if c_base >= CLEAR.min(c_other) {
             by_base
         } else {
             other
         }
+    }
+
+    /// The left can take end `l` lying at `at_l` (table plane) and the right end `r` at `at_r`: each end and
+    /// its goal within the arm's `REACH_BAND`, pinched pointing down.
+    fn workable(&self, l: usize, at_l: Vector3<f64>, r: usize, at_r: Vector3<f64>) -> bool {
+        let z = Vector3::z() * (self.radius + PINCH_ABOVE_AXIS);
+        let reach = |arm: usize, p: Vector3<f64>| (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, Vector3::new(p.x, p.y, TABLE_TOP) + z, -Vector3::z()));
+        reach(0, at_l) && reach(0, self.goal(l)) && reach(1, at_r) && reach(1, self.goal(r))
     }
 
     /// Where each arm's tcp first goes: back over its own side of the table, toward its end, `RETREAT`
@@ -327,19 +392,24 @@ impl Task for StraightenRope {
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // RLBench's placement with the footprint turned by the yaw (a half turn of the unturned box would put
         // the head's target 0.6 m out, off the table).
-        let (root, a) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, PI);
-        self.root = root;
-        self.root_rot = yaw(a);
-        self.root_yaw = a;
-        let model = model_headings();
-        let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
-        let mut headings = model;
-        for i in (0..ROOT_LINK).rev() {
-            headings[i] = headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
-        }
-        for i in ROOT_LINK + 1..LINKS {
-            headings[i] = headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
-        }
+        // Redrawn (placement and curve) until the arms can work it: some assignment of the ends to the arms
+        // has each end and its goal within the arm's comfortable reach. RLBench's demo collection redraws an
+        // episode whose demo fails; this keeps the arms' reach, not the planner, the judge.
+        let mut tries = 0;
+        let (root, headings) = loop {
+            let (root, a) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, PI);
+            self.root = root;
+            self.root_rot = yaw(a);
+            self.root_yaw = a;
+            let headings = draw_curve(rng, self.radius)?;
+            let c = lay_out(&headings, PITCH);
+            let ends = [0, LINKS - 1].map(|i| self.world([c[i].x, c[i].y]));
+            if [[LINKS - 1, 0], [0, LINKS - 1]].iter().any(|&[l, r]| self.workable(l, ends[usize::from(l != 0)], r, ends[usize::from(r != 0)])) {
+                break (root, headings);
+            }
+            tries += 1;
+            anyhow::ensure!(tries < MAX_PLACEMENT_TRIES, "straighten_rope: no workable start in {MAX_PLACEMENT_TRIES} draws");
+        };
         self.write_rope(scene, &headings, PITCH)?;
         scene.place_free(self.targets_joint, Vector3::new(root.x, root.y, TABLE_TOP), &self.root_rot)?;
         self.phase = Phase::Retreat;

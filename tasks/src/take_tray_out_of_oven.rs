@@ -9,7 +9,7 @@
 //! the door lies nearly flat below the tray's height when the left reaches in.
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::{Action, ArmKeypose};
@@ -57,13 +57,8 @@ const FOOTPRINT_MAX: [f64; 2] = [0.5945, 0.2834];
 /// reach (`REACH_BAND` of its wrist from its shoulder).
 const BASE_CLEARANCE: f64 = 0.20;
 const TABLE_HALF_Y: f64 = 0.55;
-const WRIST_BEHIND_TCP: f64 = 0.21;
-const SHOULDER_HEIGHT: f64 = 0.333;
 const REACH_BAND: [f64; 2] = [0.30, 0.72];
 const MAX_PLACEMENT_TRIES: usize = 200;
-/// The arms' bases (link0, left then right) where `bimanual_panda.xml` stands them (PerAct2's; the scene's
-/// own test checks them), for the placement check, which runs before the scene exists for the episode.
-pub const BASES: [[f64; 3]; 2] = [[-0.2425672, 0.0222053, 0.7502148], [0.7920418, -0.2436097, 0.7502148]];
 
 /// Expert geometry (this port's). The tcps stand this far past the handle bar's axis and this far in from
 /// the tray's front edge (PerAct2 grasps it 2.2 cm in [TTM waypoint5]); pre-grasps stand `STANDOFF` back.
@@ -227,7 +222,7 @@ impl TakeTrayOutOfOven {
         let inward = tray * Vector3::x();
         let inward = Vector3::new(inward.x, inward.y, 0.0).normalize();
         let edge = Vector3::from(s.xpos[self.tray_body]) - inward * self.tray_half[0];
-        let reach = Vector3::new(edge.x - BASES[0][0], edge.y - BASES[0][1], 0.0).normalize();
+        let reach = Vector3::new(edge.x - ARM_BASES[0][0], edge.y - ARM_BASES[0][1], 0.0).normalize();
         let angle = inward.cross(&reach).z.atan2(inward.dot(&reach)).clamp(-MAX_TRAY_TURN, MAX_TRAY_TURN);
         let approach = yaw(angle) * inward;
         (edge + approach * TRAY_GRASP_IN, tool_orientation(approach, Vector3::z()))
@@ -347,14 +342,10 @@ impl TakeTrayOutOfOven {
             dx.hypot(dy) >= BASE_CLEARANCE
         };
         let depth = rot * Vector3::x();
-        let reach = |arm: usize, tcp: Vector3<f64>| {
-            let shoulder = Vector3::from(BASES[arm]) + Vector3::z() * SHOULDER_HEIGHT;
-            let d = (tcp - depth * WRIST_BEHIND_TCP - shoulder).norm();
-            (REACH_BAND[0]..=REACH_BAND[1]).contains(&d)
-        };
+        let reach = |arm: usize, tcp: Vector3<f64>| (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, tcp, depth));
         let at = |p: [f64; 3]| root + rot * Vector3::from(p);
         let tray_edge = at(TRAY_IN_OVEN) - depth * (self.tray_half[0] - TRAY_GRASP_IN);
-        clear(BASES[0]) && clear(BASES[1]) && reach(1, at(HANDLE_IN_OVEN)) && reach(0, tray_edge) && reach(0, tray_edge - depth * PULL)
+        clear(ARM_BASES[0]) && clear(ARM_BASES[1]) && reach(1, at(HANDLE_IN_OVEN)) && reach(0, tray_edge) && reach(0, tray_edge - depth * PULL)
     }
 }
 

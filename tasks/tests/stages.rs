@@ -136,20 +136,6 @@ fn laptop_and_rope_stages() {
 }
 
 #[test]
-fn rope_end_lying_on_its_target_is_not_brought_there() {
-    // Episode 0's tail starts on its box (about half the episodes do): pinching the ends is stage 1 only, and
-    // an end counts as brought onto its target once it has left its box and come back (the lifted drag).
-    let mut r = rig("straighten_rope");
-    r.setup_drawn(0);
-    let (tail, box_) = (r.id(scenes::ObjKind::Geom, "tail"), r.id(scenes::ObjKind::Geom, "success_tail"));
-    assert!(r.state().distance(tail, box_).unwrap() <= 0.0, "episode 0's tail starts on its box");
-    let (after, success, _) = staged_expert("straighten_rope");
-    assert!(success);
-    // Retreat, high, above, down (no pinch yet), close (pinched), lift, drag, ... the last drag succeeds.
-    assert_eq!(after[..5], [0, 0, 0, 0, 1], "{after:?}");
-}
-
-#[test]
 fn sweep_and_oven_stages() {
     check("sweep_to_dustpan", 3);
     check("take_tray_out_of_oven", 3);

@@ -77,7 +77,7 @@ fn success_wants_each_end_on_its_own_box() {
 #[test]
 fn the_rope_starts_in_a_curve_on_the_table_with_its_ends_off_the_boxes() {
     let mut r = rig(TASK);
-    for ep in 0..20 {
+    for ep in 0..40 {
         r.setup(ep, 0);
         let s = r.state();
         let c: Vec<[f64; 3]> = (0..18).map(|i| s.xpos[r.id(ObjKind::Body, &format!("rope{i}"))]).collect();
@@ -87,5 +87,10 @@ fn the_rope_starts_in_a_curve_on_the_table_with_its_ends_off_the_boxes() {
         let chord = ((c[0][0] - c[17][0]).powi(2) + (c[0][1] - c[17][1]).powi(2)).sqrt();
         assert!(chord < 0.36, "episode {ep}: the rope starts nearly straight ({chord} m end to end)");
         assert!(!r.success(&s), "episode {ep}: success at the start");
+        // Neither end starts on its own box (PerAct2's tail starts 3 cm off it): the task takes both ends.
+        for (end, target) in [("head", "success_head"), ("tail", "success_tail")] {
+            let d = s.distance(r.id(ObjKind::Geom, end), r.id(ObjKind::Geom, target)).unwrap();
+            assert!(d > 0.005, "episode {ep}: the {end} starts {d} m from its box");
+        }
     }
 }
