@@ -519,9 +519,9 @@ fn committed_reference_tables_are_regenerated() {
     let mut dirs: Vec<PathBuf> = fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("summary.json").is_file()).collect();
     dirs.sort();
     // The reference runs of results/README.md: the oracle in both grasp modes and noop on every task of
-    // `run --task all` at seed 9090, plus per-task runs of the tasks added later.
+    // `run --task all` at seed 9797 (all 13 tasks).
     let names: Vec<String> = dirs.iter().map(|d| d.file_name().unwrap().to_string_lossy().into_owned()).collect();
-    for run in ["noop-seed9090", "oracle-physical-seed9090", "oracle-rlbench-seed9090"] {
+    for run in ["noop-seed9797", "oracle-physical-seed9797", "oracle-rlbench-seed9797"] {
         assert!(names.iter().any(|n| n == run), "{run} missing from {dirs:?}");
     }
     let layout = Layout::registry().unwrap();

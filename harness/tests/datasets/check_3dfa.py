@@ -74,10 +74,15 @@ E, K = annos["extrinsics"][:].astype(np.float64), annos["intrinsics"][:].astype(
 
 # Value ranges the loader and 3DFA's model assume.
 assert rgb.std() > 10 and rgb.max() > 200, "images are not blank"
-# Metric depth; 0 marks a pixel with no surface within the clip range (the harness's invalid value: a finger
-# inside a wrist camera's near plane), which must stay rare.
+# Metric depth; 0 marks a pixel with no surface within the clip range (the harness's invalid value: a finger,
+# or a surface the hand presses against, inside a wrist camera's 1 cm near plane: take_tray_out_of_oven's right
+# wrist pressing the oven door down leaves 4% of its pixels at 0), which the static cameras never have and
+# which must stay rare.
 assert np.isfinite(depth).all() and depth.min() >= 0.0 and depth.max() < 10.0, (depth.min(), depth.max())
-assert (depth == 0).mean() < 1e-4, (depth == 0).mean()
+cams = collect["cameras"]
+static = [i for i, c in enumerate(cams) if not c.startswith("wrist")]
+assert all((depth[:, i] == 0).mean() == 0 for i in static), [(cams[i], (depth[:, i] == 0).mean()) for i in static]
+assert (depth == 0).mean() < 1e-2, (depth == 0).mean()
 for v in (prop, action):
     q = v[..., 3:7]
     assert np.allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-4), "unit xyzw quaternions"
