@@ -24,6 +24,24 @@ pub fn stage_for_run(config: &RunConfig, model: &ModelInfo) -> Result<DepthStage
     Ok(DepthStage::new(parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height)?, material_tags(model)))
 }
 
+/// The `--depth-repair` method of a run, with the valid names in the error.
+pub fn repair_for_run(name: &str) -> Result<policy::repair::Repair> {
+    policy::repair::Repair::parse(name).map_err(|e| anyhow::anyhow!("bad --depth-repair: {e}"))
+}
+
+/// What a run's table row says about the depth its policy saw (None for clean, unrepaired depth):
+/// "RGB-D corrupted depth (paper)", "RGB-D repaired depth (rgb) of corrupted depth (paper)", or for a repair
+/// of clean depth "RGB-D repaired depth (rgb) of clean depth".
+pub fn depth_label(corruption: &str, repair: &str) -> Option<String> {
+    let corrupted = corruption.trim() != "none";
+    match (corrupted, repair.trim()) {
+        (false, "none") => None,
+        (true, "none") => Some(format!("RGB-D corrupted depth ({corruption})")),
+        (true, r) => Some(format!("RGB-D repaired depth ({r}) of corrupted depth ({corruption})")),
+        (false, r) => Some(format!("RGB-D repaired depth ({r}) of clean depth")),
+    }
+}
+
 /// The seed of one view's corruption.
 pub fn view_seed(run_seed: u64, task: &str, episode: u64, camera: &str, step: u32) -> u64 {
     derive(run_seed, &[Part::Str("depth-corruption"), Part::Str(task), Part::U64(episode), Part::Str(camera), Part::U64(step as u64)])

@@ -2,7 +2,7 @@
 //! observe → act → execute, ending early on success.
 
 use crate::corruption::{self, StepKey};
-use crate::observe::{camera_ids, observe_cameras};
+use crate::observe::{camera_ids, observe_cameras, observe_policy_views};
 use crate::records::{EpisodeRecord, KeyposeRecord, RunConfig};
 use crate::seed;
 use anyhow::{Context, Result};
@@ -58,6 +58,8 @@ pub struct Worker {
     config: RunConfig,
     /// Depth corruption applied to the views the policy sees.
     depth: DepthStage,
+    /// Depth repair applied after the corruption to the views the policy sees.
+    repair: policy::repair::Repair,
     observer: Option<Box<dyn EpisodeObserver>>,
     /// The stages the task declared for its last episode (empty before the first).
     stage_names: Vec<&'static str>,
@@ -79,7 +81,8 @@ impl Worker {
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = corruption::stage_for_run(config, &sim.model)?;
-        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer, stage_names: Vec::new() })
+        let repair = corruption::repair_for_run(&config.depth_repair)?;
+        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, repair, observer, stage_names: Vec::new() })
     }
 
     /// Watches every control tick (the benchmark's bare replay records them).
@@ -153,6 +156,7 @@ impl Worker {
             keypose_log: Vec::new(),
             server: None,
             lost_attempts: Vec::new(),
+            depth_error: None,
         };
         let needs = self.policy.needs();
         let observer_views = self.observer.as_ref().is_some_and(|o| o.wants_views());
@@ -165,12 +169,17 @@ impl Worker {
         let mut reason = reset.err().map(|e| e.to_string());
         let mut success = false;
         while reason.is_none() && record.keyposes < self.config.max_keyposes {
-            let cameras = if needs.cameras || observer_views {
-                // Only what the policy sees is corrupted (views rendered for an observer alone stay clean).
+            let cameras = if needs.cameras {
+                // Only what the policy sees is corrupted and repaired (views rendered for an observer alone
+                // stay clean); the error of what it sees against the clean render goes into the record.
                 let at = StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
                 let seeds = |camera: &str, model: &str| at.seed(camera, model);
-                let corrupt: Option<(&DepthStage, &Seeds<'_>)> = (needs.cameras && !self.depth.spec.is_none()).then_some((&self.depth, &seeds));
-                observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &mut timer)?
+                let corrupt: Option<(&DepthStage, &Seeds<'_>)> = (!self.depth.spec.is_none()).then_some((&self.depth, &seeds));
+                let (views, err) = observe_policy_views(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &self.repair, &mut timer)?;
+                record.depth_error.get_or_insert_with(Default::default).merge(&err);
+                views
+            } else if observer_views {
+                observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, None, &mut timer)?
             } else {
                 Vec::new()
             };

@@ -11,6 +11,8 @@ pub mod offline;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;
+pub mod sweep;
+pub mod sweep_plot;
 
 // The run directory's types and the tables are crates of their own; these paths keep `harness::records` and
 // `harness::table` for the binary and the tests.

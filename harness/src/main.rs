@@ -45,6 +45,9 @@ enum Cmd {
     Collect(CollectArgs),
     /// Offline action metrics (the MV-Actor paper's Table 3) of a policy on a collected 3dfa dataset.
     OfflineEval(OfflineEvalArgs),
+    /// Success against depth corruption × repair: one resumable run directory per grid cell, then
+    /// robustness.{md,csv,json} and a plot robustness.{png,svg}.
+    Sweep(SweepArgs),
 }
 
 #[derive(Args)]
@@ -277,8 +280,96 @@ struct RunArgs {
     /// such as "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
     #[arg(long, default_value = "none")]
     depth_corruption: String,
+    /// Depth repair of each view after the corruption, before the policy sees it: none, nearest, ipbasic or
+    /// rgb (README, "Robustness to depth corruption"); the point cloud is back-projected from the repair.
+    #[arg(long, default_value = "none")]
+    depth_repair: String,
     #[command(flatten)]
     sim: SimArgs,
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    /// Task name, or `all`.
+    #[arg(long)]
+    task: String,
+    /// A camera policy (as `run --policy`; the oracle and noop see no cameras).
+    #[arg(long)]
+    policy: String,
+    #[arg(long = "policy-arg", value_parser = parse_key_value)]
+    policy_args: Vec<(String, String)>,
+    #[arg(long, default_value_t = 300.0)]
+    policy_timeout: f64,
+    #[arg(long = "python-path")]
+    python_path: Vec<PathBuf>,
+    /// Corruption specs, comma-separated (a spec with commas of its own in braces:
+    /// `none,paper,{holes:0.1,blocks:4}`); repeatable. Or use --severity.
+    #[arg(long)]
+    depth_corruption: Vec<String>,
+    /// A ladder of specs: holes (rates 0, 0.1, 0.2, 0.3), blocks (0, 4, 8, 12 blocks of 28-60 px), paper
+    /// (0, 1, 2, 3 × the paper preset); levels of your own as e.g. holes:0,0.05,0.1.
+    #[arg(long)]
+    severity: Option<String>,
+    /// Repair methods, comma-separated (none, nearest, ipbasic, rgb).
+    #[arg(long, value_delimiter = ',', default_value = "none")]
+    depth_repair: Vec<String>,
+    /// Episodes per task and cell.
+    #[arg(long, default_value_t = 10)]
+    episodes: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    workers: Option<usize>,
+    /// The sweep's directory: DIR/<cell>/<task>/ run directories and DIR/robustness.{md,csv,json,png,svg}.
+    #[arg(long)]
+    out: PathBuf,
+    /// Row label before the depth part (default: the policy name).
+    #[arg(long)]
+    label: Option<String>,
+    #[arg(long)]
+    no_progress: bool,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+fn cmd_sweep(a: SweepArgs) -> Result<()> {
+    use harness::sweep::{run_sweep, split_specs, Ladder, SweepRequest};
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
+    let ladder = match (&a.severity, a.depth_corruption.is_empty()) {
+        (Some(s), true) => Ladder::severity(s)?,
+        (None, false) => Ladder::specs(&split_specs(&a.depth_corruption)?),
+        (Some(_), false) => bail!("give --severity or --depth-corruption, not both"),
+        (None, true) => bail!("a sweep needs --severity (holes, blocks, paper) or --depth-corruption SPEC1,SPEC2,..."),
+    };
+    // Specs and repairs are checked before the policy loads or anything is written.
+    for (_, s) in &ladder.levels {
+        harness::corruption::parse_for_run(s, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    }
+    for r in &a.depth_repair {
+        harness::corruption::repair_for_run(r)?;
+    }
+    let mut base = make_config(specs[0].name, &a.policy, a.seed, None, &a.sim)?;
+    base.policy_args = a.policy_args.clone();
+    base.policy_timeout_s = a.policy_timeout;
+    DirLock::check_free(&a.out)?;
+    if policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
+        eprintln!("harness: note: policy {} sees no cameras, so every cell of this sweep measures the same thing (use a camera policy such as python:policy/examples/lift_ball_pointcloud.py)", a.policy);
+    }
+    scenes::extend_sys_path(&a.python_path)?;
+    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let make_policy = policy_factory(&pspec)?;
+    let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
+    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
+    let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
+    let out = a.out.clone();
+    let rep = run_sweep(SweepRequest { tasks: specs, base, make_policy, servers, ladder, repairs: a.depth_repair.clone(), episodes: a.episodes, workers, out: a.out, progress: !a.no_progress, label, extra })?;
+    print!("{}", harness::sweep::to_markdown(&rep));
+    eprintln!("wrote robustness.md, .csv, .json, .png, .svg to {}", out.display());
+    Ok(())
 }
 
 #[derive(Args)]
@@ -385,12 +476,17 @@ fn policy_factory(spec: &adapters::PolicySpec) -> Result<PolicyFactory> {
     Ok(Arc::new(move |w| adapters::make_for_worker(&spec, w).map_err(anyhow::Error::msg)))
 }
 
-/// A table row's name when `--label` is not given: the policy, and the grasp mode when it is RLBench's.
-fn default_label(policy: &str, grasp: robot::GraspMode) -> String {
-    match grasp {
+/// A table row's name when `--label` is not given: the policy, the grasp mode when it is RLBench's, and the
+/// depth the policy saw when it was corrupted or repaired (`corruption::depth_label`).
+fn default_label(policy: &str, grasp: robot::GraspMode, corruption: &str, repair: &str) -> String {
+    let mut label = match grasp {
         robot::GraspMode::Physical => policy.to_string(),
         robot::GraspMode::Rlbench => format!("{policy} (rlbench grasp)"),
+    };
+    if let Some(d) = harness::corruption::depth_label(corruption, repair) {
+        label = format!("{label}, {d}");
     }
+    label
 }
 
 /// `RunConfig::new` with the simulation flags applied, validated.
@@ -418,6 +514,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     }
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
+    let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
     let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
     let shard_slug = a.shard.map(|s| format!("-shard{}of{}", s.index, s.count)).unwrap_or_default();
@@ -443,8 +540,11 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     }
     let depth_spec = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
     // Only a built-in policy is asked (an external one may be a server to connect to).
-    if !depth_spec.is_none() && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
-        eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption changes nothing it sees (recorded all the same)", a.policy);
+    if !(depth_spec.is_none() && repair == policy::repair::Repair::None) && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
+        eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption and --depth-repair change nothing it sees (recorded all the same)", a.policy);
+    }
+    if depth_spec.is_none() && repair != policy::repair::Repair::None {
+        eprintln!("harness: note: --depth-repair {} without --depth-corruption fills only the pixels the clean render leaves invalid (no surface within the camera's range)", repair.name());
     }
     if servers > 1 && workers < servers {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
@@ -458,9 +558,10 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         config.policy_args = a.policy_args.clone();
         config.policy_timeout_s = a.policy_timeout;
         config.depth_corruption = depth_spec.text.clone();
+        config.depth_repair = repair.name().to_string();
         config.shard = a.shard;
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
-        let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp));
+        let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
         let (make_policy, out, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
         let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra })?;
         let w = &res.summary.wilson95;
@@ -481,7 +582,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         summaries.push(res.summary);
     }
     if let Some(_held) = top_lock {
-        let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp)), tasks: summaries };
+        let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name())), tasks: summaries };
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
         println!("per-task summaries combined in {}", out.join("summary.json").display());
     }
@@ -586,6 +687,7 @@ fn main() {
         Cmd::Snapshot(a) => cmd_snapshot(a),
         Cmd::Collect(a) => cmd_collect(a),
         Cmd::OfflineEval(a) => cmd_offline_eval(a),
+        Cmd::Sweep(a) => cmd_sweep(a),
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");

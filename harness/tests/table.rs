@@ -122,6 +122,7 @@ fn task_summary(task: &str, policy: &str, episodes: u64, successes: u64) -> Summ
         mean_episode_wall_s: 0.1,
         config: json!({"seed": 7}),
         policy_metadata: Value::Null,
+        depth_error: None,
     }
 }
 

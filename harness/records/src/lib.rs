@@ -47,6 +47,11 @@ pub struct RunConfig {
     /// The `--depth-corruption` spec applied to what the policy sees ("none": clean depth). See `depth`.
     #[serde(default = "no_depth_corruption")]
     pub depth_corruption: String,
+    /// The `--depth-repair` method (`depth::repair` names) applied to each view after the corruption and
+    /// before the policy sees it ("none": as corrupted). Absent from config.json when "none", so a directory
+    /// written before repair existed resumes as it was, and one of another repair is refused.
+    #[serde(default = "no_depth_repair", skip_serializing_if = "is_no_depth_repair")]
+    pub depth_repair: String,
     pub control: ControlConfig,
     pub harness_version: String,
     pub mujoco_version: String,
@@ -73,6 +78,14 @@ fn no_depth_corruption() -> String {
     "none".into()
 }
 
+fn no_depth_repair() -> String {
+    "none".into()
+}
+
+fn is_no_depth_repair(s: &String) -> bool {
+    s == "none"
+}
+
 /// The six PerAct2 cameras; 3DFA and MV-Actor use the first three.
 pub const ALL_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
 pub const DEFAULT_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right"];
@@ -93,6 +106,7 @@ impl RunConfig {
             render: RenderSettings::default(),
             segmentation: false,
             depth_corruption: no_depth_corruption(),
+            depth_repair: no_depth_repair(),
             control: ControlConfig::default(),
             harness_version: HARNESS_VERSION.into(),
             mujoco_version: scenes::mujoco_version()?,
@@ -181,6 +195,59 @@ pub struct EpisodeRecord {
     /// its start (same seed) on another server. Empty (and absent from the JSON) for a first-attempt episode.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lost_attempts: Vec<LostAttempt>,
+    /// The error of the depth the policy saw (after corruption and repair) against the clean render, summed
+    /// over every view of the episode (camera policies only; absent otherwise and in older records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_error: Option<DepthError>,
+}
+
+/// Absolute depth error summed over a region's pixels (metres).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct ErrorSum {
+    pub pixels: u64,
+    pub sum_abs_m: f64,
+}
+
+impl ErrorSum {
+    pub fn add(&mut self, err: f64) {
+        self.pixels += 1;
+        self.sum_abs_m += err;
+    }
+    pub fn merge(&mut self, o: &ErrorSum) {
+        self.pixels += o.pixels;
+        self.sum_abs_m += o.sum_abs_m;
+    }
+    /// Mean absolute error, metres (None over no pixels).
+    pub fn mae(&self) -> Option<f64> {
+        (self.pixels > 0).then(|| self.sum_abs_m / self.pixels as f64)
+    }
+}
+
+/// The error of the depth a policy saw against the clean render, over the pixels with a true surface:
+/// `all` of them, `miss` those the corruption left invalid (what a repair fills) and `obs` those it left
+/// valid. Pixel sums, so episodes and cells pool by adding.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct DepthError {
+    pub views: u64,
+    /// Pixels of the views (with a true surface or not).
+    pub pixels: u64,
+    pub all: ErrorSum,
+    pub miss: ErrorSum,
+    pub obs: ErrorSum,
+}
+
+impl DepthError {
+    pub fn merge(&mut self, o: &DepthError) {
+        self.views += o.views;
+        self.pixels += o.pixels;
+        self.all.merge(&o.all);
+        self.miss.merge(&o.miss);
+        self.obs.merge(&o.obs);
+    }
+    /// The share of surface pixels the corruption removed (0..1).
+    pub fn missing_share(&self) -> Option<f64> {
+        (self.all.pixels > 0).then(|| self.miss.pixels as f64 / self.all.pixels as f64)
+    }
 }
 
 /// An attempt of an episode that ended because its policy server was lost.
@@ -264,6 +331,9 @@ pub struct Summary {
     pub config: serde_json::Value,
     #[serde(default)]
     pub policy_metadata: serde_json::Value,
+    /// The depth error of what the policy saw, pooled over the episodes that record one (`DepthError`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_error: Option<DepthError>,
 }
 
 /// The combined `summary.json` of `harness run --task all`: every task's summary, in registry order.
@@ -324,6 +394,10 @@ impl Summary {
             mean_episode_wall_s: mean(&|r| r.wall_s),
             config: full_config,
             policy_metadata,
+            depth_error: records.iter().filter_map(|r| r.depth_error).reduce(|mut a, b| {
+                a.merge(&b);
+                a
+            }),
         }
     }
 }
