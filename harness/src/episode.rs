@@ -82,7 +82,19 @@ impl Worker {
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = corruption::stage_for_run(config, &sim.model)?;
         let repair = corruption::repair_for_run(&config.depth_repair)?;
-        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, repair, observer, stage_names: Vec::new() })
+        Ok(Worker {
+            exec: Executor::new(robot, config.control.clone()),
+            sim,
+            task,
+            spec,
+            policy,
+            cameras,
+            config: config.clone(),
+            depth,
+            repair,
+            observer,
+            stage_names: Vec::new(),
+        })
     }
 
     /// Watches every control tick (the benchmark's bare replay records them).

@@ -366,7 +366,20 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
-    let rep = run_sweep(SweepRequest { tasks: specs, base, make_policy, servers, ladder, repairs: a.depth_repair.clone(), episodes: a.episodes, workers, out: a.out, progress: !a.no_progress, label, extra })?;
+    let rep = run_sweep(SweepRequest {
+        tasks: specs,
+        base,
+        make_policy,
+        servers,
+        ladder,
+        repairs: a.depth_repair.clone(),
+        episodes: a.episodes,
+        workers,
+        out: a.out,
+        progress: !a.no_progress,
+        label,
+        extra,
+    })?;
     print!("{}", harness::sweep::to_markdown(&rep));
     eprintln!("wrote robustness.md, .csv, .json, .png, .svg to {}", out.display());
     Ok(())
@@ -544,7 +557,10 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption and --depth-repair change nothing it sees (recorded all the same)", a.policy);
     }
     if depth_spec.is_none() && repair != policy::repair::Repair::None {
-        eprintln!("harness: note: --depth-repair {} without --depth-corruption fills only the pixels the clean render leaves invalid (no surface within the camera's range)", repair.name());
+        eprintln!(
+            "harness: note: --depth-repair {} without --depth-corruption fills only the pixels the clean render leaves invalid (no surface within the camera's range)",
+            repair.name()
+        );
     }
     if servers > 1 && workers < servers {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
@@ -582,7 +598,11 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         summaries.push(res.summary);
     }
     if let Some(_held) = top_lock {
-        let all = RunAllSummary { policy: a.policy.clone(), label: a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name())), tasks: summaries };
+        let all = RunAllSummary {
+            policy: a.policy.clone(),
+            label: a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name())),
+            tasks: summaries,
+        };
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
         println!("per-task summaries combined in {}", out.join("summary.json").display());
     }

@@ -53,7 +53,14 @@ pub const REPAIRED_MASK: &str = "repaired";
 /// repaired with `repair` (`policy::repair::repair_camera`: every invalid pixel filled, the point cloud
 /// back-projected from the repaired depth; the corruption masks kept, plus `REPAIRED_MASK`). Also returns the
 /// error of the depth the policy gets against the clean render of the same views (`records::DepthError`).
-pub fn observe_policy_views(sim: &mut Sim, cameras: &[usize], segmentation: bool, depth: Option<(&DepthStage, &Seeds<'_>)>, repair: &Repair, timer: &mut Timer) -> Result<(Vec<CameraObservation>, DepthError)> {
+pub fn observe_policy_views(
+    sim: &mut Sim,
+    cameras: &[usize],
+    segmentation: bool,
+    depth: Option<(&DepthStage, &Seeds<'_>)>,
+    repair: &Repair,
+    timer: &mut Timer,
+) -> Result<(Vec<CameraObservation>, DepthError)> {
     let _t = timer.start(Stage::Render);
     let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
     let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;

@@ -24,7 +24,11 @@ pub struct Ladder {
 }
 
 /// The `--severity` ladders: name, axis, default levels, and the spec of a level (0 is always `none`).
-const LADDERS: &[(&str, &str, &[f64])] = &[("holes", "hole rate (share of pixels dropped)", &[0.0, 0.1, 0.2, 0.3]), ("blocks", "missing blocks (28–60 px)", &[0.0, 4.0, 8.0, 12.0]), ("paper", "× the paper preset (holes 0.01, 5 blocks)", &[0.0, 1.0, 2.0, 3.0])];
+const LADDERS: &[(&str, &str, &[f64])] = &[
+    ("holes", "hole rate (share of pixels dropped)", &[0.0, 0.1, 0.2, 0.3]),
+    ("blocks", "missing blocks (28–60 px)", &[0.0, 4.0, 8.0, 12.0]),
+    ("paper", "× the paper preset (holes 0.01, 5 blocks)", &[0.0, 1.0, 2.0, 3.0]),
+];
 
 fn ladder_spec(name: &str, level: f64) -> String {
     if level == 0.0 {
@@ -315,7 +319,11 @@ pub fn to_markdown(r: &SweepReport) -> String {
     let mut s = format!("# Robustness to depth corruption: {}\n\n{} episodes per task and cell, seed {}; severity axis: {}.\n\n", r.label, r.episodes, r.seed, r.severity_axis);
     let tasks: Vec<&str> = unique(r.cells.iter().map(|c| c.task.as_str()));
     let mut grid = |title: &str, rate: &dyn Fn(&str, &str) -> Option<String>| {
-        s.push_str(&format!("## {title}: success % (Wilson 95%)\n\n| severity | corruption | {} |\n|---:|:---|{}\n", r.depth_repairs.join(" | "), "---:|".repeat(r.depth_repairs.len())));
+        s.push_str(&format!(
+            "## {title}: success % (Wilson 95%)\n\n| severity | corruption | {} |\n|---:|:---|{}\n",
+            r.depth_repairs.join(" | "),
+            "---:|".repeat(r.depth_repairs.len())
+        ));
         for (sev, spec) in &r.depth_corruptions {
             let row: Vec<String> = r.depth_repairs.iter().map(|rep| rate(spec, rep).unwrap_or_else(|| "-".into())).collect();
             s.push_str(&format!("| {} | `{spec}` | {} |\n", fmt_num(*sev), row.join(" | ")));
@@ -324,7 +332,10 @@ pub fn to_markdown(r: &SweepReport) -> String {
     };
     for t in &tasks {
         grid(t, &|spec, rep| {
-            r.cells.iter().find(|c| c.task == *t && c.depth_corruption == spec && c.depth_repair == rep).map(|c| format!("{:.1} [{:.1}, {:.1}]", 100.0 * c.success_rate, 100.0 * c.wilson95[0], 100.0 * c.wilson95[1]))
+            r.cells
+                .iter()
+                .find(|c| c.task == *t && c.depth_corruption == spec && c.depth_repair == rep)
+                .map(|c| format!("{:.1} [{:.1}, {:.1}]", 100.0 * c.success_rate, 100.0 * c.wilson95[0], 100.0 * c.wilson95[1]))
         });
     }
     if tasks.len() > 1 {
@@ -366,7 +377,9 @@ fn csv_field(s: &str) -> String {
 
 pub fn to_csv(r: &SweepReport) -> String {
     let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
-    let mut s = String::from("task,task_abbr,cell,depth_corruption,severity,depth_repair,episodes,successes,success_rate,wilson_lo,wilson_hi,mae_all_m,mae_miss_m,mae_obs_m,missing_share,views\n");
+    let mut s = String::from(
+        "task,task_abbr,cell,depth_corruption,severity,depth_repair,episodes,successes,success_rate,wilson_lo,wilson_hi,mae_all_m,mae_miss_m,mae_obs_m,missing_share,views\n",
+    );
     for c in &r.cells {
         s.push_str(&format!(
             "{},{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{},{},{},{},{}\n",

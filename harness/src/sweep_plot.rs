@@ -38,7 +38,12 @@ fn panels(r: &SweepReport) -> Vec<Panel> {
                 .depth_repairs
                 .iter()
                 .map(|rep| {
-                    let pts = r.cells.iter().filter(|c| c.task == *t && &c.depth_repair == rep).map(|c| (c.severity, 100.0 * c.success_rate, Some((100.0 * c.wilson95[0], 100.0 * c.wilson95[1])))).collect();
+                    let pts = r
+                        .cells
+                        .iter()
+                        .filter(|c| c.task == *t && &c.depth_repair == rep)
+                        .map(|c| (c.severity, 100.0 * c.success_rate, Some((100.0 * c.wilson95[0], 100.0 * c.wilson95[1]))))
+                        .collect();
                     (rep.clone(), pts)
                 })
                 .collect(),
@@ -47,7 +52,11 @@ fn panels(r: &SweepReport) -> Vec<Panel> {
     if tasks.len() > 1 {
         out.push(Panel {
             title: format!("mean over {} tasks", tasks.len()),
-            lines: r.depth_repairs.iter().map(|rep| (rep.clone(), r.mean_over_tasks.iter().filter(|m| &m.depth_repair == rep).map(|m| (m.severity, 100.0 * m.mean_success_rate, None)).collect())).collect(),
+            lines: r
+                .depth_repairs
+                .iter()
+                .map(|rep| (rep.clone(), r.mean_over_tasks.iter().filter(|m| &m.depth_repair == rep).map(|m| (m.severity, 100.0 * m.mean_success_rate, None)).collect()))
+                .collect(),
         });
     }
     out
@@ -69,7 +78,8 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, pane
     let (x0, x1) = (lo - 0.06 * span, hi + 0.06 * span);
     let k = r.depth_repairs.len() as f64;
     for (area, p) in areas.iter().zip(panels) {
-        let mut chart = ChartBuilder::on(area).caption(&p.title, (FAMILY, 15)).margin(10).x_label_area_size(40).y_label_area_size(46).build_cartesian_2d(x0..x1, 0f64..104f64).map_err(err)?;
+        let mut chart =
+            ChartBuilder::on(area).caption(&p.title, (FAMILY, 15)).margin(10).x_label_area_size(40).y_label_area_size(46).build_cartesian_2d(x0..x1, 0f64..104f64).map_err(err)?;
         chart
             .configure_mesh()
             .x_desc(r.severity_axis.as_str())
@@ -95,7 +105,14 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, pane
             chart.draw_series(pts.iter().map(|p| Circle::new((p.0 + dx, p.1), 3, colour.filled()))).map_err(err)?;
             chart.draw_series(pts.iter().filter_map(|p| p.2.map(|(l, h)| ErrorBar::new_vertical(p.0 + dx, l, p.1, h, colour.stroke_width(1), 6)))).map_err(err)?;
         }
-        chart.configure_series_labels().position(SeriesLabelPosition::LowerLeft).background_style(WHITE.mix(0.85)).border_style(BLACK).label_font((FAMILY, 11)).draw().map_err(err)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FAMILY, 11))
+            .draw()
+            .map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())

@@ -100,7 +100,28 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     // corrupt the same rendered views with the same seeds; one hands them over as corrupted, one repaired.
     for (repair, dump, out) in [("none", &raw_dump, &raw_run), ("nearest", &fixed_dump, &fixed_run)] {
         let arg = format!("out={}", dump.display());
-        run_ok(&["run", "--task", "lift_ball", "--episodes", "1", "--seed", "4242", "--workers", "1", "--policy", DUMP, "--policy-arg", &arg, "--depth-corruption", "paper", "--depth-repair", repair, "--no-progress", "--out", out.to_str().unwrap()]);
+        run_ok(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "1",
+            "--seed",
+            "4242",
+            "--workers",
+            "1",
+            "--policy",
+            DUMP,
+            "--policy-arg",
+            &arg,
+            "--depth-corruption",
+            "paper",
+            "--depth-repair",
+            repair,
+            "--no-progress",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
     }
     let (raw, fixed) = (Dump::read(&raw_dump), Dump::read(&fixed_dump));
     assert_eq!(raw.cameras, ["front", "wrist_left", "wrist_right"]);
@@ -121,7 +142,11 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
             }
         }
         let differs = (0..n).filter(|&i| got[i] != corrupted[i]).count();
-        assert!(differs > 0 && (0..n).all(|i| corrupted[i] == 0.0 || got[i] == corrupted[i]), "{}: the repair must change the holes only ({differs} pixels changed)", raw.cameras[v]);
+        assert!(
+            differs > 0 && (0..n).all(|i| corrupted[i] == 0.0 || got[i] == corrupted[i]),
+            "{}: the repair must change the holes only ({differs} pixels changed)",
+            raw.cameras[v]
+        );
         filled_total += differs;
     }
     // The corruption's masks reach the policy unchanged, and the repaired mask names the filled pixels.
@@ -156,7 +181,27 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
     let dir = tmp.path().join("run");
     let arg = format!("out={}", tmp.path().join("dump").display());
     let args = |repair: &'static str| -> Vec<String> {
-        ["run", "--task", "lift_ball", "--episodes", "1", "--policy", DUMP, "--policy-arg", &arg, "--depth-corruption", "holes:0.2", "--depth-repair", repair, "--no-progress", "--out", dir.to_str().unwrap()].iter().map(|s| s.to_string()).collect()
+        [
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "1",
+            "--policy",
+            DUMP,
+            "--policy-arg",
+            &arg,
+            "--depth-corruption",
+            "holes:0.2",
+            "--depth-repair",
+            repair,
+            "--no-progress",
+            "--out",
+            dir.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     };
     let call = |repair| harness(&args(repair).iter().map(|s| s.as_str()).collect::<Vec<_>>());
     assert!(call("rgb").status.success());
@@ -173,6 +218,21 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
     assert!(!bad_dir.exists());
     // A repair of clean depth is allowed, with a note of what it fills.
     let clean = tmp.path().join("clean");
-    let o = harness(&["run", "--task", "lift_ball", "--episodes", "1", "--policy", DUMP, "--policy-arg", &arg, "--depth-repair", "nearest", "--no-progress", "--out", clean.to_str().unwrap()]);
+    let o = harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "1",
+        "--policy",
+        DUMP,
+        "--policy-arg",
+        &arg,
+        "--depth-repair",
+        "nearest",
+        "--no-progress",
+        "--out",
+        clean.to_str().unwrap(),
+    ]);
     assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).contains("without --depth-corruption fills only"), "{}", String::from_utf8_lossy(&o.stderr));
 }

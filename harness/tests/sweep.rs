@@ -49,7 +49,26 @@ fn a_sweep_killed_midway_completes_each_cell_exactly_once() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sweep");
     let episodes = 3u64;
-    let args = ["sweep", "--task", "lift_ball", "--policy", EXAMPLE, "--severity", "holes:0,0.3", "--depth-repair", "none,nearest", "--episodes", "3", "--seed", "31", "--workers", "1", "--no-progress", "--out", out.to_str().unwrap()];
+    let args = [
+        "sweep",
+        "--task",
+        "lift_ball",
+        "--policy",
+        EXAMPLE,
+        "--severity",
+        "holes:0,0.3",
+        "--depth-repair",
+        "none,nearest",
+        "--episodes",
+        "3",
+        "--seed",
+        "31",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     let cells: Vec<PathBuf> = ["none", "holes:0.3"].iter().flat_map(|s| ["none", "nearest"].map(|r| out.join(cell_name(s, r)).join("lift_ball"))).collect();
     let written = || cells.iter().map(|c| episode_counts(c).values().sum::<usize>()).sum::<usize>();
     // Kill the first sweep once a few episodes are on disk (the second cell is under way by then).
