@@ -58,28 +58,17 @@ impl Dump {
     /// Camera `v` as a `CameraObservation` (depth, RGB, intrinsics, extrinsics as received).
     fn camera(&self, v: usize) -> CameraObservation {
         let n = self.h * self.w;
-        let mat = |key: &str, r: usize, c: usize| -> Vec<Vec<f64>> { (0..r).map(|i| (0..c).map(|j| self.meta[key][v][i][j].as_f64().unwrap()).collect()).collect() };
-        let k = mat("intrinsics", 3, 3);
-        let t = mat("extrinsics", 4, 4);
-        let mut cam = CameraObservation {
+        let at = |key: &str, i: usize, j: usize| self.meta[key][v][i][j].as_f64().unwrap();
+        CameraObservation {
             name: self.cameras[v].clone(),
             width: self.w,
             height: self.h,
             rgb: self.rgb[3 * n * v..3 * n * (v + 1)].to_vec(),
             depth: self.depth[n * v..n * (v + 1)].to_vec(),
+            intrinsics: std::array::from_fn(|i| std::array::from_fn(|j| at("intrinsics", i, j))),
+            extrinsics: std::array::from_fn(|i| std::array::from_fn(|j| at("extrinsics", i, j))),
             ..Default::default()
-        };
-        for i in 0..3 {
-            for j in 0..3 {
-                cam.intrinsics[i][j] = k[i][j];
-            }
         }
-        for i in 0..4 {
-            for j in 0..4 {
-                cam.extrinsics[i][j] = t[i][j];
-            }
-        }
-        cam
     }
 }
 
@@ -134,8 +123,8 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
         assert!(corrupted.iter().filter(|&&z| z == 0.0).count() > n / 50, "{}: the paper corruption removed almost nothing", raw.cameras[v]);
         repair_camera(&mut expect, &Repair::Nearest);
         let got = &fixed.depth[n * v..n * (v + 1)];
-        for i in 0..n {
-            assert!((got[i] - expect.depth[i]).abs() <= 1e-6, "{} pixel {i}: received {} m, the policy crate's repair gives {} m", raw.cameras[v], got[i], expect.depth[i]);
+        for (i, (&g, &e)) in got.iter().zip(&expect.depth).enumerate() {
+            assert!((g - e).abs() <= 1e-6, "{} pixel {i}: received {g} m, the policy crate's repair gives {e} m", raw.cameras[v]);
             for c in 0..3 {
                 let (g, e) = (fixed.pcd[3 * (n * v + i) + c], expect.point_cloud[i][c]);
                 assert!((g.is_nan() && e.is_nan()) || (g - e).abs() <= 1e-5, "{} pixel {i}: point {g} vs back-projected repair {e}", raw.cameras[v]);
