@@ -68,8 +68,10 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, panels: &[Panel], cols: usize) -> Result<()> {
     root.fill(&WHITE).map_err(err)?;
-    let title = format!("{}: success vs depth corruption ({} episodes per point, seed {})", r.label, r.episodes, r.seed);
-    let body = root.titled(&title, (FAMILY, 18)).map_err(err)?;
+    // A python: policy's label is a path; its file and class name it well enough in a title.
+    let label = r.label.rsplit('/').next().unwrap_or(&r.label);
+    let title = format!("{label}: success vs depth corruption ({} episodes per point, seed {})", r.episodes, r.seed);
+    let body = root.titled(&title, (FAMILY, 16)).map_err(err)?;
     let rows = panels.len().div_ceil(cols);
     let areas = body.split_evenly((rows, cols));
     let sevs: Vec<f64> = r.depth_corruptions.iter().map(|c| c.0).collect();
@@ -84,6 +86,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, pane
             .configure_mesh()
             .x_desc(r.severity_axis.as_str())
             .y_desc("success %")
+            .y_label_formatter(&|y| format!("{y:.0}"))
             .x_labels(sevs.len().clamp(2, 10))
             .x_label_formatter(&|x| {
                 let s = format!("{x:.3}");
@@ -129,7 +132,7 @@ pub fn write_plots(r: &SweepReport, dir: &Path) -> Result<()> {
         _ => 4,
     };
     let rows = panels.len().div_ceil(cols).max(1);
-    let size = (cols as u32 * 480, rows as u32 * 340 + 40);
+    let size = ((cols as u32 * 480).max(760), rows as u32 * 340 + 40);
     draw(&SVGBackend::new(&dir.join("robustness.svg"), size).into_drawing_area(), r, &panels, cols)?;
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
     draw(&BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(), r, &panels, cols)?;
