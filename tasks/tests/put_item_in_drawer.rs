@@ -128,7 +128,9 @@ fn the_expert_opens_the_chosen_drawer_only_in_both_grasp_modes() {
                     assert!(dq.abs() < 0.02, "{mode:?} variation {v}: the {o} drawer moved {dq}");
                 }
             }
-            assert!(steps <= 10, "{steps} keyposes");
+            // The plan's 10 keyposes, and one more when the released item lands in the drawer during the
+            // next motion (the gripper phase ends when the fingers stop, as RLBench's does, not after 0.5 s).
+            assert!(steps <= 11, "{mode:?} variation {v}: {steps} keyposes");
         }
     }
 }

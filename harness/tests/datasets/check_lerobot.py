@@ -69,7 +69,8 @@ for e, s, d in zip(episodes, stats, demos):
     assert r["success"] and r["seed"] == d["seed"] and e["tasks"] == [r["instruction"]]
     kf = np.array(col["keyframe"])
     kp = np.array(col["keypose_index"])
-    assert kf.sum() == r["keyposes"] and kf[0] and (np.diff(kp) >= 0).all() and kp[-1] == r["keyposes"] - 1, (kf, kp)
+    assert kf.sum() == r["keyposes"] and kf[0], (d["task"], d["episode"], kf.sum(), r["keyposes"], n)
+    assert kf[0] and (np.diff(kp) >= 0).all() and kp[-1] == r["keyposes"] - 1, (kf, kp)
     assert (kp[kf] == np.arange(r["keyposes"])).all()
     target = np.array(col["action.eef_keypose"], np.float32)
     for k in range(r["keyposes"]):
