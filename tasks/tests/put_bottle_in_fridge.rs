@@ -101,39 +101,6 @@ fn the_bottle_on_the_lower_shelf_is_not_success() {
     assert!(on_shelf(&mut r, 0.3794), "the bottle on the middle shelf, released");
 }
 
-#[test]
-#[ignore]
-fn debug_trace() {
-    let mode = if std::env::var("RLB").is_ok() { GraspMode::Rlbench } else { GraspMode::Physical };
-    let mut r = rig_in_mode(TASK, mode);
-    let eps: Vec<u64> = std::env::var("EPS").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![0, 1]);
-    for ep in eps {
-        r.setup(ep, 0);
-        let bottle = r.id(ObjKind::Body, "bottle");
-        let door = r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "top_joint")];
-        for step in 0..25 {
-            let s = r.state();
-            let Some(a) = r.task.expert(&s, step) else { break };
-            let (s, ok) = r.execute(&a);
-            let arms = r.exec.robot.arm_states(&s);
-            let f = |v: [f64; 3]| v.map(|v| (v * 1000.0).round() / 1000.0);
-            println!(
-                "ep {ep} step {step}: ok {ok} door {:.1} bottle {:?} held L {} | L {:?} want {:?} | R {:?} want {:?}",
-                s.qpos[door].to_degrees(),
-                f(s.xpos[bottle]),
-                r.holds(&s, 0, "bottle_body"),
-                f(arms[0].position),
-                f(a.left.position),
-                f(arms[1].position),
-                f(a.right.position),
-            );
-            if ok {
-                break;
-            }
-        }
-    }
-}
-
 /// Bottles at the far −y end of the plane, where the pick approach turns 30° or more (seed 9191's episodes
 /// 5, 19, 38, 43, 51, 65 and 98, which the 45° turn's move in to the grasp lost): the whole expert succeeds.
 #[test]

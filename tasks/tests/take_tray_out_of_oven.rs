@@ -116,38 +116,3 @@ fn success_only_at_release(mode: GraspMode, ep: u64) -> bool {
 fn the_tray_out_but_still_held_is_not_success() {
     assert!(success_only_at_release(GraspMode::Rlbench, 5), "letting go over the stove succeeds");
 }
-
-#[test]
-#[ignore]
-fn debug_trace() {
-    let mode = if std::env::var("RLB").is_ok() { GraspMode::Rlbench } else { GraspMode::Physical };
-    let mut r = rig_in_mode(TASK, mode);
-    let eps: Vec<u64> = std::env::var("EPS").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![0, 1]);
-    for ep in eps {
-        r.setup(ep, 0);
-        let tray = r.id(ObjKind::Body, "tray");
-        let door = r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "oven_door_joint")];
-        let rack = r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "oven_tray_joint")];
-        for step in 0..25 {
-            let s = r.state();
-            let Some(a) = r.task.expert(&s, step) else { break };
-            let (s, ok) = r.execute(&a);
-            let arms = r.exec.robot.arm_states(&s);
-            let f = |v: [f64; 3]| v.map(|v| (v * 1000.0).round() / 1000.0);
-            println!(
-                "ep {ep} step {step}: ok {ok} door {:.1} rack {:.3} tray {:?} held L {} | L {:?} want {:?} | R {:?} want {:?}",
-                s.qpos[door].to_degrees(),
-                s.qpos[rack],
-                f(s.xpos[tray]),
-                r.holds(&s, 0, "tray"),
-                f(arms[0].position),
-                f(a.left.position),
-                f(arms[1].position),
-                f(a.right.position),
-            );
-            if ok {
-                break;
-            }
-        }
-    }
-}
