@@ -80,6 +80,37 @@ struct CollectArgs {
     sim: SimArgs,
 }
 
+/// How an external (python: or ws://) policy is made: the options `run`, `sweep` and `offline-eval` share.
+#[derive(Args)]
+struct ExternalPolicyArgs {
+    /// Constructor argument of a python: policy, key=value (repeatable).
+    #[arg(long = "policy-arg", value_parser = parse_key_value)]
+    policy_args: Vec<(String, String)>,
+    /// Seconds an external policy may take per action before the episode fails.
+    #[arg(long, default_value_t = 300.0)]
+    policy_timeout: f64,
+    /// Extra directory on the embedded Python's sys.path for a python: policy's packages (repeatable;
+    /// PYTHONPATH works too).
+    #[arg(long = "python-path")]
+    python_path: Vec<PathBuf>,
+}
+
+impl ExternalPolicyArgs {
+    fn check(&self) -> Result<()> {
+        if self.policy_timeout.is_nan() || self.policy_timeout <= 0.0 {
+            bail!("--policy-timeout must be positive");
+        }
+        Ok(())
+    }
+
+    /// The policy `policy` with these options, its packages' directories on sys.path.
+    fn spec(&self, policy: &str) -> Result<adapters::PolicySpec> {
+        self.check()?;
+        scenes::extend_sys_path(&self.python_path)?;
+        Ok(adapters::PolicySpec { spec: policy.to_string(), args: self.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(self.policy_timeout) })
+    }
+}
+
 #[derive(Args)]
 struct OfflineEvalArgs {
     /// A directory `harness collect --format 3dfa` wrote.
@@ -88,12 +119,8 @@ struct OfflineEvalArgs {
     /// Policy (as `run --policy`).
     #[arg(long, default_value = "oracle")]
     policy: String,
-    #[arg(long = "policy-arg", value_parser = parse_key_value)]
-    policy_args: Vec<(String, String)>,
-    #[arg(long, default_value_t = 300.0)]
-    policy_timeout: f64,
-    #[arg(long = "python-path")]
-    python_path: Vec<PathBuf>,
+    #[command(flatten)]
+    ext: ExternalPolicyArgs,
     /// Also write the metrics as JSON here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -124,8 +151,7 @@ fn cmd_collect(a: CollectArgs) -> Result<()> {
 }
 
 fn cmd_offline_eval(a: OfflineEvalArgs) -> Result<()> {
-    scenes::extend_sys_path(&a.python_path)?;
-    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let pspec = a.ext.spec(&a.policy)?;
     let make = policy_factory(&pspec)?;
     let rep = harness::offline::offline_eval(&a.dataset, &a.policy, &|| make(0))?;
     print!("{}", rep.to_markdown());
@@ -246,16 +272,8 @@ struct RunArgs {
     /// of one policy: worker w uses server w mod S; a lost server's episodes are run again on another).
     #[arg(long, default_value = "oracle")]
     policy: String,
-    /// Constructor argument of a python: policy, key=value (repeatable).
-    #[arg(long = "policy-arg", value_parser = parse_key_value)]
-    policy_args: Vec<(String, String)>,
-    /// Seconds an external policy may take per action before the episode fails.
-    #[arg(long, default_value_t = 300.0)]
-    policy_timeout: f64,
-    /// Extra directory on the embedded Python's sys.path for a python: policy's packages (repeatable;
-    /// PYTHONPATH works too).
-    #[arg(long = "python-path")]
-    python_path: Vec<PathBuf>,
+    #[command(flatten)]
+    ext: ExternalPolicyArgs,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Fixed variation for every episode (default: drawn per episode from its seed).
@@ -296,12 +314,8 @@ struct SweepArgs {
     /// A camera policy (as `run --policy`; the oracle and noop see no cameras).
     #[arg(long)]
     policy: String,
-    #[arg(long = "policy-arg", value_parser = parse_key_value)]
-    policy_args: Vec<(String, String)>,
-    #[arg(long, default_value_t = 300.0)]
-    policy_timeout: f64,
-    #[arg(long = "python-path")]
-    python_path: Vec<PathBuf>,
+    #[command(flatten)]
+    ext: ExternalPolicyArgs,
     /// Corruption specs, comma-separated (a spec with commas of its own in braces:
     /// `none,paper,{holes:0.1,blocks:4}`); repeatable. Or use --severity.
     #[arg(long)]
@@ -352,14 +366,13 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
         harness::corruption::repair_for_run(r)?;
     }
     let mut base = make_config(specs[0].name, &a.policy, a.seed, None, &a.sim)?;
-    base.policy_args = a.policy_args.clone();
-    base.policy_timeout_s = a.policy_timeout;
+    base.policy_args = a.ext.policy_args.clone();
+    base.policy_timeout_s = a.ext.policy_timeout;
     DirLock::check_free(&a.out)?;
     if policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
         eprintln!("harness: note: policy {} sees no cameras, so every cell of this sweep measures the same thing (use a camera policy such as python:policy/examples/lift_ball_pointcloud.py)", a.policy);
     }
-    scenes::extend_sys_path(&a.python_path)?;
-    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let pspec = a.ext.spec(&a.policy)?;
     let make_policy = policy_factory(&pspec)?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
     let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
@@ -522,9 +535,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
-    if a.policy_timeout.is_nan() || a.policy_timeout <= 0.0 {
-        bail!("--policy-timeout must be positive");
-    }
+    a.ext.check()?;
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
     let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
@@ -537,8 +548,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     for d in std::iter::once(&out).chain(&dirs) {
         DirLock::check_free(d)?;
     }
-    scenes::extend_sys_path(&a.python_path)?;
-    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: a.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(a.policy_timeout) };
+    let pspec = a.ext.spec(&a.policy)?;
     let make_policy = policy_factory(&pspec)?;
     if let Some(v) = a.variation {
         for s in &specs {
@@ -571,8 +581,8 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     let mut summaries = Vec::new();
     for (k, spec) in specs.iter().enumerate() {
         let mut config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
-        config.policy_args = a.policy_args.clone();
-        config.policy_timeout_s = a.policy_timeout;
+        config.policy_args = a.ext.policy_args.clone();
+        config.policy_timeout_s = a.ext.policy_timeout;
         config.depth_corruption = depth_spec.text.clone();
         config.depth_repair = repair.name().to_string();
         config.shard = a.shard;
