@@ -194,20 +194,21 @@ pub fn model_headings() -> [f64; LINKS] {
 }
 
 /// Comfortable reach: the wrist's distance from the shoulder for a downward pinch (as the oven task's
-/// band; the right's IK failed on ends whose wrists stood 0.80-0.87 m from its shoulder).
+/// band; at seed 7103 the right's IK failed on ends whose wrists would have stood over 0.8 m from its shoulder).
 const REACH_BAND: [f64; 2] = [0.25, 0.72];
 const MAX_PLACEMENT_TRIES: usize = 200;
 
 /// An end link this close to its success box at the start is redrawn (PerAct2's model rope starts with its
-/// tail about 3 cm off its box in x and its head 12 cm off; an end already on its box halves the task).
+/// tail about 3 cm off its box in x and its head about 9 cm off in y; an end already on its box halves the task).
 pub const START_CLEARANCE: f64 = 0.01;
+const MAX_CURVE_DRAWS: usize = 100;
 
 /// The start curve: PerAct2's turns between links times a scale drawn per episode, plus a small turn per
-/// joint, redrawn (up to 100 times, from the episode's random state) until each end link lies at least
-/// `START_CLEARANCE` off its own box.
+/// joint, redrawn (up to `MAX_CURVE_DRAWS` times, from the episode's random state) until each end link lies
+/// at least `START_CLEARANCE` off its own box.
 fn draw_curve(rng: &mut ChaCha8Rng, radius: f64) -> Result<[f64; LINKS]> {
     let model = model_headings();
-    for _ in 0..100 {
+    for _ in 0..MAX_CURVE_DRAWS {
         let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
         let mut headings = model;
         for i in (0..ROOT_LINK).rev() {
@@ -222,7 +223,7 @@ fn draw_curve(rng: &mut ChaCha8Rng, radius: f64) -> Result<[f64; LINKS]> {
             return Ok(headings);
         }
     }
-    anyhow::bail!("straighten_rope: no start curve with both ends {START_CLEARANCE} m off their boxes in 100 draws")
+    anyhow::bail!("straighten_rope: no start curve with both ends {START_CLEARANCE} m off their boxes in {MAX_CURVE_DRAWS} draws")
 }
 
 /// How far an end link (a capsule of `radius` along `heading` through `centre`, a pitch long) lies from its
@@ -370,11 +371,10 @@ impl Task for StraightenRope {
     /// here, the ends are held by friction); then an end brought onto its target; then both on theirs (the
     /// success). Which arm takes which end is the expert's choice at its first keypose, and a policy may take
     /// the ends in turn ("grasping each end of the rope in turn"), so the first stage asks for any end in any
-    /// gripper and the second for either end. "Brought onto" and not just "on": with the curve drawn per
-    /// episode the tail starts on its box in about half the episodes (137 of episodes 0–299 of the tests'
-    /// seeds; the head in none), so the second stage is RLBench's condition for that end ordered after its
-    /// negation (`Ordered`), both checked only from the first pinch on (the stage's turn): an end that starts
-    /// on its box counts once it has left it and come back. An episode whose ends were taken but slipped out
+    /// gripper and the second for either end. "Brought onto" and not just "on": the second stage is RLBench's
+    /// condition for that end ordered after its negation (`Ordered`), both checked only from the first pinch
+    /// on (the stage's turn), so an end that lies on its box then (the start keeps every end off its box, but
+    /// an arm may push one onto it before any pinch) counts once it has left it and come back. An episode whose ends were taken but slipped out
     /// on the drag stands at the first stage, one that brought one end home at the second.
     fn stages(&self) -> Vec<Stage> {
         let pinched = |a: usize, g: usize| Box::new(GraspedBy { arm: self.arms[a].clone(), object_geoms: vec![g] }) as Box<dyn Condition>;

@@ -141,6 +141,9 @@ fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: 
     Ok(Target::new(Vector3::from(p), &q))
 }
 
+/// Ticks the commanded fingers must stay below `finger_stop_m_s` for the gripper phase to end early.
+const STOPPED_TICKS: usize = 2;
+
 /// Minimum-jerk time scaling.
 fn min_jerk(s: f64) -> f64 {
     let s = s.clamp(0.0, 1.0);
@@ -308,7 +311,7 @@ impl Executor {
                     let qvel = sim.qvel()?;
                     let moving = changed.iter().any(|&(a, _)| self.robot.arms[a].finger_dof_adr.iter().any(|&d| qvel[d].abs() >= self.cfg.finger_stop_m_s));
                     still = if moving { 0 } else { still + 1 };
-                    if still >= 2 && k >= min_ticks {
+                    if still >= STOPPED_TICKS && k >= min_ticks {
                         break;
                     }
                 }

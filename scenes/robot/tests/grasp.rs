@@ -121,7 +121,8 @@ fn the_gripper_phase_ends_when_the_fingers_stop() {
     // The same path and settle either way; the gripper phase is gripper_s (25 ticks) when it waits it out.
     let gripper_ticks = (early.gripper_s / 0.02).round() as usize;
     assert!(n_early + gripper_ticks / 3 <= n_full, "the phase ends well before gripper_s: {n_early} vs {n_full} ticks");
-    assert!(n_early + gripper_ticks > n_full, "and after gripper_min_s: {n_early} vs {n_full} ticks");
+    let min_ticks = (early.gripper_min_s / 0.02).round() as usize;
+    assert!(n_full - n_early <= gripper_ticks - min_ticks, "and not before gripper_min_s: {n_early} vs {n_full} ticks");
     assert!(v_early < early.finger_stop_m_s, "the fingers had stopped on the cube: {v_early} m/s");
     assert!(z_early > 0.89 && z_full > 0.89, "the grasp holds the cube up either way: {z_early} {z_full}");
 }
