@@ -122,7 +122,6 @@ struct Keyframe {
     cameras: Vec<CameraObservation>,
     proprio: [[ArmState; 2]; 3],
     joints: [[f64; 8]; 2],
-    tick: u64,
 }
 
 /// A dense frame (LeRobot): the state after `tick` control ticks, the command of the tick that follows and
@@ -178,9 +177,9 @@ impl EpisodeObserver for Shared {
             // Frame 0 is the state the first observation shows; its images are that observation's.
             c.frames[0].rgb = cameras.iter().map(|v| v.rgb.clone()).collect();
         }
-        let (joints, tick) = (c.joints_now, c.ticks);
+        let joints = c.joints_now;
         c.step = obs.step;
-        c.keyframes.push(Keyframe { cameras, proprio: obs.proprio, joints, tick });
+        c.keyframes.push(Keyframe { cameras, proprio: obs.proprio, joints });
         Ok(())
     }
 }
@@ -250,6 +249,11 @@ pub struct DemoRecord {
     pub lerobot_episode: Option<u64>,
     #[serde(default)]
     pub frames: u64,
+    /// LeRobot: the keyframe flags written, `keyposes` or one fewer: a last keypose that ends (the task
+    /// succeeded) within its first frame interval executes between two frames and has no frame to flag
+    /// (`write_lerobot_episode`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keyframes: Option<u32>,
 }
 
 /// `collect.json`: how the dataset was made, with each task's run configuration (offline-eval re-simulates
@@ -402,6 +406,7 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
                 rows: 0,
                 lerobot_episode: None,
                 frames: 0,
+                keyframes: None,
             };
             match &writer {
                 Writer::Dfa3(w) => {
@@ -412,7 +417,8 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
                     rows_total += rows;
                 }
                 Writer::LeRobot(w) => {
-                    demo.frames = write_lerobot_episode(w, &c, &record, size)?;
+                    let (frames, keyframes) = write_lerobot_episode(w, &c, &record, size)?;
+                    (demo.frames, demo.keyframes) = (frames, Some(keyframes));
                     demo.lerobot_episode = Some(lerobot_episodes);
                     lerobot_episodes += 1;
                 }
@@ -480,17 +486,29 @@ fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, final_joi
     Ok((total - n as u64, n as u64))
 }
 
-/// Writes one demo's dense frames as a LeRobot episode; returns its frame count.
-fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, size: usize) -> Result<u64> {
+/// Writes one demo's dense frames as a LeRobot episode; returns its frame count and keyframe flags.
+///
+/// A keypose's flag goes on its first frame: the first frame whose command is that keypose's (`keypose_index`
+/// starts a new value there). Frames come at a fixed rate (LeRobot's timestamps are frame_index / fps), so a
+/// keypose that begins and ends between two frames has none. At the default 10 fps only the last keypose
+/// can: every other runs its motion, gripper phase and settle in full (0.3 s or more), while the last ends
+/// at the first tick the task succeeds. Its flag and index are then missing, and `demos.jsonl` says so
+/// (`keyframes`). A middle keypose without a frame (possible only at a very low `--fps`) is refused.
+fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, size: usize) -> Result<(u64, u32)> {
     // Frames with a command after them: the last state of the episode has none (no tick followed it).
     let frames: Vec<&Frame> = c.frames.iter().filter(|f| f.command.is_some()).collect();
     let n = frames.len();
     let ncam = c.cameras.len();
     let mut keyframe = vec![0u8; n];
-    for kf in &c.keyframes {
-        if let Some(i) = frames.iter().position(|f| f.tick >= kf.tick) {
-            keyframe[i] = 1;
+    for (k, f) in frames.iter().enumerate() {
+        if k == 0 || f.keypose != frames[k - 1].keypose {
+            keyframe[k] = 1;
         }
+    }
+    let firsts: Vec<u32> = frames.iter().zip(&keyframe).filter(|(_, &k)| k == 1).map(|(f, _)| f.keypose).collect();
+    let flagged = firsts.len() as u32;
+    if flagged + 1 < record.keyposes || firsts.iter().enumerate().any(|(k, &kp)| kp != k as u32) {
+        bail!("{} episode {}: frames for keyposes {firsts:?} of {} (only the last may have none; raise --fps)", record.task, record.episode, record.keyposes);
     }
     let mut pngs: Vec<Vec<Vec<u8>>> = vec![Vec::with_capacity(n); ncam];
     let mut raw: Vec<Vec<u8>> = vec![Vec::with_capacity(n * size * size * 3); ncam];
@@ -518,7 +536,7 @@ fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, siz
         Ok(())
     })
     .map_err(py_err)?;
-    Ok(n as u64)
+    Ok((n as u64, flagged))
 }
 
 /// Reads `collect.json` and `demos.jsonl` of a collected dataset.

@@ -63,17 +63,25 @@ for e, s, d in zip(episodes, stats, demos):
     assert s["stats"]["observation.state"]["count"] == [n] and np.array(s["stats"][cams[0]]["mean"]).shape == (3, 1, 1)
     state = np.array(col["observation.state"], np.float32)
     assert np.allclose(s["stats"]["observation.state"]["mean"], state.mean(0), atol=1e-5)
-    # Against the run: the demo's episode with its seed, one keyframe flag per keypose, the keypose index
-    # counting up through them, the eef keypose the expert commanded, and the joint command leading the state.
+    # Against the run: the demo's episode with its seed, one keyframe flag per keypose that has a frame (all
+    # of them, or all but a last one that ended, on success, within its first frame interval: demos.jsonl's
+    # `keyframes`), the keypose index counting up through them, the eef keypose the expert commanded, and the
+    # joint command leading the state.
     r = run[(d["task"], d["episode"])]
     assert r["success"] and r["seed"] == d["seed"] and e["tasks"] == [r["instruction"]]
     kf = np.array(col["keyframe"])
     kp = np.array(col["keypose_index"])
-    assert kf.sum() == r["keyposes"] and kf[0], (d["task"], d["episode"], kf.sum(), r["keyposes"], n)
-    assert kf[0] and (np.diff(kp) >= 0).all() and kp[-1] == r["keyposes"] - 1, (kf, kp)
-    assert (kp[kf] == np.arange(r["keyposes"])).all()
+    flagged = d.get("keyframes", r["keyposes"])
+    where = (d["task"], d["episode"], int(kf.sum()), flagged, r["keyposes"], n)
+    assert flagged in (r["keyposes"], r["keyposes"] - 1) and kf.sum() == flagged and kf[0], where
+    if flagged < r["keyposes"]:
+        # The keypose without a frame is the last, and it is short: the task held within its first interval.
+        assert r["keypose_log"][-1]["success"], where
+    assert (np.diff(kp) >= 0).all() and kp[-1] == flagged - 1, where
+    assert (kp[kf] == np.arange(flagged)).all(), where
+    assert (kf == np.r_[True, np.diff(kp) > 0]).all(), "a flag on the first frame of each keypose"
     target = np.array(col["action.eef_keypose"], np.float32)
-    for k in range(r["keyposes"]):
+    for k in range(flagged):
         a = r["keypose_log"][k]["action"]
         want = np.array([a[hd]["position"] + a[hd]["quat_xyzw"] + [float(a[hd]["gripper_open"])] for hd in ("left", "right")], np.float32).reshape(16)
         assert np.array_equal(target[kp == k][0], want)
