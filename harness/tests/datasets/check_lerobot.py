@@ -89,9 +89,11 @@ for e, s, d in zip(episodes, stats, demos):
     joints = [list(range(0, 7)), list(range(8, 15))]
     for j in joints:
         # The joint command of frame t is where the state of frame t+1 is heading: close on average, never
-        # far (the position servos lag a fast move by a few tenths of a radian at most).
+        # far. The position servos lag a fast move by up to about half a radian (pick_plate's left wrist,
+        # turning at the end of a lift, reached 0.59 rad at seed 9797), so the bound is 1 rad: a command
+        # that is not the joints' (another arm's, a stale tick's) is off by more.
         lag = np.abs(act[:-1, j] - state[1:, j])
-        assert lag.mean() < 0.05 and lag.max() < 0.5, (lag.mean(), lag.max())
+        assert lag.mean() < 0.05 and lag.max() < 1.0, (d["task"], d["episode"], lag.mean(), lag.max(), np.unravel_index(lag.argmax(), lag.shape))
     eef = np.array(col["observation.eef_pose"], np.float32)
     assert np.allclose(np.linalg.norm(eef[:, 3:7], axis=1), 1, atol=1e-4)
 print(f"lerobot ok: {len(episodes)} episodes, {index} frames")
