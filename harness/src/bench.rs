@@ -4,6 +4,7 @@
 
 use crate::episode::{EpisodeObserver, FirstObservation, Worker};
 use crate::records::RunConfig;
+use crate::runner::ObserverFactory;
 use anyhow::Result;
 use robot::{TickObserver, Timings};
 use scenes::bare::{bare_replay, StepLog};
@@ -22,6 +23,17 @@ pub struct BenchReport {
     pub mj_steps: usize,
     pub render_calls: usize,
     pub views: usize,
+    /// With `--record`: the same episodes run again with a recording written.
+    pub recording: Option<RecordingCost>,
+}
+
+/// Recording cost: per-episode wall time of the same episodes (same seeds, alternating) without and with a
+/// recording, and the bytes written.
+pub struct RecordingCost {
+    pub off_s: f64,
+    pub on_s: f64,
+    pub bytes: u64,
+    pub files: usize,
 }
 
 impl BenchReport {
@@ -46,6 +58,12 @@ impl BenchReport {
         println!("  bare mj_step       {:>9.1}", per(self.bare_physics_s));
         println!("  bare render        {:>9.1}", per(self.bare_render_s));
         println!("  overhead ratio (harness episode / same calls bare): {:.3}", self.overhead_ratio());
+        if let Some(r) = &self.recording {
+            println!("  recording (each episode run again with a Rerun recording, alternating with the plain run)");
+            println!("  episode, not recorded {:>6.1}", per(r.off_s));
+            println!("  episode, recorded     {:>6.1}   ({} files, {:.1} MB per episode)", per(r.on_s), r.files, r.bytes as f64 / 1e6 / n);
+            println!("  recording cost: {:+.1}% of episode time", 100.0 * (r.on_s / r.off_s - 1.0));
+        }
     }
 }
 
@@ -72,18 +90,43 @@ impl TickObserver for Recorder {
     }
 }
 
-pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize) -> Result<BenchReport> {
+/// With `record`, every episode also runs on a second worker that records it, right after the plain run of
+/// the same episode; the plain run's episode time (without the bare replay) is the baseline.
+pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, record: Option<ObserverFactory>) -> Result<BenchReport> {
     let policy = policy::make_builtin("oracle").expect("oracle is built in");
     let recorder = Recorder::default();
     let mut w = Worker::with_observer(spec, policy, config, Some(Box::new(recorder.clone())))?;
     w.set_tick_observer(Some(Box::new(recorder.clone())));
     let views = w.cameras().len();
-    let mut rep = BenchReport { episodes, successes: 0, wall_s: 0.0, stages: Timings::default(), bare_physics_s: 0.0, bare_render_s: 0.0, mj_steps: 0, render_calls: 0, views };
+    let mut recorded = match &record {
+        Some(f) => Some(Worker::with_observer(spec, policy::make_builtin("oracle").expect("oracle is built in"), config, Some(f(config)))?),
+        None => None,
+    };
+    let mut cost = RecordingCost { off_s: 0.0, on_s: 0.0, bytes: 0, files: 0 };
+    let mut rep = BenchReport {
+        episodes,
+        successes: 0,
+        wall_s: 0.0,
+        stages: Timings::default(),
+        bare_physics_s: 0.0,
+        bare_render_s: 0.0,
+        mj_steps: 0,
+        render_calls: 0,
+        views,
+        recording: None,
+    };
     let mut sink = tempfile_sink()?;
     for ep in 0..episodes as u64 {
         let t0 = Instant::now();
         let rec = w.run_episode(ep)?;
         let t_rec = Instant::now();
+        cost.off_s += (t_rec - t0).as_secs_f64();
+        if let Some(r) = &mut recorded {
+            let t = Instant::now();
+            let again = r.run_episode(ep)?;
+            cost.on_s += t.elapsed().as_secs_f64();
+            anyhow::ensure!(again.success == rec.success && again.keyposes == rec.keyposes, "episode {ep} ran differently when recorded");
+        }
         let mut line = serde_json::to_string(&rec)?;
         line.push('\n');
         sink.write_all(line.as_bytes())?;
@@ -100,6 +143,9 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize) -
         let (p, r) = bare_replay(w.sim_mut(), &log, rec.keyposes as usize, &cameras)?;
         rep.bare_physics_s += p;
         rep.bare_render_s += r;
+    }
+    if recorded.is_some() {
+        rep.recording = Some(cost);
     }
     Ok(rep)
 }

@@ -2,32 +2,68 @@
 //! observe → act → execute, ending early on success.
 
 use crate::corruption::{self, StepKey};
-use crate::observe::{camera_ids, observe_cameras};
+use crate::observe::{camera_ids, observe_cameras, observe_cameras_watched, CleanViews};
 use crate::records::{EpisodeRecord, KeyposeRecord, RunConfig};
 use crate::seed;
 use anyhow::{Context, Result};
-use contract::{EpisodeInfo, Observation, Policy, PolicyError};
+use contract::{Action, CameraObservation, EpisodeInfo, Observation, Policy, PolicyError};
 use depth::{DepthStage, Seeds};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use robot::{Executor, Robot, Stage, TickObserver, Timer};
-use scenes::{SceneWriter, Sim};
+use robot::{Executor, KeyposeOutcome, Robot, Stage, TickObserver, Timer};
+use scenes::{SceneWriter, Sim, SimState};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
 use tasks::{Task, TaskSpec};
 
-/// Instrumentation of a worker's episodes. Only the benchmarks and `depth-eval` install one; a run has none.
+/// Instrumentation of a worker's episodes. Only the benchmarks, `depth-eval` and `run --record` install one;
+/// a plain run has none, and then none of these hooks costs anything (every call site checks for the
+/// observer first). Every hook but `on_start` and `on_observation` has a no-op default.
 pub trait EpisodeObserver: Send {
-    /// Render the cameras at every keypose even when the policy sees none (those views stay clean).
+    /// Render the cameras at every keypose even when the policy sees none (those views stay clean unless
+    /// `wants_corrupted_views`). Asked when the worker is built (whether it gets a renderer) and again after
+    /// `on_episode` (whether this episode renders for the observer).
     fn wants_views(&self) -> bool {
+        false
+    }
+    /// Apply the run's depth corruption to views rendered for the observer alone too (a recording shows
+    /// what a camera policy would see even when the policy sees no cameras).
+    fn wants_corrupted_views(&self) -> bool {
+        false
+    }
+    /// See each step's views before the depth corruption (`on_clean_views`); asked only when it runs.
+    fn wants_clean_views(&self) -> bool {
+        false
+    }
+    /// See the state after every control tick of the arm motion and after the gripper phase (`on_tick`).
+    fn wants_ticks(&self) -> bool {
         false
     }
     /// Called once the episode is set up, before the first keypose.
     fn on_start(&mut self, _sim: &Sim) -> Result<()> {
         Ok(())
     }
+    /// Called after `on_start` with what the policy is told about the episode and the state it starts from.
+    fn on_episode(&mut self, _info: &EpisodeInfo, _state: &SimState) -> Result<()> {
+        Ok(())
+    }
+    /// The views of a step as rendered, before the depth corruption changes them (`wants_clean_views`).
+    fn on_clean_views(&mut self, _step: u32, _views: &[CameraObservation]) -> Result<()> {
+        Ok(())
+    }
     /// Called with every observation, before the policy sees it.
     fn on_observation(&mut self, _obs: &Observation) -> Result<()> {
+        Ok(())
+    }
+    /// A state the success condition was checked on, and its value there (`wants_ticks`). Errors are the
+    /// observer's to keep and report from its next hook.
+    fn on_tick(&mut self, _state: &SimState, _success: bool) {}
+    /// Called after every executed keypose with the policy's action, its outcome and the state it left.
+    fn on_keypose(&mut self, _step: u32, _action: &Action, _outcome: &KeyposeOutcome, _state: &SimState) -> Result<()> {
+        Ok(())
+    }
+    /// Called with the finished episode's record (outcome and failure reason).
+    fn on_end(&mut self, _record: &EpisodeRecord) -> Result<()> {
         Ok(())
     }
 }
@@ -124,6 +160,9 @@ impl Worker {
             o.on_start(&self.sim)?;
         }
         let info = EpisodeInfo { task: self.spec.name.into(), variation: episode.variation, episode: index, seed: ep_seed, instruction: episode.instruction.clone() };
+        if let Some(o) = &mut self.observer {
+            o.on_episode(&info, &self.sim.state()?)?;
+        }
         let mut record = EpisodeRecord {
             task: self.spec.name.into(),
             episode: index,
@@ -142,6 +181,9 @@ impl Worker {
         };
         let needs = self.policy.needs();
         let observer_views = self.observer.as_ref().is_some_and(|o| o.wants_views());
+        let corrupt_for_observer = observer_views && self.observer.as_ref().is_some_and(|o| o.wants_corrupted_views());
+        let clean_for_observer = self.observer.as_ref().is_some_and(|o| o.wants_clean_views());
+        let observer_ticks = self.observer.as_ref().is_some_and(|o| o.wants_ticks());
         let reset = {
             let _t = timer.start(Stage::Policy);
             guard_policy(|| self.policy.reset(&info))
@@ -155,8 +197,15 @@ impl Worker {
                 // Only what the policy sees is corrupted (views rendered for an observer alone stay clean).
                 let at = StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
                 let seeds = |camera: &str, model: &str| at.seed(camera, model);
-                let corrupt: Option<(&DepthStage, &Seeds<'_>)> = (needs.cameras && !self.depth.spec.is_none()).then_some((&self.depth, &seeds));
-                observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &mut timer)?
+                let corrupt: Option<(&DepthStage, &Seeds<'_>)> = ((needs.cameras || corrupt_for_observer) && !self.depth.spec.is_none()).then_some((&self.depth, &seeds));
+                match (&mut self.observer, corrupt.is_some() && clean_for_observer) {
+                    (Some(o), true) => {
+                        let step = record.keyposes;
+                        let mut clean = |views: &[CameraObservation]| o.on_clean_views(step, views);
+                        observe_cameras_watched(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, Some(&mut clean as &mut CleanViews<'_>), &mut timer)?
+                    }
+                    _ => observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &mut timer)?,
+                }
             } else {
                 Vec::new()
             };
@@ -186,11 +235,26 @@ impl Worker {
                 }
             };
             let condition = &mut episode.success;
-            let outcome = self.exec.execute(&mut self.sim, &action, &mut |s| condition.check(s), &mut timer)?;
+            let outcome = match &mut self.observer {
+                Some(o) if observer_ticks => self.exec.execute(
+                    &mut self.sim,
+                    &action,
+                    &mut |s| {
+                        let holds = condition.check(s);
+                        o.on_tick(s, holds);
+                        holds
+                    },
+                    &mut timer,
+                )?,
+                _ => self.exec.execute(&mut self.sim, &action, &mut |s| condition.check(s), &mut timer)?,
+            };
+            state = self.sim.state()?;
+            if let Some(o) = &mut self.observer {
+                o.on_keypose(record.keyposes, &action, &outcome, &state)?;
+            }
             record.keyposes += 1;
             success = outcome.success;
             record.keypose_log.push(KeyposeRecord { action, outcome });
-            state = self.sim.state()?;
             history = [history[1], history[2], self.exec.robot.arm_states(&state)];
             if success {
                 break;
@@ -200,6 +264,9 @@ impl Worker {
         record.failure_reason = if success { None } else { Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes))) };
         record.timings = timer.totals;
         record.wall_s = t0.elapsed().as_secs_f64();
+        if let Some(o) = &mut self.observer {
+            o.on_end(&record)?;
+        }
         Ok(record)
     }
 }

@@ -6,6 +6,7 @@ pub mod depth_bench;
 pub mod depth_eval;
 pub mod episode;
 pub mod observe;
+pub mod recording;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;

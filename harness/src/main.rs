@@ -188,7 +188,52 @@ struct RunArgs {
     #[arg(long, default_value = "none")]
     depth_corruption: String,
     #[command(flatten)]
+    record: RecordArgs,
+    #[command(flatten)]
     sim: SimArgs,
+}
+
+#[derive(Args, Clone)]
+struct RecordArgs {
+    /// Write a Rerun recording of each recorded episode to DIR/<task>/epNNNN.rrd (needs a build with
+    /// `--features rerun`; README, "Recordings").
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// Which episodes --record writes: all (the default), failures, or indices such as 0,3,7.
+    #[arg(long, value_parser = harness::recording::RecordWhich::parse, requires = "record")]
+    record_episodes: Option<harness::recording::RecordWhich>,
+    /// Also record each corrupted view repaired with this method (none, nearest, ipbasic, rgb) as
+    /// depth_repaired (with --depth-corruption).
+    #[arg(long, value_parser = parse_repair, requires = "record")]
+    record_repair: Option<policy::repair::Repair>,
+}
+
+impl RecordArgs {
+    /// The recording options, or None without --record; an error in a build without the `rerun` feature.
+    fn options(&self) -> Result<Option<harness::recording::RecordOptions>> {
+        let Some(dir) = &self.record else { return Ok(None) };
+        harness::recording::check_available()?;
+        Ok(Some(harness::recording::RecordOptions {
+            dir: dir.clone(),
+            which: self.record_episodes.clone().unwrap_or(harness::recording::RecordWhich::All),
+            repair: self.record_repair,
+        }))
+    }
+}
+
+fn parse_repair(s: &str) -> Result<policy::repair::Repair, String> {
+    policy::repair::Repair::parse(s)
+}
+
+/// The observer factory of a run with `--record`.
+#[cfg(feature = "rerun")]
+fn recorder_factory(opts: harness::recording::RecordOptions) -> harness::runner::ObserverFactory {
+    Arc::new(move |config: &RunConfig| Box::new(harness::recording::EpisodeRecorder::new(opts.clone(), config)) as Box<dyn harness::episode::EpisodeObserver>)
+}
+
+#[cfg(not(feature = "rerun"))]
+fn recorder_factory(_opts: harness::recording::RecordOptions) -> harness::runner::ObserverFactory {
+    unreachable!("RecordArgs::options refuses --record in a build without the rerun feature")
 }
 
 #[derive(Args)]
@@ -234,6 +279,13 @@ struct BenchArgs {
     episodes: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Also run every episode with a Rerun recording written to DIR (needs `--features rerun`) and report
+    /// the recording's cost against the same episode unrecorded.
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// Depth corruption of the views (see `run --depth-corruption`); recorded with its clean depth and masks.
+    #[arg(long, default_value = "none")]
+    depth_corruption: String,
     #[command(flatten)]
     sim: SimArgs,
 }
@@ -324,6 +376,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     }
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
+    let record = a.record.options()?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
     let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
     let shard_slug = a.shard.map(|s| format!("-shard{}of{}", s.index, s.count)).unwrap_or_default();
@@ -368,7 +421,8 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
         let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp));
         let (make_policy, out, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
-        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra })?;
+        let observe = record.clone().map(recorder_factory);
+        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra, observe })?;
         let w = &res.summary.wilson95;
         let shard = a.shard.map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes)).unwrap_or_default();
         println!(
@@ -428,8 +482,19 @@ fn cmd_table(a: TableArgs) -> Result<()> {
 
 fn cmd_bench(a: BenchArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
-    let config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
-    let rep = harness::bench::run_bench(spec, &config, a.episodes.max(1))?;
+    let mut config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
+    config.depth_corruption = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?.text;
+    let record = RecordArgs { record: a.record.clone(), record_episodes: None, record_repair: None }.options()?;
+    let observe = record.map(recorder_factory);
+    let mut rep = harness::bench::run_bench(spec, &config, a.episodes.max(1), observe)?;
+    if let (Some(cost), Some(dir)) = (&mut rep.recording, &a.record) {
+        for e in 0..rep.episodes as u64 {
+            if let Ok(m) = std::fs::metadata(harness::recording::episode_path(dir, spec.name, e)) {
+                cost.files += 1;
+                cost.bytes += m.len();
+            }
+        }
+    }
     rep.print(spec.name);
     Ok(())
 }

@@ -30,9 +30,27 @@ pub fn render_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, time
 /// this step, `corruption::StepKey`), then back-projects each (final) depth image once. Segmentation the stage needed but the policy did not ask
 /// for (`segmentation` false) is rendered for the stage and dropped afterwards.
 pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, depth: Option<(&DepthStage, &Seeds<'_>)>, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
+    observe_cameras_watched(sim, cameras, segmentation, depth, None, timer)
+}
+
+/// A hook that sees the views as rendered, before the depth corruption (a recording's clean depth).
+pub type CleanViews<'a> = dyn FnMut(&[CameraObservation]) -> Result<()> + 'a;
+
+/// `observe_cameras`, showing the rendered views to `clean` before the corruption stage changes them.
+pub fn observe_cameras_watched(
+    sim: &mut Sim,
+    cameras: &[usize],
+    segmentation: bool,
+    depth: Option<(&DepthStage, &Seeds<'_>)>,
+    clean: Option<&mut CleanViews<'_>>,
+    timer: &mut Timer,
+) -> Result<Vec<CameraObservation>> {
     let _t = timer.start(Stage::Render);
     let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
     let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;
+    if let Some(watch) = clean {
+        watch(&views)?;
+    }
     if let Some((stage, seeds)) = depth {
         stage.apply(&mut views, seeds)?;
         if !segmentation {

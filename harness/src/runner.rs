@@ -8,7 +8,7 @@
 //! that its server's loss ended is run again from its start (same seed) on the worker's next server, at most
 //! once per server, and the record keeps the lost attempts (`lost_attempts`) and the server that ran it.
 
-use crate::episode::Worker;
+use crate::episode::{EpisodeObserver, Worker};
 use crate::records::{DirLock, EpisodeRecord, LostAttempt, RunConfig, RunDir, Summary};
 use anyhow::{anyhow, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -19,6 +19,9 @@ use tasks::TaskSpec;
 
 /// Makes a fresh policy instance for worker `w` (0-based; with several servers, w picks the first one).
 pub type PolicyFactory = Arc<dyn Fn(usize) -> Result<Box<dyn contract::Policy>> + Send + Sync>;
+
+/// Makes the episode observer of a worker (`run --record`), from the run's configuration.
+pub type ObserverFactory = Arc<dyn Fn(&RunConfig) -> Box<dyn EpisodeObserver> + Send + Sync>;
 
 pub struct RunRequest {
     pub spec: &'static TaskSpec,
@@ -37,6 +40,8 @@ pub struct RunRequest {
     pub label: String,
     /// Extra facts for the summary's `config` (episodes, workers, command line).
     pub extra: serde_json::Value,
+    /// Watches every worker's episodes (`run --record`); None for a plain run.
+    pub observe: Option<ObserverFactory>,
 }
 
 pub struct RunResult {
@@ -80,9 +85,10 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         let servers = req.servers.max(1);
         for w in 0..workers {
             let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
-            let (spec, config, make_policy) = (req.spec, req.config.clone(), req.make_policy.clone());
+            let (spec, config, make_policy, observe) = (req.spec, req.config.clone(), req.make_policy.clone(), req.observe.clone());
             handles.push(std::thread::spawn(move || {
-                let mut worker = match make_policy(w).and_then(|p| Worker::new(spec, p, &config)) {
+                let observer = observe.map(|f| f(&config));
+                let mut worker = match make_policy(w).and_then(|p| Worker::with_observer(spec, p, &config, observer)) {
                     Ok(w) => w,
                     Err(e) => {
                         let _ = tx.send(Err(e));

@@ -178,3 +178,16 @@ fn smoke_all_tasks_with_the_oracle() {
     let row = md.lines().find(|l| l.starts_with("| oracle |")).expect("an oracle row");
     assert!(row.contains("100.0"), "{row}");
 }
+
+/// Without the `rerun` feature, `--record` is refused before anything runs, naming the build that has it.
+#[cfg(not(feature = "rerun"))]
+#[test]
+fn record_without_the_rerun_feature_names_the_build_that_has_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let o = harness(&["run", "--task", "lift_ball", "--episodes", "1", "--no-progress", "--out", out.to_str().unwrap(), "--record", tmp.path().join("rrd").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("cargo build --release --features rerun"), "{err}");
+    assert!(!out.join("episodes.jsonl").exists(), "nothing ran");
+}
