@@ -14,7 +14,7 @@ use robot::{Executor, KeyposeOutcome, Robot, Stage, TickObserver, Timer};
 use scenes::{SceneWriter, Sim, SimState};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
-use tasks::{Task, TaskSpec};
+use tasks::{Stages, Task, TaskSpec};
 
 /// Instrumentation of a worker's episodes. Only the benchmarks, `depth-eval` and `run --record` install one;
 /// a plain run has none, and then none of these hooks costs anything (every call site checks for the
@@ -43,8 +43,9 @@ pub trait EpisodeObserver: Send {
     fn on_start(&mut self, _sim: &Sim) -> Result<()> {
         Ok(())
     }
-    /// Called after `on_start` with what the policy is told about the episode and the state it starts from.
-    fn on_episode(&mut self, _info: &EpisodeInfo, _state: &SimState) -> Result<()> {
+    /// Called after `on_start` with what the policy is told about the episode, the names of the task's stages
+    /// (`tasks::Stages`, the staged score) and the state it starts from.
+    fn on_episode(&mut self, _info: &EpisodeInfo, _stages: &[&'static str], _state: &SimState) -> Result<()> {
         Ok(())
     }
     /// The views of a step as rendered, before the depth corruption changes them (`wants_clean_views`).
@@ -55,9 +56,10 @@ pub trait EpisodeObserver: Send {
     fn on_observation(&mut self, _obs: &Observation) -> Result<()> {
         Ok(())
     }
-    /// A state the success condition was checked on, and its value there (`wants_ticks`). Errors are the
-    /// observer's to keep and report from its next hook.
-    fn on_tick(&mut self, _state: &SimState, _success: bool) {}
+    /// A state the success condition was checked on, its value there and the stages reached so far
+    /// (`Stages::reached`, 0..=stages) (`wants_ticks`). Errors are the observer's to keep and report from its
+    /// next hook.
+    fn on_tick(&mut self, _state: &SimState, _success: bool, _stage: usize) {}
     /// Called after every executed keypose with the policy's action, its outcome and the state it left.
     fn on_keypose(&mut self, _step: u32, _action: &Action, _outcome: &KeyposeOutcome, _state: &SimState) -> Result<()> {
         Ok(())
@@ -95,6 +97,8 @@ pub struct Worker {
     /// Depth corruption applied to the views the policy sees.
     depth: DepthStage,
     observer: Option<Box<dyn EpisodeObserver>>,
+    /// The stages the task declared for its last episode (empty before the first).
+    stage_names: Vec<&'static str>,
 }
 
 impl Worker {
@@ -113,12 +117,17 @@ impl Worker {
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = corruption::stage_for_run(config, &sim.model)?;
-        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer })
+        Ok(Worker { exec: Executor::new(robot, config.control.clone()), sim, task, spec, policy, cameras, config: config.clone(), depth, observer, stage_names: Vec::new() })
     }
 
     /// Watches every control tick (the benchmark's bare replay records them).
     pub fn set_tick_observer(&mut self, observer: Option<Box<dyn TickObserver>>) {
         self.exec.set_observer(observer);
+    }
+
+    /// The stages of the task's last episode, in order (see `tasks::Task::stages`).
+    pub fn stage_names(&self) -> &[&'static str] {
+        &self.stage_names
     }
 
     pub fn policy(&self) -> &dyn Policy {
@@ -154,14 +163,17 @@ impl Worker {
         self.exec.home(&mut self.sim)?;
         let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)?;
         self.sim.forward()?;
-        // The success condition is the task's for this episode; the harness checks it from here on.
-        episode.begin(&mut self.sim)?;
+        // The success condition is the task's for this episode; the harness checks it from here on, and the
+        // task's stages (the staged score) with every state it checks.
+        let mut stages = Stages::new(self.task.stages());
+        episode.begin_with_stages(&mut self.sim, &mut stages)?;
+        self.stage_names = stages.names().to_vec();
         if let Some(o) = &mut self.observer {
             o.on_start(&self.sim)?;
         }
         let info = EpisodeInfo { task: self.spec.name.into(), variation: episode.variation, episode: index, seed: ep_seed, instruction: episode.instruction.clone() };
         if let Some(o) = &mut self.observer {
-            o.on_episode(&info, &self.sim.state()?)?;
+            o.on_episode(&info, stages.names(), &self.sim.state()?)?;
         }
         let mut record = EpisodeRecord {
             task: self.spec.name.into(),
@@ -172,6 +184,10 @@ impl Worker {
             policy: self.config.policy.clone(),
             success: false,
             keyposes: 0,
+            stage: 0,
+            stages: stages.len() as u32,
+            stage_name: None,
+            staged_score: 0.0,
             failure_reason: None,
             wall_s: 0.0,
             timings: Default::default(),
@@ -235,18 +251,28 @@ impl Worker {
                 }
             };
             let condition = &mut episode.success;
+            let staged = &mut stages;
             let outcome = match &mut self.observer {
                 Some(o) if observer_ticks => self.exec.execute(
                     &mut self.sim,
                     &action,
                     &mut |s| {
+                        staged.check(s);
                         let holds = condition.check(s);
-                        o.on_tick(s, holds);
+                        o.on_tick(s, holds, staged.reached(holds));
                         holds
                     },
                     &mut timer,
                 )?,
-                _ => self.exec.execute(&mut self.sim, &action, &mut |s| condition.check(s), &mut timer)?,
+                _ => self.exec.execute(
+                    &mut self.sim,
+                    &action,
+                    &mut |s| {
+                        staged.check(s);
+                        condition.check(s)
+                    },
+                    &mut timer,
+                )?,
             };
             state = self.sim.state()?;
             if let Some(o) = &mut self.observer {
@@ -261,6 +287,10 @@ impl Worker {
             }
         }
         record.success = success;
+        let reached = stages.reached(success);
+        record.stage = reached as u32;
+        record.stage_name = reached.checked_sub(1).map(|k| stages.names()[k].to_string());
+        record.staged_score = Stages::score(reached, stages.len());
         record.failure_reason = if success { None } else { Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes))) };
         record.timings = timer.totals;
         record.wall_s = t0.elapsed().as_secs_f64();

@@ -116,6 +116,9 @@ mod imp {
         sim_time: f64,
         first_frames: bool,
         success_at: Option<(u32, f64)>,
+        /// The task's stage names (`tasks::Stages`) and the stages reached at the last tick.
+        stage_names: Vec<&'static str>,
+        stage: usize,
         error: Option<anyhow::Error>,
     }
 
@@ -135,6 +138,8 @@ mod imp {
                 sim_time: 0.0,
                 first_frames: true,
                 success_at: None,
+                stage_names: Vec::new(),
+                stage: 0,
                 error: None,
             }
         }
@@ -196,7 +201,7 @@ mod imp {
             Ok(())
         }
 
-        fn on_episode(&mut self, info: &EpisodeInfo, state: &SimState) -> Result<()> {
+        fn on_episode(&mut self, info: &EpisodeInfo, stages: &[&'static str], state: &SimState) -> Result<()> {
             self.active = self.opts.which.may_record(info.episode);
             self.current = None;
             if !self.active {
@@ -204,10 +209,13 @@ mod imp {
             }
             let path = episode_path(&self.opts.dir, &self.task, info.episode);
             let rec = EpisodeRecording::create(&path, &format!("{}-seed{}-ep{}", self.task, self.run_seed, info.episode))?;
-            (self.step, self.sim_time, self.first_frames, self.success_at) = (0, state.time, true, None);
+            (self.step, self.sim_time, self.first_frames, self.success_at, self.stage) = (0, state.time, true, None, 0);
+            self.stage_names = stages.to_vec();
             rec.set_time(0, state.time);
             rec.instruction(&info.instruction)?;
             rec.info(&format!("task {} episode {} (seed {}), variation {}", info.task, info.episode, info.seed, info.variation))?;
+            rec.info(&format!("stages: {}", stages.iter().enumerate().map(|(k, n)| format!("{} {n}", k + 1)).collect::<Vec<_>>().join(", ")))?;
+            rec.scalar(record::STAGE, 0.0)?;
             for arm in &self.arms {
                 let base = record::arm(arm.name);
                 rec.axes(&format!("{base}/target"), 0.08)?;
@@ -246,11 +254,22 @@ mod imp {
             Ok(())
         }
 
-        fn on_tick(&mut self, state: &SimState, success: bool) {
+        fn on_tick(&mut self, state: &SimState, success: bool, stage: usize) {
             if self.current.is_none() || self.error.is_some() {
                 return;
             }
-            let r = self.log_robot(state).and_then(|_| self.current.as_ref().map_or(Ok(()), |rec| rec.scalar(record::SUCCESS, success as u8 as f64)));
+            let newly = stage > self.stage;
+            self.stage = stage;
+            let r = self.log_robot(state).and_then(|_| {
+                let Some(rec) = self.current.as_ref() else { return Ok(()) };
+                rec.scalar(record::SUCCESS, success as u8 as f64)?;
+                rec.scalar(record::STAGE, stage as f64)?;
+                if newly {
+                    let name = stage.checked_sub(1).and_then(|k| self.stage_names.get(k)).copied().unwrap_or("?");
+                    rec.info(&format!("stage {stage}/{} reached: {name} (sim time {:.3} s)", self.stage_names.len(), state.time))?;
+                }
+                Ok(())
+            });
             if success && self.success_at.is_none() {
                 self.success_at = Some((self.step, state.time));
             }
@@ -309,6 +328,9 @@ mod imp {
             let Some(rec) = self.current.take() else { return Ok(()) };
             rec.set_time(self.step, self.sim_time);
             rec.scalar(record::SUCCESS, record.success as u8 as f64)?;
+            rec.scalar(record::STAGE, record.stage as f64)?;
+            let stage = format!("stage {}/{} ({}), staged score {:.2}", record.stage, record.stages, record.stage_name.as_deref().unwrap_or("none"), record.staged_score);
+            rec.info(&stage)?;
             match (&record.failure_reason, self.success_at) {
                 (None, Some((step, t))) => rec.info(&format!("success: the condition held at keypose {step}, sim time {t:.3} s ({} keyposes)", record.keyposes))?,
                 (None, None) => rec.info(&format!("success after {} keyposes", record.keyposes))?,

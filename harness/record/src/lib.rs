@@ -12,8 +12,10 @@
 //!   site); `world/robot/<arm>/target` and `.../reached`: each keypose's target and where the tool got, with
 //!   `.../target_error` the segment between them.
 //! - `plot/<arm>/gripper_opening` (finger gap, m), `plot/<arm>/gripper_open_command` (1 = open),
-//!   `plot/success` (the success condition, 0 or 1), `plot/<arm>/position_error` (m, per keypose).
-//! - `log`: the instruction, every keypose's outcome and the episode's end (with the failure reason);
+//!   `plot/success` (the success condition, 0 or 1), `plot/stage` (stages reached, 0..=n, the staged
+//!   score's count), `plot/<arm>/position_error` (m, per keypose).
+//! - `log`: the instruction, the task's stage names, each stage as it is reached, every keypose's outcome
+//!   and the episode's end (stage reached, and the failure reason);
 //!   `instruction`: the instruction as a document.
 //!
 //! Timelines: `step` (keypose index, 0-based) and `sim_time` (simulated seconds).
@@ -38,6 +40,7 @@ pub const APPLICATION_ID: &str = "bimanual_harness";
 pub const WORLD: &str = "world";
 pub const POINTS: &str = "world/points";
 pub const SUCCESS: &str = "plot/success";
+pub const STAGE: &str = "plot/stage";
 pub const LOG: &str = "log";
 pub const INSTRUCTION: &str = "instruction";
 pub const STEP: &str = "step";

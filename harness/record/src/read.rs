@@ -6,7 +6,7 @@ use re_chunk::external::arrow::array::Array as _;
 use re_chunk::Chunk;
 use re_log_encoding::DecoderApp;
 use re_log_types::LogMsg;
-use re_sdk_types::components::{PinholeProjection, Scalar, Text, Translation3D};
+use re_sdk_types::components::{ImageBuffer, ImageFormat, PinholeProjection, Scalar, Text, Translation3D};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
@@ -38,6 +38,10 @@ pub struct RecordingSummary {
     pub scalars: BTreeMap<String, Vec<f64>>,
     /// Every text (`TextLog`, `TextDocument`), by entity path, in log order.
     pub texts: BTreeMap<String, Vec<String>>,
+    /// Every image's (`Image`, `DepthImage`, `SegmentationImage`) width and height, by entity path, in log order.
+    pub image_sizes: BTreeMap<String, Vec<[u32; 2]>>,
+    /// The first image buffer (raw bytes: RGB8, little-endian f32 depth, u8 masks) of every image entity.
+    pub first_image: BTreeMap<String, Vec<u8>>,
 }
 
 impl RecordingSummary {
@@ -77,7 +81,7 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
                 if chunk.is_static() {
                     e.static_rows += chunk.num_rows();
                 }
-                let has = |c: &str| chunk.components().get_array(c.into()).is_some();
+                let has = |c: &'static str| chunk.components().get_array(c.into()).is_some();
                 if has("Pinhole:image_from_camera") {
                     let list = out.pinholes.entry(entity.clone()).or_default();
                     chunk.iter_component::<PinholeProjection>("Pinhole:image_from_camera".into()).for_each(|row| list.extend(row.iter().map(|p| p.0 .0)));
@@ -89,6 +93,22 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
                 if has("Scalars:scalars") {
                     let list = out.scalars.entry(entity.clone()).or_default();
                     chunk.iter_component::<Scalar>("Scalars:scalars".into()).for_each(|row| list.extend(row.iter().map(|v| v.0 .0)));
+                }
+                for kind in ["Image", "DepthImage", "SegmentationImage"] {
+                    let (format, buffer): (&'static str, &'static str) = match kind {
+                        "Image" => ("Image:format", "Image:buffer"),
+                        "DepthImage" => ("DepthImage:format", "DepthImage:buffer"),
+                        _ => ("SegmentationImage:format", "SegmentationImage:buffer"),
+                    };
+                    if has(format) {
+                        let list = out.image_sizes.entry(entity.clone()).or_default();
+                        chunk.iter_component::<ImageFormat>(format.into()).for_each(|row| list.extend(row.iter().map(|f| [f.0.width, f.0.height])));
+                    }
+                    if has(buffer) && !out.first_image.contains_key(&entity) {
+                        if let Some(b) = chunk.iter_component::<ImageBuffer>(buffer.into()).find_map(|row| row.iter().next().map(|b| b.0.to_vec())) {
+                            out.first_image.insert(entity.clone(), b);
+                        }
+                    }
                 }
                 for c in ["TextLog:text", "TextDocument:text"] {
                     if has(c) {
