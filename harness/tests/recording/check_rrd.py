@@ -29,7 +29,7 @@ def summarize(path):
     store = reader.stream().collect()
     entities = {}
     for chunk in store.stream().to_chunks():
-        e = entities.setdefault(chunk.entity_path, {"components": set(), "rows": 0, "static_rows": 0, "timelines": set()})
+        e = entities.setdefault(chunk.entity_path.lstrip("/"), {"components": set(), "rows": 0, "static_rows": 0, "timelines": set()})
         if chunk.is_static:
             e["static_rows"] += chunk.num_rows
         else:
