@@ -12,6 +12,8 @@ pub mod recording;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;
+pub mod sweep;
+pub mod sweep_plot;
 
 // The run directory's types and the tables are crates of their own; these paths keep `harness::records` and
 // `harness::table` for the binary and the tests.

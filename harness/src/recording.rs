@@ -53,10 +53,6 @@ impl RecordWhich {
 pub struct RecordOptions {
     pub dir: PathBuf,
     pub which: RecordWhich,
-    /// A depth repair (`--record-repair`) applied to each corrupted view, recorded as `depth_repaired`. The
-    /// harness never repairs what a policy sees (a policy repairs for itself), so this shows what the method
-    /// would give.
-    pub repair: Option<depth::repair::Repair>,
 }
 
 /// Whether this binary can record.
@@ -86,7 +82,6 @@ mod imp {
     use crate::records::{EpisodeRecord, RunConfig};
     use anyhow::Result;
     use contract::{Action, Arm, CameraObservation, EpisodeInfo, Observation};
-    use depth::repair::repair_camera;
     use record::{DepthKind, EpisodeRecording, Pose};
     use robot::{KeyposeOutcome, Robot};
     use scenes::{ObjKind, Sim, SimState};
@@ -105,6 +100,9 @@ mod imp {
         run_seed: u64,
         /// Whether the run corrupts depth (then the views seen are corrupted and the clean ones come first).
         corrupts: bool,
+        /// Whether the run repairs the views before the policy sees them (then the corrupted depth is
+        /// recorded beside the repaired one).
+        repairs: bool,
         robot: Option<Robot>,
         arms: Vec<ArmLog>,
         current: Option<EpisodeRecording>,
@@ -129,6 +127,7 @@ mod imp {
                 task: config.task.clone(),
                 run_seed: config.seed,
                 corrupts: corruption::parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height).is_ok_and(|s| !s.is_none()),
+                repairs: config.depth_repair != "none" && !config.depth_repair.is_empty(),
                 robot: None,
                 arms: Vec::new(),
                 current: None,
@@ -242,10 +241,13 @@ mod imp {
                     if let Some((_, clean)) = self.clean.iter().find(|(n, _)| *n == view.name) {
                         rec.depth(&view.name, DepthKind::Clean, clean, view.width as u32, view.height as u32)?;
                     }
-                    if let Some(method) = &self.opts.repair {
-                        let mut repaired = view.clone();
-                        repair_camera(&mut repaired, method);
-                        rec.depth(&view.name, DepthKind::Repaired, &repaired.depth, view.width as u32, view.height as u32)?;
+                }
+                if self.repairs {
+                    // The repair fills invalid pixels only and marks them (`observe::REPAIRED_MASK`): zeroing
+                    // those gives back exactly the corrupted depth it started from.
+                    if let Some(filled) = view.masks.iter().find(|m| m.name == crate::observe::REPAIRED_MASK) {
+                        let corrupted: Vec<f32> = view.depth.iter().zip(&filled.pixels).map(|(&z, &f)| if f { 0.0 } else { z }).collect();
+                        rec.depth(&view.name, DepthKind::Corrupted, &corrupted, view.width as u32, view.height as u32)?;
                     }
                 }
             }

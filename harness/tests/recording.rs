@@ -107,7 +107,8 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
     let mut config = RunConfig::new("lift_ball", "oracle").unwrap();
     config.seed = 11;
     config.depth_corruption = harness::corruption::parse_for_run("paper", &config.cameras, config.render.width, config.render.height).unwrap().text;
-    let opts = RecordOptions { dir: dir.clone(), which: RecordWhich::All, repair: Some(policy::repair::Repair::parse("nearest").unwrap()) };
+    config.depth_repair = "nearest".into();
+    let opts = RecordOptions { dir: dir.clone(), which: RecordWhich::All };
     let seen = Arc::new(Mutex::new(Seen::default()));
     let tee = Tee { inner: EpisodeRecorder::new(opts, &config), seen: seen.clone() };
     let spec = tasks::find("lift_ball").unwrap();
@@ -124,7 +125,8 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
     assert_eq!(obs0.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), CAMERAS);
 
     // Cameras: pose, pinhole, RGB and depth once per observation (one per keypose), on both timelines; the
-    // corrupted run also holds the clean and repaired depth and the paper preset's masks.
+    // corrupted and repaired run also holds the clean and the corrupted depth, the paper preset's masks and
+    // the repair's.
     for view in &obs0.cameras {
         let base = record::camera(&view.name);
         has(&s, &base, "Pinhole:image_from_camera");
@@ -134,8 +136,9 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
             ("rgb", "Image:buffer"),
             ("depth", "DepthImage:buffer"),
             ("depth_clean", "DepthImage:buffer"),
-            ("depth_repaired", "DepthImage:buffer"),
+            ("depth_corrupted", "DepthImage:buffer"),
             ("masks/hole", "SegmentationImage:buffer"),
+            ("masks/repaired", "SegmentationImage:buffer"),
             ("masks/block", "SegmentationImage:buffer"),
         ] {
             let path = format!("{base}/{sub}");
@@ -149,15 +152,25 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
             assert!(sizes.iter().all(|&wh| wh == [view.width as u32, view.height as u32]), "{path}: sizes {sizes:?}");
         }
         assert_eq!(s.rows(&base, "Pinhole:image_from_camera"), keyposes);
-        // RGB and depth are exactly what the policy was shown at the first keypose (depth: the corrupted one,
-        // bit for bit); the clean depth differs from it (the paper preset removed pixels).
+        // RGB and depth are exactly what the policy was shown at the first keypose (depth: the repaired one,
+        // bit for bit); the corrupted depth is that with the repaired pixels invalid, and the clean render
+        // has more valid pixels than the corrupted depth (the paper preset removed pixels).
         assert_eq!(s.first_image[&format!("{base}/rgb")], view.rgb, "{base}/rgb");
         let depth: Vec<f32> = s.first_image[&format!("{base}/depth")].chunks(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
         assert_eq!(depth.len(), view.width * view.height);
         assert!(depth.iter().zip(&view.depth).all(|(a, b)| a.to_bits() == b.to_bits()), "{base}/depth is not what the policy saw");
         let clean: Vec<f32> = s.first_image[&format!("{base}/depth_clean")].chunks(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
-        assert!(clean.iter().zip(&view.depth).any(|(a, b)| a != b), "{base}: clean and corrupted depth are the same");
-        assert!(clean.iter().filter(|&&z| z > 0.0).count() > view.depth.iter().filter(|&&z| z > 0.0).count(), "{base}: corruption removes pixels");
+        let corrupted: Vec<f32> = s.first_image[&format!("{base}/depth_corrupted")].chunks(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+        let filled = &view.masks.iter().find(|m| m.name == "repaired").expect("the repair's mask").pixels;
+        assert!(filled.iter().any(|&f| f), "{base}: the repair filled nothing");
+        for (i, &z) in corrupted.iter().enumerate() {
+            let want = if filled[i] { 0.0 } else { view.depth[i] };
+            assert_eq!(z.to_bits(), want.to_bits(), "{base} pixel {i}: corrupted {z}, repaired {} (filled {})", view.depth[i], filled[i]);
+        }
+        let valid = |d: &[f32]| d.iter().filter(|&&z| z > 0.0).count();
+        assert!(clean.iter().zip(&corrupted).any(|(a, b)| a != b), "{base}: clean and corrupted depth are the same");
+        assert!(valid(&clean) > valid(&corrupted), "{base}: corruption removes pixels");
+        assert!(valid(&view.depth) > valid(&corrupted), "{base}: the repair fills pixels");
         // The pinhole is the observation's intrinsics (principal point +0.5 px: Rerun's pixel centres sit at
         // +0.5, OpenCV's at 0), and the camera's pose the observation's extrinsics, at every keypose (the wrist
         // cameras move).
@@ -204,7 +217,9 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
         }
         has(&s, &format!("{base}/target_error"), "LineStrips3D:strips");
         let opening = &s.scalars[&record::plot(arm, "gripper_opening")];
-        assert!(opening.iter().all(|&o| (0.0..=0.09).contains(&o)) && opening.len() > keyposes, "{arm} gripper opening {opening:?}");
+        // A gripper closed with nothing between its fingers presses them past 0 by up to a few tenths of a
+        // millimetre (the joint limit is a soft constraint).
+        assert!(opening.iter().all(|&o| (-0.001..=0.09).contains(&o)) && opening.len() > keyposes, "{arm} gripper opening {opening:?}");
         assert_eq!(s.scalars[&record::plot(arm, "gripper_open_command")].len(), keyposes);
         assert!(s.scalars.contains_key(&record::plot(arm, "position_error")), "{arm} position error");
     }

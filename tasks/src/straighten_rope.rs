@@ -5,9 +5,9 @@
 //! yawed ±π. Expert (PerAct2's demonstration): each arm pinches one end, drags it onto its target,
 //! releases.
 
-use crate::conditions::{All, Condition, Detected};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::{Episode, Task, TaskSpec};
+use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation, uniform, yaw, TABLE_TOP};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
@@ -54,13 +54,16 @@ pub const LINK_CENTRES: [[f64; 2]; LINKS] = [
 /// The success boxes' centres in the root frame [TTM: success_head, success_tail].
 pub const HEAD_TARGET: [f64; 2] = [-0.127, -0.293];
 pub const TAIL_TARGET: [f64; 2] = [-0.127, 0.095];
+/// The success boxes' half sizes in the table plane [TTM: 0.10 x 0.06 m].
+pub const SUCCESS_HALF: [f64; 2] = [0.05, 0.03];
 /// The model's bounding box in the root frame (x, y): the rope and the two 0.10 × 0.06 boxes [TTM].
 const BBOX_MIN: [f64; 2] = [-0.177, -0.323];
 const BBOX_MAX: [f64; 2] = [-0.036, 0.125];
 /// The curve: PerAct2's turns between links times a scale drawn per episode, plus a small turn per joint
 /// [CHOICE: the issue asks for a randomised curve; RLBench resets the rope to its model pose, scale 1].
 /// Below 0.6 the ends would start within reach of their boxes' inner edges; above 1.15 the curve's ends
-/// come near to crossing the rope.
+/// come near to crossing the rope. Within the range, a draw with an end near its box is redrawn
+/// (`START_CLEARANCE`): before that, the tail started on its box in 137 of episodes 0-299.
 pub const BEND_SCALE: [f64; 2] = [0.6, 1.15];
 pub const TURN_NOISE: f64 = 4.0 * PI / 180.0;
 
@@ -190,6 +193,54 @@ pub fn model_headings() -> [f64; LINKS] {
     h
 }
 
+/// Comfortable reach: the wrist's distance from the shoulder for a downward pinch (as the oven task's
+/// band; at seed 7103 the right's IK failed on ends whose wrists would have stood over 0.8 m from its shoulder).
+const REACH_BAND: [f64; 2] = [0.25, 0.72];
+const MAX_PLACEMENT_TRIES: usize = 200;
+
+/// An end link this close to its success box at the start is redrawn (PerAct2's model rope starts with its
+/// tail about 3 cm off its box in x and its head about 9 cm off in y; an end already on its box halves the task).
+pub const START_CLEARANCE: f64 = 0.01;
+const MAX_CURVE_DRAWS: usize = 100;
+
+/// The start curve: PerAct2's turns between links times a scale drawn per episode, plus a small turn per
+/// joint, redrawn (up to `MAX_CURVE_DRAWS` times, from the episode's random state) until each end link lies
+/// at least `START_CLEARANCE` off its own box.
+fn draw_curve(rng: &mut ChaCha8Rng, radius: f64) -> Result<[f64; LINKS]> {
+    let model = model_headings();
+    for _ in 0..MAX_CURVE_DRAWS {
+        let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
+        let mut headings = model;
+        for i in (0..ROOT_LINK).rev() {
+            headings[i] = headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+        }
+        for i in ROOT_LINK + 1..LINKS {
+            headings[i] = headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+        }
+        let c = lay_out(&headings, PITCH);
+        let gaps = [(0, HEAD_TARGET), (LINKS - 1, TAIL_TARGET)].map(|(i, target)| end_gap(c[i], headings[i], target, radius));
+        if gaps.iter().all(|&g| g >= START_CLEARANCE) {
+            return Ok(headings);
+        }
+    }
+    anyhow::bail!("straighten_rope: no start curve with both ends {START_CLEARANCE} m off their boxes in {MAX_CURVE_DRAWS} draws")
+}
+
+/// How far an end link (a capsule of `radius` along `heading` through `centre`, a pitch long) lies from its
+/// success box (`SUCCESS_HALF` about `target`) in the table plane, root frame: the least distance over
+/// points along its axis, less the radius.
+pub fn end_gap(centre: Vector2<f64>, heading: f64, target: [f64; 2], radius: f64) -> f64 {
+    let axis = Vector2::new(heading.cos(), heading.sin());
+    (0..=8)
+        .map(|k| {
+            let p = centre + axis * PITCH * (k as f64 / 8.0 - 0.5);
+            let d = Vector2::new(((p.x - target[0]).abs() - SUCCESS_HALF[0]).max(0.0), ((p.y - target[1]).abs() - SUCCESS_HALF[1]).max(0.0));
+            d.norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+        - radius
+}
+
 /// The rope laid out by link headings, in the root frame: each link's centre, the root link at PerAct2's
 /// centre, links `pitch` apart joint to joint (a link's centre is half a pitch from each of its joints).
 pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
@@ -206,6 +257,11 @@ pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
 }
 
 impl StraightenRope {
+    /// RLBench's two conditions: the head on `success_head`, the tail on `success_tail`.
+    fn ends_on_targets(&self) -> Vec<Box<dyn Condition>> {
+        vec![Box::new(Detected::new(vec![self.head_geom], self.success_head)), Box::new(Detected::new(vec![self.tail_geom], self.success_tail))]
+    }
+
     /// Writes the rope as laid out by `headings` (root frame) into the scene at the current root.
     fn write_rope(&self, scene: &mut SceneWriter<'_>, headings: &[f64; LINKS], pitch: f64) -> Result<()> {
         let centres = lay_out(headings, pitch);
@@ -245,7 +301,8 @@ impl StraightenRope {
     }
 
     /// Which end each arm takes (left, right). PerAct2's left takes the tail and the right the head; here,
-    /// as the root turns by up to a half turn, the arms take the ends so that they keep apart: of the two
+    /// as the root turns by up to a half turn: the one assignment within both arms' reach when only one is
+    /// (`workable`); otherwise the arms take the ends so that they keep apart: of the two
     /// assignments, the one whose arms' lines (each base to its end and to that end's goal, in the table
     /// plane) keep the farther from the other arm's; when both keep `CLEAR` apart, the one where each arm
     /// takes the end lying (with its goal) nearer its own base along the line between the bases.
@@ -260,12 +317,26 @@ impl StraightenRope {
         let at = |link: usize| (end(link) + self.goal(link).xy()).dot(&along);
         let by_base = if at(LINKS - 1) <= at(0) { [LINKS - 1, 0] } else { [0, LINKS - 1] };
         let other = [by_base[1], by_base[0]];
+        let workable = |[l, r]: [usize; 2]| self.workable(l, Vector3::from(s.xpos[self.bodies[l]]), r, Vector3::from(s.xpos[self.bodies[r]]));
+        match (workable(by_base), workable(other)) {
+            (true, false) => return by_base,
+            (false, true) => return other,
+            _ => {}
+        }
         let (c_base, c_other) = (clearance(by_base[0], by_base[1]), clearance(other[0], other[1]));
         if c_base >= CLEAR.min(c_other) {
             by_base
         } else {
             other
         }
+    }
+
+    /// The left can take end `l` lying at `at_l` (table plane) and the right end `r` at `at_r`: each end and
+    /// its goal within the arm's `REACH_BAND`, pinched pointing down.
+    fn workable(&self, l: usize, at_l: Vector3<f64>, r: usize, at_r: Vector3<f64>) -> bool {
+        let z = Vector3::z() * (self.radius + PINCH_ABOVE_AXIS);
+        let reach = |arm: usize, p: Vector3<f64>| (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, Vector3::new(p.x, p.y, TABLE_TOP) + z, -Vector3::z()));
+        reach(0, at_l) && reach(0, self.goal(l)) && reach(1, at_r) && reach(1, self.goal(r))
     }
 
     /// Where each arm's tcp first goes: back over its own side of the table, toward its end, `RETREAT`
@@ -296,29 +367,55 @@ fn segment_distance(a0: Vector2<f64>, a1: Vector2<f64>, b0: Vector2<f64>, b1: Ve
 }
 
 impl Task for StraightenRope {
+    /// Three stages: an end pinched by a gripper (both fingers on the end link, closed: nothing is graspable
+    /// here, the ends are held by friction); then an end brought onto its target; then both on theirs (the
+    /// success). Which arm takes which end is the expert's choice at its first keypose, and a policy may take
+    /// the ends in turn ("grasping each end of the rope in turn"), so the first stage asks for any end in any
+    /// gripper and the second for either end. "Brought onto" and not just "on": the second stage is RLBench's
+    /// condition for that end ordered after its negation (`Ordered`), both checked only from the first pinch
+    /// on (the stage's turn), so an end that lies on its box then (the start keeps every end off its box, but
+    /// an arm may push one onto it before any pinch) counts once it has left it and come back. An episode whose ends were taken but slipped out
+    /// on the drag stands at the first stage, one that brought one end home at the second.
+    fn stages(&self) -> Vec<Stage> {
+        let pinched = |a: usize, g: usize| Box::new(GraspedBy { arm: self.arms[a].clone(), object_geoms: vec![g] }) as Box<dyn Condition>;
+        let (h, t) = (self.head_geom, self.tail_geom);
+        let brought = |g: usize, sensor: usize| {
+            Box::new(Ordered::new(vec![Box::new(Not(Box::new(Detected::new(vec![g], sensor)))), Box::new(Detected::new(vec![g], sensor))])) as Box<dyn Condition>
+        };
+        vec![
+            ("a gripper pinches an end", Box::new(Any(vec![pinched(0, h), pinched(0, t), pinched(1, h), pinched(1, t)]))),
+            ("an end brought onto its target", Box::new(Any(vec![brought(h, self.success_head), brought(t, self.success_tail)]))),
+            ("both ends on their targets", Box::new(All(self.ends_on_targets()))),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         // RLBench's placement with the footprint turned by the yaw (a half turn of the unturned box would put
         // the head's target 0.6 m out, off the table).
-        let (root, a) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, PI);
-        self.root = root;
-        self.root_rot = yaw(a);
-        self.root_yaw = a;
-        let model = model_headings();
-        let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
-        let mut headings = model;
-        for i in (0..ROOT_LINK).rev() {
-            headings[i] = headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
-        }
-        for i in ROOT_LINK + 1..LINKS {
-            headings[i] = headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
-        }
+        // Redrawn (placement and curve) until the arms can work it: some assignment of the ends to the arms
+        // has each end and its goal within the arm's comfortable reach. RLBench's demo collection redraws an
+        // episode whose demo fails; this keeps the arms' reach, not the planner, the judge.
+        let mut tries = 0;
+        let (root, headings) = loop {
+            let (root, a) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, PI);
+            self.root = root;
+            self.root_rot = yaw(a);
+            self.root_yaw = a;
+            let headings = draw_curve(rng, self.radius)?;
+            let c = lay_out(&headings, PITCH);
+            let ends = [0, LINKS - 1].map(|i| self.world([c[i].x, c[i].y]));
+            if [[LINKS - 1, 0], [0, LINKS - 1]].iter().any(|&[l, r]| self.workable(l, ends[usize::from(l != 0)], r, ends[usize::from(r != 0)])) {
+                break (root, headings);
+            }
+            tries += 1;
+            anyhow::ensure!(tries < MAX_PLACEMENT_TRIES, "straighten_rope: no workable start in {MAX_PLACEMENT_TRIES} draws");
+        };
         self.write_rope(scene, &headings, PITCH)?;
         scene.place_free(self.targets_joint, Vector3::new(root.x, root.y, TABLE_TOP), &self.root_rot)?;
         self.phase = Phase::Retreat;
         self.drags = 0;
         self.grips = None;
-        let success =
-            All(vec![Box::new(Detected::new(vec![self.head_geom], self.success_head)) as Box<dyn Condition>, Box::new(Detected::new(vec![self.tail_geom], self.success_tail))]);
+        let success = All(self.ends_on_targets());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }

@@ -8,9 +8,9 @@
 //! as PerAct2's demonstration swings it) and presses the door's inner face down the rest of the way, so that
 //! the door lies nearly flat below the tray's height when the left reaches in.
 
-use crate::conditions::{Condition, Detected, NothingGrasped};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
-use crate::{Episode, Task, TaskSpec};
+use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
+use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::{Action, ArmKeypose};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -57,13 +57,8 @@ const FOOTPRINT_MAX: [f64; 2] = [0.5945, 0.2834];
 /// reach (`REACH_BAND` of its wrist from its shoulder).
 const BASE_CLEARANCE: f64 = 0.20;
 const TABLE_HALF_Y: f64 = 0.55;
-const WRIST_BEHIND_TCP: f64 = 0.21;
-const SHOULDER_HEIGHT: f64 = 0.333;
 const REACH_BAND: [f64; 2] = [0.30, 0.72];
 const MAX_PLACEMENT_TRIES: usize = 200;
-/// The arms' bases (link0, left then right) where `bimanual_panda.xml` stands them (PerAct2's; the scene's
-/// own test checks them), for the placement check, which runs before the scene exists for the episode.
-pub const BASES: [[f64; 3]; 2] = [[-0.2425672, 0.0222053, 0.7502148], [0.7920418, -0.2436097, 0.7502148]];
 
 /// Expert geometry (this port's). The tcps stand this far past the handle bar's axis and this far in from
 /// the tray's front edge (PerAct2 grasps it 2.2 cm in [TTM waypoint5]); pre-grasps stand `STANDOFF` back.
@@ -90,6 +85,10 @@ const OVER_EDGE_OUT: f64 = 0.05;
 /// The door plate's height from the hinge (MJCF).
 const DOOR_HEIGHT: f64 = 0.342;
 const PUSH_ANGLES: [f64; 2] = [20.0 * DEG, 2.0 * DEG];
+/// The door closed (the joint's `ref`: RLBench's 90°), and the staged score's first stage: swung down from
+/// there by more than this (half its range; the expert lets go of the handle at 50°).
+const DOOR_CLOSED: f64 = 90.0 * DEG;
+const DOOR_OPENED: f64 = 45.0 * DEG;
 /// The door plate's half thickness (MJCF) and how far the closed fingertips reach past the tcp.
 const DOOR_HALF_THICKNESS: f64 = 0.006;
 const FINGERTIP_PAST_TCP: f64 = 0.004;
@@ -181,6 +180,12 @@ const TRAY_IN_OVEN: [f64; 3] = [0.3173, -0.0625, 0.2955];
 const HANDLE_IN_OVEN: [f64; 3] = [0.1226, -0.1570, 0.394];
 
 impl TakeTrayOutOfOven {
+    /// RLBench's success: the tray out of the rack's `success` box, neither gripper holding it.
+    fn success(&self) -> All {
+        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
+        All(vec![Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)), right_released, left_released])
+    }
+
     /// The right's grasp of the handle with the door at `angle` (RLBench's: 90° closed): the tcp just past
     /// the bar, approaching into the door's outer face, fingers opening across the bar (along the door's
     /// height). From the door as it is now, turned about the hinge by the difference.
@@ -217,7 +222,7 @@ impl TakeTrayOutOfOven {
         let inward = tray * Vector3::x();
         let inward = Vector3::new(inward.x, inward.y, 0.0).normalize();
         let edge = Vector3::from(s.xpos[self.tray_body]) - inward * self.tray_half[0];
-        let reach = Vector3::new(edge.x - BASES[0][0], edge.y - BASES[0][1], 0.0).normalize();
+        let reach = Vector3::new(edge.x - ARM_BASES[0][0], edge.y - ARM_BASES[0][1], 0.0).normalize();
         let angle = inward.cross(&reach).z.atan2(inward.dot(&reach)).clamp(-MAX_TRAY_TURN, MAX_TRAY_TURN);
         let approach = yaw(angle) * inward;
         (edge + approach * TRAY_GRASP_IN, tool_orientation(approach, Vector3::z()))
@@ -337,18 +342,27 @@ impl TakeTrayOutOfOven {
             dx.hypot(dy) >= BASE_CLEARANCE
         };
         let depth = rot * Vector3::x();
-        let reach = |arm: usize, tcp: Vector3<f64>| {
-            let shoulder = Vector3::from(BASES[arm]) + Vector3::z() * SHOULDER_HEIGHT;
-            let d = (tcp - depth * WRIST_BEHIND_TCP - shoulder).norm();
-            (REACH_BAND[0]..=REACH_BAND[1]).contains(&d)
-        };
+        let reach = |arm: usize, tcp: Vector3<f64>| (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, tcp, depth));
         let at = |p: [f64; 3]| root + rot * Vector3::from(p);
         let tray_edge = at(TRAY_IN_OVEN) - depth * (self.tray_half[0] - TRAY_GRASP_IN);
-        clear(BASES[0]) && clear(BASES[1]) && reach(1, at(HANDLE_IN_OVEN)) && reach(0, tray_edge) && reach(0, tray_edge - depth * PULL)
+        clear(ARM_BASES[0]) && clear(ARM_BASES[1]) && reach(1, at(HANDLE_IN_OVEN)) && reach(0, tray_edge) && reach(0, tray_edge - depth * PULL)
     }
 }
 
 impl Task for TakeTrayOutOfOven {
+    /// Three stages, the instruction's "grasp the handle on the oven door, open it, and remove the tray":
+    /// the door swung down past DOOR_OPENED from closed (the right's part, PerAct2's waypoints 0–3); then the
+    /// tray held by the left (its attach volume, the grasp of its front edge); then RLBench's success (the
+    /// tray out of the rack's box, let go). The expert does them in this order, one arm after the other; a
+    /// tray dropped inside the oven or a grasp that misses stands at the first.
+    fn stages(&self) -> Vec<Stage> {
+        vec![
+            ("the oven door opened", Box::new(JointMoved { qpos_adr: self.door_qpos, initial: DOOR_CLOSED, delta: DOOR_OPENED }) as Box<dyn Condition>),
+            ("the left holds the tray", Box::new(held_by(&self.arms[0], self.tray_geoms.clone()))),
+            ("the tray out of the oven, let go", Box::new(self.success())),
+        ]
+    }
+
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
         let mut placed = None;
         for _ in 0..MAX_PLACEMENT_TRIES {
@@ -365,9 +379,7 @@ impl Task for TakeTrayOutOfOven {
         self.pressed = None;
         self.taken = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
-        let success: Vec<Box<dyn Condition>> = vec![Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)), right_released, left_released];
-        Ok(Episode { variation: 0, instruction, success: Box::new(crate::conditions::All(success)) })
+        Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
     }
 
     /// PerAct2's demonstration, zipped: the right opens the door (pre-handle, grasp, swing along the door's

@@ -122,3 +122,21 @@ fn noop_reaches_no_stage() {
     }
     assert_eq!(stages.reached(false), 0);
 }
+
+#[test]
+fn drawer_and_fridge_stages() {
+    check("put_item_in_drawer", 3);
+    check("put_bottle_in_fridge", 3);
+}
+
+#[test]
+fn laptop_and_rope_stages() {
+    check("pick_laptop", 3);
+    check("straighten_rope", 3);
+}
+
+#[test]
+fn sweep_and_oven_stages() {
+    check("sweep_to_dustpan", 3);
+    check("take_tray_out_of_oven", 3);
+}

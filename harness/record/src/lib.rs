@@ -6,7 +6,9 @@
 //! - `world`: right-handed, z up (MuJoCo's world frame, metres).
 //! - `world/cameras/<camera>`: the camera's pose (`Transform3D`, camera-to-world) and its `Pinhole`
 //!   (OpenCV axes x right, y down, z forward = Rerun's default RDF); under it `rgb`, `depth` (what the
-//!   policy sees), and with depth corruption `depth_clean`, `masks/<model>` and, with a repair, `depth_repaired`.
+//!   policy sees: the corrupted depth, or its repair with `run --depth-repair`), with depth corruption
+//!   `depth_clean` (the render) and `masks/<model>`, and with a repair `depth_corrupted` (before the repair)
+//!   and `masks/repaired` (the pixels it filled).
 //! - `world/points`: the fused point cloud of every camera's (final) depth, coloured by its RGB.
 //! - `world/robot/<arm>/links/<body>`: each link's world pose; `world/robot/<arm>/tool`: the tool frame (tip
 //!   site); `world/robot/<arm>/target` and `.../reached`: each keypose's target and where the tool got, with
@@ -59,12 +61,13 @@ pub fn plot(arm: &str, what: &str) -> String {
     format!("plot/{arm}/{what}")
 }
 
-/// Which depth image of a view: what the policy sees, the clean render, or a repair of the corrupted one.
+/// Which depth image of a view: what the policy sees (after the run's repair, if any), the clean render, or
+/// the corrupted depth before the repair.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DepthKind {
     Seen,
     Clean,
-    Repaired,
+    Corrupted,
 }
 
 impl DepthKind {
@@ -72,7 +75,7 @@ impl DepthKind {
         match self {
             DepthKind::Seen => "depth",
             DepthKind::Clean => "depth_clean",
-            DepthKind::Repaired => "depth_repaired",
+            DepthKind::Corrupted => "depth_corrupted",
         }
     }
 }

@@ -64,7 +64,9 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
             LogMsg::SetStoreInfo(info) => out.application_id = Some(info.info.application_id().to_string()),
             LogMsg::ArrowMsg(_, arrow) => {
                 let chunk = Chunk::from_arrow_msg(&arrow).with_context(|| format!("a chunk of {}", path.display()))?;
-                let entity = chunk.entity_path().to_string();
+                // Rerun prints entity paths with a leading `/`; the writer's paths (and this crate's
+                // constants) have none.
+                let entity = chunk.entity_path().to_string().trim_start_matches('/').to_string();
                 let e = out.entities.entry(entity.clone()).or_default();
                 e.timelines.extend(chunk.timelines().keys().map(|t| t.to_string()));
                 for d in chunk.component_descriptors() {

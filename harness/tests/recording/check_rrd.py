@@ -3,7 +3,7 @@
 rows and its timelines. With --expect CAMERA,... it also checks that every entity a recording must hold
 (README, "Recordings") is there and exits 1 naming what is missing.
 
-    PYTHONPATH=DIR python3 check_rrd.py FILE.rrd [--expect front,wrist_left,wrist_right] [--corrupted]
+    PYTHONPATH=DIR python3 check_rrd.py FILE.rrd [--expect front,wrist_left,wrist_right] [--corrupted] [--repaired]
 
 DIR is a `pip install --target DIR rerun-sdk==0.36.3` (setup_rerun_env.sh); the wheel installs through a
 .pth file, so DIR is added with site.addsitedir.
@@ -54,7 +54,7 @@ def summarize(path):
     return out
 
 
-def required(cameras, corrupted):
+def required(cameras, corrupted, repaired):
     need = {}
     for cam in cameras:
         base = f"world/cameras/{cam}"
@@ -63,6 +63,9 @@ def required(cameras, corrupted):
         need[f"{base}/depth"] = ["DepthImage:buffer"]
         if corrupted:
             need[f"{base}/depth_clean"] = ["DepthImage:buffer"]
+        if repaired:
+            need[f"{base}/depth_corrupted"] = ["DepthImage:buffer"]
+            need[f"{base}/masks/repaired"] = ["SegmentationImage:buffer"]
     need["world/points"] = ["Points3D:positions", "Points3D:colors"]
     for arm in ("left", "right"):
         base = f"world/robot/{arm}"
@@ -85,11 +88,12 @@ def main():
     ap.add_argument("path")
     ap.add_argument("--expect", default=None, help="the run's cameras, comma-separated: check every entity")
     ap.add_argument("--corrupted", action="store_true", help="the run corrupted depth (depth_clean, masks)")
+    ap.add_argument("--repaired", action="store_true", help="the run repaired depth (depth_corrupted, masks/repaired)")
     a = ap.parse_args()
     s = summarize(a.path)
     missing = []
     if a.expect is not None:
-        for path, comps in required([c for c in a.expect.split(",") if c], a.corrupted).items():
+        for path, comps in required([c for c in a.expect.split(",") if c], a.corrupted, a.repaired).items():
             e = s["entities"].get(path)
             if e is None:
                 missing.append(path)
