@@ -28,12 +28,27 @@ pub struct BenchReport {
 }
 
 /// Recording cost: per-episode wall time of the same episodes (same seeds, alternating) without and with a
-/// recording, and the bytes written.
+/// recording, the process's CPU time of each (every thread: the renderer's and the SDK's writer threads
+/// too; unlike wall time it does not move when other processes share the cores), and the bytes written.
 pub struct RecordingCost {
     pub off_s: f64,
     pub on_s: f64,
+    pub off_cpu_s: f64,
+    pub on_cpu_s: f64,
     pub bytes: u64,
     pub files: usize,
+}
+
+/// CPU time of this process so far (user + system, all threads), from /proc/self/stat; None where that is
+/// not readable. Linux reports it in USER_HZ ticks, 100 per second on every architecture it exports them on.
+fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which may hold spaces, so split after its closing parenthesis):
+    // state is field 3, utime 14 and stime 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }
 
 impl BenchReport {
@@ -62,7 +77,11 @@ impl BenchReport {
             println!("  recording (each episode run again with a Rerun recording, alternating with the plain run)");
             println!("  episode, not recorded {:>6.1}", per(r.off_s));
             println!("  episode, recorded     {:>6.1}   ({} files, {:.1} MB per episode)", per(r.on_s), r.files, r.bytes as f64 / 1e6 / n);
-            println!("  recording cost: {:+.1}% of episode time", 100.0 * (r.on_s / r.off_s - 1.0));
+            println!("  recording cost: {:+.1}% of episode time (wall)", 100.0 * (r.on_s / r.off_s - 1.0));
+            if r.off_cpu_s > 0.0 {
+                println!("  CPU per episode, not recorded {:>6.1} ms, recorded {:>6.1} ms (all threads)", per(r.off_cpu_s), per(r.on_cpu_s));
+                println!("  recording cost: {:+.1}% of episode CPU time", 100.0 * (r.on_cpu_s / r.off_cpu_s - 1.0));
+            }
         }
     }
 }
@@ -102,7 +121,7 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
         Some(f) => Some(Worker::with_observer(spec, policy::make_builtin("oracle").expect("oracle is built in"), config, Some(f(config)))?),
         None => None,
     };
-    let mut cost = RecordingCost { off_s: 0.0, on_s: 0.0, bytes: 0, files: 0 };
+    let mut cost = RecordingCost { off_s: 0.0, on_s: 0.0, off_cpu_s: 0.0, on_cpu_s: 0.0, bytes: 0, files: 0 };
     let mut rep = BenchReport {
         episodes,
         successes: 0,
@@ -117,14 +136,18 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
     };
     let mut sink = tempfile_sink()?;
     for ep in 0..episodes as u64 {
-        let t0 = Instant::now();
+        let (t0, cpu0) = (Instant::now(), process_cpu_s());
         let rec = w.run_episode(ep)?;
-        let t_rec = Instant::now();
+        let (t_rec, cpu1) = (Instant::now(), process_cpu_s());
         cost.off_s += (t_rec - t0).as_secs_f64();
         if let Some(r) = &mut recorded {
             let t = Instant::now();
             let again = r.run_episode(ep)?;
             cost.on_s += t.elapsed().as_secs_f64();
+            if let (Some(a), Some(b), Some(c)) = (cpu0, cpu1, process_cpu_s()) {
+                cost.off_cpu_s += b - a;
+                cost.on_cpu_s += c - b;
+            }
             anyhow::ensure!(again.success == rec.success && again.keyposes == rec.keyposes, "episode {ep} ran differently when recorded");
         }
         let mut line = serde_json::to_string(&rec)?;

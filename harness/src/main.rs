@@ -324,10 +324,7 @@ impl RecordArgs {
     fn options(&self) -> Result<Option<harness::recording::RecordOptions>> {
         let Some(dir) = &self.record else { return Ok(None) };
         harness::recording::check_available()?;
-        Ok(Some(harness::recording::RecordOptions {
-            dir: dir.clone(),
-            which: self.record_episodes.clone().unwrap_or(harness::recording::RecordWhich::All),
-        }))
+        Ok(Some(harness::recording::RecordOptions { dir: dir.clone(), which: self.record_episodes.clone().unwrap_or(harness::recording::RecordWhich::All) }))
     }
 }
 

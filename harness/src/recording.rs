@@ -89,7 +89,9 @@ mod imp {
     /// Names and ids of what is logged for one arm.
     struct ArmLog {
         name: &'static str,
+        /// Each link's body id and entity path (made once: paths are logged at every tick).
         links: Vec<(usize, String)>,
+        tool: String,
         tip_site: usize,
     }
 
@@ -152,12 +154,12 @@ mod imp {
             let (Some(rec), Some(robot)) = (self.current.as_ref(), self.robot.as_ref()) else { return Ok(()) };
             rec.set_time(self.step, state.time);
             for (a, arm) in self.arms.iter().enumerate() {
-                for (body, name) in &arm.links {
-                    rec.frame(&record::link(arm.name, name), &Pose::from_wxyz(state.xpos[*body], state.xquat[*body]), 0.05, self.first_frames)?;
+                for (body, path) in &arm.links {
+                    rec.frame_series(path, &Pose::from_wxyz(state.xpos[*body], state.xquat[*body]), 0.05, self.first_frames)?;
                 }
                 let xmat: [f64; 9] = state.site_xmat[arm.tip_site];
-                rec.frame(&format!("{}/tool", record::arm(arm.name)), &Pose::from_xmat(state.site_xpos[arm.tip_site], &xmat), 0.1, self.first_frames)?;
-                rec.scalar(&record::plot(arm.name, "gripper_opening"), robot.arms[a].finger_opening(&state.qpos))?;
+                rec.frame_series(&arm.tool, &Pose::from_xmat(state.site_xpos[arm.tip_site], &xmat), 0.1, self.first_frames)?;
+                rec.scalar_series(&record::plot(arm.name, "gripper_opening"), robot.arms[a].finger_opening(&state.qpos))?;
             }
             self.first_frames = false;
             Ok(())
@@ -192,7 +194,12 @@ mod imp {
                     .iter()
                     .map(|&arm| {
                         let ids = &robot.arms[arm.index()];
-                        ArmLog { name: arm.name(), links: ids.bodies.iter().map(|&b| (b, sim.model.name(ObjKind::Body, b).to_string())).collect(), tip_site: ids.tip_site }
+                        ArmLog {
+                            name: arm.name(),
+                            links: ids.bodies.iter().map(|&b| (b, record::link(arm.name(), sim.model.name(ObjKind::Body, b)))).collect(),
+                            tool: format!("{}/tool", record::arm(arm.name())),
+                            tip_site: ids.tip_site,
+                        }
                     })
                     .collect();
                 self.robot = Some(robot);
@@ -214,7 +221,7 @@ mod imp {
             rec.instruction(&info.instruction)?;
             rec.info(&format!("task {} episode {} (seed {}), variation {}", info.task, info.episode, info.seed, info.variation))?;
             rec.info(&format!("stages: {}", stages.iter().enumerate().map(|(k, n)| format!("{} {n}", k + 1)).collect::<Vec<_>>().join(", ")))?;
-            rec.scalar(record::STAGE, 0.0)?;
+            rec.scalar_series(record::STAGE, 0.0)?;
             for arm in &self.arms {
                 let base = record::arm(arm.name);
                 rec.axes(&format!("{base}/target"), 0.08)?;
@@ -264,8 +271,8 @@ mod imp {
             self.stage = stage;
             let r = self.log_robot(state).and_then(|_| {
                 let Some(rec) = self.current.as_ref() else { return Ok(()) };
-                rec.scalar(record::SUCCESS, success as u8 as f64)?;
-                rec.scalar(record::STAGE, stage as f64)?;
+                rec.scalar_series(record::SUCCESS, success as u8 as f64)?;
+                rec.scalar_series(record::STAGE, stage as f64)?;
                 if newly {
                     let name = stage.checked_sub(1).and_then(|k| self.stage_names.get(k)).copied().unwrap_or("?");
                     rec.info(&format!("stage {stage}/{} reached: {name} (sim time {:.3} s)", self.stage_names.len(), state.time))?;
@@ -329,8 +336,8 @@ mod imp {
             self.check()?;
             let Some(rec) = self.current.take() else { return Ok(()) };
             rec.set_time(self.step, self.sim_time);
-            rec.scalar(record::SUCCESS, record.success as u8 as f64)?;
-            rec.scalar(record::STAGE, record.stage as f64)?;
+            rec.scalar_series(record::SUCCESS, record.success as u8 as f64)?;
+            rec.scalar_series(record::STAGE, record.stage as f64)?;
             let stage = format!("stage {}/{} ({}), staged score {:.2}", record.stage, record.stages, record.stage_name.as_deref().unwrap_or("none"), record.staged_score);
             rec.info(&stage)?;
             match (&record.failure_reason, self.success_at) {

@@ -24,12 +24,15 @@
 
 use anyhow::{Context, Result};
 use contract::CameraObservation;
+use re_sdk::log::TimeColumn;
 use re_sdk::{RecordingStream, RecordingStreamBuilder};
 use re_sdk_types::archetypes::{
     DepthImage, Image, LineStrips3D, Pinhole, Points3D, Scalars, SegmentationImage, TextDocument, TextLog, Transform3D, TransformAxes3D, ViewCoordinates,
 };
 use re_sdk_types::components::{ImageFormat, TextLogLevel};
 use re_sdk_types::datatypes::ChannelDatatype;
+use std::cell::{Cell, RefCell};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub mod read;
@@ -109,8 +112,10 @@ impl Pose {
     }
     /// Rerun's `Transform3D`: its 3×3 takes COLUMNS, so the row-major matrix is transposed here.
     fn transform(&self) -> Transform3D {
-        let cols: [[f32; 3]; 3] = std::array::from_fn(|j| std::array::from_fn(|i| self.rot[i][j] as f32));
-        Transform3D::from_translation_mat3x3(self.pos.map(|v| v as f32), cols)
+        Transform3D::from_translation_mat3x3(self.pos.map(|v| v as f32), self.columns())
+    }
+    fn columns(&self) -> [[f32; 3]; 3] {
+        std::array::from_fn(|j| std::array::from_fn(|i| self.rot[i][j] as f32))
     }
 }
 
@@ -144,7 +149,47 @@ pub struct EpisodeRecording {
     partial: PathBuf,
     path: PathBuf,
     pub cloud: CloudOptions,
+    /// The time `set_time` last set (step, sim seconds): the time of what goes into `series`.
+    now: Cell<(i64, f64)>,
+    series: RefCell<Series>,
 }
+
+/// Time series logged at every control tick (link poses, gripper openings, success, stage), held here and
+/// sent as columns (`RecordingStream::send_columns`) instead of one `log` call per value: an episode has a
+/// few hundred ticks of some thirty values each, and row by row the SDK's batcher made lift_ball episodes
+/// 40% slower (`harness bench --record`); as columns it is a few percent.
+#[derive(Default)]
+struct Series {
+    poses: BTreeMap<String, Column<Pose>>,
+    scalars: BTreeMap<String, Column<f64>>,
+    rows: usize,
+}
+
+struct Column<T> {
+    steps: Vec<i64>,
+    secs: Vec<f64>,
+    values: Vec<T>,
+}
+
+impl<T> Default for Column<T> {
+    fn default() -> Self {
+        Column { steps: Vec::new(), secs: Vec::new(), values: Vec::new() }
+    }
+}
+
+impl<T> Column<T> {
+    fn push(&mut self, (step, secs): (i64, f64), value: T) {
+        self.steps.push(step);
+        self.secs.push(secs);
+        self.values.push(value);
+    }
+    fn times(&mut self) -> [TimeColumn; 2] {
+        [TimeColumn::new_sequence(STEP, std::mem::take(&mut self.steps)), TimeColumn::new_duration_secs(SIM_TIME, std::mem::take(&mut self.secs))]
+    }
+}
+
+/// Rows held before `series` is sent even mid-episode (memory stays bounded on long episodes).
+const SERIES_FLUSH_ROWS: usize = 100_000;
 
 impl EpisodeRecording {
     /// Starts a recording whose final file will be `path` (written as `<path>.partial` meanwhile).
@@ -155,11 +200,12 @@ impl EpisodeRecording {
         }
         let rec = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id).save(&partial).with_context(|| format!("cannot write recording {}", partial.display()))?;
         rec.log_static(WORLD, &ViewCoordinates::RIGHT_HAND_Z_UP())?;
-        Ok(EpisodeRecording { rec, partial, path: path.to_path_buf(), cloud: CloudOptions::default() })
+        Ok(EpisodeRecording { rec, partial, path: path.to_path_buf(), cloud: CloudOptions::default(), now: Cell::new((0, 0.0)), series: RefCell::default() })
     }
 
     /// Sets both timelines for what is logged next.
     pub fn set_time(&self, step: u32, sim_time: f64) {
+        self.now.set((step as i64, sim_time));
         self.rec.set_time_sequence(STEP, step as i64);
         self.rec.set_duration_secs(SIM_TIME, sim_time);
     }
@@ -195,6 +241,60 @@ impl EpisodeRecording {
         Ok(self.rec.log(path, &pose.transform())?)
     }
 
+    /// `frame` for a pose logged at every tick: held in the tick series and sent as columns (`Series`).
+    pub fn frame_series(&self, path: &str, pose: &Pose, axis_m: f32, first: bool) -> Result<()> {
+        if first {
+            self.axes(path, axis_m)?;
+        }
+        let mut s = self.series.borrow_mut();
+        match s.poses.get_mut(path) {
+            Some(col) => col.push(self.now.get(), *pose),
+            None => {
+                let mut col = Column::default();
+                col.push(self.now.get(), *pose);
+                s.poses.insert(path.to_string(), col);
+            }
+        }
+        s.rows += 1;
+        drop(s);
+        self.flush_series_over(SERIES_FLUSH_ROWS)
+    }
+
+    /// `scalar` for a value logged at every tick: held in the tick series and sent as columns (`Series`).
+    pub fn scalar_series(&self, path: &str, value: f64) -> Result<()> {
+        let mut s = self.series.borrow_mut();
+        match s.scalars.get_mut(path) {
+            Some(col) => col.push(self.now.get(), value),
+            None => {
+                let mut col = Column::default();
+                col.push(self.now.get(), value);
+                s.scalars.insert(path.to_string(), col);
+            }
+        }
+        s.rows += 1;
+        drop(s);
+        self.flush_series_over(SERIES_FLUSH_ROWS)
+    }
+
+    /// Sends the held tick series once they hold more than `rows` rows.
+    fn flush_series_over(&self, rows: usize) -> Result<()> {
+        let mut s = self.series.borrow_mut();
+        if s.rows <= rows {
+            return Ok(());
+        }
+        for (path, col) in s.poses.iter_mut().filter(|(_, c)| !c.values.is_empty()) {
+            let poses = std::mem::take(&mut col.values);
+            let update = Transform3D::update_fields().with_many_translation(poses.iter().map(|p| p.pos.map(|v| v as f32))).with_many_mat3x3(poses.iter().map(|p| p.columns()));
+            self.rec.send_columns(path.as_str(), col.times(), update.columns_of_unit_batches()?)?;
+        }
+        for (path, col) in s.scalars.iter_mut().filter(|(_, c)| !c.values.is_empty()) {
+            let values = std::mem::take(&mut col.values);
+            self.rec.send_columns(path.as_str(), col.times(), Scalars::update_fields().with_scalars(values).columns_of_unit_batches()?)?;
+        }
+        s.rows = 0;
+        Ok(())
+    }
+
     /// Draws the axes of the frame at `path`, `axis_m` long.
     pub fn axes(&self, path: &str, axis_m: f32) -> Result<()> {
         Ok(self.rec.log_static(path, &TransformAxes3D::new(axis_m))?)
@@ -224,7 +324,8 @@ impl EpisodeRecording {
     /// A depth image (metres, 0 = invalid) of `camera`, as f32 so the recording holds exactly what the policy
     /// got (a u16 mm image would round away the sensor models' sub-millimetre noise).
     pub fn depth(&self, camera_name: &str, kind: DepthKind, depth: &[f32], w: u32, h: u32) -> Result<()> {
-        let bytes: Vec<u8> = depth.iter().flat_map(|z| z.to_le_bytes()).collect();
+        let mut bytes: Vec<u8> = Vec::with_capacity(4 * depth.len());
+        depth.iter().for_each(|z| bytes.extend_from_slice(&z.to_le_bytes()));
         let img = DepthImage::from_data_type_and_bytes(bytes, [w, h], ChannelDatatype::F32).with_meter(1.0);
         Ok(self.rec.log(format!("{}/{}", camera(camera_name), kind.entity()), &img)?)
     }
@@ -266,6 +367,7 @@ impl EpisodeRecording {
     }
 
     fn close(&self) -> Result<()> {
+        self.flush_series_over(0)?;
         self.rec.flush_blocking().map_err(|e| anyhow::anyhow!("flushing {}: {e}", self.partial.display()))?;
         // Ends the file sink (its thread writes the end-of-stream marker and closes the file).
         self.rec.disconnect();
