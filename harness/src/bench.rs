@@ -109,18 +109,17 @@ impl TickObserver for Recorder {
     }
 }
 
-/// With `record`, every episode also runs on a second worker that records it, right after the plain run of
-/// the same episode; the plain run's episode time (without the bare replay) is the baseline.
+/// With `record`, every episode runs a second time right after its plain run, on the same worker with the
+/// recorder as its observer in place of the bench's (same seeds, same simulator and GL context: a second
+/// worker alternating with the first measured 2-8% slower with a recorder that wrote nothing); the plain
+/// run's episode time (without the bare replay) is the baseline.
 pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, record: Option<ObserverFactory>) -> Result<BenchReport> {
     let policy = policy::make_builtin("oracle").expect("oracle is built in");
     let recorder = Recorder::default();
     let mut w = Worker::with_observer(spec, policy, config, Some(Box::new(recorder.clone())))?;
     w.set_tick_observer(Some(Box::new(recorder.clone())));
     let views = w.cameras().len();
-    let mut recorded = match &record {
-        Some(f) => Some(Worker::with_observer(spec, policy::make_builtin("oracle").expect("oracle is built in"), config, Some(f(config)))?),
-        None => None,
-    };
+    let mut recording = record.as_ref().map(|f| f(config));
     let mut cost = RecordingCost { off_s: 0.0, on_s: 0.0, off_cpu_s: 0.0, on_cpu_s: 0.0, bytes: 0, files: 0 };
     let mut rep = BenchReport {
         episodes,
@@ -140,16 +139,6 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
         let rec = w.run_episode(ep)?;
         let (t_rec, cpu1) = (Instant::now(), process_cpu_s());
         cost.off_s += (t_rec - t0).as_secs_f64();
-        if let Some(r) = &mut recorded {
-            let t = Instant::now();
-            let again = r.run_episode(ep)?;
-            cost.on_s += t.elapsed().as_secs_f64();
-            if let (Some(a), Some(b), Some(c)) = (cpu0, cpu1, process_cpu_s()) {
-                cost.off_cpu_s += b - a;
-                cost.on_cpu_s += c - b;
-            }
-            anyhow::ensure!(again.success == rec.success && again.keyposes == rec.keyposes, "episode {ep} ran differently when recorded");
-        }
         let mut line = serde_json::to_string(&rec)?;
         line.push('\n');
         sink.write_all(line.as_bytes())?;
@@ -160,6 +149,21 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
         rep.stages.records_s += records_s;
         rep.successes += rec.success as usize;
         let log = std::mem::take(&mut *recorder.0.lock().unwrap());
+        if let Some(observer) = recording.take() {
+            let plain = w.set_observer(Some(observer));
+            let (t, cpu2) = (Instant::now(), process_cpu_s());
+            let again = w.run_episode(ep);
+            cost.on_s += t.elapsed().as_secs_f64();
+            if let (Some(a), Some(b), Some(c), Some(d)) = (cpu0, cpu1, cpu2, process_cpu_s()) {
+                cost.off_cpu_s += b - a;
+                cost.on_cpu_s += d - c;
+            }
+            recording = w.set_observer(plain);
+            // The bench's tick log is the plain run's; the recorded run's ticks are not replayed.
+            *recorder.0.lock().unwrap() = StepLog::default();
+            let again = again?;
+            anyhow::ensure!(again.success == rec.success && again.keyposes == rec.keyposes, "episode {ep} ran differently when recorded");
+        }
         rep.mj_steps += log.chunks.iter().sum::<usize>();
         rep.render_calls += rec.keyposes as usize;
         let cameras = w.cameras().to_vec();
@@ -167,7 +171,7 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
         rep.bare_physics_s += p;
         rep.bare_render_s += r;
     }
-    if recorded.is_some() {
+    if recording.is_some() {
         rep.recording = Some(cost);
     }
     Ok(rep)

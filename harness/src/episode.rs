@@ -136,6 +136,12 @@ impl Worker {
     }
 
     /// Watches every control tick (the benchmark's bare replay records them).
+    /// Replaces the episode observer, returning the one it had (`harness bench --record` runs the same worker
+    /// with and without a recorder). Whether views are rendered was decided at construction.
+    pub fn set_observer(&mut self, observer: Option<Box<dyn EpisodeObserver>>) -> Option<Box<dyn EpisodeObserver>> {
+        std::mem::replace(&mut self.observer, observer)
+    }
+
     pub fn set_tick_observer(&mut self, observer: Option<Box<dyn TickObserver>>) {
         self.exec.set_observer(observer);
     }

@@ -136,9 +136,11 @@ pub struct CloudOptions {
 
 impl Default for CloudOptions {
     fn default() -> Self {
-        // Every 2nd pixel both ways: a quarter of the points (about 16k per 256² view), which still shows every
-        // object on the table and keeps the file and the logging cost down.
-        CloudOptions { stride: 2, radius_m: 0.003 }
+        // Every 4th pixel both ways: 4k points per 256² view, which still shows every object on the table.
+        // Every 2nd pixel made the cloud 0.74 MB of a keypose's 2.1 MB and the recording cost ~15% of a
+        // lift_ball episode's CPU time instead of under 10% (`harness bench --record`); the full-resolution
+        // geometry is in each camera's depth image, which the viewer shows in 3-D under its pinhole.
+        CloudOptions { stride: 4, radius_m: 0.004 }
     }
 }
 
