@@ -4,6 +4,7 @@
 
 use crate::episode::{EpisodeObserver, FirstObservation, Worker};
 use crate::records::RunConfig;
+use crate::runner::ObserverFactory;
 use anyhow::Result;
 use robot::{TickObserver, Timings};
 use scenes::bare::{bare_replay, StepLog};
@@ -22,6 +23,32 @@ pub struct BenchReport {
     pub mj_steps: usize,
     pub render_calls: usize,
     pub views: usize,
+    /// With `--record`: the same episodes run again with a recording written.
+    pub recording: Option<RecordingCost>,
+}
+
+/// Recording cost: per-episode wall time of the same episodes (same seeds, alternating) without and with a
+/// recording, the process's CPU time of each (every thread: the renderer's and the SDK's writer threads
+/// too; unlike wall time it does not move when other processes share the cores), and the bytes written.
+pub struct RecordingCost {
+    pub off_s: f64,
+    pub on_s: f64,
+    pub off_cpu_s: f64,
+    pub on_cpu_s: f64,
+    pub bytes: u64,
+    pub files: usize,
+}
+
+/// CPU time of this process so far (user + system, all threads), from /proc/self/stat; None where that is
+/// not readable. Linux reports it in USER_HZ ticks, 100 per second on every architecture it exports them on.
+fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which may hold spaces, so split after its closing parenthesis):
+    // state is field 3, utime 14 and stime 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }
 
 impl BenchReport {
@@ -46,6 +73,16 @@ impl BenchReport {
         println!("  bare mj_step       {:>9.1}", per(self.bare_physics_s));
         println!("  bare render        {:>9.1}", per(self.bare_render_s));
         println!("  overhead ratio (harness episode / same calls bare): {:.3}", self.overhead_ratio());
+        if let Some(r) = &self.recording {
+            println!("  recording (each episode run again with a Rerun recording, alternating with the plain run)");
+            println!("  episode, not recorded {:>6.1}", per(r.off_s));
+            println!("  episode, recorded     {:>6.1}   ({} files, {:.1} MB per episode)", per(r.on_s), r.files, r.bytes as f64 / 1e6 / n);
+            println!("  recording cost: {:+.1}% of episode time (wall)", 100.0 * (r.on_s / r.off_s - 1.0));
+            if r.off_cpu_s > 0.0 {
+                println!("  CPU per episode, not recorded {:>6.1} ms, recorded {:>6.1} ms (all threads)", per(r.off_cpu_s), per(r.on_cpu_s));
+                println!("  recording cost: {:+.1}% of episode CPU time", 100.0 * (r.on_cpu_s / r.off_cpu_s - 1.0));
+            }
+        }
     }
 }
 
@@ -72,18 +109,36 @@ impl TickObserver for Recorder {
     }
 }
 
-pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize) -> Result<BenchReport> {
+/// With `record`, every episode runs a second time right after its plain run, on the same worker with the
+/// recorder as its observer in place of the bench's (same seeds, same simulator and GL context: a second
+/// worker alternating with the first measured 2-8% slower with a recorder that wrote nothing); the plain
+/// run's episode time (without the bare replay) is the baseline.
+pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, record: Option<ObserverFactory>) -> Result<BenchReport> {
     let policy = policy::make_builtin("oracle").expect("oracle is built in");
     let recorder = Recorder::default();
     let mut w = Worker::with_observer(spec, policy, config, Some(Box::new(recorder.clone())))?;
     w.set_tick_observer(Some(Box::new(recorder.clone())));
     let views = w.cameras().len();
-    let mut rep = BenchReport { episodes, successes: 0, wall_s: 0.0, stages: Timings::default(), bare_physics_s: 0.0, bare_render_s: 0.0, mj_steps: 0, render_calls: 0, views };
+    let mut recording = record.as_ref().map(|f| f(config));
+    let mut cost = RecordingCost { off_s: 0.0, on_s: 0.0, off_cpu_s: 0.0, on_cpu_s: 0.0, bytes: 0, files: 0 };
+    let mut rep = BenchReport {
+        episodes,
+        successes: 0,
+        wall_s: 0.0,
+        stages: Timings::default(),
+        bare_physics_s: 0.0,
+        bare_render_s: 0.0,
+        mj_steps: 0,
+        render_calls: 0,
+        views,
+        recording: None,
+    };
     let mut sink = tempfile_sink()?;
     for ep in 0..episodes as u64 {
-        let t0 = Instant::now();
+        let (t0, cpu0) = (Instant::now(), process_cpu_s());
         let rec = w.run_episode(ep)?;
-        let t_rec = Instant::now();
+        let (t_rec, cpu1) = (Instant::now(), process_cpu_s());
+        cost.off_s += (t_rec - t0).as_secs_f64();
         let mut line = serde_json::to_string(&rec)?;
         line.push('\n');
         sink.write_all(line.as_bytes())?;
@@ -94,12 +149,30 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize) -
         rep.stages.records_s += records_s;
         rep.successes += rec.success as usize;
         let log = std::mem::take(&mut *recorder.0.lock().unwrap());
+        if let Some(observer) = recording.take() {
+            let plain = w.set_observer(Some(observer));
+            let (t, cpu2) = (Instant::now(), process_cpu_s());
+            let again = w.run_episode(ep);
+            cost.on_s += t.elapsed().as_secs_f64();
+            if let (Some(a), Some(b), Some(c), Some(d)) = (cpu0, cpu1, cpu2, process_cpu_s()) {
+                cost.off_cpu_s += b - a;
+                cost.on_cpu_s += d - c;
+            }
+            recording = w.set_observer(plain);
+            // The bench's tick log is the plain run's; the recorded run's ticks are not replayed.
+            *recorder.0.lock().unwrap() = StepLog::default();
+            let again = again?;
+            anyhow::ensure!(again.success == rec.success && again.keyposes == rec.keyposes, "episode {ep} ran differently when recorded");
+        }
         rep.mj_steps += log.chunks.iter().sum::<usize>();
         rep.render_calls += rec.keyposes as usize;
         let cameras = w.cameras().to_vec();
         let (p, r) = bare_replay(w.sim_mut(), &log, rec.keyposes as usize, &cameras)?;
         rep.bare_physics_s += p;
         rep.bare_render_s += r;
+    }
+    if recording.is_some() {
+        rep.recording = Some(cost);
     }
     Ok(rep)
 }

@@ -8,6 +8,7 @@ pub mod depth_eval;
 pub mod episode;
 pub mod observe;
 pub mod offline;
+pub mod recording;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;

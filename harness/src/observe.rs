@@ -45,6 +45,9 @@ pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, dep
     Ok(views)
 }
 
+/// A hook that sees the views as rendered, before the depth corruption (a recording's clean depth).
+pub type CleanViews<'a> = dyn FnMut(&[CameraObservation]) -> Result<()> + 'a;
+
 /// The name of the mask `observe_policy_views` adds to a repaired view: the pixels the repair filled (invalid
 /// after the corruption, valid after the repair). External policies get it as `mask_repaired`.
 pub const REPAIRED_MASK: &str = "repaired";
@@ -53,17 +56,22 @@ pub const REPAIRED_MASK: &str = "repaired";
 /// repaired with `repair` (`policy::repair::repair_camera`: every invalid pixel filled, the point cloud
 /// back-projected from the repaired depth; the corruption masks kept, plus `REPAIRED_MASK`). Also returns the
 /// error of the depth the policy gets against the clean render of the same views (`records::DepthError`).
+/// `clean`, when given, sees the views as rendered, before the corruption (a recording's clean depth).
 pub fn observe_policy_views(
     sim: &mut Sim,
     cameras: &[usize],
     segmentation: bool,
     depth: Option<(&DepthStage, &Seeds<'_>)>,
     repair: &Repair,
+    clean_hook: Option<&mut CleanViews<'_>>,
     timer: &mut Timer,
 ) -> Result<(Vec<CameraObservation>, DepthError)> {
     let _t = timer.start(Stage::Render);
     let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
     let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;
+    if let Some(watch) = clean_hook {
+        watch(&views)?;
+    }
     let clean: Vec<Vec<f32>> = views.iter().map(|v| v.depth.clone()).collect();
     if let Some((stage, seeds)) = depth {
         stage.apply(&mut views, seeds)?;

@@ -237,6 +237,7 @@ pub fn run_sweep(req: SweepRequest) -> Result<SweepReport> {
                     progress: req.progress,
                     label,
                     extra,
+                    observe: None,
                 })
                 .with_context(|| format!("sweep cell {name}, task {}", t.name))?;
                 let s = &res.summary;
