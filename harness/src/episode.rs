@@ -55,6 +55,8 @@ pub struct Worker {
     spec: &'static TaskSpec,
     policy: Box<dyn Policy>,
     cameras: Vec<usize>,
+    /// Whether views carry segmentation: `--segmentation`, or a policy that needs it.
+    segmentation: bool,
     config: RunConfig,
     /// Depth corruption applied to the views the policy sees.
     depth: DepthStage,
@@ -71,7 +73,7 @@ impl Worker {
     }
 
     /// A worker whose episodes `observer` watches (it decides at construction whether views are rendered).
-    pub fn with_observer(spec: &'static TaskSpec, policy: Box<dyn Policy>, config: &RunConfig, observer: Option<Box<dyn EpisodeObserver>>) -> Result<Worker> {
+    pub fn with_observer(spec: &'static TaskSpec, mut policy: Box<dyn Policy>, config: &RunConfig, observer: Option<Box<dyn EpisodeObserver>>) -> Result<Worker> {
         let render = policy.needs().cameras || observer.as_ref().is_some_and(|o| o.wants_views());
         // The rlbench grasp mode needs a weld per arm and registered graspable; the physical mode loads the
         // scene as written.
@@ -79,6 +81,10 @@ impl Worker {
         let sim = Sim::load_with_graspables(&scenes::scene_path(spec.scene), render.then(|| config.render.clone()), graspables)?;
         let robot = Robot::from_model(&sim.model)?;
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
+        // A policy that needs the scene (the perception policy's own task instance and CAD models) gets it
+        // once, before any episode.
+        policy.bind_scene(&policy::Scene { spec, model: sim.model.clone(), robot: robot.clone() }).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("binding policy {} to the scene", policy.name()))?;
+        let segmentation = config.segmentation || policy.needs().segmentation;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = corruption::stage_for_run(config, &sim.model)?;
         let repair = corruption::repair_for_run(&config.depth_repair)?;
@@ -89,6 +95,7 @@ impl Worker {
             spec,
             policy,
             cameras,
+            segmentation,
             config: config.clone(),
             depth,
             repair,
@@ -187,11 +194,11 @@ impl Worker {
                 let at = StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
                 let seeds = |camera: &str, model: &str| at.seed(camera, model);
                 let corrupt: Option<(&DepthStage, &Seeds<'_>)> = (!self.depth.spec.is_none()).then_some((&self.depth, &seeds));
-                let (views, err) = observe_policy_views(&mut self.sim, &self.cameras, self.config.segmentation, corrupt, &self.repair, &mut timer)?;
+                let (views, err) = observe_policy_views(&mut self.sim, &self.cameras, self.segmentation, corrupt, &self.repair, &mut timer)?;
                 record.depth_error.get_or_insert_with(Default::default).merge(&err);
                 views
             } else if observer_views {
-                observe_cameras(&mut self.sim, &self.cameras, self.config.segmentation, None, &mut timer)?
+                observe_cameras(&mut self.sim, &self.cameras, self.segmentation, None, &mut timer)?
             } else {
                 Vec::new()
             };

@@ -267,7 +267,8 @@ struct RunArgs {
     task: String,
     #[arg(long, default_value_t = 100)]
     episodes: u64,
-    /// Policy: oracle (the task expert), noop, python:PATH.py:ClassName, python:module.path:ClassName,
+    /// Policy: oracle (the task expert), noop, perception (the task expert on what the cameras show:
+    /// estimated from segmented depth, never from simulator state; renders segmentation), python:PATH.py:ClassName, python:module.path:ClassName,
     /// ws://HOST:PORT (an openpi-protocol policy server), or ws://HOST1:PORT,ws://HOST2:PORT (several servers
     /// of one policy: worker w uses server w mod S; a lost server's episodes are run again on another).
     #[arg(long, default_value = "oracle")]
@@ -523,7 +524,8 @@ fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim:
     c.max_keyposes = sim.max_keyposes;
     c.cameras = sim.cameras.clone();
     c.render = RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample };
-    c.segmentation = sim.segmentation;
+    // A policy that needs segmentation (perception) gets it, and the configuration records it.
+    c.segmentation = sim.segmentation || policy::make_builtin(policy).is_some_and(|p| p.needs().segmentation);
     c.control.grasp = sim.grasp;
     c.validate()?;
     Ok(c)

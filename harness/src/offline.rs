@@ -154,7 +154,7 @@ impl Policy for Replay {
         format!("replay({})", self.inner.name())
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: true }
+        ObservationNeeds { cameras: false, expert: true, segmentation: false }
     }
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError> {
         self.inner.reset(episode)

@@ -144,7 +144,7 @@ impl Policy for Recording {
         "recording".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: true }
+        ObservationNeeds { cameras: true, expert: true, segmentation: false }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())

@@ -1,15 +1,18 @@
-//! The built-in policies: `oracle` (the task's expert, an upper bound) and `noop` (holds still, a lower bound).
+//! The built-in policies: `oracle` (the task's expert, an upper bound), `noop` (holds still, a lower bound)
+//! and `perception` (the task's expert on what the cameras show, `crate::perception`).
 
 use contract::*;
 
 /// Names accepted by `make_builtin`, for CLI help and error messages.
-pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop"];
+pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop", "perception"];
 
 /// Builds a built-in policy by name; None for an unknown name.
 pub fn make_builtin(name: &str) -> Option<Box<dyn Policy>> {
     match name {
         "oracle" => Some(Box::new(Oracle)),
         "noop" => Some(Box::new(Noop)),
+        // Unbound: the harness binds it to each worker's scene (`Policy::bind_scene`).
+        "perception" => Some(Box::new(crate::perception::Perception::new())),
         _ => None,
     }
 }
@@ -22,7 +25,7 @@ impl Policy for Oracle {
         "oracle".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: true }
+        ObservationNeeds { cameras: false, expert: true, segmentation: false }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())
@@ -40,7 +43,7 @@ impl Policy for Noop {
         "noop".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: false }
+        ObservationNeeds { cameras: false, expert: false, segmentation: false }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())

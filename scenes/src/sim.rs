@@ -69,6 +69,12 @@ pub struct ModelInfo {
     /// MuJoCo's per-type size parameters of each geom (box: half extents; sphere: radius; capsule and
     /// cylinder: radius, half length), so tasks read object sizes from the MJCF instead of restating them.
     pub geom_size: Vec<[f64; 3]>,
+    /// MuJoCo's `mjtGeom` of each geom (`GEOM_SPHERE`, `GEOM_CAPSULE`, `GEOM_CYLINDER`, `GEOM_BOX`, ...) and
+    /// its pose in its body's frame (position; quaternion w,x,y,z): the shapes a camera policy may know
+    /// as CAD models (`tasks::perceive` fits them to point clouds).
+    pub geom_type: Vec<i64>,
+    pub geom_pos: Vec<[f64; 3]>,
+    pub geom_quat: Vec<[f64; 4]>,
     pub jnt_bodyid: Vec<usize>,
     pub body_parentid: Vec<usize>,
     pub actuator_ctrlrange: Vec<[f64; 2]>,
@@ -110,6 +116,15 @@ impl ModelInfo {
         }
     }
 }
+
+/// MuJoCo's `mjtGeom` values of the primitive shapes (`ModelInfo::geom_type`).
+pub const GEOM_PLANE: i64 = 0;
+pub const GEOM_SPHERE: i64 = 2;
+pub const GEOM_CAPSULE: i64 = 3;
+pub const GEOM_ELLIPSOID: i64 = 4;
+pub const GEOM_CYLINDER: i64 = 5;
+pub const GEOM_BOX: i64 = 6;
+pub const GEOM_MESH: i64 = 7;
 
 /// Rendering settings. Defaults are the cheapest faithful ones (no shadows, reflections or multisampling).
 #[derive(Clone, Debug, PartialEq)]
@@ -346,6 +361,9 @@ impl Sim {
                 geom_bodyid: get_i("geom_bodyid")?,
                 geom_matid: PyBuffer::<i64>::get(&arrays.get_item("geom_matid")?.unwrap())?.to_vec(py)?.into_iter().map(|m| usize::try_from(m).ok()).collect(),
                 geom_size: chunk::<3>(&get_f("geom_size")?),
+                geom_type: PyBuffer::<i64>::get(&arrays.get_item("geom_type")?.unwrap())?.to_vec(py)?,
+                geom_pos: chunk::<3>(&get_f("geom_pos")?),
+                geom_quat: chunk::<4>(&get_f("geom_quat")?),
                 jnt_bodyid: get_i("jnt_bodyid")?,
                 body_parentid: get_i("body_parentid")?,
                 actuator_ctrlrange: chunk::<2>(&get_f("actuator_ctrlrange")?),

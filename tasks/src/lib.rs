@@ -11,6 +11,7 @@ mod handover_item;
 mod handover_item_easy;
 mod lift_ball;
 mod lift_tray;
+pub mod perceive;
 mod pick_laptop;
 mod pick_plate;
 mod push_box;
@@ -22,6 +23,7 @@ mod take_tray_out_of_oven;
 
 use anyhow::Result;
 use conditions::Condition;
+use perceive::Seen;
 use contract::Action;
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
@@ -50,6 +52,19 @@ pub trait Task: Send {
     /// the success condition is then the only stage (score 0 or 1).
     fn stages(&self) -> Vec<Stage> {
         Vec::new()
+    }
+    /// Starts an episode seen only through the cameras (the `perception` policy's task instance, whose
+    /// `setup` never runs): re-derives from the first views, the variation and the instruction whatever
+    /// `setup` caches for the expert, and clears what the estimator remembers. The default: this task has
+    /// no estimator.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        anyhow::bail!("this task has no estimator")
+    }
+    /// Fills `belief` (`Seen::belief`: NaN except the arms) with what the expert reads at keypose `step`,
+    /// estimated from `seen` alone (never from simulator state); an error says what could not be seen. The
+    /// default: this task has no estimator.
+    fn perceive(&mut self, _seen: &Seen<'_>, _step: u32, _belief: &mut SimState) -> Result<()> {
+        anyhow::bail!("this task has no estimator")
     }
 }
 

@@ -3,10 +3,11 @@
 
 use crate::conditions::{body_geoms, gripper_geoms, All, Condition, LiftedAbove, TouchedBy};
 use crate::geometry::{keypose, place_root, tool_orientation, TABLE_TOP};
+use crate::perceive::{centroid, fit_shape, require_points, Dof, Primitive, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -68,9 +69,7 @@ impl Task for LiftBall {
         let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius) + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;
-        // A sphere looks the same at every yaw, so the expert squeezes along one world axis whatever the
-        // root's yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes an arm out of reach).
-        self.squeeze_axis = crate::geometry::yaw(SQUEEZE_TURN) * Vector3::y();
+        self.squeeze_axis = squeeze_axis();
         Ok(Episode { variation: 0, instruction: "Lift the ball".into(), success: Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }) })
     }
 
@@ -80,12 +79,39 @@ impl Task for LiftBall {
         vec![("both grippers squeeze the ball", Box::new(All(vec![touch(0), touch(1)]))), ("the ball lifted", Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }))]
     }
 
+    /// What `setup` caches for the expert is the same in every episode: the squeeze axis.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.squeeze_axis = squeeze_axis();
+        Ok(())
+    }
+
+    /// The expert reads the ball's centre (horizontally; heights are from the table): a sphere of the
+    /// model's radius fitted to the ball's points, which a cap of it fixes (the grippers hide part of the
+    /// ball while they squeeze it).
+    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+        let pts = require_points(seen, &self.ball_geoms, MIN_POINTS, "the ball")?;
+        let shape = Shape { parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: self.radius })] };
+        let c = centroid(&pts);
+        let fit = fit_shape(&shape, &pts, Isometry3::translation(c.x, c.y, c.z), Dof::Translation);
+        belief.xpos[self.ball_body] = fit.pose.translation.vector.into();
+        Ok(())
+    }
+
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
         // Each keypose is placed around where the ball is now, so a ball nudged by the approach is still
         // squeezed evenly from both sides.
         expert_keypose(Vector3::from(state.xpos[self.ball_body]), self.squeeze_axis, self.radius, step)
     }
 }
+
+/// A sphere looks the same at every yaw, so the expert squeezes along one world axis whatever the root's
+/// yaw (PerAct2's waypoints turn with the root; at ±22.5° that pushes an arm out of reach).
+fn squeeze_axis() -> Vector3<f64> {
+    crate::geometry::yaw(SQUEEZE_TURN) * Vector3::y()
+}
+
+/// Fewer of the ball's points than this and the perception policy says it cannot see the ball.
+const MIN_POINTS: usize = 30;
 
 /// PerAct2's four zipped steps: approach from ±y (task frame), close in on the surface, squeeze, lift.
 /// `y_axis` is the squeeze axis in the world (horizontal); the right arm comes from its − end, the left

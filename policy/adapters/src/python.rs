@@ -153,7 +153,7 @@ impl Policy for PythonPolicy {
         format!("python:{}", self.spec)
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: false }
+        ObservationNeeds { cameras: true, expert: false, segmentation: false }
     }
     fn reset(&mut self, ep: &EpisodeInfo) -> Result<(), PolicyError> {
         Python::attach(|py| {

@@ -291,7 +291,7 @@ impl Policy for WebsocketPolicy {
         self.url().to_string()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: false }
+        ObservationNeeds { cameras: true, expert: false, segmentation: false }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         if std::mem::take(&mut self.lost) {

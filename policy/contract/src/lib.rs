@@ -175,6 +175,9 @@ pub struct Observation {
 pub struct ObservationNeeds {
     pub cameras: bool,
     pub expert: bool,
+    /// Per-pixel geom ids in every view (the harness renders them for this policy whatever
+    /// `--segmentation` says, and records that in the run's configuration).
+    pub segmentation: bool,
 }
 
 /// Facts about the episode a policy is reset for.
@@ -204,6 +207,13 @@ pub trait Policy: Send {
     fn needs(&self) -> ObservationNeeds;
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError>;
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError>;
+    /// Called once per worker, after the worker has loaded its scene and before the first episode, with a
+    /// description of that scene (the harness passes a `policy::Scene`: the task, its loaded model and
+    /// robot, static knowledge such as a camera policy's CAD models). Typed as `Any` because this crate
+    /// knows no simulator types; policies that need no scene ignore it (the default).
+    fn bind_scene(&mut self, _scene: &dyn std::any::Any) -> Result<(), PolicyError> {
+        Ok(())
+    }
     /// Free-form facts for the run summary (e.g. a remote server's metadata), as a JSON document.
     fn metadata(&self) -> Option<String> {
         None
