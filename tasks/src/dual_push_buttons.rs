@@ -5,6 +5,7 @@
 
 use crate::conditions::{Condition, JointMoved, Ordered};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
+use crate::perceive::{fit_best, match_colours, require_points, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -131,6 +132,8 @@ struct DualPushButtons {
     base_half: [f64; 3],
     /// The two arms (left, right), for their present orientations.
     arms: [ArmIds; 2],
+    /// The perception policy's model of a base (from the MJCF; all three are alike).
+    base_shape: Shape,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -146,8 +149,12 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         travel_adr: ids(ObjKind::Joint, "joint")?.map(|j| m.jnt_qposadr[j]),
         base_half: m.geom_size[base_geoms[0]],
         arms: robot.arms.clone(),
+        base_shape: Shape::of_geoms(m, &[base_geoms[0]])?,
     }))
 }
+
+/// Fewer points of a base than this and the perception policy says it cannot see it.
+const MIN_POINTS: usize = 40;
 
 /// button0 pressed, then button1 (or both at once): RLBench's ConditionSet([joint0, joint1], order_matters).
 fn pressed_in_order(travel_adr: [usize; 3]) -> Ordered {
@@ -193,6 +200,40 @@ impl Task for DualPushButtons {
         ];
         let instruction = choose_instruction(rng, &templates);
         Ok(Episode { variation, instruction, success: Box::new(pressed_in_order(self.travel_adr)) })
+    }
+
+    /// `setup` caches nothing the expert reads: the variation's colours say which button is which, and the
+    /// estimator tells them apart at every keypose (`perceive`).
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        Ok(())
+    }
+
+    /// The expert reads the caps' positions (horizontally) of button0 and button1. Which seen base is
+    /// which button is told by colour: the variation names the three base colours (as the instruction
+    /// names two of them), and of the six ways to give the three colours to the three bases seen in one view,
+    /// the one a common lighting explains best is taken (`match_colours`). Each base is its model box fitted upright
+    /// to its points (four starting yaws over its quarter-turn symmetry); a cap sits on its travel joint
+    /// straight above its base's centre.
+    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+        let colours = VARIATION_COLOURS.get(seen.variation as usize).ok_or_else(|| anyhow::anyhow!("variation {} has no colours", seen.variation))?;
+        let expected: Vec<Vector3<f64>> = colours.iter().map(|&c| Vector3::from(COLOURS[c].1.map(|x| x as f64))).collect();
+        // Colours compare within one view (`Seen::median_rgb_in`): the front camera's when it shows all
+        // three bases, else the first view that does.
+        let seen_rgb: Vec<Vector3<f64>> = seen
+            .views
+            .iter()
+            .find_map(|v| self.base_geoms.iter().map(|&g| seen.median_rgb_in(&v.name, &[g])).collect::<Option<Vec<_>>>())
+            .ok_or_else(|| anyhow::anyhow!("no view shows all three button bases"))?;
+        let which = match_colours(&seen_rgb, &expected).expect("three bases, three colours");
+        for (button, &base) in which.iter().enumerate().take(2) {
+            let what = format!("the {} button's base", COLOURS[colours[button]].0);
+            let pts = require_points(seen, &[self.base_geoms[base]], MIN_POINTS, &what)?;
+            let inits = upright_inits(&pts, Some(TABLE_TOP + self.base_half[2]), std::f64::consts::FRAC_PI_2, 4);
+            let fit = fit_best(&self.base_shape, &pts, &inits, Dof::Upright).expect("four starts");
+            let top = fit.pose.translation.vector + Vector3::z() * self.base_half[2];
+            belief.xpos[self.cap_bodies[button]] = top.into();
+        }
+        Ok(())
     }
 
     /// PerAct2's two zipped steps: both grippers close above their buttons, then both descend and press.

@@ -77,6 +77,27 @@ impl Seen<'_> {
         (n > 0).then(|| sum / n as f64)
     }
 
+    /// The per-channel median colour (0–1) of the pixels of `geoms` in the view named `camera`, None when
+    /// that view shows none of them. One view's pixels share its lighting geometry (the headlight moves
+    /// with the camera), and the median ignores specular highlights, so colours compare better this way
+    /// than averaged over views.
+    pub fn median_rgb_in(&self, camera: &str, geoms: &[usize]) -> Option<Vector3<f64>> {
+        let v = self.views.iter().find(|v| v.name == camera)?;
+        let mut ch: [Vec<u8>; 3] = Default::default();
+        for (i, &g) in v.segmentation.iter().enumerate() {
+            if g >= 0 && geoms.contains(&(g as usize)) && v.rgb.len() >= 3 * (i + 1) {
+                (0..3).for_each(|c| ch[c].push(v.rgb[3 * i + c]));
+            }
+        }
+        if ch[0].is_empty() {
+            return None;
+        }
+        Some(Vector3::from_fn(|c, _| {
+            ch[c].sort_unstable();
+            ch[c][ch[c].len() / 2] as f64 / 255.0
+        }))
+    }
+
     /// Arm `arm`'s tool pose now (proprioception: RLBench's tip frame, the robot's `tip` site).
     pub fn tip(&self, arm: usize) -> Isometry3<f64> {
         let s = &self.proprio[2][arm];

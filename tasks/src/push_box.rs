@@ -3,10 +3,11 @@
 
 use crate::conditions::{body_geoms, gripper_geoms, All, Condition, Detected, TouchedBy};
 use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_TOP};
+use crate::perceive::{fit_best, require_points, set_body_pose, upright_inits, yaw_of, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -61,6 +62,12 @@ struct PushBox {
     /// Geoms of the two grippers (left, right) and of the box, for the staged score.
     grippers: [Vec<usize>; 2],
     box_geoms: Vec<usize>,
+    /// The perception policy's models of the box and the target marker (from the MJCF), and the marker's
+    /// centre as it saw it at the episode's start.
+    box_shape: Shape,
+    target_shape: Shape,
+    target_geom: usize,
+    seen_target: Option<Vector3<f64>>,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -77,7 +84,25 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         box_half: m.geom_size_of("box")?,
         target_half: m.geom_size_of("target")?,
         root_rot: UnitQuaternion::identity(),
+        box_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "box")?])?,
+        target_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "target")?])?,
+        target_geom: m.id(ObjKind::Geom, "target")?,
+        seen_target: None,
     }))
+}
+
+/// Fewer points of the box or the marker than this and the perception policy says it cannot see them.
+const MIN_POINTS: usize = 40;
+
+impl PushBox {
+    /// The box's pose from its points: its model box fitted upright (position and yaw; it rests on the
+    /// table), from four starting yaws over its half-turn symmetry. The box's faces that the hands hide
+    /// while pushing leave the others to fit.
+    fn see_box(&self, seen: &Seen<'_>) -> Result<Isometry3<f64>> {
+        let pts = require_points(seen, &[self.box_geom], MIN_POINTS, "the box")?;
+        let inits = upright_inits(&pts, Some(TABLE_TOP + self.box_half[2]), std::f64::consts::PI, 4);
+        Ok(fit_best(&self.box_shape, &pts, &inits, Dof::Upright).expect("four starts").pose)
+    }
 }
 
 impl Task for PushBox {
@@ -97,6 +122,33 @@ impl Task for PushBox {
     fn stages(&self) -> Vec<Stage> {
         let touch = |a: usize| Box::new(TouchedBy { gripper_geoms: self.grippers[a].clone(), object_geoms: self.box_geoms.clone() }) as Box<dyn Condition>;
         vec![("both grippers push the box", Box::new(All(vec![touch(0), touch(1)]))), ("the box covers the target", Box::new(Detected::new(vec![self.box_geom], self.sensor)))]
+    }
+
+    /// `setup` caches the task root's yaw, which the box and the marker share: the box's yaw as first
+    /// seen, turned by the half turn (the box looks the same either way) that makes the push axis point
+    /// from the box to the marker. The marker, flat on the table and fixed there, is fitted once here, while
+    /// nothing stands over it (the box covers it at the end).
+    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
+        let pts = require_points(seen, &[self.target_geom], MIN_POINTS, "the target marker")?;
+        let inits = upright_inits(&pts, Some(TABLE_TOP + self.target_half[2]), std::f64::consts::PI, 4);
+        let target = fit_best(&self.target_shape, &pts, &inits, Dof::Upright).expect("four starts").pose.translation.vector;
+        let b = self.see_box(seen)?;
+        let mut a = yaw_of(&b);
+        if (yaw(a) * Vector3::y()).dot(&(target - b.translation.vector)) < 0.0 {
+            a += std::f64::consts::PI;
+        }
+        self.root_rot = yaw(a);
+        self.seen_target = Some(target);
+        Ok(())
+    }
+
+    /// The expert reads the box's centre and the marker's (the push's remaining length and the hands'
+    /// places): the box fitted at every keypose, the marker as seen at the start.
+    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+        let target = self.seen_target.ok_or_else(|| anyhow::anyhow!("the target marker was not seen at the start"))?;
+        belief.xpos[self.target_body] = target.into();
+        set_body_pose(belief, self.box_body, &self.see_box(seen)?);
+        Ok(())
     }
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
