@@ -132,8 +132,11 @@ struct DualPushButtons {
     base_half: [f64; 3],
     /// The two arms (left, right), for their present orientations.
     arms: [ArmIds; 2],
-    /// The perception policy's model of a base (from the MJCF; all three are alike).
+    /// The perception policy's model of a base (from the MJCF; all three are alike), the base geoms it took
+    /// for button0 and button1, and where it last saw their caps.
     base_shape: Shape,
+    seen_bases: Option<[usize; 2]>,
+    seen_caps: [Option<Vector3<f64>>; 2],
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -150,6 +153,8 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         base_half: m.geom_size[base_geoms[0]],
         arms: robot.arms.clone(),
         base_shape: Shape::of_geoms(m, &[base_geoms[0]])?,
+        seen_bases: None,
+        seen_caps: [None; 2],
     }))
 }
 
@@ -202,19 +207,13 @@ impl Task for DualPushButtons {
         Ok(Episode { variation, instruction, success: Box::new(pressed_in_order(self.travel_adr)) })
     }
 
-    /// `setup` caches nothing the expert reads: the variation's colours say which button is which, and the
-    /// estimator tells them apart at every keypose (`perceive`).
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        Ok(())
-    }
-
-    /// The expert reads the caps' positions (horizontally) of button0 and button1. Which seen base is
-    /// which button is told by colour: the variation names the three base colours (as the instruction
-    /// names two of them), and of the six ways to give the three colours to the three bases seen in one view,
-    /// the one a common lighting explains best is taken (`match_colours`). Each base is its model box fitted upright
-    /// to its points (four starting yaws over its quarter-turn symmetry); a cap sits on its travel joint
-    /// straight above its base's centre.
-    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+    /// `setup` caches nothing the expert reads, but which base is which button has to be seen, and is seen
+    /// here, before the hands come over the buttons: the variation names the three base colours (as the
+    /// instruction names two of them), and of the six ways to give the three colours to the three bases
+    /// seen in one view, the one a common lighting explains best is taken (`match_colours`). The bases'
+    /// geoms (the detector's instance ids) are kept for the episode.
+    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
+        self.seen_caps = [None; 2];
         let colours = VARIATION_COLOURS.get(seen.variation as usize).ok_or_else(|| anyhow::anyhow!("variation {} has no colours", seen.variation))?;
         let expected: Vec<Vector3<f64>> = colours.iter().map(|&c| Vector3::from(COLOURS[c].1.map(|x| x as f64))).collect();
         // Colours compare within one view (`Seen::median_rgb_in`): the front camera's when it shows all
@@ -225,12 +224,28 @@ impl Task for DualPushButtons {
             .find_map(|v| self.base_geoms.iter().map(|&g| seen.median_rgb_in(&v.name, &[g])).collect::<Option<Vec<_>>>())
             .ok_or_else(|| anyhow::anyhow!("no view shows all three button bases"))?;
         let which = match_colours(&seen_rgb, &expected).expect("three bases, three colours");
-        for (button, &base) in which.iter().enumerate().take(2) {
-            let what = format!("the {} button's base", COLOURS[colours[button]].0);
-            let pts = require_points(seen, &[self.base_geoms[base]], MIN_POINTS, &what)?;
-            let inits = upright_inits(&pts, Some(TABLE_TOP + self.base_half[2]), std::f64::consts::FRAC_PI_2, 4);
-            let fit = fit_best(&self.base_shape, &pts, &inits, Dof::Upright).expect("four starts");
-            let top = fit.pose.translation.vector + Vector3::z() * self.base_half[2];
+        self.seen_bases = Some([self.base_geoms[which[0]], self.base_geoms[which[1]]]);
+        Ok(())
+    }
+
+    /// The expert reads the caps' positions (horizontally) of button0 and button1: each base (as told
+    /// apart at the start) is its model box fitted upright to its points (four starting yaws over its
+    /// quarter-turn symmetry), and a cap sits on its travel joint straight above its base's centre. A base
+    /// the hands above it hide is where it was last seen.
+    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+        let bases = self.seen_bases.ok_or_else(|| anyhow::anyhow!("the buttons were not told apart at the start"))?;
+        for (button, &base) in bases.iter().enumerate() {
+            let pts = seen.points(&[base]);
+            let top = match self.seen_caps[button] {
+                Some(last) if pts.len() < MIN_POINTS => last,
+                _ => {
+                    let pts = require_points(seen, &[base], MIN_POINTS, &format!("button {button}'s base"))?;
+                    let inits = upright_inits(&pts, Some(TABLE_TOP + self.base_half[2]), std::f64::consts::FRAC_PI_2, 4);
+                    let fit = fit_best(&self.base_shape, &pts, &inits, Dof::Upright).expect("four starts");
+                    fit.pose.translation.vector + Vector3::z() * self.base_half[2]
+                }
+            };
+            self.seen_caps[button] = Some(top);
             belief.xpos[self.cap_bodies[button]] = top.into();
         }
         Ok(())

@@ -6,10 +6,11 @@
 
 use crate::conditions::{held_by, not_held_by, All, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
+use crate::perceive::{fit_best, fit_shape, require_points, set_body_pose, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -64,6 +65,10 @@ pub(crate) trait ItemLayout: Send {
     /// Places the items for a new episode (the handover item is `HandoverTask::item`) and says which
     /// variation and instruction it drew.
     fn place(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Placed>;
+    /// For the perception policy, at the episode's start: which geom seen is the item to hand over, and
+    /// which are the other items (as many as `HandoverTask::neighbours`), told apart by what the cameras
+    /// and the instruction show.
+    fn seen_items(&self, seen: &Seen<'_>) -> Result<(usize, Vec<usize>)>;
 }
 
 /// What a layout drew for an episode.
@@ -99,12 +104,42 @@ pub(crate) struct HandoverTask<L: ItemLayout> {
     take: Option<Pose>,
     /// The right's tool pose at the start, which a late plan holds until the item is presented.
     start_right: Option<Pose>,
+    /// The perception policy's model of the items (all alike, from the MJCF), their height when resting,
+    /// the geoms it took for the item and the others at the start, and its last estimate of the item (with
+    /// the left's tool pose then, when the left held it).
+    item_shape: Shape,
+    rest_z: f64,
+    seen_ids: Option<(usize, Vec<usize>)>,
+    seen_item: Option<(Isometry3<f64>, Option<Isometry3<f64>>)>,
+    seen_others: Vec<Isometry3<f64>>,
 }
+
+/// Fewer of an item's points than this and the perception policy says it cannot see it (resting; a held
+/// item follows the left's hand when the fingers hide it).
+const MIN_POINTS: usize = 20;
 
 impl<L: ItemLayout> HandoverTask<L> {
     pub fn new(layout: L, geometry: Handover, m: &ModelInfo, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Result<Self> {
         let left_base = m.id(ObjKind::Body, "left_link0")?;
-        Ok(HandoverTask { layout, geometry, item, item_geoms, neighbours, arms: robot.arms.clone(), left_base, plan: None, take: None, start_right: None })
+        let item_shape = Shape::of_geoms(m, &item_geoms)?;
+        let rest_z = crate::geometry::TABLE_TOP + m.geom_size[item_geoms[0]][2];
+        Ok(HandoverTask {
+            layout,
+            geometry,
+            item,
+            item_geoms,
+            neighbours,
+            arms: robot.arms.clone(),
+            left_base,
+            plan: None,
+            take: None,
+            start_right: None,
+            item_shape,
+            rest_z,
+            seen_ids: None,
+            seen_item: None,
+            seen_others: Vec::new(),
+        })
     }
 
     /// The plan for the item as it stands now.
@@ -249,6 +284,74 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         self.start_right = None;
         let success = self.success();
         Ok(Episode { variation, instruction, success: Box::new(success) })
+    }
+
+    /// `setup` clears the expert's plan and take; so does the perception policy's episode start, which also
+    /// tells the item from the others (`ItemLayout::seen_items`) and keeps their geoms (the detector's
+    /// instance ids) for the rest of the episode.
+    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
+        self.plan = None;
+        self.take = None;
+        self.start_right = None;
+        self.seen_item = None;
+        self.seen_others.clear();
+        let ids = self.layout.seen_items(seen)?;
+        anyhow::ensure!(ids.1.len() == self.neighbours.len(), "{} other items seen, {} expected", ids.1.len(), self.neighbours.len());
+        self.seen_ids = Some(ids);
+        Ok(())
+    }
+
+    /// The expert reads the item's pose and the others' (keyposes 0 and 1: the plan, while they rest on the
+    /// table) and the item's pose when the right takes it from the left. Resting items (the left open): the
+    /// model box fitted upright from four starting yaws over its quarter-turn symmetry. The item once the
+    /// left has closed on it: the full pose, fitted from the last estimate carried along by the left hand's
+    /// motion since (a held item moves with the hand); when the fingers hide it, that carried estimate
+    /// stands. Once the left has let go nothing is estimated (the expert holds the take it fixed).
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        let (item_geom, others) = self.seen_ids.clone().ok_or_else(|| anyhow::anyhow!("the items were not told apart at the start"))?;
+        let left_closed = !seen.proprio[2][0].gripper_open;
+        let upright = |geom: usize, what: &str| -> Result<Isometry3<f64>> {
+            let pts = require_points(seen, &[geom], MIN_POINTS, what)?;
+            let inits = upright_inits(&pts, Some(self.rest_z), std::f64::consts::FRAC_PI_2, 4);
+            Ok(fit_best(&self.item_shape, &pts, &inits, Dof::Upright).expect("four starts").pose)
+        };
+        let item = match self.seen_item {
+            Some((prev, then)) if left_closed && step > 1 => {
+                let tip = seen.tip(0);
+                let carried = match then {
+                    Some(then) => tip * then.inverse() * prev,
+                    None => prev,
+                };
+                let pts = seen.points(&[item_geom]);
+                if pts.len() >= MIN_POINTS {
+                    fit_shape(&self.item_shape, &pts, carried, Dof::Full).pose
+                } else {
+                    carried
+                }
+            }
+            _ if step <= 1 => upright(item_geom, "the item")?,
+            // The left has let go (the right holds the item, or it is on its way): the expert reads its
+            // take, fixed when the right closed, not the item.
+            _ => return Ok(()),
+        };
+        self.seen_item = Some((item, left_closed.then(|| seen.tip(0))));
+        set_body_pose(belief, self.item, &item);
+        if step <= 1 {
+            for (k, (&body, &geom)) in self.neighbours.iter().zip(&others).enumerate() {
+                // An item the descending hand hides at keypose 1 is where it was seen at keypose 0 (nothing
+                // has touched it yet).
+                let pose = match self.seen_others.get(k) {
+                    Some(&last) if step == 1 && seen.points(&[geom]).len() < MIN_POINTS => last,
+                    _ => upright(geom, &format!("other item {k}"))?,
+                };
+                if self.seen_others.len() <= k {
+                    self.seen_others.push(pose);
+                }
+                self.seen_others[k] = pose;
+                set_body_pose(belief, body, &pose);
+            }
+        }
+        Ok(())
     }
 
     /// PerAct2's six zipped steps, with the right's close and the left's release as two keyposes:

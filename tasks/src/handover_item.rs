@@ -4,6 +4,7 @@
 
 use crate::geometry::{choose_instruction, SpawnBoundary, TABLE_TOP};
 use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
+use crate::perceive::{match_colours, Seen};
 use crate::TaskSpec;
 use anyhow::{bail, Result};
 use nalgebra::{Vector2, Vector3};
@@ -67,6 +68,23 @@ impl ItemLayout for Cubes {
         }
         let templates = INSTRUCTIONS.map(|t| t.replace("{c}", name));
         Ok(Placed { variation, instruction: choose_instruction(rng, &templates) })
+    }
+
+    /// The item is the cube of the colour the instruction names. The five cubes wear the five colours once
+    /// each, so the cubes seen in one view (the first that shows all five: their median colours,
+    /// `Seen::median_rgb_in`) are given the five colours in the way a common lighting explains best
+    /// (`match_colours`), and the named colour's cube is the item.
+    fn seen_items(&self, seen: &Seen<'_>) -> Result<(usize, Vec<usize>)> {
+        let named = COLORS.iter().position(|(n, _)| seen.instruction.split(|c: char| !c.is_alphanumeric()).any(|w| w == *n)).ok_or_else(|| anyhow::anyhow!("the instruction `{}` names no colour", seen.instruction))?;
+        let rgb = seen
+            .views
+            .iter()
+            .find_map(|v| self.geoms.iter().map(|&g| seen.median_rgb_in(&v.name, &[g])).collect::<Option<Vec<_>>>())
+            .ok_or_else(|| anyhow::anyhow!("no view shows all five cubes"))?;
+        let expected: Vec<Vector3<f64>> = COLORS.iter().map(|(_, c)| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect();
+        let which = match_colours(&rgb, &expected).expect("five cubes, five colours");
+        let item = self.geoms[which[named]];
+        Ok((item, self.geoms.iter().copied().filter(|&g| g != item).collect()))
     }
 }
 

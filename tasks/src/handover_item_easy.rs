@@ -5,6 +5,7 @@
 
 use crate::geometry::{choose_instruction, place_root, TABLE_TOP};
 use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
+use crate::perceive::Seen;
 use crate::TaskSpec;
 use anyhow::Result;
 use nalgebra::Vector3;
@@ -29,13 +30,14 @@ const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, TABLE_TO
 
 struct Cuboid {
     joint: usize,
+    geom: usize,
     /// Half height of the upright cuboid (from the MJCF).
     half_height: f64,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
     let item = m.id(ObjKind::Body, "item")?;
-    let layout = Cuboid { joint: m.id(ObjKind::Joint, "item_joint")?, half_height: m.geom_size_of("item")?[2] };
+    let layout = Cuboid { joint: m.id(ObjKind::Joint, "item_joint")?, geom: m.id(ObjKind::Geom, "item")?, half_height: m.geom_size_of("item")?[2] };
     Ok(Box::new(HandoverTask::new(layout, HANDOVER, m, robot, item, vec![m.id(ObjKind::Geom, "item")?], Vec::new())?))
 }
 
@@ -46,5 +48,10 @@ impl ItemLayout for Cuboid {
         scene.place_free(self.joint, center, &crate::geometry::yaw(yaw))?;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
         Ok(Placed { variation: 0, instruction })
+    }
+
+    /// The one item on the table.
+    fn seen_items(&self, _seen: &Seen<'_>) -> Result<(usize, Vec<usize>)> {
+        Ok((self.geom, Vec::new()))
     }
 }

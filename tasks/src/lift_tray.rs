@@ -8,6 +8,7 @@
 
 use crate::conditions::{held_by, All, Any, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
+use crate::perceive::{fit_best, require_points, set_body_pose, turned, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -151,7 +152,12 @@ struct LiftTray {
     chosen: Option<[Pinch; 2]>,
     /// The pinch poses (left, right), fixed when the grippers close so that the lift raises exactly them.
     pinch: Option<[Pose; 2]>,
+    /// The perception policy's model of the tray (from the MJCF).
+    tray_shape: Shape,
 }
+
+/// Fewer of the tray's points than this and the perception policy says it cannot see it.
+const MIN_POINTS: usize = 60;
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let tray_half = m.geom_size_of("tray")?;
@@ -171,6 +177,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         pinches,
         chosen: None,
         pinch: None,
+        tray_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "tray")?])?,
     }))
 }
 
@@ -269,6 +276,32 @@ impl Task for LiftTray {
         self.pinch = None;
         let success = self.success();
         Ok(Episode { variation: 0, instruction: "Lift the tray".into(), success: Box::new(success) })
+    }
+
+    /// `setup` clears the expert's chosen pinches; so does the perception policy's episode start.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.chosen = None;
+        self.pinch = None;
+        Ok(())
+    }
+
+    /// The expert reads the tray's pose at keyposes 0–2 (and the arms' bases, which the belief has); the
+    /// lift holds the pinches it fixed. The tray's model box is fitted upright to its points (the item on
+    /// it hides the middle, the plate's edges and the rest of its top fix it) from four starting yaws over
+    /// its half-turn symmetry; of the two frames that look alike the one whose +y end faces the left arm's
+    /// side of the table (+y) is taken, the end the expert gives the left arm.
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        if step > 2 {
+            return Ok(());
+        }
+        let pts = require_points(seen, &self.tray_geoms, MIN_POINTS, "the tray")?;
+        let inits = upright_inits(&pts, Some(TABLE_TOP + TRAY_HEIGHT), std::f64::consts::PI, 4);
+        let mut pose = fit_best(&self.tray_shape, &pts, &inits, Dof::Upright).expect("four starts").pose;
+        if (pose.rotation * Vector3::y()).y < 0.0 {
+            pose = turned(&pose, std::f64::consts::PI);
+        }
+        set_body_pose(belief, self.tray_body, &pose);
+        Ok(())
     }
 
     /// PerAct2's three zipped steps, with the pre-grasp entered from above (the executor's joint-space

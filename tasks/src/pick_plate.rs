@@ -5,10 +5,11 @@
 
 use crate::conditions::{body_geoms, gripper_geoms, held_by, Condition, LiftedAbove, TouchedBy};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, TABLE_TOP};
+use crate::perceive::{fit_best, require_points, set_body_pose, turned, upright_inits, wrap, yaw_of, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -87,6 +88,10 @@ struct PickPlate {
     /// Geoms of the left gripper and of the plate, for the staged score.
     left_gripper: Vec<usize>,
     plate_geoms: Vec<usize>,
+    /// The perception policy's model of the plate (its foot and rim boxes, from the MJCF) and the pose it
+    /// last estimated.
+    plate_shape: Shape,
+    seen_plate: Option<Isometry3<f64>>,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -100,8 +105,16 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         press_at: Vector3::zeros(),
         press_tangent: Vector3::y(),
         grasp: (Vector3::zeros(), UnitQuaternion::identity()),
+        plate_shape: Shape::of_geoms(m, &body_geoms(m, plate_body))?,
+        seen_plate: None,
     }))
 }
+
+/// Fewer of the plate's points than this and the perception policy says it cannot see it.
+const MIN_POINTS: usize = 60;
+/// The plate looks the same turned by an eighth of a turn about its axis (the foot's octagon; the rim's 24
+/// boxes repeat every 15°).
+const PLATE_SYMMETRY: f64 = std::f64::consts::FRAC_PI_4;
 
 /// The right grasp on the rim at angle `theta` about the plate's axis from its +x, for a plate at `pos` with
 /// orientation `rot`: the tcp on the rim's mid-surface GRASP_DEPTH in from the edge, approaching inward
@@ -162,6 +175,43 @@ impl Task for PickPlate {
         let pos = Vector3::new(root.x + PLATE_OFFSET[0], root.y + PLATE_OFFSET[1], TABLE_TOP + ORIGIN_HEIGHT);
         scene.place_free(self.plate_joint, pos, &UnitQuaternion::identity())?;
         Ok(Episode { variation: 0, instruction: "pick up the plate".into(), success: Box::new(LiftedAbove { body: self.plate_body, z: SUCCESS_Z }) })
+    }
+
+    /// `setup` caches nothing the expert reads (it fixes its press and grasp itself, from the plate's pose);
+    /// the estimator forgets the plate.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.seen_plate = None;
+        Ok(())
+    }
+
+    /// The expert reads the plate's pose at keyposes 0–2 (the press is aimed at the plate lying flat, the
+    /// grasp at the plate as it tilted); later keyposes hold the grasp it fixed, so nothing is estimated
+    /// then. The plate's model (foot and rim boxes) is fitted to its points: lying flat, upright from three
+    /// starting yaws over its eighth-turn symmetry, the yaw then taken within ±22.5° (the plate's frame
+    /// that the expert's rim azimuths refer to is any of the eight that look alike; the nearest to the
+    /// world's is as good as the true one); tilted (keypose 2, pressed down on one side), the full pose
+    /// from the last estimate and from the tilt the expert's press predicts (`tilted`), whichever fits
+    /// better.
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        if step > 2 {
+            return Ok(());
+        }
+        let pts = require_points(seen, &self.plate_geoms, MIN_POINTS, "the plate")?;
+        let pose = match (step, self.seen_plate) {
+            (0 | 1, _) | (_, None) => {
+                let inits = upright_inits(&pts, Some(TABLE_TOP + ORIGIN_HEIGHT), PLATE_SYMMETRY, 3);
+                let fit = fit_best(&self.plate_shape, &pts, &inits, Dof::Upright).expect("three starts").pose;
+                turned(&fit, wrap(yaw_of(&fit), PLATE_SYMMETRY) - yaw_of(&fit))
+            }
+            (_, Some(prev)) => {
+                let (p, r) = tilted(prev.translation.vector, &prev.rotation, RAISED);
+                let inits = [prev, Isometry3::from_parts(Translation3::from(p), r)];
+                fit_best(&self.plate_shape, &pts, &inits, Dof::Full).expect("two starts").pose
+            }
+        };
+        self.seen_plate = Some(pose);
+        set_body_pose(belief, self.plate_body, &pose);
+        Ok(())
     }
 
     /// PerAct2's four zipped steps, the last split in two: (0) left above the rim it presses, closing, right

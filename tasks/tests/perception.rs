@@ -225,7 +225,7 @@ fn push_box_perception_succeeds() {
 #[test]
 fn dual_push_buttons_estimates() {
     let caps = [Check { body: "button0_cap", period: None, horizontal: true }, Check { body: "button1_cap", period: None, horizontal: true }];
-    estimates_follow_the_expert("dual_push_buttons", 0..3, &caps);
+    estimates_follow_the_expert("dual_push_buttons", 0..8, &caps);
 }
 
 #[test]
@@ -248,3 +248,46 @@ fn dual_push_buttons_perception_succeeds() {
     perception_succeeds("dual_push_buttons", 0..3);
 }
 
+
+#[test]
+fn pick_plate_estimates() {
+    estimates_follow_the_expert("pick_plate", 0..3, &[check("plate", Some(PI / 4.0))]);
+}
+
+#[test]
+fn pick_plate_perception_succeeds() {
+    perception_succeeds("pick_plate", 0..3);
+}
+
+#[test]
+fn lift_tray_estimates() {
+    estimates_follow_the_expert("lift_tray", 0..3, &[check("tray", Some(PI))]);
+}
+
+#[test]
+fn lift_tray_perception_succeeds() {
+    perception_succeeds("lift_tray", 0..3);
+}
+
+#[test]
+fn handover_item_estimates() {
+    // The item (item0, of the named colour) at every keypose, the others at the start (which belief body
+    // stands for which other cube does not matter to the expert, so only the item is compared by name;
+    // the variations draw the colour).
+    estimates_follow_the_expert("handover_item", 0..5, &[check("item0", Some(PI / 2.0))]);
+}
+
+#[test]
+fn handover_item_perception_succeeds() {
+    perception_succeeds("handover_item", 0..3);
+}
+
+#[test]
+fn handover_item_easy_estimates() {
+    estimates_follow_the_expert("handover_item_easy", 0..3, &[check("item", Some(PI / 2.0))]);
+}
+
+#[test]
+fn handover_item_easy_perception_succeeds() {
+    perception_succeeds("handover_item_easy", 0..3);
+}
