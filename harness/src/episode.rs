@@ -83,7 +83,10 @@ impl Worker {
         let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         // A policy that needs the scene (the perception policy's own task instance and CAD models) gets it
         // once, before any episode.
-        policy.bind_scene(&policy::Scene { spec, model: sim.model.clone(), robot: robot.clone() }).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("binding policy {} to the scene", policy.name()))?;
+        policy
+            .bind_scene(&policy::Scene { spec, model: sim.model.clone(), robot: robot.clone() })
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .with_context(|| format!("binding policy {} to the scene", policy.name()))?;
         let segmentation = config.segmentation || policy.needs().segmentation;
         let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
         let depth = corruption::stage_for_run(config, &sim.model)?;

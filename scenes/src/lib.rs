@@ -5,7 +5,10 @@ pub mod python_env;
 pub mod sim;
 mod writer;
 
-pub use sim::{add_feature_packages, GEOM_BOX, GEOM_CAPSULE, GEOM_CYLINDER, GEOM_ELLIPSOID, GEOM_MESH, GEOM_PLANE, GEOM_SPHERE, extend_sys_path, init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics};
+pub use sim::{
+    add_feature_packages, extend_sys_path, init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics, GEOM_BOX,
+    GEOM_CAPSULE, GEOM_CYLINDER, GEOM_ELLIPSOID, GEOM_MESH, GEOM_PLANE, GEOM_SPHERE,
+};
 pub use writer::SceneWriter;
 
 use std::path::PathBuf;

@@ -75,7 +75,10 @@ impl ItemLayout for Cubes {
     /// `Seen::median_rgb_in`) are given the five colours in the way a common lighting explains best
     /// (`match_colours`), and the named colour's cube is the item.
     fn seen_items(&self, seen: &Seen<'_>) -> Result<(usize, Vec<usize>)> {
-        let named = COLORS.iter().position(|(n, _)| seen.instruction.split(|c: char| !c.is_alphanumeric()).any(|w| w == *n)).ok_or_else(|| anyhow::anyhow!("the instruction `{}` names no colour", seen.instruction))?;
+        let named = COLORS
+            .iter()
+            .position(|(n, _)| seen.instruction.split(|c: char| !c.is_alphanumeric()).any(|w| w == *n))
+            .ok_or_else(|| anyhow::anyhow!("the instruction `{}` names no colour", seen.instruction))?;
         let rgb = seen
             .views
             .iter()

@@ -23,8 +23,8 @@ mod take_tray_out_of_oven;
 
 use anyhow::Result;
 use conditions::Condition;
-use perceive::Seen;
 use contract::Action;
+use perceive::Seen;
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, SceneWriter, SimState};

@@ -151,12 +151,22 @@ pub fn body_pose(s: &SimState, body: usize) -> Isometry3<f64> {
 /// One geom's primitive in its body's frame.
 #[derive(Clone, Debug)]
 pub enum Primitive {
-    Sphere { radius: f64 },
+    Sphere {
+        radius: f64,
+    },
     /// Half extents.
-    Box { half: Vector3<f64> },
+    Box {
+        half: Vector3<f64>,
+    },
     /// Along the local z axis.
-    Cylinder { radius: f64, half_length: f64 },
-    Capsule { radius: f64, half_length: f64 },
+    Cylinder {
+        radius: f64,
+        half_length: f64,
+    },
+    Capsule {
+        radius: f64,
+        half_length: f64,
+    },
 }
 
 impl Primitive {
@@ -479,10 +489,13 @@ mod tests {
         let shape = Shape { parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: 0.15 })] };
         let c = Vector3::new(0.2, 0.1, 0.9);
         // Only the quarter facing +x and up.
-        let pts: Vec<Vector3<f64>> = (0..20).flat_map(|i| (0..20).map(move |j| (i, j))).map(|(i, j)| {
-            let (th, ph) = (0.05 + 0.07 * i as f64, -0.7 + 0.07 * j as f64);
-            c + 0.15 * Vector3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
-        }).collect();
+        let pts: Vec<Vector3<f64>> = (0..20)
+            .flat_map(|i| (0..20).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (th, ph) = (0.05 + 0.07 * i as f64, -0.7 + 0.07 * j as f64);
+                c + 0.15 * Vector3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+            })
+            .collect();
         let init = Isometry3::translation(pts[0].x, pts[0].y, pts[0].z);
         let fit = fit_shape(&shape, &pts, init, Dof::Translation);
         assert!((fit.pose.translation.vector - c).norm() < 1e-5);

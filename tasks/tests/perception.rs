@@ -102,7 +102,8 @@ fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what:
             continue;
         }
         n += 1;
-        let mut est = if belief.xquat[b].iter().all(|x| x.is_finite()) { body_pose(belief, b) } else { Isometry3::translation(belief.xpos[b][0], belief.xpos[b][1], belief.xpos[b][2]) };
+        let mut est =
+            if belief.xquat[b].iter().all(|x| x.is_finite()) { body_pose(belief, b) } else { Isometry3::translation(belief.xpos[b][0], belief.xpos[b][1], belief.xpos[b][2]) };
         let tru = body_pose(truth, b);
         if c.horizontal {
             est.translation.vector.z = tru.translation.vector.z;
@@ -247,7 +248,6 @@ fn dual_push_buttons_tells_every_variations_buttons_apart() {
 fn dual_push_buttons_perception_succeeds() {
     perception_succeeds("dual_push_buttons", 0..3);
 }
-
 
 #[test]
 fn pick_plate_estimates() {
