@@ -5,7 +5,7 @@
 
 use crate::conditions::{Condition, JointMoved, Ordered};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
-use crate::perceive::{fit_best, match_colours, require_points, upright_inits, Dof, Seen, Shape};
+use crate::perceive::{match_colours, require_points, track, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -136,7 +136,7 @@ struct DualPushButtons {
     /// for button0 and button1, and where it last saw their caps.
     base_shape: Shape,
     seen_bases: Option<[usize; 2]>,
-    seen_caps: [Option<Vector3<f64>>; 2],
+    seen_caps: [Option<nalgebra::Isometry3<f64>>; 2],
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -231,21 +231,22 @@ impl Task for DualPushButtons {
     /// The expert reads the caps' positions (horizontally) of button0 and button1: each base (as told
     /// apart at the start) is its model box fitted upright to its points (four starting yaws over its
     /// quarter-turn symmetry), and a cap sits on its travel joint straight above its base's centre. A base
-    /// the hands above it hide is where it was last seen.
+    /// whose points still lie where it was last seen stays there (`track`: the hands above it hide most of
+    /// its top at keypose 1, and a box seen in part can slide in a fit), as does one the hands hide.
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
         let bases = self.seen_bases.ok_or_else(|| anyhow::anyhow!("the buttons were not told apart at the start"))?;
         for (button, &base) in bases.iter().enumerate() {
             let pts = seen.points(&[base]);
-            let top = match self.seen_caps[button] {
+            let pose = match self.seen_caps[button] {
                 Some(last) if pts.len() < MIN_POINTS => last,
-                _ => {
+                last => {
                     let pts = require_points(seen, &[base], MIN_POINTS, &format!("button {button}'s base"))?;
                     let inits = upright_inits(&pts, Some(TABLE_TOP + self.base_half[2]), std::f64::consts::FRAC_PI_2, 4);
-                    let fit = fit_best(&self.base_shape, &pts, &inits, Dof::Upright).expect("four starts");
-                    fit.pose.translation.vector + Vector3::z() * self.base_half[2]
+                    track(&self.base_shape, &pts, last, &inits, Dof::Upright)
                 }
             };
-            self.seen_caps[button] = Some(top);
+            let top = pose.translation.vector + Vector3::z() * self.base_half[2];
+            self.seen_caps[button] = Some(pose);
             belief.xpos[self.cap_bodies[button]] = top.into();
         }
         Ok(())

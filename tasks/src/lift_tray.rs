@@ -8,7 +8,7 @@
 
 use crate::conditions::{held_by, All, Any, Condition, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
-use crate::perceive::{fit_best, require_points, set_body_pose, turned, upright_inits, Dof, Seen, Shape};
+use crate::perceive::{require_points, set_body_pose, track, turned, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -152,8 +152,9 @@ struct LiftTray {
     chosen: Option<[Pinch; 2]>,
     /// The pinch poses (left, right), fixed when the grippers close so that the lift raises exactly them.
     pinch: Option<[Pose; 2]>,
-    /// The perception policy's model of the tray (from the MJCF).
+    /// The perception policy's model of the tray (from the MJCF) and its last estimate.
     tray_shape: Shape,
+    seen_tray: Option<nalgebra::Isometry3<f64>>,
 }
 
 /// Fewer of the tray's points than this and the perception policy says it cannot see it.
@@ -178,6 +179,7 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         chosen: None,
         pinch: None,
         tray_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "tray")?])?,
+        seen_tray: None,
     }))
 }
 
@@ -282,6 +284,7 @@ impl Task for LiftTray {
     fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
         self.chosen = None;
         self.pinch = None;
+        self.seen_tray = None;
         Ok(())
     }
 
@@ -289,17 +292,19 @@ impl Task for LiftTray {
     /// lift holds the pinches it fixed. The tray's model box is fitted upright to its points (the item on
     /// it hides the middle, the plate's edges and the rest of its top fix it) from four starting yaws over
     /// its half-turn symmetry; of the two frames that look alike the one whose +y end faces the left arm's
-    /// side of the table (+y) is taken, the end the expert gives the left arm.
+    /// side of the table (+y) is taken, the end the expert gives the left arm. A tray whose points still lie
+    /// where it was last seen stays there (`track`: the approaching hands hide its ends).
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
         if step > 2 {
             return Ok(());
         }
         let pts = require_points(seen, &self.tray_geoms, MIN_POINTS, "the tray")?;
         let inits = upright_inits(&pts, Some(TABLE_TOP + TRAY_HEIGHT), std::f64::consts::PI, 4);
-        let mut pose = fit_best(&self.tray_shape, &pts, &inits, Dof::Upright).expect("four starts").pose;
+        let mut pose = track(&self.tray_shape, &pts, if step == 0 { None } else { self.seen_tray }, &inits, Dof::Upright);
         if (pose.rotation * Vector3::y()).y < 0.0 {
             pose = turned(&pose, std::f64::consts::PI);
         }
+        self.seen_tray = Some(pose);
         set_body_pose(belief, self.tray_body, &pose);
         Ok(())
     }

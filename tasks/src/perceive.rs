@@ -345,6 +345,27 @@ pub fn fit_best(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64>]
     inits.iter().map(|i| fit_shape(shape, points, *i, dof)).min_by(|a, b| a.rms.total_cmp(&b.rms))
 }
 
+/// The distance (rms, metres) below which an object's points count as still lying on its last estimated
+/// pose: it has not moved, and that pose stands.
+pub const STILL: f64 = 0.001;
+
+/// Tracks an object that is often still: its last pose when the points it shows now still lie on it there
+/// (rms below `STILL`), else the best fit from `inits` and the last pose. A still object keeps its pose
+/// however much of it a hand hides now: a face seen only in part constrains the pose one-sidedly (the
+/// shape may slide while it still covers the points), so a fit of a mostly hidden object can wander where
+/// its last pose, fitted while it was in full view, does not.
+pub fn track(shape: &Shape, points: &[Vector3<f64>], last: Option<Isometry3<f64>>, inits: &[Isometry3<f64>], dof: Dof) -> Isometry3<f64> {
+    if let Some(last) = last {
+        let pts = thin(points, MAX_FIT_POINTS);
+        let rms = (pts.iter().map(|p| shape.sdf(&last.inverse_transform_point(&(*p).into()).coords).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt();
+        if rms < STILL {
+            return last;
+        }
+    }
+    let all: Vec<Isometry3<f64>> = inits.iter().copied().chain(last).collect();
+    fit_best(shape, points, &all, dof).expect("at least one start").pose
+}
+
 pub fn centroid(points: &[Vector3<f64>]) -> Vector3<f64> {
     points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64
 }

@@ -5,7 +5,7 @@
 
 use crate::conditions::{body_geoms, gripper_geoms, held_by, Condition, LiftedAbove, TouchedBy};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, TABLE_TOP};
-use crate::perceive::{fit_best, require_points, set_body_pose, turned, upright_inits, wrap, yaw_of, Dof, Seen, Shape};
+use crate::perceive::{fit_best, require_points, set_body_pose, track, turned, upright_inits, wrap, yaw_of, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -189,7 +189,8 @@ impl Task for PickPlate {
     /// then. The plate's model (foot and rim boxes) is fitted to its points: lying flat, upright from three
     /// starting yaws over its eighth-turn symmetry, the yaw then taken within ±22.5° (the plate's frame
     /// that the expert's rim azimuths refer to is any of the eight that look alike; the nearest to the
-    /// world's is as good as the true one); tilted (keypose 2, pressed down on one side), the full pose
+    /// world's is as good as the true one), and kept while the plate's points still lie on it (`track`);
+    /// tilted (keypose 2, pressed down on one side), the full pose
     /// from the last estimate and from the tilt the expert's press predicts (`tilted`), whichever fits
     /// better.
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
@@ -198,9 +199,9 @@ impl Task for PickPlate {
         }
         let pts = require_points(seen, &self.plate_geoms, MIN_POINTS, "the plate")?;
         let pose = match (step, self.seen_plate) {
-            (0 | 1, _) | (_, None) => {
+            (0 | 1, last) | (_, last @ None) => {
                 let inits = upright_inits(&pts, Some(TABLE_TOP + ORIGIN_HEIGHT), PLATE_SYMMETRY, 3);
-                let fit = fit_best(&self.plate_shape, &pts, &inits, Dof::Upright).expect("three starts").pose;
+                let fit = track(&self.plate_shape, &pts, last.filter(|_| step > 0), &inits, Dof::Upright);
                 turned(&fit, wrap(yaw_of(&fit), PLATE_SYMMETRY) - yaw_of(&fit))
             }
             (_, Some(prev)) => {
