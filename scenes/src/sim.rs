@@ -77,6 +77,18 @@ pub struct ModelInfo {
     pub geom_quat: Vec<[f64; 4]>,
     pub jnt_bodyid: Vec<usize>,
     pub body_parentid: Vec<usize>,
+    /// Each body's frame in its parent's at the model's reference configuration (position; quaternion
+    /// w,x,y,z), each joint's anchor and axis in its body's frame and the reference joint positions
+    /// (`qpos0`, a hinge's `ref`), each site's frame in its body's: the static kinematics a camera policy may
+    /// know from the MJCF (`tasks::perceive` places an articulated part from its estimated joint value).
+    pub body_pos: Vec<[f64; 3]>,
+    pub body_quat: Vec<[f64; 4]>,
+    pub jnt_pos: Vec<[f64; 3]>,
+    pub jnt_axis: Vec<[f64; 3]>,
+    pub qpos0: Vec<f64>,
+    pub site_bodyid: Vec<usize>,
+    pub site_pos: Vec<[f64; 3]>,
+    pub site_quat: Vec<[f64; 4]>,
     pub actuator_ctrlrange: Vec<[f64; 2]>,
     /// Joint (or tendon) each actuator drives.
     pub actuator_trnid: Vec<usize>,
@@ -366,6 +378,14 @@ impl Sim {
                 geom_quat: chunk::<4>(&get_f("geom_quat")?),
                 jnt_bodyid: get_i("jnt_bodyid")?,
                 body_parentid: get_i("body_parentid")?,
+                body_pos: chunk::<3>(&get_f("body_pos")?),
+                body_quat: chunk::<4>(&get_f("body_quat")?),
+                jnt_pos: chunk::<3>(&get_f("jnt_pos")?),
+                jnt_axis: chunk::<3>(&get_f("jnt_axis")?),
+                qpos0: get_f("qpos0")?,
+                site_bodyid: get_i("site_bodyid")?,
+                site_pos: chunk::<3>(&get_f("site_pos")?),
+                site_quat: chunk::<4>(&get_f("site_quat")?),
                 actuator_ctrlrange: chunk::<2>(&get_f("actuator_ctrlrange")?),
                 actuator_trnid: get_i("actuator_trnid")?,
                 cam_fovy_deg: get_f("cam_fovy")?,

@@ -32,6 +32,13 @@ use scenes::{ModelInfo, ObjKind, SimState, GEOM_BOX, GEOM_CAPSULE, GEOM_CYLINDER
 /// well under a millimetre on clean depth, few enough that a fit costs milliseconds.
 pub const MAX_FIT_POINTS: usize = 600;
 
+/// A point seen, and where the camera that saw it stands (world).
+#[derive(Clone, Copy, Debug)]
+pub struct Sighting {
+    pub point: Vector3<f64>,
+    pub eye: Vector3<f64>,
+}
+
 /// What a camera-only policy sees at one keypose step.
 pub struct Seen<'a> {
     pub views: &'a [CameraObservation],
@@ -56,6 +63,24 @@ impl Seen<'_> {
                 if g >= 0 && geoms.contains(&(g as usize)) {
                     if let Some(p) = v.point_cloud.get(i).filter(|p| p.iter().all(|c| c.is_finite())) {
                         out.push(Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// `points`, each with the position of the camera that saw it (its view's extrinsics): a point seen
+    /// lies on a surface that faces that camera, with nothing solid between them.
+    pub fn sightings(&self, geoms: &[usize]) -> Vec<Sighting> {
+        let mut out = Vec::new();
+        for v in self.views {
+            let e = &v.extrinsics;
+            let eye = Vector3::new(e[0][3], e[1][3], e[2][3]);
+            for (i, &g) in v.segmentation.iter().enumerate() {
+                if g >= 0 && geoms.contains(&(g as usize)) {
+                    if let Some(p) = v.point_cloud.get(i).filter(|p| p.iter().all(|c| c.is_finite())) {
+                        out.push(Sighting { point: Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64), eye });
                     }
                 }
             }
@@ -217,6 +242,28 @@ impl Shape {
         Ok(Shape { parts })
     }
 
+    /// The solid box (in the body's frame, axis-aligned) that bounds every part: a shell of plates as one
+    /// block. Each part is bounded by its primitive's box (a sphere's or a cylinder's cube, a capsule's
+    /// with its caps), turned with the part.
+    pub fn hull(&self) -> Shape {
+        let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+        for (pose, prim) in &self.parts {
+            let half = match *prim {
+                Primitive::Sphere { radius } => Vector3::repeat(radius),
+                Primitive::Box { half } => half,
+                Primitive::Cylinder { radius, half_length } => Vector3::new(radius, radius, half_length),
+                Primitive::Capsule { radius, half_length } => Vector3::new(radius, radius, half_length + radius),
+            };
+            for k in 0..8 {
+                let corner = Vector3::new(if k & 1 == 0 { -half.x } else { half.x }, if k & 2 == 0 { -half.y } else { half.y }, if k & 4 == 0 { -half.z } else { half.z });
+                let p = pose * nalgebra::Point3::from(corner);
+                lo = lo.inf(&p.coords);
+                hi = hi.sup(&p.coords);
+            }
+        }
+        Shape { parts: vec![(Isometry3::translation((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, (lo.z + hi.z) / 2.0), Primitive::Box { half: (hi - lo) / 2.0 })] }
+    }
+
     /// Signed distance of `p` (the body's frame) to the union of the parts.
     pub fn sdf(&self, p: &Vector3<f64>) -> f64 {
         self.parts.iter().map(|(pose, prim)| prim.sdf(&pose.inverse_transform_vector(&(p - pose.translation.vector)))).fold(f64::INFINITY, f64::min)
@@ -349,6 +396,12 @@ pub fn fit_best(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64>]
 /// pose: it has not moved, and that pose stands.
 pub const STILL: f64 = 0.001;
 
+/// The rms distance of `points` (thinned as the fits thin them) to `shape` posed at `pose`.
+pub fn rms_on(shape: &Shape, points: &[Vector3<f64>], pose: &Isometry3<f64>) -> f64 {
+    let pts = thin(points, MAX_FIT_POINTS);
+    (pts.iter().map(|p| shape.sdf(&pose.inverse_transform_point(&(*p).into()).coords).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt()
+}
+
 /// Tracks an object that is often still: its last pose when the points it shows now still lie on it there
 /// (rms below `STILL`), else the best fit from `inits` and the last pose. A still object keeps its pose
 /// however much of it a hand hides now: a face seen only in part constrains the pose one-sidedly (the
@@ -356,9 +409,7 @@ pub const STILL: f64 = 0.001;
 /// its last pose, fitted while it was in full view, does not.
 pub fn track(shape: &Shape, points: &[Vector3<f64>], last: Option<Isometry3<f64>>, inits: &[Isometry3<f64>], dof: Dof) -> Isometry3<f64> {
     if let Some(last) = last {
-        let pts = thin(points, MAX_FIT_POINTS);
-        let rms = (pts.iter().map(|p| shape.sdf(&last.inverse_transform_point(&(*p).into()).coords).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt();
-        if rms < STILL {
+        if rms_on(shape, points, &last) < STILL {
             return last;
         }
     }
@@ -401,6 +452,223 @@ pub fn wrap(angle: f64, period: f64) -> f64 {
     } else {
         a
     }
+}
+
+/// MuJoCo's `mjtJoint` values of the one-degree-of-freedom joints (`ModelInfo::jnt_type`).
+const JNT_SLIDE: i64 = 2;
+const JNT_HINGE: i64 = 3;
+
+fn frame(pos: [f64; 3], quat: [f64; 4]) -> Isometry3<f64> {
+    let [w, x, y, z] = quat;
+    Isometry3::from_parts(Translation3::from(Vector3::from(pos)), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+}
+
+/// A body on one joint (a hinge or a slide) of its parent, as the MJCF places it: what a camera policy may
+/// know of an articulated object's kinematics (its CAD model); the joint's value is what it estimates.
+#[derive(Clone, Debug)]
+pub struct Jointed {
+    /// The body's frame in its parent's at the joint's reference position.
+    reference: Isometry3<f64>,
+    /// The joint's axis and anchor in the body's frame, whether it turns (hinge) or shifts (slide), and its
+    /// reference position (`qpos0`, a hinge's `ref`).
+    axis: nalgebra::Unit<Vector3<f64>>,
+    anchor: Vector3<f64>,
+    hinge: bool,
+    q0: f64,
+    /// The joint's range.
+    pub range: [f64; 2],
+}
+
+impl Jointed {
+    /// `body` and its one hinge or slide joint, from the model.
+    pub fn of_body(m: &ModelInfo, body: usize) -> Result<Jointed> {
+        let joints: Vec<usize> = (0..m.jnt_bodyid.len()).filter(|&j| m.jnt_bodyid[j] == body).collect();
+        let [j] = joints[..] else { bail!("body {} has {} joints (one hinge or slide expected)", m.name(ObjKind::Body, body), joints.len()) };
+        let hinge = match m.jnt_type[j] {
+            JNT_SLIDE => false,
+            JNT_HINGE => true,
+            t => bail!("joint of body {} is of type {t} (a hinge or slide expected)", m.name(ObjKind::Body, body)),
+        };
+        Ok(Jointed {
+            reference: frame(m.body_pos[body], m.body_quat[body]),
+            axis: nalgebra::Unit::new_normalize(Vector3::from(m.jnt_axis[j])),
+            anchor: Vector3::from(m.jnt_pos[j]),
+            hinge,
+            q0: m.qpos0[m.jnt_qposadr[j]],
+            range: m.jnt_range[j],
+        })
+    }
+
+    /// The joint's reference value (the MJCF's `ref`, 0 unless given: where the model is written).
+    pub fn reference(&self) -> f64 {
+        self.q0
+    }
+
+    /// The body's frame in its parent's with the joint at `q`, as MuJoCo composes it: the reference frame,
+    /// then the joint's displacement from its reference (a turn about the axis through the anchor, or a
+    /// shift along the axis, in the body's frame).
+    pub fn in_parent(&self, q: f64) -> Isometry3<f64> {
+        let d = q - self.q0;
+        let motion = if self.hinge {
+            let r = UnitQuaternion::from_axis_angle(&self.axis, d);
+            Isometry3::from_parts(Translation3::from(self.anchor - r * self.anchor), r)
+        } else {
+            Isometry3::from_parts(Translation3::from(self.axis.into_inner() * d), UnitQuaternion::identity())
+        };
+        self.reference * motion
+    }
+}
+
+/// A welded body's frame in its parent's (the MJCF's).
+pub fn fixed_in_parent(m: &ModelInfo, body: usize) -> Isometry3<f64> {
+    frame(m.body_pos[body], m.body_quat[body])
+}
+
+/// A site's frame in its body's (the MJCF's).
+pub fn site_in_body(m: &ModelInfo, site: usize) -> Isometry3<f64> {
+    frame(m.site_pos[site], m.site_quat[site])
+}
+
+/// Writes a site's pose into a belief (position, and MuJoCo's row-major rotation matrix).
+pub fn set_site_pose(belief: &mut SimState, site: usize, pose: &Isometry3<f64>) {
+    belief.site_xpos[site] = pose.translation.vector.into();
+    let r = pose.rotation.to_rotation_matrix();
+    belief.site_xmat[site] = std::array::from_fn(|k| r[(k / 3, k % 3)]);
+}
+
+/// The geoms of `body` that a camera sees: every geom of it except those of `hidden` (sensor boxes, which
+/// never render).
+pub fn visible_geoms(m: &ModelInfo, body: usize, hidden: &[usize]) -> Vec<usize> {
+    (0..m.ngeom).filter(|&g| m.geom_bodyid[g] == body && !hidden.contains(&g)).collect()
+}
+
+/// How far toward its camera a seen point is checked for lying in free space (`fit_joint`).
+const LOOK_BACK: f64 = 0.002;
+
+fn huber(r: f64) -> f64 {
+    if r.abs() <= HUBER {
+        0.5 * r * r
+    } else {
+        HUBER * (r.abs() - 0.5 * HUBER)
+    }
+}
+
+/// The cost of `sightings` on `shape` posed at `pose`, and the points' rms distance to it: each point's
+/// Huber cost of its signed distance, plus that of how deep inside the shape the point `LOOK_BACK` toward
+/// its camera lies (a point seen through solid matter: on a wall's inner face, seen from outside).
+fn sighting_cost(shape: &Shape, sightings: &[Sighting], pose: &Isometry3<f64>) -> (f64, f64) {
+    let (mut c, mut sq) = (0.0, 0.0);
+    for s in sightings {
+        let local = |p: Vector3<f64>| pose.inverse_transform_point(&p.into()).coords;
+        let r = shape.sdf(&local(s.point));
+        let toward = (s.eye - s.point).try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
+        let through = shape.sdf(&local(s.point + toward * LOOK_BACK)).min(0.0);
+        c += huber(r) + huber(through);
+        sq += r * r;
+    }
+    (c, (sq / sightings.len().max(1) as f64).sqrt())
+}
+
+/// The value of one joint (a drawer's slide, a door's hinge) that best poses a moving part's shape on the
+/// points seen of it, the part at `pose_of(q)` (its parent's estimated pose and the model's kinematics,
+/// `Jointed`): the joint's range scanned at `samples` values, then the best refined by golden-section
+/// search between its neighbours. The cost is the Huber cost of the points' signed distances (as
+/// `fit_shape`'s) plus a penalty for a point seen through the part's solid (`sighting_cost`): a thin wall
+/// (a drawer's 7 mm front) otherwise fits its points as well on its inner face as on its outer one. Returns
+/// the value and the points' rms distance to the part there. Where the points fit a stretch of values alike
+/// (a part seen only along its motion), the value of that stretch nearest `prior` (the last estimate, or
+/// at an episode's start the model's reference: `Jointed::reference`).
+pub fn fit_joint(shape: &Shape, sightings: &[Sighting], pose_of: &dyn Fn(f64) -> Isometry3<f64>, range: [f64; 2], samples: usize, prior: f64) -> (f64, f64) {
+    let pts: Vec<Sighting> = if sightings.len() <= MAX_FIT_POINTS {
+        sightings.to_vec()
+    } else {
+        let stride = sightings.len() as f64 / MAX_FIT_POINTS as f64;
+        (0..MAX_FIT_POINTS).map(|i| sightings[(i as f64 * stride) as usize]).collect()
+    };
+    let cost = |q: f64| sighting_cost(shape, &pts, &pose_of(q));
+    let n = samples.max(2);
+    let step = (range[1] - range[0]) / (n - 1) as f64;
+    let qs: Vec<f64> = (0..n).map(|k| range[0] + step * k as f64).collect();
+    let costs: Vec<f64> = qs.iter().map(|&q| cost(q).0).collect();
+    // The scan's local minima, best first: a thin part's true basin is narrow, so the best sample may lie
+    // in a wider false one; the few best are refined and the best refinement taken.
+    let mut minima: Vec<usize> = (0..n).filter(|&k| (k == 0 || costs[k] <= costs[k - 1]) && (k + 1 == n || costs[k] <= costs[k + 1])).collect();
+    minima.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let refine = |k: usize| -> (f64, f64) {
+        let (mut lo, mut hi) = ((qs[k] - step).max(range[0]), (qs[k] + step).min(range[1]));
+        let (mut a, mut b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        let (mut ca, mut cb) = (cost(a).0, cost(b).0);
+        for _ in 0..30 {
+            if ca < cb {
+                hi = b;
+                b = a;
+                cb = ca;
+                a = hi - g * (hi - lo);
+                ca = cost(a).0;
+            } else {
+                lo = a;
+                a = b;
+                ca = cb;
+                b = lo + g * (hi - lo);
+                cb = cost(b).0;
+            }
+        }
+        let q = (lo + hi) / 2.0;
+        (q, cost(q).0)
+    };
+    let (q, c) = minima.iter().take(REFINED_MINIMA).map(|&k| refine(k)).min_by(|a, b| a.1.total_cmp(&b.1)).expect("a minimum");
+    // Points that do not fix the joint (a closed drawer of which only a side's edge shows slides freely
+    // along its slide): every value whose cost is within AMBIGUOUS rms of the best fits them alike, and of
+    // those the one nearest `prior` is taken.
+    let margin = 0.5 * AMBIGUOUS * AMBIGUOUS * pts.len() as f64;
+    let near: Vec<usize> = (0..n).filter(|&k| costs[k] <= c + margin).collect();
+    if near.iter().all(|&k| (qs[k] - q).abs() <= 2.0 * step) {
+        return (q, cost(q).1);
+    }
+    let (p, pc) = (prior.clamp(range[0], range[1]), cost(prior.clamp(range[0], range[1])));
+    if pc.0 <= c + margin {
+        return (p, pc.1);
+    }
+    let k = near.into_iter().min_by(|&a, &b| (qs[a] - p).abs().total_cmp(&(qs[b] - p).abs())).expect("the best's samples");
+    let (q, _) = refine(k);
+    (q, cost(q).1)
+}
+
+/// The rms (metres) within which `fit_joint` counts two joint values as fitting the points alike.
+const AMBIGUOUS: f64 = 0.0003;
+
+/// How many of a joint scan's best local minima `fit_joint` refines.
+const REFINED_MINIMA: usize = 4;
+
+/// The centre of a shape's parts (their frames' mean position in the body's frame): where a body's
+/// visible bulk lies relative to its origin, to start a fit of a body whose origin is off its geoms.
+pub fn parts_centre(shape: &Shape) -> Vector3<f64> {
+    shape.parts.iter().map(|(p, _)| p.translation.vector).sum::<Vector3<f64>>() / shape.parts.len().max(1) as f64
+}
+
+/// Initial poses of an upright body whose origin lies off its geoms: yawed at each of `yaws`, placed so
+/// that its parts' centre (`parts_centre`) lies under the points' centroid, the origin at height `z`.
+pub fn offset_upright_inits(shape: &Shape, points: &[Vector3<f64>], z: f64, yaws: &[f64]) -> Vec<Isometry3<f64>> {
+    let c = centroid(points);
+    let local = parts_centre(shape);
+    yaws.iter()
+        .map(|&a| {
+            let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+            let mut o = c - r * local;
+            o.z = z;
+            Isometry3::from_parts(Translation3::from(o), r)
+        })
+        .collect()
+}
+
+/// A thin-walled body (a chest's or an oven's plates) fitted from a start inside it can settle with its
+/// points on a wall's inner face, a local minimum a wall's thickness off. So the body is first posed as its
+/// hull (`Shape::hull`: one solid box, no inner faces, over `dof` from each of `inits`), then its own shape
+/// is fitted from there. Returns the fit of the shape.
+pub fn fit_walled(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64>], dof: Dof) -> Option<Fit> {
+    let coarse = fit_best(&shape.hull(), points, inits, dof)?;
+    Some(fit_shape(shape, points, coarse.pose, dof))
 }
 
 /// The points of `geoms` in `seen`, or an error naming what could not be seen when fewer than `min`.

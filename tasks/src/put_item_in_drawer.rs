@@ -6,11 +6,15 @@
 //! drawer); releasing it and closing the drawer are not needed.
 
 use crate::conditions::{held_by, Condition, Detected, JointMoved};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw, TASK_ROOT_Z};
+use crate::perceive::{
+    fit_joint, fit_walled, offset_upright_inits, rms_on, STILL, require_points, set_body_pose, set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of, Dof, Jointed, Seen,
+    Shape,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -86,6 +90,12 @@ struct Drawer {
     qpos_adr: usize,
     handle_site: usize,
     sensor: usize,
+    /// The perception policy's model of the drawer: its visible geoms (walls, handle), its slide in the
+    /// chest's frame and the handle site in its own (the MJCF's).
+    geoms: Vec<usize>,
+    shape: Shape,
+    slide: Jointed,
+    handle_in_drawer: Isometry3<f64>,
 }
 
 struct PutItemInDrawer {
@@ -107,25 +117,55 @@ struct PutItemInDrawer {
     grasp_q: f64,
     /// The right's hold on the item, fixed when it closes (the tcp's orientation is kept while carrying).
     pick: Option<Pose>,
+    /// The perception policy's models (chest shell and legs, the item's cube, from the MJCF) and its last
+    /// estimates: the chest's pose, the chosen drawer's opening, the item's pose.
+    chest_geoms: Vec<usize>,
+    chest_shape: Shape,
+    item_shape: Shape,
+    seen_chest: Option<Isometry3<f64>>,
+    seen_q: Option<f64>,
 }
+
+/// Fewer points than these of the chest, the chosen drawer or the item and the perception policy says it
+/// cannot see them (a drawer's front seen at a handful of pixels does not fix its opening).
+const MIN_CHEST_POINTS: usize = 200;
+const MIN_DRAWER_POINTS: usize = 40;
+const MIN_ITEM_POINTS: usize = 30;
+/// The drawer's slide is scanned every 2.5 mm of its 0.30 travel before the golden-section refinement.
+const SLIDE_SAMPLES: usize = 121;
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let drawers = OPTIONS
         .iter()
         .map(|o| {
             let joint = m.id(ObjKind::Joint, &format!("drawer_joint_{o}"))?;
+            let body = m.id(ObjKind::Body, &format!("drawer_{o}"))?;
+            let sensor = m.id(ObjKind::Geom, &format!("success_{o}"))?;
+            let handle_site = m.id(ObjKind::Site, &format!("handle_{o}"))?;
+            let geoms = visible_geoms(m, body, &[sensor]);
             Ok(Drawer {
-                body: m.id(ObjKind::Body, &format!("drawer_{o}"))?,
+                shape: Shape::of_geoms(m, &geoms)?,
+                geoms,
+                slide: Jointed::of_body(m, body)?,
+                handle_in_drawer: site_in_body(m, handle_site),
+                body,
                 joint,
                 qpos_adr: m.jnt_qposadr[joint],
-                handle_site: m.id(ObjKind::Site, &format!("handle_{o}"))?,
-                sensor: m.id(ObjKind::Geom, &format!("success_{o}"))?,
+                handle_site,
+                sensor,
             })
         })
         .collect::<Result<Vec<_>>>()?;
+    let chest_body = m.id(ObjKind::Body, "chest")?;
+    let chest_geoms = visible_geoms(m, chest_body, &[]);
     Ok(Box::new(PutItemInDrawer {
         chest_joint: m.id(ObjKind::Joint, "chest_joint")?,
-        chest_body: m.id(ObjKind::Body, "chest")?,
+        chest_shape: Shape::of_geoms(m, &chest_geoms)?,
+        chest_geoms,
+        chest_body,
+        item_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "item")?])?,
+        seen_chest: None,
+        seen_q: None,
         item_joint: m.id(ObjKind::Joint, "item_joint")?,
         item_body: m.id(ObjKind::Body, "item")?,
         item_geoms: vec![m.id(ObjKind::Geom, "item")?],
@@ -272,6 +312,64 @@ impl Task for PutItemInDrawer {
         let instruction = choose_instruction(rng, &templates);
         let success = Detected::new(self.item_geoms.clone(), self.drawers[self.chosen].sensor);
         Ok(Episode { variation, instruction, success: Box::new(success) })
+    }
+
+    /// What `setup` caches for the expert: the drawer, from the variation (RLBench's
+    /// `['bottom', 'middle', 'top'][variation]`, which the instruction names); the left's turn, the grasp's
+    /// joint position and the pick, cleared (the expert sets them). The estimator forgets what it saw.
+    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
+        let chosen = seen.variation as usize;
+        anyhow::ensure!(chosen < OPTIONS.len(), "variation {} of {} drawers", seen.variation, OPTIONS.len());
+        anyhow::ensure!(seen.instruction.contains(OPTIONS[chosen]), "variation {chosen} is the {} drawer, the instruction says {:?}", OPTIONS[chosen], seen.instruction);
+        self.chosen = chosen;
+        self.turn = 0.0;
+        self.grasp_q = 0.0;
+        self.pick = None;
+        self.seen_chest = None;
+        self.seen_q = None;
+        Ok(())
+    }
+
+    /// The expert reads the chest's pose (its height for the carry), the chosen drawer's opening, pose and
+    /// handle at every keypose, and the item's pose at keyposes 0 and 1 (its pick is fixed then). The
+    /// chest's shell and legs are fitted upright from three starting yaws over RLBench's ±π/8 (kept while
+    /// its points still lie on it: `track`); the drawer's opening is the value of its slide (the model's axis
+    /// in the chest's frame) that best poses the drawer's walls and handle on their points (`fit_joint`); its
+    /// pose and the handle's follow from the chest's and the model's kinematics. A drawer the left's hand
+    /// hides keeps its last opening; one seen only along its slide (closed, a side's edge showing between
+    /// the drawers, its front facing away from every camera at the start) the opening nearest its last, at
+    /// the start the model's (closed, as RLBench's drawers start). The item's cube is fitted upright over its quarter-turn symmetry.
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        let pts = require_points(seen, &self.chest_geoms, MIN_CHEST_POINTS, "the chest")?;
+        let a = MAX_YAW;
+        let inits = offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
+        let chest = match self.seen_chest.filter(|last| rms_on(&self.chest_shape, &pts, last) < STILL) {
+            Some(last) => last,
+            None => fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright).expect("three starts").pose,
+        };
+        self.seen_chest = Some(chest);
+        set_body_pose(belief, self.chest_body, &chest);
+        let d = &self.drawers[self.chosen];
+        let dpts = seen.sightings(&d.geoms);
+        let q = if dpts.len() >= MIN_DRAWER_POINTS {
+            fit_joint(&d.shape, &dpts, &|q| chest * d.slide.in_parent(q), d.slide.range, SLIDE_SAMPLES, self.seen_q.unwrap_or(d.slide.reference())).0
+        } else {
+            self.seen_q.ok_or_else(|| anyhow::anyhow!("{} points of the {} drawer (at least {MIN_DRAWER_POINTS} needed)", dpts.len(), OPTIONS[self.chosen]))?
+        };
+        self.seen_q = Some(q);
+        let drawer = chest * d.slide.in_parent(q);
+        belief.qpos[d.qpos_adr] = q;
+        set_body_pose(belief, d.body, &drawer);
+        set_site_pose(belief, d.handle_site, &(drawer * d.handle_in_drawer));
+        if step <= 1 {
+            let pts = require_points(seen, &self.item_geoms, MIN_ITEM_POINTS, "the item")?;
+            let inits = upright_inits(&pts, None, std::f64::consts::FRAC_PI_2, 3);
+            let fit = crate::perceive::fit_best(&self.item_shape, &pts, &inits, Dof::Upright).expect("three starts").pose;
+            // Any of the cube's four yaws is the same cube: the one nearest the chest's.
+            let item = crate::perceive::turned(&fit, wrap(yaw_of(&fit) - yaw_of(&chest), std::f64::consts::FRAC_PI_2) - (yaw_of(&fit) - yaw_of(&chest)));
+            set_body_pose(belief, self.item_body, &item);
+        }
+        Ok(())
     }
 
     /// PerAct2's demonstration, both arms at once, each keypose from the state it starts in: (0) the left
