@@ -70,6 +70,13 @@ impl Seen<'_> {
         out
     }
 
+    /// The points of each of `geoms` (`points`), at most `per_geom` of each (an even stride): a large face
+    /// seen in full no longer outweighs a small part (a leg, a plate's edge) that alone fixes the object
+    /// along some axis, once the fits thin the points to `MAX_FIT_POINTS`.
+    pub fn points_balanced(&self, geoms: &[usize], per_geom: usize) -> Vec<Vector3<f64>> {
+        geoms.iter().flat_map(|&g| thin(&self.points(&[g]), per_geom)).collect()
+    }
+
     /// `points`, each with the position of the camera that saw it (its view's extrinsics): a point seen
     /// lies on a surface that faces that camera, with nothing solid between them.
     pub fn sightings(&self, geoms: &[usize]) -> Vec<Sighting> {

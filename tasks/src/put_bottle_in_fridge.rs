@@ -7,10 +7,11 @@
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, yaw, SpawnBoundary, TABLE_TOP};
+use crate::perceive::{fit_best, fit_joint, fixed_in_parent, require_points, set_body_pose, set_site_pose, site_in_body, visible_geoms, Dof, Jointed, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -110,16 +111,46 @@ struct PutBottleInFridge {
     /// backed-off pose.
     lifted: Option<Pose>,
     backed: Option<Pose>,
+    /// The perception policy's knowledge: the fridge's pose (a body welded to the world: the scene's
+    /// layout), the top door's hinge and geoms, the sites in their bodies (the MJCF's), the bottle's shape,
+    /// and the door's last estimated angle.
+    fridge_pose: Isometry3<f64>,
+    door_geoms: Vec<usize>,
+    door_shape: Shape,
+    door_hinge: Jointed,
+    handle_in_door: Isometry3<f64>,
+    hinge_in_fridge: Isometry3<f64>,
+    bottle_shape: Shape,
+    seen_angle: Option<f64>,
 }
+
+/// Fewer points than these of the bottle or the door and the perception policy says it cannot see them.
+const MIN_BOTTLE_POINTS: usize = 30;
+const MIN_DOOR_POINTS: usize = 40;
+/// The door's hinge is scanned every 0.75° of its 90° before the golden-section refinement.
+const HINGE_SAMPLES: usize = 121;
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let top_joint = m.id(ObjKind::Joint, "top_joint")?;
+    let fridge_body = m.id(ObjKind::Body, "fridge")?;
+    anyhow::ensure!(m.body_parentid[fridge_body] == 0 && !m.jnt_bodyid.contains(&fridge_body), "put_bottle_in_fridge: the fridge is no longer welded to the world");
+    let door_body = m.id(ObjKind::Body, "door_top")?;
+    let door_geoms = visible_geoms(m, door_body, &[]);
+    let bottle_geoms = vec![m.id(ObjKind::Geom, "bottle_body")?, m.id(ObjKind::Geom, "bottle_base")?, m.id(ObjKind::Geom, "bottle_neck")?];
     Ok(Box::new(PutBottleInFridge {
+        fridge_pose: fixed_in_parent(m, fridge_body),
+        door_shape: Shape::of_geoms(m, &door_geoms)?,
+        door_geoms,
+        door_hinge: Jointed::of_body(m, door_body)?,
+        handle_in_door: site_in_body(m, m.id(ObjKind::Site, "handle_top_grasp")?),
+        hinge_in_fridge: site_in_body(m, m.id(ObjKind::Site, "fridge_hinge")?),
+        bottle_shape: Shape::of_geoms(m, &bottle_geoms)?,
+        seen_angle: None,
         bottle_joint: m.id(ObjKind::Joint, "bottle_joint")?,
         bottle_body: m.id(ObjKind::Body, "bottle")?,
-        bottle_geoms: vec![m.id(ObjKind::Geom, "bottle_body")?, m.id(ObjKind::Geom, "bottle_base")?, m.id(ObjKind::Geom, "bottle_neck")?],
-        fridge_body: m.id(ObjKind::Body, "fridge")?,
-        door_body: m.id(ObjKind::Body, "door_top")?,
+        bottle_geoms,
+        fridge_body,
+        door_body,
         door_qpos: m.jnt_qposadr[top_joint],
         handle_site: m.id(ObjKind::Site, "handle_top_grasp")?,
         hinge_site: m.id(ObjKind::Site, "fridge_hinge")?,
@@ -267,6 +298,47 @@ impl Task for PutBottleInFridge {
         self.backed = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
         Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
+    }
+
+    /// `setup` clears the left's lifted pose and the right's backed-off pose (the expert sets them); so does
+    /// the perception policy's episode start, which also forgets the door's angle.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.lifted = None;
+        self.backed = None;
+        self.seen_angle = None;
+        Ok(())
+    }
+
+    /// The expert reads the fridge's pose and its hinge site (a body welded to the world: the scene's layout,
+    /// as the arms' bases), the top door's angle, pose and handle at every keypose, and the bottle's position
+    /// at keyposes 0–2 (the pick; it is then held, and carried by the hand's pose alone). The door's angle is
+    /// the value of its hinge (the model's axis in the fridge's frame) that best poses its plate, handle and
+    /// handle mounts on their points (`fit_joint`, with the seen-through-solid penalty); where they do not
+    /// fix it, or the hands hide the door, the last angle stands (at the start the model's: closed). The
+    /// bottle (capsule, base and neck, round about its axis) is fitted upright by its position alone.
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        set_body_pose(belief, self.fridge_body, &self.fridge_pose);
+        set_site_pose(belief, self.hinge_site, &(self.fridge_pose * self.hinge_in_fridge));
+        let sightings = seen.sightings(&self.door_geoms);
+        let prior = self.seen_angle.unwrap_or(self.door_hinge.reference());
+        let angle = if sightings.len() >= MIN_DOOR_POINTS {
+            fit_joint(&self.door_shape, &sightings, &|q| self.fridge_pose * self.door_hinge.in_parent(q), self.door_hinge.range, HINGE_SAMPLES, prior).0
+        } else {
+            self.seen_angle.ok_or_else(|| anyhow::anyhow!("{} points of the top door (at least {MIN_DOOR_POINTS} needed)", sightings.len()))?
+        };
+        self.seen_angle = Some(angle);
+        let door = self.fridge_pose * self.door_hinge.in_parent(angle);
+        belief.qpos[self.door_qpos] = angle;
+        set_body_pose(belief, self.door_body, &door);
+        set_site_pose(belief, self.handle_site, &(door * self.handle_in_door));
+        if step <= L_GRASP {
+            let pts = require_points(seen, &self.bottle_geoms, MIN_BOTTLE_POINTS, "the bottle")?;
+            let c = crate::perceive::centroid(&pts);
+            let init = Isometry3::from_parts(Translation3::new(c.x, c.y, TABLE_TOP + BOTTLE_HALF_HEIGHT), UnitQuaternion::identity());
+            let fit = fit_best(&self.bottle_shape, &pts, &[init], Dof::Translation).expect("one start");
+            set_body_pose(belief, self.bottle_body, &fit.pose);
+        }
+        Ok(())
     }
 
     /// PerAct2's zipped demonstration: the right opens the top door (pre-handle, grasp, swing along the

@@ -128,9 +128,11 @@ struct PutItemInDrawer {
 
 /// Fewer points than these of the chest, the chosen drawer or the item and the perception policy says it
 /// cannot see them (a drawer's front seen at a handful of pixels does not fix its opening).
-const MIN_CHEST_POINTS: usize = 200;
+const MIN_CHEST_POINTS: usize = 100;
 const MIN_DRAWER_POINTS: usize = 40;
 const MIN_ITEM_POINTS: usize = 30;
+/// At most this many points of each of the chest's plates and legs (`Seen::points_balanced`).
+const POINTS_PER_PART: usize = 60;
 /// The drawer's slide is scanned every 2.5 mm of its 0.30 travel before the golden-section refinement.
 const SLIDE_SAMPLES: usize = 121;
 
@@ -340,12 +342,20 @@ impl Task for PutItemInDrawer {
     /// the drawers, its front facing away from every camera at the start) the opening nearest its last, at
     /// the start the model's (closed, as RLBench's drawers start). The item's cube is fitted upright over its quarter-turn symmetry.
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        let pts = require_points(seen, &self.chest_geoms, MIN_CHEST_POINTS, "the chest")?;
-        let a = MAX_YAW;
-        let inits = offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
-        let chest = match self.seen_chest.filter(|last| rms_on(&self.chest_shape, &pts, last) < STILL) {
-            Some(last) => last,
-            None => fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright).expect("three starts").pose,
+        // A chest the arms hide from every camera (it happened at keypose 6 of 100 episodes) is where it was
+        // last seen: 40 kg, it does not move.
+        // The points are taken evenly from each of its parts: its top and a side fill most pixels, while
+        // along the slide the chest is fixed only by its legs and its plates' edges (at one placement the
+        // top and the side alone let the fit slide 8 mm along it).
+        let pts = seen.points_balanced(&self.chest_geoms, POINTS_PER_PART);
+        let chest = match self.seen_chest {
+            Some(last) if pts.len() < MIN_CHEST_POINTS || rms_on(&self.chest_shape, &pts, &last) < STILL => last,
+            _ => {
+                anyhow::ensure!(pts.len() >= MIN_CHEST_POINTS, "{} points of the chest (at least {MIN_CHEST_POINTS} needed)", pts.len());
+                let a = MAX_YAW;
+                let inits = offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
+                fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright).expect("three starts").pose
+            }
         };
         self.seen_chest = Some(chest);
         set_body_pose(belief, self.chest_body, &chest);

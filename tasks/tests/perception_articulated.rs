@@ -226,34 +226,66 @@ fn put_item_in_drawer_perception_succeeds() {
 
 
 #[test]
+fn put_bottle_in_fridge_estimates() {
+    // The bottle by its position (it is round about its axis; the expert reads no more of it).
+    let checks = |_| vec![body("fridge", Some(2.0 * PI)), Check::Joint { name: "top_joint", tol: HINGE_TOL }, body("door_top", Some(2.0 * PI)), Check::Site("handle_top_grasp"), body("bottle", None)];
+    estimates_follow_the_expert("put_bottle_in_fridge", 0..3, &checks);
+}
+
+#[test]
+fn put_bottle_in_fridge_perception_succeeds() {
+    perception_succeeds("put_bottle_in_fridge", 0..3);
+}
+
+#[test]
 #[ignore]
 fn scratch_drawer() {
+    use rand::SeedableRng;
     use tasks::perceive::*;
     let (mut r, _p) = perceiving("put_item_in_drawer");
-    let (variation, _) = r.setup_drawn(1);
+    let seed: u64 = std::env::var("SEED").unwrap().parse().unwrap();
+    let variation: u32 = std::env::var("VAR").unwrap().parse().unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    r.sim.reset().unwrap();
+    r.exec.home(&mut r.sim).unwrap();
+    let ep = r.task.setup(&mut scenes::SceneWriter::new(&mut r.sim), &mut rng, variation).unwrap();
+    r.sim.forward().unwrap();
+    r.episode = Some(ep);
     let o = DRAWERS[variation as usize];
     for step in 0..1 {
         let truth = r.state();
-        if step >= 0 {
-            let v = views(&mut r);
-            let history = [r.exec.robot.arm_states(&r.state()); 3];
-            let seen = Seen { views: &v, proprio: &history, variation, instruction: "" };
-            let m = &r.sim.model;
-            let db = r.id(ObjKind::Body, &format!("drawer_{o}"));
-            let geoms = visible_geoms(m, db, &[r.id(ObjKind::Geom, &format!("success_{o}"))]);
-            for g in &geoms {
-                let n: Vec<usize> = v.iter().map(|view| seen_in(view, *g)).collect();
-                println!("step {step} {} {:?}", m.name(ObjKind::Geom, *g), n);
-            }
-            let shape = Shape::of_geoms(m, &geoms).unwrap();
-            let chest = body_pose(&truth, r.id(ObjKind::Body, "chest"));
-            let j = Jointed::of_body(m, db).unwrap();
-            let q = truth.qpos[m.jnt_qposadr[r.id(ObjKind::Joint, &format!("drawer_joint_{o}"))]];
-            let sight = seen.sightings(&geoms);
-            for dq in [0.0, 0.01, 0.02, 0.03, 0.0318, 0.035] {
-                let (qq, rms) = fit_joint(&shape, &sight, &|x| chest * j.in_parent(x), [q + dq - 0.0001, q + dq + 0.0001], 2, 0.0);
-                println!("  q {:.4} rms {:.5} pts {}", qq, rms, rms_on(&shape, &sight.iter().map(|s| s.point).collect::<Vec<_>>(), &(chest * j.in_parent(q + dq))));
-            }
+        let v = views(&mut r);
+        let history = [r.exec.robot.arm_states(&r.state()); 3];
+        let seen = Seen { views: &v, proprio: &history, variation, instruction: "" };
+        let m = &r.sim.model;
+        let db = r.id(ObjKind::Body, &format!("drawer_{o}"));
+        let geoms = visible_geoms(m, db, &[r.id(ObjKind::Geom, &format!("success_{o}"))]);
+        for g in &geoms {
+            let n: Vec<usize> = v.iter().map(|view| seen_in(view, *g)).collect();
+            println!("step {step} {} {:?}", m.name(ObjKind::Geom, *g), n);
+        }
+        let shape = Shape::of_geoms(m, &geoms).unwrap();
+        let chest = body_pose(&truth, r.id(ObjKind::Body, "chest"));
+        let j = Jointed::of_body(m, db).unwrap();
+        let q = truth.qpos[m.jnt_qposadr[r.id(ObjKind::Joint, &format!("drawer_joint_{o}"))]];
+        let cb = r.id(ObjKind::Body, "chest");
+        let cg = visible_geoms(m, cb, &[]);
+        for g in &cg {
+            let n: Vec<usize> = v.iter().map(|view| seen_in(view, *g)).collect();
+            println!("chest {} {:?}", m.name(ObjKind::Geom, *g), n);
+        }
+        let cs = Shape::of_geoms(m, &cg).unwrap();
+        let cp = seen.points_balanced(&cg, 60);
+        let inits = offset_upright_inits(&cs, &cp, 0.752, &[-0.19, 0.0, 0.19]);
+        let hull = fit_best(&cs.hull(), &cp, &inits, Dof::Upright).unwrap();
+        let full = fit_walled(&cs, &cp, &inits, Dof::Upright).unwrap();
+        let inv = chest.rotation.inverse();
+        println!("hull {:?} rms {} | full {:?} rms {} | yaw {} {}", inv * (hull.pose.translation.vector - chest.translation.vector), hull.rms, inv * (full.pose.translation.vector - chest.translation.vector), full.rms, yaw_of(&hull.pose) - yaw_of(&chest), yaw_of(&full.pose) - yaw_of(&chest));
+        let sight = seen.sightings(&geoms);
+        println!("full fit {:?}", fit_joint(&shape, &sight, &|x| chest * j.in_parent(x), j.range, 121, 0.0));
+        for dq in [0.0, 0.0025, 0.005, 0.0075, 0.01, 0.0125, 0.015] {
+            let (qq, rms) = fit_joint(&shape, &sight, &|x| chest * j.in_parent(x), [q + dq - 0.0001, q + dq + 0.0001], 2, 0.0);
+            println!("  q {:.4} rms {:.5} pts {}", qq, rms, rms_on(&shape, &sight.iter().map(|s| s.point).collect::<Vec<_>>(), &(chest * j.in_parent(q + dq))));
         }
         let a = r.task.expert(&truth, step).unwrap();
         r.execute(&a);
