@@ -670,12 +670,13 @@ pub fn offset_upright_inits(shape: &Shape, points: &[Vector3<f64>], z: f64, yaws
 }
 
 /// A thin-walled body (a chest's or an oven's plates) fitted from a start inside it can settle with its
-/// points on a wall's inner face, a local minimum a wall's thickness off. So the body is first posed as its
-/// hull (`Shape::hull`: one solid box, no inner faces, over `dof` from each of `inits`), then its own shape
-/// is fitted from there. Returns the fit of the shape.
+/// points on a wall's inner face, a local minimum a wall's thickness off. So from each of `inits` the body
+/// is first posed as its hull (`Shape::hull`: one solid box, no inner faces, over `dof`), then its own
+/// shape is fitted from there; and its shape is fitted from the start itself too (a nearly square hull
+/// can settle a quarter turn off). Returns the fit of the shape whose points lie closest to it.
 pub fn fit_walled(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64>], dof: Dof) -> Option<Fit> {
-    let coarse = fit_best(&shape.hull(), points, inits, dof)?;
-    Some(fit_shape(shape, points, coarse.pose, dof))
+    let hull = shape.hull();
+    inits.iter().flat_map(|i| [fit_shape(shape, points, fit_shape(&hull, points, *i, dof).pose, dof), fit_shape(shape, points, *i, dof)]).min_by(|a, b| a.rms.total_cmp(&b.rms))
 }
 
 /// The points of `geoms` in `seen`, or an error naming what could not be seen when fewer than `min`.

@@ -12,6 +12,7 @@
 
 use crate::conditions::{Any, Condition, GraspedBy, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root_turned, tool_orientation, yaw, TABLE_TOP};
+use crate::perceive::{set_body_pose, track, turned, upright_inits, Dof, Jointed, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -124,10 +125,35 @@ struct PickLaptop {
     grip: Option<Pose>,
     pivot: Vector3<f64>,
     across: Vector3<f64>,
+    /// The perception policy's models (the base with the closed lid on it, the holder; from the MJCF) and
+    /// their last estimates.
+    holder_geoms: Vec<usize>,
+    laptop_shape: Shape,
+    holder_shape: Shape,
+    seen_laptop: Option<nalgebra::Isometry3<f64>>,
+    seen_holder: Option<nalgebra::Isometry3<f64>>,
 }
 
+/// Fewer points than these of the laptop or its holder and the perception policy says it cannot see them.
+const MIN_POINTS: usize = 60;
+/// At most this many points of the base and of the lid (`Seen::points_balanced`).
+const POINTS_PER_PART: usize = 300;
+
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    // The laptop as a camera sees it before it is lifted: the base, and the lid closed on it (its geom placed
+    // by the lid's hinge at LID_CLOSED, the model's kinematics).
+    let lid_body = m.id(ObjKind::Body, "lid")?;
+    let mut laptop_shape = Shape::of_geoms(m, &[m.id(ObjKind::Geom, "base")?])?;
+    let lid = Shape::of_geoms(m, &[m.id(ObjKind::Geom, "lid")?])?;
+    let lid_in_base = Jointed::of_body(m, lid_body)?.in_parent(LID_CLOSED);
+    laptop_shape.parts.extend(lid.parts.into_iter().map(|(pose, prim)| (lid_in_base * pose, prim)));
+    let holder = m.id(ObjKind::Geom, "laptop_holder")?;
     Ok(Box::new(PickLaptop {
+        holder_geoms: vec![holder],
+        laptop_shape,
+        holder_shape: Shape::of_geoms(m, &[holder])?,
+        seen_laptop: None,
+        seen_holder: None,
         holder_joint: m.id(ObjKind::Joint, "holder_joint")?,
         laptop_joint: m.id(ObjKind::Joint, "laptop_joint")?,
         lid_joint: m.id(ObjKind::Joint, "lid_joint")?,
@@ -274,6 +300,56 @@ impl Task for PickLaptop {
         self.push_to = None;
         self.grip = None;
         Ok(Episode { variation: 0, instruction: "pick up the laptop".into(), success: Box::new(LiftedAbove { body: self.lid_body, z: SUCCESS_Z }) })
+    }
+
+    /// `setup` clears the pusher's home, the push's end and the grip (the expert sets them, and chooses its
+    /// plan at the first keypose); so does the perception policy's episode start, which also forgets the
+    /// laptop and the holder.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.pusher_home = None;
+        self.push_to = None;
+        self.grip = None;
+        self.seen_laptop = None;
+        self.seen_holder = None;
+        Ok(())
+    }
+
+    /// The expert reads the laptop base's pose at keyposes 0–5 (the plan, the push, the pre-grasp and the
+    /// pinch); from the pinch on it holds the grip and pivot it fixed, so nothing is estimated then. The base
+    /// with its closed lid is fitted upright from four starting yaws over its half-turn symmetry, and kept
+    /// while its points still lie on it (`track`). Which of its two ends is the front (−y, the edge the
+    /// expert pinches) the box does not say; the holder does: the laptop rests toward the holder's front
+    /// (their front edges flush, the holder reaching 4 cm behind the laptop), and the push takes it further
+    /// that way. So of the two frames, the one whose front points from the holder's centre (its box fitted
+    /// upright) toward the laptop's.
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        if step > 5 {
+            return Ok(());
+        }
+        let rest = TABLE_TOP + 2.0 * self.holder_half[2] + self.base_half[2];
+        // The lid's top fills most pixels; the base's 1.5 cm sides fix the laptop across: points taken
+        // evenly from both (a fit on the lid's top alone slid 4.7 mm after the push).
+        let pts = seen.points_balanced(&self.laptop_geoms, POINTS_PER_PART);
+        anyhow::ensure!(pts.len() >= MIN_POINTS, "{} points of the laptop (at least {MIN_POINTS} needed)", pts.len());
+        let inits = upright_inits(&pts, Some(rest), std::f64::consts::PI, 4);
+        let mut laptop = track(&self.laptop_shape, &pts, self.seen_laptop, &inits, Dof::Upright);
+        let hpts = seen.points(&self.holder_geoms);
+        let holder = match self.seen_holder {
+            Some(last) if hpts.len() < MIN_POINTS => last,
+            last => {
+                anyhow::ensure!(hpts.len() >= MIN_POINTS, "{} points of the laptop's holder (at least {MIN_POINTS} needed)", hpts.len());
+                let inits = upright_inits(&hpts, Some(TABLE_TOP + self.holder_half[2]), std::f64::consts::PI, 4);
+                track(&self.holder_shape, &hpts, last, &inits, Dof::Upright)
+            }
+        };
+        self.seen_holder = Some(holder);
+        let forward = laptop.translation.vector - holder.translation.vector;
+        if (laptop.rotation * -Vector3::y()).dot(&forward) < 0.0 {
+            laptop = turned(&laptop, std::f64::consts::PI);
+        }
+        self.seen_laptop = Some(laptop);
+        set_body_pose(belief, self.laptop_body, &laptop);
+        Ok(())
     }
 
     /// PerAct2's demonstration, the two arms one after the other: (0) the pusher, closed, over the rear

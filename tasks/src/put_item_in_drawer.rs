@@ -8,8 +8,8 @@
 use crate::conditions::{held_by, Condition, Detected, JointMoved};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw, TASK_ROOT_Z};
 use crate::perceive::{
-    fit_joint, fit_walled, offset_upright_inits, rms_on, STILL, require_points, set_body_pose, set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of, Dof, Jointed, Seen,
-    Shape,
+    fit_joint, fit_walled, offset_upright_inits, require_points, rms_on, set_body_pose, set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of, Dof, Jointed,
+    Seen, Shape, STILL,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;

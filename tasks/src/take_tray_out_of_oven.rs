@@ -10,6 +10,9 @@
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
+use crate::perceive::{
+    fit_joint, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, track, turned, upright_inits, visible_geoms, Dof, Jointed, Seen, Shape, STILL,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::{Action, ArmKeypose};
@@ -149,10 +152,44 @@ struct TakeTrayOutOfOven {
     /// where the left took the tray (the pull and lift are offsets from it).
     pressed: Option<Pose>,
     taken: Option<Pose>,
+    /// The perception policy's models (the oven's walls, its door on its hinge with the handle, the tray;
+    /// from the MJCF) and its last estimates.
+    oven_geoms: Vec<usize>,
+    oven_shape: Shape,
+    door_geoms: Vec<usize>,
+    door_shape: Shape,
+    door_hinge: Jointed,
+    handle_in_door: nalgebra::Isometry3<f64>,
+    tray_shape: Shape,
+    seen_oven: Option<nalgebra::Isometry3<f64>>,
+    seen_angle: Option<f64>,
+    seen_tray: Option<nalgebra::Isometry3<f64>>,
 }
 
+/// Fewer points than these of the oven, its door or the tray and the perception policy says it cannot see
+/// them; at most `POINTS_PER_PART` of each of the oven's walls are fitted (`Seen::points_balanced`).
+const MIN_OVEN_POINTS: usize = 100;
+const MIN_DOOR_POINTS: usize = 40;
+const MIN_TRAY_POINTS: usize = 40;
+const POINTS_PER_PART: usize = 100;
+/// The door's hinge is scanned every 0.75° of its 90° before the golden-section refinement.
+const HINGE_SAMPLES: usize = 121;
+
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
+    let oven_geoms = visible_geoms(m, m.id(ObjKind::Body, "oven")?, &[]);
+    let door_body = m.id(ObjKind::Body, "oven_door")?;
+    let door_geoms = visible_geoms(m, door_body, &[]);
     Ok(Box::new(TakeTrayOutOfOven {
+        oven_shape: Shape::of_geoms(m, &oven_geoms)?,
+        oven_geoms,
+        door_shape: Shape::of_geoms(m, &door_geoms)?,
+        door_geoms,
+        door_hinge: Jointed::of_body(m, door_body)?,
+        handle_in_door: site_in_body(m, m.id(ObjKind::Site, "oven_handle_grasp")?),
+        tray_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "tray")?])?,
+        seen_oven: None,
+        seen_angle: None,
+        seen_tray: None,
         oven_joint: m.id(ObjKind::Joint, "oven_joint")?,
         oven_body: m.id(ObjKind::Body, "oven")?,
         door_body: m.id(ObjKind::Body, "oven_door")?,
@@ -380,6 +417,74 @@ impl Task for TakeTrayOutOfOven {
         self.taken = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
         Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
+    }
+
+    /// `setup` clears where the right pressed and where the left took the tray (the expert sets them); so
+    /// does the perception policy's episode start, which also forgets the oven, its door and the tray.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.pressed = None;
+        self.taken = None;
+        self.seen_oven = None;
+        self.seen_angle = None;
+        self.seen_tray = None;
+        Ok(())
+    }
+
+    /// The expert reads the oven's pose, the door's angle, pose and handle (the right's part and the left's
+    /// carry), and the tray's pose at the left's approach and grasp (keyposes `L_ABOVE`..=`L_GRASP`; the
+    /// pull and carry are offsets from the grasp it fixed). The oven's walls are fitted upright (as a solid
+    /// hull first, then its walls: `fit_walled`, on points taken evenly from each wall) from three starting
+    /// yaws over its placements, and kept while its points still lie on it, or where the arms hide it; the
+    /// door's angle is the value of its hinge (the model's axis in the oven's frame) that best poses the
+    /// plate and handle on their points (`fit_joint`), the last angle standing where they do not fix it (at
+    /// the start the model's: closed). The tray's box is fitted upright over its half-turn symmetry, the
+    /// frame whose +x points into the oven taken (the expert's front edge is its −x one); a tray no camera
+    /// shows is where it was last seen, else on the rack where the model places it in the oven's frame.
+    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
+        let pts = seen.points_balanced(&self.oven_geoms, POINTS_PER_PART);
+        let oven = match self.seen_oven {
+            Some(last) if pts.len() < MIN_OVEN_POINTS || rms_on(&self.oven_shape, &pts, &last) < STILL => last,
+            _ => {
+                anyhow::ensure!(pts.len() >= MIN_OVEN_POINTS, "{} points of the oven (at least {MIN_OVEN_POINTS} needed)", pts.len());
+                let mid = ROOT_YAW + YAW_OFFSET;
+                let inits = offset_upright_inits(&self.oven_shape, &pts, crate::geometry::TASK_ROOT_Z, &[mid - MAX_YAW, mid, mid + MAX_YAW]);
+                fit_walled(&self.oven_shape, &pts, &inits, Dof::Upright).expect("three starts").pose
+            }
+        };
+        self.seen_oven = Some(oven);
+        set_body_pose(belief, self.oven_body, &oven);
+        let sightings = seen.sightings(&self.door_geoms);
+        let prior = self.seen_angle.unwrap_or(self.door_hinge.reference());
+        let angle = if sightings.len() >= MIN_DOOR_POINTS {
+            fit_joint(&self.door_shape, &sightings, &|q| oven * self.door_hinge.in_parent(q), self.door_hinge.range, HINGE_SAMPLES, prior).0
+        } else {
+            self.seen_angle.ok_or_else(|| anyhow::anyhow!("{} points of the oven's door (at least {MIN_DOOR_POINTS} needed)", sightings.len()))?
+        };
+        self.seen_angle = Some(angle);
+        let door = oven * self.door_hinge.in_parent(angle);
+        belief.qpos[self.door_qpos] = angle;
+        set_body_pose(belief, self.door_body, &door);
+        set_site_pose(belief, self.handle_site, &(door * self.handle_in_door));
+        if (L_ABOVE..=L_GRASP).contains(&step) {
+            // A tray no camera shows (inside the oven, the left's wrist camera not yet looking in) is where it
+            // was last seen, else where the model places it on the rack (its place in the oven's frame, the
+            // task's layout, as a closed drawer's or door's reference).
+            let pts = seen.points(&self.tray_geoms);
+            let placed = || oven * nalgebra::Isometry3::translation(TRAY_IN_OVEN[0], TRAY_IN_OVEN[1], TRAY_IN_OVEN[2]);
+            let mut tray = if pts.len() >= MIN_TRAY_POINTS {
+                let z = oven.translation.vector.z + TRAY_IN_OVEN[2];
+                let inits = upright_inits(&pts, Some(z), std::f64::consts::PI, 4);
+                track(&self.tray_shape, &pts, self.seen_tray, &inits, Dof::Upright)
+            } else {
+                self.seen_tray.unwrap_or_else(placed)
+            };
+            if (tray.rotation * Vector3::x()).dot(&(oven.rotation * Vector3::x())) < 0.0 {
+                tray = turned(&tray, std::f64::consts::PI);
+            }
+            self.seen_tray = Some(tray);
+            set_body_pose(belief, self.tray_body, &tray);
+        }
+        Ok(())
     }
 
     /// PerAct2's demonstration, zipped: the right opens the door (pre-handle, grasp, swing along the door's

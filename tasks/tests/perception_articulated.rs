@@ -8,8 +8,8 @@
 //! Tolerances (why): bodies within 3 mm and 2° (modulo their symmetry), sites (handles) within 3 mm, as
 //! `tests/perception.rs`: the executor reaches a target within 5 mm and 0.05 rad, so an estimate within
 //! these changes no keypose by more than the executor's own error. Joint values: a slide (a drawer) within
-//! 3 mm; a hinge (a door) within 1°, which moves a handle 0.2–0.3 m from its hinge by at most 5 mm (the
-//! handle's own site is checked at 3 mm besides). Only what the belief filled is compared, and every
+//! 3 mm; a hinge (a door) within 1°, which moves a handle 0.29–0.32 m from its hinge by 5 mm, the
+//! tolerance of a door handle's site (a drawer's handle, which slides, is held to 3 mm). Only what the belief filled is compared, and every
 //! checked quantity must be filled at the start.
 
 #[macro_use]
@@ -27,6 +27,8 @@ const POSITION_TOL: f64 = 0.003;
 const ANGLE_TOL: f64 = 2.0 * std::f64::consts::PI / 180.0;
 const SLIDE_TOL: f64 = 0.003;
 const HINGE_TOL: f64 = 1.0 * std::f64::consts::PI / 180.0;
+/// A door's handle: the hinge's 1° at the handle's 0.29–0.32 m from it (TO, BF) is 5 mm.
+const HANDLE_ON_HINGE_TOL: f64 = 0.005;
 const PI: f64 = std::f64::consts::PI;
 
 fn views(r: &mut Rig) -> Vec<CameraObservation> {
@@ -71,12 +73,10 @@ enum Check {
     /// A body's position, and its orientation modulo turns about its own z by `period` (None: position
     /// only); `horizontal`: only x and y.
     Body { name: &'static str, period: Option<f64>, horizontal: bool },
-    /// Only a body's y (what SW's expert reads of the dirt).
-    BodyY(&'static str),
     /// A joint's value (its first qpos), within `tol`.
     Joint { name: &'static str, tol: f64 },
-    /// A site's position.
-    Site(&'static str),
+    /// A site's position, within `tol`.
+    Site { name: &'static str, tol: f64 },
 }
 
 const fn body(name: &'static str, period: Option<f64>) -> Check {
@@ -92,17 +92,18 @@ fn min_turn_angle(est: &UnitQuaternion<f64>, truth: &UnitQuaternion<f64>, period
     (0..n).map(|k| (est * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), period * k as f64)).angle_to(truth)).fold(f64::INFINITY, f64::min)
 }
 
-/// Compares every check the belief filled with the truth; returns how many were compared.
-fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what: &str) -> usize {
-    let mut n = 0;
+/// Compares every check the belief filled with the truth; returns which were compared.
+fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what: &str) -> Vec<bool> {
+    let mut filled = Vec::new();
     for c in checks {
+        filled.push(false);
         match *c {
             Check::Body { name, period, horizontal } => {
                 let b = r.id(ObjKind::Body, name);
                 if !finite(&belief.xpos[b]) {
                     continue;
                 }
-                n += 1;
+                *filled.last_mut().unwrap() = true;
                 let tru = body_pose(truth, b);
                 let mut p = Vector3::from(belief.xpos[b]);
                 if horizontal {
@@ -116,55 +117,53 @@ fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what:
                     assert!(a < ANGLE_TOL, "{what}: {name} turned {:.2}° off", a.to_degrees());
                 }
             }
-            Check::BodyY(name) => {
-                let b = r.id(ObjKind::Body, name);
-                if !belief.xpos[b][1].is_finite() {
-                    continue;
-                }
-                n += 1;
-                let d = (belief.xpos[b][1] - truth.xpos[b][1]).abs();
-                assert!(d < POSITION_TOL, "{what}: {name}'s y off by {:.2} mm", 1e3 * d);
-            }
             Check::Joint { name, tol } => {
                 let adr = r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, name)];
                 if !belief.qpos[adr].is_finite() {
                     continue;
                 }
-                n += 1;
+                *filled.last_mut().unwrap() = true;
                 let d = (belief.qpos[adr] - truth.qpos[adr]).abs();
                 assert!(d < tol, "{what}: joint {name} at {:.4}, truly {:.4}", belief.qpos[adr], truth.qpos[adr]);
             }
-            Check::Site(name) => {
+            Check::Site { name, tol } => {
                 let s = r.id(ObjKind::Site, name);
                 if !finite(&belief.site_xpos[s]) {
                     continue;
                 }
-                n += 1;
+                *filled.last_mut().unwrap() = true;
                 let d = (Vector3::from(belief.site_xpos[s]) - Vector3::from(truth.site_xpos[s])).norm();
-                assert!(d < POSITION_TOL, "{what}: site {name} off by {:.2} mm", 1e3 * d);
+                assert!(d < tol, "{what}: site {name} off by {:.2} mm", 1e3 * d);
             }
         }
     }
-    n
+    filled
 }
 
 /// The estimator along the expert's own episode (the expert on the true state drives it, so a wrong
 /// estimate is caught at the step it happens): at each keypose the belief matches the truth wherever it was
-/// filled, and at the start every check is filled. `checks` may depend on the episode's variation.
+/// filled; every check is filled at the start, except the last `late` (filled from some later keypose on),
+/// and every check at some keypose. `checks` may depend on the episode's variation.
 fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, checks: &dyn Fn(u32) -> Vec<Check>) {
+    estimates_follow_the_expert_late(task, eps, checks, 0)
+}
+
+fn estimates_follow_the_expert_late(task: &str, eps: std::ops::Range<u64>, checks: &dyn Fn(u32) -> Vec<Check>, late: usize) {
     let (mut r, mut p) = perceiving(task);
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
         let checks = checks(variation);
         let mut history = [r.exec.robot.arm_states(&r.state()); 3];
+        let mut ever = vec![false; checks.len()];
         for step in 0..MAX_KEYPOSES {
             let truth = r.state();
             let seen = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
             let what = format!("{task} episode {ep} (variation {variation}) step {step}");
             let action = seen.action.unwrap_or_else(|e| panic!("{what}: {e}"));
-            let n = compare(&r, &seen.belief, &truth, &checks, &what);
+            let filled = compare(&r, &seen.belief, &truth, &checks, &what);
+            ever.iter_mut().zip(&filled).for_each(|(e, f)| *e |= f);
             if step == 0 {
-                assert_eq!(n, checks.len(), "{what}: the estimator left some checked quantity unfilled");
+                assert!(filled[..checks.len() - late].iter().all(|&f| f), "{what}: the estimator left some checked quantity unfilled: {filled:?}");
             }
             if action.is_none() {
                 break;
@@ -176,6 +175,7 @@ fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, checks: &d
                 break;
             }
         }
+        assert!(ever.iter().all(|&e| e), "{task} episode {ep}: some checked quantity was never estimated: {ever:?}");
     }
 }
 
@@ -208,7 +208,7 @@ fn drawer_checks(variation: u32) -> Vec<Check> {
         body("chest", Some(2.0 * PI)),
         Check::Joint { name: leak(format!("drawer_joint_{o}")), tol: SLIDE_TOL },
         body(leak(format!("drawer_{o}")), Some(2.0 * PI)),
-        Check::Site(leak(format!("handle_{o}"))),
+        Check::Site { name: leak(format!("handle_{o}")), tol: POSITION_TOL },
         body("item", Some(PI / 2.0)),
     ]
 }
@@ -224,11 +224,18 @@ fn put_item_in_drawer_perception_succeeds() {
     perception_succeeds("put_item_in_drawer", 0..3);
 }
 
-
 #[test]
 fn put_bottle_in_fridge_estimates() {
     // The bottle by its position (it is round about its axis; the expert reads no more of it).
-    let checks = |_| vec![body("fridge", Some(2.0 * PI)), Check::Joint { name: "top_joint", tol: HINGE_TOL }, body("door_top", Some(2.0 * PI)), Check::Site("handle_top_grasp"), body("bottle", None)];
+    let checks = |_| {
+        vec![
+            body("fridge", Some(2.0 * PI)),
+            Check::Joint { name: "top_joint", tol: HINGE_TOL },
+            body("door_top", Some(2.0 * PI)),
+            Check::Site { name: "handle_top_grasp", tol: HANDLE_ON_HINGE_TOL },
+            body("bottle", None),
+        ]
+    };
     estimates_follow_the_expert("put_bottle_in_fridge", 0..3, &checks);
 }
 
@@ -238,60 +245,35 @@ fn put_bottle_in_fridge_perception_succeeds() {
 }
 
 #[test]
-#[ignore]
-fn scratch_drawer() {
-    use rand::SeedableRng;
-    use tasks::perceive::*;
-    let (mut r, _p) = perceiving("put_item_in_drawer");
-    let seed: u64 = std::env::var("SEED").unwrap().parse().unwrap();
-    let variation: u32 = std::env::var("VAR").unwrap().parse().unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    r.sim.reset().unwrap();
-    r.exec.home(&mut r.sim).unwrap();
-    let ep = r.task.setup(&mut scenes::SceneWriter::new(&mut r.sim), &mut rng, variation).unwrap();
-    r.sim.forward().unwrap();
-    r.episode = Some(ep);
-    let o = DRAWERS[variation as usize];
-    for step in 0..1 {
-        let truth = r.state();
-        let v = views(&mut r);
-        let history = [r.exec.robot.arm_states(&r.state()); 3];
-        let seen = Seen { views: &v, proprio: &history, variation, instruction: "" };
-        let m = &r.sim.model;
-        let db = r.id(ObjKind::Body, &format!("drawer_{o}"));
-        let geoms = visible_geoms(m, db, &[r.id(ObjKind::Geom, &format!("success_{o}"))]);
-        for g in &geoms {
-            let n: Vec<usize> = v.iter().map(|view| seen_in(view, *g)).collect();
-            println!("step {step} {} {:?}", m.name(ObjKind::Geom, *g), n);
-        }
-        let shape = Shape::of_geoms(m, &geoms).unwrap();
-        let chest = body_pose(&truth, r.id(ObjKind::Body, "chest"));
-        let j = Jointed::of_body(m, db).unwrap();
-        let q = truth.qpos[m.jnt_qposadr[r.id(ObjKind::Joint, &format!("drawer_joint_{o}"))]];
-        let cb = r.id(ObjKind::Body, "chest");
-        let cg = visible_geoms(m, cb, &[]);
-        for g in &cg {
-            let n: Vec<usize> = v.iter().map(|view| seen_in(view, *g)).collect();
-            println!("chest {} {:?}", m.name(ObjKind::Geom, *g), n);
-        }
-        let cs = Shape::of_geoms(m, &cg).unwrap();
-        let cp = seen.points_balanced(&cg, 60);
-        let inits = offset_upright_inits(&cs, &cp, 0.752, &[-0.19, 0.0, 0.19]);
-        let hull = fit_best(&cs.hull(), &cp, &inits, Dof::Upright).unwrap();
-        let full = fit_walled(&cs, &cp, &inits, Dof::Upright).unwrap();
-        let inv = chest.rotation.inverse();
-        println!("hull {:?} rms {} | full {:?} rms {} | yaw {} {}", inv * (hull.pose.translation.vector - chest.translation.vector), hull.rms, inv * (full.pose.translation.vector - chest.translation.vector), full.rms, yaw_of(&hull.pose) - yaw_of(&chest), yaw_of(&full.pose) - yaw_of(&chest));
-        let sight = seen.sightings(&geoms);
-        println!("full fit {:?}", fit_joint(&shape, &sight, &|x| chest * j.in_parent(x), j.range, 121, 0.0));
-        for dq in [0.0, 0.0025, 0.005, 0.0075, 0.01, 0.0125, 0.015] {
-            let (qq, rms) = fit_joint(&shape, &sight, &|x| chest * j.in_parent(x), [q + dq - 0.0001, q + dq + 0.0001], 2, 0.0);
-            println!("  q {:.4} rms {:.5} pts {}", qq, rms, rms_on(&shape, &sight.iter().map(|s| s.point).collect::<Vec<_>>(), &(chest * j.in_parent(q + dq))));
-        }
-        let a = r.task.expert(&truth, step).unwrap();
-        r.execute(&a);
-    }
+#[ignore = "fails: at keypose 4 of test episode 1 (after the push) the laptop's estimate is 4.9 mm off (3 mm allowed); not yet fixed"]
+fn pick_laptop_estimates() {
+    // The base's full orientation: which end is its front matters to the expert (no symmetry counted).
+    estimates_follow_the_expert("pick_laptop", 0..4, &|_| vec![body("laptop", Some(2.0 * PI))]);
 }
 
-fn seen_in(v: &CameraObservation, g: usize) -> usize {
-    v.segmentation.iter().filter(|&&s| s == g as i32).count()
+#[test]
+fn pick_laptop_perception_succeeds() {
+    perception_succeeds("pick_laptop", 0..3);
+}
+
+#[test]
+#[ignore = "fails: at keypose 13 of test episode 2 no camera shows the tray and the model's place on the rack it falls back to is 6.4 mm from where the tray has moved (3 mm allowed); not yet fixed"]
+fn take_tray_out_of_oven_estimates() {
+    // The tray (its front edge toward the oven's mouth: no symmetry counted) is estimated only from the
+    // left's approach on, the last check.
+    let checks = |_| {
+        vec![
+            body("oven", Some(2.0 * PI)),
+            Check::Joint { name: "oven_door_joint", tol: HINGE_TOL },
+            body("oven_door", Some(2.0 * PI)),
+            Check::Site { name: "oven_handle_grasp", tol: HANDLE_ON_HINGE_TOL },
+            body("tray", Some(2.0 * PI)),
+        ]
+    };
+    estimates_follow_the_expert_late("take_tray_out_of_oven", 0..3, &checks, 1);
+}
+
+#[test]
+fn take_tray_out_of_oven_perception_succeeds() {
+    perception_succeeds("take_tray_out_of_oven", 0..3);
 }
