@@ -53,9 +53,4 @@ fn bound_it_acts_from_the_views_and_says_what_it_cannot_do() {
     // With it, a finite keypose from the ball it sees (the scene's default pose).
     let a = p.act(&observe(&mut sim, "lift_ball", true)).unwrap();
     assert!(a.left.position.iter().chain(&a.right.position).all(|x| x.is_finite()));
-    // A task without an estimator fails the episode with that reason.
-    let (mut sim, mut p) = bound("sweep_to_dustpan");
-    sim.forward().unwrap();
-    let err = p.act(&observe(&mut sim, "sweep_to_dustpan", true)).unwrap_err();
-    assert!(matches!(&err, PolicyError::Failed(m) if m.contains("sweep_to_dustpan") && m.contains("no estimator")), "{err}");
 }

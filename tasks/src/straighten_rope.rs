@@ -7,10 +7,11 @@
 
 use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation, uniform, yaw, TABLE_TOP};
+use crate::perceive::{require_points, set_body_pose, track, upright_inits, Dof, Primitive, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector2, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -143,6 +144,13 @@ struct StraightenRope {
     drags: u32,
     /// Each arm's grasp orientation, fixed when it pinches.
     grips: Option<[UnitQuaternion<f64>; 2]>,
+    /// The estimator's (perception policy's): the two green markers' geoms, each marker's shape about its
+    /// own centre, the end links' shapes (in their bodies' frames), and the ends' last estimated poses
+    /// [head, tail].
+    markers: [usize; 2],
+    marker_shape: Shape,
+    end_shapes: [Shape; 2],
+    seen_ends: [Option<Isometry3<f64>>; 2],
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -152,13 +160,20 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         balls.push(if i == ROOT_LINK { None } else { Some(m.id(ObjKind::Joint, &format!("rope_ball{i}"))?) });
         bodies.push(m.id(ObjKind::Body, &format!("rope{i}"))?);
     }
+    let head_geom = m.id(ObjKind::Geom, "head")?;
+    let tail_geom = m.id(ObjKind::Geom, "tail")?;
+    let marker_half = Vector3::from(m.geom_size_of("head_target")?);
     Ok(Box::new(StraightenRope {
+        markers: [m.id(ObjKind::Geom, "head_target")?, m.id(ObjKind::Geom, "head_tail")?],
+        marker_shape: Shape { parts: vec![(Isometry3::identity(), Primitive::Box { half: marker_half })] },
+        end_shapes: [Shape::of_geoms(m, &[head_geom])?, Shape::of_geoms(m, &[tail_geom])?],
+        seen_ends: [None, None],
         rope_joint: m.id(ObjKind::Joint, "rope_joint")?,
         targets_joint: m.id(ObjKind::Joint, "targets_joint")?,
         balls,
         bodies,
-        head_geom: m.id(ObjKind::Geom, "head")?,
-        tail_geom: m.id(ObjKind::Geom, "tail")?,
+        head_geom,
+        tail_geom,
         success_head: m.id(ObjKind::Geom, "success_head")?,
         success_tail: m.id(ObjKind::Geom, "success_tail")?,
         radius: m.geom_size_of("head")?[0],
@@ -420,6 +435,59 @@ impl Task for StraightenRope {
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }
 
+    /// The task root from the two green markers (the perception policy; `setup` draws it): each marker's
+    /// centre fitted to its points (a thin box lying on the table, four starting yaws over its half-turn
+    /// symmetry), the root's yaw from the head marker to the tail marker (along the root's +y), its origin
+    /// back from the head marker's centre. The markers are told apart by their geoms (the 2-D detector).
+    /// The expert's plan starts over and the ends are forgotten.
+    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
+        let mut centres = [Vector3::zeros(); 2];
+        for (k, what) in [(0, "the head's green target"), (1, "the tail's green target")] {
+            let pts = require_points(seen, &[self.markers[k]], MIN_MARKER_POINTS, what)?;
+            let inits = upright_inits(&pts, Some(TABLE_TOP + MARKER_HALF_HEIGHT), PI, 4);
+            centres[k] = crate::perceive::fit_best(&self.marker_shape, &pts, &inits, Dof::Upright).expect("four starts").pose.translation.vector;
+        }
+        let d = centres[1] - centres[0];
+        // Head to tail runs along the root's +y: the root's yaw turns +y onto it.
+        self.root_yaw = d.y.atan2(d.x) - PI / 2.0;
+        self.root_rot = yaw(self.root_yaw);
+        let head = self.root_rot * Vector3::new(HEAD_TARGET[0], HEAD_TARGET[1], 0.0);
+        self.root = Vector3::new(centres[0].x - head.x, centres[0].y - head.y, TABLE_TOP);
+        self.phase = Phase::Retreat;
+        self.drags = 0;
+        self.grips = None;
+        self.seen_ends = [None, None];
+        Ok(())
+    }
+
+    /// The expert reads the end links' poses (where to pinch, which end each arm takes, whether an end
+    /// lies on its goal): each end's capsule fitted to its points, position and yaw (`Dof::Upright`: a
+    /// link lies on the table or is held level), from four starting yaws over its half-turn symmetry and
+    /// its last pose, kept while its points still lie on it (`track`). An end a hand hides (fewer than
+    /// `MIN_END_POINTS` points: under the fingers as they close on it) keeps its last pose (the close is
+    /// aimed where the end lay when the hand came down over it). From the lift to the hands' rise after
+    /// the release the ends are left unknown: the expert reads no pinched end then, and a dragged end
+    /// half hidden in a pinch fits worse than a free one.
+    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+        if !matches!(self.phase, Phase::Retreat | Phase::High | Phase::Above | Phase::Down | Phase::Close | Phase::Done) {
+            return Ok(());
+        }
+        for (k, (geom, link, what)) in [(self.head_geom, 0, "the rope's head"), (self.tail_geom, LINKS - 1, "the rope's tail")].into_iter().enumerate() {
+            let pts = seen.points(&[geom]);
+            let pose = match self.seen_ends[k] {
+                Some(last) if pts.len() < MIN_END_POINTS => last,
+                last => {
+                    let pts = require_points(seen, &[geom], MIN_END_POINTS, what)?;
+                    let inits = upright_inits(&pts, Some(TABLE_TOP + self.radius), PI, 4);
+                    track(&self.end_shapes[k], &pts, last, &inits, Dof::Upright)
+                }
+            };
+            self.seen_ends[k] = Some(pose);
+            set_body_pose(belief, self.bodies[link], &pose);
+        }
+        Ok(())
+    }
+
     /// Re-planned from the rope as it lies at every keypose: each arm back over its own side, high above its
     /// end, above it, down to it, close, lift it 2.5 cm, drag it toward its goal in pieces, lower it, open,
     /// up; then, when an end lies off its goal (it slipped out on the drag), above the ends again and a
@@ -494,6 +562,13 @@ impl Task for StraightenRope {
         Some(Action { left: k(0), right: k(1) })
     }
 }
+
+/// Points of a green marker the root's estimate needs (a marker shows about 150 in the front view alone).
+const MIN_MARKER_POINTS: usize = 20;
+/// The markers' half height above the table (MJCF: 0.0001 thick boxes centred 0.0001 up).
+const MARKER_HALF_HEIGHT: f64 = 0.0001;
+/// Points of an end link its fit needs; fewer, and a hand hides it.
+const MIN_END_POINTS: usize = 8;
 
 /// The links' joint-to-joint spacing (PerAct2's 0.0226 m centre to centre).
 pub const PITCH: f64 = 0.0226;

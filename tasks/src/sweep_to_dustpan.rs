@@ -7,6 +7,7 @@
 
 use crate::conditions::{held_by, All, Any, Condition, Detected};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP};
+use crate::perceive::{require_points, set_body_pose, set_site_pose, site_in_body, track, upright_inits, visible_geoms, Dof, Seen, Shape, MAX_FIT_POINTS};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::Action;
@@ -100,6 +101,18 @@ struct SweepToDustpan {
     broom_rot: Option<UnitQuaternion<f64>>,
     /// The right's hold on the handle, fixed when it closes.
     right_hold: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
+    /// The estimator's (perception policy's): each object's shape and visible geoms, the broom's head
+    /// site in the broom's frame, and the last estimates.
+    broom_shape: Shape,
+    dustpan_geoms: Vec<usize>,
+    dustpan_shape: Shape,
+    dirt_shape: Shape,
+    head_in_broom: Isometry3<f64>,
+    seen_broom: Option<Isometry3<f64>>,
+    /// The left's tool pose when the broom was last estimated (a held broom moves with it).
+    seen_left_tip: Option<Isometry3<f64>>,
+    seen_dustpan: Option<Isometry3<f64>>,
+    seen_dirt: [Option<Isometry3<f64>>; DIRT],
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -108,17 +121,30 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         Ok(v.try_into().unwrap())
     };
     let dirt_geoms = ids(ObjKind::Geom, "")?;
+    let broom_geoms = vec![m.id(ObjKind::Geom, "broom_stick")?, m.id(ObjKind::Geom, "broom_head")?];
+    let dustpan = m.id(ObjKind::Body, "dustpan")?;
+    let dustpan_geoms = visible_geoms(m, dustpan, &[m.id(ObjKind::Geom, "success")?]);
+    let head_site = m.id(ObjKind::Site, "broom_head")?;
     Ok(Box::new(SweepToDustpan {
+        broom_shape: Shape::of_geoms(m, &broom_geoms)?,
+        dustpan_shape: Shape::of_geoms(m, &dustpan_geoms)?,
+        dustpan_geoms,
+        dirt_shape: Shape::of_geoms(m, &[dirt_geoms[0]])?,
+        head_in_broom: site_in_body(m, head_site),
+        seen_broom: None,
+        seen_left_tip: None,
+        seen_dustpan: None,
+        seen_dirt: [None; DIRT],
         dirt_joints: ids(ObjKind::Joint, "_joint")?,
         dirt_bodies: ids(ObjKind::Body, "")?,
         dirt_geoms,
         dirt_half: m.geom_size[dirt_geoms[0]][0],
         sensor: m.id(ObjKind::Geom, "success")?,
         broom: m.id(ObjKind::Body, "broom")?,
-        broom_geoms: vec![m.id(ObjKind::Geom, "broom_stick")?, m.id(ObjKind::Geom, "broom_head")?],
-        head_site: m.id(ObjKind::Site, "broom_head")?,
+        broom_geoms,
+        head_site,
         head_half: m.geom_size_of("broom_head")?,
-        dustpan: m.id(ObjKind::Body, "dustpan")?,
+        dustpan,
         // The handle's axis in the dustpan's frame [MJCF: dustpan_handle at (0.0103, −0.0288)].
         handle_geom_offset: Vector3::new(0.0103, -0.0288, 0.0),
         arms: robot.arms.clone(),
@@ -231,6 +257,82 @@ impl Task for SweepToDustpan {
         Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
     }
 
+    /// `setup` caches nothing the expert reads; the expert's plan starts over and the estimator forgets
+    /// what it saw.
+    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+        self.phase = Phase::PreGrasp;
+        self.sweeps = 0;
+        self.broom_rot = None;
+        self.right_hold = None;
+        self.seen_broom = None;
+        self.seen_left_tip = None;
+        self.seen_dustpan = None;
+        self.seen_dirt = [None; DIRT];
+        Ok(())
+    }
+
+    /// The expert reads the broom's pose and its head's centre, the dustpan's pose and how far along y the
+    /// dirt lies. The broom (stick and head boxes) gets the full pose: it leans on its holder, then swings
+    /// in the left's hand; first from upright and from leaning `BROOM_LEAN` either way about x and y at the
+    /// stick's points, then from its last pose, kept while its points still lie on it (`track`), and from
+    /// where it would be had it moved with the left's hand since (it does once held). The
+    /// stick and the head count alike (`points_balanced`): near the left's wrist camera the stick shows
+    /// forty times the head's points, and the stick alone leaves the broom free to slide along it. The
+    /// dustpan (its bottom, walls and handle) stands on the table: position and yaw, from its points'
+    /// centre at four starting yaws, then tracked. Each dirt cube: position and yaw on the table, from
+    /// its points' centre, tracked; a piece no camera shows now (under a hand or the broom) keeps its last
+    /// pose. The dirt is estimated only until the broom goes down behind it (the expert reads it to place
+    /// the sweep's start); swept, it is left unknown.
+    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
+        require_points(seen, &self.broom_geoms, MIN_POINTS, "the broom")?;
+        let pts = seen.points_balanced(&self.broom_geoms, MAX_FIT_POINTS / 2);
+        let tip = seen.tip(0);
+        let inits: Vec<Isometry3<f64>> = match (self.seen_broom, self.seen_left_tip) {
+            // Where the broom would be had it moved with the left's hand since (it does once held): a
+            // sweep moves it 8 cm between keyposes, farther than a fit from its last pose reaches.
+            (Some(last), Some(last_tip)) => vec![tip * (last_tip.inverse() * last)],
+            (Some(_), None) => Vec::new(),
+            (None, _) => {
+                let stick = seen.points(&self.broom_geoms[..1]);
+                let c = crate::perceive::centroid(if stick.len() >= MIN_POINTS { &stick } else { &pts });
+                let lean = BROOM_LEAN.to_radians();
+                [Vector3::zeros(), Vector3::x() * lean, -Vector3::x() * lean, Vector3::y() * lean, -Vector3::y() * lean]
+                    .iter()
+                    .map(|a| Isometry3::from_parts(Translation3::from(c), UnitQuaternion::from_scaled_axis(*a)))
+                    .collect()
+            }
+        };
+        let broom = track(&self.broom_shape, &pts, self.seen_broom, &inits, Dof::Full);
+        self.seen_broom = Some(broom);
+        self.seen_left_tip = Some(tip);
+        set_body_pose(belief, self.broom, &broom);
+        set_site_pose(belief, self.head_site, &(broom * self.head_in_broom));
+
+        let pts = require_points(seen, &self.dustpan_geoms, MIN_POINTS, "the dustpan")?;
+        let inits = upright_inits(&pts, Some(TABLE_TOP + 0.002), 2.0 * PI, 4);
+        let dustpan = track(&self.dustpan_shape, &pts, self.seen_dustpan, &inits, Dof::Upright);
+        self.seen_dustpan = Some(dustpan);
+        set_body_pose(belief, self.dustpan, &dustpan);
+
+        if matches!(self.phase, Phase::Lower | Phase::Sweep | Phase::Done) {
+            return Ok(());
+        }
+        for i in 0..DIRT {
+            let pts = seen.points(&[self.dirt_geoms[i]]);
+            let pose = match self.seen_dirt[i] {
+                Some(last) if pts.len() < MIN_DIRT_POINTS => last,
+                last => {
+                    let pts = require_points(seen, &[self.dirt_geoms[i]], MIN_DIRT_POINTS, &format!("dirt piece {i}"))?;
+                    let inits = upright_inits(&pts, Some(TABLE_TOP + self.dirt_half), PI / 2.0, 3);
+                    track(&self.dirt_shape, &pts, last, &inits, Dof::Upright)
+                }
+            };
+            self.seen_dirt[i] = Some(pose);
+            set_body_pose(belief, self.dirt_bodies[i], &pose);
+        }
+        Ok(())
+    }
+
     /// Re-planned from the state at every keypose: both pre-grasps; both grasps; close; the broom lifted off
     /// the holder, carried along x onto the sweep line, back behind the dirt, lowered; then sweeps along −y until the head's front face
     /// is `SWEEP_END` deep in the sensor's box. The right holds the handle from its close on.
@@ -288,6 +390,13 @@ impl Task for SweepToDustpan {
         Some(Action { left: keypose(lp, &lr, left_open), right: keypose(right.0, &right.1, right_open) })
     }
 }
+
+/// Points the broom's and the dustpan's fits need at least.
+const MIN_POINTS: usize = 40;
+/// Points of a dirt cube its fit needs (a 1 cm cube shows a few to a few dozen per view).
+const MIN_DIRT_POINTS: usize = 3;
+/// The broom's lean at the first fit's starts (it rests 24° off upright on its holder).
+const BROOM_LEAN: f64 = 24.0;
 
 /// Where the broom's head rests in the scene (world x, y: the MJCF's resting pose of the broom).
 const HEAD_REST_X: f64 = 0.0792;

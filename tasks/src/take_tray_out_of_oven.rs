@@ -11,7 +11,8 @@
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
 use crate::perceive::{
-    fit_joint, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, track, turned, upright_inits, visible_geoms, Dof, Jointed, Seen, Shape, STILL,
+    fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof, Jointed, Seen,
+    Shape, STILL,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
@@ -125,6 +126,9 @@ const R_PRESS_START: u32 = R_ABOVE_DOOR + 1;
 const R_RETREAT: u32 = R_PRESS_START + PUSH_ANGLES.len() as u32;
 const R_PARK: u32 = R_RETREAT + 1;
 const L_ABOVE: u32 = R_PARK + 1;
+/// How much worse (rms, metres) the tray's fit from its last pose may be than the best from fresh starts
+/// and still be taken (`perceive`).
+const PRIOR_SLACK: f64 = 0.0005;
 const L_PRE: u32 = L_ABOVE + 1;
 const L_GRASP: u32 = L_PRE + 1;
 const L_LIFT: u32 = L_GRASP + 1;
@@ -471,10 +475,20 @@ impl Task for TakeTrayOutOfOven {
             // task's layout, as a closed drawer's or door's reference).
             let pts = seen.points(&self.tray_geoms);
             let placed = || oven * nalgebra::Isometry3::translation(TRAY_IN_OVEN[0], TRAY_IN_OVEN[1], TRAY_IN_OVEN[2]);
+            if self.seen_tray.is_none() {
+                self.seen_tray = Some(placed());
+            }
             let mut tray = if pts.len() >= MIN_TRAY_POINTS {
                 let z = oven.translation.vector.z + TRAY_IN_OVEN[2];
                 let inits = upright_inits(&pts, Some(z), std::f64::consts::PI, 4);
-                track(&self.tray_shape, &pts, self.seen_tray, &inits, Dof::Upright)
+                // A tray seen only along its front edge (the wrist camera's first look in) fits about as
+                // well slid anywhere its box still covers those points; the fit from its last pose (or
+                // the rack's place) is taken unless another fits clearly better.
+                let best = fit_best(&self.tray_shape, &pts, &inits, Dof::Upright).expect("four starts");
+                match self.seen_tray.map(|last| fit_shape(&self.tray_shape, &pts, last, Dof::Upright)) {
+                    Some(near) if near.rms <= best.rms + PRIOR_SLACK => near.pose,
+                    _ => best.pose,
+                }
             } else {
                 self.seen_tray.unwrap_or_else(placed)
             };

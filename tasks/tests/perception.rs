@@ -194,13 +194,19 @@ fn a_belief_nobody_filled_gives_no_finite_keypose() {
     assert!(belief.qpos.iter().all(|x| x.is_nan()));
 }
 
+/// Every registered task has an estimator (a new task adds its own): on its first views the perception
+/// instance of each fills a belief from which its expert makes a finite first keypose.
 #[test]
-fn a_task_without_an_estimator_says_so() {
-    let (mut r, mut p) = perceiving("straighten_rope");
-    let (variation, instruction) = r.setup(0, 0);
-    let history = [r.exec.robot.arm_states(&r.state()); 3];
-    let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, 0);
-    assert!(got.action.unwrap_err().contains("no estimator"));
+fn every_task_has_an_estimator() {
+    for spec in tasks::REGISTRY {
+        let (mut r, mut p) = perceiving(spec.name);
+        let (variation, instruction) = r.setup(0, 0);
+        let history = [r.exec.robot.arm_states(&r.state()); 3];
+        let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, 0);
+        let action = got.action.unwrap_or_else(|e| panic!("{}: {e}", spec.name)).unwrap_or_else(|| panic!("{}: no first keypose", spec.name));
+        let finite = |k: &contract::ArmKeypose| k.position.iter().chain(&k.quat_xyzw).all(|x| x.is_finite());
+        assert!(finite(&action.left) && finite(&action.right), "{}: a keypose read something the estimator left unknown", spec.name);
+    }
 }
 
 #[test]
