@@ -458,7 +458,9 @@ mod tests {
     use super::*;
 
     fn sample_box(pose: &Isometry3<f64>, half: Vector3<f64>, faces: &[(usize, f64)]) -> Vec<Vector3<f64>> {
-        // Points on the given faces (axis, sign) on a 10 × 10 grid each.
+        // Points on the given faces (axis, sign) on a 10 × 10 grid each, from edge to edge: with two faces
+        // seen, the face edges are all that pins the box along their common edge (a grid stopping 10% short
+        // of the edges leaves it free to slide by that much, and the fit may land anywhere in it).
         let mut out = Vec::new();
         for &(axis, sign) in faces {
             let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
@@ -466,8 +468,8 @@ mod tests {
                 for j in 0..10 {
                     let mut p = Vector3::zeros();
                     p[axis] = sign * half[axis];
-                    p[u] = half[u] * (-0.9 + 0.2 * i as f64);
-                    p[v] = half[v] * (-0.9 + 0.2 * j as f64);
+                    p[u] = half[u] * (-1.0 + 2.0 * i as f64 / 9.0);
+                    p[v] = half[v] * (-1.0 + 2.0 * j as f64 / 9.0);
                     out.push(pose.transform_point(&p.into()).coords);
                 }
             }
