@@ -273,6 +273,11 @@ pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Res
         let spec = tasks::find(&t.task).with_context(|| format!("the dataset's task {} is not registered", t.task))?;
         let state = Arc::new(Mutex::new(ReplayState::default()));
         let inner = make_policy()?;
+        if inner.needs().segmentation {
+            bail!(
+                "policy {policy_name} needs segmentation, which a 3dfa dataset does not hold (rgb, depth, cameras only): offline-eval cannot replay its views; measure it with `harness run --policy {policy_name}`"
+            );
+        }
         let with_views = inner.needs().cameras;
         let replay = Replay { inner, state: state.clone() };
         let mut worker = Worker::new(spec, Box::new(replay), &t.config)?;

@@ -71,6 +71,15 @@ fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
     }
     let noop = &metrics("noop")["pooled"];
     assert!(noop["pos_l2"].as_f64().unwrap() > 0.05 && noop["pos_acc"].as_f64().unwrap() < 0.5 && noop["gripper_acc"].as_f64().unwrap() < 1.0, "{noop}");
+    // The perception policy needs segmentation, which the dataset does not hold: refused, naming `run`.
+    let out = tmp.path().join("perception.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(["offline-eval", "--dataset", data.to_str().unwrap(), "--policy", "perception", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("segmentation") && err.contains("harness run --policy perception"), "{err}");
+    assert!(!out.exists(), "nothing written");
 }
 
 #[test]
