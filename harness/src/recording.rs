@@ -129,7 +129,7 @@ mod imp {
                 task: config.task.clone(),
                 run_seed: config.seed,
                 corrupts: corruption::parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height).is_ok_and(|s| !s.is_none()),
-                repairs: config.depth_repair != "none" && !config.depth_repair.is_empty(),
+                repairs: corruption::repair_for_run(&config.depth_repair).is_ok_and(|r| r != depth::repair::Repair::None),
                 robot: None,
                 arms: Vec::new(),
                 current: None,

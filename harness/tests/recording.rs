@@ -247,53 +247,30 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
     assert_eq!(log.iter().filter(|l| l.starts_with("keypose ")).count(), keyposes);
 }
 
+/// `harness run` of lift_ball at seed 12 with the front camera, recording `which` episodes to `rec`; `policy`
+/// and `max_keyposes` of None keep the defaults (the oracle, 25).
+fn run_recorded(episodes: u32, policy: Option<&str>, max_keyposes: Option<u32>, out: &Path, rec: &Path, which: &str) {
+    let (episodes, max_keyposes) = (episodes.to_string(), max_keyposes.map(|k| k.to_string()));
+    let mut args = vec!["run", "--task", "lift_ball", "--episodes", &episodes, "--seed", "12", "--no-progress", "--cameras", "front"];
+    if let Some(p) = policy {
+        args.extend(["--policy", p]);
+    }
+    if let Some(k) = &max_keyposes {
+        args.extend(["--max-keyposes", k]);
+    }
+    args.extend(["--out", out.to_str().unwrap(), "--record", rec.to_str().unwrap(), "--record-episodes", which]);
+    run_ok(&args);
+}
+
 #[test]
 fn only_the_chosen_episodes_and_failures_are_kept() {
     let tmp = tempfile::tempdir().unwrap();
     // Failures only: the oracle's successes are written while they run and deleted, noop's failures kept.
     let rec = tmp.path().join("rrd");
-    run_ok(&[
-        "run",
-        "--task",
-        "lift_ball",
-        "--episodes",
-        "2",
-        "--seed",
-        "12",
-        "--no-progress",
-        "--out",
-        tmp.path().join("ok").to_str().unwrap(),
-        "--record",
-        rec.to_str().unwrap(),
-        "--record-episodes",
-        "failures",
-        "--cameras",
-        "front",
-    ]);
+    run_recorded(2, None, None, &tmp.path().join("ok"), &rec, "failures");
     assert!(episodes(&tmp.path().join("ok")).iter().all(|e| e["success"].as_bool().unwrap()));
     assert!(files(&rec.join("lift_ball")).is_empty(), "successes are not kept: {:?}", files(&rec.join("lift_ball")));
-    run_ok(&[
-        "run",
-        "--task",
-        "lift_ball",
-        "--episodes",
-        "2",
-        "--seed",
-        "12",
-        "--policy",
-        "noop",
-        "--max-keyposes",
-        "2",
-        "--no-progress",
-        "--out",
-        tmp.path().join("noop").to_str().unwrap(),
-        "--record",
-        rec.to_str().unwrap(),
-        "--record-episodes",
-        "failures",
-        "--cameras",
-        "front",
-    ]);
+    run_recorded(2, Some("noop"), Some(2), &tmp.path().join("noop"), &rec, "failures");
     assert_eq!(files(&rec.join("lift_ball")), vec!["ep0000.rrd".to_string(), "ep0001.rrd".to_string()]);
     let s = read(&rec.join("lift_ball/ep0001.rrd")).unwrap();
     assert!(s.texts[record::LOG].last().unwrap().contains("failure after 2 keyposes: no success within 2 keyposes"), "{:?}", s.texts[record::LOG]);
@@ -303,27 +280,6 @@ fn only_the_chosen_episodes_and_failures_are_kept() {
     assert!(s.entity(&record::camera("wrist_left")).is_none(), "only the run's cameras are recorded");
     // An explicit list: only those episodes.
     let chosen = tmp.path().join("chosen");
-    run_ok(&[
-        "run",
-        "--task",
-        "lift_ball",
-        "--episodes",
-        "3",
-        "--seed",
-        "12",
-        "--policy",
-        "noop",
-        "--max-keyposes",
-        "1",
-        "--no-progress",
-        "--out",
-        tmp.path().join("list").to_str().unwrap(),
-        "--record",
-        chosen.to_str().unwrap(),
-        "--record-episodes",
-        "0,2",
-        "--cameras",
-        "front",
-    ]);
+    run_recorded(3, Some("noop"), Some(1), &tmp.path().join("list"), &chosen, "0,2");
     assert_eq!(files(&chosen.join("lift_ball")), vec!["ep0000.rrd".to_string(), "ep0002.rrd".to_string()]);
 }

@@ -136,10 +136,10 @@ pub struct CloudOptions {
 
 impl Default for CloudOptions {
     fn default() -> Self {
-        // Every 4th pixel both ways: 4k points per 256² view, which still shows every object on the table.
-        // Every 2nd pixel made the cloud 0.74 MB of a keypose's 2.1 MB and the recording cost ~15% of a
-        // lift_ball episode's CPU time instead of under 10% (`harness bench --record`); the full-resolution
-        // geometry is in each camera's depth image, which the viewer shows in 3-D under its pinhole.
+        // Every 4th pixel both ways: 4k points per 256² view, which still shows every object on the table and
+        // makes a lift_ball recording 3.4 MB instead of 5.1 MB at every 2nd pixel (the measured time cost
+        // did not separate from the noise); the full-resolution geometry is in each camera's depth image,
+        // which the viewer shows in 3-D under its pinhole.
         CloudOptions { stride: 4, radius_m: 0.004 }
     }
 }
