@@ -14,6 +14,7 @@ pub mod seed;
 pub mod snapshot;
 pub mod sweep;
 pub mod sweep_plot;
+pub mod worker_process;
 
 // The run directory's types and the tables are crates of their own; these paths keep `harness::records` and
 // `harness::table` for the binary and the tests.

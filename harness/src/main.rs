@@ -48,6 +48,34 @@ enum Cmd {
     /// Success against depth corruption × repair: one resumable run directory per grid cell, then
     /// robustness.{md,csv,json} and a plot robustness.{png,svg}.
     Sweep(SweepArgs),
+    /// Wall time of the same episodes on 1 worker, on N worker threads and on N worker processes, and the
+    /// speed-ups, measured in one invocation.
+    BenchWorkers(BenchWorkersArgs),
+    /// A worker process of `run` or `sweep` (`--worker-mode processes`): started by them, not by hand.
+    #[command(hide = true)]
+    WorkerProcess,
+}
+
+/// How a run's workers run: threads of one process, or processes (each renders on its own; a process
+/// serialises its renders). `auto`: processes for a policy that sees cameras on more than one worker, threads
+/// otherwise (and always with --record).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum WorkerMode {
+    Auto,
+    Threads,
+    Processes,
+}
+
+/// The worker processes' spawner of a run, or None for threads.
+fn worker_processes(mode: WorkerMode, workers: usize, policy: &adapters::PolicySpec, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
+    let sees_cameras = policy::make_builtin(&policy.spec).is_none_or(|p| p.needs().cameras);
+    let processes = match mode {
+        WorkerMode::Threads => false,
+        WorkerMode::Processes if recording => bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads"),
+        WorkerMode::Processes => true,
+        WorkerMode::Auto => workers > 1 && sees_cameras && !recording,
+    };
+    processes.then(|| harness::worker_process::Spawner::current(policy)).transpose()
 }
 
 #[derive(Args)]
@@ -280,9 +308,12 @@ struct RunArgs {
     /// Fixed variation for every episode (default: drawn per episode from its seed).
     #[arg(long)]
     variation: Option<u32>,
-    /// Worker threads (default: number of cores).
+    /// Workers (default: number of cores).
     #[arg(long)]
     workers: Option<usize>,
+    /// Workers as threads or processes (auto: processes for a camera policy on several workers).
+    #[arg(long, value_enum, default_value_t = WorkerMode::Auto)]
+    worker_mode: WorkerMode,
     /// Output directory (default: results/runs/<task>-<policy>-seed<S>[-shard<K>of<N>]).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -368,6 +399,9 @@ struct SweepArgs {
     seed: u64,
     #[arg(long)]
     workers: Option<usize>,
+    /// Workers as threads or processes (auto: processes for a camera policy on several workers).
+    #[arg(long, value_enum, default_value_t = WorkerMode::Auto)]
+    worker_mode: WorkerMode,
     /// The sweep's directory: DIR/<cell>/<task>/ run directories and DIR/robustness.{md,csv,json,png,svg}.
     #[arg(long)]
     out: PathBuf,
@@ -413,7 +447,9 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
+    let processes = worker_processes(a.worker_mode, workers, &pspec, false)?;
     let rep = run_sweep(SweepRequest {
+        processes,
         tasks: specs,
         base,
         make_policy,
@@ -580,6 +616,9 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     a.ext.check()?;
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
+    if a.worker_mode == WorkerMode::Processes && a.record.record.is_some() {
+        bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads");
+    }
     let record = a.record.options()?;
     let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
@@ -618,6 +657,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if servers > 1 && workers < servers {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
     }
+    let processes = worker_processes(a.worker_mode, workers, &pspec, record.is_some())?;
     // One owner per directory: the combined summary's directory and every task's, all taken before any runs.
     let top_lock = if specs.len() > 1 { Some(DirLock::acquire(&out)?) } else { None };
     let mut locks = dirs.iter().map(|d| DirLock::acquire(d).map(Some)).collect::<Result<Vec<_>>>()?;
@@ -633,7 +673,8 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
         let (make_policy, out, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
         let observe = record.clone().map(recorder_factory);
-        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra, observe })?;
+        let processes = processes.clone();
+        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra, observe, processes })?;
         let w = &res.summary.wilson95;
         let shard = a.shard.map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes)).unwrap_or_default();
         println!(
@@ -721,6 +762,73 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     Ok(())
 }
 
+#[derive(Args)]
+struct BenchWorkersArgs {
+    #[arg(long, default_value = "lift_ball")]
+    task: String,
+    #[arg(long, default_value = "perception")]
+    policy: String,
+    #[arg(long, default_value_t = 20)]
+    episodes: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Workers of the parallel runs (default: number of cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
+/// Runs the same episodes three times into fresh temporary run directories (removed afterwards): 1 worker,
+/// N worker threads, N worker processes. Checks the three agree on every outcome.
+fn cmd_bench_workers(a: BenchWorkersArgs) -> Result<()> {
+    let spec = find_task(&a.task)?;
+    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(2);
+    let config = make_config(spec.name, &a.policy, a.seed, None, &a.sim)?;
+    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: Vec::new(), timeout: std::time::Duration::from_secs_f64(config.policy_timeout_s) };
+    let make_policy = policy_factory(&pspec)?;
+    let tmp = std::env::temp_dir().join(format!("harness-bench-workers-{}", std::process::id()));
+    let mut rows = Vec::new();
+    for (name, n, processes) in [("1 worker", 1, false), ("threads", workers, false), ("processes", workers, true)] {
+        let out = tmp.join(name.replace(' ', "-"));
+        let processes = if processes { Some(harness::worker_process::Spawner::current(&pspec)?) } else { None };
+        let t0 = std::time::Instant::now();
+        let res = run(RunRequest {
+            spec,
+            config: config.clone(),
+            make_policy: make_policy.clone(),
+            episodes: a.episodes,
+            workers: n,
+            out,
+            lock: None,
+            servers: 1,
+            progress: false,
+            label: a.policy.clone(),
+            extra: serde_json::Value::Null,
+            observe: None,
+            processes,
+        });
+        let wall = t0.elapsed().as_secs_f64();
+        let res = res?;
+        rows.push((name, n, wall, res.summary.successes));
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    println!("bench-workers: {} × {} episodes with {}, {} views of {}²", spec.name, a.episodes, a.policy, a.sim.cameras.len(), a.sim.image_size);
+    let base = rows[0].2;
+    for (name, n, wall, successes) in &rows {
+        println!(
+            "  {name:<10} {n} worker(s)  {wall:>8.2} s wall  {:>6.3} s/episode  speed-up {:.2}×  ({successes}/{} successes)",
+            wall / a.episodes as f64,
+            base / wall,
+            a.episodes
+        );
+    }
+    if rows.iter().any(|r| r.3 != rows[0].3) {
+        bail!("the three runs disagree on the successes: a worker mode changed an outcome");
+    }
+    Ok(())
+}
+
 fn cmd_depth_eval(a: DepthEvalArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
     if a.episodes == 0 {
@@ -773,6 +881,8 @@ fn main() {
         Cmd::Collect(a) => cmd_collect(a),
         Cmd::OfflineEval(a) => cmd_offline_eval(a),
         Cmd::Sweep(a) => cmd_sweep(a),
+        Cmd::BenchWorkers(a) => cmd_bench_workers(a),
+        Cmd::WorkerProcess => harness::worker_process::serve(),
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");

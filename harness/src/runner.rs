@@ -1,6 +1,7 @@
-//! Runs the episodes of one task over worker threads. Each worker owns its own MuJoCo data and renderer;
-//! mujoco releases the GIL inside mj_step, so physics runs in parallel, while rendering is serialised by a
-//! process-wide lock (see `scenes::Sim::render`), so camera-heavy runs scale less. Episode outcomes depend only on
+//! Runs the episodes of one task over workers: threads of this process, or worker processes
+//! (`worker_process`). Each worker owns its own MuJoCo data and renderer; mujoco releases the GIL inside
+//! mj_step, so physics runs in parallel on threads, while rendering is serialised by a process-wide lock
+//! (see `scenes::Sim::render`), so camera-heavy runs scale better on processes. Episode outcomes depend only on
 //! (run seed, task, episode), so worker count and scheduling order do not change any result; a `--shard K/N`
 //! run evaluates only the episodes i with i mod N = K − 1 (`records::Shard`).
 //!
@@ -10,6 +11,7 @@
 
 use crate::episode::{EpisodeObserver, Worker};
 use crate::records::{DirLock, EpisodeRecord, LostAttempt, RunConfig, RunDir, Summary};
+use crate::worker_process::{Spawner, WorkerProcess};
 use anyhow::{anyhow, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -42,6 +44,9 @@ pub struct RunRequest {
     pub extra: serde_json::Value,
     /// Watches every worker's episodes (`run --record`); None for a plain run.
     pub observe: Option<ObserverFactory>,
+    /// Run the workers as processes started this way (`worker_process`) instead of threads; not with
+    /// `observe` (an observer lives in this process).
+    pub processes: Option<Spawner>,
 }
 
 pub struct RunResult {
@@ -75,18 +80,43 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
 
     let mut policy_metadata = serde_json::Value::Null;
     let mut first_error: Option<anyhow::Error> = None;
-    let mut stage_names: Vec<&'static str> = Vec::new();
+    let mut stage_names: Vec<String> = Vec::new();
     if !pending.is_empty() {
         let workers = req.workers.clamp(1, pending.len());
         let next = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let pending = Arc::new(pending);
-        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>, Vec<&'static str>)>>();
+        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>, Vec<String>)>>();
+        if req.processes.is_some() && req.observe.is_some() {
+            return Err(anyhow!("worker processes cannot be observed (recordings): run with worker threads"));
+        }
         let mut handles = Vec::new();
         let servers = req.servers.max(1);
         for w in 0..workers {
             let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
             let (spec, config, make_policy, observe) = (req.spec, req.config.clone(), req.make_policy.clone(), req.observe.clone());
+            if let Some(spawner) = req.processes.clone() {
+                // This thread feeds one worker process: episodes out, records back.
+                handles.push(std::thread::spawn(move || {
+                    let mut child = match WorkerProcess::spawn(&spawner, spec.name, &config, w, servers) {
+                        Ok(c) => c,
+                        Err(e) => {
+                            let _ = tx.send(Err(e));
+                            return;
+                        }
+                    };
+                    while !stop.load(Ordering::Relaxed) {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&ep) = pending.get(i) else { break };
+                        let r = child.run_episode(ep);
+                        let failed = r.is_err();
+                        if tx.send(r).is_err() || failed {
+                            break;
+                        }
+                    }
+                }));
+                continue;
+            }
             handles.push(std::thread::spawn(move || {
                 let observer = observe.map(|f| f(&config));
                 let mut worker = match make_policy(w).and_then(|p| Worker::with_observer(spec, p, &config, observer)) {
@@ -99,7 +129,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                 while !stop.load(Ordering::Relaxed) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&ep) = pending.get(i) else { break };
-                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, worker.policy().metadata(), worker.stage_names().to_vec()));
+                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, worker.policy().metadata(), worker.stage_names().iter().map(|s| s.to_string()).collect()));
                     if tx.send(r).is_err() {
                         break;
                     }
@@ -143,7 +173,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     let mut summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
     summary.label = req.label.clone();
     // A resumed run that ran nothing now keeps the stage names its earlier summary had.
-    summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names.iter().map(|s| s.to_string()).collect() };
+    summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names };
     dir.write_summary(&summary)?;
     Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
 }
@@ -154,7 +184,7 @@ fn previous_stage_names(dir: &std::path::Path) -> Vec<String> {
 
 /// Runs episode `ep`; over several servers, again from its start on the next server while a lost server ended
 /// it (each server at most once). The seed and everything else of the episode stay as they were.
-fn run_with_retries(worker: &mut Worker, ep: u64, servers: usize) -> Result<EpisodeRecord> {
+pub(crate) fn run_with_retries(worker: &mut Worker, ep: u64, servers: usize) -> Result<EpisodeRecord> {
     let mut lost = Vec::new();
     loop {
         let mut r = worker.run_episode(ep)?;

@@ -129,6 +129,8 @@ pub struct SweepRequest {
     /// The rows' label before the depth part (policy, grasp mode).
     pub label: String,
     pub extra: serde_json::Value,
+    /// Workers as processes (`RunRequest::processes`).
+    pub processes: Option<crate::worker_process::Spawner>,
 }
 
 /// One task in one cell.
@@ -238,6 +240,7 @@ pub fn run_sweep(req: SweepRequest) -> Result<SweepReport> {
                     label,
                     extra,
                     observe: None,
+                    processes: req.processes.clone(),
                 })
                 .with_context(|| format!("sweep cell {name}, task {}", t.name))?;
                 let s = &res.summary;

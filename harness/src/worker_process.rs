@@ -1,0 +1,192 @@
+//! Workers as processes (`run --worker-mode processes`, the default for camera policies on several workers).
+//!
+//! Rendering is serialised within a process (`scenes::Sim::render`: concurrent software-GL renders on two
+//! threads of one process gave a different image now and then), so a camera-heavy run on worker threads
+//! scales poorly. A worker process has its own interpreter, MuJoCo and GL context, and renders while the
+//! others do. The parent stays the only writer of the run directory: it hands each child episode indices
+//! one at a time over the child's stdin and appends the records the child sends back on its stdout, so a
+//! child that dies loses at most the episode it was running, and nothing written.
+//!
+//! The protocol, one JSON object per line: the parent's first line is the `Job`; then each line is an
+//! episode index; the child answers each with a `Reply`. The child exits when its stdin closes.
+
+use crate::episode::Worker;
+use anyhow::{anyhow, bail, Context, Result};
+use records::{EpisodeRecord, RunConfig};
+use serde::{Deserialize, Serialize};
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::time::Duration;
+
+/// What a worker process needs to build its worker: the task, the run's configuration and the policy.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Job {
+    pub task: String,
+    pub config: RunConfig,
+    pub policy: String,
+    pub policy_args: Vec<(String, String)>,
+    pub policy_timeout_s: f64,
+    /// The worker's index (with several policy servers it picks the first one, as a worker thread does).
+    pub worker: usize,
+    pub servers: usize,
+}
+
+/// A worker process's answer for one episode. The record's timings and keypose log travel beside it: a
+/// record read back (a resumed run's) leaves them out.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Reply {
+    pub record: Option<EpisodeRecord>,
+    #[serde(default)]
+    pub timings: robot::Timings,
+    #[serde(default)]
+    pub keypose_log: Vec<records::KeyposeRecord>,
+    pub metadata: Option<String>,
+    pub stages: Vec<String>,
+    /// A harness failure (not a policy's): the run stops, keeping what is written.
+    pub error: Option<String>,
+}
+
+impl Reply {
+    fn none() -> Reply {
+        Reply { record: None, timings: Default::default(), keypose_log: Vec::new(), metadata: None, stages: Vec::new(), error: None }
+    }
+}
+
+/// How the parent starts its worker processes: this executable's `worker-process` subcommand.
+#[derive(Clone, Debug)]
+pub struct Spawner {
+    pub exe: PathBuf,
+    pub policy: adapters::PolicySpec,
+}
+
+impl Spawner {
+    /// The running harness binary as the worker process.
+    pub fn current(policy: &adapters::PolicySpec) -> Result<Spawner> {
+        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")?, policy: policy.clone() })
+    }
+}
+
+/// The parent's end of one worker process.
+pub struct WorkerProcess {
+    child: Child,
+    /// None once closed (`Drop`).
+    stdin: Option<ChildStdin>,
+    stdout: BufReader<ChildStdout>,
+}
+
+impl WorkerProcess {
+    pub fn spawn(spawner: &Spawner, task: &str, config: &RunConfig, worker: usize, servers: usize) -> Result<WorkerProcess> {
+        let mut child = Command::new(&spawner.exe)
+            .arg("worker-process")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .with_context(|| format!("cannot start worker process {}", spawner.exe.display()))?;
+        let stdin = child.stdin.take().expect("piped");
+        let stdout = BufReader::new(child.stdout.take().expect("piped"));
+        let mut p = WorkerProcess { child, stdin: Some(stdin), stdout };
+        let job = Job {
+            task: task.to_string(),
+            config: config.clone(),
+            policy: spawner.policy.spec.clone(),
+            policy_args: spawner.policy.args.clone(),
+            policy_timeout_s: spawner.policy.timeout.as_secs_f64(),
+            worker,
+            servers,
+        };
+        p.send(&serde_json::to_string(&job)?)?;
+        Ok(p)
+    }
+
+    fn send(&mut self, line: &str) -> Result<()> {
+        let id = self.child.id();
+        let stdin = self.stdin.as_mut().ok_or_else(|| anyhow!("worker process {id} is closed"))?;
+        writeln!(stdin, "{line}").and_then(|_| stdin.flush()).map_err(|e| anyhow!("worker process {id} is gone ({e}); its error, if any, is above"))
+    }
+
+    /// Runs episode `ep` in the child: its record, the policy's metadata and the task's stage names.
+    pub fn run_episode(&mut self, ep: u64) -> Result<(EpisodeRecord, Option<String>, Vec<String>)> {
+        self.send(&ep.to_string())?;
+        let mut line = String::new();
+        let n = self.stdout.read_line(&mut line).with_context(|| format!("reading worker process {}", self.child.id()))?;
+        if n == 0 {
+            let status = self.child.wait().map(|s| s.to_string()).unwrap_or_else(|e| e.to_string());
+            bail!("worker process {} exited ({status}) while running episode {ep}; its error, if any, is above", self.child.id());
+        }
+        let reply: Reply = serde_json::from_str(&line).with_context(|| format!("worker process {} sent a line that is not a reply: {}", self.child.id(), line.trim()))?;
+        match (reply.record, reply.error) {
+            (_, Some(e)) => Err(anyhow!("{e}")),
+            (Some(mut r), None) => {
+                r.timings = reply.timings;
+                r.keypose_log = reply.keypose_log;
+                Ok((r, reply.metadata, reply.stages))
+            }
+            (None, None) => bail!("worker process {} sent neither a record nor an error for episode {ep}", self.child.id()),
+        }
+    }
+}
+
+impl Drop for WorkerProcess {
+    /// Closing its stdin ends the child; one that does not end within a few seconds is killed.
+    fn drop(&mut self) {
+        drop(self.stdin.take());
+        for _ in 0..50 {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The child's side (`harness worker-process`): reads the job, builds the worker, then runs each episode
+/// index it reads and answers with a `Reply`, until its stdin closes.
+pub fn serve() -> Result<()> {
+    let stdin = std::io::stdin();
+    let mut lines = stdin.lock().lines();
+    let first = lines.next().ok_or_else(|| anyhow!("worker-process: no job on stdin (it is started by `harness run`, not by hand)"))??;
+    let job: Job = serde_json::from_str(&first).context("worker-process: the first line is not a job")?;
+    let spec = tasks::find(&job.task).ok_or_else(|| anyhow!("worker-process: unknown task {}", job.task))?;
+    scenes::init_python()?;
+    let pspec = adapters::PolicySpec { spec: job.policy.clone(), args: job.policy_args.clone(), timeout: Duration::from_secs_f64(job.policy_timeout_s) };
+    let mut out = std::io::stdout().lock();
+    let mut answer = |reply: &Reply| -> Result<()> {
+        writeln!(out, "{}", serde_json::to_string(reply)?)?;
+        out.flush()?;
+        Ok(())
+    };
+    let policy = adapters::make_for_worker(&pspec, job.worker).map_err(anyhow::Error::msg);
+    let mut worker = match policy.and_then(|p| Worker::new(spec, p, &job.config)) {
+        Ok(w) => w,
+        Err(e) => {
+            // Answered at the first episode, so the parent reports it as a worker thread's would be.
+            let error = format!("{e:#}");
+            for line in lines {
+                line?;
+                answer(&Reply { error: Some(error.clone()), ..Reply::none() })?;
+            }
+            return Ok(());
+        }
+    };
+    for line in lines {
+        let line = line?;
+        let ep: u64 = line.trim().parse().with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
+        let reply = match crate::runner::run_with_retries(&mut worker, ep, job.servers) {
+            Ok(mut r) => Reply {
+                timings: r.timings,
+                keypose_log: std::mem::take(&mut r.keypose_log),
+                record: Some(r),
+                metadata: worker.policy().metadata(),
+                stages: worker.stage_names().iter().map(|s| s.to_string()).collect(),
+                error: None,
+            },
+            Err(e) => Reply { error: Some(format!("{e:#}")), ..Reply::none() },
+        };
+        answer(&reply)?;
+    }
+    Ok(())
+}
