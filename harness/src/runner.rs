@@ -86,7 +86,9 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         let next = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let pending = Arc::new(pending);
-        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>, Vec<String>)>>();
+        // A finished episode: its record, the line to write when a worker process serialised it already,
+        // the policy's metadata and the task's stage names.
+        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>, Option<String>, Vec<String>)>>();
         if req.processes.is_some() && req.observe.is_some() {
             return Err(anyhow!("worker processes cannot be observed (recordings): run with worker threads"));
         }
@@ -108,7 +110,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                     while !stop.load(Ordering::Relaxed) {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(&ep) = pending.get(i) else { break };
-                        let r = child.run_episode(ep);
+                        let r = child.run_episode(ep).map(|(r, line, meta, stages)| (r, Some(line), meta, stages));
                         let failed = r.is_err();
                         if tx.send(r).is_err() || failed {
                             break;
@@ -129,7 +131,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                 while !stop.load(Ordering::Relaxed) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&ep) = pending.get(i) else { break };
-                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, worker.policy().metadata(), worker.stage_names().iter().map(|s| s.to_string()).collect()));
+                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, None, worker.policy().metadata(), worker.stage_names().iter().map(|s| s.to_string()).collect()));
                     if tx.send(r).is_err() {
                         break;
                     }
@@ -139,9 +141,13 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         drop(tx);
         for msg in rx {
             match msg {
-                Ok((rec, meta, names)) => {
+                Ok((rec, line, meta, names)) => {
                     stage_names = names;
-                    if let Err(e) = dir.append(&rec) {
+                    let written = match &line {
+                        Some(l) => dir.append_line(&rec, l),
+                        None => dir.append(&rec),
+                    };
+                    if let Err(e) = written {
                         first_error.get_or_insert(e);
                         stop.store(true, Ordering::Relaxed);
                     }

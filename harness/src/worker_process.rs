@@ -32,15 +32,12 @@ pub struct Job {
     pub servers: usize,
 }
 
-/// A worker process's answer for one episode. The record's timings and keypose log travel beside it: a
-/// record read back (a resumed run's) leaves them out.
+/// A worker process's answer for one episode. The record comes as the line the run directory gets, exactly
+/// as a worker thread's record is written (a record parsed back leaves out its timings and keypose log, and
+/// a NaN is written as null, which does not parse back as a number).
 #[derive(Debug, Serialize, Deserialize)]
 pub struct Reply {
-    pub record: Option<EpisodeRecord>,
-    #[serde(default)]
-    pub timings: robot::Timings,
-    #[serde(default)]
-    pub keypose_log: Vec<records::KeyposeRecord>,
+    pub record_line: Option<String>,
     pub metadata: Option<String>,
     pub stages: Vec<String>,
     /// A harness failure (not a policy's): the run stops, keeping what is written.
@@ -49,7 +46,7 @@ pub struct Reply {
 
 impl Reply {
     fn none() -> Reply {
-        Reply { record: None, timings: Default::default(), keypose_log: Vec::new(), metadata: None, stages: Vec::new(), error: None }
+        Reply { record_line: None, metadata: None, stages: Vec::new(), error: None }
     }
 }
 
@@ -106,8 +103,9 @@ impl WorkerProcess {
         writeln!(stdin, "{line}").and_then(|_| stdin.flush()).map_err(|e| anyhow!("worker process {id} is gone ({e}); its error, if any, is above"))
     }
 
-    /// Runs episode `ep` in the child: its record, the policy's metadata and the task's stage names.
-    pub fn run_episode(&mut self, ep: u64) -> Result<(EpisodeRecord, Option<String>, Vec<String>)> {
+    /// Runs episode `ep` in the child: its record (parsed, and the line to write), the policy's metadata and
+    /// the task's stage names.
+    pub fn run_episode(&mut self, ep: u64) -> Result<(EpisodeRecord, String, Option<String>, Vec<String>)> {
         self.send(&ep.to_string())?;
         let mut line = String::new();
         let n = self.stdout.read_line(&mut line).with_context(|| format!("reading worker process {}", self.child.id()))?;
@@ -116,12 +114,12 @@ impl WorkerProcess {
             bail!("worker process {} exited ({status}) while running episode {ep}; its error, if any, is above", self.child.id());
         }
         let reply: Reply = serde_json::from_str(&line).with_context(|| format!("worker process {} sent a line that is not a reply: {}", self.child.id(), line.trim()))?;
-        match (reply.record, reply.error) {
+        match (reply.record_line, reply.error) {
             (_, Some(e)) => Err(anyhow!("{e}")),
-            (Some(mut r), None) => {
-                r.timings = reply.timings;
-                r.keypose_log = reply.keypose_log;
-                Ok((r, reply.metadata, reply.stages))
+            (Some(line), None) => {
+                let r: EpisodeRecord = serde_json::from_str(&line).with_context(|| format!("worker process {} sent a record that does not parse", self.child.id()))?;
+                anyhow::ensure!(r.episode == ep, "worker process {} answered episode {ep} with episode {}", self.child.id(), r.episode);
+                Ok((r, line, reply.metadata, reply.stages))
             }
             (None, None) => bail!("worker process {} sent neither a record nor an error for episode {ep}", self.child.id()),
         }
@@ -176,10 +174,8 @@ pub fn serve() -> Result<()> {
         let line = line?;
         let ep: u64 = line.trim().parse().with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
         let reply = match crate::runner::run_with_retries(&mut worker, ep, job.servers) {
-            Ok(mut r) => Reply {
-                timings: r.timings,
-                keypose_log: std::mem::take(&mut r.keypose_log),
-                record: Some(r),
+            Ok(r) => Reply {
+                record_line: Some(serde_json::to_string(&r)?),
                 metadata: worker.policy().metadata(),
                 stages: worker.stage_names().iter().map(|s| s.to_string()).collect(),
                 error: None,

@@ -91,3 +91,50 @@ fn recording_on_worker_processes_is_refused_before_anything_is_written() {
     assert!(err.contains("--worker-mode threads"), "{err}");
     assert!(!out.join("episodes.jsonl").exists());
 }
+
+#[test]
+fn a_garbage_action_on_a_worker_process_fails_its_episode_not_the_run() {
+    // A policy returning NaN fails its episode (odd episodes) with the reason, on processes as on threads.
+    let tmp = tempfile::tempdir().unwrap();
+    let (threads, processes) = (tmp.path().join("threads"), tmp.path().join("processes"));
+    for (mode, out) in [("threads", &threads), ("processes", &processes)] {
+        run_ok(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--policy",
+            "python:harness/tests/policies/misbehaving.py:Misbehaving",
+            "--policy-arg",
+            "mode=nan",
+            "--episodes",
+            "2",
+            "--workers",
+            "2",
+            "--worker-mode",
+            mode,
+            "--no-progress",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+    }
+    let (t, p) = (records(&threads), records(&processes));
+    assert_eq!(t.len(), 2);
+    assert_eq!(t, p);
+    assert_eq!(p[&1]["success"], Value::Bool(false));
+    assert!(p[&1]["failure_reason"].as_str().is_some_and(|r| !r.is_empty()));
+}
+
+#[test]
+fn a_record_with_a_nan_in_its_keypose_log_crosses_the_pipe() {
+    // An arm the executor refused has a NaN position error, which JSON writes as null: the parent parses
+    // the child's line (as `WorkerProcess::run_episode` does) although a null is no f64.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    run_ok(&["run", "--task", "lift_ball", "--policy", "oracle", "--episodes", "1", "--workers", "1", "--no-progress", "--out", out.to_str().unwrap()]);
+    let line = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let mut v: Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
+    v["keypose_log"][0]["pos_err"][1] = Value::Null;
+    let line = serde_json::to_string(&v).unwrap();
+    let r: harness::records::EpisodeRecord = serde_json::from_str(&line).unwrap();
+    assert_eq!(r.episode, 0);
+}

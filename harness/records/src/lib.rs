@@ -492,6 +492,17 @@ impl RunDir {
         Ok(())
     }
 
+    /// Appends a record as it was already serialised (`line`, one JSON object: a worker process's), keeping
+    /// `r` (the same record parsed back) as done. The line is written as it came, so a field a read-back
+    /// record leaves out (the keypose log, NaN written as null) stays as the worker wrote it.
+    pub fn append_line(&mut self, r: &EpisodeRecord, line: &str) -> Result<()> {
+        anyhow::ensure!(!line.contains('\n'), "a record line holds a newline");
+        self.file.write_all(format!("{line}\n").as_bytes())?;
+        self.file.flush()?;
+        self.done.insert(r.episode, r.clone());
+        Ok(())
+    }
+
     pub fn write_summary(&self, summary: &Summary) -> Result<()> {
         write_atomic(&self.path.join("summary.json"), &serde_json::to_string_pretty(summary)?)
     }

@@ -317,7 +317,7 @@ impl Table {
         }
         if self.rows.iter().any(|r| r.kind == RowKind::Reference) {
             notes.push(format!(
-                "{REFERENCE_CATEGORY}: the built-in policies (oracle: the task expert, reading true simulator state; noop: holds still) bound what a policy can score; they are not methods and get no marks."
+                "{REFERENCE_CATEGORY}: the built-in policies (oracle: the task expert, reading true simulator state; perception: the same expert on poses fitted to the cameras' segmented depth with the objects' models; noop: holds still) bound what a policy can score; they are not methods and get no marks."
             ));
         }
         notes
