@@ -107,9 +107,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                             return;
                         }
                     };
-                    while !stop.load(Ordering::Relaxed) {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(&ep) = pending.get(i) else { break };
+                    while let Some(ep) = next_episode(&stop, &next, &pending) {
                         let r = child.run_episode(ep).map(|(r, line, meta, stages)| (r, Some(line), meta, stages));
                         let failed = r.is_err();
                         if tx.send(r).is_err() || failed {
@@ -128,9 +126,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                         return;
                     }
                 };
-                while !stop.load(Ordering::Relaxed) {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&ep) = pending.get(i) else { break };
+                while let Some(ep) = next_episode(&stop, &next, &pending) {
                     let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, None, worker.policy().metadata(), worker.stage_names().iter().map(|s| s.to_string()).collect()));
                     if tx.send(r).is_err() {
                         break;
@@ -182,6 +178,14 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names };
     dir.write_summary(&summary)?;
     Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
+}
+
+/// The next episode a worker takes, None once the run stops or every episode is handed out.
+fn next_episode(stop: &AtomicBool, next: &AtomicUsize, pending: &[u64]) -> Option<u64> {
+    if stop.load(Ordering::Relaxed) {
+        return None;
+    }
+    pending.get(next.fetch_add(1, Ordering::Relaxed)).copied()
 }
 
 fn previous_stage_names(dir: &std::path::Path) -> Vec<String> {

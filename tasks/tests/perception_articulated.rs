@@ -15,14 +15,12 @@
 #[macro_use]
 mod common;
 
+use common::perceiving::*;
 use common::*;
-use contract::{Action, ArmState, CameraObservation};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use scenes::{ObjKind, RenderWhat, SimState};
-use tasks::perceive::{body_pose, Seen};
-use tasks::Task;
+use scenes::{ObjKind, SimState};
+use tasks::perceive::body_pose;
 
-const CAMERAS: [&str; 3] = ["front", "wrist_left", "wrist_right"];
 const POSITION_TOL: f64 = 0.003;
 const ANGLE_TOL: f64 = 2.0 * std::f64::consts::PI / 180.0;
 const SLIDE_TOL: f64 = 0.003;
@@ -33,43 +31,6 @@ const PI: f64 = std::f64::consts::PI;
 /// The two looser position checks, each with its reason at its test.
 const LAPTOP_PUSHED_TOL: f64 = 0.006;
 const TRAY_UNSEEN_TOL: f64 = 0.008;
-
-fn views(r: &mut Rig) -> Vec<CameraObservation> {
-    let cams: Vec<usize> = CAMERAS.iter().map(|c| r.id(ObjKind::Camera, c)).collect();
-    let mut v = r.sim.render(&cams, RenderWhat { rgb: true, depth: true, segmentation: true }).unwrap();
-    v.iter_mut().for_each(CameraObservation::compute_point_cloud);
-    v
-}
-
-fn perceiving(task: &str) -> (Rig, Box<dyn Task>) {
-    let r = rendering_rig(task);
-    let robot = robot::Robot::from_model(&r.sim.model).unwrap();
-    let p = (r.spec.build)(&r.sim.model, &robot).unwrap();
-    (r, p)
-}
-
-struct Perceived {
-    belief: SimState,
-    action: Result<Option<Action>, String>,
-}
-
-fn perceive_step(r: &mut Rig, p: &mut dyn Task, history: &[[ArmState; 2]; 3], variation: u32, instruction: &str, step: u32) -> Perceived {
-    let v = views(r);
-    let seen = Seen { views: &v, proprio: history, variation, instruction };
-    if step == 0 {
-        if let Err(e) = p.perceive_episode(&seen) {
-            return Perceived { belief: SimState::default(), action: Err(format!("{e:#}")) };
-        }
-    }
-    let mut belief = seen.belief(&r.sim.model, &r.exec.robot);
-    match p.perceive(&seen, step, &mut belief) {
-        Ok(()) => {
-            let action = p.expert(&belief, step);
-            Perceived { belief, action: Ok(action) }
-        }
-        Err(e) => Perceived { belief, action: Err(format!("{e:#}")) },
-    }
-}
 
 /// What is compared with the truth.
 enum Check {
