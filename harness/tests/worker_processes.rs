@@ -1,5 +1,5 @@
 //! `run --worker-mode processes`, end to end with real processes and MuJoCo: the records of a run on worker
-//! processes equal those of the same run on worker threads (every field but the wall times: outcomes,
+//! processes equal those of the same run on worker threads (every field but the wall and stage times: outcomes,
 //! keypose logs with every float, depth errors), a resumed run mixes both, and recording on processes is
 //! refused up front.
 

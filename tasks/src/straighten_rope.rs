@@ -477,7 +477,7 @@ impl Task for StraightenRope {
             let pose = match self.seen_ends[k] {
                 Some(last) if pts.len() < MIN_END_POINTS => last,
                 last => {
-                    let pts = require_points(seen, &[geom], MIN_END_POINTS, what)?;
+                    anyhow::ensure!(pts.len() >= MIN_END_POINTS, "{} points of {what} (at least {MIN_END_POINTS} needed)", pts.len());
                     let inits = upright_inits(&pts, Some(TABLE_TOP + self.radius), PI, 4);
                     track(&self.end_shapes[k], &pts, last, &inits, Dof::Upright)
                 }

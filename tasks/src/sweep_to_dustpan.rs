@@ -284,8 +284,9 @@ impl Task for SweepToDustpan {
     /// pose. The dirt is estimated only until the broom goes down behind it (the expert reads it to place
     /// the sweep's start); swept, it is left unknown.
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        require_points(seen, &self.broom_geoms, MIN_POINTS, "the broom")?;
+        // At least MIN_POINTS balanced points is at least MIN_POINTS seen (each part keeps up to half the cap).
         let pts = seen.points_balanced(&self.broom_geoms, MAX_FIT_POINTS / 2);
+        anyhow::ensure!(pts.len() >= MIN_POINTS, "{} points of the broom (at least {MIN_POINTS} needed)", pts.len());
         let tip = seen.tip(0);
         let inits: Vec<Isometry3<f64>> = match (self.seen_broom, self.seen_left_tip) {
             // Where the broom would be had it moved with the left's hand since (it does once held): a
@@ -322,7 +323,7 @@ impl Task for SweepToDustpan {
             let pose = match self.seen_dirt[i] {
                 Some(last) if pts.len() < MIN_DIRT_POINTS => last,
                 last => {
-                    let pts = require_points(seen, &[self.dirt_geoms[i]], MIN_DIRT_POINTS, &format!("dirt piece {i}"))?;
+                    anyhow::ensure!(pts.len() >= MIN_DIRT_POINTS, "{} points of dirt piece {i} (at least {MIN_DIRT_POINTS} needed)", pts.len());
                     let inits = upright_inits(&pts, Some(TABLE_TOP + self.dirt_half), PI / 2.0, 3);
                     track(&self.dirt_shape, &pts, last, &inits, Dof::Upright)
                 }
