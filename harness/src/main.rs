@@ -67,15 +67,15 @@ enum WorkerMode {
 }
 
 /// The worker processes' spawner of a run, or None for threads.
-fn worker_processes(mode: WorkerMode, workers: usize, policy: &adapters::PolicySpec, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
-    let sees_cameras = policy::make_builtin(&policy.spec).is_none_or(|p| p.needs().cameras);
+fn worker_processes(mode: WorkerMode, workers: usize, policy: &str, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
+    let sees_cameras = policy::make_builtin(policy).is_none_or(|p| p.needs().cameras);
     let processes = match mode {
         WorkerMode::Threads => false,
         WorkerMode::Processes if recording => bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads"),
         WorkerMode::Processes => true,
         WorkerMode::Auto => workers > 1 && sees_cameras && !recording,
     };
-    processes.then(|| harness::worker_process::Spawner::current(policy)).transpose()
+    processes.then(harness::worker_process::Spawner::current).transpose()
 }
 
 #[derive(Args)]
@@ -447,7 +447,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
-    let processes = worker_processes(a.worker_mode, workers, &pspec, false)?;
+    let processes = worker_processes(a.worker_mode, workers, &a.policy, false)?;
     let rep = run_sweep(SweepRequest {
         processes,
         tasks: specs,
@@ -657,7 +657,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if servers > 1 && workers < servers {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
     }
-    let processes = worker_processes(a.worker_mode, workers, &pspec, record.is_some())?;
+    let processes = worker_processes(a.worker_mode, workers, &a.policy, record.is_some())?;
     // One owner per directory: the combined summary's directory and every task's, all taken before any runs.
     let top_lock = if specs.len() > 1 { Some(DirLock::acquire(&out)?) } else { None };
     let mut locks = dirs.iter().map(|d| DirLock::acquire(d).map(Some)).collect::<Result<Vec<_>>>()?;
@@ -785,13 +785,12 @@ fn cmd_bench_workers(a: BenchWorkersArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
     let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(2);
     let config = make_config(spec.name, &a.policy, a.seed, None, &a.sim)?;
-    let pspec = adapters::PolicySpec { spec: a.policy.clone(), args: Vec::new(), timeout: std::time::Duration::from_secs_f64(config.policy_timeout_s) };
-    let make_policy = policy_factory(&pspec)?;
+    let make_policy = policy_factory(&harness::worker_process::policy_spec(&config))?;
     let tmp = std::env::temp_dir().join(format!("harness-bench-workers-{}", std::process::id()));
     let mut rows = Vec::new();
     for (name, n, processes) in [("1 worker", 1, false), ("threads", workers, false), ("processes", workers, true)] {
         let out = tmp.join(name.replace(' ', "-"));
-        let processes = if processes { Some(harness::worker_process::Spawner::current(&pspec)?) } else { None };
+        let processes = if processes { Some(harness::worker_process::Spawner::current()?) } else { None };
         let t0 = std::time::Instant::now();
         let res = run(RunRequest {
             spec,

@@ -19,14 +19,12 @@ use std::path::PathBuf;
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::Duration;
 
-/// What a worker process needs to build its worker: the task, the run's configuration and the policy.
+/// What a worker process needs to build its worker: the task and the run's configuration (which names the
+/// policy, its arguments and its timeout: `policy_spec`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Job {
     pub task: String,
     pub config: RunConfig,
-    pub policy: String,
-    pub policy_args: Vec<(String, String)>,
-    pub policy_timeout_s: f64,
     /// The worker's index (with several policy servers it picks the first one, as a worker thread does).
     pub worker: usize,
     pub servers: usize,
@@ -50,17 +48,21 @@ impl Reply {
     }
 }
 
+/// The policy a run's configuration names, as the adapters build it: what a worker process loads.
+pub fn policy_spec(config: &RunConfig) -> adapters::PolicySpec {
+    adapters::PolicySpec { spec: config.policy.clone(), args: config.policy_args.clone(), timeout: Duration::from_secs_f64(config.policy_timeout_s) }
+}
+
 /// How the parent starts its worker processes: this executable's `worker-process` subcommand.
 #[derive(Clone, Debug)]
 pub struct Spawner {
     pub exe: PathBuf,
-    pub policy: adapters::PolicySpec,
 }
 
 impl Spawner {
     /// The running harness binary as the worker process.
-    pub fn current(policy: &adapters::PolicySpec) -> Result<Spawner> {
-        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")?, policy: policy.clone() })
+    pub fn current() -> Result<Spawner> {
+        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")? })
     }
 }
 
@@ -84,15 +86,7 @@ impl WorkerProcess {
         let stdin = child.stdin.take().expect("piped");
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
         let mut p = WorkerProcess { child, stdin: Some(stdin), stdout };
-        let job = Job {
-            task: task.to_string(),
-            config: config.clone(),
-            policy: spawner.policy.spec.clone(),
-            policy_args: spawner.policy.args.clone(),
-            policy_timeout_s: spawner.policy.timeout.as_secs_f64(),
-            worker,
-            servers,
-        };
+        let job = Job { task: task.to_string(), config: config.clone(), worker, servers };
         p.send(&serde_json::to_string(&job)?)?;
         Ok(p)
     }
@@ -150,7 +144,7 @@ pub fn serve() -> Result<()> {
     let job: Job = serde_json::from_str(&first).context("worker-process: the first line is not a job")?;
     let spec = tasks::find(&job.task).ok_or_else(|| anyhow!("worker-process: unknown task {}", job.task))?;
     scenes::init_python()?;
-    let pspec = adapters::PolicySpec { spec: job.policy.clone(), args: job.policy_args.clone(), timeout: Duration::from_secs_f64(job.policy_timeout_s) };
+    let pspec = policy_spec(&job.config);
     let mut out = std::io::stdout().lock();
     let mut answer = |reply: &Reply| -> Result<()> {
         writeln!(out, "{}", serde_json::to_string(reply)?)?;

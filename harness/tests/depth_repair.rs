@@ -6,21 +6,9 @@ use contract::CameraObservation;
 use policy::repair::{repair_camera, Repair};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn harness(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(root()).args(args).output().unwrap()
-}
-
-fn run_ok(args: &[&str]) -> std::process::Output {
-    let o = harness(args);
-    assert!(o.status.success(), "{args:?}:\n{}", String::from_utf8_lossy(&o.stderr));
-    o
-}
+mod common;
+use common::{harness, run_ok};
 
 const DUMP: &str = "python:harness/tests/policies/dump_depth.py:DumpDepth";
 

@@ -10,21 +10,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
+mod common;
+use common::{harness, root, run_ok};
 
 const EXAMPLE: &str = "python:policy/examples/lift_ball_pointcloud.py:PointCloudLiftBall";
-
-fn harness(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(root()).args(args).output().unwrap()
-}
-
-fn run_ok(args: &[&str]) -> std::process::Output {
-    let o = harness(args);
-    assert!(o.status.success(), "{args:?}:\n{}", String::from_utf8_lossy(&o.stderr));
-    o
-}
 
 /// Records by episode; panics on a duplicate.
 fn records(dir: &Path) -> BTreeMap<u64, Value> {

@@ -5,22 +5,11 @@
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn harness(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(root()).args(args).output().unwrap()
-}
-
-fn run_ok(args: &[&str]) -> Output {
-    let o = harness(args);
-    assert!(o.status.success(), "{args:?}:\n{}", String::from_utf8_lossy(&o.stderr));
-    o
-}
+mod common;
+use common::{harness, root, run_ok};
 
 fn refused(args: &[&str]) -> String {
     let o = harness(args);

@@ -5,21 +5,10 @@
 
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn harness(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(root()).args(args).output().unwrap()
-}
-
-fn run_ok(args: &[&str]) {
-    let o = harness(args);
-    assert!(o.status.success(), "{args:?}:\n{}", String::from_utf8_lossy(&o.stderr));
-}
+mod common;
+use common::{harness, run_ok};
 
 /// Each episode's record without what depends on the machine's speed.
 fn records(dir: &Path) -> BTreeMap<u64, Value> {
@@ -126,15 +115,51 @@ fn a_garbage_action_on_a_worker_process_fails_its_episode_not_the_run() {
 
 #[test]
 fn a_record_with_a_nan_in_its_keypose_log_crosses_the_pipe() {
-    // An arm the executor refused has a NaN position error, which JSON writes as null: the parent parses
-    // the child's line (as `WorkerProcess::run_episode` does) although a null is no f64.
+    // An arm the executor refuses has a NaN position error, which JSON writes as null, and a null does not
+    // parse as an f64: the child sends the record as the line the run directory gets, and the parent keeps it.
+    // The policy keeps the left arm where it is and sends the right one far outside the workspace.
     let tmp = tempfile::tempdir().unwrap();
+    let policy = tmp.path().join("off_workspace.py");
+    std::fs::write(
+        &policy,
+        "import numpy as np\n\
+         class OffWorkspace:\n    \
+             def reset(self, task, instruction):\n        pass\n    \
+             def act(self, obs):\n        \
+                 a = np.array(obs['proprio'][-1], dtype=float)\n        \
+                 a[1, :3] = [5.0, 5.0, 5.0]\n        \
+                 return a\n",
+    )
+    .unwrap();
     let out = tmp.path().join("run");
-    run_ok(&["run", "--task", "lift_ball", "--policy", "oracle", "--episodes", "1", "--workers", "1", "--no-progress", "--out", out.to_str().unwrap()]);
-    let line = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
-    let mut v: Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
-    v["keypose_log"][0]["pos_err"][1] = Value::Null;
-    let line = serde_json::to_string(&v).unwrap();
-    let r: harness::records::EpisodeRecord = serde_json::from_str(&line).unwrap();
-    assert_eq!(r.episode, 0);
+    let spec = format!("python:{}:OffWorkspace", policy.display());
+    run_ok(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--policy",
+        &spec,
+        "--episodes",
+        "2",
+        "--max-keyposes",
+        "2",
+        "--workers",
+        "2",
+        "--worker-mode",
+        "processes",
+        "--no-progress",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let r = records(&out);
+    assert_eq!(r.len(), 2, "both episodes' records were written");
+    for rec in r.values() {
+        assert_eq!(rec["success"], Value::Bool(false));
+        let log = rec["keypose_log"].as_array().unwrap();
+        assert_eq!(log.len(), 2);
+        for k in log {
+            assert!(k["rejected"][1].is_string(), "the right arm was refused: {k}");
+            assert!(k["pos_err"][1].is_null(), "its position error is NaN, written as null: {k}");
+        }
+    }
 }
