@@ -682,10 +682,17 @@ pub fn fit_walled(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64
 /// The points of `geoms` in `seen`, or an error naming what could not be seen when fewer than `min`.
 pub fn require_points(seen: &Seen<'_>, geoms: &[usize], min: usize, what: &str) -> Result<Vec<Vector3<f64>>> {
     let p = seen.points(geoms);
-    if p.len() < min {
-        bail!("{} points of {what} (at least {min} needed)", p.len());
-    }
+    enough_points(&p, min, what)?;
     Ok(p)
+}
+
+/// Fails, naming `what`, unless `pts` holds at least `min` points: the check of `require_points`, for points
+/// already taken (balanced, or of one geom among several).
+pub fn enough_points(pts: &[Vector3<f64>], min: usize, what: &str) -> Result<()> {
+    if pts.len() < min {
+        bail!("{} points of {what} (at least {min} needed)", pts.len());
+    }
+    Ok(())
 }
 
 /// Which of `candidates` (each a mean colour seen) is which of `expected` (the colours they were given, as

@@ -12,7 +12,7 @@
 
 use crate::conditions::{Any, Condition, GraspedBy, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root_turned, tool_orientation, yaw, TABLE_TOP};
-use crate::perceive::{set_body_pose, track, turned, upright_inits, Dof, Jointed, Seen, Shape};
+use crate::perceive::{enough_points, set_body_pose, track, turned, upright_inits, Dof, Jointed, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -330,14 +330,14 @@ impl Task for PickLaptop {
         // The lid's top fills most pixels; the base's 1.5 cm sides fix the laptop across: points taken
         // evenly from both (a fit on the lid's top alone slid 4.7 mm after the push).
         let pts = seen.points_balanced(&self.laptop_geoms, POINTS_PER_PART);
-        anyhow::ensure!(pts.len() >= MIN_POINTS, "{} points of the laptop (at least {MIN_POINTS} needed)", pts.len());
+        enough_points(&pts, MIN_POINTS, "the laptop")?;
         let inits = upright_inits(&pts, Some(rest), std::f64::consts::PI, 4);
         let mut laptop = track(&self.laptop_shape, &pts, self.seen_laptop, &inits, Dof::Upright);
         let hpts = seen.points(&self.holder_geoms);
         let holder = match self.seen_holder {
             Some(last) if hpts.len() < MIN_POINTS => last,
             last => {
-                anyhow::ensure!(hpts.len() >= MIN_POINTS, "{} points of the laptop's holder (at least {MIN_POINTS} needed)", hpts.len());
+                enough_points(&hpts, MIN_POINTS, "the laptop's holder")?;
                 let inits = upright_inits(&hpts, Some(TABLE_TOP + self.holder_half[2]), std::f64::consts::PI, 4);
                 track(&self.holder_shape, &hpts, last, &inits, Dof::Upright)
             }

@@ -8,8 +8,8 @@
 use crate::conditions::{held_by, Condition, Detected, JointMoved};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw, TASK_ROOT_Z};
 use crate::perceive::{
-    fit_joint, fit_walled, offset_upright_inits, require_points, rms_on, set_body_pose, set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of, Dof, Jointed,
-    Seen, Shape, STILL,
+    enough_points, fit_joint, fit_walled, offset_upright_inits, require_points, rms_on, set_body_pose, set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of,
+    Dof, Jointed, Seen, Shape, STILL,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
@@ -351,7 +351,7 @@ impl Task for PutItemInDrawer {
         let chest = match self.seen_chest {
             Some(last) if pts.len() < MIN_CHEST_POINTS || rms_on(&self.chest_shape, &pts, &last) < STILL => last,
             _ => {
-                anyhow::ensure!(pts.len() >= MIN_CHEST_POINTS, "{} points of the chest (at least {MIN_CHEST_POINTS} needed)", pts.len());
+                enough_points(&pts, MIN_CHEST_POINTS, "the chest")?;
                 let a = MAX_YAW;
                 let inits = offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
                 fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright).expect("three starts").pose

@@ -7,7 +7,7 @@
 
 use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::perceive::{require_points, set_body_pose, track, upright_inits, Dof, Primitive, Seen, Shape};
+use crate::perceive::{enough_points, require_points, set_body_pose, track, upright_inits, Dof, Primitive, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -477,7 +477,7 @@ impl Task for StraightenRope {
             let pose = match self.seen_ends[k] {
                 Some(last) if pts.len() < MIN_END_POINTS => last,
                 last => {
-                    anyhow::ensure!(pts.len() >= MIN_END_POINTS, "{} points of {what} (at least {MIN_END_POINTS} needed)", pts.len());
+                    enough_points(&pts, MIN_END_POINTS, what)?;
                     let inits = upright_inits(&pts, Some(TABLE_TOP + self.radius), PI, 4);
                     track(&self.end_shapes[k], &pts, last, &inits, Dof::Upright)
                 }

@@ -7,7 +7,7 @@
 
 use crate::conditions::{held_by, All, Any, Condition, Detected};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::perceive::{require_points, set_body_pose, set_site_pose, site_in_body, track, upright_inits, visible_geoms, Dof, Seen, Shape, MAX_FIT_POINTS};
+use crate::perceive::{enough_points, require_points, set_body_pose, set_site_pose, site_in_body, track, upright_inits, visible_geoms, Dof, Seen, Shape, MAX_FIT_POINTS};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::Action;
@@ -286,7 +286,7 @@ impl Task for SweepToDustpan {
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
         // At least MIN_POINTS balanced points is at least MIN_POINTS seen (each part keeps up to half the cap).
         let pts = seen.points_balanced(&self.broom_geoms, MAX_FIT_POINTS / 2);
-        anyhow::ensure!(pts.len() >= MIN_POINTS, "{} points of the broom (at least {MIN_POINTS} needed)", pts.len());
+        enough_points(&pts, MIN_POINTS, "the broom")?;
         let tip = seen.tip(0);
         let inits: Vec<Isometry3<f64>> = match (self.seen_broom, self.seen_left_tip) {
             // Where the broom would be had it moved with the left's hand since (it does once held): a
@@ -323,7 +323,7 @@ impl Task for SweepToDustpan {
             let pose = match self.seen_dirt[i] {
                 Some(last) if pts.len() < MIN_DIRT_POINTS => last,
                 last => {
-                    anyhow::ensure!(pts.len() >= MIN_DIRT_POINTS, "{} points of dirt piece {i} (at least {MIN_DIRT_POINTS} needed)", pts.len());
+                    enough_points(&pts, MIN_DIRT_POINTS, &format!("dirt piece {i}"))?;
                     let inits = upright_inits(&pts, Some(TABLE_TOP + self.dirt_half), PI / 2.0, 3);
                     track(&self.dirt_shape, &pts, last, &inits, Dof::Upright)
                 }

@@ -11,8 +11,8 @@
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
 use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
 use crate::perceive::{
-    fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof, Jointed, Seen,
-    Shape, STILL,
+    enough_points, fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof,
+    Jointed, Seen, Shape, STILL,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
@@ -449,7 +449,7 @@ impl Task for TakeTrayOutOfOven {
         let oven = match self.seen_oven {
             Some(last) if pts.len() < MIN_OVEN_POINTS || rms_on(&self.oven_shape, &pts, &last) < STILL => last,
             _ => {
-                anyhow::ensure!(pts.len() >= MIN_OVEN_POINTS, "{} points of the oven (at least {MIN_OVEN_POINTS} needed)", pts.len());
+                enough_points(&pts, MIN_OVEN_POINTS, "the oven")?;
                 let mid = ROOT_YAW + YAW_OFFSET;
                 let inits = offset_upright_inits(&self.oven_shape, &pts, crate::geometry::TASK_ROOT_Z, &[mid - MAX_YAW, mid, mid + MAX_YAW]);
                 fit_walled(&self.oven_shape, &pts, &inits, Dof::Upright).expect("three starts").pose
