@@ -57,8 +57,11 @@ enum Cmd {
 }
 
 /// How a run's workers run: threads of one process, or processes (each renders on its own; a process
-/// serialises its renders). `auto`: processes for a policy that sees cameras on more than one worker, threads
-/// otherwise (and always with --record).
+/// serialises its renders). `auto`: processes on more than one worker, threads on one and with --record.
+/// Processes win for every policy, not only camera ones: MuJoCo releases the GIL inside `mj_step`, but each
+/// control tick's crossings (the control write, the state read) hold it, and worker threads queue for it
+/// (the oracle's whole `run --task all --episodes 100` on 2 cores: 221–254 s on threads, 196–211 s on processes,
+/// identical records; README, Speed).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum WorkerMode {
     Auto,
@@ -67,13 +70,12 @@ enum WorkerMode {
 }
 
 /// The worker processes' spawner of a run, or None for threads.
-fn worker_processes(mode: WorkerMode, workers: usize, policy: &str, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
-    let sees_cameras = policy::make_builtin(policy).is_none_or(|p| p.needs().cameras);
+fn worker_processes(mode: WorkerMode, workers: usize, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
     let processes = match mode {
         WorkerMode::Threads => false,
         WorkerMode::Processes if recording => bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads"),
         WorkerMode::Processes => true,
-        WorkerMode::Auto => workers > 1 && sees_cameras && !recording,
+        WorkerMode::Auto => workers > 1 && !recording,
     };
     processes.then(harness::worker_process::Spawner::current).transpose()
 }
@@ -311,7 +313,7 @@ struct RunArgs {
     /// Workers (default: number of cores).
     #[arg(long)]
     workers: Option<usize>,
-    /// Workers as threads or processes (auto: processes for a camera policy on several workers).
+    /// Workers as threads or processes (auto: processes on several workers, threads with --record).
     #[arg(long, value_enum, default_value_t = WorkerMode::Auto)]
     worker_mode: WorkerMode,
     /// Output directory (default: results/runs/<task>-<policy>-seed<S>[-shard<K>of<N>]).
@@ -399,7 +401,7 @@ struct SweepArgs {
     seed: u64,
     #[arg(long)]
     workers: Option<usize>,
-    /// Workers as threads or processes (auto: processes for a camera policy on several workers).
+    /// Workers as threads or processes (auto: processes on several workers, threads with --record).
     #[arg(long, value_enum, default_value_t = WorkerMode::Auto)]
     worker_mode: WorkerMode,
     /// The sweep's directory: DIR/<cell>/<task>/ run directories and DIR/robustness.{md,csv,json,png,svg}.
@@ -447,7 +449,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
-    let processes = worker_processes(a.worker_mode, workers, &a.policy, false)?;
+    let processes = worker_processes(a.worker_mode, workers, false)?;
     let rep = run_sweep(SweepRequest {
         processes,
         tasks: specs,
@@ -657,7 +659,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if servers > 1 && workers < servers {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
     }
-    let processes = worker_processes(a.worker_mode, workers, &a.policy, record.is_some())?;
+    let processes = worker_processes(a.worker_mode, workers, record.is_some())?;
     // One owner per directory: the combined summary's directory and every task's, all taken before any runs.
     let top_lock = if specs.len() > 1 { Some(DirLock::acquire(&out)?) } else { None };
     let mut locks = dirs.iter().map(|d| DirLock::acquire(d).map(Some)).collect::<Result<Vec<_>>>()?;
@@ -886,5 +888,21 @@ fn main() {
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");
         std::process::exit(2);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_runs_several_workers_as_processes_for_every_policy_and_threads_to_record_or_on_one() {
+        assert!(worker_processes(WorkerMode::Auto, 2, false).unwrap().is_some(), "several workers: processes");
+        assert!(worker_processes(WorkerMode::Auto, 1, false).unwrap().is_none(), "one worker: a thread");
+        assert!(worker_processes(WorkerMode::Auto, 2, true).unwrap().is_none(), "a recording: threads");
+        assert!(worker_processes(WorkerMode::Threads, 2, false).unwrap().is_none());
+        assert!(worker_processes(WorkerMode::Processes, 1, false).unwrap().is_some());
+        let refused = worker_processes(WorkerMode::Processes, 2, true).unwrap_err().to_string();
+        assert!(refused.contains("--worker-mode threads"), "{refused}");
     }
 }
