@@ -60,8 +60,8 @@ enum Cmd {
 /// serialises its renders). `auto`: processes on more than one worker, threads on one and with --record.
 /// Processes win for every policy, not only camera ones: MuJoCo releases the GIL inside `mj_step`, but each
 /// control tick's crossings (the control write, the state read) hold it, and worker threads queue for it
-/// (the oracle's whole `run --task all --episodes 100` on 2 cores: 221–254 s on threads, 196–211 s on processes,
-/// identical records; README, Speed).
+/// (the oracle's whole `run --task all --episodes 100` on 2 cores: 221–254 s on threads, 196–211 s on
+/// processes, identical records; README, Speed).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum WorkerMode {
     Auto,
@@ -618,9 +618,12 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     a.ext.check()?;
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
-    if a.worker_mode == WorkerMode::Processes && a.record.record.is_some() {
-        bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads");
+    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if workers == 0 {
+        bail!("--workers must be at least 1");
     }
+    // Before the recording's own checks: a build without the rerun feature still names the worker-mode clash.
+    let processes = worker_processes(a.worker_mode, workers, a.record.record.is_some())?;
     let record = a.record.options()?;
     let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
@@ -641,10 +644,6 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             }
         }
     }
-    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    if workers == 0 {
-        bail!("--workers must be at least 1");
-    }
     let depth_spec = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
     // Only a built-in policy is asked (an external one may be a server to connect to).
     if !(depth_spec.is_none() && repair == policy::repair::Repair::None) && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
@@ -659,7 +658,6 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     if servers > 1 && workers < servers {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
     }
-    let processes = worker_processes(a.worker_mode, workers, record.is_some())?;
     // One owner per directory: the combined summary's directory and every task's, all taken before any runs.
     let top_lock = if specs.len() > 1 { Some(DirLock::acquire(&out)?) } else { None };
     let mut locks = dirs.iter().map(|d| DirLock::acquire(d).map(Some)).collect::<Result<Vec<_>>>()?;

@@ -1,9 +1,10 @@
 //! Runs the episodes of one task over workers: threads of this process, or worker processes
 //! (`worker_process`). Each worker owns its own MuJoCo data and renderer; mujoco releases the GIL inside
 //! mj_step, so physics runs in parallel on threads, while rendering is serialised by a process-wide lock
-//! (see `scenes::Sim::render`) and each tick's crossings hold the GIL, so runs scale better on processes. Episode outcomes depend only on
-//! (run seed, task, episode), so worker count and scheduling order do not change any result; a `--shard K/N`
-//! run evaluates only the episodes i with i mod N = K − 1 (`records::Shard`).
+//! (see `scenes::Sim::render`) and each tick's crossings into Python hold the GIL, so runs scale better on
+//! processes. Episode outcomes depend only on (run seed, task, episode), so worker count and scheduling
+//! order do not change any result; a `--shard K/N` run evaluates only the episodes i with i mod N = K − 1
+//! (`records::Shard`).
 //!
 //! Over several policy servers (`--policy ws://A,ws://B`), worker w starts on server w mod S; an episode
 //! that its server's loss ended is run again from its start (same seed) on the worker's next server, at most

@@ -3,10 +3,11 @@
 //! Rendering is serialised within a process (`scenes::Sim::render`: concurrent software-GL renders on two
 //! threads of one process gave a different image now and then), so a camera-heavy run on worker threads
 //! scales poorly; and even without cameras, worker threads queue for the GIL, which every control tick's
-//! crossings into Python hold (only `mj_step` itself releases it). A worker process has its own interpreter,
-//! MuJoCo and GL context, and steps and renders while the others do. The parent stays the only writer of the run directory: it hands each child episode indices
-//! one at a time over the child's stdin and appends the records the child sends back on its stdout, so a
-//! child that dies loses at most the episode it was running, and nothing written.
+//! crossings into Python hold (only `mj_step` itself releases it). A worker process has its own
+//! interpreter, MuJoCo and GL context, and steps and renders while the others do. The parent stays the only
+//! writer of the run directory: it hands each child episode indices one at a time over the child's stdin
+//! and appends the records the child sends back on its stdout, so a child that dies loses at most the
+//! episode it was running, and nothing written.
 //!
 //! The protocol, one JSON object per line: the parent's first line is the `Job`; then each line is an
 //! episode index; the child answers each with a `Reply`. The child exits when its stdin closes.
