@@ -161,6 +161,13 @@ impl Worker {
         &self.stage_names
     }
 
+    /// Swaps the policy for the episodes that follow (a replay plays each episode's recorded actions back
+    /// through its own policy). The new policy is not bound to the scene: one that needs it must not be set
+    /// here.
+    pub fn set_policy(&mut self, policy: Box<dyn Policy>) -> Box<dyn Policy> {
+        std::mem::replace(&mut self.policy, policy)
+    }
+
     pub fn policy(&self) -> &dyn Policy {
         &*self.policy
     }

@@ -9,6 +9,8 @@ pub mod episode;
 pub mod observe;
 pub mod offline;
 pub mod recording;
+pub mod replay;
+pub mod report;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;

@@ -1,5 +1,7 @@
 //! `harness`: evaluate bimanual keypose policies on the PerAct2 tasks in MuJoCo.
 
+mod cli;
+
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use harness::observe::{ALL_CAMERAS, DEFAULT_CAMERAS};
@@ -51,6 +53,12 @@ enum Cmd {
     /// Wall time of the same episodes on 1 worker, on N worker threads and on N worker processes, and the
     /// speed-ups, measured in one invocation.
     BenchWorkers(BenchWorkersArgs),
+    /// Re-execute recorded episodes from their records alone (no policy), write the views at every keypose as
+    /// PNGs and check each replay against its record.
+    Replay(cli::replay::ReplayArgs),
+    /// A static HTML report (index.html) of run and sweep directories: Table 1 rows, per-task success,
+    /// variations, stages, failure reasons and filmstrips of failed episodes made by replay.
+    Report(cli::report::ReportArgs),
     /// A worker process of `run` or `sweep` (`--worker-mode processes`): started by them, not by hand.
     #[command(hide = true)]
     WorkerProcess,
@@ -209,6 +217,11 @@ struct SnapshotArgs {
     /// Output directory (default: results/snapshots/<task>).
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+fn cmd_replay(a: cli::replay::ReplayArgs) -> Result<()> {
+    let recorder = RecordArgs { record: a.record.clone(), record_episodes: None }.options()?.map(recorder_factory);
+    cli::replay::run(a, recorder)
 }
 
 fn cmd_snapshot(a: SnapshotArgs) -> Result<()> {
@@ -877,6 +890,8 @@ fn main() {
         Cmd::DepthEval(a) => cmd_depth_eval(a),
         Cmd::BenchDepth(a) => cmd_bench_depth(a),
         Cmd::Snapshot(a) => cmd_snapshot(a),
+        Cmd::Replay(a) => cmd_replay(a),
+        Cmd::Report(a) => cli::report::run(a),
         Cmd::Collect(a) => cmd_collect(a),
         Cmd::OfflineEval(a) => cmd_offline_eval(a),
         Cmd::Sweep(a) => cmd_sweep(a),
