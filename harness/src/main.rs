@@ -351,6 +351,10 @@ struct RunArgs {
     depth_repair: String,
     #[command(flatten)]
     record: RecordArgs,
+    /// After the run, write its HTML report to DIR/report (`harness report`: per-task pages, filmstrips of
+    /// failed episodes made by replay).
+    #[arg(long)]
+    report: bool,
     #[command(flatten)]
     sim: SimArgs,
 }
@@ -713,6 +717,13 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         };
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
         println!("per-task summaries combined in {}", out.join("summary.json").display());
+    }
+    let report_dir = out.join("report");
+    if a.report {
+        let stats = harness::report::write_report(std::slice::from_ref(&out), &harness::report::ReportOptions::new(report_dir.clone()), &mut |_| {})?;
+        println!("{}", cli::report::describe(&report_dir, &stats));
+    } else {
+        println!("report: harness report {} --out {} (or run with --report)", out.display(), report_dir.display());
     }
     Ok(())
 }

@@ -37,7 +37,12 @@ struct LoggedArm {
 impl LoggedArm {
     fn keypose(&self) -> ArmKeypose {
         let nan = |v: &Option<f64>| v.unwrap_or(f64::NAN);
-        ArmKeypose { position: self.position.each_ref().map(nan), quat_xyzw: self.quat_xyzw.each_ref().map(nan), gripper_open: self.gripper_open, ignore_collisions: self.ignore_collisions }
+        ArmKeypose {
+            position: self.position.each_ref().map(nan),
+            quat_xyzw: self.quat_xyzw.each_ref().map(nan),
+            gripper_open: self.gripper_open,
+            ignore_collisions: self.ignore_collisions,
+        }
     }
 }
 
@@ -144,7 +149,8 @@ pub struct RecordedRun {
 impl RecordedRun {
     pub fn load(dir: &Path) -> Result<RecordedRun> {
         let cfg_path = dir.join("config.json");
-        let text = std::fs::read_to_string(&cfg_path).with_context(|| format!("{} has no config.json: not a run directory of one task (for `run --task all`, give one task's subdirectory)", dir.display()))?;
+        let text = std::fs::read_to_string(&cfg_path)
+            .with_context(|| format!("{} has no config.json: not a run directory of one task (for `run --task all`, give one task's subdirectory)", dir.display()))?;
         let config: RunConfig = serde_json::from_str(&text).with_context(|| format!("{} is not a run configuration", cfg_path.display()))?;
         let path = dir.join("episodes.jsonl");
         let text = std::fs::read_to_string(&path).with_context(|| format!("{} has no episodes.jsonl (a summary alone cannot be replayed)", dir.display()))?;
@@ -487,6 +493,15 @@ impl Replayer {
                 rec.variation
             );
         }
+        // The view the recorded policy was shown when it ended the episode (no action followed) is the end
+        // state, written below as `final_*`.
+        self.frames.lock().unwrap().retain(|f| {
+            let kept = f.keypose.is_none_or(|k| k < replayed.keyposes);
+            if !kept {
+                let _ = std::fs::remove_file(&f.path);
+            }
+            kept
+        });
         if let (Some(dir), false) = (frame_dir, self.final_cameras.is_empty()) {
             let views = observe_cameras(self.worker.sim_mut(), &self.final_cameras, false, None, &mut Timer::default())?;
             let mut frames = self.frames.lock().unwrap();
