@@ -283,3 +283,22 @@ fn only_the_chosen_episodes_and_failures_are_kept() {
     run_recorded(3, Some("noop"), Some(1), &tmp.path().join("list"), &chosen, "0,2");
     assert_eq!(files(&chosen.join("lift_ball")), vec!["ep0000.rrd".to_string(), "ep0002.rrd".to_string()]);
 }
+
+#[test]
+fn a_replayed_episode_is_recorded_from_its_record_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let rec = tmp.path().join("rrd");
+    // A run without a recording; the recording is made afterwards, by replaying the record.
+    run_ok(&["run", "--task", "lift_ball", "--episodes", "1", "--seed", "3636", "--no-progress", "--out", out.to_str().unwrap()]);
+    let ep = &episodes(&out)[0];
+    let keyposes = ep["keyposes"].as_u64().unwrap() as usize;
+    let text = run_ok(&["replay", out.to_str().unwrap(), "--episode", "0", "--no-frames", "--record", rec.to_str().unwrap()]);
+    assert!(text.contains("1/1 episodes reproduce their records"), "{text}");
+    let s = read(&rec.join("lift_ball/ep0000.rrd")).unwrap();
+    let outcome = if ep["success"].as_bool().unwrap() { format!("success after {keyposes} keyposes") } else { format!("failure after {keyposes} keyposes") };
+    assert!(s.texts[record::LOG].iter().any(|l| l.contains(&outcome)), "{:?}", s.texts[record::LOG]);
+    for camera in CAMERAS {
+        assert_eq!(s.rows(&format!("{}/rgb", record::camera(camera)), "Image:buffer"), keyposes, "{camera}: the run's cameras, one frame per keypose");
+    }
+}
