@@ -570,3 +570,70 @@ pub fn replay_dir(
     }
     Ok(reports)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn recorded(pos_err: [f64; 2], rejected: [Option<String>; 2]) -> RecordedEpisode {
+        let line = serde_json::json!({
+            "task": "lift_ball", "episode": 4, "seed": 9, "variation": 0, "success": false, "keyposes": 1, "stage": 0,
+            "failure_reason": "no success within 1 keyposes",
+            "keypose_log": [{
+                "action": {
+                    "left": {"position": [0.1, null, 0.9], "quat_xyzw": [0.0, 0.0, 0.0, 1.0], "gripper_open": true, "ignore_collisions": false},
+                    "right": {"position": [0.3, -0.2, 0.9], "quat_xyzw": [0.0, 0.0, 0.0, 1.0], "gripper_open": false, "ignore_collisions": true}
+                },
+                "tries": 2, "reached": [false, true], "pos_err": pos_err.map(|v| if v.is_nan() { serde_json::Value::Null } else { v.into() }),
+                "rejected": rejected, "notes": [], "success": false
+            }]
+        });
+        RecordedEpisode::parse(&line.to_string()).unwrap()
+    }
+
+    fn replayed_of(r: &RecordedEpisode) -> EpisodeRecord {
+        let mut e: EpisodeRecord = serde_json::from_value(serde_json::json!({
+            "task": "lift_ball", "episode": 4, "seed": 9, "variation": 0, "instruction": "", "policy": "replay", "success": false,
+            "keyposes": 1, "stage": 0, "failure_reason": "no success within 1 keyposes", "wall_s": 0.0
+        }))
+        .unwrap();
+        e.keypose_log = r.log.iter().map(|k| crate::records::KeyposeRecord { action: k.action, outcome: k.outcome.clone() }).collect();
+        e
+    }
+
+    #[test]
+    fn nulls_in_a_record_are_nans_and_equal_records_agree() {
+        let r = recorded([f64::NAN, 0.002], [Some("non-finite target".into()), None]);
+        assert!(r.log[0].action.left.position[1].is_nan());
+        assert!(r.log[0].outcome.pos_err[0].is_nan());
+        let (d, max) = compare(&r, &replayed_of(&r));
+        assert_eq!(d, None);
+        assert_eq!(max, 0.0);
+    }
+
+    #[test]
+    fn the_first_differing_keypose_and_field_are_named() {
+        let r = recorded([0.001, 0.002], [None, None]);
+        let mut other = replayed_of(&r);
+        other.keypose_log[0].outcome.pos_err[1] = 0.002 + 2e-9;
+        other.keypose_log[0].outcome.rejected[0] = Some("no IK solution".into());
+        let (d, _) = compare(&r, &other);
+        let d = d.expect("differences beyond the tolerance are a divergence");
+        assert_eq!(d.keypose, Some(0));
+        assert!(d.differences.iter().any(|s| s.starts_with("right position error")), "{d}");
+        assert!(d.differences.iter().any(|s| s.starts_with("left rejected")), "{d}");
+        // Within the tolerance, and a NaN against a number.
+        let mut close = replayed_of(&r);
+        close.keypose_log[0].outcome.pos_err[1] = 0.002 + 1e-10;
+        assert_eq!(compare(&r, &close).0, None);
+        close.keypose_log[0].outcome.pos_err[0] = f64::NAN;
+        assert!(compare(&r, &close).0.is_some());
+        // The same keyposes but another outcome.
+        let mut won = replayed_of(&r);
+        won.success = true;
+        won.failure_reason = None;
+        let d = compare(&r, &won).0.unwrap();
+        assert_eq!(d.keypose, None);
+        assert!(d.to_string().starts_with("diverges in the outcome: success: false → true"), "{d}");
+    }
+}

@@ -296,8 +296,13 @@ fn a_replayed_episode_is_recorded_from_its_record_alone() {
     let text = run_ok(&["replay", out.to_str().unwrap(), "--episode", "0", "--no-frames", "--record", rec.to_str().unwrap()]);
     assert!(text.contains("1/1 episodes reproduce their records"), "{text}");
     let s = read(&rec.join("lift_ball/ep0000.rrd")).unwrap();
-    let outcome = if ep["success"].as_bool().unwrap() { format!("success after {keyposes} keyposes") } else { format!("failure after {keyposes} keyposes") };
-    assert!(s.texts[record::LOG].iter().any(|l| l.contains(&outcome)), "{:?}", s.texts[record::LOG]);
+    let log = &s.texts[record::LOG];
+    let ends_as_recorded = if ep["success"].as_bool().unwrap() {
+        log.iter().any(|l| l.starts_with("success:") && l.contains(&format!("({keyposes} keyposes)")))
+    } else {
+        log.iter().any(|l| l.contains(&format!("failure after {keyposes} keyposes")))
+    };
+    assert!(ends_as_recorded, "the recording ends as the record: {log:?}");
     for camera in CAMERAS {
         assert_eq!(s.rows(&format!("{}/rgb", record::camera(camera)), "Image:buffer"), keyposes, "{camera}: the run's cameras, one frame per keypose");
     }

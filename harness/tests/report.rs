@@ -184,7 +184,8 @@ fn the_report_of_a_13_task_run_and_a_sweep_opens_in_a_browser_with_its_numbers_a
     let mut browser = Browser::launch(&binary);
     browser.open(&out.join("index.html"));
     let facts: Value = serde_json::from_str(browser.eval(PAGE_FACTS).as_str().unwrap()).unwrap();
-    let counts: Vec<(String, u64, u64)> = facts["counts"].as_array().unwrap().iter().map(|c| (c[0].as_str().unwrap().into(), c[1].as_u64().unwrap(), c[2].as_u64().unwrap())).collect();
+    let counts: Vec<(String, u64, u64)> =
+        facts["counts"].as_array().unwrap().iter().map(|c| (c[0].as_str().unwrap().into(), c[1].as_u64().unwrap(), c[2].as_u64().unwrap())).collect();
     assert_eq!(counts, expected, "the index's success counts are the summary's");
     let images = facts["images"].as_array().unwrap();
     assert!(images.iter().any(|i| i["src"].as_str().unwrap().ends_with("robustness.png")), "the sweep's plot is on the index");
