@@ -11,7 +11,7 @@
 //! once per server, and the record keeps the lost attempts (`lost_attempts`) and the server that ran it.
 
 use crate::episode::{EpisodeObserver, Worker};
-use crate::records::{DirLock, EpisodeRecord, LostAttempt, RunConfig, RunDir, Summary};
+use crate::records::{DirLock, EpisodeRecord, LostAttempt, Provenance, RunConfig, RunDir, Summary};
 use crate::worker_process::{Spawner, WorkerProcess};
 use anyhow::{anyhow, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -58,6 +58,7 @@ pub struct RunResult {
 }
 
 pub fn run(req: RunRequest) -> Result<RunResult> {
+    let started = std::time::SystemTime::now();
     let lock = match req.lock {
         Some(l) => l,
         None => DirLock::acquire(&req.out)?,
@@ -177,6 +178,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     summary.label = req.label.clone();
     // A resumed run that ran nothing now keeps the stage names its earlier summary had.
     summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names };
+    summary.provenance = Some(Provenance::collect(started)?);
     dir.write_summary(&summary)?;
     Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
 }

@@ -191,3 +191,44 @@ fn record_without_the_rerun_feature_names_the_build_that_has_it() {
     assert!(err.contains("cargo build --release --features rerun"), "{err}");
     assert!(!out.join("episodes.jsonl").exists(), "nothing ran");
 }
+
+/// Seconds since the epoch of an RFC 3339 time, as GNU `date` reads it (a parser independent of the
+/// harness's), None when `date` refuses it.
+fn epoch_secs(rfc3339: &str) -> Option<u64> {
+    let o = Command::new("date").args(["-u", "-d", rfc3339, "+%s"]).output().ok()?;
+    o.status.success().then(|| String::from_utf8_lossy(&o.stdout).trim().parse().ok()).flatten()
+}
+
+#[test]
+fn summary_records_the_commit_versions_cpu_and_times_of_the_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let now = || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs();
+    let before = now();
+    run_ok(&["run", "--task", "lift_ball", "--policy", "noop", "--episodes", "1", "--seed", "8181", "--workers", "1", "--no-progress", "--out", out.to_str().unwrap()]);
+    let after = now();
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let p = &s["provenance"];
+    // The test runs inside the checkout the binary was built from (cargo rebuilds it when HEAD moves).
+    let head = Command::new("git").arg("-C").arg(env!("CARGO_MANIFEST_DIR")).args(["rev-parse", "HEAD"]).output().unwrap();
+    assert!(head.status.success(), "the tests run inside a git checkout");
+    let commit = p["git_commit"].as_str().unwrap_or_default();
+    assert_eq!(commit, String::from_utf8_lossy(&head.stdout).trim(), "{p}");
+    assert!(commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit()), "{commit}");
+    assert!(p["git_dirty"].is_boolean(), "{p}");
+    assert_eq!(p["mujoco_version"], s["mujoco_version"]);
+    assert_eq!(p["mujoco_version"], "4.0.1");
+    let python = p["python_version"].as_str().unwrap_or_default();
+    let parts: Vec<&str> = python.split('.').collect();
+    assert!(parts.len() == 3 && parts[0] == "3" && parts[1].parse::<u32>().is_ok(), "{python}");
+    assert!(!p["cpu_model"].as_str().unwrap_or_default().trim().is_empty(), "{p}");
+    assert!(p["cpu_cores"].as_u64().unwrap_or(0) >= 1, "{p}");
+    let (start, end) = (p["started_at"].as_str().unwrap_or_default(), p["finished_at"].as_str().unwrap_or_default());
+    for t in [start, end] {
+        // RFC 3339 in UTC to the second: YYYY-MM-DDTHH:MM:SSZ.
+        let shape = t.len() == 20 && t.char_indices().all(|(i, c)| matches!((i, c), (4 | 7, '-') | (10, 'T') | (13 | 16, ':') | (19, 'Z')) || c.is_ascii_digit());
+        assert!(shape, "{t} is not RFC 3339 UTC");
+    }
+    let (a, b) = (epoch_secs(start).expect("date reads started_at"), epoch_secs(end).expect("date reads finished_at"));
+    assert!(before <= a && a <= b && b <= after, "{before} <= {a} <= {b} <= {after}");
+}

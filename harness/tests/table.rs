@@ -123,6 +123,7 @@ fn task_summary(task: &str, policy: &str, episodes: u64, successes: u64) -> Summ
         config: json!({"seed": 7}),
         policy_metadata: Value::Null,
         depth_error: None,
+        provenance: None,
     }
 }
 

@@ -6,8 +6,8 @@ pub mod sim;
 mod writer;
 
 pub use sim::{
-    add_feature_packages, extend_sys_path, init_python, mujoco_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics, GEOM_BOX,
-    GEOM_CAPSULE, GEOM_CYLINDER, GEOM_ELLIPSOID, GEOM_MESH, GEOM_PLANE, GEOM_SPHERE,
+    add_feature_packages, extend_sys_path, init_python, mujoco_version, python_version, Contact, ModelInfo, ObjKind, RenderSettings, RenderWhat, Sim, SimState, SiteKinematics,
+    GEOM_BOX, GEOM_CAPSULE, GEOM_CYLINDER, GEOM_ELLIPSOID, GEOM_MESH, GEOM_PLANE, GEOM_SPHERE,
 };
 pub use writer::SceneWriter;
 

@@ -287,6 +287,15 @@ pub fn mujoco_version() -> Result<String> {
     Python::attach(|py| -> PyResult<String> { bridge(py)?.getattr("version")?.call0()?.extract() }).map_err(py_err)
 }
 
+/// The embedded interpreter's version, e.g. `3.12.3` (with its suffix, e.g. `3.13.0rc1`, on a pre-release).
+pub fn python_version() -> Result<String> {
+    init_python()?;
+    Ok(Python::attach(|py| {
+        let v = py.version_info();
+        format!("{}.{}.{}{}", v.major, v.minor, v.patch, v.suffix.unwrap_or(""))
+    }))
+}
+
 pub(crate) fn py_err(e: PyErr) -> anyhow::Error {
     Python::attach(|py| {
         let tb = e.traceback(py).and_then(|t| t.format().ok()).unwrap_or_default();

@@ -7,8 +7,10 @@
 //! directory's lock (`lock`) while it writes, so one directory has one owner at a time; `merge` joins the
 //! directories of `--shard K/N` runs into one.
 
+mod git;
 pub mod lock;
 pub mod merge;
+pub mod provenance;
 pub mod shard;
 
 use anyhow::{bail, Context, Result};
@@ -22,6 +24,7 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
 pub use lock::DirLock;
+pub use provenance::Provenance;
 pub use shard::Shard;
 
 pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -334,6 +337,11 @@ pub struct Summary {
     /// The depth error of what the policy saw, pooled over the episodes that record one (`DepthError`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_error: Option<DepthError>,
+    /// The harness's commit, the MuJoCo and Python versions, the CPU, and when the run started and this
+    /// summary was written (`Provenance`). Written by `harness run`; absent from older summaries and from
+    /// merged ones (each shard's own summary keeps its provenance).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
 }
 
 /// The combined `summary.json` of `harness run --task all`: every task's summary, in registry order.
@@ -398,6 +406,7 @@ impl Summary {
                 a.merge(&b);
                 a
             }),
+            provenance: None,
         }
     }
 }
