@@ -54,6 +54,18 @@ enum Cmd {
     /// A worker process of `run` or `sweep` (`--worker-mode processes`): started by them, not by hand.
     #[command(hide = true)]
     WorkerProcess,
+    /// Print the command-line reference (docs/cli.md) as Markdown, generated from these definitions:
+    /// `cargo run --release -p harness -- cli-reference > docs/cli.md`.
+    #[command(hide = true)]
+    CliReference,
+}
+
+/// The command-line reference, docs/cli.md: every (visible) subcommand, argument and default, from the clap
+/// definitions themselves, so it says what the binary accepts (a test compares the committed file).
+fn cli_reference() -> String {
+    let options = clap_markdown::MarkdownOptions::new().title("Command-line reference".into()).show_footer(false);
+    let body = clap_markdown::help_markdown_custom::<Cli>(&options);
+    format!("<!-- Generated from the clap definitions in harness/src/main.rs; do not edit. Regenerate with\n     cargo run --release -p harness -- cli-reference > docs/cli.md -->\n\n{body}")
 }
 
 /// How a run's workers run: threads of one process, or processes (each renders on its own; a process
@@ -882,6 +894,10 @@ fn main() {
         Cmd::Sweep(a) => cmd_sweep(a),
         Cmd::BenchWorkers(a) => cmd_bench_workers(a),
         Cmd::WorkerProcess => harness::worker_process::serve(),
+        Cmd::CliReference => {
+            print!("{}", cli_reference());
+            Ok(())
+        }
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");
