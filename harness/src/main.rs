@@ -503,16 +503,21 @@ enum Format {
     Markdown,
     Latex,
     Csv,
+    /// Every row and cell with its per-seed runs (seed, success rate, episodes).
+    Json,
+    /// Markdown, LaTeX and CSV.
     All,
 }
 
 #[derive(Args)]
 struct TableArgs {
-    /// Result directories (or summary.json files) to add as measured rows.
+    /// Result directories (or summary.json files) to add as measured rows. Several directories of one row
+    /// (label) and task that differ only in the seed are averaged: mean ± sample standard deviation (n − 1)
+    /// of the per-seed success rates; directories that differ in anything else, or repeat a seed, are refused.
     dirs: Vec<PathBuf>,
     #[arg(long, value_enum, default_value_t = Format::Markdown)]
     format: Format,
-    /// Also write table.md, table.tex and table.csv into this directory.
+    /// Also write table.md, table.tex, table.csv and table.json into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Also print the staged scores in the layout of the MV-Actor paper's Table 2 beside the success table
@@ -732,10 +737,12 @@ fn cmd_table(a: TableArgs) -> Result<()> {
     let md = table.to_markdown();
     let tex = table.to_latex();
     let csv = table.to_csv();
+    let json = table.to_json();
     match a.format {
         Format::Markdown => print!("{md}"),
         Format::Latex => print!("{tex}"),
         Format::Csv => print!("{csv}"),
+        Format::Json => print!("{json}"),
         Format::All => print!("{md}\n{tex}\n{csv}"),
     }
     let staged = if a.staged { Some(harness::table::staged_markdown(&layout, &harness::table::load_staged(&layout, &a.dirs)?)?) } else { None };
@@ -750,7 +757,8 @@ fn cmd_table(a: TableArgs) -> Result<()> {
         std::fs::write(dir.join("table.md"), &md)?;
         std::fs::write(dir.join("table.tex"), &tex)?;
         std::fs::write(dir.join("table.csv"), &csv)?;
-        eprintln!("wrote table.md, table.tex, table.csv to {}", dir.display());
+        std::fs::write(dir.join("table.json"), &json)?;
+        eprintln!("wrote table.md, table.tex, table.csv, table.json to {}", dir.display());
     }
     Ok(())
 }

@@ -13,6 +13,8 @@ use harness::records::{RunAllSummary, Summary};
 use harness::table::{load_measured, Layout, Mark, MeasuredCell, RowKind, Table, MEASURED_CATEGORY, REFERENCE_CATEGORY};
 use serde_json::{json, Value};
 
+mod common;
+
 /// The project's copy of the data (the same file the library embeds).
 fn data() -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("table/data/mv_actor_tables.json");
@@ -128,7 +130,7 @@ fn task_summary(task: &str, policy: &str, episodes: u64, successes: u64) -> Summ
 }
 
 fn cell(method: &str, policy: &str, task: &str, pct: f64, src: &str) -> MeasuredCell {
-    MeasuredCell { method: method.into(), policy: policy.into(), task: task.into(), success_pct: pct, episodes: 10, source: src.into() }
+    MeasuredCell { method: method.into(), policy: policy.into(), task: task.into(), success_pct: pct, episodes: 10, source: src.into(), seed: None, config: Value::Null }
 }
 
 fn col(name: &str) -> usize {
@@ -352,7 +354,7 @@ fn measured_single_task_row() {
     let file = write_json(&dir, &task_summary("lift_ball", "mine", 100, 100));
     let layout = Layout::paper();
     let cells = load_measured(&layout, std::slice::from_ref(&dir)).unwrap();
-    assert_eq!(cells, [cell("mine", "mine", "LB", 100.0, "x")].map(|c| MeasuredCell { episodes: 100, source: file.clone(), ..c }));
+    assert_eq!(cells, [cell("mine", "mine", "LB", 100.0, "x")].map(|c| MeasuredCell { episodes: 100, source: file.clone(), seed: Some(7), config: json!({"seed": 7}), ..c }));
     let table = Table::build(&layout, &cells).unwrap();
     let row = table.rows().last().unwrap();
     assert_eq!((row.method.as_str(), row.category.as_str(), row.kind), ("mine", MEASURED_CATEGORY, RowKind::Measured));
@@ -380,6 +382,9 @@ fn measured_single_task_row() {
     assert_eq!(rec["episodes"], "LB:100");
     assert_eq!(rec["source"], file.display().to_string());
     assert_eq!(rec["avg_cited"], "");
+    // One run: no ±, and its seed in `seeds` (seed = success % / episodes).
+    assert_eq!((rec["avg_std"].as_str(), rec["std"].as_str(), rec["seeds"].as_str()), ("", "", "LB:7=100.0/100"));
+    assert!(!md.contains('±') && !tex.contains("\\pm"), "{md}");
     assert!(paper_order().iter().filter(|a| *a != "LB").all(|a| rec[a].is_empty()));
     fs::remove_dir_all(dir).unwrap();
 }
@@ -507,7 +512,7 @@ fn a_task_the_paper_lacks_gets_its_own_column() {
     assert!(tex.contains("Method & Category & SB \\\\"), "{tex}");
     let csv = csv_records(&table);
     let header = parse_csv(&table.to_csv())[0].clone();
-    assert_eq!(header[header.len() - 5..], ["TO", "SB", "source", "avg_cited", "episodes"]);
+    assert_eq!(header[header.len() - 8..], ["TO", "SB", "source", "avg_cited", "episodes", "avg_std", "std", "seeds"]);
     let rec = csv.iter().find(|r| r["method"] == "mine").unwrap();
     assert_eq!((rec["SB"].as_str(), rec["avg_over_tasks"].as_str(), rec["episodes"].as_str()), ("70.0", "1", "LB:10;SB:10"));
     fs::remove_dir_all(root).unwrap();
@@ -530,7 +535,8 @@ fn committed_reference_tables_are_regenerated() {
     let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
     let prefix = format!("{}/", root.display());
     let csv = table.to_csv().replace(&prefix, "results/reference/");
-    for (file, text) in [("table.md", table.to_markdown()), ("table.tex", table.to_latex()), ("table.csv", csv)] {
+    let json = table.to_json().replace(&prefix, "results/reference/");
+    for (file, text) in [("table.md", table.to_markdown()), ("table.tex", table.to_latex()), ("table.csv", csv), ("table.json", json)] {
         assert_eq!(
             fs::read_to_string(root.join(file)).unwrap(),
             text,
@@ -546,10 +552,13 @@ fn duplicate_task_is_an_error_naming_both_paths() {
     let b = write_json(&root.join("run2"), &task_summary("LB", "oracle", 100, 97));
     let err = load_measured(&Layout::paper(), &[root.join("run1"), root.join("run2")]).unwrap_err().to_string();
     assert!(err.contains("oracle") && err.contains("LB"), "{err}");
+    // Both summaries say seed 7: the same seed twice, not two seeds to average.
+    assert!(err.contains("twice with seed 7"), "{err}");
     assert!(err.contains(&a.display().to_string()) && err.contains(&b.display().to_string()), "{err}");
     // Table::build checks cells from any source the same way.
     let err = Table::build(&Layout::paper(), &[cell("p", "p", "LB", 50.0, "one.json"), cell("p", "p", "lift_ball", 50.0, "two.json")]).unwrap_err().to_string();
     assert!(err.contains("one.json") && err.contains("two.json"), "{err}");
+    assert!(err.contains("without a recorded seed"), "{err}");
     fs::remove_dir_all(root).unwrap();
 }
 
@@ -570,5 +579,149 @@ fn missing_summary_is_an_error() {
     let root = temp_dir("missing");
     let err = format!("{:#}", load_measured(&Layout::paper(), std::slice::from_ref(&root)).unwrap_err());
     assert!(err.contains("summary.json"), "{err}");
+    fs::remove_dir_all(root).unwrap();
+}
+
+/// The test policy whose lift_ball success rate differs from seed to seed (it holds still on about half the
+/// episodes, chosen by where the ball starts), and the seeds of these tests (no other test uses them).
+const SOME: &str = "python:harness/tests/policies/some_episodes.py:SomeEpisodes";
+const HOLD: &str = "python:policy/examples/hold_policy.py:Hold";
+const SEEDS: [u64; 3] = [7101, 7102, 7105];
+
+/// `harness run` of 4 episodes into `out`, labelled `some`, then `extra` flags (at most 6 keyposes unless they
+/// say otherwise).
+fn run_seed(out: &Path, task: &str, policy: &str, seed: u64, extra: &[&str]) -> PathBuf {
+    let seed = seed.to_string();
+    let mut args = vec!["run", "--task", task, "--policy", policy, "--label", "some", "--episodes", "4", "--seed", &seed, "--workers", "1", "--no-progress"];
+    if !extra.contains(&"--max-keyposes") {
+        args.extend(["--max-keyposes", "6"]);
+    }
+    args.extend_from_slice(extra);
+    args.extend(["--out", out.to_str().unwrap()]);
+    common::run_ok(&args);
+    out.to_path_buf()
+}
+
+fn read_summary(dir: &Path) -> Summary {
+    serde_json::from_str(&fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Sample standard deviation, n − 1 (what papers report).
+fn sample_sd(v: &[f64]) -> f64 {
+    let m = mean(v);
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
+}
+
+/// One decimal, rounded half away from zero (as the table rounds).
+fn d1(x: f64) -> String {
+    format!("{:.1}", (x * 10.0).round() / 10.0)
+}
+
+/// Three seeds of one run on two tasks (lift_ball by the seed-dependent policy, push_box held still): each
+/// cell is the mean ± sample std of the per-seed rates, Avg. the mean of the cells ± the sample std of the
+/// per-seed averages, all computed here from the summaries; Markdown, LaTeX, CSV, JSON and --staged carry it.
+#[test]
+fn seeds_of_one_run_average_to_mean_and_sample_std() {
+    let root = temp_dir("seeds");
+    let mut dirs = Vec::new();
+    for seed in SEEDS {
+        dirs.push(run_seed(&root.join(format!("lb-{seed}")), "lift_ball", SOME, seed, &[]));
+        dirs.push(run_seed(&root.join(format!("pb-{seed}")), "push_box", HOLD, seed, &[]));
+    }
+    let pct = |d: &PathBuf| {
+        let s = read_summary(d);
+        100.0 * s.successes as f64 / s.episodes as f64
+    };
+    let lb: Vec<f64> = dirs.iter().step_by(2).map(pct).collect();
+    let pb: Vec<f64> = dirs.iter().skip(1).step_by(2).map(pct).collect();
+    assert!(lb.iter().any(|&x| x != lb[0]), "the seeds must give different lift_ball rates for the test to test the spread: {lb:?}");
+    let (lb_mean, lb_sd, pb_mean, pb_sd) = (mean(&lb), sample_sd(&lb), mean(&pb), sample_sd(&pb));
+    // Avg.: the mean of the two cells as shown; its ±: the spread of the per-seed means over the two tasks.
+    let avg = ((lb_mean * 10.0).round() + (pb_mean * 10.0).round()) / 20.0;
+    let per_seed: Vec<f64> = lb.iter().zip(&pb).map(|(a, b)| (a + b) / 2.0).collect();
+    let avg_sd = sample_sd(&per_seed);
+
+    let layout = Layout::registry().unwrap();
+    let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
+    let row = table.row("some").unwrap();
+    let lb_col = layout.column_index("LB").unwrap();
+    assert_eq!(row.seeds(lb_col).iter().map(|v| v.seed.unwrap()).collect::<Vec<_>>(), SEEDS);
+    assert!((row.std(lb_col).unwrap() - lb_sd).abs() < 1e-9 && (row.std(0).unwrap() - avg_sd).abs() < 1e-9);
+    assert_eq!(row.episodes[layout.task_index("LB").unwrap()], Some(12));
+
+    let m = markdown_cells(&table.to_markdown(), "some");
+    assert_eq!(unmark(&m["LB"]), format!("{} ± {}", d1(lb_mean), d1(lb_sd)));
+    assert_eq!(unmark(&m["PB"]), format!("{} ± {}", d1(pb_mean), d1(pb_sd)));
+    assert_eq!(m["Avg."], format!("{} ± {} (2/13)", d1(avg), d1(avg_sd)));
+    let notes = table.notes().join("\n");
+    assert!(notes.contains("sample standard deviation (n − 1)") && notes.contains("some (seeds 7101, 7102, 7105)"), "{notes}");
+    let tex = table.to_latex();
+    assert!(tex.contains(&format!("{} $\\pm$ {}", d1(lb_mean), d1(lb_sd))), "{tex}");
+    assert!(tex.contains("(n $-$ 1)"), "{tex}");
+
+    let csv = csv_records(&table);
+    let rec = csv.iter().find(|r| r["method"] == "some").unwrap();
+    assert_eq!((rec["LB"].clone(), rec["avg"].clone(), rec["avg_std"].clone()), (d1(lb_mean), d1(avg), d1(avg_sd)));
+    assert_eq!(rec["std"], format!("PB:{};LB:{}", d1(pb_sd), d1(lb_sd)));
+    assert_eq!(rec["episodes"], "PB:12;LB:12");
+    let runs = |v: &[f64]| SEEDS.iter().zip(v).map(|(s, p)| format!("{s}={}/4", d1(*p))).collect::<Vec<_>>().join(",");
+    assert_eq!(rec["seeds"], format!("PB:{};LB:{}", runs(&pb), runs(&lb)));
+
+    // --format json: per seed, its exact rate and episodes; the spread unrounded.
+    let mut args: Vec<&str> = vec!["table", "--format", "json"];
+    args.extend(dirs.iter().map(|d| d.to_str().unwrap()));
+    let json: Value = serde_json::from_slice(&common::run_ok(&args).stdout).unwrap();
+    let row = json["rows"].as_array().unwrap().iter().find(|r| r["method"] == "some").unwrap().clone();
+    let cell = &row["cells"]["LB"];
+    assert!((cell["std"].as_f64().unwrap() - lb_sd).abs() < 1e-9, "{cell}");
+    let seeds: Vec<(u64, f64, u64)> =
+        cell["seeds"].as_array().unwrap().iter().map(|v| (v["seed"].as_u64().unwrap(), v["success_pct"].as_f64().unwrap(), v["episodes"].as_u64().unwrap())).collect();
+    assert_eq!(seeds, SEEDS.iter().zip(&lb).map(|(s, p)| (*s, *p, 4)).collect::<Vec<_>>());
+    assert!((row["avg_std"].as_f64().unwrap() - avg_sd).abs() < 1e-9, "{row}");
+    let avg_seeds: Vec<f64> = row["avg_seeds"].as_array().unwrap().iter().map(|v| v["avg_pct"].as_f64().unwrap()).collect();
+    assert_eq!(avg_seeds, per_seed);
+
+    // --staged: the staged scores the same way.
+    args[2] = "markdown";
+    args.push("--staged");
+    let out = String::from_utf8(common::run_ok(&args).stdout).unwrap();
+    let staged: Vec<f64> = dirs.iter().step_by(2).map(|d| 100.0 * read_summary(d).mean_staged_score).collect();
+    let line = out.lines().find(|l| l.starts_with("| some | ")).unwrap();
+    assert!(line.contains(&format!("| {:.1} ± {:.1} |", mean(&staged), sample_sd(&staged))), "{line}\n{staged:?}");
+    fs::remove_dir_all(root).unwrap();
+}
+
+/// A run of the row and task that differs in more than the seed (here --max-keyposes, then the grasp mode)
+/// is refused, naming the field with both values and both directories; by the CLI too.
+#[test]
+fn a_run_differing_in_more_than_the_seed_is_refused_naming_the_field() {
+    let root = temp_dir("seeds-differ");
+    let base = run_seed(&root.join("base"), "lift_ball", SOME, SEEDS[0], &[]);
+    let fewer = run_seed(&root.join("fewer"), "lift_ball", SOME, SEEDS[1], &["--max-keyposes", "5"]);
+    let rlbench = run_seed(&root.join("rlbench"), "lift_ball", SOME, SEEDS[1], &["--grasp", "rlbench"]);
+    let layout = Layout::registry().unwrap();
+    for (other, field) in [(&fewer, "max_keyposes: 6 → 5"), (&rlbench, "control.grasp: \"physical\" → \"rlbench\"")] {
+        let err = load_measured(&layout, &[base.clone(), other.clone()]).unwrap_err().to_string();
+        assert!(err.contains(field) && err.contains("differ in more than the seed"), "{err}");
+        assert!(err.contains(&base.join("summary.json").display().to_string()) && err.contains(&other.join("summary.json").display().to_string()), "{err}");
+        let o = common::harness(&["table", base.to_str().unwrap(), other.to_str().unwrap()]);
+        assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains(field), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    fs::remove_dir_all(root).unwrap();
+}
+
+/// The same seed given twice (two directories of one run) is refused, naming the seed and both directories.
+#[test]
+fn the_same_seed_twice_is_refused() {
+    let root = temp_dir("seeds-twice");
+    let a = run_seed(&root.join("a"), "lift_ball", SOME, SEEDS[0], &[]);
+    let b = run_seed(&root.join("b"), "lift_ball", SOME, SEEDS[0], &[]);
+    let err = load_measured(&Layout::registry().unwrap(), &[a.clone(), b.clone()]).unwrap_err().to_string();
+    assert!(err.contains(&format!("twice with seed {}", SEEDS[0])) && err.contains("some"), "{err}");
+    assert!(err.contains(&a.display().to_string()) && err.contains(&b.display().to_string()), "{err}");
     fs::remove_dir_all(root).unwrap();
 }

@@ -33,7 +33,15 @@
 //! * Reference rows (the built-in `oracle`, which reads true simulator state,
 //!   and `noop`) bound what a policy can score; they are not methods, so they
 //!   go last under a rule and category of their own and are never marked.
-//! * The three formats are rendered from one cell model ([`Row`] with its marks)
+//! * Several run directories of one row and task that differ only in the seed
+//!   make one cell: the mean of the per-seed success rates ± their sample
+//!   standard deviation (n − 1, as papers report), e.g. `62.5 ± 17.7`. Avg. is
+//!   the mean over tasks of those means; its ± is the sample standard deviation
+//!   over seeds of the per-seed averages over tasks, given only when every task
+//!   of the row has the same seeds. Runs that differ in anything else (their
+//!   config but the seed and worker count), or the same seed twice, are refused
+//!   ([`seeds`]). A cell of one directory shows no ±.
+//! * The formats are rendered from one cell model ([`Row`] with its marks)
 //!   so they cannot drift apart. Markdown marks best as `**x**` and second as
 //!   `<u>x</u>` (the paper underlines; `_x_` would render as italics, which is
 //!   not what the paper means, while GitHub renders `<u>`). LaTeX uses
@@ -42,10 +50,10 @@
 mod layout;
 mod load;
 mod render;
+pub mod seeds;
 mod staged;
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 
@@ -54,6 +62,7 @@ use layout::{fmt_tenths, paper, pct_tenths, to_tenths};
 pub use layout::{Layout, TaskColumn, AVG};
 pub use load::{load_measured, MeasuredCell};
 pub use render::{csv_field, Format};
+pub use seeds::{sample_std, SeedValue, SEED_FREE_FIELDS};
 pub use staged::{load_staged, staged_markdown, StagedCell};
 
 /// Category given to rows of learned policies measured by this harness.
@@ -100,8 +109,10 @@ pub struct Row {
     pub source: String,
     /// The average printed in the paper (cited rows only).
     pub avg_cited: Option<f64>,
-    /// Episode counts per task of the layout (measured rows only).
+    /// Episode counts per task of the layout, summed over the cell's seeds (measured rows only).
     pub episodes: Vec<Option<u64>>,
+    /// The runs of each task of the layout, sorted by seed (measured rows only; one for a single directory).
+    seeds: Vec<Vec<SeedValue>>,
     /// Per-task cells in tenths of a percent, per task of the layout; `None` = unreported.
     tenths: Vec<Option<i64>>,
     /// Marks per column (0 = Avg.).
@@ -120,6 +131,7 @@ impl Row {
             source,
             avg_cited: None,
             episodes: vec![None; n],
+            seeds: vec![Vec::new(); n],
             tenths: vec![None; n],
             marks: vec![Mark::Plain; n + 1],
             paper_tasks: layout.paper_tasks(),
@@ -162,6 +174,36 @@ impl Row {
         self.value(0)
     }
 
+    /// The runs averaged in a task column (col ≥ 1), sorted by seed: empty for cited cells.
+    pub fn seeds(&self, col: usize) -> &[SeedValue] {
+        col.checked_sub(1).and_then(|t| self.seeds.get(t)).map_or(&[], |v| v.as_slice())
+    }
+
+    /// The ± of a column: for a task (col ≥ 1) the sample standard deviation (n − 1) of its per-seed rates,
+    /// for Avg. (col 0) that of the per-seed averages ([`Row::seed_averages`]). None for a single run.
+    pub fn std(&self, col: usize) -> Option<f64> {
+        if col == 0 {
+            self.seed_averages().and_then(|a| sample_std(&a.iter().map(|(_, v)| *v).collect::<Vec<_>>()))
+        } else {
+            sample_std(&self.seeds(col).iter().map(|v| v.pct).collect::<Vec<_>>())
+        }
+    }
+
+    /// Per seed, the mean of its rates over the reported paper tasks, when every one of them has the same
+    /// two or more seeds (what Avg.'s ± is computed from); None otherwise.
+    pub fn seed_averages(&self) -> Option<Vec<(u64, f64)>> {
+        let cells: Vec<&[SeedValue]> = self.seeds[..self.paper_tasks].iter().filter(|v| !v.is_empty()).map(|v| v.as_slice()).collect();
+        if cells.len() != self.reported() {
+            return None;
+        }
+        seeds::seed_averages(&cells)
+    }
+
+    /// True when some task of the row averages several seeds.
+    pub fn has_seeds(&self) -> bool {
+        self.seeds.iter().any(|v| v.len() > 1)
+    }
+
     pub fn mark(&self, col: usize) -> Mark {
         self.marks[col]
     }
@@ -184,20 +226,27 @@ pub struct Table {
     rows: Vec<Row>,
 }
 
-/// Checks measured cells (known task, valid percentage, each task at most once
-/// per row) and returns each cell's task index. Shared by [`load_measured`],
-/// which wants to fail early, and [`Table::build`], which may get cells from
-/// elsewhere.
+/// Checks measured cells (known task, valid percentage, several cells of one
+/// row and task only from runs that differ in the seed alone) and returns each
+/// cell's task index. Shared by [`load_measured`], which wants to fail early,
+/// and [`Table::build`], which may get cells from elsewhere.
 fn resolve(layout: &Layout, cells: &[MeasuredCell]) -> Result<Vec<usize>> {
-    let mut seen: BTreeMap<(&str, usize), &Path> = BTreeMap::new();
+    let mut seen: BTreeMap<(&str, usize), Vec<&MeasuredCell>> = BTreeMap::new();
     let mut out = Vec::with_capacity(cells.len());
     for c in cells {
         let t = layout.task_index(&c.task).ok_or_else(|| load::unknown_task(layout, &c.source, &c.task))?;
         pct_tenths(c.success_pct).with_context(|| format!("{}: {} on {}", c.source.display(), c.method, c.task))?;
-        if let Some(prev) = seen.insert((c.method.as_str(), t), &c.source) {
-            let task = &layout.tasks()[t];
-            bail!("row '{}' has task {} ({}) twice: {} and {}", c.method, task.abbr, task.name, prev.display(), c.source.display());
+        let earlier = seen.entry((c.method.as_str(), t)).or_default();
+        let task = &layout.tasks()[t];
+        for prev in earlier.iter() {
+            seeds::check_same_run_but_seed(
+                &c.method,
+                &format!("{} ({})", task.abbr, task.name),
+                (prev.seed, &prev.config, prev.source.as_path()),
+                (c.seed, &c.config, c.source.as_path()),
+            )?;
         }
+        earlier.push(c);
         out.push(t);
     }
     Ok(out)
@@ -206,9 +255,11 @@ fn resolve(layout: &Layout, cells: &[MeasuredCell]) -> Result<Vec<usize>> {
 impl Table {
     /// Cited rows, then one row per distinct measured `method` (in order of
     /// first appearance): learned policies, then reference rows (ordered as
-    /// `policy::BUILTIN_POLICIES`: oracle, noop). Errors on unknown tasks,
-    /// invalid rates, a task given twice for one row, or a row mixing a
-    /// reference policy with a learned one.
+    /// `policy::BUILTIN_POLICIES`: oracle, noop). Several cells of one row and
+    /// task are seeds of one run, averaged. Errors on unknown tasks, invalid
+    /// rates, a task given twice for one row by runs that differ in more than
+    /// the seed (or by the same seed), or a row mixing a reference policy with a
+    /// learned one.
     pub fn build(layout: &Layout, measured: &[MeasuredCell]) -> Result<Table> {
         let tasks = resolve(layout, measured)?;
         let p = paper();
@@ -251,8 +302,11 @@ impl Table {
                     c.source.display()
                 );
             }
-            row.tenths[t] = Some(to_tenths(c.success_pct));
-            row.episodes[t] = Some(c.episodes);
+            let at = row.seeds[t].partition_point(|v| v.seed < c.seed);
+            row.seeds[t].insert(at, SeedValue { seed: c.seed, pct: c.success_pct, episodes: c.episodes, source: c.source.clone() });
+            let pcts: Vec<f64> = row.seeds[t].iter().map(|v| v.pct).collect();
+            row.tenths[t] = Some(to_tenths(seeds::mean(&pcts)));
+            row.episodes[t] = Some(row.seeds[t].iter().map(|v| v.episodes).sum());
             let src = c.source.display().to_string();
             if !row.source.split("; ").any(|s| s == src) {
                 if !row.source.is_empty() {
@@ -315,12 +369,36 @@ impl Table {
         if !extra.is_empty() {
             notes.push(format!("Tasks registered here that the paper's Table 1 lacks (not part of Avg.): {}.", extra.join(", ")));
         }
+        let seeded: Vec<&Row> = self.rows.iter().filter(|r| r.has_seeds()).collect();
+        if !seeded.is_empty() {
+            notes.push(
+                "a ± b: mean ± sample standard deviation (n − 1) of the per-seed success rates of runs that differ only in the seed; Avg. is the mean over tasks of the per-task means, its ± the sample standard deviation over seeds of the per-seed averages over tasks (given only when every task of the row has the same seeds)."
+                    .to_string(),
+            );
+            let described: Vec<String> = seeded.iter().map(|r| format!("{} ({})", r.method, self.seed_list(r))).collect();
+            notes.push(format!("Seeds: {}.", described.join("; ")));
+        }
         if self.rows.iter().any(|r| r.kind == RowKind::Reference) {
             notes.push(format!(
                 "{REFERENCE_CATEGORY}: the built-in policies (oracle: the task expert, reading true simulator state; perception: the same expert on poses fitted to the cameras' segmented depth with the objects' models; noop: holds still) bound what a policy can score; they are not methods and get no marks."
             ));
         }
         notes
+    }
+}
+
+impl Table {
+    /// The seeds of a row's cells: `seeds 11, 12, 13` when every task has the same ones, else per task
+    /// (`LB: 11, 12 / PB: 11`); an unknown seed is `?`.
+    fn seed_list(&self, r: &Row) -> String {
+        let show = |v: &[SeedValue]| v.iter().map(|s| s.seed.map_or("?".to_string(), |x| x.to_string())).collect::<Vec<_>>().join(", ");
+        let cells: Vec<(usize, &Vec<SeedValue>)> = r.seeds.iter().enumerate().filter(|(_, v)| !v.is_empty()).collect();
+        let first = cells.first().map(|(_, v)| show(v)).unwrap_or_default();
+        if cells.iter().all(|(_, v)| show(v) == first) {
+            format!("seeds {first}")
+        } else {
+            cells.iter().map(|(t, v)| format!("{}: {}", self.layout.tasks()[*t].abbr, show(v))).collect::<Vec<_>>().join(" / ")
+        }
     }
 }
 

@@ -22,6 +22,12 @@ pub struct MeasuredCell {
     pub episodes: u64,
     /// The summary.json this cell came from (for error messages and the CSV).
     pub source: PathBuf,
+    /// The run's seed (the summary's `config.seed`); None when the summary does not record it. Cells of one
+    /// row and task with different seeds are averaged (`crate::seeds`).
+    pub seed: Option<u64>,
+    /// The summary's `config` (the run's config.json and its episode and worker counts), which the seeds of
+    /// one cell must agree on but for the seed.
+    pub config: serde_json::Value,
 }
 
 /// Reads measured cells from result directories (each holding `summary.json`)
@@ -30,7 +36,8 @@ pub struct MeasuredCell {
 /// `tasks` key). The row name is the first non-empty of the task summary's
 /// `label`, the combined summary's `label`, then the same two `policy`s.
 /// Unknown keys are ignored, so the runner can add fields. Errors on unknown
-/// tasks, inconsistent counts, and a task given twice for one row.
+/// tasks, inconsistent counts, and a task given twice for one row unless the
+/// runs differ in the seed alone (then [`super::Table::build`] averages them).
 pub fn load_measured(layout: &Layout, paths: &[PathBuf]) -> Result<Vec<MeasuredCell>> {
     let mut cells = Vec::new();
     for p in paths {
@@ -80,6 +87,8 @@ fn cell(layout: &Layout, s: &Summary, parent: &RunAllSummary, file: &Path) -> Re
         success_pct: 100.0 * s.successes as f64 / n as f64,
         episodes: n,
         source: file.to_path_buf(),
+        seed: s.config.get("seed").and_then(serde_json::Value::as_u64),
+        config: s.config.clone(),
     })
 }
 

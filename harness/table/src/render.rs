@@ -1,8 +1,8 @@
-//! Markdown, LaTeX and CSV, all rendered from one cell model ([`Row`] with its
+//! Markdown, LaTeX, CSV and JSON, all rendered from one cell model ([`Row`] with its
 //! marks) so they cannot drift apart.
 
 use super::layout::{fmt_tenths, to_tenths};
-use super::{Mark, Row, Table, DAGGER};
+use super::{Mark, Row, RowKind, Table, DAGGER};
 
 /// Output formats with markup (shared with `depth_eval`'s tables).
 #[derive(Clone, Copy, PartialEq)]
@@ -35,6 +35,8 @@ impl Format {
                 (Format::Latex, '~') => out.push_str("\\textasciitilde{}"),
                 (Format::Latex, '^') => out.push_str("\\textasciicircum{}"),
                 (Format::Latex, '†') => out.push_str("$^\\dagger$"),
+                (Format::Latex, '±') => out.push_str("$\\pm$"),
+                (Format::Latex, '−') => out.push_str("$-$"),
                 _ => out.push(ch),
             }
         }
@@ -74,13 +76,18 @@ impl Table {
         self.render(Format::Latex)
     }
 
-    /// Display text of one cell: value, mark, `(k/13)` for partial averages,
-    /// dagger for a disagreeing cited average.
+    /// Display text of one cell: value (± the seeds' sample standard
+    /// deviation when it averages several), mark, `(k/13)` for partial
+    /// averages, dagger for a disagreeing cited average.
     fn cell_text(&self, row: &Row, col: usize, f: Format) -> String {
         let Some(t) = row.value_tenths(col) else {
             return f.dash().to_string();
         };
-        let mut s = f.marked(fmt_tenths(t), row.marks[col]);
+        let mut value = fmt_tenths(t);
+        if let Some(sd) = row.std(col) {
+            value.push_str(&format!(" {} {}", f.escape("±"), fmt_tenths(to_tenths(sd))));
+        }
+        let mut s = f.marked(value, row.marks[col]);
         if col == 0 {
             if !row.is_full() {
                 s.push_str(&format!(" ({}/{})", row.reported(), row.paper_tasks));
@@ -145,12 +152,17 @@ impl Table {
     /// marks, empty cells for unreported. `avg` is recomputed over
     /// `avg_over_tasks` of the paper's tasks; `avg_cited` is the paper's printed
     /// average (so a disagreement is visible by comparing the two); `episodes`
-    /// lists measured episode counts as `LB:100;PB:50`.
+    /// lists measured episode counts as `LB:100;PB:50` (summed over a cell's
+    /// seeds). A cell of several seeds holds their mean; `avg_std` is Avg.'s ±
+    /// (empty when it has none), `std` lists the cells' ± as `LB:17.7;PB:5.0`,
+    /// and `seeds` every run of every measured cell as
+    /// `LB:11=75.0/4,12=50.0/4;PB:11=100.0/4` (seed = success % / episodes;
+    /// `?` for a seed the summary does not record).
     pub fn to_csv(&self) -> String {
         let tasks = self.layout.tasks();
         let mut header = vec!["method", "category", "avg", "avg_over_tasks"];
         header.extend(tasks.iter().map(|t| t.abbr.as_str()));
-        header.extend(["source", "avg_cited", "episodes"]);
+        header.extend(["source", "avg_cited", "episodes", "avg_std", "std", "seeds"]);
         let mut out = header.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(",") + "\n";
         for r in &self.rows {
             let mut f = vec![r.method.clone(), r.category.clone()];
@@ -161,11 +173,73 @@ impl Table {
             f.push(r.avg_cited.map(|a| fmt_tenths(to_tenths(a))).unwrap_or_default());
             let eps: Vec<String> = tasks.iter().zip(&r.episodes).filter_map(|(t, e)| e.map(|e| format!("{}:{e}", t.abbr))).collect();
             f.push(eps.join(";"));
+            f.push(r.std(0).map(|sd| fmt_tenths(to_tenths(sd))).unwrap_or_default());
+            let stds: Vec<String> = tasks.iter().enumerate().filter_map(|(i, t)| r.std(i + 1).map(|sd| format!("{}:{}", t.abbr, fmt_tenths(to_tenths(sd))))).collect();
+            f.push(stds.join(";"));
+            let runs: Vec<String> = tasks
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !r.seeds(i + 1).is_empty())
+                .map(|(i, t)| {
+                    let each: Vec<String> =
+                        r.seeds(i + 1).iter().map(|v| format!("{}={}/{}", v.seed.map_or("?".into(), |s| s.to_string()), fmt_tenths(to_tenths(v.pct)), v.episodes)).collect();
+                    format!("{}:{}", t.abbr, each.join(","))
+                })
+                .collect();
+            f.push(runs.join(";"));
             let quoted: Vec<String> = f.iter().map(|s| csv_field(s)).collect();
             out.push_str(&quoted.join(","));
             out.push('\n');
         }
         out
+    }
+}
+
+impl Table {
+    /// The table as JSON, for machines: every row with its Avg. as shown (and its ± unrounded, with the
+    /// per-seed averages it comes from), and per task column its value as shown, ± (unrounded, null for one
+    /// run), episodes and the runs it averages (seed, exact success %, episodes, summary path); then the notes.
+    pub fn to_json(&self) -> String {
+        use serde_json::{json, Value};
+        let tasks = self.layout.tasks();
+        let rows: Vec<Value> = self
+            .rows
+            .iter()
+            .map(|r| {
+                let mut cells = serde_json::Map::new();
+                for (i, t) in tasks.iter().enumerate() {
+                    let Some(value) = r.value(i + 1) else { continue };
+                    let runs: Vec<Value> =
+                        r.seeds(i + 1).iter().map(|v| json!({"seed": v.seed, "success_pct": v.pct, "episodes": v.episodes, "source": v.source.display().to_string()})).collect();
+                    cells.insert(t.abbr.clone(), json!({"value": value, "std": r.std(i + 1), "episodes": r.episodes[i], "seeds": runs}));
+                }
+                let kind = match r.kind {
+                    RowKind::Cited => "cited",
+                    RowKind::Measured => "measured",
+                    RowKind::Reference => "reference",
+                };
+                json!({
+                    "method": r.method,
+                    "category": r.category,
+                    "kind": kind,
+                    "source": r.source,
+                    "avg": r.avg(),
+                    "avg_std": r.std(0),
+                    "avg_over_tasks": r.reported(),
+                    "avg_cited": r.avg_cited,
+                    "avg_seeds": r.seed_averages().map(|a| a.iter().map(|(seed, avg)| json!({"seed": seed, "avg_pct": avg})).collect::<Vec<_>>()),
+                    "cells": cells,
+                })
+            })
+            .collect();
+        let doc = json!({
+            "std": "sample standard deviation (n - 1) over seeds",
+            "tasks": tasks.iter().map(|t| json!({"abbr": t.abbr, "name": t.name})).collect::<Vec<_>>(),
+            "paper_tasks": self.layout.paper_tasks(),
+            "rows": rows,
+            "notes": self.notes(),
+        });
+        serde_json::to_string_pretty(&doc).expect("a table serialises") + "\n"
     }
 }
 

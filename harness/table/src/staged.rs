@@ -13,6 +13,7 @@ use records::{RunAllSummary, Summary};
 use serde::Deserialize;
 
 use super::layout::{Layout, DATA};
+use super::seeds::{check_same_run_but_seed, mean, sample_std, seed_averages, SeedValue};
 
 /// One measured staged score: one row (label) on one task.
 #[derive(Debug, Clone)]
@@ -22,6 +23,11 @@ pub struct StagedCell {
     pub score_pct: f64,
     pub episodes: u64,
     pub stage_names: Vec<String>,
+    /// The run's seed and config (as in `MeasuredCell`): cells of one row and task that differ only in the
+    /// seed are averaged, mean ± sample standard deviation (n − 1).
+    pub seed: Option<u64>,
+    pub config: serde_json::Value,
+    pub source: PathBuf,
 }
 
 /// Reads the staged scores of run summaries (directories or summary.json files; single-task or `--task all`).
@@ -39,7 +45,21 @@ pub fn load_staged(layout: &Layout, paths: &[PathBuf]) -> Result<Vec<StagedCell>
         for s in &all.tasks {
             let abbr = layout.task_abbr(&s.task).ok_or_else(|| anyhow!("{}: unknown task {}", file.display(), s.task))?.to_string();
             let method = [&s.label, &all.label, &s.policy, &all.policy].into_iter().find(|n| !n.is_empty()).cloned().unwrap_or_default();
-            cells.push(StagedCell { method, task: abbr, score_pct: 100.0 * s.mean_staged_score, episodes: s.episodes, stage_names: s.stage_names.clone() });
+            let seed = s.config.get("seed").and_then(serde_json::Value::as_u64);
+            let c = StagedCell {
+                method,
+                task: abbr,
+                score_pct: 100.0 * s.mean_staged_score,
+                episodes: s.episodes,
+                stage_names: s.stage_names.clone(),
+                seed,
+                config: s.config.clone(),
+                source: file.clone(),
+            };
+            for prev in cells.iter().filter(|p: &&StagedCell| p.method == c.method && p.task == c.task) {
+                check_same_run_but_seed(&c.method, &c.task, (prev.seed, &prev.config, &prev.source), (c.seed, &c.config, &c.source))?;
+            }
+            cells.push(c);
         }
     }
     Ok(cells)
@@ -79,12 +99,33 @@ pub fn staged_markdown(layout: &Layout, cells: &[StagedCell]) -> Result<String> 
     );
     out.push_str(&format!("| Method | Avg. | {} |\n", tasks.join(" | ")));
     out.push_str(&format!("|---|---:|{}\n", tasks.iter().map(|_| "---:|").collect::<String>()));
+    let pm = |v: f64, sd: Option<f64>| sd.map_or(format!("{v:.1}"), |sd| format!("{v:.1} ± {sd:.1}"));
+    let mut seeded = false;
     for m in &methods {
-        let vals: Vec<Option<f64>> = tasks.iter().map(|t| cells.iter().find(|c| c.method == *m && c.task == *t).map(|c| c.score_pct)).collect();
+        // Per task, the runs of this row (several: seeds, averaged).
+        let runs: Vec<Vec<SeedValue>> = tasks
+            .iter()
+            .map(|t| {
+                cells
+                    .iter()
+                    .filter(|c| c.method == *m && c.task == *t)
+                    .map(|c| SeedValue { seed: c.seed, pct: c.score_pct, episodes: c.episodes, source: c.source.clone() })
+                    .collect()
+            })
+            .collect();
+        seeded |= runs.iter().any(|r| r.len() > 1);
+        let pcts = |r: &[SeedValue]| r.iter().map(|v| v.pct).collect::<Vec<_>>();
+        let vals: Vec<Option<f64>> = runs.iter().map(|r| (!r.is_empty()).then(|| mean(&pcts(r)))).collect();
         let have: Vec<f64> = vals.iter().flatten().copied().collect();
-        let avg = if have.is_empty() { "-".to_string() } else { format!("{:.1}", have.iter().sum::<f64>() / have.len() as f64) };
+        let reported: Vec<&[SeedValue]> = runs.iter().filter(|r| !r.is_empty()).map(|r| r.as_slice()).collect();
+        let avg_sd = seed_averages(&reported).and_then(|a| sample_std(&a.iter().map(|(_, v)| *v).collect::<Vec<_>>()));
+        let avg = if have.is_empty() { "-".to_string() } else { pm(mean(&have), avg_sd) };
         let avg = if have.len() < tasks.len() { format!("{avg} ({}/{})", have.len(), tasks.len()) } else { avg };
-        out.push_str(&format!("| {} | {avg} | {} |\n", m.replace('|', "\\|"), vals.iter().map(|v| v.map_or("-".into(), |v| format!("{v:.1}"))).collect::<Vec<_>>().join(" | ")));
+        let shown: Vec<String> = runs.iter().zip(&vals).map(|(r, v)| v.map_or("-".into(), |v| pm(v, sample_std(&pcts(r))))).collect();
+        out.push_str(&format!("| {} | {avg} | {} |\n", m.replace('|', "\\|"), shown.join(" | ")));
+    }
+    if seeded {
+        out.push_str("\na ± b: mean ± sample standard deviation (n − 1) of the per-seed staged scores of runs that differ only in the seed; Avg.'s ± is over seeds of the per-seed averages (only when every task has the same seeds).\n");
     }
     out.push_str("\nStages (score when reached):\n\n");
     for t in &tasks {
