@@ -26,7 +26,8 @@ pub fn git_state(dir: &Path) -> GitState {
     };
     let commit = git(&["rev-parse", "--verify", "-q", "HEAD"]).filter(|c| is_commit_hash(c));
     let Some(commit) = commit else { return GitState { commit: "unknown".into(), dirty: None, watch: Vec::new() } };
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty());
+    // --no-optional-locks: status must not refresh the index, which would rerun this script on every build.
+    let dirty = git(&["--no-optional-locks", "status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty());
     let mut names = vec!["HEAD".to_string(), "packed-refs".into(), "index".into()];
     names.extend(git(&["symbolic-ref", "-q", "HEAD"]));
     // `--git-path` resolves each name where git keeps it (a worktree's HEAD and index in its own git
