@@ -180,11 +180,18 @@ fn local_shards_run_at_once_and_merge() {
         .output()
         .unwrap();
     assert!(o.status.success());
+    let merged = json(&out.join("merged/summary.json"));
+    // The merge's provenance holds its two shards' (each run's own start and end).
+    let parts = merged["provenance"]["parts"].as_array().unwrap();
+    assert_eq!(parts.len(), 2, "{merged}");
+    assert!(parts.iter().all(|p| p["git_commit"] == merged["provenance"]["git_commit"] && p["started_at"].as_str().unwrap() <= p["finished_at"].as_str().unwrap()));
+    // Wall times and provenance (when, where) are the run's own; everything else must agree.
     let strip = |mut v: Value| {
         v.as_object_mut().unwrap().remove("mean_episode_wall_s");
+        v.as_object_mut().unwrap().remove("provenance");
         v
     };
-    assert_eq!(strip(json(&out.join("merged/summary.json"))), strip(json(&full.join("summary.json"))));
+    assert_eq!(strip(merged), strip(json(&full.join("summary.json"))));
     assert!(out.join("shard-1.log").exists() && out.join("shard-2.log").exists());
     // A shard that fails stops the merge, naming the shard.
     let o = Command::new("bash")

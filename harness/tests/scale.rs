@@ -46,6 +46,8 @@ fn outcome(r: &Value) -> Value {
 
 fn without_timings(mut summary: Value) -> Value {
     summary.as_object_mut().unwrap().remove("mean_episode_wall_s");
+    // When and where the summary was written (its provenance) is the run's own too.
+    summary.as_object_mut().unwrap().remove("provenance");
     summary
 }
 

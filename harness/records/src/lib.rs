@@ -338,8 +338,8 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_error: Option<DepthError>,
     /// The harness's commit, the MuJoCo and Python versions, the CPU, and when the run started and this
-    /// summary was written (`Provenance`). Written by `harness run`; absent from older summaries and from
-    /// merged ones (each shard's own summary keeps its provenance).
+    /// summary was written (`Provenance`; a merged summary's is the merge's, with its inputs' as `parts`).
+    /// Absent from summaries written before it existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub provenance: Option<Provenance>,
 }

@@ -10,7 +10,7 @@
 //! with the combined summary.json rebuilt.
 
 use crate::lock::{DirLock, LOCK_FILE};
-use crate::{config_diff, write_atomic, EpisodeRecord, RunAllSummary, RunConfig, Shard, Summary, IDENTITY_EXCEPT};
+use crate::{config_diff, write_atomic, EpisodeRecord, Provenance, RunAllSummary, RunConfig, Shard, Summary, IDENTITY_EXCEPT};
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -235,6 +235,7 @@ fn merged_config(p: &Plan) -> RunConfig {
 }
 
 fn write_plan(p: Plan, lock: DirLock) -> Result<MergedTask> {
+    let started = std::time::SystemTime::now();
     let config = merged_config(&p);
     let out = lock.dir().to_path_buf();
     let mut lines = String::new();
@@ -272,6 +273,9 @@ fn write_plan(p: Plan, lock: DirLock) -> Result<MergedTask> {
         .iter()
         .find_map(|i| i.summary_field("stage_names").and_then(|v| serde_json::from_value::<Vec<String>>(v.clone()).ok()).filter(|v| !v.is_empty()))
         .unwrap_or_default();
+    let mut provenance = Provenance::collect(started)?;
+    provenance.parts = p.inputs.iter().filter_map(|i| i.summary_field("provenance").and_then(|v| serde_json::from_value(v.clone()).ok())).collect();
+    summary.provenance = Some(provenance);
     write_atomic(&out.join("summary.json"), &serde_json::to_string_pretty(&summary)?)?;
     let provenance: Vec<Value> = p
         .inputs

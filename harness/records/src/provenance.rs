@@ -42,6 +42,11 @@ pub struct Provenance {
     pub started_at: String,
     /// When the summary was written, UTC, RFC 3339.
     pub finished_at: String,
+    /// A merged summary's (`harness merge`): the provenance of each input summary that records one, in input
+    /// order, while the fields above are the merge's own (its start and write time). Empty, and absent from
+    /// the JSON, for a run's summary.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub parts: Vec<Provenance>,
 }
 
 impl Provenance {
@@ -56,6 +61,7 @@ impl Provenance {
             cpu_cores: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
             started_at: rfc3339_utc(started),
             finished_at: rfc3339_utc(SystemTime::now()),
+            parts: Vec::new(),
         })
     }
 }
