@@ -725,3 +725,23 @@ fn the_same_seed_twice_is_refused() {
     assert!(err.contains(&a.display().to_string()) && err.contains(&b.display().to_string()), "{err}");
     fs::remove_dir_all(root).unwrap();
 }
+
+/// Avg. has a ± only when every task of the row has the same seeds: with LB on seeds 1, 2, 3 and PB on 1, 2
+/// the cells keep theirs and Avg. (the mean of the cells) has none; the note lists each task's seeds.
+#[test]
+fn avg_has_no_spread_when_the_tasks_have_different_seeds() {
+    let seeded = |task: &str, seed: u64, pct: f64| MeasuredCell {
+        seed: Some(seed),
+        config: json!({"seed": seed, "max_keyposes": 25}),
+        ..cell("m", "python:m.py:M", task, pct, &format!("{task}-{seed}.json"))
+    };
+    let cells = [seeded("LB", 1, 40.0), seeded("LB", 2, 60.0), seeded("LB", 3, 80.0), seeded("PB", 1, 10.0), seeded("PB", 2, 30.0)];
+    let table = Table::build(&Layout::paper(), &cells).unwrap();
+    let m = markdown_cells(&table.to_markdown(), "m");
+    // LB: mean 60, sample std sqrt((400 + 0 + 400) / 2) = 20; PB: mean 20, std sqrt((100 + 100) / 1) = 14.1.
+    assert_eq!((m["LB"].as_str(), m["PB"].as_str(), m["Avg."].as_str()), ("60.0 ± 20.0", "20.0 ± 14.1", "40.0 (2/13)"));
+    assert_eq!(table.row("m").unwrap().std(0), None);
+    assert!(table.notes().iter().any(|n| n == "Seeds: m (PB: 1, 2 / LB: 1, 2, 3)."), "{:?}", table.notes());
+    let rec = csv_records(&table).into_iter().find(|r| r["method"] == "m").unwrap();
+    assert_eq!((rec["avg_std"].as_str(), rec["std"].as_str(), rec["episodes"].as_str()), ("", "PB:14.1;LB:20.0", "PB:20;LB:30"));
+}
