@@ -62,6 +62,18 @@ enum Cmd {
     /// A worker process of `run` or `sweep` (`--worker-mode processes`): started by them, not by hand.
     #[command(hide = true)]
     WorkerProcess,
+    /// Print the command-line reference (docs/cli.md) as Markdown, generated from these definitions:
+    /// `cargo run --release -p harness -- cli-reference > docs/cli.md`.
+    #[command(hide = true)]
+    CliReference,
+}
+
+/// The command-line reference, docs/cli.md: every (visible) subcommand, argument and default, from the clap
+/// definitions themselves, so it says what the binary accepts (a test compares the committed file).
+fn cli_reference() -> String {
+    let options = clap_markdown::MarkdownOptions::new().title("Command-line reference".into()).show_footer(false);
+    let body = clap_markdown::help_markdown_custom::<Cli>(&options);
+    format!("<!-- Generated from the clap definitions in harness/src/main.rs; do not edit. Regenerate with\n     cargo run --release -p harness -- cli-reference > docs/cli.md -->\n\n{body}")
 }
 
 /// How a run's workers run: threads of one process, or processes (each renders on its own; a process
@@ -508,16 +520,21 @@ enum Format {
     Markdown,
     Latex,
     Csv,
+    /// Every row and cell with its per-seed runs (seed, success rate, episodes).
+    Json,
+    /// Markdown, LaTeX and CSV.
     All,
 }
 
 #[derive(Args)]
 struct TableArgs {
-    /// Result directories (or summary.json files) to add as measured rows.
+    /// Result directories (or summary.json files) to add as measured rows. Several directories of one row
+    /// (label) and task that differ only in the seed are averaged: mean ± sample standard deviation (n − 1)
+    /// of the per-seed success rates; directories that differ in anything else, or repeat a seed, are refused.
     dirs: Vec<PathBuf>,
     #[arg(long, value_enum, default_value_t = Format::Markdown)]
     format: Format,
-    /// Also write table.md, table.tex and table.csv into this directory.
+    /// Also write table.md, table.tex, table.csv and table.json into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Also print the staged scores in the layout of the MV-Actor paper's Table 2 beside the success table
@@ -744,10 +761,12 @@ fn cmd_table(a: TableArgs) -> Result<()> {
     let md = table.to_markdown();
     let tex = table.to_latex();
     let csv = table.to_csv();
+    let json = table.to_json();
     match a.format {
         Format::Markdown => print!("{md}"),
         Format::Latex => print!("{tex}"),
         Format::Csv => print!("{csv}"),
+        Format::Json => print!("{json}"),
         Format::All => print!("{md}\n{tex}\n{csv}"),
     }
     let staged = if a.staged { Some(harness::table::staged_markdown(&layout, &harness::table::load_staged(&layout, &a.dirs)?)?) } else { None };
@@ -762,7 +781,8 @@ fn cmd_table(a: TableArgs) -> Result<()> {
         std::fs::write(dir.join("table.md"), &md)?;
         std::fs::write(dir.join("table.tex"), &tex)?;
         std::fs::write(dir.join("table.csv"), &csv)?;
-        eprintln!("wrote table.md, table.tex, table.csv to {}", dir.display());
+        std::fs::write(dir.join("table.json"), &json)?;
+        eprintln!("wrote table.md, table.tex, table.csv, table.json to {}", dir.display());
     }
     Ok(())
 }
@@ -908,6 +928,10 @@ fn main() {
         Cmd::Sweep(a) => cmd_sweep(a),
         Cmd::BenchWorkers(a) => cmd_bench_workers(a),
         Cmd::WorkerProcess => harness::worker_process::serve(),
+        Cmd::CliReference => {
+            print!("{}", cli_reference());
+            Ok(())
+        }
     };
     if let Err(e) = r {
         eprintln!("harness: error: {e:#}");
