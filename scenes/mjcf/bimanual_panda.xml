@@ -12,7 +12,8 @@
   World frame: PerAct2's (rlbench/task_design_bimanual.ttt).  Task roots sit at (0.25, 0, 0.752); the
   table top is z = 0.7500 (x in [-0.50, 1.10], y in [-0.55, 0.55]).  The two Pandas stand on the table at
   opposite ends, facing each other across the task, as in PerAct2 (link0 frames read from a CoppeliaSim
-  extraction of the scene, consistent with dual_panda.ttm; reference/peract2_layout.md (a)):
+  extraction of the scene, consistent with dual_panda.ttm: alinjar1996/3d_flowmatch_actor@e402a47
+  mujoco_transfer/configs/peract2_scene.json; README.md, "Sources", S1):
     left  link0 (-0.2425672, 0.0222053, 0.7502148), yaw +5.000 deg (faces +x)
     right link0 ( 0.7920418, -0.2436097, 0.7502148), yaw 180 deg   (faces -x)
   The right gripper works the -y half of the task, the left gripper the +y half.
@@ -119,7 +120,7 @@
            specular="0 0 0" castshadow="false"/>
     <geom name="floor" type="plane" size="4 4 0.05" material="floor"/>
 
-    <!-- Table [READ: peract2_layout.md (a)]: top at z = 0.7500, footprint centre (0.30, 0), half extents
+    <!-- Table [READ S1, README.md "Sources"]: top at z = 0.7500, footprint centre (0.30, 0), half extents
          (0.80, 0.55): x in [-0.50, 1.10], y in [-0.55, 0.55].  Both robots stand on it.  The task roots are
          2 mm higher (0.752), as in RLBench; objects rest on the top. -->
     <geom name="table" type="box" size="0.8 0.55 0.025" pos="0.3 0 0.725" material="table"/>
@@ -142,8 +143,8 @@
       <site name="task_area_center" class="marker" size="0.004"/>
     </body>
 
-    <!-- Static cameras at the single-arm RLBench poses [READ: peract2_layout.md (b), from RLBench's own demo
-         extrinsics]; that the bimanual scene keeps them is INFERRED (the front camera likely, ~80%; the
+    <!-- Static cameras at the single-arm RLBench poses [READ S6, README.md "Sources": the camera
+         extrinsics of RLBench's own single-arm test demo]; that the bimanual scene keeps them is INFERRED (the front camera likely, ~80%; the
          over-shoulder and overhead plausible, ~55%).  40 deg field of view.  MuJoCo cameras look along their
          -z with y up: xyaxes = RLBench's sensor axes times diag(-1, 1, -1).  RLBench's near/far planes
          (0.01-4.5 front, 0.01-3.2/3.3 shoulders and overhead) cannot be set per camera in MuJoCo: all cameras

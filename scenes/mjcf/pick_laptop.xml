@@ -1,7 +1,7 @@
 <!--
   pick_laptop.xml: PerAct2 bimanual_pick_laptop in MuJoCo, written from primitives with the numbers of
-  PerAct2's model (reference/peract2_models/pick_laptop.txt, [TTM]) and the audit's PL section
-  (reference/peract2_audit.md §4).  Coordinates in comments are in the task-root frame (world (0.25, 0,
+  PerAct2's model ([TTM]: RLBench's rlbench/task_ttms/bimanual_pick_laptop.ttm) and its task code
+  (rlbench/bimanual_tasks/bimanual_pick_laptop.py), markusgrotz/RLBench@8af748c5.  Coordinates in comments are in the task-root frame (world (0.25, 0,
   0.752) at yaw 0); the task code places both free bodies with the root's sampled pose.
   Holder [TTM laptop_holder]: a box 0.4 x 0.3 x 0.1, 12 kg, dynamic, centred at (-0.014, -0.074), on the
   table.

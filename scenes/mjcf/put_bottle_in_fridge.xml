@@ -1,7 +1,7 @@
 <!--
   put_bottle_in_fridge.xml: PerAct2 bimanual_put_bottle_in_fridge (BF) in MuJoCo, written from primitives.
-  Numbers from PerAct2's model (reference/peract2_models/put_bottle_in_fridge.txt, [TTM]) and the audit's BF
-  section; positions in the task-root frame at yaw 0, root at world (0.25, 0, 0.752).
+  Numbers from PerAct2's model ([TTM]: RLBench's rlbench/task_ttms/bimanual_put_bottle_in_fridge.ttm) and its
+  task code (rlbench/bimanual_tasks/bimanual_put_bottle_in_fridge.py), markusgrotz/RLBench@8af748c5; positions in the task-root frame at yaw 0, root at world (0.25, 0, 0.752).
 
   Fridge [TTM fridge_base]: static (RLBench's is_static_workspace: the fridge never moves), base centre at
   root (0.4166, 0.2916), yaw 45 deg, 0.344 wide x 0.2445 deep x 0.955 tall (z -0.0016 .. 0.9536).  The body

@@ -1,7 +1,7 @@
 <!--
   put_item_in_drawer.xml: PerAct2 bimanual_put_item_in_drawer in MuJoCo, written from primitives with the
-  numbers of PerAct2's model (reference/peract2_models/put_item_in_drawer.txt, [TTM]) and the audit's ID
-  section (reference/peract2_audit.md §4).  Every coordinate below is in the task-root frame: the body
+  numbers of PerAct2's model ([TTM]: RLBench's rlbench/task_ttms/bimanual_put_item_in_drawer.ttm) and its
+  task code (rlbench/bimanual_tasks/bimanual_put_item_in_drawer.py), markusgrotz/RLBench@8af748c5.  Every coordinate below is in the task-root frame: the body
   `chest` is the task root (world (0.25, 0, 0.752) at yaw 0, 2 mm above the table top), and the task code
   places it (free joint `chest_joint`) with the root's sampled pose.
   Chest [TTM drawer_frame, drawer_legs]: a shell of 5 plates 7.5 mm thick, open toward +y (toward the left

@@ -1,7 +1,7 @@
 <!--
   take_tray_out_of_oven.xml: PerAct2 bimanual_take_tray_out_of_oven (TO) in MuJoCo, written from primitives.
-  Numbers from PerAct2's model (reference/peract2_models/take_tray_out_of_oven.txt, [TTM]) and the audit's TO
-  section.  Everything hangs off the free body `oven`, whose frame is RLBench's boundary root
+  Numbers from PerAct2's model ([TTM]: RLBench's rlbench/task_ttms/bimanual_take_tray_out_of_oven.ttm) and its
+  task code (rlbench/bimanual_tasks/bimanual_take_tray_out_of_oven.py), markusgrotz/RLBench@8af748c5.  Everything hangs off the free body `oven`, whose frame is RLBench's boundary root
   `oven_boundary_root` [TTM: root (0.025, 0.064), yaw 52.6 deg; a plane 0.3 x 0.55 in front of the oven]:
   the task code places that root in the workspace (yaw 52.6 deg +-45 deg) as RLBench's _place_task does.
   In this frame (read from the model by turning its root-frame positions by -52.6 deg): x points into the

@@ -59,7 +59,8 @@ pub fn shoulder_to_wrist(arm: usize, tcp: Vector3<f64>, approach: Vector3<f64>) 
 pub const TASK_CENTER: [f64; 3] = [0.25, 0.0, TASK_ROOT_Z];
 /// RLBench's `workspace` plane, in which `_place_task` samples each task's boundary root. Its size is in the
 /// scene file, which is not public; this one is INFERRED from the 100 released lift_ball evaluation starts
-/// (reference/peract2_layout.md (d): the ball's root spans about x 0.10–0.41, y −0.09–0.19 with lift_ball's
+/// (PerAct2's released lift_ball test episodes, 3DFA's `peract2_test` set; scenes/mjcf/README.md, "Decoded
+/// model facts": the ball's root spans about x 0.10–0.41, y −0.09–0.19 with lift_ball's
 /// bounding box, which fits a plane of about 0.60–0.65 × 0.88 m about (0.25, 0)).
 pub const WORKSPACE: SpawnBoundary = SpawnBoundary { center: [TASK_CENTER[0], TASK_CENTER[1]], half: [0.31, 0.44] };
 

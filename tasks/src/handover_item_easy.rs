@@ -19,7 +19,8 @@ const INSTRUCTIONS: [&str; 2] = ["bring me the item", "hand over the object"];
 /// The item's offset from its boundary plane's centre [TTM: item (0.0002, 0.2249), plane centre (0, 0.25)].
 const ITEM_OFFSET: Vector3<f64> = Vector3::new(0.0002, -0.0251, 0.0);
 /// RLBench's boundary root here is the plane `handover_item_boundary` (0.4644 × 0.3051): its centre is
-/// sampled in the workspace shrunk by the plane's half sizes (reference/peract2_audit.md, HE).
+/// sampled in the workspace shrunk by the plane's half sizes (RLBench's `rlbench/bimanual_tasks/bimanual_handover_item_easy.py`
+/// and `Scene._place_task` in `rlbench/backend/scene.py`, markusgrotz/RLBench@8af748c5).
 const PLANE_MIN: [f64; 2] = [-0.2322, -0.15255];
 const PLANE_MAX: [f64; 2] = [0.2322, 0.15255];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;

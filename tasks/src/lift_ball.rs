@@ -16,7 +16,8 @@ pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lif
 
 /// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
 const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_lift_ball.ttm`;
+/// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.18, -0.35];
 const BBOX_MAX: [f64; 2] = [0.13, 0.25];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;

@@ -19,7 +19,8 @@ use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
 pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, graspables: &["item"], build };
 
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_lift_tray.ttm`;
+/// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.11, -0.20];
 const BBOX_MAX: [f64; 2] = [0.11, 0.30];
 const MAX_YAW: f64 = 22.5 * std::f64::consts::PI / 180.0;

@@ -20,7 +20,8 @@ pub const SPEC: TaskSpec = TaskSpec { name: "pick_plate", abbr: "PP", scene: "pi
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
 const ORIGIN_HEIGHT: f64 = 0.008;
 const SUCCESS_Z: f64 = 1.0;
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_pick_plate.ttm`;
+/// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.19, -0.38];
 const BBOX_MAX: [f64; 2] = [0.13, 0.13];
 /// The rim (see pick_plate.xml): its mid-surface rises at RIM_SLOPE from the foot to the edge at radius

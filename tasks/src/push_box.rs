@@ -17,7 +17,8 @@ pub const SPEC: TaskSpec = TaskSpec { name: "push_box", abbr: "PB", scene: "push
 /// Box and target centres relative to the task root ([TTM]).
 const BOX_OFFSET: [f64; 2] = [-0.008, -0.22];
 const TARGET_OFFSET: [f64; 2] = [0.013, 0.296];
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (reference/peract2_audit.md §1).
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_push_box.ttm`;
+/// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.20, -0.40];
 const BBOX_MAX: [f64; 2] = [0.18, 0.40];
 const MAX_YAW: f64 = 10.0 * std::f64::consts::PI / 180.0;

@@ -22,7 +22,7 @@ const SUCCESS_Z: f64 = 1.0;
 /// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says it).
 const ORIGIN_HEIGHT: f64 = 0.008;
 /// The plate relative to the task root, and the task's model bounding box in the root frame (x, y), from
-/// PerAct2's model (reference/peract2_audit.md §1).
+/// PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_pick_plate.ttm`; scenes/mjcf/README.md).
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
 const BBOX_MIN: [f64; 2] = [-0.19, -0.38];
 const BBOX_MAX: [f64; 2] = [0.13, 0.13];

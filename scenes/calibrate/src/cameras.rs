@@ -14,7 +14,8 @@ use std::path::Path;
 /// The box that matters: where the tasks' objects lie and are worked, from the table top (0.750) to 0.3 m
 /// above it. x 0.0…0.5 is the task root (0.25) ±0.25, between the two bases; y ±0.35 covers the objects'
 /// model positions (push_box's box at −0.22 with its target at +0.30, pick_plate's plate at −0.31, the
-/// handover items at +0.225…+0.35) and the placement ranges of reference/peract2_layout.md (d).
+/// handover items at +0.225…+0.35) and the placement ranges inferred from PerAct2's released lift_ball
+/// test starts (scenes/mjcf/README.md, "Decoded model facts").
 pub const BOX_MIN: [f64; 3] = [0.0, -0.35, 0.75];
 pub const BOX_MAX: [f64; 3] = [0.5, 0.35, 1.05];
 /// The table area (the box's bottom face) is sampled on this grid (x, y) for the in-view and visible shares.

@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 /// The RLBench task root as every `bimanual_*.ttm` has it (z is the root's height, 2 mm above the table top).
 pub const TASK_ROOT: [f64; 3] = [0.25, 0.0, 0.752];
 /// RLBench's `workspace` plane about the task root (half extents x, y): the harness's INFERRED size
-/// (`tasks::geometry::WORKSPACE`, from the released lift_ball starts; reference/peract2_layout.md (d)).
+/// (`tasks::geometry::WORKSPACE`, from PerAct2's released lift_ball test starts; scenes/mjcf/README.md,
+/// "Decoded model facts").
 pub const WORKSPACE_HALF: [f64; 2] = [0.31, 0.44];
 
 /// Arm indices as `robot::Robot::arms` (and `contract::Arm`) order them.
@@ -33,7 +34,7 @@ pub fn tool_orientation(approach: Vector3<f64>, opening: Vector3<f64>) -> UnitQu
 }
 
 /// The world orientation of a decoded CoppeliaSim object, `eul=(roll, pitch, yaw)` in degrees as
-/// reference/peract2_models/README.md writes it: Z-Y-X, R = Rz(yaw) · Ry(pitch) · Rx(roll). (With this order
+/// decoded from RLBench's `.ttm` models (scenes/mjcf/README.md, "Decoded model facts"): Z-Y-X, R = Rz(yaw) · Ry(pitch) · Rx(roll). (With this order
 /// lift_ball's and lift_tray's grasp waypoints approach their objects, e.g. the right arm's lift_tray
 /// waypoint0 approaches +y toward the tray; CoppeliaSim's own X-Y-Z order would point them away.)
 pub fn from_eul_deg([roll, pitch, yaw]: [f64; 3]) -> UnitQuaternion<f64> {
@@ -64,7 +65,8 @@ pub struct Frame {
 }
 
 /// One of PerAct2's demonstration waypoints: its arm (RLBench's `waypoint_mapping` in the task's file),
-/// its model pose (`rel=` relative to the task root, `eul=`, from reference/peract2_models/<task>.txt) and
+/// its model pose (`rel=` relative to the task root, `eul=`, decoded from
+/// `rlbench/task_ttms/bimanual_<task>.ttm`) and
 /// the frame it moves with.
 #[derive(Clone, Copy, Debug)]
 pub struct Waypoint {
@@ -92,9 +94,9 @@ const fn root(bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw_deg: f64) -> Frame
 const FIXED: Frame = Frame { name: "fixed", rel: [0.0, 0.0], placement: Placement::Fixed };
 
 /// The demonstration waypoints of the seven implemented tasks (markusgrotz/RLBench@8af748c5: poses from
-/// `rlbench/task_ttms/bimanual_<task>.ttm` as decoded in reference/peract2_models/, arms from the
+/// `rlbench/task_ttms/bimanual_<task>.ttm` as decoded in scenes/mjcf/README.md, arms from the
 /// `waypoint_mapping` of `rlbench/bimanual_tasks/bimanual_<task>.py`, placements from those files and
-/// `Scene._place_task`; the bounding boxes are the ones the harness's tasks use, reference/peract2_audit.md §1).
+/// `Scene._place_task`; the bounding boxes are the ones the harness's tasks use, from the same models).
 pub const TASKS: [TaskWaypoints; 7] = [
     // push_box: mapping {0, 2} → right, default left; rotation ±10°. 0/1 sit behind the box, 2/3 at the target.
     TaskWaypoints {

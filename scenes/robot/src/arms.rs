@@ -29,7 +29,8 @@ pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64
 }
 
 /// Both arms start here: PerAct2's dual_panda initial joints as its scene stores them (10°, −50°, 70°, 45° in
-/// single precision; read back from CoppeliaSim, reference/peract2_layout.md (a)).
+/// single precision; read back from CoppeliaSim: alinjar1996/3d_flowmatch_actor@85c2b83
+/// `tests/fixtures/source_arm_kinematics.json`; RLBench's `rlbench/robot_ttms/dual_panda.ttm`).
 #[allow(clippy::approx_constant)]
 pub const HOME_JOINTS: [f64; 7] = [0.0, 0.1745329201221466, 0.0, -0.8726646304130554, 0.0, 1.2217304706573486, 0.7853981256484985];
 /// Finger opening (per finger, metres) when the gripper is fully open; the gripper actuator's ctrl is the
