@@ -10,7 +10,7 @@
   0.34 x 0.245 x 0.001, 0.083 kg, lying on the base, on a hinge about x along the base's rear edge.  The
   hinge is at (-0.03, 0.033, 0.115) in the model, i.e. 0.126 behind the base's centre and 9 mm above it,
   and the lid's centre is 0.1246 in front of it: opened to vertical alone, the lid's centre stands at
-  world 0.8577 + 0.009 + 0.1246 = 0.991, 9 mm short of the success height 1.0 (the audit: 0.992, 8 mm short);
+  world 0.8577 + 0.009 + 0.1246 = 0.991, 9 mm short of the success height 1.0 (computed from the decoded model's frames directly: 0.992, 8 mm short);
   the laptop must be lifted.
   Joint [TTM joint]: PerAct2's values: position 104 deg = closed (jpos 1.8151 rad), range 0 .. 105 deg, opening
   lowers the angle (0 = opened 104 deg, 14 deg past vertical).  MuJoCo's `ref` keeps that numbering: the lid

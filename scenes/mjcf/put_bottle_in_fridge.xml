@@ -19,7 +19,7 @@
   frictionloss (a Coulomb torque up to that value: the same brake).  damping 1 N.m.s/rad and armature 0.01
   are mujoco_notes.md section 3's recommendation for fridge doors (damping 1-2; armature 0.01-0.05): they
   keep a bumped door from swinging on.  (Section 3's frictionloss 0.5 is overridden by the model's brake.)
-  Handles: vertical bars of diameter 0.0115 [audit], the top one 0.5355 long [audit], the bottom one 0.34
+  Handles: vertical bars of diameter 0.0115 [TTM], the top one 0.5355 long [TTM], the bottom one 0.34
   (this port's: the door's height less 2 cm); each on two standoffs.  Where a bar stands is not in the
   model (it is part of the visual mesh): here 0.317 along the door from the hinge line, where PerAct2's
   demonstration grasps the top handle [TTM waypoint1], and 0.035 in front of the door's face (CHOICE: room
@@ -30,7 +30,7 @@
   Bottle [TTM bottle]: 0.155 tall, 0.112 kg [TTM mass field 0.1119 = 0.0098 neck + 0.1021 body]: a body of
   diameter 0.0357 (0 .. 0.102 above its base) and a neck of 0.0127 (0.1020 .. 0.155); its origin at the
   middle of its height as the model's.  Graspable in RLBench (SPEC.graspables).  The task code samples it
-  in `fridge_root` (plane 0.45 x 0.225, yaw 45 deg, set to world (0.05, -0.275, 0.752) [audit]).
+  in `fridge_root` (plane 0.45 x 0.225, yaw 45 deg, set to world (0.05, -0.275, 0.752) [task code]).
 -->
 <mujoco model="put_bottle_in_fridge">
   <include file="bimanual_panda.xml"/>

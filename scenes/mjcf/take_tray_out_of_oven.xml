@@ -22,7 +22,7 @@
   makes the plate as written the closed door, and qpos the model's angle.  Brake [TTM: velocity motor 0,
   max 1.0 N.m] = frictionloss 1.0, which also holds the 0.1 kg door (at most 0.17 N.m of gravity) wherever it
   is let go; damping 1 N.m.s/rad and armature 0.01 from mujoco_notes.md section 3 (oven door: damping 1-2).
-  Handle: a bar 0.54 long [audit] of diameter 0.016 (the notes' drawer bar: not in the model), 0.035 in front
+  Handle: a bar 0.54 long [TTM] of diameter 0.016 (the notes' drawer bar: not in the model), 0.035 in front
   of the door's face (CHOICE, room for the fingers) at z 0.394, where PerAct2's demonstration grasps it
   [TTM waypoint1: root z 0.3935], on two standoffs.
   Rack [TTM oven_tray, oven_tray_joint]: 0.29 deep x 0.47 wide x 0.01 at (0.403, -0.010, 0.288), 1.363 kg,
