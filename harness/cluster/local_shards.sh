@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The SLURM array job's layout on one big machine: N `harness run ... --shard K/N` processes at once, in the
 # background, into OUT/shard-K (logs in OUT/shard-K.log), then `harness merge` into OUT/merged once all of
-# them have succeeded (README, "Running on a cluster").
+# them have succeeded (docs/cluster.md).
 #
 #   harness/cluster/local_shards.sh --shards N --out OUT [--workers W] -- RUN_ARGS...
 #

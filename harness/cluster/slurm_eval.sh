@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Evaluate a policy as a SLURM array job: array task K of N runs `harness run ... --shard K/N` into
 # OUT/shard-K, and a merge job, submitted with --dependency=afterok on the array, joins the N shard
-# directories into OUT/merged once every shard has succeeded (README, "Running on a cluster").
+# directories into OUT/merged once every shard has succeeded (docs/cluster.md).
 #
 #   harness/cluster/slurm_eval.sh --shards N --out OUT [--only K,K...] [--sbatch "ARGS"] -- RUN_ARGS...
 #

@@ -6,8 +6,8 @@
 //! written, each with its seed, variation and instruction (`demos.jsonl`).
 //!
 //! The files are written by the real libraries (zarr-python 2.18.7 + numcodecs, pyarrow) through the
-//! embedded interpreter (`dataset_io.py`), installed on first use into the harness's cache (see README,
-//! "Datasets").
+//! embedded interpreter (`dataset_io.py`), installed on first use into the harness's cache (see
+//! docs/datasets.md).
 
 use crate::episode::{EpisodeObserver, Worker};
 use crate::records::{EpisodeRecord, RunConfig};
@@ -466,7 +466,7 @@ fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, final_joi
         for h in &kf.proprio {
             prop.extend(state16(h));
         }
-        // The action of a row is the keypose the expert commanded from it (see README, "Datasets").
+        // The action of a row is the keypose the expert commanded from it (see docs/datasets.md).
         action.extend(action16(&record.keypose_log[k].action));
         prop_j.extend(flat16(&kf.joints));
         let next = c.keyframes.get(k + 1).map_or(final_joints, |f| f.joints);

@@ -1,7 +1,7 @@
 """Loads a harness recording with the Python rerun-sdk (the viewer's own chunk decoder, `rerun.experimental
 .RrdReader`) and prints, as JSON, what every entity holds: its component columns, its temporal and static
 rows and its timelines. With --expect CAMERA,... it also checks that every entity a recording must hold
-(README, "Recordings") is there and exits 1 naming what is missing.
+(docs/recordings.md) is there and exits 1 naming what is missing.
 
     PYTHONPATH=DIR python3 check_rrd.py FILE.rrd [--expect front,wrist_left,wrist_right] [--corrupted] [--repaired]
 

@@ -1,6 +1,6 @@
 //! The observation and action contract shared by the external-policy adapters (in-process Python and the
 //! openpi websocket client): one list of named arrays for the observation, one parser for what comes back.
-//! The README's "Evaluate your own policy" table documents exactly what `encode_observation` produces.
+//! docs/policy-interface.md's observation table documents exactly what `encode_observation` produces.
 
 use contract::{Action, ArmKeypose, Observation, PolicyError};
 

@@ -36,7 +36,7 @@ pub const SENSORS: &[Sensor] = &[
     Sensor { name: "d415", baseline: 0.055, subpixel: 0.08, disparity_step: 1.0 / 32.0, range: [0.16, 3.0] },
 ];
 
-/// Named specs. `paper`: MV-Actor's two removal masks (its parameters are unpublished; see README: sparse
+/// Named specs. `paper`: MV-Actor's two removal masks (its parameters are unpublished; see docs/depth.md: sparse
 /// holes at 1% and five blocks of 28–60 px covering about a tenth of a 256×256 view, which reproduces the
 /// structure of its "sensor only" row). `d405`/`d435`: the realistic models with that sensor's constants.
 /// `realsense`: D405 on the wrist cameras and D435 on the others, as a real bimanual rig would mount them.
