@@ -5,7 +5,7 @@
 #
 #   harness/cluster/slurm_eval.sh --shards N --out OUT [--only K,K...] [--sbatch "ARGS"] -- RUN_ARGS...
 #
-#   harness/cluster/slurm_eval.sh --shards 10 --out /shared/runs/my-policy -- \
+#   harness/cluster/slurm_eval.sh --shards 10 --out /scratch/runs/my-policy -- \
 #       --task all --episodes 100 --policy ws://gpu01:8765,ws://gpu02:8765
 #
 # RUN_ARGS are `harness run`'s, without --shard and --out (the script sets them; --workers defaults to the
