@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Evaluate a policy as a SLURM array job: array task K of N runs `harness run ... --shard K/N` into
 # OUT/shard-K, and a merge job, submitted with --dependency=afterok on the array, joins the N shard
-# directories into OUT/merged once every shard has succeeded (README, "Running on a cluster").
+# directories into OUT/merged once every shard has succeeded (docs/cluster.md).
 #
 #   harness/cluster/slurm_eval.sh --shards N --out OUT [--only K,K...] [--sbatch "ARGS"] -- RUN_ARGS...
 #
-#   harness/cluster/slurm_eval.sh --shards 10 --out /shared/runs/my-policy -- \
+#   harness/cluster/slurm_eval.sh --shards 10 --out /scratch/runs/my-policy -- \
 #       --task all --episodes 100 --policy ws://gpu01:8765,ws://gpu02:8765
 #
 # RUN_ARGS are `harness run`'s, without --shard and --out (the script sets them; --workers defaults to the

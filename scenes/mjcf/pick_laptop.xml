@@ -1,7 +1,7 @@
 <!--
   pick_laptop.xml: PerAct2 bimanual_pick_laptop in MuJoCo, written from primitives with the numbers of
-  PerAct2's model (reference/peract2_models/pick_laptop.txt, [TTM]) and the audit's PL section
-  (reference/peract2_audit.md §4).  Coordinates in comments are in the task-root frame (world (0.25, 0,
+  PerAct2's model ([TTM]: RLBench's rlbench/task_ttms/bimanual_pick_laptop.ttm) and its task code
+  (rlbench/bimanual_tasks/bimanual_pick_laptop.py), markusgrotz/RLBench@8af748c5.  Coordinates in comments are in the task-root frame (world (0.25, 0,
   0.752) at yaw 0); the task code places both free bodies with the root's sampled pose.
   Holder [TTM laptop_holder]: a box 0.4 x 0.3 x 0.1, 12 kg, dynamic, centred at (-0.014, -0.074), on the
   table.
@@ -10,7 +10,7 @@
   0.34 x 0.245 x 0.001, 0.083 kg, lying on the base, on a hinge about x along the base's rear edge.  The
   hinge is at (-0.03, 0.033, 0.115) in the model, i.e. 0.126 behind the base's centre and 9 mm above it,
   and the lid's centre is 0.1246 in front of it: opened to vertical alone, the lid's centre stands at
-  world 0.8577 + 0.009 + 0.1246 = 0.991, 9 mm short of the success height 1.0 (the audit: 0.992, 8 mm short);
+  world 0.8577 + 0.009 + 0.1246 = 0.991, 9 mm short of the success height 1.0 (computed from the decoded model's frames directly: 0.992, 8 mm short);
   the laptop must be lifted.
   Joint [TTM joint]: PerAct2's values: position 104 deg = closed (jpos 1.8151 rad), range 0 .. 105 deg, opening
   lowers the angle (0 = opened 104 deg, 14 deg past vertical).  MuJoCo's `ref` keeps that numbering: the lid

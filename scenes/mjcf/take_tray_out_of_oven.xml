@@ -1,7 +1,7 @@
 <!--
   take_tray_out_of_oven.xml: PerAct2 bimanual_take_tray_out_of_oven (TO) in MuJoCo, written from primitives.
-  Numbers from PerAct2's model (reference/peract2_models/take_tray_out_of_oven.txt, [TTM]) and the audit's TO
-  section.  Everything hangs off the free body `oven`, whose frame is RLBench's boundary root
+  Numbers from PerAct2's model ([TTM]: RLBench's rlbench/task_ttms/bimanual_take_tray_out_of_oven.ttm) and its
+  task code (rlbench/bimanual_tasks/bimanual_take_tray_out_of_oven.py), markusgrotz/RLBench@8af748c5.  Everything hangs off the free body `oven`, whose frame is RLBench's boundary root
   `oven_boundary_root` [TTM: root (0.025, 0.064), yaw 52.6 deg; a plane 0.3 x 0.55 in front of the oven]:
   the task code places that root in the workspace (yaw 52.6 deg +-45 deg) as RLBench's _place_task does.
   In this frame (read from the model by turning its root-frame positions by -52.6 deg): x points into the
@@ -22,7 +22,7 @@
   makes the plate as written the closed door, and qpos the model's angle.  Brake [TTM: velocity motor 0,
   max 1.0 N.m] = frictionloss 1.0, which also holds the 0.1 kg door (at most 0.17 N.m of gravity) wherever it
   is let go; damping 1 N.m.s/rad and armature 0.01 from mujoco_notes.md section 3 (oven door: damping 1-2).
-  Handle: a bar 0.54 long [audit] of diameter 0.016 (the notes' drawer bar: not in the model), 0.035 in front
+  Handle: a bar 0.54 long [TTM] of diameter 0.016 (the notes' drawer bar: not in the model), 0.035 in front
   of the door's face (CHOICE, room for the fingers) at z 0.394, where PerAct2's demonstration grasps it
   [TTM waypoint1: root z 0.3935], on two standoffs.
   Rack [TTM oven_tray, oven_tray_joint]: 0.29 deep x 0.47 wide x 0.01 at (0.403, -0.010, 0.288), 1.363 kg,
