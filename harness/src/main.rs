@@ -69,15 +69,16 @@ enum WorkerMode {
     Processes,
 }
 
-/// The worker processes' spawner of a run, or None for threads.
-fn worker_processes(mode: WorkerMode, workers: usize, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
+/// The worker processes' spawner of a run, or None for threads. `python_path` (`--python-path`) reaches every
+/// worker process's sys.path.
+fn worker_processes(mode: WorkerMode, workers: usize, recording: bool, python_path: &[PathBuf]) -> Result<Option<harness::worker_process::Spawner>> {
     let processes = match mode {
         WorkerMode::Threads => false,
         WorkerMode::Processes if recording => bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads"),
         WorkerMode::Processes => true,
         WorkerMode::Auto => workers > 1 && !recording,
     };
-    processes.then(harness::worker_process::Spawner::current).transpose()
+    Ok(processes.then(harness::worker_process::Spawner::current).transpose()?.map(|s| s.with_python_path(python_path)))
 }
 
 #[derive(Args)]
@@ -449,7 +450,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
-    let processes = worker_processes(a.worker_mode, workers, false)?;
+    let processes = worker_processes(a.worker_mode, workers, false, &a.ext.python_path)?;
     let rep = run_sweep(SweepRequest {
         processes,
         tasks: specs,
@@ -623,7 +624,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--workers must be at least 1");
     }
     // Before the recording's own checks: a build without the rerun feature still names the worker-mode clash.
-    let processes = worker_processes(a.worker_mode, workers, a.record.record.is_some())?;
+    let processes = worker_processes(a.worker_mode, workers, a.record.record.is_some(), &a.ext.python_path)?;
     let record = a.record.options()?;
     let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
@@ -895,12 +896,12 @@ mod tests {
 
     #[test]
     fn auto_runs_several_workers_as_processes_for_every_policy_and_threads_to_record_or_on_one() {
-        assert!(worker_processes(WorkerMode::Auto, 2, false).unwrap().is_some(), "several workers: processes");
-        assert!(worker_processes(WorkerMode::Auto, 1, false).unwrap().is_none(), "one worker: a thread");
-        assert!(worker_processes(WorkerMode::Auto, 2, true).unwrap().is_none(), "a recording: threads");
-        assert!(worker_processes(WorkerMode::Threads, 2, false).unwrap().is_none());
-        assert!(worker_processes(WorkerMode::Processes, 1, false).unwrap().is_some());
-        let refused = worker_processes(WorkerMode::Processes, 2, true).unwrap_err().to_string();
+        assert!(worker_processes(WorkerMode::Auto, 2, false, &[]).unwrap().is_some(), "several workers: processes");
+        assert!(worker_processes(WorkerMode::Auto, 1, false, &[]).unwrap().is_none(), "one worker: a thread");
+        assert!(worker_processes(WorkerMode::Auto, 2, true, &[]).unwrap().is_none(), "a recording: threads");
+        assert!(worker_processes(WorkerMode::Threads, 2, false, &[]).unwrap().is_none());
+        assert!(worker_processes(WorkerMode::Processes, 1, false, &[]).unwrap().is_some());
+        let refused = worker_processes(WorkerMode::Processes, 2, true, &[]).unwrap_err().to_string();
         assert!(refused.contains("--worker-mode threads"), "{refused}");
     }
 }

@@ -30,6 +30,10 @@ pub struct Job {
     /// The worker's index (with several policy servers it picks the first one, as a worker thread does).
     pub worker: usize,
     pub servers: usize,
+    /// The run's `--python-path` directories: appended to the child's sys.path before its policy loads, as
+    /// the parent appends them to its own (a worker thread's interpreter is the parent's).
+    #[serde(default)]
+    pub python_path: Vec<PathBuf>,
 }
 
 /// A worker process's answer for one episode. The record comes as the line the run directory gets, exactly
@@ -55,16 +59,23 @@ pub fn policy_spec(config: &RunConfig) -> adapters::PolicySpec {
     adapters::PolicySpec { spec: config.policy.clone(), args: config.policy_args.clone(), timeout: Duration::from_secs_f64(config.policy_timeout_s) }
 }
 
-/// How the parent starts its worker processes: this executable's `worker-process` subcommand.
+/// How the parent starts its worker processes: this executable's `worker-process` subcommand, with the
+/// run's extra sys.path directories (`--python-path`) handed to each child in its `Job`.
 #[derive(Clone, Debug)]
 pub struct Spawner {
     pub exe: PathBuf,
+    pub python_path: Vec<PathBuf>,
 }
 
 impl Spawner {
     /// The running harness binary as the worker process.
     pub fn current() -> Result<Spawner> {
-        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")? })
+        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")?, python_path: Vec::new() })
+    }
+
+    /// The same, with `dirs` on every child's sys.path (`--python-path`).
+    pub fn with_python_path(self, dirs: &[PathBuf]) -> Spawner {
+        Spawner { python_path: dirs.to_vec(), ..self }
     }
 }
 
@@ -88,7 +99,7 @@ impl WorkerProcess {
         let stdin = child.stdin.take().expect("piped");
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
         let mut p = WorkerProcess { child, stdin: Some(stdin), stdout };
-        let job = Job { task: task.to_string(), config: config.clone(), worker, servers };
+        let job = Job { task: task.to_string(), config: config.clone(), worker, servers, python_path: spawner.python_path.clone() };
         p.send(&serde_json::to_string(&job)?)?;
         Ok(p)
     }
@@ -146,6 +157,7 @@ pub fn serve() -> Result<()> {
     let job: Job = serde_json::from_str(&first).context("worker-process: the first line is not a job")?;
     let spec = tasks::find(&job.task).ok_or_else(|| anyhow!("worker-process: unknown task {}", job.task))?;
     scenes::init_python()?;
+    scenes::extend_sys_path(&job.python_path)?;
     let pspec = policy_spec(&job.config);
     let mut out = std::io::stdout().lock();
     let mut answer = |reply: &Reply| -> Result<()> {
