@@ -12,6 +12,7 @@ pub mod recording;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;
+pub mod stop;
 pub mod sweep;
 pub mod sweep_plot;
 pub mod worker_process;

@@ -451,7 +451,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
     let processes = worker_processes(a.worker_mode, workers, false, &a.ext.python_path)?;
-    let rep = run_sweep(SweepRequest {
+    let rep = match run_sweep(SweepRequest {
         processes,
         tasks: specs,
         base,
@@ -465,7 +465,10 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
         progress: !a.no_progress,
         label,
         extra,
-    })?;
+    }) {
+        Ok(rep) => rep,
+        Err(e) => return Err(stopped(e, "sweep", &out)),
+    };
     print!("{}", harness::sweep::to_markdown(&rep));
     eprintln!("wrote robustness.md, .csv, .json, .png, .svg to {}", out.display());
     Ok(())
@@ -672,10 +675,11 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         config.shard = a.shard;
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
         let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
-        let (make_policy, out, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
+        let (make_policy, dir, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
         let observe = record.clone().map(recorder_factory);
         let processes = processes.clone();
-        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra, observe, processes })?;
+        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out: dir, lock, servers, progress: !a.no_progress, label, extra, observe, processes })
+            .map_err(|e| stopped(e, "run", &out))?;
         let w = &res.summary.wilson95;
         let shard = a.shard.map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes)).unwrap_or_default();
         println!(
@@ -863,8 +867,35 @@ fn cmd_list() {
     println!("cameras: {} (default: {})", ALL_CAMERAS.join(", "), DEFAULT_CAMERAS.join(","));
 }
 
+/// A run or sweep a stop signal ended (`harness::stop`): the one line it prints, and its exit status.
+#[derive(Debug)]
+struct StoppedReport {
+    line: String,
+    status: i32,
+}
+
+impl std::fmt::Display for StoppedReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.line)
+    }
+}
+
+impl std::error::Error for StoppedReport {}
+
+/// `e`, or its report when a stop signal ended the `what` (run, sweep) writing into `dir`.
+fn stopped(e: anyhow::Error, what: &str, dir: &std::path::Path) -> anyhow::Error {
+    match e.downcast_ref::<harness::stop::Stopped>() {
+        Some(s) => StoppedReport { line: harness::stop::report(s, what, dir), status: s.0.exit_status() }.into(),
+        None => e,
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
+    // Before anything starts Python (whose own SIGINT handler is then never installed): harness::stop.
+    if !matches!(cli.cmd, Cmd::WorkerProcess) {
+        harness::stop::install();
+    }
     let r = match cli.cmd {
         Cmd::Run(a) => cmd_run(a),
         Cmd::Merge(a) => cmd_merge(a),
@@ -885,6 +916,10 @@ fn main() {
         Cmd::WorkerProcess => harness::worker_process::serve(),
     };
     if let Err(e) = r {
+        if let Some(s) = e.downcast_ref::<StoppedReport>() {
+            eprintln!("{}", s.line);
+            std::process::exit(s.status);
+        }
         eprintln!("harness: error: {e:#}");
         std::process::exit(2);
     }

@@ -58,6 +58,8 @@ pub struct RunResult {
 }
 
 pub fn run(req: RunRequest) -> Result<RunResult> {
+    // A stop requested before this run (or sweep cell) began: nothing starts.
+    crate::stop::check()?;
     let lock = match req.lock {
         Some(l) => l,
         None => DirLock::acquire(&req.out)?,
@@ -110,6 +112,14 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                     };
                     while let Some(ep) = next_episode(&stop, &next, &pending) {
                         let r = child.run_episode(ep).map(|(r, line, meta, stages)| (r, Some(line), meta, stages));
+                        if r.is_err() && child.stopped_on_sigterm() {
+                            // The child was sent SIGTERM (scancel signals every process of a job): the run stops.
+                            crate::stop::request(crate::stop::Signal::TERM);
+                        }
+                        if r.is_err() && crate::stop::requested().is_some() {
+                            // Stopping: a child that ended meanwhile is no error of the run.
+                            break;
+                        }
                         let failed = r.is_err();
                         if tx.send(r).is_err() || failed {
                             break;
@@ -162,10 +172,18 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
             h.join().map_err(|_| anyhow!("a worker thread panicked"))?;
         }
     }
-    bar.finish();
     if let Some(e) = first_error {
+        bar.abandon();
         return Err(e.context(format!("run stopped; the {} episodes recorded so far in {} are kept", dir.done.len(), dir.path.display())));
     }
+    // A stop signal: the episodes in flight finished and were written; the ones not started wait for a resume.
+    if let Some(sig) = crate::stop::requested() {
+        if share.iter().any(|e| !dir.done.contains_key(e)) {
+            bar.abandon();
+            return Err(crate::stop::Stopped(sig).into());
+        }
+    }
+    bar.finish();
     let records: Vec<EpisodeRecord> = dir.done.range(0..req.episodes).filter(|(e, _)| ours(e)).map(|(_, r)| r.clone()).collect();
     let mut full = serde_json::to_value(&req.config)?;
     if let (Some(obj), Some(extra)) = (full.as_object_mut(), req.extra.as_object()) {
@@ -181,9 +199,10 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
 }
 
-/// The next episode a worker takes, None once the run stops or every episode is handed out.
+/// The next episode a worker takes, None once the run stops (a harness failure, or a stop signal:
+/// `crate::stop`) or every episode is handed out.
 fn next_episode(stop: &AtomicBool, next: &AtomicUsize, pending: &[u64]) -> Option<u64> {
-    if stop.load(Ordering::Relaxed) {
+    if stop.load(Ordering::Relaxed) || crate::stop::requested().is_some() {
         return None;
     }
     pending.get(next.fetch_add(1, Ordering::Relaxed)).copied()

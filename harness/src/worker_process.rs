@@ -133,6 +133,18 @@ impl WorkerProcess {
     }
 }
 
+impl WorkerProcess {
+    /// Whether the child has ended on SIGTERM: by its own handler after answering its episode in flight
+    /// (`stop::CHILD_STOPPED_STATUS`), or killed by the signal.
+    pub fn stopped_on_sigterm(&mut self) -> bool {
+        use std::os::unix::process::ExitStatusExt;
+        match self.child.try_wait() {
+            Ok(Some(s)) => s.code() == Some(crate::stop::CHILD_STOPPED_STATUS) || s.signal() == Some(libc::SIGTERM),
+            _ => false,
+        }
+    }
+}
+
 impl Drop for WorkerProcess {
     /// Closing its stdin ends the child; one that does not end within a few seconds is killed.
     fn drop(&mut self) {
@@ -149,8 +161,28 @@ impl Drop for WorkerProcess {
 }
 
 /// The child's side (`harness worker-process`): reads the job, builds the worker, then runs each episode
-/// index it reads and answers with a `Reply`, until its stdin closes.
+/// index it reads and answers with a `Reply`, until its stdin closes (the parent's way to stop it). SIGINT
+/// is ignored (a terminal's Ctrl-C reaches the parent too, which stops the run); after SIGTERM the child
+/// answers its episode in flight and exits with status 143. A parent gone (its stdout pipe closed) ends the
+/// child quietly: nobody is left to read an error.
 pub fn serve() -> Result<()> {
+    crate::stop::install_worker_process();
+    match serve_episodes() {
+        Err(e) if parent_gone(&e) => Ok(()),
+        r => r,
+    }?;
+    if crate::stop::requested().is_some() {
+        std::process::exit(crate::stop::CHILD_STOPPED_STATUS);
+    }
+    Ok(())
+}
+
+/// Whether `e` is a write to the parent's closed pipe.
+fn parent_gone(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+}
+
+fn serve_episodes() -> Result<()> {
     let stdin = std::io::stdin();
     let mut lines = stdin.lock().lines();
     let first = lines.next().ok_or_else(|| anyhow!("worker-process: no job on stdin (it is started by `harness run`, not by hand)"))??;
@@ -179,6 +211,9 @@ pub fn serve() -> Result<()> {
         }
     };
     for line in lines {
+        if crate::stop::requested().is_some() {
+            return Ok(());
+        }
         let line = line?;
         let ep: u64 = line.trim().parse().with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
         let reply = match crate::runner::run_with_retries(&mut worker, ep, job.servers) {
@@ -191,6 +226,9 @@ pub fn serve() -> Result<()> {
             Err(e) => Reply { error: Some(format!("{e:#}")), ..Reply::none() },
         };
         answer(&reply)?;
+        if crate::stop::requested().is_some() {
+            return Ok(());
+        }
     }
     Ok(())
 }
