@@ -113,11 +113,9 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                     while let Some(ep) = next_episode(&stop, &next, &pending) {
                         let r = child.run_episode(ep).map(|(r, line, meta, stages)| (r, Some(line), meta, stages));
                         if r.is_err() && child.stopped_on_sigterm() {
-                            // The child was sent SIGTERM (scancel signals every process of a job): the run stops.
+                            // The child was sent SIGTERM (scancel signals every process of a job) and ended
+                            // between episodes: no error, the run stops as on a SIGTERM of its own.
                             crate::stop::request(crate::stop::Signal::TERM);
-                        }
-                        if r.is_err() && crate::stop::requested().is_some() {
-                            // Stopping: a child that ended meanwhile is no error of the run.
                             break;
                         }
                         let failed = r.is_err();
