@@ -1,6 +1,7 @@
 //! Several policy servers behind one run (`--policy ws://A,ws://B`), with real processes on loopback: the
 //! workers are spread over the servers, one is killed midway, its episodes are run again on the other, and
-//! every episode is recorded exactly once with the outcome a single in-process policy gives.
+//! every episode is recorded exactly once with the outcome a single in-process policy gives. And one server
+//! behind several workers: each connection has a policy instance of its own.
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -45,10 +46,13 @@ struct Server {
 impl Server {
     /// On port 0 (the server prints the port it got), loopback only.
     fn start() -> Server {
+        Server::serving(POLICY)
+    }
+    fn serving(policy: &str) -> Server {
         let mut child = Command::new("python3")
             .current_dir(root())
             .env("PYTHONPATH", server_env())
-            .args(["policy/examples/serve_policy.py", "--policy", POLICY, "--host", "127.0.0.1", "--port", "0"])
+            .args(["policy/examples/serve_policy.py", "--policy", policy, "--host", "127.0.0.1", "--port", "0"])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
@@ -158,5 +162,39 @@ fn server_lists_are_checked_before_running() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(&expect), "{spec}: `{expect}` not in {err}");
         assert!(!out.exists(), "a refused run created its output directory");
+    }
+}
+
+#[test]
+fn each_connection_to_the_example_server_has_its_own_policy_instance() {
+    // A policy that fails an episode whenever another episode's reset or action reached its instance; two
+    // workers' episodes run side by side over two connections to one server.
+    let server = Server::serving("harness/tests/policies/stateful.py:Stateful");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let o = harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "8",
+        "--workers",
+        "2",
+        "--max-keyposes",
+        "6",
+        "--seed",
+        "8121",
+        "--policy",
+        &server.url,
+        "--no-progress",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = records(&dir);
+    assert_eq!(r.len(), 8);
+    for (ep, rec) in &r {
+        assert!(!rec["failure_reason"].as_str().unwrap_or("").contains("shared state"), "episode {ep}: {}", rec["failure_reason"]);
+        assert_eq!(rec["keypose_log"].as_array().unwrap().len(), 6, "episode {ep} took every keypose: {rec}");
     }
 }

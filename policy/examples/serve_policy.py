@@ -6,6 +6,14 @@ server sends its metadata; each binary frame is one observation, answered by `{"
 an exception in the policy is sent back as a text frame (the harness records it as the episode's failure
 reason). openpi has no reset message: the policy is reset when an observation has step == 0.
 
+One policy instance per connection: the class is imported once, and each connection (each harness
+worker; connections are served in parallel threads) gets an instance of its own, constructed with the
+--arg values, so one episode's `reset` never touches another's state. The first instance is constructed
+at start (a constructor that fails, fails the server before it serves) and goes to the first connection;
+every later connection constructs its own when it connects. A policy with heavy
+weights can share them across its instances itself (e.g. a module-level cache its constructor fills once,
+guarded by a lock); per-episode state belongs on the instance.
+
     python serve_policy.py --policy policy/examples/lift_ball_pointcloud.py:PointCloudLiftBall --port 8765
 
 Environment (openpi-client pins numpy < 2): policy/examples/setup_server_env.sh DIR, then PYTHONPATH=DIR.
@@ -15,6 +23,7 @@ import importlib
 import importlib.util
 import os
 import sys
+import threading
 import traceback
 
 import numpy as np
@@ -22,7 +31,8 @@ import websockets.sync.server
 from openpi_client import msgpack_numpy
 
 
-def load_policy(spec, kwargs):
+def load_policy_class(spec):
+    """The class `spec` names (PATH.py:ClassName or module.path:ClassName), imported once."""
     target, cls = spec.rsplit(":", 1)
     if target.endswith(".py"):
         s = importlib.util.spec_from_file_location("served_policy", os.path.abspath(target))
@@ -30,7 +40,7 @@ def load_policy(spec, kwargs):
         s.loader.exec_module(mod)
     else:
         mod = importlib.import_module(target)
-    return getattr(mod, cls)(**kwargs)
+    return getattr(mod, cls)
 
 
 def parse_value(v):
@@ -50,10 +60,24 @@ def main():
     ap.add_argument("--port", type=int, default=8765, help="0 picks a free port (printed on the first line)")
     args = ap.parse_args()
     kwargs = dict((k, parse_value(v)) for k, v in (a.split("=", 1) for a in args.arg))
-    policy = load_policy(args.policy, kwargs)
+    policy_class = load_policy_class(args.policy)
     metadata = {"policy": args.policy, "args": kwargs, "protocol": "openpi-msgpack-numpy"}
+    spare, spare_lock = [policy_class(**kwargs)], threading.Lock()
+
+    def new_policy():
+        with spare_lock:
+            if spare:
+                return spare.pop()
+        return policy_class(**kwargs)
 
     def handle(ws):
+        # This connection's own instance (see the module's docstring); a constructor that raises closes
+        # the connection with its error, which the harness reports.
+        try:
+            policy = new_policy()
+        except Exception as e:
+            ws.close(code=1011, reason=f"cannot construct {args.policy}: {type(e).__name__}: {e}"[:120])
+            raise
         ws.send(msgpack_numpy.packb(metadata))
         for message in ws:
             try:
