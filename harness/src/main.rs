@@ -329,8 +329,9 @@ struct RunArgs {
     label: Option<String>,
     #[arg(long)]
     no_progress: bool,
-    /// Depth corruption of what the policy sees: a preset (none, paper, d405, d435, realsense) or a spec
-    /// such as "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
+    /// Depth corruption of what the policy sees: a preset (none, paper, d405, d435, realsense), paper:N (N ×
+    /// the paper preset: the sweep's `--severity paper` cell at level N) or a spec such as
+    /// "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
     #[arg(long, default_value = "none")]
     depth_corruption: String,
     /// Depth repair of each view after the corruption, before the policy sees it: none, nearest, ipbasic or

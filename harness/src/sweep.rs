@@ -23,23 +23,14 @@ pub struct Ladder {
     pub levels: Vec<(f64, String)>,
 }
 
-/// The `--severity` ladders: name, axis, default levels, and the spec of a level (0 is always `none`).
+/// The `--severity` ladders: name, axis and default levels; the spec of a level is the depth crate's
+/// (`depth::level_spec`, which the spec token `paper:N` expands through too), so a cell can be run alone by
+/// its level's name (`run --depth-corruption paper:4`).
 const LADDERS: &[(&str, &str, &[f64])] = &[
     ("holes", "hole rate (share of pixels dropped)", &[0.0, 0.1, 0.2, 0.3]),
     ("blocks", "missing blocks (28–60 px)", &[0.0, 4.0, 8.0, 12.0]),
     ("paper", "× the paper preset (holes 0.01, 5 blocks)", &[0.0, 1.0, 2.0, 3.0]),
 ];
-
-fn ladder_spec(name: &str, level: f64) -> String {
-    if level == 0.0 {
-        return "none".into();
-    }
-    match name {
-        "holes" => format!("holes:{level}"),
-        "blocks" => format!("blocks:{}x(28-60px)", level as u64),
-        _ => format!("holes:{},blocks:{}x(28-60px)", fmt_num(0.01 * level), (5.0 * level).round() as u64),
-    }
-}
 
 /// A number without float noise (0.1 + 0.2 prints as 0.3).
 fn fmt_num(x: f64) -> String {
@@ -67,10 +58,8 @@ impl Ladder {
                 bail!("--severity {text}: levels must increase");
             }
         }
-        if let Some(bad) = levels.iter().find(|&&x| !(x.is_finite() && x >= 0.0) || (name == "holes" && x > 1.0) || (name == "blocks" && x.fract() != 0.0)) {
-            bail!("--severity {text}: level {bad} is out of range (holes: a rate in [0, 1]; blocks: a whole count; paper: a multiple ≥ 0)");
-        }
-        Ok(Ladder { axis: axis.into(), levels: levels.into_iter().map(|x| (x, ladder_spec(name, x))).collect() })
+        let levels = levels.into_iter().map(|x| depth::level_spec(name, x).map(|s| (x, s)).map_err(|e| anyhow::anyhow!("--severity {text}: {e:#}"))).collect::<Result<_>>()?;
+        Ok(Ladder { axis: axis.into(), levels })
     }
 
     /// Explicit specs (`split_specs`); a spec's severity is its index in the list.

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 mod common;
-use common::run_ok;
+use common::{harness, run_ok};
 
 fn records(dir: &Path) -> Vec<Value> {
     std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
@@ -94,5 +94,52 @@ fn the_policy_template_acts_and_no_keypose_is_rejected() {
         for k in log {
             assert_eq!(k["rejected"], serde_json::json!([null, null]), "a keypose of the template was rejected: {k}");
         }
+    }
+}
+
+/// Records without what depends on the machine's speed.
+fn outcomes(dir: &Path) -> Vec<Value> {
+    records(dir)
+        .into_iter()
+        .map(|mut v| {
+            let o = v.as_object_mut().unwrap();
+            o.remove("wall_s");
+            o.remove("timings");
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn a_robustness_table_column_runs_alone_as_its_depth_corruption_spec() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (run, sweep) = (tmp.path().join("run"), tmp.path().join("sweep"));
+    let common = ["--task", "lift_ball", "--episodes", "2", "--workers", "1", "--policy", "perception", "--seed", "9073", "--no-progress"];
+    let mut args = vec!["run", "--depth-corruption", "paper:4", "--out", run.to_str().unwrap()];
+    args.extend(common);
+    run_ok(&args);
+    // The sweep's cell of the same name.
+    let mut args = vec!["sweep", "--severity", "paper:4", "--out", sweep.to_str().unwrap()];
+    args.extend(common);
+    run_ok(&args);
+    let cell = sweep.join("holes_0.04_blocks_20x_28-60px___none/lift_ball");
+    let (a, b) = (outcomes(&run), outcomes(&cell));
+    assert_eq!(a.len(), 2);
+    assert_eq!(a, b, "run --depth-corruption paper:4 differs from the sweep's paper:4 cell");
+    for r in &a {
+        let miss = r["depth_error"]["miss"]["pixels"].as_u64().unwrap();
+        assert!(miss > 0, "paper:4 removed no depth: {}", r["depth_error"]);
+    }
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["config"]["depth_corruption"], "paper:4");
+    assert_eq!(summary["config"]["depth_corruption_expanded"], "holes:0.04,blocks:20x(28-60px):shape=mixed");
+    // A bad level is refused before anything is written, naming the token.
+    for (bad, expect) in [("paper:x", "token `paper:x`: `x` is not a severity level"), ("paper:-2", "token `paper:-2`: level -2 of `paper` is out of range")] {
+        let out = tmp.path().join("bad");
+        let o = harness(&["run", "--task", "lift_ball", "--episodes", "1", "--policy", "perception", "--depth-corruption", bad, "--no-progress", "--out", out.to_str().unwrap()]);
+        assert!(!o.status.success(), "{bad} was accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(expect), "{bad}: `{expect}` not in {err}");
+        assert!(!out.exists(), "a refused run created its output directory");
     }
 }

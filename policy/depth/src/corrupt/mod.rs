@@ -18,7 +18,7 @@ pub mod sensor;
 pub mod spec;
 
 pub use material::{MaterialTags, Surface};
-pub use spec::{BlockShape, Model, Spec, PRESETS, SENSORS};
+pub use spec::{level_spec, BlockShape, Model, Spec, LADDERS, PRESETS, SENSORS};
 
 use anyhow::{bail, Result};
 use contract::{CameraObservation, DepthMask};

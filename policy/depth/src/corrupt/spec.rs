@@ -5,6 +5,10 @@
 //! section := [cameras "="] term ("," term)*      cameras: names or prefix globs joined by "|", e.g. wrist_*
 //! term    := preset | model (":" arg)*            arg: a value, or key=value
 //! ```
+//! A term `paper:N` is the paper preset at severity N (`level_spec`): what the sweep's `--severity paper`
+//! cell at level N runs, and the name the robustness table gives it; `holes:R` and `blocks:N` are models
+//! whose defaults make them the `holes` and `blocks` ladders' cells.
+//!
 //! A view gets the models of the first section whose cameras match it (a section without cameras matches
 //! every camera and must come last). Within a section each model appears at most once, and models run in
 //! the fixed order of `Model::ORDER`, whatever order they are written in. Every parameter has a default and
@@ -47,6 +51,56 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("d435", "range:d435,material:reflective=0.5:transparent=1,shadow:d435,edge:0.02:drop=0.5:fly=0.1,axial:d435,quant:d435"),
     ("realsense", "wrist_*=d405;d435"),
 ];
+
+/// The severity ladders of `harness sweep --severity NAME[:LEVELS]`, by name.
+pub const LADDERS: &[&str] = &["holes", "blocks", "paper"];
+
+/// The spec of ladder `name` at severity `level`, as the sweep writes a cell's spec (its directory name
+/// and its row in the robustness table come from this text): `none` at 0; `holes:R` (a hole rate in
+/// [0, 1]); `blocks:Nx(28-60px)` (a whole number of blocks); `paper` at N: N × the paper preset, holes
+/// 0.01·N and round(5·N) blocks of 28–60 px (N in [0, 100], so that the hole rate stays a rate). The token
+/// `paper:N` of a spec expands to this, and `holes:R` / `blocks:N` parse to the same models as these texts.
+pub fn level_spec(name: &str, level: f64) -> Result<String> {
+    let out_of_range = || -> Result<String> {
+        bail!("level {level} of `{name}` is out of range (holes: a rate in [0, 1]; blocks: a whole count ≥ 0; paper: a multiple of the paper preset in [0, 100])")
+    };
+    let ok = level.is_finite()
+        && level >= 0.0
+        && match name {
+            "holes" => level <= 1.0,
+            "blocks" => level.fract() == 0.0,
+            "paper" => level <= 100.0,
+            _ => bail!("unknown severity ladder `{name}` (ladders: {})", LADDERS.join(", ")),
+        };
+    if !ok {
+        return out_of_range();
+    }
+    if level == 0.0 {
+        return Ok("none".into());
+    }
+    Ok(match name {
+        "holes" => format!("holes:{level}"),
+        "blocks" => format!("blocks:{}x(28-60px)", level as u64),
+        _ => format!("holes:{},blocks:{}x(28-60px)", fmt_level(0.01 * level), (5.0 * level).round() as u64),
+    })
+}
+
+/// A number without float noise (0.01 × 3 prints as 0.03).
+fn fmt_level(x: f64) -> String {
+    let s = format!("{x:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// The `paper:N` term's expansion (`level_spec`), None for any other token.
+fn paper_level(token: &str) -> Option<Result<String>> {
+    let level = token.strip_prefix("paper:")?;
+    Some(match level.trim().parse::<f64>() {
+        Ok(n) => level_spec("paper", n).map_err(|e| anyhow::anyhow!("token `{token}`: {e:#}")),
+        Err(_) => Err(anyhow::anyhow!(
+            "token `{token}`: `{level}` is not a severity level (paper:N is N × the paper preset, holes 0.01·N and round(5·N) blocks of 28-60 px, N a number in [0, 100], e.g. paper:4)"
+        )),
+    })
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BlockShape {
@@ -372,7 +426,7 @@ fn parse_model(token: &str) -> Result<Model> {
             Model::Blocks { count, size, shape }
         }
         other => bail!(
-            "unknown model or preset `{other}` in token `{token}` (models: {}; presets: {})",
+            "unknown model or preset `{other}` in token `{token}` (models: {}; presets: {}; paper:N for N × the paper preset)",
             Model::ORDER.join(", "),
             PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
         ),
@@ -393,13 +447,20 @@ fn split_scope(section: &str) -> (Option<&str>, &str) {
 fn parse_terms(terms: &str, depth: usize) -> Result<Vec<Model>> {
     let mut models: Vec<Model> = Vec::new();
     for token in terms.split(',').map(str::trim).filter(|t| !t.is_empty()) {
-        let expanded = match preset(token) {
-            Some(p) if p.contains(';') || p.contains('=') && split_scope(p).0.is_some() => {
-                bail!("preset `{token}` sets per-camera sections; use it alone (e.g. --depth-corruption {token})")
-            }
-            Some(p) if depth == 0 => parse_terms(p, depth + 1)?,
-            Some(_) => bail!("preset `{token}` refers to another preset"),
-            None => vec![parse_model(token)?],
+        let expanded = match paper_level(token) {
+            Some(level) => match level? {
+                // Level 0: no model.
+                t if t == "none" => Vec::new(),
+                t => parse_terms(&t, depth + 1)?,
+            },
+            None => match preset(token) {
+                Some(p) if p.contains(';') || p.contains('=') && split_scope(p).0.is_some() => {
+                    bail!("preset `{token}` sets per-camera sections; use it alone (e.g. --depth-corruption {token})")
+                }
+                Some(p) if depth == 0 => parse_terms(p, depth + 1)?,
+                Some(_) => bail!("preset `{token}` refers to another preset"),
+                None => vec![parse_model(token)?],
+            },
         };
         for m in expanded {
             if models.iter().any(|x| x.name() == m.name()) {
@@ -542,8 +603,30 @@ mod tests {
         assert!(err("edge:0.02:drop=0.7:fly=0.5").contains("exceeds 1"));
         assert!(err("holes:0.1:size=3").contains("unknown parameter `size`"));
         assert!(err("range:0.5-0.2").contains("min < max"));
+        assert!(err("paper:x").contains("token `paper:x`: `x` is not a severity level"), "{}", err("paper:x"));
+        assert!(err("paper:-1").contains("token `paper:-1`: level -1 of `paper` is out of range"), "{}", err("paper:-1"));
+        assert!(err("paper:101").contains("level 101 of `paper` is out of range"));
+        assert!(err("paper:4,holes:0.1").contains("`holes` is given twice"));
         let s = Spec::parse("blocks:2x(100-300px)", CAMS).unwrap();
         assert!(format!("{:#}", s.check_image(256, 256).unwrap_err()).contains("does not fit a 256×256 image"));
         assert!(s.check_image(512, 512).is_ok());
+    }
+
+    #[test]
+    fn a_ladder_level_as_a_token_is_the_sweeps_cell_at_that_level() {
+        assert_eq!(level_spec("paper", 4.0).unwrap(), "holes:0.04,blocks:20x(28-60px)");
+        assert_eq!(level_spec("paper", 0.0).unwrap(), "none");
+        for (name, levels) in [("paper", &[0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 12.0][..]), ("holes", &[0.1, 0.3]), ("blocks", &[4.0, 12.0])] {
+            for &n in levels {
+                let cell = Spec::parse(&level_spec(name, n).unwrap(), CAMS).unwrap();
+                let token = Spec::parse(&format!("{name}:{n}"), CAMS).unwrap();
+                assert_eq!(token.sections, cell.sections, "{name}:{n}");
+            }
+        }
+        // holes:0 and blocks:0 are models that remove nothing; the cells at level 0 have none.
+        assert!(Spec::parse("paper:0", CAMS).unwrap().is_none());
+        // paper:1 is the paper preset.
+        assert_eq!(Spec::parse("paper:1", CAMS).unwrap().sections, Spec::parse("paper", CAMS).unwrap().sections);
+        assert!(level_spec("holes", 1.5).is_err() && level_spec("blocks", 2.5).is_err() && level_spec("paper", f64::NAN).is_err());
     }
 }
