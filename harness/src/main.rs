@@ -893,8 +893,10 @@ fn stopped(e: anyhow::Error, what: &str, dir: &std::path::Path) -> anyhow::Error
 
 fn main() {
     let cli = Cli::parse();
-    // Before anything starts Python (whose own SIGINT handler is then never installed): harness::stop.
-    if !matches!(cli.cmd, Cmd::WorkerProcess) {
+    // Run and sweep stop on SIGINT and SIGTERM after their episodes in flight (harness::stop); the handlers
+    // go in before anything starts Python, whose own SIGINT handler is then never installed. Other commands
+    // keep the signals' usual effect (a worker process installs its own: worker_process::serve).
+    if matches!(cli.cmd, Cmd::Run(_) | Cmd::Sweep(_)) {
         harness::stop::install();
     }
     let r = match cli.cmd {
