@@ -1,7 +1,8 @@
 """The smallest useful policy: keep both arms where they are (the Python twin of the built-in `noop`).
 
-A template for your own policy, and what `harness bench-policy` times the adapters with (its own cost is
-negligible, so the measured time is the adapter's).
+What `harness bench-policy` times the adapters with (its own cost is negligible, so the measured time is
+the adapter's). The documented template for a policy of your own, with every action column explained, is
+policy/examples/template_policy.py.
 """
 import numpy as np
 
