@@ -14,6 +14,7 @@ pub mod report;
 pub mod runner;
 pub mod seed;
 pub mod snapshot;
+pub mod stop;
 pub mod sweep;
 pub mod sweep_plot;
 pub mod worker_process;

@@ -89,15 +89,16 @@ enum WorkerMode {
     Processes,
 }
 
-/// The worker processes' spawner of a run, or None for threads.
-fn worker_processes(mode: WorkerMode, workers: usize, recording: bool) -> Result<Option<harness::worker_process::Spawner>> {
+/// The worker processes' spawner of a run, or None for threads. `python_path` (`--python-path`) reaches every
+/// worker process's sys.path.
+fn worker_processes(mode: WorkerMode, workers: usize, recording: bool, python_path: &[PathBuf]) -> Result<Option<harness::worker_process::Spawner>> {
     let processes = match mode {
         WorkerMode::Threads => false,
         WorkerMode::Processes if recording => bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads"),
         WorkerMode::Processes => true,
         WorkerMode::Auto => workers > 1 && !recording,
     };
-    processes.then(harness::worker_process::Spawner::current).transpose()
+    Ok(processes.then(harness::worker_process::Spawner::current).transpose()?.map(|s| s.with_python_path(python_path)))
 }
 
 #[derive(Args)]
@@ -353,8 +354,9 @@ struct RunArgs {
     label: Option<String>,
     #[arg(long)]
     no_progress: bool,
-    /// Depth corruption of what the policy sees: a preset (none, paper, d405, d435, realsense) or a spec
-    /// such as "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
+    /// Depth corruption of what the policy sees: a preset (none, paper, d405, d435, realsense), paper:N (N ×
+    /// the paper preset: the sweep's `--severity paper` cell at level N) or a spec such as
+    /// "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
     #[arg(long, default_value = "none")]
     depth_corruption: String,
     /// Depth repair of each view after the corruption, before the policy sees it: none, nearest, ipbasic or
@@ -478,8 +480,8 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
     let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
-    let processes = worker_processes(a.worker_mode, workers, false)?;
-    let rep = run_sweep(SweepRequest {
+    let processes = worker_processes(a.worker_mode, workers, false, &a.ext.python_path)?;
+    let rep = match run_sweep(SweepRequest {
         processes,
         tasks: specs,
         base,
@@ -493,7 +495,10 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
         progress: !a.no_progress,
         label,
         extra,
-    })?;
+    }) {
+        Ok(rep) => rep,
+        Err(e) => return Err(stopped(e, "sweep", &out)),
+    };
     print!("{}", harness::sweep::to_markdown(&rep));
     eprintln!("wrote robustness.md, .csv, .json, .png, .svg to {}", out.display());
     Ok(())
@@ -657,7 +662,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         bail!("--workers must be at least 1");
     }
     // Before the recording's own checks: a build without the rerun feature still names the worker-mode clash.
-    let processes = worker_processes(a.worker_mode, workers, a.record.record.is_some())?;
+    let processes = worker_processes(a.worker_mode, workers, a.record.record.is_some(), &a.ext.python_path)?;
     let record = a.record.options()?;
     let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
     let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
@@ -705,10 +710,11 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         config.shard = a.shard;
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
         let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
-        let (make_policy, out, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
+        let (make_policy, dir, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
         let observe = record.clone().map(recorder_factory);
         let processes = processes.clone();
-        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out, lock, servers, progress: !a.no_progress, label, extra, observe, processes })?;
+        let res = run(RunRequest { spec, config, make_policy, episodes: a.episodes, workers, out: dir, lock, servers, progress: !a.no_progress, label, extra, observe, processes })
+            .map_err(|e| stopped(e, "run", &out))?;
         let w = &res.summary.wilson95;
         let shard = a.shard.map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes)).unwrap_or_default();
         println!(
@@ -906,8 +912,37 @@ fn cmd_list() {
     println!("cameras: {} (default: {})", ALL_CAMERAS.join(", "), DEFAULT_CAMERAS.join(","));
 }
 
+/// A run or sweep a stop signal ended (`harness::stop`): the one line it prints, and its exit status.
+#[derive(Debug)]
+struct StoppedReport {
+    line: String,
+    status: i32,
+}
+
+impl std::fmt::Display for StoppedReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.line)
+    }
+}
+
+impl std::error::Error for StoppedReport {}
+
+/// `e`, or its report when a stop signal ended the `what` (run, sweep) writing into `dir`.
+fn stopped(e: anyhow::Error, what: &str, dir: &std::path::Path) -> anyhow::Error {
+    match e.downcast_ref::<harness::stop::Stopped>() {
+        Some(s) => StoppedReport { line: harness::stop::report(s, what, dir), status: s.0.exit_status() }.into(),
+        None => e,
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
+    // Run and sweep stop on SIGINT and SIGTERM after their episodes in flight (harness::stop); the handlers
+    // go in before anything starts Python, whose own SIGINT handler is then never installed. Other commands
+    // keep the signals' usual effect (a worker process installs its own: worker_process::serve).
+    if matches!(cli.cmd, Cmd::Run(_) | Cmd::Sweep(_)) {
+        harness::stop::install();
+    }
     let r = match cli.cmd {
         Cmd::Run(a) => cmd_run(a),
         Cmd::Merge(a) => cmd_merge(a),
@@ -934,6 +969,10 @@ fn main() {
         }
     };
     if let Err(e) = r {
+        if let Some(s) = e.downcast_ref::<StoppedReport>() {
+            eprintln!("{}", s.line);
+            std::process::exit(s.status);
+        }
         eprintln!("harness: error: {e:#}");
         std::process::exit(2);
     }
@@ -945,12 +984,12 @@ mod tests {
 
     #[test]
     fn auto_runs_several_workers_as_processes_for_every_policy_and_threads_to_record_or_on_one() {
-        assert!(worker_processes(WorkerMode::Auto, 2, false).unwrap().is_some(), "several workers: processes");
-        assert!(worker_processes(WorkerMode::Auto, 1, false).unwrap().is_none(), "one worker: a thread");
-        assert!(worker_processes(WorkerMode::Auto, 2, true).unwrap().is_none(), "a recording: threads");
-        assert!(worker_processes(WorkerMode::Threads, 2, false).unwrap().is_none());
-        assert!(worker_processes(WorkerMode::Processes, 1, false).unwrap().is_some());
-        let refused = worker_processes(WorkerMode::Processes, 2, true).unwrap_err().to_string();
+        assert!(worker_processes(WorkerMode::Auto, 2, false, &[]).unwrap().is_some(), "several workers: processes");
+        assert!(worker_processes(WorkerMode::Auto, 1, false, &[]).unwrap().is_none(), "one worker: a thread");
+        assert!(worker_processes(WorkerMode::Auto, 2, true, &[]).unwrap().is_none(), "a recording: threads");
+        assert!(worker_processes(WorkerMode::Threads, 2, false, &[]).unwrap().is_none());
+        assert!(worker_processes(WorkerMode::Processes, 1, false, &[]).unwrap().is_some());
+        let refused = worker_processes(WorkerMode::Processes, 2, true, &[]).unwrap_err().to_string();
         assert!(refused.contains("--worker-mode threads"), "{refused}");
     }
 }

@@ -30,6 +30,10 @@ pub struct Job {
     /// The worker's index (with several policy servers it picks the first one, as a worker thread does).
     pub worker: usize,
     pub servers: usize,
+    /// The run's `--python-path` directories: appended to the child's sys.path before its policy loads, as
+    /// the parent appends them to its own (a worker thread's interpreter is the parent's).
+    #[serde(default)]
+    pub python_path: Vec<PathBuf>,
 }
 
 /// A worker process's answer for one episode. The record comes as the line the run directory gets, exactly
@@ -55,16 +59,23 @@ pub fn policy_spec(config: &RunConfig) -> adapters::PolicySpec {
     adapters::PolicySpec { spec: config.policy.clone(), args: config.policy_args.clone(), timeout: Duration::from_secs_f64(config.policy_timeout_s) }
 }
 
-/// How the parent starts its worker processes: this executable's `worker-process` subcommand.
+/// How the parent starts its worker processes: this executable's `worker-process` subcommand, with the
+/// run's extra sys.path directories (`--python-path`) handed to each child in its `Job`.
 #[derive(Clone, Debug)]
 pub struct Spawner {
     pub exe: PathBuf,
+    pub python_path: Vec<PathBuf>,
 }
 
 impl Spawner {
     /// The running harness binary as the worker process.
     pub fn current() -> Result<Spawner> {
-        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")? })
+        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")?, python_path: Vec::new() })
+    }
+
+    /// The same, with `dirs` on every child's sys.path (`--python-path`).
+    pub fn with_python_path(self, dirs: &[PathBuf]) -> Spawner {
+        Spawner { python_path: dirs.to_vec(), ..self }
     }
 }
 
@@ -88,7 +99,7 @@ impl WorkerProcess {
         let stdin = child.stdin.take().expect("piped");
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
         let mut p = WorkerProcess { child, stdin: Some(stdin), stdout };
-        let job = Job { task: task.to_string(), config: config.clone(), worker, servers };
+        let job = Job { task: task.to_string(), config: config.clone(), worker, servers, python_path: spawner.python_path.clone() };
         p.send(&serde_json::to_string(&job)?)?;
         Ok(p)
     }
@@ -122,6 +133,18 @@ impl WorkerProcess {
     }
 }
 
+impl WorkerProcess {
+    /// Whether the child has ended on SIGTERM: by its own handler after answering its episode in flight
+    /// (`stop::CHILD_STOPPED_STATUS`), or killed by the signal.
+    pub fn stopped_on_sigterm(&mut self) -> bool {
+        use std::os::unix::process::ExitStatusExt;
+        match self.child.try_wait() {
+            Ok(Some(s)) => s.code() == Some(crate::stop::CHILD_STOPPED_STATUS) || s.signal() == Some(libc::SIGTERM),
+            _ => false,
+        }
+    }
+}
+
 impl Drop for WorkerProcess {
     /// Closing its stdin ends the child; one that does not end within a few seconds is killed.
     fn drop(&mut self) {
@@ -138,14 +161,35 @@ impl Drop for WorkerProcess {
 }
 
 /// The child's side (`harness worker-process`): reads the job, builds the worker, then runs each episode
-/// index it reads and answers with a `Reply`, until its stdin closes.
+/// index it reads and answers with a `Reply`, until its stdin closes (the parent's way to stop it). SIGINT
+/// is ignored (a terminal's Ctrl-C reaches the parent too, which stops the run); after SIGTERM the child
+/// answers its episode in flight and exits with status 143. A parent gone (its stdout pipe closed) ends the
+/// child quietly: nobody is left to read an error.
 pub fn serve() -> Result<()> {
+    crate::stop::install_worker_process();
+    match serve_episodes() {
+        Err(e) if parent_gone(&e) => Ok(()),
+        r => r,
+    }?;
+    if crate::stop::requested().is_some() {
+        std::process::exit(crate::stop::CHILD_STOPPED_STATUS);
+    }
+    Ok(())
+}
+
+/// Whether `e` is a write to the parent's closed pipe.
+fn parent_gone(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+}
+
+fn serve_episodes() -> Result<()> {
     let stdin = std::io::stdin();
     let mut lines = stdin.lock().lines();
     let first = lines.next().ok_or_else(|| anyhow!("worker-process: no job on stdin (it is started by `harness run`, not by hand)"))??;
     let job: Job = serde_json::from_str(&first).context("worker-process: the first line is not a job")?;
     let spec = tasks::find(&job.task).ok_or_else(|| anyhow!("worker-process: unknown task {}", job.task))?;
     scenes::init_python()?;
+    scenes::extend_sys_path(&job.python_path)?;
     let pspec = policy_spec(&job.config);
     let mut out = std::io::stdout().lock();
     let mut answer = |reply: &Reply| -> Result<()> {
@@ -167,6 +211,9 @@ pub fn serve() -> Result<()> {
         }
     };
     for line in lines {
+        if crate::stop::requested().is_some() {
+            return Ok(());
+        }
         let line = line?;
         let ep: u64 = line.trim().parse().with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
         let reply = match crate::runner::run_with_retries(&mut worker, ep, job.servers) {
@@ -179,6 +226,9 @@ pub fn serve() -> Result<()> {
             Err(e) => Reply { error: Some(format!("{e:#}")), ..Reply::none() },
         };
         answer(&reply)?;
+        if crate::stop::requested().is_some() {
+            return Ok(());
+        }
     }
     Ok(())
 }
