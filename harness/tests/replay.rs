@@ -160,3 +160,20 @@ fn replay_names_what_is_missing() {
     let o = harness(&["replay", run.to_str().unwrap(), "--episode", "7"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("holds no record of episode 7"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn run_names_its_report_and_writes_it_with_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let r = run.to_str().unwrap();
+    let args = ["run", "--task", "lift_ball", "--policy", "noop", "--episodes", "1", "--max-keyposes", "1", "--seed", "3737", "--no-progress", "--out", r];
+    let text = stdout(&run_ok(&args));
+    assert!(text.lines().last().unwrap().starts_with(&format!("report: harness report {r} --out {r}/report")), "{text}");
+    assert!(!run.join("report").exists());
+    let mut with: Vec<&str> = args.to_vec();
+    with.push("--report");
+    let text = stdout(&run_ok(&with));
+    assert!(text.lines().last().unwrap().starts_with(&format!("report: {r}/report/index.html (1 runs, 0 sweeps, 1 task pages, 1 filmstrips of 2 images")), "{text}");
+    let page = std::fs::read_to_string(run.join("report/run/lift_ball.html")).unwrap();
+    assert!(page.contains("data-successes=\"0\" data-episodes=\"1\""), "the page's counts are the run's");
+}
