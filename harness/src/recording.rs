@@ -61,7 +61,7 @@ pub const AVAILABLE: bool = cfg!(feature = "rerun");
 /// The error `--record` gives in a build without the `rerun` feature.
 pub fn check_available() -> Result<()> {
     if !AVAILABLE {
-        bail!("--record needs the Rerun SDK, which this harness was built without: rebuild with `cargo build --release --features rerun` (README, \"Recordings\")");
+        bail!("--record needs the Rerun SDK, which this harness was built without: rebuild with `cargo build --release --features rerun` (docs/recordings.md)");
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 """A camera-only lift_ball policy: finds the ball in the observed point cloud and squeezes it.
 
-It sees what any learned policy sees (the harness's observation contract, see the README): RGB, depth and
+It sees what any learned policy sees (the harness's observation contract, docs/policy-interface.md): RGB, depth and
 world-frame point clouds of the front and wrist cameras. It segments the ball by colour, fits a sphere to
 its points by least squares, and places the same four keyposes as the task expert around the fitted
 centre. No simulator state is used.

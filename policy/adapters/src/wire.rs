@@ -86,7 +86,7 @@ pub enum Field {
     StrList(Vec<String>),
 }
 
-/// The observation as named fields, in a fixed order (see the README table).
+/// The observation as named fields, in a fixed order (the observation table of docs/policy-interface.md).
 pub fn encode_observation(obs: &Observation) -> Vec<(String, Field)> {
     let v = obs.cameras.len();
     let (h, w) = obs.cameras.first().map(|c| (c.height, c.width)).unwrap_or((0, 0));
