@@ -219,7 +219,7 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
         Ok(t0.elapsed().as_secs_f64() / iters as f64)
     };
     let hold = "python:policy/examples/hold_policy.py:Hold";
-    let mk = |s: &str| adapters::make(&PolicySpec { spec: s.into(), args: vec![], timeout: std::time::Duration::from_secs(60) }).map_err(anyhow::Error::msg);
+    let mk = |s: &str| crate::policies::make(&PolicySpec { spec: s.into(), args: vec![], timeout: std::time::Duration::from_secs(60) }).map_err(anyhow::Error::msg);
     let mut rows = vec![
         ("direct (Rust noop)".to_string(), time(&mut *mk("noop")?)?, 0),
         ("encode observation as named arrays (inside both adapters)".to_string(), encode_s, 0),

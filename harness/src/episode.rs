@@ -3,7 +3,7 @@
 
 use crate::corruption::{self, StepKey};
 use crate::observe::{camera_ids, observe_cameras, observe_policy_views, CleanViews};
-use crate::records::{EpisodeRecord, KeyposeRecord, RunConfig};
+use crate::records::{EpisodeRecord, KeyposeRecord, LostAttempt, RunConfig};
 use crate::seed;
 use anyhow::{Context, Result};
 use contract::{Action, CameraObservation, EpisodeInfo, Observation, Policy, PolicyError};
@@ -356,6 +356,29 @@ fn guard_policy<T>(f: impl FnOnce() -> Result<T, PolicyError>) -> Result<T, Poli
         Err(p) => {
             let msg = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
             Err(PolicyError::Failed(format!("policy panicked: {msg}")))
+        }
+    }
+}
+
+/// Runs episode `ep`; over several servers, again from its start on the next server while a lost server ended
+/// it (each server at most once). The seed and everything else of the episode stay as they were. Here, beside
+/// the episode, so that the runner and the worker processes both call it without depending on each other.
+pub(crate) fn run_with_retries(worker: &mut Worker, ep: u64, servers: usize) -> Result<EpisodeRecord> {
+    let mut lost = Vec::new();
+    loop {
+        let mut r = worker.run_episode(ep)?;
+        if servers < 2 {
+            return Ok(r);
+        }
+        let server = worker.policy().name();
+        let reason = r.failure_reason.clone().filter(|f| adapters::is_server_lost(f));
+        match reason {
+            Some(failure_reason) if lost.len() + 1 < servers => lost.push(LostAttempt { server, failure_reason }),
+            _ => {
+                r.server = Some(server);
+                r.lost_attempts = lost;
+                return Ok(r);
+            }
         }
     }
 }

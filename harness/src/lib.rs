@@ -1,6 +1,7 @@
 //! The evaluation harness: keypose control, the episode runner, records and summaries, tables, benchmark.
 //! The `harness` binary (src/main.rs) is a thin CLI over these modules.
 pub mod bench;
+pub mod config;
 pub mod corruption;
 pub mod dataset;
 pub mod depth_bench;
@@ -8,6 +9,7 @@ pub mod depth_eval;
 pub mod episode;
 pub mod observe;
 pub mod offline;
+pub mod policies;
 pub mod recording;
 pub mod replay;
 pub mod report;
@@ -17,6 +19,7 @@ pub mod snapshot;
 pub mod stop;
 pub mod sweep;
 pub mod sweep_plot;
+pub mod sweep_report;
 pub mod worker_process;
 
 // The run directory's types and the tables are crates of their own; these paths keep `harness::records` and

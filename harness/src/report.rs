@@ -287,7 +287,7 @@ fn dir_size(dir: &Path) -> u64 {
 /// (e.g. one task given twice for one row) is named instead.
 fn table_one(dirs: &[PathBuf]) -> String {
     let built = (|| -> Result<String> {
-        let layout = tables::Layout::registry()?;
+        let layout = crate::config::table_layout()?;
         let measured = tables::load_measured(&layout, dirs)?;
         Ok(tables::Table::build(&layout, &measured)?.to_markdown())
     })();

@@ -10,8 +10,8 @@
 //! that its server's loss ended is run again from its start (same seed) on the worker's next server, at most
 //! once per server, and the record keeps the lost attempts (`lost_attempts`) and the server that ran it.
 
-use crate::episode::{EpisodeObserver, Worker};
-use crate::records::{DirLock, EpisodeRecord, LostAttempt, Provenance, RunConfig, RunDir, Summary};
+use crate::episode::{run_with_retries, EpisodeObserver, Worker};
+use crate::records::{DirLock, EpisodeRecord, Provenance, RunConfig, RunDir, Summary};
 use crate::worker_process::{Spawner, WorkerProcess};
 use anyhow::{anyhow, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -194,7 +194,7 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     summary.label = req.label.clone();
     // A resumed run that ran nothing now keeps the stage names its earlier summary had.
     summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names };
-    summary.provenance = Some(Provenance::collect(started)?);
+    summary.provenance = Some(Provenance::collect(started, crate::config::versions()?));
     dir.write_summary(&summary)?;
     Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
 }
@@ -210,26 +210,4 @@ fn next_episode(stop: &AtomicBool, next: &AtomicUsize, pending: &[u64]) -> Optio
 
 fn previous_stage_names(dir: &std::path::Path) -> Vec<String> {
     std::fs::read_to_string(dir.join("summary.json")).ok().and_then(|t| serde_json::from_str::<Summary>(&t).ok()).map(|s| s.stage_names).unwrap_or_default()
-}
-
-/// Runs episode `ep`; over several servers, again from its start on the next server while a lost server ended
-/// it (each server at most once). The seed and everything else of the episode stay as they were.
-pub(crate) fn run_with_retries(worker: &mut Worker, ep: u64, servers: usize) -> Result<EpisodeRecord> {
-    let mut lost = Vec::new();
-    loop {
-        let mut r = worker.run_episode(ep)?;
-        if servers < 2 {
-            return Ok(r);
-        }
-        let server = worker.policy().name();
-        let reason = r.failure_reason.clone().filter(|f| adapters::is_server_lost(f));
-        match reason {
-            Some(failure_reason) if lost.len() + 1 < servers => lost.push(LostAttempt { server, failure_reason }),
-            _ => {
-                r.server = Some(server);
-                r.lost_attempts = lost;
-                return Ok(r);
-            }
-        }
-    }
 }

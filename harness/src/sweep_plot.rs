@@ -3,7 +3,7 @@
 //! over several tasks, a last panel of the mean over tasks. The PNG is plotters' RGB buffer encoded with the
 //! `png` crate; text uses the DejaVu Sans subset in harness/assets (no system font is looked up).
 
-use crate::sweep::SweepReport;
+use crate::sweep_report::SweepReport;
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::element::ErrorBar;

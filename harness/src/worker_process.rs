@@ -197,7 +197,7 @@ fn serve_episodes() -> Result<()> {
         out.flush()?;
         Ok(())
     };
-    let policy = adapters::make_for_worker(&pspec, job.worker).map_err(anyhow::Error::msg);
+    let policy = crate::policies::make_for_worker(&pspec, job.worker).map_err(anyhow::Error::msg);
     let mut worker = match policy.and_then(|p| Worker::new(spec, p, &job.config)) {
         Ok(w) => w,
         Err(e) => {
@@ -216,7 +216,7 @@ fn serve_episodes() -> Result<()> {
         }
         let line = line?;
         let ep: u64 = line.trim().parse().with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
-        let reply = match crate::runner::run_with_retries(&mut worker, ep, job.servers) {
+        let reply = match crate::episode::run_with_retries(&mut worker, ep, job.servers) {
             Ok(r) => Reply {
                 record_line: Some(serde_json::to_string(&r)?),
                 metadata: worker.policy().metadata(),

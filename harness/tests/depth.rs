@@ -156,7 +156,7 @@ impl Policy for Recording {
 }
 
 fn config(depth: &str, seed: u64) -> RunConfig {
-    let mut c = RunConfig::new("lift_ball", "recording").unwrap();
+    let mut c = harness::config::run_config("lift_ball", "recording").unwrap();
     c.seed = seed;
     c.cameras = vec!["front".into(), "wrist_right".into()];
     c.depth_corruption = depth.into();

@@ -104,7 +104,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 fn a_recorded_lift_ball_episode_holds_every_entity() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("rrd");
-    let mut config = RunConfig::new("lift_ball", "oracle").unwrap();
+    let mut config = harness::config::run_config("lift_ball", "oracle").unwrap();
     config.seed = 11;
     config.depth_corruption = harness::corruption::parse_for_run("paper", &config.cameras, config.render.width, config.render.height).unwrap().text;
     config.depth_repair = "nearest".into();

@@ -170,7 +170,7 @@ fn registry_follows_the_papers_column_order() {
     let order = paper_order();
     let d = data();
     let names = &d["table1_peract2"]["task_names"];
-    let layout = Layout::registry().unwrap();
+    let layout = harness::config::table_layout().unwrap();
     let mut next = 0;
     for t in tasks::REGISTRY {
         let col = layout.column_index(t.abbr).unwrap_or_else(|| panic!("{} has no column", t.abbr));
@@ -485,7 +485,7 @@ fn a_task_the_paper_lacks_gets_its_own_column() {
     write_json(&root.join("oracle"), &task_summary("SB", "oracle", 10, 10));
     let dirs = [root.join("sb"), root.join("lb"), root.join("oracle")];
     // Unknown to a layout without it (the CLI's, while nobody registers it) ...
-    let err = load_measured(&Layout::registry().unwrap(), &dirs).unwrap_err().to_string();
+    let err = load_measured(&harness::config::table_layout().unwrap(), &dirs).unwrap_err().to_string();
     assert!(err.contains(&sb.display().to_string()) && err.contains("stack_blocks"), "{err}");
     // ... and a column of its own once registered.
     let layout = registry_with(&[("stack_blocks", "SB")]);
@@ -531,7 +531,7 @@ fn committed_reference_tables_are_regenerated() {
     for run in ["noop-seed9797", "oracle-physical-seed9797", "oracle-rlbench-seed9797"] {
         assert!(names.iter().any(|n| n == run), "{run} missing from {dirs:?}");
     }
-    let layout = Layout::registry().unwrap();
+    let layout = harness::config::table_layout().unwrap();
     let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
     let prefix = format!("{}/", root.display());
     let csv = table.to_csv().replace(&prefix, "results/reference/");
@@ -645,7 +645,7 @@ fn seeds_of_one_run_average_to_mean_and_sample_std() {
     let per_seed: Vec<f64> = lb.iter().zip(&pb).map(|(a, b)| (a + b) / 2.0).collect();
     let avg_sd = sample_sd(&per_seed);
 
-    let layout = Layout::registry().unwrap();
+    let layout = harness::config::table_layout().unwrap();
     let table = Table::build(&layout, &load_measured(&layout, &dirs).unwrap()).unwrap();
     let row = table.row("some").unwrap();
     let lb_col = layout.column_index("LB").unwrap();
@@ -703,7 +703,7 @@ fn a_run_differing_in_more_than_the_seed_is_refused_naming_the_field() {
     let base = run_seed(&root.join("base"), "lift_ball", SOME, SEEDS[0], &[]);
     let fewer = run_seed(&root.join("fewer"), "lift_ball", SOME, SEEDS[1], &["--max-keyposes", "5"]);
     let rlbench = run_seed(&root.join("rlbench"), "lift_ball", SOME, SEEDS[1], &["--grasp", "rlbench"]);
-    let layout = Layout::registry().unwrap();
+    let layout = harness::config::table_layout().unwrap();
     for (other, field) in [(&fewer, "max_keyposes: 6 → 5"), (&rlbench, "control.grasp: \"physical\" → \"rlbench\"")] {
         let err = load_measured(&layout, &[base.clone(), other.clone()]).unwrap_err().to_string();
         assert!(err.contains(field) && err.contains("differ in more than the seed"), "{err}");
@@ -720,7 +720,7 @@ fn the_same_seed_twice_is_refused() {
     let root = temp_dir("seeds-twice");
     let a = run_seed(&root.join("a"), "lift_ball", SOME, SEEDS[0], &[]);
     let b = run_seed(&root.join("b"), "lift_ball", SOME, SEEDS[0], &[]);
-    let err = load_measured(&Layout::registry().unwrap(), &[a.clone(), b.clone()]).unwrap_err().to_string();
+    let err = load_measured(&harness::config::table_layout().unwrap(), &[a.clone(), b.clone()]).unwrap_err().to_string();
     assert!(err.contains(&format!("twice with seed {}", SEEDS[0])) && err.contains("some"), "{err}");
     assert!(err.contains(&a.display().to_string()) && err.contains(&b.display().to_string()), "{err}");
     fs::remove_dir_all(root).unwrap();

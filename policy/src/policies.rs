@@ -3,8 +3,9 @@
 
 use contract::*;
 
-/// Names accepted by `make_builtin`, for CLI help and error messages.
-pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop", "perception"];
+/// Names accepted by `make_builtin`, for CLI help and error messages: defined in `contract`, so the tables
+/// (which mark these as reference rows) and the adapters (whose errors name them) need not link this crate.
+pub use contract::BUILTIN_POLICIES;
 
 /// Builds a built-in policy by name; None for an unknown name.
 pub fn make_builtin(name: &str) -> Option<Box<dyn Policy>> {

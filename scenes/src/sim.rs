@@ -138,21 +138,8 @@ pub const GEOM_CYLINDER: i64 = 5;
 pub const GEOM_BOX: i64 = 6;
 pub const GEOM_MESH: i64 = 7;
 
-/// Rendering settings. Defaults are the cheapest faithful ones (no shadows, reflections or multisampling).
-#[derive(Clone, Debug, PartialEq)]
-pub struct RenderSettings {
-    pub width: usize,
-    pub height: usize,
-    pub shadows: bool,
-    pub reflections: bool,
-    pub multisample: bool,
-}
-
-impl Default for RenderSettings {
-    fn default() -> Self {
-        RenderSettings { width: 256, height: 256, shadows: false, reflections: false, multisample: false }
-    }
-}
+// The settings are plain data (a run's config.json holds them): `types` has them, below the simulator.
+pub use types::RenderSettings;
 
 /// Which images a render call produces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

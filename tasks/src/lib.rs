@@ -124,10 +124,8 @@ impl Stages {
     /// The partial score of `reached` of `of` stages as MV-Actor's Table 2 counts it: 0.5 per stage of a
     /// two-stage task, 0.33, 0.66 and 1.0 for a three-stage one (k/n truncated to two decimals; all stages 1).
     pub fn score(reached: usize, of: usize) -> f64 {
-        if of == 0 || reached >= of {
-            return if of == 0 { 0.0 } else { 1.0 };
-        }
-        (100 * reached / of) as f64 / 100.0
+        // The formula lives in `types` so the tables can score stages without linking the tasks.
+        types::stage_score(reached, of)
     }
 }
 

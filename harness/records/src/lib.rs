@@ -15,13 +15,12 @@ pub mod shard;
 
 use anyhow::{bail, Context, Result};
 use contract::Action;
-use robot::{ControlConfig, KeyposeOutcome, Timings};
-use scenes::RenderSettings;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
+use types::{ControlConfig, KeyposeOutcome, RenderSettings, Timings};
 
 pub use lock::DirLock;
 pub use provenance::Provenance;
@@ -95,9 +94,10 @@ pub const DEFAULT_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right"];
 
 impl RunConfig {
     /// The one place a run's configuration is made (the CLI and the tests both start here): the defaults of
-    /// `harness run` for `task` and `policy`, with the versions of this harness and the mujoco it loads.
-    pub fn new(task: &str, policy: &str) -> Result<RunConfig> {
-        Ok(RunConfig {
+    /// `harness run` for `task` and `policy`, with the versions of this harness and of the mujoco it loads
+    /// (`mujoco_version`: the caller asks the simulator, which this crate does not link).
+    pub fn new(task: &str, policy: &str, mujoco_version: &str) -> RunConfig {
+        RunConfig {
             task: task.into(),
             policy: policy.into(),
             policy_args: Vec::new(),
@@ -112,9 +112,9 @@ impl RunConfig {
             depth_repair: no_depth_repair(),
             control: ControlConfig::default(),
             harness_version: HARNESS_VERSION.into(),
-            mujoco_version: scenes::mujoco_version()?,
+            mujoco_version: mujoco_version.into(),
             shard: None,
-        })
+        }
     }
 
     /// Checks what a user can get wrong, with messages that name the fix.
@@ -145,8 +145,8 @@ impl RunConfig {
 }
 
 mod render_serde {
-    use scenes::RenderSettings;
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
+    use types::RenderSettings;
     #[derive(Serialize, Deserialize)]
     struct R {
         width: usize,

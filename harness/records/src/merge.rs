@@ -10,6 +10,7 @@
 //! with the combined summary.json rebuilt.
 
 use crate::lock::{DirLock, LOCK_FILE};
+use crate::provenance::Versions;
 use crate::{config_diff, write_atomic, EpisodeRecord, Provenance, RunAllSummary, RunConfig, Shard, Summary, IDENTITY_EXCEPT};
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
@@ -18,12 +19,15 @@ use std::path::{Path, PathBuf};
 
 pub const MERGE_FILE: &str = "merge.json";
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct MergeOptions {
     /// The run's episode count (default: the `episodes` of the inputs' summaries, which must agree).
     pub episodes: Option<u64>,
     /// Row label of the merged summary (default: the first input's).
     pub label: Option<String>,
+    /// The simulator's versions for the merged summaries' provenance, asked when the first is written (after
+    /// the inputs are checked); the caller's, since this crate does not link the simulator.
+    pub versions: fn() -> Result<Versions>,
 }
 
 /// One merged task.
@@ -107,6 +111,7 @@ struct Plan {
     order: Vec<(usize, u64)>,
     out: PathBuf,
     label: Option<String>,
+    versions: fn() -> Result<Versions>,
 }
 
 fn plan_task(dirs: &[PathBuf], out: &Path, opts: &MergeOptions) -> Result<Plan> {
@@ -189,7 +194,7 @@ fn plan_task(dirs: &[PathBuf], out: &Path, opts: &MergeOptions) -> Result<Plan> 
         bail!("cannot merge {}: {}", inputs[0].config.task, problems.join(". "));
     }
     let order = owners.iter().map(|(&e, o)| (o[0], e)).collect();
-    Ok(Plan { inputs, episodes, order, out: out.to_path_buf(), label: opts.label.clone() })
+    Ok(Plan { inputs, episodes, order, out: out.to_path_buf(), label: opts.label.clone(), versions: opts.versions })
 }
 
 /// Refuses an `--out` that holds anything but an earlier merge of the same configuration (whose episodes the
@@ -273,7 +278,7 @@ fn write_plan(p: Plan, lock: DirLock) -> Result<MergedTask> {
         .iter()
         .find_map(|i| i.summary_field("stage_names").and_then(|v| serde_json::from_value::<Vec<String>>(v.clone()).ok()).filter(|v| !v.is_empty()))
         .unwrap_or_default();
-    let mut provenance = Provenance::collect(started)?;
+    let mut provenance = Provenance::collect(started, (p.versions)()?);
     provenance.parts = p.inputs.iter().filter_map(|i| i.summary_field("provenance").and_then(|v| serde_json::from_value(v.clone()).ok())).collect();
     summary.provenance = Some(provenance);
     write_atomic(&out.join("summary.json"), &serde_json::to_string_pretty(&summary)?)?;

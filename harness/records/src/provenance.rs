@@ -49,20 +49,30 @@ pub struct Provenance {
     pub parts: Vec<Provenance>,
 }
 
+/// The versions of the simulator's software a process loaded: the caller asks the simulator (`scenes`), which
+/// this crate does not link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Versions {
+    /// The `mujoco` Python package's.
+    pub mujoco: String,
+    /// The embedded Python interpreter's.
+    pub python: String,
+}
+
 impl Provenance {
-    /// This process's provenance for a run that started at `started`, finishing now.
-    pub fn collect(started: SystemTime) -> anyhow::Result<Provenance> {
-        Ok(Provenance {
+    /// This process's provenance for a run that started at `started`, finishing now, with the `versions` it loaded.
+    pub fn collect(started: SystemTime, versions: Versions) -> Provenance {
+        Provenance {
             git_commit: BUILD_COMMIT.to_string(),
             git_dirty: build_dirty(),
-            mujoco_version: scenes::mujoco_version()?,
-            python_version: scenes::python_version()?,
+            mujoco_version: versions.mujoco,
+            python_version: versions.python,
             cpu_model: cpu_model(Path::new("/proc/cpuinfo")),
             cpu_cores: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
             started_at: rfc3339_utc(started),
             finished_at: rfc3339_utc(SystemTime::now()),
             parts: Vec::new(),
-        })
+        }
     }
 }
 

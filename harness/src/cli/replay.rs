@@ -39,7 +39,13 @@ pub fn describe(r: &ReplayReport) -> String {
     }
 }
 
-pub fn run(a: ReplayArgs, recorder: Option<harness::runner::ObserverFactory>) -> Result<()> {
+pub fn run(a: ReplayArgs) -> Result<()> {
+    let recorder = super::RecordArgs { record: a.record.clone(), record_episodes: None }.options()?.map(super::recorder_factory);
+    run_with(a, recorder)
+}
+
+/// The replay with the observer factory of its recordings (`--record`), if any.
+pub fn run_with(a: ReplayArgs, recorder: Option<harness::runner::ObserverFactory>) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("replay"));
     let size = match a.image_size {
         Some(s) => s,

@@ -116,9 +116,11 @@ impl Layout {
         Layout::new([]).expect("the paper's own columns are valid")
     }
 
-    /// The paper's columns plus one per task of `tasks::REGISTRY` the paper lacks.
-    pub fn registry() -> Result<Layout> {
-        Layout::new(tasks::REGISTRY.iter().map(|t| (t.name, t.abbr))).context("tasks::REGISTRY disagrees with the paper's Table 1")
+    /// The paper's columns plus one per registered task the paper lacks: `registered` is the task registry's
+    /// `(name, abbreviation)` pairs in order (`harness::task_columns()`), passed in so that this crate does
+    /// not link the tasks.
+    pub fn registry<'a>(registered: impl IntoIterator<Item = (&'a str, &'a str)>) -> Result<Layout> {
+        Layout::new(registered).context("tasks::REGISTRY disagrees with the paper's Table 1")
     }
 
     /// The paper's columns, then a group holding one column per registered

@@ -77,7 +77,7 @@ pub const DAGGER: &str = "†";
 /// Policies whose rows are references, not methods: the built-in ones
 /// (`oracle` reads true simulator state: an upper bound; `noop`: the floor).
 pub fn is_reference_policy(policy: &str) -> bool {
-    policy::BUILTIN_POLICIES.contains(&policy)
+    contract::BUILTIN_POLICIES.contains(&policy)
 }
 
 /// Best / second-best mark of one cell.
@@ -255,7 +255,7 @@ fn resolve(layout: &Layout, cells: &[MeasuredCell]) -> Result<Vec<usize>> {
 impl Table {
     /// Cited rows, then one row per distinct measured `method` (in order of
     /// first appearance): learned policies, then reference rows (ordered as
-    /// `policy::BUILTIN_POLICIES`: oracle, noop). Several cells of one row and
+    /// `contract::BUILTIN_POLICIES`: oracle, noop). Several cells of one row and
     /// task are seeds of one run, averaged. Errors on unknown tasks, invalid
     /// rates, a task given twice for one row by runs that differ in more than
     /// the seed (or by the same seed), or a row mixing a reference policy with a
@@ -316,7 +316,7 @@ impl Table {
             }
         }
         // Stable: learned rows keep their order, then reference rows by built-in policy.
-        let builtin = |p: &str| policy::BUILTIN_POLICIES.iter().position(|b| *b == p);
+        let builtin = |p: &str| contract::BUILTIN_POLICIES.iter().position(|b| *b == p);
         measured_rows.sort_by_key(|(r, c)| (r.kind == RowKind::Reference, builtin(&c.policy)));
         rows.extend(measured_rows.into_iter().map(|(r, _)| r));
         rank(&mut rows);

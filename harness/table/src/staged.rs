@@ -131,7 +131,7 @@ pub fn staged_markdown(layout: &Layout, cells: &[StagedCell]) -> Result<String> 
     for t in &tasks {
         let names = cells.iter().find(|c| c.task == *t && !c.stage_names.is_empty()).map(|c| c.stage_names.clone()).unwrap_or_default();
         let n = names.len();
-        let staged: Vec<String> = names.iter().enumerate().map(|(k, s)| format!("{s} ({:.2})", tasks::Stages::score(k + 1, n))).collect();
+        let staged: Vec<String> = names.iter().enumerate().map(|(k, s)| format!("{s} ({:.2})", types::stage_score(k + 1, n))).collect();
         out.push_str(&format!("- {t}: {}\n", if staged.is_empty() { "(not recorded)".into() } else { staged.join(" → ") }));
     }
     let paper: Table2 = serde_json::from_str::<Table2File>(DATA)?.table2_real_robot;

@@ -6,7 +6,6 @@ pub mod websocket;
 pub mod wire;
 
 use contract::Policy;
-use policy::make_builtin;
 use std::time::Duration;
 
 /// What `--policy` and its options say.
@@ -48,29 +47,21 @@ pub fn is_server_lost(reason: &str) -> bool {
     websocket::is_connection_failure(reason)
 }
 
-/// Builds a policy; errors name the valid forms.
-pub fn make(p: &PolicySpec) -> Result<Box<dyn Policy>, String> {
-    make_for_worker(p, 0)
-}
-
-/// Builds worker `worker`'s instance: over several servers, it starts on server `worker mod S` (the next
-/// reachable one if that one is down) and keeps one connection.
-pub fn make_for_worker(p: &PolicySpec, worker: usize) -> Result<Box<dyn Policy>, String> {
+/// Builds worker `worker`'s instance of an external policy (`python:` or `ws://`), or Ok(None) when `p` names
+/// neither: the built-in policies are the caller's to build (`harness::policies`, which falls back to them),
+/// so this crate does not link them. Over several servers, worker `worker` starts on server `worker mod S`
+/// (the next reachable one if that one is down) and keeps one connection.
+pub fn make_external_for_worker(p: &PolicySpec, worker: usize) -> Result<Option<Box<dyn Policy>>, String> {
     if let Some(rest) = p.spec.strip_prefix("python:") {
-        return Ok(Box::new(python::PythonPolicy::load(rest, &p.args, p.timeout)?));
+        return Ok(Some(Box::new(python::PythonPolicy::load(rest, &p.args, p.timeout)?)));
     }
     if let Some(urls) = servers(&p.spec)? {
         if urls.len() == 1 {
-            return Ok(Box::new(websocket::WebsocketPolicy::connect(&urls[0], p.timeout)?));
+            return Ok(Some(Box::new(websocket::WebsocketPolicy::connect(&urls[0], p.timeout)?)));
         }
-        return Ok(Box::new(websocket::WebsocketPolicy::connect_servers(urls, worker, p.timeout)?));
+        return Ok(Some(Box::new(websocket::WebsocketPolicy::connect_servers(urls, worker, p.timeout)?)));
     }
-    if !p.args.is_empty() {
-        return Err(format!("--policy-arg is only for python: policies, not `{}`", p.spec));
-    }
-    make_builtin(&p.spec).ok_or_else(|| {
-        format!("unknown policy `{}`; valid policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT", p.spec, policy::BUILTIN_POLICIES.join(", "))
-    })
+    Ok(None)
 }
 
 #[cfg(test)]

@@ -7,6 +7,10 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Names of the built-in policies (`policy::make_builtin` builds them; keep the two in step): in this crate so
+/// that the tables and the adapters can name them without linking the policies and the simulator.
+pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop", "perception"];
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Arm {
