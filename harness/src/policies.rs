@@ -1,10 +1,12 @@
 //! The policy factory: a built-in policy (`policy::make_builtin`) or an external one (`adapters`: python:,
 //! ws://). The choice is made here, above both, so the adapters do not link the built-in policies.
 
-use crate::runner::PolicyFactory;
 use anyhow::Result;
 use contract::Policy;
 use std::sync::Arc;
+
+/// Makes a fresh policy instance for worker `w` (0-based; with several servers, w picks the first one).
+pub type PolicyFactory = Arc<dyn Fn(usize) -> Result<Box<dyn contract::Policy>> + Send + Sync>;
 
 pub use adapters::PolicySpec;
 

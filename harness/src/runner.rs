@@ -20,8 +20,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use tasks::TaskSpec;
 
-/// Makes a fresh policy instance for worker `w` (0-based; with several servers, w picks the first one).
-pub type PolicyFactory = Arc<dyn Fn(usize) -> Result<Box<dyn contract::Policy>> + Send + Sync>;
+// The factory's type is the policies module's (which makes them), so that module does not depend on this one.
+pub use crate::policies::PolicyFactory;
 
 /// Makes the episode observer of a worker (`run --record`), from the run's configuration.
 pub type ObserverFactory = Arc<dyn Fn(&RunConfig) -> Box<dyn EpisodeObserver> + Send + Sync>;

@@ -4,10 +4,10 @@
 
 use crate::arms::ArmIds;
 use crate::arms::{half_turn, Robot, HOME_JOINTS};
-use crate::control::ControlConfig;
 use anyhow::Result;
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use scenes::Sim;
+use types::ControlConfig;
 
 type Jac = SMatrix<f64, 6, 7>;
 
