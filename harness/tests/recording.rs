@@ -4,7 +4,7 @@
 use contract::{Action, Arm, CameraObservation, EpisodeInfo, Observation};
 use harness::episode::{EpisodeObserver, Worker};
 use harness::recording::{EpisodeRecorder, RecordOptions, RecordWhich};
-use harness::records::{EpisodeRecord, RunConfig};
+use harness::records::EpisodeRecord;
 use record::read::{read, RecordingSummary};
 use robot::{KeyposeOutcome, Robot};
 use scenes::{ObjKind, Sim, SimState};
