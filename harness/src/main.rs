@@ -64,7 +64,7 @@ enum Cmd {
 fn cli_reference() -> String {
     let options = clap_markdown::MarkdownOptions::new().title("Command-line reference".into()).show_footer(false);
     let body = clap_markdown::help_markdown_custom::<Cli>(&options);
-    format!("<!-- Generated from the clap definitions in harness/src/main.rs; do not edit. Regenerate with\n     cargo run --release -p harness -- cli-reference > docs/cli.md -->\n\n{body}")
+    format!("<!-- Generated from the clap definitions (harness/src/main.rs, harness/src/cli/); do not edit. Regenerate with\n     cargo run --release -p harness -- cli-reference > docs/cli.md -->\n\n{body}")
 }
 
 fn main() {

@@ -30,7 +30,7 @@ use std::sync::Arc;
 /// Processes win for every policy, not only camera ones: MuJoCo releases the GIL inside `mj_step`, but each
 /// control tick's crossings (the control write, the state read) hold it, and worker threads queue for it
 /// (the oracle's whole `run --task all --episodes 100` on 2 cores: 221–254 s on threads, 196–211 s on
-/// processes, identical records; README, Speed).
+/// processes, identical records; docs/performance.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum WorkerMode {
     Auto,
@@ -84,7 +84,7 @@ impl ExternalPolicyArgs {
 #[derive(Args, Clone)]
 pub struct RecordArgs {
     /// Write a Rerun recording of each recorded episode to DIR/<task>/epNNNN.rrd (needs a build with
-    /// `--features rerun`; README, "Recordings").
+    /// `--features rerun`; docs/recordings.md).
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
     /// Which episodes --record writes: all (the default), failures, or indices such as 0,3,7.

@@ -49,11 +49,11 @@ pub struct RunArgs {
     pub no_progress: bool,
     /// Depth corruption of what the policy sees: a preset (none, paper, d405, d435, realsense), paper:N (N ×
     /// the paper preset: the sweep's `--severity paper` cell at level N) or a spec such as
-    /// "holes:0.05,blocks:4x(20-48px),axial:d405" (README, "Depth corruption").
+    /// "holes:0.05,blocks:4x(20-48px),axial:d405" (docs/depth.md).
     #[arg(long, default_value = "none")]
     pub depth_corruption: String,
     /// Depth repair of each view after the corruption, before the policy sees it: none, nearest, ipbasic or
-    /// rgb (README, "Robustness to depth corruption"); the point cloud is back-projected from the repair.
+    /// rgb (docs/depth.md); the point cloud is back-projected from the repair.
     #[arg(long, default_value = "none")]
     pub depth_repair: String,
     #[command(flatten)]
