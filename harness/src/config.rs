@@ -52,6 +52,10 @@ pub struct SimArgs {
     /// inside the attach volume is welded to the closing gripper and released when it opens, as RLBench does).
     #[arg(long, default_value = "physical", value_parser = parse_grasp)]
     pub grasp: robot::GraspMode,
+    /// Let the executor count a target half-turned about the gripper's approach axis as reached (the IK
+    /// tries both). Off by default: as on RLBench, only the commanded orientation counts.
+    #[arg(long)]
+    pub ik_half_turn: bool,
     /// Maximum keyposes per episode (PerAct2, 3DFA and MV-Actor use 25).
     #[arg(long, default_value_t = 25)]
     pub max_keyposes: u32,
@@ -93,6 +97,7 @@ pub fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, 
     // A policy that needs segmentation (perception) gets it, and the configuration records it.
     c.segmentation = sim.segmentation || policy::make_builtin(policy).is_some_and(|p| p.needs().segmentation);
     c.control.grasp = sim.grasp;
+    c.control.half_turn_symmetric = sim.ik_half_turn;
     c.validate()?;
     Ok(c)
 }

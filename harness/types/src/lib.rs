@@ -57,6 +57,20 @@ pub struct ControlConfig {
     /// How a closed gripper holds an object (`--grasp`).
     #[serde(default)]
     pub grasp: GraspMode,
+    /// Count a target half-turned about the approach axis as reached (`--ik-half-turn`): the IK then tries
+    /// both and accepts either, as a parallel-jaw gripper looks the same both ways. Off by default: RLBench's
+    /// planner reaches the commanded orientation, so a policy here must command the half turn it means.
+    /// Runs made before this field existed always had the freedom, so a config.json without it reads as
+    /// `true` (what it ran with); a new run writes the field, `false` unless asked. An old run directory
+    /// therefore differs from a new run's configuration and is refused as a different one, which is right:
+    /// the behaviour changed.
+    #[serde(default = "half_turn_symmetric_before_the_field")]
+    pub half_turn_symmetric: bool,
+}
+
+/// What a config.json written before `ControlConfig::half_turn_symmetric` existed ran with.
+fn half_turn_symmetric_before_the_field() -> bool {
+    true
 }
 
 /// How a closed gripper holds an object.
@@ -104,6 +118,7 @@ impl Default for ControlConfig {
             workspace_min: [-0.25, -0.65, 0.752],
             workspace_max: [0.75, 0.65, 1.752],
             grasp: GraspMode::Physical,
+            half_turn_symmetric: false,
         }
     }
 }
@@ -183,4 +198,19 @@ pub fn stage_score(reached: usize, of: usize) -> f64 {
         return if of == 0 { 0.0 } else { 1.0 };
     }
     (100 * reached / of) as f64 / 100.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_config_without_the_half_turn_field_reads_as_the_freedom_it_ran_with() {
+        let mut old = serde_json::to_value(ControlConfig::default()).unwrap();
+        assert_eq!(old["half_turn_symmetric"], false, "a new run records that the commanded orientation must be reached");
+        old.as_object_mut().unwrap().remove("half_turn_symmetric");
+        let read: ControlConfig = serde_json::from_value(old).unwrap();
+        assert!(read.half_turn_symmetric);
+        assert_ne!(read, ControlConfig::default(), "an old run is a different configuration from a new one");
+    }
 }

@@ -449,7 +449,9 @@ pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -
     crate::home(&mut sim, &robot)?;
     let bases = bases(&sim, &robot)?;
     let home_q = sim.qpos()?;
-    let cfg = ControlConfig::default();
+    // A grasp counts as reachable when either of its half turns is: the experts command whichever the arm
+    // reaches (the executor itself reaches only the commanded one by default).
+    let cfg = ControlConfig { half_turn_symmetric: true, ..ControlConfig::default() };
     let all: Vec<ReachTarget> = targets(opts.both_arms).into_iter().filter(|t| only.is_none_or(|f| f(t))).collect();
     let mut groups: Vec<GroupResult> = Vec::new();
     let mut unreached = Vec::new();

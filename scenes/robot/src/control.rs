@@ -34,7 +34,7 @@ fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: 
         }
     }
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-    Ok(Target::new(Vector3::from(p), &q))
+    Ok(Target::new(Vector3::from(p), &q, cfg.half_turn_symmetric))
 }
 
 /// Ticks the commanded fingers must stay below `finger_stop_m_s` for the gripper phase to end early.

@@ -28,34 +28,38 @@ fn arm_jacobian(k: &scenes::SiteKinematics, arm: &ArmIds, nv: usize) -> Jac {
     j
 }
 
-/// Validated target of one arm. A parallel-jaw gripper looks the same after a half turn about its approach
-/// axis, so `rot` and `rot · Rz(π)` are equally good targets: IK tries both, and reaching either counts.
+/// Validated target of one arm. By default only `rot` itself counts (RLBench's planner reaches the commanded
+/// orientation). With `ControlConfig::half_turn_symmetric` a parallel-jaw gripper's look-alike after a half
+/// turn about its approach axis, `rot · Rz(π)`, is an equally good target: IK tries both, and reaching
+/// either counts.
 #[derive(Clone)]
 pub(crate) struct Target {
     pub pos: Vector3<f64>,
     pub rot: Matrix3<f64>,
-    /// `rot` half-turned about the approach axis (`arms::half_turn`).
-    pub flipped: Matrix3<f64>,
+    /// `rot` half-turned about the approach axis (`arms::half_turn`), when that counts too.
+    pub flipped: Option<Matrix3<f64>>,
 }
 
 impl Target {
-    pub fn new(pos: Vector3<f64>, q: &UnitQuaternion<f64>) -> Target {
-        Target { pos, rot: *q.to_rotation_matrix().matrix(), flipped: *half_turn(q).to_rotation_matrix().matrix() }
+    /// `half_turn_symmetric`: the half turn of `q` counts as reached too.
+    pub fn new(pos: Vector3<f64>, q: &UnitQuaternion<f64>, half_turn_symmetric: bool) -> Target {
+        let flipped = half_turn_symmetric.then(|| *half_turn(q).to_rotation_matrix().matrix());
+        Target { pos, rot: *q.to_rotation_matrix().matrix(), flipped }
     }
-    fn flipped(&self) -> Matrix3<f64> {
-        self.flipped
-    }
-    /// Rotation error to the nearer of the two equivalent orientations.
+    /// Rotation error to the commanded orientation, or to the nearer of the two equivalent ones when the
+    /// half turn counts.
     pub fn rot_err(&self, current: &Matrix3<f64>) -> f64 {
-        rot_error(&self.rot, current).norm().min(rot_error(&self.flipped(), current).norm())
+        let direct = rot_error(&self.rot, current).norm();
+        self.flipped.map_or(direct, |f| direct.min(rot_error(&f, current).norm()))
     }
 }
 
 /// One arm's IK for a world target of its tcp (`arm` indexes `Robot::arms`: 0 = left, 1 = right), from `qpos`
 /// and then the executor's fixed starts: the executor's own solver and acceptance, for tools such as the
-/// reachability scan (`cargo run -p calibrate -- reach`). `rot` and its half turn are equally good.
+/// reachability scan (`cargo run -p calibrate -- reach`). `rot`'s half turn counts only with
+/// `cfg.half_turn_symmetric`.
 pub fn solve_arm_ik(sim: &Sim, robot: &Robot, arm: usize, qpos: &[f64], pos: Vector3<f64>, rot: &UnitQuaternion<f64>, cfg: &ControlConfig) -> Result<Option<[f64; 7]>> {
-    Ok(solve_ik(sim, robot, qpos, &[(arm, Target::new(pos, rot))], cfg)?.pop().flatten())
+    Ok(solve_ik(sim, robot, qpos, &[(arm, Target::new(pos, rot, cfg.half_turn_symmetric))], cfg)?.pop().flatten())
 }
 
 /// Solves IK for the given arms together (one FK crossing per iteration serves both). Returns per arm the
@@ -77,8 +81,9 @@ pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize
         [-1.2, -0.3, 0.8, -0.8, -0.8, 0.6, 0.0],
     ];
     let starts: Vec<[f64; 7]> = std::iter::once([f64::NAN; 7]).chain(offsets.iter().map(|o| std::array::from_fn(|i| home[i] + o[i]))).collect();
-    // Each start with the target as given, then half-turned about the approach axis.
-    let attempts = starts.iter().flat_map(|s| [(*s, false), (*s, true)]);
+    // Each start with the target as given, then (when that counts) half-turned about the approach axis.
+    let flips: &[bool] = if cfg.half_turn_symmetric { &[false, true] } else { &[false] };
+    let attempts = starts.iter().flat_map(|s| flips.iter().map(move |&f| (*s, f)));
     for (start, flip) in attempts {
         let pending: Vec<usize> = (0..targets.len()).filter(|&i| result[i].is_none()).collect();
         if pending.is_empty() {
@@ -104,7 +109,7 @@ pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize
                 let (a, t) = &targets[i];
                 let arm = &robot.arms[*a];
                 let ep = t.pos - kin[i].pos;
-                let er = rot_error(&if flip { t.flipped() } else { t.rot }, &kin[i].rot);
+                let er = rot_error(&if flip { t.flipped.unwrap_or(t.rot) } else { t.rot }, &kin[i].rot);
                 if ep.norm() < 2e-4 && er.norm() < 2e-3 {
                     done[i] = true;
                     continue;

@@ -80,3 +80,55 @@ fn unreachable_and_invalid_targets_are_rejected_not_fatal() {
     let out = exec.execute(&mut sim, &Action { left: skewed, right: skewed }, &mut |_| false, &mut Timer::default()).unwrap();
     assert!(out.notes.iter().any(|n| n.contains("normalised")), "{out:?}");
 }
+
+/// Each arm is sent to where it is, but half a turn round about its approach axis. By default that is not
+/// what it holds (RLBench reaches the commanded orientation): the executor either turns the wrist round or
+/// reports the keypose unreached, never reached while holding the half turn. With `half_turn_symmetric` the
+/// held orientation counts, and the arm stays.
+#[test]
+fn a_half_turned_target_counts_as_reached_only_with_the_option() {
+    let mut sim = lift_ball_scene();
+    let robot = Robot::from_model(&sim.model).unwrap();
+    for symmetric in [false, true] {
+        let cfg = ControlConfig { half_turn_symmetric: symmetric, ..ControlConfig::default() };
+        let tol = cfg.reach_tol_rad;
+        let mut exec = Executor::new(robot.clone(), cfg);
+        sim.reset().unwrap();
+        exec.home(&mut sim).unwrap();
+        // The wrist's last joint at its limit, so that from here the commanded half turn is out of its range.
+        let mut q = sim.qpos().unwrap();
+        let mut u = sim.ctrl().unwrap();
+        for arm in &robot.arms {
+            let adr = arm.qpos_adr[6];
+            q[adr] = arm.joint_range[6][1] - 0.1;
+            u[arm.actuators[6]] = q[adr];
+        }
+        sim.set_qpos(&q).unwrap();
+        sim.set_ctrl(&u).unwrap();
+        sim.forward().unwrap();
+        let held = sim.state().unwrap();
+        let target = |i: usize| {
+            let arm = &robot.arms[i];
+            let r = robot::half_turn(&arm.tip_quat(&held));
+            (arm.tip_pos(&held), r)
+        };
+        let kp = |i: usize| {
+            let (p, r) = target(i);
+            ArmKeypose { position: p.into(), quat_xyzw: [r.i, r.j, r.k, r.w], gripper_open: true, ignore_collisions: true }
+        };
+        let out = exec.execute(&mut sim, &Action { left: kp(0), right: kp(1) }, &mut |_| false, &mut Timer::default()).unwrap();
+        let s = sim.state().unwrap();
+        for (i, arm) in robot.arms.iter().enumerate() {
+            let (_, commanded) = target(i);
+            let off = arm.tip_quat(&s).angle_to(&commanded);
+            let from_held = arm.tip_quat(&s).angle_to(&arm.tip_quat(&held));
+            if symmetric {
+                assert!(out.reached[i], "{}: the held half turn counts with the option ({out:?})", arm.prefix);
+                assert!(from_held < tol, "{}: the arm turned {from_held} rad though it held an equivalent orientation", arm.prefix);
+            } else {
+                assert!(out.reached[i] == (off <= tol), "{}: reached {} with the tip {off} rad from the commanded orientation ({out:?})", arm.prefix, out.reached[i]);
+                assert!(from_held > 1.0 || !out.reached[i], "{}: the held half turn counted as reached", arm.prefix);
+            }
+        }
+    }
+}
