@@ -273,7 +273,12 @@ impl Worker {
             } else {
                 Vec::new()
             };
-            let expert = if needs.expert { self.task.expert(&state, record.keyposes) } else { None };
+            // The expert commands, of its orientation and the half turn (the same grasp), the one the IK
+            // reaches: the executor reaches only the commanded one unless `half_turn_symmetric`.
+            let expert = match needs.expert.then(|| self.task.expert(&state, record.keyposes)).flatten() {
+                Some(a) => Some(self.exec.reachable_half_turns(&self.sim, &a)?),
+                None => None,
+            };
             let obs = Observation {
                 task: info.task.clone(),
                 variation: info.variation,

@@ -110,6 +110,57 @@ impl Executor {
         (seconds / (sim.model.timestep * self.cfg.tick_steps as f64)).ceil().max(1.0) as usize
     }
 
+    /// `action` with each arm's orientation replaced by the one of it and its half turn about the approach
+    /// axis (the same parallel-jaw grasp) that the executor's IK reaches from the present joints: the one
+    /// nearer the arm's present orientation when the IK reaches that, else the other when the IK reaches
+    /// it; the nearer one when it reaches neither. An arm with an invalid target is left as it is. For the task experts
+    /// (their keypose in the observation); a policy's action is executed as commanded.
+    pub fn reachable_half_turns(&self, sim: &Sim, action: &Action) -> Result<Action> {
+        let exact = ControlConfig { half_turn_symmetric: false, ..self.cfg.clone() };
+        let state = sim.state()?;
+        let q = sim.qpos()?;
+        let quat = |kp: &ArmKeypose| {
+            let [x, y, z, w] = kp.quat_xyzw;
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
+        };
+        let with = |kp: &ArmKeypose, r: &UnitQuaternion<f64>| ArmKeypose { quat_xyzw: [r.i, r.j, r.k, r.w], ..*kp };
+        // Per arm: (index, the nearer orientation, the other one), for the valid targets.
+        let mut arms: Vec<(usize, ArmKeypose, ArmKeypose)> = Vec::new();
+        let mut notes = Vec::new();
+        for arm in Arm::BOTH {
+            let kp = action.arm(arm);
+            if validate(kp, &exact, &mut notes, arm).is_err() {
+                continue;
+            }
+            let r = quat(kp);
+            let near = crate::arms::nearest_half_turn(&r, &self.robot.arms[arm.index()].tip_quat(&state));
+            let far = crate::arms::half_turn(&near);
+            arms.push((arm.index(), with(kp, &near), with(kp, &far)));
+        }
+        let mut out = *action;
+        let solve = |kps: &[(usize, ArmKeypose)]| -> Result<Vec<Option<[f64; 7]>>> {
+            let mut notes = Vec::new();
+            let targets: Vec<(usize, Target)> = kps.iter().map(|(a, kp)| (*a, validate(kp, &exact, &mut notes, Arm::BOTH[*a]).expect("validated above"))).collect();
+            solve_ik(sim, &self.robot, &q, &targets, &exact)
+        };
+        let near: Vec<(usize, ArmKeypose)> = arms.iter().map(|(a, n, _)| (*a, *n)).collect();
+        let mut missing: Vec<(usize, ArmKeypose)> = Vec::new();
+        for ((a, kp), sol) in near.iter().zip(solve(&near)?) {
+            *out.arm_mut(Arm::BOTH[*a]) = *kp;
+            if sol.is_none() {
+                missing.push(*arms.iter().find(|(b, ..)| b == a).map(|(_, _, f)| f).map(|f| (*a, *f)).as_ref().expect("the arm is listed"));
+            }
+        }
+        if !missing.is_empty() {
+            for ((a, kp), sol) in missing.iter().zip(solve(&missing)?) {
+                if sol.is_some() {
+                    *out.arm_mut(Arm::BOTH[*a]) = *kp;
+                }
+            }
+        }
+        Ok(out)
+    }
+
     /// Executes one bimanual keypose. `success` is evaluated at every control tick of the arm motion and after
     /// the gripper phase; once it holds, the keypose stops there (RLBench stops the arms at the first
     /// success, and the episode ends).
