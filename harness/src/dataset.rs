@@ -391,8 +391,9 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
                 done.failed += 1;
                 continue;
             }
-            let qpos = worker.sim_mut().qpos()?;
-            let final_joints = joints8(worker.robot(), &qpos);
+            let final_state = worker.sim_mut().state()?;
+            let final_joints = joints8(worker.robot(), &final_state.qpos);
+            let final_pose = worker.robot().arm_states(&final_state);
             let c = shared.0.lock().unwrap();
             let mut demo = DemoRecord {
                 task: spec.name.into(),
@@ -410,7 +411,7 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
             };
             match &writer {
                 Writer::Dfa3(w) => {
-                    let (first_row, rows) = write_3dfa_rows(w, &c, &record, final_joints, tid, size)?;
+                    let (first_row, rows) = write_3dfa_rows(w, &c, &record, (final_joints, final_pose), tid, size)?;
                     debug_assert_eq!(first_row, rows_total);
                     demo.first_row = rows_total;
                     demo.rows = rows;
@@ -444,15 +445,17 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
 }
 
 /// Appends one demo's keyframe rows (all keyframes but the last, as 3DFA's converter does), returning the
-/// first row and the row count.
-fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, final_joints: [[f64; 8]; 2], tid: u8, size: usize) -> Result<(u64, u64)> {
+/// first row and the row count. `last` is the joints and the eef state the episode ended in (the keyframe
+/// after the last row).
+fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, last: ([[f64; 8]; 2], [ArmState; 2]), tid: u8, size: usize) -> Result<(u64, u64)> {
+    let (final_joints, final_pose) = last;
     let n = record.keyposes as usize;
     if c.keyframes.len() != n || record.keypose_log.len() != n {
         bail!("{} episode {}: {} keyframes observed for {} keyposes", record.task, record.episode, c.keyframes.len(), n);
     }
     let ncam = c.keyframes[0].cameras.len();
-    let (mut rgb, mut depth, mut prop, mut action, mut prop_j, mut action_j, mut extr, mut intr) =
-        (Vec::new(), Vec::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f64>::new(), Vec::<f64>::new());
+    let (mut rgb, mut depth, mut prop, mut action, mut commanded, mut prop_j, mut action_j, mut extr, mut intr) =
+        (Vec::new(), Vec::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f64>::new(), Vec::<f64>::new());
     for (k, kf) in c.keyframes.iter().enumerate() {
         for v in &kf.cameras {
             if v.width != size || v.height != size {
@@ -466,8 +469,11 @@ fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, final_joi
         for h in &kf.proprio {
             prop.extend(state16(h));
         }
-        // The action of a row is the keypose the expert commanded from it (see docs/datasets.md).
-        action.extend(action16(&record.keypose_log[k].action));
+        // The action of a row is, as 3DFA's converter takes it, the eef state reached at the next keyframe
+        // (that keyframe's current proprioception; after the last row, the state the episode ended in);
+        // `action_commanded` is the keypose the expert commanded from the row (see docs/datasets.md).
+        action.extend(state16(&c.keyframes.get(k + 1).map_or(final_pose, |f| f.proprio[2])));
+        commanded.extend(action16(&record.keypose_log[k].action));
         prop_j.extend(flat16(&kf.joints));
         let next = c.keyframes.get(k + 1).map_or(final_joints, |f| f.joints);
         action_j.extend(flat16(&next));
@@ -478,7 +484,20 @@ fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, final_joi
         w.bind(py)
             .call_method1(
                 "append",
-                (n, b(&rgb), b(bytes(&depth)), b(bytes(&prop)), b(bytes(&action)), b(bytes(&prop_j)), b(bytes(&action_j)), b(bytes(&extr)), b(bytes(&intr)), tid, record.variation),
+                (
+                    n,
+                    b(&rgb),
+                    b(bytes(&depth)),
+                    b(bytes(&prop)),
+                    b(bytes(&action)),
+                    b(bytes(&commanded)),
+                    b(bytes(&prop_j)),
+                    b(bytes(&action_j)),
+                    b(bytes(&extr)),
+                    b(bytes(&intr)),
+                    tid,
+                    record.variation,
+                ),
             )?
             .extract()
     })
@@ -564,6 +583,9 @@ impl Zarr3dfaData {
         })
         .map_err(py_err)?;
         Ok(Zarr3dfaData { arrays })
+    }
+    pub fn has(&self, key: &str) -> bool {
+        self.arrays.contains_key(key)
     }
     pub fn shape(&self, key: &str) -> &[usize] {
         &self.arrays[key].1

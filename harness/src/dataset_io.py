@@ -28,6 +28,7 @@ class Zarr3dfa:
             "depth": ((ncam, height, width), "float16"),
             "proprioception": ((3, 2, 8), "float32"),
             "action": ((1, 2, 8), "float32"),
+            "action_commanded": ((1, 2, 8), "float32"),
             "proprioception_joints": ((1, 2, 8), "float32"),
             "action_joints": ((1, 2, 8), "float32"),
             "extrinsics": ((ncam, 4, 4), "float16"),
@@ -38,7 +39,7 @@ class Zarr3dfa:
         for name, (shape, dtype) in self.shapes.items():
             self.root.create_dataset(name, shape=(0,) + shape, chunks=(1,) + shape, compressor=comp, dtype=dtype)
 
-    def append(self, n, rgb_hwc, depth, prop, action, prop_j, action_j, extr, intr, task_id, variation):
+    def append(self, n, rgb_hwc, depth, prop, action, commanded, prop_j, action_j, extr, intr, task_id, variation):
         c, h, w = self.ncam, self.h, self.w
         # Rendered images are H x W x 3; 3DFA stores C x H x W (its converter's transpose(0, 1, 4, 2, 3)).
         rgb = _arr(rgb_hwc, np.uint8, (n, c, h, w, 3)).transpose(0, 1, 4, 2, 3)
@@ -46,6 +47,7 @@ class Zarr3dfa:
         self.root["depth"].append(_arr(depth, np.float32, (n, c, h, w)).astype(np.float16))
         self.root["proprioception"].append(_arr(prop, np.float32, (n, 3, 2, 8)))
         self.root["action"].append(_arr(action, np.float32, (n, 1, 2, 8)))
+        self.root["action_commanded"].append(_arr(commanded, np.float32, (n, 1, 2, 8)))
         self.root["proprioception_joints"].append(_arr(prop_j, np.float32, (n, 1, 2, 8)))
         self.root["action_joints"].append(_arr(action_j, np.float32, (n, 1, 2, 8)))
         self.root["extrinsics"].append(_arr(extr, np.float64, (n, c, 4, 4)).astype(np.float16))
@@ -63,7 +65,10 @@ def read_3dfa(path):
 
     g = zarr.open_group(DirectoryStore(path), mode="r")
     out = {}
-    for k in ["rgb", "depth", "proprioception", "action", "extrinsics", "intrinsics", "task_id", "variation"]:
+    # action_commanded: absent from datasets collected before it existed (their action was the commanded one).
+    for k in ["rgb", "depth", "proprioception", "action", "action_commanded", "extrinsics", "intrinsics", "task_id", "variation"]:
+        if k not in g:
+            continue
         a = np.ascontiguousarray(g[k][:])
         out[k] = (a.tobytes(), list(a.shape), str(a.dtype))
     return out

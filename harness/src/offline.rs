@@ -1,15 +1,18 @@
 //! `harness offline-eval`: the MV-Actor paper's offline action metrics (Table 3) on a collected 3DFA
 //! dataset. Each keyframe row's observation (cameras, proprioception, instruction) is handed to the policy,
-//! whose keypose is scored against the row's `action`.
+//! whose keypose is scored against the row's `action` (`Against::Action`, the default: as in 3DFA's data, the
+//! pose reached at the next keyframe) or `action_commanded` (`Against::Commanded`: the keypose the expert
+//! commanded; a dataset collected before that array existed holds the commanded keypose as its `action`, and
+//! then both name it).
 //!
 //! The oracle needs true simulator state, which a dataset does not hold, so every demo is re-simulated from
 //! its recorded seed with the configuration it was collected with, through the ordinary episode loop: at
 //! keyframe k the simulation stands exactly where the demo stood (the episode is deterministic given its
 //! seed), the policy under test gets row k's observation (with the expert's keypose from the re-simulated
 //! state, which only the oracle reads), and the simulation is then driven by the demo's own action (teacher
-//! forcing: the expert's keypose, which is the demo's action at full precision), so the next keyframe is the
+//! forcing: the expert's keypose, which is the demo's commanded action at full precision), so the next keyframe is the
 //! demo's next keyframe whatever the policy predicted. A re-simulated
-//! expert keypose that differs from the recorded action means the replay diverged: that is an error.
+//! expert keypose that differs from the recorded commanded action means the replay diverged: that is an error.
 //!
 //! Metrics, as 3DFA computes them (`utils/trainers/utils.py` `compute_metrics`), per hand and keyframe:
 //! pos_l2 = ‖p̂ − p‖₂ (m); pos_acc = share with pos_l2 < 0.01 m; rot_l1 = min(‖q̂ − q‖₁, ‖q̂ + q‖₁) over the
@@ -23,6 +26,27 @@ use contract::{Action, ArmState, CameraObservation, EpisodeInfo, Observation, Ob
 use serde::Serialize;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
+
+/// What a prediction is scored against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Against {
+    /// The row's `action`: the pose reached at the next keyframe (3DFA's converter's action).
+    #[default]
+    Action,
+    /// The row's `action_commanded`: the keypose the expert commanded from the row.
+    Commanded,
+}
+
+impl Against {
+    pub fn describe(self, has_commanded: bool) -> &'static str {
+        match (self, has_commanded) {
+            (Against::Action, true) => "`action`: the pose reached at the next keyframe (3DFA's)",
+            (Against::Commanded, true) => "`action_commanded`: the keypose the expert commanded",
+            (_, false) => "`action`: the keypose the expert commanded (a dataset collected before `action_commanded` existed)",
+        }
+    }
+}
 
 /// Thresholds of 3DFA's `compute_metrics` (`pos_acc_001`, `rot_acc_0025`).
 pub const POS_ACC_M: f64 = 0.01;
@@ -98,6 +122,8 @@ pub struct OfflineReport {
     pub policy: String,
     pub dataset: String,
     pub oracle_source: &'static str,
+    /// What the predictions were scored against (`Against::describe`).
+    pub scored_against: &'static str,
     /// In the dataset's task order.
     pub per_task: Vec<(String, Metrics)>,
     pub pooled: Metrics,
@@ -105,7 +131,7 @@ pub struct OfflineReport {
 
 impl OfflineReport {
     pub fn to_markdown(&self) -> String {
-        let mut s = format!("Offline action metrics (MV-Actor Table 3; 3DFA's definitions) of `{}` on {}\n\n", self.policy, self.dataset);
+        let mut s = format!("Offline action metrics (MV-Actor Table 3; 3DFA's definitions) of `{}` on {}, scored against {}\n\n", self.policy, self.dataset, self.scored_against);
         s.push_str("| task | rows | pos_l2 (m) | pos_acc@0.01 (%) | rot_l1 | rot_acc@0.025 (%) | gripper (%) |\n|---|---:|---:|---:|---:|---:|---:|\n");
         let line = |name: &str, m: &Metrics| {
             format!("| {name} | {} | {:.4} | {:.1} | {:.4} | {:.1} | {:.1} |\n", m.rows, m.pos_l2, 100.0 * m.pos_acc, m.rot_l1, 100.0 * m.rot_acc, 100.0 * m.gripper_acc)
@@ -122,7 +148,8 @@ impl OfflineReport {
 struct Row {
     cameras: Vec<CameraObservation>,
     proprio: [[ArmState; 2]; 3],
-    action: [f32; 16],
+    /// The keypose the expert commanded (what the demo executed).
+    commanded: [f32; 16],
 }
 
 #[derive(Default)]
@@ -170,7 +197,7 @@ impl Policy for Replay {
             expert: if needs.expert { obs.expert } else { None },
             ..obs.clone()
         };
-        let recorded = Action { left: keypose(&row.action[..8]), right: keypose(&row.action[8..]) };
+        let recorded = Action { left: keypose(&row.commanded[..8]), right: keypose(&row.commanded[8..]) };
         if let Some(e) = obs.expert {
             let (a, b) = ([to8(&e.left), to8(&e.right)], [to8(&recorded.left), to8(&recorded.right)]);
             let off = (0..2).flat_map(|h| (0..8).map(move |i| (h, i))).map(|(h, i)| (a[h][i] - b[h][i]).abs()).fold(0.0, f64::max);
@@ -196,6 +223,9 @@ struct Arrays<'a> {
     depth: Vec<f32>,
     prop: Vec<f32>,
     action: Vec<f32>,
+    /// `action_commanded`, or `action` in a dataset collected before it existed.
+    commanded: Vec<f32>,
+    has_commanded: bool,
     extr: Vec<f32>,
     intr: Vec<f32>,
 }
@@ -209,6 +239,8 @@ impl<'a> Arrays<'a> {
             depth: data.f32("depth"),
             prop: data.f32("proprioception"),
             action: data.f32("action"),
+            commanded: data.f32(if data.has("action_commanded") { "action_commanded" } else { "action" }),
+            has_commanded: data.has("action_commanded"),
             extr: data.f32("extrinsics"),
             intr: data.f32("intrinsics"),
         }
@@ -218,7 +250,7 @@ impl<'a> Arrays<'a> {
 /// The rows of one demo; the camera views only when the policy sees cameras (`with_views`).
 fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bool) -> Vec<Row> {
     let [ncam, h, w] = a.shape;
-    let (rgb, depth, prop, action, extr, intr) = (a.rgb, &a.depth, &a.prop, &a.action, &a.extr, &a.intr);
+    let (rgb, depth, prop, commanded, extr, intr) = (a.rgb, &a.depth, &a.prop, &a.commanded, &a.extr, &a.intr);
     (demo.first_row as usize..(demo.first_row + demo.rows) as usize)
         .map(|r| {
             let cams = (0..if with_views { ncam } else { 0 })
@@ -253,20 +285,23 @@ fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bo
                 gripper_open: p[o + 7] >= 0.5,
             };
             let proprio = std::array::from_fn(|t| [arm(t * 16), arm(t * 16 + 8)]);
-            Row { cameras: cams, proprio, action: action[r * 16..(r + 1) * 16].try_into().unwrap() }
+            Row { cameras: cams, proprio, commanded: commanded[r * 16..(r + 1) * 16].try_into().unwrap() }
         })
         .collect()
 }
 
 /// Scores `make_policy`'s policy on every keyframe of the 3DFA dataset in `dir`.
-pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Result<Box<dyn Policy>>) -> Result<OfflineReport> {
+pub fn offline_eval(dir: &Path, policy_name: &str, against: Against, make_policy: &dyn Fn() -> Result<Box<dyn Policy>>) -> Result<OfflineReport> {
     let (info, demos) = read_info(dir)?;
     if info.format != Format::Dfa3 {
         bail!("offline-eval reads a 3dfa dataset; {} holds a {:?} one", dir.display(), info.format);
     }
     let data = Zarr3dfaData::read(&dir.join(format!("{}.zarr", info.split))).context("reading the zarr")?;
     let arrays = Arrays::new(&data);
-    let action = &arrays.action;
+    let action = match against {
+        Against::Action => &arrays.action,
+        Against::Commanded => &arrays.commanded,
+    };
     let mut per_task = Vec::new();
     let mut pooled = Sums::default();
     for t in &info.tasks {
@@ -321,7 +356,8 @@ pub fn offline_eval(dir: &Path, policy_name: &str, make_policy: &dyn Fn() -> Res
     Ok(OfflineReport {
         policy: policy_name.into(),
         dataset: dir.display().to_string(),
-        oracle_source: "re-simulated from each demo's recorded seed, teacher-forced with the recorded actions",
+        oracle_source: "re-simulated from each demo's recorded seed, teacher-forced with the recorded commanded actions",
+        scored_against: against.describe(arrays.has_commanded),
         per_task,
         pooled: pooled.metrics(),
     })

@@ -1,7 +1,8 @@
 //! `harness collect` and `harness offline-eval` end to end: lift_ball demos in both formats, read back by the
 //! real readers in their own Python environment (zarr-python 2.18 as 3DFA's loader opens it, pyarrow for
-//! LeRobot v2.1), checked against a `harness run` of the same episodes; the offline metrics of the oracle
-//! (perfect) and noop (not) on the 3DFA export; staged scores in a run's records and summary.
+//! LeRobot v2.1), checked against a `harness run` of the same episodes, with 3DFA's chain (action = next
+//! proprioception); the offline metrics of the oracle (perfect against what it commanded) and noop (not) on
+//! the 3DFA export; staged scores in a run's records and summary.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -58,18 +59,33 @@ fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
     let tmp = tempfile::tempdir().unwrap();
     let (data, run) = collected("3dfa", tmp.path());
     check("check_3dfa.py", &data, &run);
-    let metrics = |policy: &str| -> Value {
-        let out = tmp.path().join(format!("{policy}.json"));
-        harness(&["offline-eval", "--dataset", data.to_str().unwrap(), "--policy", policy, "--out", out.to_str().unwrap()]);
+    // 3DFA's chain: a row's action is the next row's current proprioception, on every within-episode row.
+    let o = Command::new("python3").env("PYTHONPATH", readers_env()).arg(root().join("harness/tests/datasets/chain_3dfa.py")).arg(&data).arg("1.0").output().unwrap();
+    assert!(o.status.success(), "chain_3dfa.py failed:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let metrics = |policy: &str, against: &str| -> Value {
+        let out = tmp.path().join(format!("{policy}-{against}.json"));
+        harness(&["offline-eval", "--dataset", data.to_str().unwrap(), "--policy", policy, "--against", against, "--out", out.to_str().unwrap()]);
         serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
     };
-    let oracle = &metrics("oracle")["pooled"];
+    // Against what it commanded the oracle is perfect; against what the arms reached (3DFA's action) it is
+    // not: the squeeze presses the pads into the ball short of the commanded keypose, and the episode ends
+    // partway through the lift, at the first tick the task succeeds.
+    let commanded = metrics("oracle", "commanded");
+    assert!(commanded["scored_against"].as_str().unwrap().contains("action_commanded"), "{commanded}");
+    let oracle = &commanded["pooled"];
     assert_eq!(oracle["rows"], 8, "2 demos of 4 keyframe rows: {oracle}");
     assert!(oracle["pos_l2"].as_f64().unwrap() < 1e-6 && oracle["rot_l1"].as_f64().unwrap() < 1e-6, "{oracle}");
     for k in ["pos_acc", "rot_acc", "gripper_acc"] {
         assert_eq!(oracle[k], 1.0, "oracle {k}: {oracle}");
     }
-    let noop = &metrics("noop")["pooled"];
+    let reached = metrics("oracle", "action");
+    assert!(reached["scored_against"].as_str().unwrap().contains("reached"), "{reached}");
+    let oracle = &reached["pooled"];
+    assert!(
+        oracle["pos_l2"].as_f64().unwrap() > 1e-4 && oracle["pos_l2"].as_f64().unwrap() < 0.1 && oracle["pos_acc"].as_f64().unwrap() > 0.5 && oracle["gripper_acc"] == 1.0,
+        "{oracle}"
+    );
+    let noop = &metrics("noop", "action")["pooled"];
     assert!(noop["pos_l2"].as_f64().unwrap() > 0.05 && noop["pos_acc"].as_f64().unwrap() < 0.5 && noop["gripper_acc"].as_f64().unwrap() < 1.0, "{noop}");
     // The perception policy needs segmentation, which the dataset does not hold: refused, naming `run`.
     let out = tmp.path().join("perception.json");

@@ -16,6 +16,10 @@ pub struct OfflineEvalArgs {
     pub policy: String,
     #[command(flatten)]
     pub ext: ExternalPolicyArgs,
+    /// Score against `action` (the pose reached at the next keyframe, as in 3DFA's data) or `commanded`
+    /// (`action_commanded`, the keypose the expert commanded).
+    #[arg(long, value_enum, default_value = "action")]
+    pub against: harness::offline::Against,
     /// Also write the metrics as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -24,7 +28,7 @@ pub struct OfflineEvalArgs {
 pub fn run(a: OfflineEvalArgs) -> Result<()> {
     let pspec = a.ext.spec(&a.policy)?;
     let make = policy_factory(&pspec)?;
-    let rep = harness::offline::offline_eval(&a.dataset, &a.policy, &|| make(0))?;
+    let rep = harness::offline::offline_eval(&a.dataset, &a.policy, a.against, &|| make(0))?;
     print!("{}", rep.to_markdown());
     if let Some(out) = a.out {
         std::fs::write(&out, serde_json::to_string_pretty(&rep)?).with_context(|| format!("cannot write {}", out.display()))?;

@@ -43,7 +43,7 @@ assert n == sum(d["rows"] for d in demos) and n > 0, (n, demos)
 # The layout peract2_to_zarr.py creates: shapes, dtypes, chunks (1,)+row, Blosc lz4 clevel 1 shuffle.
 expect = {
     "rgb": ((3, 3, size, size), np.uint8), "depth": ((3, size, size), np.float16),
-    "proprioception": ((3, 2, 8), np.float32), "action": ((1, 2, 8), np.float32),
+    "proprioception": ((3, 2, 8), np.float32), "action": ((1, 2, 8), np.float32), "action_commanded": ((1, 2, 8), np.float32),
     "proprioception_joints": ((1, 2, 8), np.float32), "action_joints": ((1, 2, 8), np.float32),
     "extrinsics": ((3, 4, 4), np.float16), "intrinsics": ((3, 3, 3), np.float16),
     "task_id": ((), np.uint8), "variation": ((), np.uint8),
@@ -68,7 +68,7 @@ for i in range(n // chunk):
         assert annos[key][idx:idx + chunk].shape[0] == chunk
 
 rgb, depth = annos["rgb"][:], annos["depth"][:].astype(np.float32)
-prop, action = annos["proprioception"][:], annos["action"][:]
+prop, action, commanded = annos["proprioception"][:], annos["action"][:], annos["action_commanded"][:]
 pj, aj = annos["proprioception_joints"][:], annos["action_joints"][:]
 E, K = annos["extrinsics"][:].astype(np.float64), annos["intrinsics"][:].astype(np.float64)
 
@@ -83,7 +83,7 @@ cams = collect["cameras"]
 static = [i for i, c in enumerate(cams) if not c.startswith("wrist")]
 assert all((depth[:, i] == 0).mean() == 0 for i in static), [(cams[i], (depth[:, i] == 0).mean()) for i in static]
 assert (depth == 0).mean() < 1e-2, (depth == 0).mean()
-for v in (prop, action):
+for v in (prop, action, commanded):
     q = v[..., 3:7]
     assert np.allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-4), "unit xyzw quaternions"
     assert set(np.unique(v[..., 7])) <= {0.0, 1.0}, "gripper_open is 0 or 1"
@@ -98,7 +98,8 @@ for d in demos:
     assert d["instruction"] in instructions["bimanual_" + d["task"]][str(d["variation"])]
 
 # Against the run: each demo is a successful run episode with its seed and variation, its rows one per
-# keypose, the action rows the keyposes the run's expert commanded.
+# keypose, the action_commanded rows the keyposes the run's expert commanded, the action rows (3DFA's) the
+# eef state reached at the next keyframe.
 for d in demos:
     r = run[(d["task"], d["episode"])]
     assert r["success"] and r["seed"] == d["seed"] and r["variation"] == d["variation"] and r["keyposes"] == d["rows"], (d, r["seed"])
@@ -106,18 +107,21 @@ for d in demos:
     for k, row in enumerate(rows):
         a = r["keypose_log"][k]["action"]
         want = np.array([a[h]["position"] + a[h]["quat_xyzw"] + [float(a[h]["gripper_open"])] for h in ("left", "right")], np.float32)
-        assert np.array_equal(action[row, 0], want), (row, action[row, 0], want)
+        assert np.array_equal(commanded[row, 0], want), (row, commanded[row, 0], want)
         # History: 3DFA's (k-2, k-1, k) with the first repeated.
         prev = [prop[max(row - j, d["first_row"]), 2] for j in (2, 1, 0)]
         assert np.array_equal(prop[row], np.stack(prev)), row
         if k + 1 < d["rows"]:
-            # The action is where the arm then got: the next keyframe's eef state, within the controller's
-            # 5 mm reach tolerance (and the gripper state commanded).
-            reached = r["keypose_log"][k]["reached"]
-            if all(reached):
-                err = np.linalg.norm(action[row, 0, :, :3] - prop[row + 1, 2, :, :3], axis=-1)
+            # The action is where the arm then got: the next keyframe's eef state (3DFA's states[1:]) ...
+            assert np.array_equal(action[row, 0], prop[row + 1, 2]), row
+            # ... which is the commanded keypose within the controller's 5 mm and 0.05 rad reach tolerance
+            # when it was reached (and the gripper state commanded).
+            if all(r["keypose_log"][k]["reached"]):
+                err = np.linalg.norm(commanded[row, 0, :, :3] - action[row, 0, :, :3], axis=-1)
                 assert (err < 0.006).all(), (row, err)
-            assert np.array_equal(action[row, 0, :, 7], prop[row + 1, 2, :, 7]), row
+                dot = np.abs((commanded[row, 0, :, 3:7] * action[row, 0, :, 3:7]).sum(-1)).clip(0, 1)
+                assert (2 * np.arccos(dot) < 0.051).all(), (row, 2 * np.arccos(dot))
+            assert np.array_equal(commanded[row, 0, :, 7], action[row, 0, :, 7]), row
             # action_joints is the next keyframe's joints (3DFA's states[1:]).
             assert np.array_equal(aj[row], pj[row + 1]), row
         assert np.allclose(pj[row, 0, :, 7], prop[row, 2, :, 7]), "joint rows carry the same gripper state"
