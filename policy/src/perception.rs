@@ -90,20 +90,10 @@ impl Policy for Perception {
         }
         let mut belief = seen.belief(&b.model, &b.robot);
         b.task.perceive(&seen, obs.step, &mut belief).map_err(|e| failed(format!("{name} step {}: {e:#}", obs.step)))?;
-        let mut action = b.task.expert(&belief, obs.step).ok_or_else(|| PolicyError::Stop("expert plan complete".into()))?;
+        let action = b.task.expert(&belief, obs.step).ok_or_else(|| PolicyError::Stop("expert plan complete".into()))?;
         let finite = |k: &ArmKeypose| k.position.iter().chain(&k.quat_xyzw).all(|x| x.is_finite());
         if !(finite(&action.left) && finite(&action.right)) {
             return Err(failed(format!("{name} step {}: the expert's keypose is not finite (it read something the estimator does not fill)", obs.step)));
-        }
-        // The executor reaches the commanded orientation only (unless `half_turn_symmetric`): of the expert's
-        // orientation and its half turn (the same grasp), command the one nearer the arm's present one. The
-        // oracle's expert asks the IK instead (`Executor::reachable_half_turns`); this policy has no simulator.
-        for arm in Arm::BOTH {
-            let kp = action.arm_mut(arm);
-            let [x, y, z, w] = kp.quat_xyzw;
-            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-            let near = robot::nearest_half_turn(&q, &b.robot.arms[arm.index()].tip_quat(&belief));
-            kp.quat_xyzw = [near.i, near.j, near.k, near.w];
         }
         Ok(action)
     }

@@ -6,7 +6,7 @@ use contract::ArmKeypose;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-pub use robot::nearest_half_turn;
+pub use robot::{half_turn, nearest_half_turn};
 
 /// Tool orientation whose z axis (approach) is `approach` and whose y axis (finger opening) is as close to
 /// `opening` as orthogonality allows.

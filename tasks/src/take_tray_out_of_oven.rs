@@ -9,7 +9,7 @@
 //! the door lies nearly flat below the tray's height when the left reaches in.
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
+use crate::geometry::{choose_instruction, half_turn, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
 use crate::perceive::{
     enough_points, fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof,
     Jointed, Seen, Shape, STILL,
@@ -302,7 +302,11 @@ impl TakeTrayOutOfOven {
             R_OVER => {
                 let side = here.0 - edge;
                 let sideways = side - out * side.dot(&out) - Vector3::z() * side.z;
-                kp((edge + sideways + out * OVER_EDGE_OUT + Vector3::z() * OVER_EDGE, down), false)
+                // Pointing down, the half turn away from the present one: the executor reaches the commanded
+                // orientation only, and from here its IK reaches only this one (measured: the oracle's IK choice
+                // was this half turn in all 100 episodes of seed 9797, the nearer one in none).
+                let turned = half_turn(&nearest_half_turn(&down, &arm.tip_quat(s)));
+                keypose(edge + sideways + out * OVER_EDGE_OUT + Vector3::z() * OVER_EDGE, &turned, false)
             }
             R_ABOVE_DOOR => kp(self.press_pose(s, angle, PUSH_ABOVE), false),
             k if k < R_RETREAT => {

@@ -101,8 +101,8 @@ fn bases_are_rendered_in_the_variations_colours() {
 fn presses(r: &mut Rig, episode: u64, sequence: &[(bool, bool)]) -> bool {
     r.setup(episode, 0);
     let s = r.state();
-    let hover = r.task.expert(&s, 0).unwrap();
-    let press = r.task.expert(&s, 1).unwrap();
+    let hover = r.expert(&s, 0).unwrap();
+    let press = r.expert(&s, 1).unwrap();
     let mut success = r.execute(&hover).1;
     for &(right, left) in sequence {
         let a = Action { right: if right { press.right } else { hover.right }, left: if left { press.left } else { hover.left } };

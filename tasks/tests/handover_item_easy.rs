@@ -45,7 +45,7 @@ fn expert_until(r: &mut Rig, from: u32, stop: impl Fn(&Action) -> bool) -> Vec<(
     let mut out = Vec::new();
     for step in from..MAX_KEYPOSES {
         let state = r.state();
-        let action = r.task.expert(&state, step).expect("the expert has this step");
+        let action = r.expert(&state, step).expect("the expert has this step");
         let (s, ok) = r.execute(&action);
         let done = stop(&action);
         out.push((action, s, ok));

@@ -58,7 +58,7 @@ fn success_wants_the_ball_lifted_not_just_squeezed() {
         // The lift, the expert's fourth and last keypose, is the success.
         let (s, ok) = r.run_expert(3..4).remove(0);
         assert!(ok && r.success(&s), "episode {ep}: the lift did not count (ball at {})", s.xpos[ball][2]);
-        assert!(r.task.expert(&s, 4).is_none(), "the expert's plan is four keyposes");
+        assert!(r.expert(&s, 4).is_none(), "the expert's plan is four keyposes");
     }
     // The ball's centre just under and just over 0.95 m (set directly; evaluated before it falls).
     let mut at = |zc: f64| {

@@ -66,7 +66,7 @@ fn the_tray_lifted_by_one_gripper_is_not_success() {
     let mut last = None;
     for step in 0..EXPERT_STEPS {
         let s = r.state();
-        let mut action = r.task.expert(&s, step).unwrap();
+        let mut action = r.expert(&s, step).unwrap();
         action.left = stay;
         let (s, ok) = r.execute(&action);
         assert!(!ok, "step {step}: success with the left away from the tray");
@@ -125,9 +125,9 @@ fn the_expert_pinches_as_peract2_does_where_it_can_and_turns_toward_the_base_whe
     place_task(&mut r, 0.25, 0.0, 0.0);
     let s = r.state();
     let center = Vector3::from(s.xpos[r.id(ObjKind::Body, "tray")]);
-    r.task.expert(&s, 0).unwrap();
-    r.task.expert(&s, 1).unwrap();
-    let pinch = r.task.expert(&s, 2).unwrap();
+    r.expert(&s, 0).unwrap();
+    r.expert(&s, 1).unwrap();
+    let pinch = r.expert(&s, 2).unwrap();
     for (k, sign) in [(&pinch.left, 1.0), (&pinch.right, -1.0)] {
         let tcp = Vector3::from(k.position);
         assert!((tcp - (center + Vector3::y() * sign * (tray_half[1] - 0.02))).norm() < 1e-6, "pinch at {tcp:?}, tray at {center:?}");
@@ -139,7 +139,7 @@ fn the_expert_pinches_as_peract2_does_where_it_can_and_turns_toward_the_base_whe
     r.setup(0, 0);
     place_task(&mut r, 0.45, 0.14, -22.5f64.to_radians());
     let s = r.state();
-    let first = r.task.expert(&s, 0).unwrap();
+    let first = r.expert(&s, 0).unwrap();
     let inward = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -22.5f64.to_radians()) * -Vector3::y();
     let turned = approach(&first.left).angle(&inward).to_degrees();
     assert!(turned > 15.0 && approach(&first.left).x > inward.x, "the left's approach is turned {turned:.0}° from the tray's axis: {:?}", approach(&first.left));

@@ -97,7 +97,7 @@ fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, checks: &[
             }
             // The expert on the true state drives the episode (so a wrong estimate is caught at the step it
             // happens, not through the failures it causes).
-            let Some(expert) = r.task.expert(&truth, step) else { break };
+            let Some(expert) = r.expert(&truth, step) else { break };
             let done = r.execute(&expert).1;
             history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
             if done {

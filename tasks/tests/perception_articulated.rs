@@ -58,7 +58,17 @@ fn finite(x: &[f64]) -> bool {
 
 fn min_turn_angle(est: &UnitQuaternion<f64>, truth: &UnitQuaternion<f64>, period: f64) -> f64 {
     let n = (2.0 * PI / period).round() as i32;
-    (0..n).map(|k| (est * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), period * k as f64)).angle_to(truth)).fold(f64::INFINITY, f64::min)
+    let about_z = |k: i32| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), period * k as f64);
+    if n == 4 {
+        // A quarter turn about z looking alike is a cube here (the dirt, the item): one tipped onto a side
+        // looks alike too, so any of the cube's 24 rotations (quarter turns about x and y, then z) counts.
+        let quarter = |axis: nalgebra::Unit<Vector3<f64>>, k: i32| UnitQuaternion::from_axis_angle(&axis, PI / 2.0 * k as f64);
+        return (0..4)
+            .flat_map(|i| (0..4).flat_map(move |j| (0..4).map(move |k| (i, j, k))))
+            .map(|(i, j, k)| (est * quarter(Vector3::x_axis(), i) * quarter(Vector3::y_axis(), j) * about_z(k)).angle_to(truth))
+            .fold(f64::INFINITY, f64::min);
+    }
+    (0..n).map(|k| (est * about_z(k)).angle_to(truth)).fold(f64::INFINITY, f64::min)
 }
 
 /// Compares every check the belief filled with the truth; returns which were compared.
@@ -137,7 +147,7 @@ fn estimates_follow_the_expert_late(task: &str, eps: std::ops::Range<u64>, check
             if action.is_none() {
                 break;
             }
-            let Some(expert) = r.task.expert(&truth, step) else { break };
+            let Some(expert) = r.expert(&truth, step) else { break };
             let done = r.execute(&expert).1;
             history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
             if done {

@@ -59,7 +59,7 @@ fn success_only_at_release(mode: GraspMode, ep: u64) -> bool {
     let mut closed = false;
     for step in 0..MAX_KEYPOSES {
         let s = r.state();
-        let action = r.task.expert(&s, step).expect("the expert's plan reaches the release");
+        let action = r.expert(&s, step).expect("the expert's plan reaches the release");
         if closed && action.left.gripper_open {
             // The bottle is in the fridge, in the left's closed hand: not yet a success.
             let inside = s.xpos[bottle];

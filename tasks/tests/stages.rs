@@ -20,7 +20,7 @@ fn staged_expert(task: &str) -> (Vec<usize>, bool, usize) {
     let mut after = Vec::new();
     for step in 0..MAX_KEYPOSES {
         let state = r.state();
-        let Some(action) = r.task.expert(&state, step) else { break };
+        let Some(action) = r.expert(&state, step) else { break };
         let condition = &mut r.episode.as_mut().unwrap().success;
         let out = r
             .exec

@@ -99,7 +99,7 @@ fn success_only_at_release(mode: GraspMode, ep: u64) -> bool {
     let mut closed = false;
     for step in 0..MAX_KEYPOSES {
         let s = r.state();
-        let action = r.task.expert(&s, step).expect("the expert's plan reaches the release");
+        let action = r.expert(&s, step).expect("the expert's plan reaches the release");
         if closed && action.left.gripper_open {
             let now = s.xpos[tray];
             assert!(now[2] > start[2] + 0.2, "{mode:?} episode {ep}: the tray is carried up ({now:?})");

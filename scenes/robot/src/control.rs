@@ -113,8 +113,8 @@ impl Executor {
     /// `action` with each arm's orientation replaced by the one of it and its half turn about the approach
     /// axis (the same parallel-jaw grasp) that the executor's IK reaches from the present joints: the one
     /// nearer the arm's present orientation when the IK reaches that, else the other when the IK reaches
-    /// it; the nearer one when it reaches neither. An arm with an invalid target is left as it is. For the task experts
-    /// (their keypose in the observation); a policy's action is executed as commanded.
+    /// it; the nearer one when it reaches neither. An arm with an invalid target is left as it is. For the
+    /// task experts (their keypose in the observation); a policy's action is executed as commanded.
     pub fn reachable_half_turns(&self, sim: &Sim, action: &Action) -> Result<Action> {
         let exact = ControlConfig { half_turn_symmetric: false, ..self.cfg.clone() };
         let state = sim.state()?;

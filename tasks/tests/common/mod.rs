@@ -96,13 +96,20 @@ impl Rig {
         (self.sim.state().unwrap(), out.success)
     }
 
+    /// The expert's keypose for `step` from `state`, each arm's orientation the half turn the IK reaches (as
+    /// the harness hands the oracle its expert's keypose: `Executor::reachable_half_turns`).
+    pub fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let a = self.task.expert(state, step)?;
+        Some(self.exec.reachable_half_turns(&self.sim, &a).unwrap())
+    }
+
     /// The expert's keyposes `steps`, each computed from the state the previous one left (as the oracle gets
     /// them), with the outcome of each.
     pub fn run_expert(&mut self, steps: std::ops::Range<u32>) -> Vec<(SimState, bool)> {
         steps
             .map(|step| {
                 let state = self.state();
-                let action = self.task.expert(&state, step).expect("the expert has this step");
+                let action = self.expert(&state, step).expect("the expert has this step");
                 self.execute(&action)
             })
             .collect()
@@ -113,7 +120,7 @@ impl Rig {
     pub fn expert_episode(&mut self) -> (bool, u32) {
         for step in 0..MAX_KEYPOSES {
             let state = self.state();
-            let Some(action) = self.task.expert(&state, step) else { return (false, step) };
+            let Some(action) = self.expert(&state, step) else { return (false, step) };
             if self.execute(&action).1 {
                 return (true, step + 1);
             }
