@@ -13,6 +13,7 @@
 use crate::episode::{EpisodeObserver, Worker};
 use crate::observe::{camera_ids, observe_cameras};
 use crate::records::{EpisodeRecord, RunConfig};
+use crate::snapshot::write_png;
 use anyhow::{bail, Context, Result};
 use contract::{Action, ArmKeypose, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
 use robot::{KeyposeOutcome, Timer};
@@ -154,14 +155,12 @@ impl RecordedRun {
         let config: RunConfig = serde_json::from_str(&text).with_context(|| format!("{} is not a run configuration", cfg_path.display()))?;
         let path = dir.join("episodes.jsonl");
         let text = std::fs::read_to_string(&path).with_context(|| format!("{} has no episodes.jsonl (a summary alone cannot be replayed)", dir.display()))?;
+        // A line cut off by a killed run is not an episode (the run drops it when it resumes).
+        let complete = text.rfind('\n').map_or(0, |i| i + 1);
         let mut episodes = Vec::new();
-        for (i, line) in text.lines().enumerate() {
+        for (i, line) in text[..complete].lines().enumerate() {
             if line.trim().is_empty() {
                 continue;
-            }
-            // A line cut off by a killed run is not an episode (the run drops it when it resumes).
-            if i + 1 == text.lines().count() && !text.ends_with('\n') {
-                break;
             }
             episodes.push(RecordedEpisode::parse(line).with_context(|| format!("{} line {} is not an episode record", path.display(), i + 1))?);
         }
@@ -196,14 +195,7 @@ impl ReplayPolicy {
     pub fn new(rec: &RecordedEpisode, max_keyposes: u32) -> ReplayPolicy {
         let actions: Vec<Action> = rec.log.iter().map(|k| k.action).collect();
         let ended_by_policy = !rec.success && (actions.len() as u32) < max_keyposes;
-        let ended = ended_by_policy.then(|| {
-            let reason = rec.failure_reason.clone().unwrap_or_default();
-            match (reason.strip_prefix("policy stopped: "), reason.strip_prefix("policy error: ")) {
-                (Some(r), _) => PolicyError::Stop(r.to_string()),
-                (_, Some(r)) => PolicyError::Failed(r.to_string()),
-                _ => PolicyError::Failed(reason),
-            }
-        });
+        let ended = ended_by_policy.then(|| PolicyError::from_reason(rec.failure_reason.as_deref().unwrap_or_default()));
         ReplayPolicy { actions, ended }
     }
 }
@@ -258,6 +250,8 @@ pub fn frame_name(keypose: Option<u32>, camera: &str) -> String {
 struct FrameWriter {
     /// Whether views are written at all (decided when the worker is built: it renders only then).
     enabled: bool,
+    /// The cameras whose views are written (the worker may render more, for a recording).
+    cameras: Vec<String>,
     /// The current episode's frame directory (set by the `Replayer` before each episode).
     dir: Arc<Mutex<Option<PathBuf>>>,
     frames: Arc<Mutex<Vec<Frame>>>,
@@ -289,9 +283,9 @@ impl EpisodeObserver for FrameWriter {
     fn on_observation(&mut self, obs: &Observation) -> Result<()> {
         if let Some(dir) = self.dir.lock().unwrap().as_ref() {
             let mut frames = self.frames.lock().unwrap();
-            for v in &obs.cameras {
+            for v in obs.cameras.iter().filter(|v| self.cameras.contains(&v.name)) {
                 let path = dir.join(frame_name(Some(obs.step), &v.name));
-                write_rgb_png(&path, v)?;
+                write_png(&path, v, false)?;
                 frames.push(Frame { keypose: Some(obs.step), camera: v.name.clone(), path });
             }
         }
@@ -308,16 +302,6 @@ impl EpisodeObserver for FrameWriter {
     fn on_end(&mut self, record: &EpisodeRecord) -> Result<()> {
         self.inner.as_mut().map_or(Ok(()), |o| o.on_end(record))
     }
-}
-
-/// Writes a view's RGB as an 8-bit PNG.
-pub fn write_rgb_png(path: &Path, view: &CameraObservation) -> Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), view.width as u32, view.height as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    enc.write_header()?.write_image_data(&view.rgb)?;
-    Ok(())
 }
 
 /// Where a replayed episode first parts from its record.
@@ -440,16 +424,23 @@ impl Replayer {
     pub fn new(run: &RecordedRun, frames: Option<FrameOptions>, recorder: Option<(Box<dyn EpisodeObserver>, PathBuf)>) -> Result<Replayer> {
         let spec = tasks::find(&run.config.task).with_context(|| format!("{}: unknown task `{}` in config.json", run.dir.display(), run.config.task))?;
         let mut config = run.config.clone();
-        if let Some(f) = &frames {
-            config.cameras = f.cameras.clone();
-            config.render.width = f.size;
-            config.render.height = f.size;
-            if recorder.is_none() {
-                // The frames are RGB, which no depth corruption touches; a recording keeps the run's
-                // corruption and repair so that it shows the depth the policy saw.
+        match (&frames, &recorder) {
+            (Some(f), None) => {
+                // Only the frames' cameras, at their size; they are RGB, which no depth corruption touches.
+                config.cameras = f.cameras.clone();
+                config.render.width = f.size;
+                config.render.height = f.size;
                 config.depth_corruption = "none".into();
                 config.depth_repair = "none".into();
             }
+            // A recording shows what the run's cameras showed the policy (its size, corruption and repair);
+            // the frames are written from those views.
+            (Some(f), Some(_)) => {
+                if let Some(c) = f.cameras.iter().find(|c| !run.config.cameras.contains(c)) {
+                    bail!("with --record the views written are the run's cameras ({}); `{c}` is not one of them", run.config.cameras.join(", "));
+                }
+            }
+            (None, _) => {}
         }
         config.validate()?;
         let current = scenes::mujoco_version()?;
@@ -462,11 +453,12 @@ impl Replayer {
             None => (None, None),
         };
         let frame_dir = Arc::new(Mutex::new(None));
-        let observer = FrameWriter { enabled: frames.is_some(), dir: frame_dir.clone(), frames: shared.clone(), inner };
+        let cameras = frames.as_ref().map(|f| f.cameras.clone()).unwrap_or_default();
+        let observer = FrameWriter { enabled: frames.is_some(), cameras: cameras.clone(), dir: frame_dir.clone(), frames: shared.clone(), inner };
         // Built with a placeholder; each episode gets its own ReplayPolicy through `replace_policy`.
         let placeholder = Box::new(ReplayPolicy { actions: Vec::new(), ended: None });
         let mut worker = Worker::with_observer(spec, placeholder, &config, Some(Box::new(observer)))?;
-        let final_cameras = if frames.is_some() { camera_ids(worker.sim_mut(), &config.cameras)? } else { Vec::new() };
+        let final_cameras = camera_ids(worker.sim_mut(), &cameras)?;
         Ok(Replayer { worker, config, frames: shared, frame_dir, frame_opts: frames, final_cameras, recording })
     }
 
@@ -507,7 +499,7 @@ impl Replayer {
             let mut frames = self.frames.lock().unwrap();
             for v in &views {
                 let path = dir.join(frame_name(None, &v.name));
-                write_rgb_png(&path, v)?;
+                write_png(&path, v, false)?;
                 frames.push(Frame { keypose: None, camera: v.name.clone(), path });
             }
         }
@@ -545,26 +537,25 @@ pub fn episode_frame_dir(out: &Path, episode: u64) -> PathBuf {
     out.join(format!("ep{episode:04}"))
 }
 
-/// Replays the chosen episodes of the run in `dir` on one worker, calling `each` with every report as it is
+/// Replays the chosen episodes of `run` on one worker, calling `each` with every report as it is
 /// made (the CLI prints it). Frames go to `frames.dir/epNNNN/`.
 pub fn replay_dir(
-    dir: &Path,
+    run: &RecordedRun,
     which: &crate::recording::RecordWhich,
     frames: Option<FrameOptions>,
     recorder: Option<(Box<dyn EpisodeObserver>, PathBuf)>,
     each: &mut dyn FnMut(&ReplayReport),
 ) -> Result<Vec<ReplayReport>> {
-    let run = RecordedRun::load(dir)?;
-    let chosen = select(&run, which)?;
+    let chosen = select(run, which)?;
     if chosen.is_empty() {
         return Ok(Vec::new());
     }
     let out = frames.as_ref().map(|f| f.dir.clone());
-    let mut replayer = Replayer::new(&run, frames, recorder)?;
+    let mut replayer = Replayer::new(run, frames, recorder)?;
     let mut reports = Vec::new();
     for rec in chosen {
         let fd = out.as_ref().map(|o| episode_frame_dir(o, rec.episode));
-        let r = replayer.replay(rec, fd.as_deref()).with_context(|| format!("replaying episode {} of {}", rec.episode, dir.display()))?;
+        let r = replayer.replay(rec, fd.as_deref()).with_context(|| format!("replaying episode {} of {}", rec.episode, run.dir.display()))?;
         each(&r);
         reports.push(r);
     }

@@ -497,11 +497,11 @@ fn keypose_caption(rec: &crate::replay::RecordedEpisode, k: u32) -> String {
     let Some(kp) = rec.log.get(k as usize) else { return format!("kp {k}") };
     let grip = |open: bool| if open { "open" } else { "close" };
     let mut c = format!("kp {k}: L {} R {}", grip(kp.action.left.gripper_open), grip(kp.action.right.gripper_open));
-    for (arm, r) in ["L", "R"].iter().zip(&kp.outcome.rejected) {
-        if r.is_some() {
+    for (i, arm) in ["L", "R"].iter().enumerate() {
+        if kp.outcome.rejected[i].is_some() {
             let _ = write!(c, "<br><span class=\"rejected\">{arm} rejected</span>");
-        } else if !kp.outcome.reached[if *arm == "L" { 0 } else { 1 }] {
-            let _ = write!(c, "<br>{arm} {:.0} mm off", 1000.0 * kp.outcome.pos_err[if *arm == "L" { 0 } else { 1 }]);
+        } else if !kp.outcome.reached[i] {
+            let _ = write!(c, "<br>{arm} {:.0} mm off", 1000.0 * kp.outcome.pos_err[i]);
         }
     }
     c

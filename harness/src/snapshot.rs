@@ -30,7 +30,8 @@ pub fn snapshot(spec: &'static TaskSpec, config: &RunConfig, episode: u64, out: 
     Ok(written)
 }
 
-fn write_png(path: &Path, view: &CameraObservation, depth: bool) -> Result<()> {
+/// Writes a view as a PNG: its RGB (8-bit), or with `depth` its depth in millimetres (16-bit, 0 = none).
+pub fn write_png(path: &Path, view: &CameraObservation, depth: bool) -> Result<()> {
     let file = std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), view.width as u32, view.height as u32);
     if depth {

@@ -16,7 +16,7 @@ pub struct ReplayArgs {
     /// Cameras whose views are written at every keypose (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "front")]
     pub cameras: Vec<String>,
-    /// Size of the written views in pixels (default: the run's image size).
+    /// Size of the written views in pixels (default: the run's image size; with --record, always the run's).
     #[arg(long)]
     pub image_size: Option<usize>,
     /// Where the views and replay.json go (default: DIR/replay); one subdirectory epNNNN per episode.
@@ -47,19 +47,17 @@ pub fn run(a: ReplayArgs) -> Result<()> {
 /// The replay with the observer factory of its recordings (`--record`), if any.
 pub fn run_with(a: ReplayArgs, recorder: Option<harness::runner::ObserverFactory>) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| a.dir.join("replay"));
-    let size = match a.image_size {
-        Some(s) => s,
-        None => RecordedRun::load(&a.dir)?.config.render.width,
-    };
+    let run = RecordedRun::load(&a.dir)?;
+    let size = a.image_size.unwrap_or(run.config.render.width);
+    if a.record.is_some() && size != run.config.render.width {
+        bail!("--image-size {size} with --record: a recording keeps the run's views ({} px); drop one of the two", run.config.render.width);
+    }
     let frames = (!a.no_frames).then(|| FrameOptions { dir: out.clone(), cameras: a.cameras.clone(), size });
     let recorder = match (&a.record, recorder) {
-        (Some(dir), Some(make)) => {
-            let run = RecordedRun::load(&a.dir)?;
-            Some((make(&run.config), dir.clone()))
-        }
+        (Some(dir), Some(make)) => Some((make(&run.config), dir.clone())),
         _ => None,
     };
-    let reports = replay_dir(&a.dir, &a.episode, frames, recorder, &mut |r| println!("{}", describe(r)))?;
+    let reports = replay_dir(&run, &a.episode, frames, recorder, &mut |r| println!("{}", describe(r)))?;
     if reports.is_empty() {
         println!("{}: no episode matches --episode", a.dir.display());
         return Ok(());

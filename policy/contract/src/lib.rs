@@ -204,6 +204,18 @@ pub enum PolicyError {
     Failed(String),
 }
 
+impl PolicyError {
+    /// The error a failure reason was written from (its `Display`), so that a replay ends an episode with the
+    /// reason the record holds; a reason of no policy error's form is `Failed` with that text.
+    pub fn from_reason(reason: &str) -> PolicyError {
+        match (reason.strip_prefix("policy stopped: "), reason.strip_prefix("policy error: ")) {
+            (Some(r), _) => PolicyError::Stop(r.to_string()),
+            (_, Some(r)) => PolicyError::Failed(r.to_string()),
+            _ => PolicyError::Failed(reason.to_string()),
+        }
+    }
+}
+
 /// A bimanual keypose policy. One instance serves one worker: it is reset before each episode and asked for
 /// one action per keypose step.
 pub trait Policy: Send {
