@@ -6,6 +6,10 @@ fn main() {
     if let Some(exe) = cfg.executable() {
         println!("cargo:rustc-env=HARNESS_LINKED_PYTHON={exe}");
     }
-    println!("cargo:rustc-env=HARNESS_LINKED_PYTHON_VERSION={}.{}", cfg.version().major, cfg.version().minor);
+    println!(
+        "cargo:rustc-env=HARNESS_LINKED_PYTHON_VERSION={}.{}",
+        cfg.version().major,
+        cfg.version().minor
+    );
     println!("cargo:rerun-if-env-changed=PYO3_PYTHON");
 }

@@ -10,7 +10,10 @@ fn main() {
     let dir = std::path::PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_default());
     let state = git::git_state(&dir);
     println!("cargo:rustc-env=HARNESS_GIT_COMMIT={}", state.commit);
-    let dirty = state.dirty.map(|d| d.to_string()).unwrap_or_else(|| "unknown".into());
+    let dirty = state
+        .dirty
+        .map(|d| d.to_string())
+        .unwrap_or_else(|| "unknown".into());
     println!("cargo:rustc-env=HARNESS_GIT_DIRTY={dirty}");
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=src/git.rs");

@@ -59,28 +59,64 @@ impl BenchReport {
         let n = self.episodes as f64;
         let per = |x: f64| 1000.0 * x / n;
         let s = &self.stages;
-        let other = self.wall_s - (s.physics_s + s.render_s + s.control_s + s.success_s + s.policy_s + s.records_s);
-        println!("bench: {task}, {} episodes (oracle, {} views RGB-D rendered at every keypose), {} successes", self.episodes, self.views, self.successes);
+        let other =
+            self.wall_s - (s.physics_s + s.render_s + s.control_s + s.success_s + s.policy_s + s.records_s);
+        println!(
+            "bench: {task}, {} episodes (oracle, {} views RGB-D rendered at every keypose), {} successes",
+            self.episodes, self.views, self.successes
+        );
         println!("  per episode            ms");
-        println!("  physics (mj_step)  {:>9.1}   ({} steps/episode, {:.1} µs/step)", per(s.physics_s), self.mj_steps / self.episodes, 1e6 * s.physics_s / self.mj_steps as f64);
-        println!("  rendering+pcd      {:>9.1}   ({} render calls/episode)", per(s.render_s), self.render_calls / self.episodes);
+        println!(
+            "  physics (mj_step)  {:>9.1}   ({} steps/episode, {:.1} µs/step)",
+            per(s.physics_s),
+            self.mj_steps / self.episodes,
+            1e6 * s.physics_s / self.mj_steps as f64
+        );
+        println!(
+            "  rendering+pcd      {:>9.1}   ({} render calls/episode)",
+            per(s.render_s),
+            self.render_calls / self.episodes
+        );
         println!("  IK/control         {:>9.1}", per(s.control_s));
-        println!("  success checks     {:>9.1}   (a state read and the condition after every control tick)", per(s.success_s));
+        println!(
+            "  success checks     {:>9.1}   (a state read and the condition after every control tick)",
+            per(s.success_s)
+        );
         println!("  policy             {:>9.1}", per(s.policy_s));
         println!("  records            {:>9.1}", per(s.records_s));
         println!("  other (state, setup) {:>7.1}", per(other));
         println!("  total              {:>9.1}", per(self.wall_s));
         println!("  bare mj_step       {:>9.1}", per(self.bare_physics_s));
         println!("  bare render        {:>9.1}", per(self.bare_render_s));
-        println!("  overhead ratio (harness episode / same calls bare): {:.3}", self.overhead_ratio());
+        println!(
+            "  overhead ratio (harness episode / same calls bare): {:.3}",
+            self.overhead_ratio()
+        );
         if let Some(r) = &self.recording {
-            println!("  recording (each episode run again with a Rerun recording, alternating with the plain run)");
+            println!(
+                "  recording (each episode run again with a Rerun recording, alternating with the plain run)"
+            );
             println!("  episode, not recorded {:>6.1}", per(r.off_s));
-            println!("  episode, recorded     {:>6.1}   ({} files, {:.1} MB per episode)", per(r.on_s), r.files, r.bytes as f64 / 1e6 / n);
-            println!("  recording cost: {:+.1}% of episode time (wall)", 100.0 * (r.on_s / r.off_s - 1.0));
+            println!(
+                "  episode, recorded     {:>6.1}   ({} files, {:.1} MB per episode)",
+                per(r.on_s),
+                r.files,
+                r.bytes as f64 / 1e6 / n
+            );
+            println!(
+                "  recording cost: {:+.1}% of episode time (wall)",
+                100.0 * (r.on_s / r.off_s - 1.0)
+            );
             if r.off_cpu_s > 0.0 {
-                println!("  CPU per episode, not recorded {:>6.1} ms, recorded {:>6.1} ms (all threads)", per(r.off_cpu_s), per(r.on_cpu_s));
-                println!("  recording cost: {:+.1}% of episode CPU time", 100.0 * (r.on_cpu_s / r.off_cpu_s - 1.0));
+                println!(
+                    "  CPU per episode, not recorded {:>6.1} ms, recorded {:>6.1} ms (all threads)",
+                    per(r.off_cpu_s),
+                    per(r.on_cpu_s)
+                );
+                println!(
+                    "  recording cost: {:+.1}% of episode CPU time",
+                    100.0 * (r.on_cpu_s / r.off_cpu_s - 1.0)
+                );
             }
         }
     }
@@ -96,7 +132,11 @@ impl EpisodeObserver for Recorder {
     }
     fn on_start(&mut self, sim: &scenes::Sim) -> Result<()> {
         let mut log = self.0.lock().unwrap();
-        *log = StepLog { qpos: sim.qpos()?, qvel: sim.qvel()?, ..Default::default() };
+        *log = StepLog {
+            qpos: sim.qpos()?,
+            qvel: sim.qvel()?,
+            ..Default::default()
+        };
         Ok(())
     }
 }
@@ -113,14 +153,26 @@ impl TickObserver for Recorder {
 /// recorder as its observer in place of the bench's (same seeds, same simulator and GL context: a second
 /// worker alternating with the first measured 2-8% slower with a recorder that wrote nothing); the plain
 /// run's episode time (without the bare replay) is the baseline.
-pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, record: Option<ObserverFactory>) -> Result<BenchReport> {
+pub fn run_bench(
+    spec: &'static TaskSpec,
+    config: &RunConfig,
+    episodes: usize,
+    record: Option<ObserverFactory>,
+) -> Result<BenchReport> {
     let policy = policy::make_builtin("oracle").expect("oracle is built in");
     let recorder = Recorder::default();
     let mut w = Worker::with_observer(spec, policy, config, Some(Box::new(recorder.clone())))?;
     w.set_tick_observer(Some(Box::new(recorder.clone())));
     let views = w.cameras().len();
     let mut recording = record.as_ref().map(|f| f(config));
-    let mut cost = RecordingCost { off_s: 0.0, on_s: 0.0, off_cpu_s: 0.0, on_cpu_s: 0.0, bytes: 0, files: 0 };
+    let mut cost = RecordingCost {
+        off_s: 0.0,
+        on_s: 0.0,
+        off_cpu_s: 0.0,
+        on_cpu_s: 0.0,
+        bytes: 0,
+        files: 0,
+    };
     let mut rep = BenchReport {
         episodes,
         successes: 0,
@@ -162,7 +214,10 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
             // The bench's tick log is the plain run's; the recorded run's ticks are not replayed.
             *recorder.0.lock().unwrap() = StepLog::default();
             let again = again?;
-            anyhow::ensure!(again.success == rec.success && again.keyposes == rec.keyposes, "episode {ep} ran differently when recorded");
+            anyhow::ensure!(
+                again.success == rec.success && again.keyposes == rec.keyposes,
+                "episode {ep} ran differently when recorded"
+            );
         }
         rep.mj_steps += log.chunks.iter().sum::<usize>();
         rep.render_calls += rec.keyposes as usize;
@@ -179,7 +234,11 @@ pub fn run_bench(spec: &'static TaskSpec, config: &RunConfig, episodes: usize, r
 
 fn tempfile_sink() -> Result<std::fs::File> {
     let path = std::env::temp_dir().join(format!("harness-bench-{}.jsonl", std::process::id()));
-    let f = std::fs::OpenOptions::new().create(true).truncate(true).write(true).open(&path)?;
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(true)
+        .write(true)
+        .open(&path)?;
     let _ = std::fs::remove_file(&path);
     Ok(f)
 }
@@ -197,9 +256,19 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
     let first = FirstObservation::default();
     let mut config = config.clone();
     config.max_keyposes = 1;
-    let mut w = Worker::with_observer(spec, policy::make_builtin("noop").unwrap(), &config, Some(Box::new(first.clone())))?;
+    let mut w = Worker::with_observer(
+        spec,
+        policy::make_builtin("noop").unwrap(),
+        &config,
+        Some(Box::new(first.clone())),
+    )?;
     w.run_episode(0)?;
-    let obs = first.0.lock().unwrap().take().expect("an episode shows its first observation");
+    let obs = first
+        .0
+        .lock()
+        .unwrap()
+        .take()
+        .expect("an episode shows its first observation");
     let per_call = |f: &dyn Fn()| {
         let t0 = Instant::now();
         for _ in 0..iters {
@@ -219,15 +288,34 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
         Ok(t0.elapsed().as_secs_f64() / iters as f64)
     };
     let hold = "python:policy/examples/hold_policy.py:Hold";
-    let mk = |s: &str| crate::policies::make(&PolicySpec { spec: s.into(), args: vec![], timeout: std::time::Duration::from_secs(60) }).map_err(anyhow::Error::msg);
+    let mk = |s: &str| {
+        crate::policies::make(&PolicySpec {
+            spec: s.into(),
+            args: vec![],
+            timeout: std::time::Duration::from_secs(60),
+        })
+        .map_err(anyhow::Error::msg)
+    };
     let mut rows = vec![
         ("direct (Rust noop)".to_string(), time(&mut *mk("noop")?)?, 0),
-        ("encode observation as named arrays (inside both adapters)".to_string(), encode_s, 0),
-        ("encode it as an openpi msgpack request (inside websocket)".to_string(), msgpack_s, request_bytes),
+        (
+            "encode observation as named arrays (inside both adapters)".to_string(),
+            encode_s,
+            0,
+        ),
+        (
+            "encode it as an openpi msgpack request (inside websocket)".to_string(),
+            msgpack_s,
+            request_bytes,
+        ),
     ];
     rows.push((format!("in-process Python ({hold})"), time(&mut *mk(hold)?)?, 0));
     if let Some(url) = ws_url {
-        rows.push((format!("openpi websocket ({url})"), time(&mut *mk(url)?)?, request_bytes));
+        rows.push((
+            format!("openpi websocket ({url})"),
+            time(&mut *mk(url)?)?,
+            request_bytes,
+        ));
     }
     Ok(AdapterBench { rows })
 }

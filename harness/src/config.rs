@@ -10,7 +10,10 @@ use scenes::RenderSettings;
 
 /// The versions of the simulator's software this process loads (the records crate does not link it).
 pub fn versions() -> Result<Versions> {
-    Ok(Versions { mujoco: scenes::mujoco_version()?, python: scenes::python_version()? })
+    Ok(Versions {
+        mujoco: scenes::mujoco_version()?,
+        python: scenes::python_version()?,
+    })
 }
 
 /// `RunConfig::new` for `task` and `policy` with the version of the mujoco this process loads.
@@ -49,7 +52,8 @@ pub struct SimArgs {
     #[arg(long)]
     pub segmentation: bool,
     /// How closed grippers hold objects: `physical` (friction alone) or `rlbench` (a registered graspable
-    /// inside the attach volume is welded to the closing gripper and released when it opens, as RLBench does).
+    /// inside the attach volume is welded to the closing gripper and released when it opens, as RLBench
+    /// does).
     #[arg(long, default_value = "physical", value_parser = parse_grasp)]
     pub grasp: robot::GraspMode,
     /// Let the executor count a target half-turned about the gripper's approach axis as reached (the IK
@@ -62,7 +66,12 @@ pub struct SimArgs {
 }
 
 pub fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
-    tasks::find(name).with_context(|| format!("unknown task `{name}`; valid tasks: {}", tasks::names().join(", ")))
+    tasks::find(name).with_context(|| {
+        format!(
+            "unknown task `{name}`; valid tasks: {}",
+            tasks::names().join(", ")
+        )
+    })
 }
 
 pub fn parse_grasp(s: &str) -> Result<robot::GraspMode, String> {
@@ -70,7 +79,10 @@ pub fn parse_grasp(s: &str) -> Result<robot::GraspMode, String> {
 }
 
 pub fn parse_key_value(s: &str) -> Result<(String, String), String> {
-    s.split_once('=').map(|(k, v)| (k.trim().to_string(), v.to_string())).filter(|(k, _)| !k.is_empty()).ok_or_else(|| format!("`{s}` is not key=value"))
+    s.split_once('=')
+        .map(|(k, v)| (k.trim().to_string(), v.to_string()))
+        .filter(|(k, _)| !k.is_empty())
+        .ok_or_else(|| format!("`{s}` is not key=value"))
 }
 
 /// A table row's name when `--label` is not given: the policy, the grasp mode when it is RLBench's, and the
@@ -87,13 +99,25 @@ pub fn default_label(policy: &str, grasp: robot::GraspMode, corruption: &str, re
 }
 
 /// `RunConfig::new` with the simulation flags applied, validated.
-pub fn make_config(task: &str, policy: &str, seed: u64, variation: Option<u32>, sim: &SimArgs) -> Result<RunConfig> {
+pub fn make_config(
+    task: &str,
+    policy: &str,
+    seed: u64,
+    variation: Option<u32>,
+    sim: &SimArgs,
+) -> Result<RunConfig> {
     let mut c = run_config(task, policy)?;
     c.seed = seed;
     c.variation = variation;
     c.max_keyposes = sim.max_keyposes;
     c.cameras = sim.cameras.clone();
-    c.render = RenderSettings { width: sim.image_size, height: sim.image_size, shadows: sim.shadows, reflections: sim.reflections, multisample: sim.multisample };
+    c.render = RenderSettings {
+        width: sim.image_size,
+        height: sim.image_size,
+        shadows: sim.shadows,
+        reflections: sim.reflections,
+        multisample: sim.multisample,
+    };
     // A policy that needs segmentation (perception) gets it, and the configuration records it.
     c.segmentation = sim.segmentation || policy::make_builtin(policy).is_some_and(|p| p.needs().segmentation);
     c.control.grasp = sim.grasp;

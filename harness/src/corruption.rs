@@ -11,7 +11,12 @@ use scenes::{ModelInfo, ObjKind};
 /// The scene's material tags, from each geom's material name.
 pub fn material_tags(model: &ModelInfo) -> MaterialTags {
     let names = model.names(ObjKind::Material);
-    MaterialTags::from_geom_materials(model.geom_matid.iter().map(|m| m.and_then(|i| names.get(i)).map(String::as_str)))
+    MaterialTags::from_geom_materials(
+        model
+            .geom_matid
+            .iter()
+            .map(|m| m.and_then(|i| names.get(i)).map(String::as_str)),
+    )
 }
 
 /// Parses a `--depth-corruption` spec for the given cameras and image size, with the spec in the error.
@@ -21,7 +26,15 @@ pub fn parse_for_run(text: &str, cameras: &[String], width: usize, height: usize
 
 /// The stage a worker applies: the run's spec and the scene's material tags.
 pub fn stage_for_run(config: &RunConfig, model: &ModelInfo) -> Result<DepthStage> {
-    Ok(DepthStage::new(parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height)?, material_tags(model)))
+    Ok(DepthStage::new(
+        parse_for_run(
+            &config.depth_corruption,
+            &config.cameras,
+            config.render.width,
+            config.render.height,
+        )?,
+        material_tags(model),
+    ))
 }
 
 /// The `--depth-repair` method of a run, with the valid names in the error.
@@ -37,14 +50,25 @@ pub fn depth_label(corruption: &str, repair: &str) -> Option<String> {
     match (corrupted, repair.trim()) {
         (false, "none") => None,
         (true, "none") => Some(format!("RGB-D corrupted depth ({corruption})")),
-        (true, r) => Some(format!("RGB-D repaired depth ({r}) of corrupted depth ({corruption})")),
+        (true, r) => Some(format!(
+            "RGB-D repaired depth ({r}) of corrupted depth ({corruption})"
+        )),
         (false, r) => Some(format!("RGB-D repaired depth ({r}) of clean depth")),
     }
 }
 
 /// The seed of one view's corruption.
 pub fn view_seed(run_seed: u64, task: &str, episode: u64, camera: &str, step: u32) -> u64 {
-    derive(run_seed, &[Part::Str("depth-corruption"), Part::Str(task), Part::U64(episode), Part::Str(camera), Part::U64(step as u64)])
+    derive(
+        run_seed,
+        &[
+            Part::Str("depth-corruption"),
+            Part::Str(task),
+            Part::U64(episode),
+            Part::Str(camera),
+            Part::U64(step as u64),
+        ],
+    )
 }
 
 /// The seed of one model's stream within a view.
@@ -64,6 +88,9 @@ pub struct StepKey<'a> {
 impl StepKey<'_> {
     /// The seed of `model`'s stream on `camera`'s view at this step (the `depth::Seeds` of the step).
     pub fn seed(&self, camera: &str, model: &str) -> u64 {
-        model_seed(view_seed(self.run_seed, self.task, self.episode, camera, self.step), model)
+        model_seed(
+            view_seed(self.run_seed, self.task, self.episode, camera, self.step),
+            model,
+        )
     }
 }

@@ -42,7 +42,10 @@ pub const PERACT2_TASKS: [&str; 13] = [
 
 /// The 3DFA task id of a harness task (its PerAct2 name without `bimanual_`).
 pub fn task_id(name: &str) -> Option<u8> {
-    PERACT2_TASKS.iter().position(|t| t.strip_prefix("bimanual_") == Some(name)).map(|i| i as u8)
+    PERACT2_TASKS
+        .iter()
+        .position(|t| t.strip_prefix("bimanual_") == Some(name))
+        .map(|i| i as u8)
 }
 
 const IO_SRC: &str = include_str!("dataset_io.py");
@@ -52,7 +55,12 @@ fn io_module(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
     if let Some(m) = MODULE.get() {
         return Ok(m.bind(py).clone());
     }
-    let m = PyModule::from_code(py, &std::ffi::CString::new(IO_SRC).unwrap(), c"dataset_io.py", c"harness_dataset_io")?;
+    let m = PyModule::from_code(
+        py,
+        &std::ffi::CString::new(IO_SRC).unwrap(),
+        c"dataset_io.py",
+        c"harness_dataset_io",
+    )?;
     let _ = MODULE.set(m.clone().unbind());
     Ok(m)
 }
@@ -98,7 +106,16 @@ fn joints8(robot: &Robot, qpos: &[f64]) -> [[f64; 8]; 2] {
     std::array::from_fn(|a| {
         let arm = &robot.arms[a];
         let j = arm.joints(qpos);
-        [j[0], j[1], j[2], j[3], j[4], j[5], j[6], if arm.gripper_is_open(qpos) { 1.0 } else { 0.0 }]
+        [
+            j[0],
+            j[1],
+            j[2],
+            j[3],
+            j[4],
+            j[5],
+            j[6],
+            if arm.gripper_is_open(qpos) { 1.0 } else { 0.0 },
+        ]
     })
 }
 
@@ -108,7 +125,14 @@ fn state16(s: &[ArmState; 2]) -> [f32; 16] {
 }
 
 fn action16(a: &Action) -> [f32; 16] {
-    let v = |k: &contract::ArmKeypose| ArmState { position: k.position, quat_xyzw: k.quat_xyzw, gripper_open: k.gripper_open }.to_vec8();
+    let v = |k: &contract::ArmKeypose| {
+        ArmState {
+            position: k.position,
+            quat_xyzw: k.quat_xyzw,
+            gripper_open: k.gripper_open,
+        }
+        .to_vec8()
+    };
     let (l, r) = (v(&a.left), v(&a.right));
     std::array::from_fn(|i| if i < 8 { l[i] as f32 } else { r[i - 8] as f32 })
 }
@@ -165,21 +189,39 @@ impl EpisodeObserver for Shared {
         c.frames.clear();
         c.joints_now = joints8(&robot, &state.qpos);
         if c.stride > 0 {
-            let frame = Frame { tick: 0, joints: flat16(&c.joints_now), eef: state16(&robot.arm_states(&state)), command: None, rgb: Vec::new(), keypose: 0 };
+            let frame = Frame {
+                tick: 0,
+                joints: flat16(&c.joints_now),
+                eef: state16(&robot.arm_states(&state)),
+                command: None,
+                rgb: Vec::new(),
+                keypose: 0,
+            };
             c.frames.push(frame);
         }
         Ok(())
     }
     fn on_observation(&mut self, obs: &Observation) -> Result<()> {
         let mut c = self.0.lock().unwrap();
-        let cameras: Vec<CameraObservation> = obs.cameras.iter().map(|v| CameraObservation { point_cloud: Vec::new(), ..v.clone() }).collect();
+        let cameras: Vec<CameraObservation> = obs
+            .cameras
+            .iter()
+            .map(|v| CameraObservation {
+                point_cloud: Vec::new(),
+                ..v.clone()
+            })
+            .collect();
         if obs.step == 0 && c.stride > 0 {
             // Frame 0 is the state the first observation shows; its images are that observation's.
             c.frames[0].rgb = cameras.iter().map(|v| v.rgb.clone()).collect();
         }
         let joints = c.joints_now;
         c.step = obs.step;
-        c.keyframes.push(Keyframe { cameras, proprio: obs.proprio, joints });
+        c.keyframes.push(Keyframe {
+            cameras,
+            proprio: obs.proprio,
+            joints,
+        });
         Ok(())
     }
 }
@@ -189,14 +231,22 @@ impl TickObserver for Shared {
         let mut c = self.0.lock().unwrap();
         let (ticks, step) = (c.ticks, c.step);
         let Some(robot) = c.robot.clone() else { return };
-        if let Some(f) = c.frames.last_mut().filter(|f| f.tick == ticks && f.command.is_none()) {
+        if let Some(f) = c
+            .frames
+            .last_mut()
+            .filter(|f| f.tick == ticks && f.command.is_none())
+        {
             let arm = |a: usize| {
                 let arm = &robot.arms[a];
                 let mut v = [0f32; 8];
                 for j in 0..7 {
                     v[j] = ctrl[arm.actuators[j]] as f32;
                 }
-                v[7] = if ctrl[arm.gripper_actuator] > 0.5 * FINGER_OPEN { 1.0 } else { 0.0 };
+                v[7] = if ctrl[arm.gripper_actuator] > 0.5 * FINGER_OPEN {
+                    1.0
+                } else {
+                    0.0
+                };
                 v
             };
             let (l, r) = (arm(0), arm(1));
@@ -213,7 +263,14 @@ impl TickObserver for Shared {
         c.joints_now = joints8(&robot, &sim.qpos()?);
         if c.stride > 0 && c.ticks.is_multiple_of(c.stride) {
             let state = sim.state()?;
-            let views = sim.render(&c.cameras, RenderWhat { rgb: true, depth: false, segmentation: false })?;
+            let views = sim.render(
+                &c.cameras,
+                RenderWhat {
+                    rgb: true,
+                    depth: false,
+                    segmentation: false,
+                },
+            )?;
             let frame = Frame {
                 tick: c.ticks,
                 joints: flat16(&c.joints_now),
@@ -316,7 +373,10 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
     let (cameras, size) = (first.cameras.clone(), first.render.width);
     for (spec, _) in &req.tasks {
         if task_id(spec.name).is_none() {
-            bail!("{} is not one of PerAct2's 13 tasks, so it has no 3DFA task_id", spec.name);
+            bail!(
+                "{} is not one of PerAct2's 13 tasks, so it has no 3DFA task_id",
+                spec.name
+            );
         }
     }
     let control_hz = 1.0 / (0.002 * first.control.tick_steps as f64);
@@ -340,19 +400,47 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
         Ok(match req.format {
             Format::Dfa3 => {
                 let path = req.out.join(format!("{}.zarr", req.split));
-                Writer::Dfa3(m.getattr("Zarr3dfa")?.call1((path.to_string_lossy().to_string(), cameras.len(), size, size))?.unbind())
+                Writer::Dfa3(
+                    m.getattr("Zarr3dfa")?
+                        .call1((path.to_string_lossy().to_string(), cameras.len(), size, size))?
+                        .unbind(),
+                )
             }
             Format::LeRobot => {
-                let motor = |p: &str| -> Vec<String> { (1..=7).map(|j| format!("{p}_joint{j}")).chain([format!("{p}_gripper_open")]).collect() };
-                let pose = |p: &str| -> Vec<String> { ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open"].iter().map(|c| format!("{p}_{c}")).collect() };
-                let both = |f: &dyn Fn(&str) -> Vec<String>| -> Vec<String> { f("left").into_iter().chain(f("right")).collect() };
+                let motor = |p: &str| -> Vec<String> {
+                    (1..=7)
+                        .map(|j| format!("{p}_joint{j}"))
+                        .chain([format!("{p}_gripper_open")])
+                        .collect()
+                };
+                let pose = |p: &str| -> Vec<String> {
+                    ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open"]
+                        .iter()
+                        .map(|c| format!("{p}_{c}"))
+                        .collect()
+                };
+                let both = |f: &dyn Fn(&str) -> Vec<String>| -> Vec<String> {
+                    f("left").into_iter().chain(f("right")).collect()
+                };
                 let vectors = vec![
                     ("observation.state".to_string(), both(&motor)),
                     ("action".to_string(), both(&motor)),
                     ("observation.eef_pose".to_string(), both(&pose)),
                     ("action.eef_keypose".to_string(), both(&pose)),
                 ];
-                Writer::LeRobot(m.getattr("LeRobotV21")?.call1((req.out.to_string_lossy().to_string(), req.fps, cameras.clone(), size, size, vectors, "bimanual_panda"))?.unbind())
+                Writer::LeRobot(
+                    m.getattr("LeRobotV21")?
+                        .call1((
+                            req.out.to_string_lossy().to_string(),
+                            req.fps,
+                            cameras.clone(),
+                            size,
+                            size,
+                            vectors,
+                            "bimanual_panda",
+                        ))?
+                        .unbind(),
+                )
             }
         })
     })
@@ -371,7 +459,10 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
     let mut rows_total = 0u64;
     let mut lerobot_episodes = 0u64;
     for (spec, config) in &req.tasks {
-        let shared = Shared(Arc::new(Mutex::new(Capture { stride, ..Default::default() })));
+        let shared = Shared(Arc::new(Mutex::new(Capture {
+            stride,
+            ..Default::default()
+        })));
         let oracle = policy::make_builtin("oracle").expect("built in");
         let mut worker = Worker::with_observer(spec, oracle, config, Some(Box::new(shared.clone())))?;
         worker.set_tick_observer(Some(Box::new(shared.clone())));
@@ -380,7 +471,13 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
             c.robot = Some(worker.robot().clone());
             c.cameras = worker.cameras().to_vec();
         }
-        let mut done = CollectedTask { task: spec.name.into(), demos: 0, attempts: 0, failed: 0, config: config.clone() };
+        let mut done = CollectedTask {
+            task: spec.name.into(),
+            demos: 0,
+            attempts: 0,
+            failed: 0,
+            config: config.clone(),
+        };
         let tid = task_id(spec.name).unwrap();
         let mut ep = 0u64;
         while done.demos < req.demos && done.attempts < req.max_attempts {
@@ -411,7 +508,8 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
             };
             match &writer {
                 Writer::Dfa3(w) => {
-                    let (first_row, rows) = write_3dfa_rows(w, &c, &record, (final_joints, final_pose), tid, size)?;
+                    let (first_row, rows) =
+                        write_3dfa_rows(w, &c, &record, (final_joints, final_pose), tid, size)?;
                     debug_assert_eq!(first_row, rows_total);
                     demo.first_row = rows_total;
                     demo.rows = rows;
@@ -427,19 +525,29 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
             drop(c);
             use std::io::Write;
             writeln!(demos_file, "{}", serde_json::to_string(&demo)?)?;
-            let list = instructions.entry(format!("bimanual_{}", spec.name)).or_default().entry(record.variation.to_string()).or_default();
+            let list = instructions
+                .entry(format!("bimanual_{}", spec.name))
+                .or_default()
+                .entry(record.variation.to_string())
+                .or_default();
             if !list.contains(&record.instruction) {
                 list.push(record.instruction.clone());
             }
             done.demos += 1;
             if req.progress {
-                eprintln!("collect: {} demo {}/{} (episode {}, {} keyposes)", spec.name, done.demos, req.demos, record.episode, record.keyposes);
+                eprintln!(
+                    "collect: {} demo {}/{} (episode {}, {} keyposes)",
+                    spec.name, done.demos, req.demos, record.episode, record.keyposes
+                );
             }
         }
         info.tasks.push(done);
     }
     // 3DFA's instructions file: {task: {"<variation>": [instructions]}}, the instructions the demos drew.
-    std::fs::write(req.out.join("instructions.json"), serde_json::to_string_pretty(&instructions)?)?;
+    std::fs::write(
+        req.out.join("instructions.json"),
+        serde_json::to_string_pretty(&instructions)?,
+    )?;
     std::fs::write(req.out.join("collect.json"), serde_json::to_string_pretty(&info)?)?;
     Ok(info)
 }
@@ -447,15 +555,47 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
 /// Appends one demo's keyframe rows (all keyframes but the last, as 3DFA's converter does), returning the
 /// first row and the row count. `last` is the joints and the eef state the episode ended in (the keyframe
 /// after the last row).
-fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, last: ([[f64; 8]; 2], [ArmState; 2]), tid: u8, size: usize) -> Result<(u64, u64)> {
+fn write_3dfa_rows(
+    w: &Py<PyAny>,
+    c: &Capture,
+    record: &EpisodeRecord,
+    last: ([[f64; 8]; 2], [ArmState; 2]),
+    tid: u8,
+    size: usize,
+) -> Result<(u64, u64)> {
     let (final_joints, final_pose) = last;
     let n = record.keyposes as usize;
     if c.keyframes.len() != n || record.keypose_log.len() != n {
-        bail!("{} episode {}: {} keyframes observed for {} keyposes", record.task, record.episode, c.keyframes.len(), n);
+        bail!(
+            "{} episode {}: {} keyframes observed for {} keyposes",
+            record.task,
+            record.episode,
+            c.keyframes.len(),
+            n
+        );
     }
     let ncam = c.keyframes[0].cameras.len();
-    let (mut rgb, mut depth, mut prop, mut action, mut commanded, mut prop_j, mut action_j, mut extr, mut intr) =
-        (Vec::new(), Vec::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f64>::new(), Vec::<f64>::new());
+    let (
+        mut rgb,
+        mut depth,
+        mut prop,
+        mut action,
+        mut commanded,
+        mut prop_j,
+        mut action_j,
+        mut extr,
+        mut intr,
+    ) = (
+        Vec::new(),
+        Vec::new(),
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<f64>::new(),
+        Vec::<f64>::new(),
+    );
     for (k, kf) in c.keyframes.iter().enumerate() {
         for v in &kf.cameras {
             if v.width != size || v.height != size {
@@ -472,7 +612,9 @@ fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, last: ([[
         // The action of a row is, as 3DFA's converter takes it, the eef state reached at the next keyframe
         // (that keyframe's current proprioception; after the last row, the state the episode ended in);
         // `action_commanded` is the keypose the expert commanded from the row (see docs/datasets.md).
-        action.extend(state16(&c.keyframes.get(k + 1).map_or(final_pose, |f| f.proprio[2])));
+        action.extend(state16(
+            &c.keyframes.get(k + 1).map_or(final_pose, |f| f.proprio[2]),
+        ));
         commanded.extend(action16(&record.keypose_log[k].action));
         prop_j.extend(flat16(&kf.joints));
         let next = c.keyframes.get(k + 1).map_or(final_joints, |f| f.joints);
@@ -513,7 +655,12 @@ fn write_3dfa_rows(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, last: ([[
 /// can: every other runs its motion, gripper phase and settle in full (0.3 s or more), while the last ends
 /// at the first tick the task succeeds. Its flag and index are then missing, and `demos.jsonl` says so
 /// (`keyframes`). A middle keypose without a frame (possible only at a very low `--fps`) is refused.
-fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, size: usize) -> Result<(u64, u32)> {
+fn write_lerobot_episode(
+    w: &Py<PyAny>,
+    c: &Capture,
+    record: &EpisodeRecord,
+    size: usize,
+) -> Result<(u64, u32)> {
     // Frames with a command after them: the last state of the episode has none (no tick followed it).
     let frames: Vec<&Frame> = c.frames.iter().filter(|f| f.command.is_some()).collect();
     let n = frames.len();
@@ -524,17 +671,37 @@ fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, siz
             keyframe[k] = 1;
         }
     }
-    let firsts: Vec<u32> = frames.iter().zip(&keyframe).filter(|(_, &k)| k == 1).map(|(f, _)| f.keypose).collect();
+    let firsts: Vec<u32> = frames
+        .iter()
+        .zip(&keyframe)
+        .filter(|(_, &k)| k == 1)
+        .map(|(f, _)| f.keypose)
+        .collect();
     let flagged = firsts.len() as u32;
     if flagged + 1 < record.keyposes || firsts.iter().enumerate().any(|(k, &kp)| kp != k as u32) {
-        bail!("{} episode {}: frames for keyposes {firsts:?} of {} (only the last may have none; raise --fps)", record.task, record.episode, record.keyposes);
+        bail!(
+            "{} episode {}: frames for keyposes {firsts:?} of {} (only the last may have none; raise --fps)",
+            record.task,
+            record.episode,
+            record.keyposes
+        );
     }
     let mut pngs: Vec<Vec<Vec<u8>>> = vec![Vec::with_capacity(n); ncam];
     let mut raw: Vec<Vec<u8>> = vec![Vec::with_capacity(n * size * size * 3); ncam];
-    let (mut state, mut command, mut eef, mut target, mut kp) = (Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<f32>::new(), Vec::<i64>::new());
+    let (mut state, mut command, mut eef, mut target, mut kp) = (
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<f32>::new(),
+        Vec::<i64>::new(),
+    );
     for f in &frames {
         if f.rgb.len() != ncam {
-            bail!("{} episode {}: a frame without its {ncam} images", record.task, record.episode);
+            bail!(
+                "{} episode {}: a frame without its {ncam} images",
+                record.task,
+                record.episode
+            );
         }
         for (i, img) in f.rgb.iter().enumerate() {
             pngs[i].push(png(img, size, size)?);
@@ -548,10 +715,33 @@ fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, siz
     }
     Python::attach(|py| -> PyResult<()> {
         let b = |v: &[u8]| PyBytes::new(py, v);
-        let png_lists = PyList::new(py, pngs.iter().map(|cam| PyList::new(py, cam.iter().map(|p| b(p))).unwrap()))?;
+        let png_lists = PyList::new(
+            py,
+            pngs.iter()
+                .map(|cam| PyList::new(py, cam.iter().map(|p| b(p))).unwrap()),
+        )?;
         let raw_list = PyList::new(py, raw.iter().map(|r| b(r)))?;
-        let vectors = PyList::new(py, [b(bytes(&state)), b(bytes(&command)), b(bytes(&eef)), b(bytes(&target))])?;
-        w.bind(py).call_method1("add_episode", (record.instruction.clone(), n, png_lists, raw_list, vectors, b(&keyframe), b(bytes(&kp))))?;
+        let vectors = PyList::new(
+            py,
+            [
+                b(bytes(&state)),
+                b(bytes(&command)),
+                b(bytes(&eef)),
+                b(bytes(&target)),
+            ],
+        )?;
+        w.bind(py).call_method1(
+            "add_episode",
+            (
+                record.instruction.clone(),
+                n,
+                png_lists,
+                raw_list,
+                vectors,
+                b(&keyframe),
+                b(bytes(&kp)),
+            ),
+        )?;
         Ok(())
     })
     .map_err(py_err)?;
@@ -560,8 +750,15 @@ fn write_lerobot_episode(w: &Py<PyAny>, c: &Capture, record: &EpisodeRecord, siz
 
 /// Reads `collect.json` and `demos.jsonl` of a collected dataset.
 pub fn read_info(dir: &Path) -> Result<(CollectInfo, Vec<DemoRecord>)> {
-    let info: CollectInfo = serde_json::from_str(&std::fs::read_to_string(dir.join("collect.json")).with_context(|| format!("{} holds no collect.json", dir.display()))?)?;
-    let demos = std::fs::read_to_string(dir.join("demos.jsonl"))?.lines().filter(|l| !l.trim().is_empty()).map(serde_json::from_str).collect::<Result<Vec<DemoRecord>, _>>()?;
+    let info: CollectInfo = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("collect.json"))
+            .with_context(|| format!("{} holds no collect.json", dir.display()))?,
+    )?;
+    let demos = std::fs::read_to_string(dir.join("demos.jsonl"))?
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(serde_json::from_str)
+        .collect::<Result<Vec<DemoRecord>, _>>()?;
     Ok((info, demos))
 }
 
@@ -578,8 +775,14 @@ impl Zarr3dfaData {
         init_writers()?;
         let arrays = Python::attach(|py| -> PyResult<BTreeMap<String, RawArray>> {
             let m = io_module(py)?;
-            let raw: BTreeMap<String, (Bound<'_, PyBytes>, Vec<usize>, String)> = m.getattr("read_3dfa")?.call1((path.to_string_lossy().to_string(),))?.extract()?;
-            Ok(raw.into_iter().map(|(k, (b, s, d))| (k, (b.as_bytes().to_vec(), s, d))).collect())
+            let raw: BTreeMap<String, (Bound<'_, PyBytes>, Vec<usize>, String)> = m
+                .getattr("read_3dfa")?
+                .call1((path.to_string_lossy().to_string(),))?
+                .extract()?;
+            Ok(raw
+                .into_iter()
+                .map(|(k, (b, s, d))| (k, (b.as_bytes().to_vec(), s, d)))
+                .collect())
         })
         .map_err(py_err)?;
         Ok(Zarr3dfaData { arrays })
@@ -594,8 +797,14 @@ impl Zarr3dfaData {
     pub fn f32(&self, key: &str) -> Vec<f32> {
         let (b, _, dt) = &self.arrays[key];
         match dt.as_str() {
-            "float32" => b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect(),
-            "float16" => b.chunks_exact(2).map(|c| f16_to_f32(u16::from_le_bytes([c[0], c[1]]))).collect(),
+            "float32" => b
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                .collect(),
+            "float16" => b
+                .chunks_exact(2)
+                .map(|c| f16_to_f32(u16::from_le_bytes([c[0], c[1]])))
+                .collect(),
             other => panic!("{key} is {other}, not a float array"),
         }
     }

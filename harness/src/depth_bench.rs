@@ -13,7 +13,13 @@ use tasks::TaskSpec;
 
 /// Renders views along `episodes` expert episodes, then times everything `reps` times over them. View i of
 /// repetition r is corrupted with the seeds of run seed r, task "bench", episode i, step 0.
-pub fn run_depth_bench(task: &'static TaskSpec, config: &RunConfig, episodes: u64, reps: usize, repair_input: &Spec) -> Result<DepthBench> {
+pub fn run_depth_bench(
+    task: &'static TaskSpec,
+    config: &RunConfig,
+    episodes: u64,
+    reps: usize,
+    repair_input: &Spec,
+) -> Result<DepthBench> {
     let mut config = config.clone();
     config.segmentation = true;
     let collected: Arc<Mutex<(Vec<CameraObservation>, MaterialTags)>> = Arc::default();
@@ -30,7 +36,15 @@ pub fn run_depth_bench(task: &'static TaskSpec, config: &RunConfig, episodes: u6
         }),
     )?;
     let (views, tags) = std::mem::take(&mut *collected.lock().unwrap());
-    let seeds = |rep: u64, view: u64, camera: &str, model: &str| StepKey { run_seed: rep, task: "bench", episode: view, step: 0 }.seed(camera, model);
+    let seeds = |rep: u64, view: u64, camera: &str, model: &str| {
+        StepKey {
+            run_seed: rep,
+            task: "bench",
+            episode: view,
+            step: 0,
+        }
+        .seed(camera, model)
+    };
     let mut bench = depth::bench::run_depth_bench(&views, &tags, ALL_CAMERAS, reps, repair_input, &seeds)?;
     bench.source = "real renders along expert episodes".into();
     Ok(bench)

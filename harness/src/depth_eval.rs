@@ -44,14 +44,29 @@ impl EpisodeObserver for Tap {
 
 /// Runs `episodes` expert episodes with every configured camera rendered as clean depth (the config's
 /// depth_corruption is ignored) and hands each observation to `sink`. Returns the expert's successes.
-pub fn for_each_expert_observation(spec: &'static TaskSpec, config: &RunConfig, episodes: u64, sink: ObservationSink) -> Result<u64> {
+pub fn for_each_expert_observation(
+    spec: &'static TaskSpec,
+    config: &RunConfig,
+    episodes: u64,
+    sink: ObservationSink,
+) -> Result<u64> {
     let mut config = config.clone();
     config.depth_corruption = "none".into();
-    let tap = Tap { tags: MaterialTags::default(), sink };
-    let mut worker = Worker::with_observer(spec, policy::make_builtin("oracle").expect("oracle is built in"), &config, Some(Box::new(tap)))?;
+    let tap = Tap {
+        tags: MaterialTags::default(),
+        sink,
+    };
+    let mut worker = Worker::with_observer(
+        spec,
+        policy::make_builtin("oracle").expect("oracle is built in"),
+        &config,
+        Some(Box::new(tap)),
+    )?;
     let mut successes = 0;
     for ep in 0..episodes {
-        let rec = worker.run_episode(ep).with_context(|| format!("observation of episode {ep}"))?;
+        let rec = worker
+            .run_episode(ep)
+            .with_context(|| format!("observation of episode {ep}"))?;
         successes += rec.success as u64;
     }
     Ok(successes)
@@ -69,7 +84,11 @@ pub struct DepthEvalRequest {
 pub fn run_depth_eval(req: DepthEvalRequest) -> Result<DepthEvalReport> {
     let mut config = req.config.clone();
     config.segmentation |= req.corruption.needs_segmentation();
-    let scorer = Arc::new(Mutex::new(Scorer::new(req.corruption.clone(), req.repairs.clone(), config.cameras.clone())));
+    let scorer = Arc::new(Mutex::new(Scorer::new(
+        req.corruption.clone(),
+        req.repairs.clone(),
+        config.cameras.clone(),
+    )));
     let shared = scorer.clone();
     let (run_seed, task) = (config.seed, req.spec.name);
     let successes = for_each_expert_observation(
@@ -77,12 +96,22 @@ pub fn run_depth_eval(req: DepthEvalRequest) -> Result<DepthEvalReport> {
         &config,
         req.episodes,
         Box::new(move |obs, tags| {
-            let at = StepKey { run_seed, task, episode: obs.episode, step: obs.step };
+            let at = StepKey {
+                run_seed,
+                task,
+                episode: obs.episode,
+                step: obs.step,
+            };
             let mut scorer = shared.lock().unwrap();
-            obs.cameras.iter().try_for_each(|clean| scorer.add_view(clean, &|camera, model| at.seed(camera, model), tags))
+            obs.cameras
+                .iter()
+                .try_for_each(|clean| scorer.add_view(clean, &|camera, model| at.seed(camera, model), tags))
         }),
     )?;
-    let e = Arc::try_unwrap(scorer).map_err(|_| anyhow::anyhow!("scorer still shared"))?.into_inner().unwrap();
+    let e = Arc::try_unwrap(scorer)
+        .map_err(|_| anyhow::anyhow!("scorer still shared"))?
+        .into_inner()
+        .unwrap();
     Ok(DepthEvalReport {
         task: req.spec.name.into(),
         seed: config.seed,
@@ -124,7 +153,10 @@ pub fn write_report(rep: &DepthEvalReport, out: &Path) -> Result<String> {
     let cited = cited_rows(DATA)?;
     let md = rep.render(&TableMarkup(Format::Markdown), &cited);
     std::fs::write(out.join("depth_eval.md"), &md)?;
-    std::fs::write(out.join("depth_eval.tex"), rep.render(&TableMarkup(Format::Latex), &cited))?;
+    std::fs::write(
+        out.join("depth_eval.tex"),
+        rep.render(&TableMarkup(Format::Latex), &cited),
+    )?;
     std::fs::write(out.join("depth_eval.csv"), rep.to_csv(&cited, csv_field))?;
     std::fs::write(out.join("depth_eval.json"), serde_json::to_string_pretty(rep)?)?;
     Ok(md)

@@ -61,7 +61,13 @@ pub trait EpisodeObserver: Send {
     /// next hook.
     fn on_tick(&mut self, _state: &SimState, _success: bool, _stage: usize) {}
     /// Called after every executed keypose with the policy's action, its outcome and the state it left.
-    fn on_keypose(&mut self, _step: u32, _action: &Action, _outcome: &KeyposeOutcome, _state: &SimState) -> Result<()> {
+    fn on_keypose(
+        &mut self,
+        _step: u32,
+        _action: &Action,
+        _outcome: &KeyposeOutcome,
+        _state: &SimState,
+    ) -> Result<()> {
         Ok(())
     }
     /// Called with the finished episode's record (outcome and failure reason).
@@ -111,22 +117,44 @@ impl Worker {
     }
 
     /// A worker whose episodes `observer` watches (it decides at construction whether views are rendered).
-    pub fn with_observer(spec: &'static TaskSpec, mut policy: Box<dyn Policy>, config: &RunConfig, observer: Option<Box<dyn EpisodeObserver>>) -> Result<Worker> {
+    pub fn with_observer(
+        spec: &'static TaskSpec,
+        mut policy: Box<dyn Policy>,
+        config: &RunConfig,
+        observer: Option<Box<dyn EpisodeObserver>>,
+    ) -> Result<Worker> {
         let render = policy.needs().cameras || observer.as_ref().is_some_and(|o| o.wants_views());
         // The rlbench grasp mode needs a weld per arm and registered graspable; the physical mode loads the
         // scene as written.
-        let graspables: &[&str] = if config.control.grasp == robot::GraspMode::Rlbench { spec.graspables } else { &[] };
-        let sim = Sim::load_with_graspables(&scenes::scene_path(spec.scene), render.then(|| config.render.clone()), graspables)?;
+        let graspables: &[&str] = if config.control.grasp == robot::GraspMode::Rlbench {
+            spec.graspables
+        } else {
+            &[]
+        };
+        let sim = Sim::load_with_graspables(
+            &scenes::scene_path(spec.scene),
+            render.then(|| config.render.clone()),
+            graspables,
+        )?;
         let robot = Robot::from_model(&sim.model)?;
-        let task = (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
+        let task =
+            (spec.build)(&sim.model, &robot).with_context(|| format!("building task {}", spec.name))?;
         // A policy that needs the scene (the perception policy's own task instance and CAD models) gets it
         // once, before any episode.
         policy
-            .bind_scene(&policy::Scene { spec, model: sim.model.clone(), robot: robot.clone() })
+            .bind_scene(&policy::Scene {
+                spec,
+                model: sim.model.clone(),
+                robot: robot.clone(),
+            })
             .map_err(|e| anyhow::anyhow!("{e}"))
             .with_context(|| format!("binding policy {} to the scene", policy.name()))?;
         let segmentation = config.segmentation || policy.needs().segmentation;
-        let cameras = if render { camera_ids(&sim, &config.cameras)? } else { Vec::new() };
+        let cameras = if render {
+            camera_ids(&sim, &config.cameras)?
+        } else {
+            Vec::new()
+        };
         let depth = corruption::stage_for_run(config, &sim.model)?;
         let repair = corruption::repair_for_run(&config.depth_repair)?;
         Ok(Worker {
@@ -148,7 +176,10 @@ impl Worker {
     /// Watches every control tick (the benchmark's bare replay records them).
     /// Replaces the episode observer, returning the one it had (`harness bench --record` runs the same worker
     /// with and without a recorder). Whether views are rendered was decided at construction.
-    pub fn set_observer(&mut self, observer: Option<Box<dyn EpisodeObserver>>) -> Option<Box<dyn EpisodeObserver>> {
+    pub fn set_observer(
+        &mut self,
+        observer: Option<Box<dyn EpisodeObserver>>,
+    ) -> Option<Box<dyn EpisodeObserver>> {
         std::mem::replace(&mut self.observer, observer)
     }
 
@@ -195,11 +226,15 @@ impl Worker {
         let mut rng = ChaCha8Rng::seed_from_u64(ep_seed);
         let variation = match self.config.variation {
             Some(v) => v,
-            None => (seed::derive(ep_seed, &[seed::Part::Str("variation")]) % self.spec.variations as u64) as u32,
+            None => {
+                (seed::derive(ep_seed, &[seed::Part::Str("variation")]) % self.spec.variations as u64) as u32
+            }
         };
         self.sim.reset()?;
         self.exec.home(&mut self.sim)?;
-        let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)?;
+        let mut episode = self
+            .task
+            .setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)?;
         self.sim.forward()?;
         // The success condition is the task's for this episode; the harness checks it from here on, and the
         // task's stages (the staged score) with every state it checks.
@@ -209,7 +244,13 @@ impl Worker {
         if let Some(o) = &mut self.observer {
             o.on_start(&self.sim)?;
         }
-        let info = EpisodeInfo { task: self.spec.name.into(), variation: episode.variation, episode: index, seed: ep_seed, instruction: episode.instruction.clone() };
+        let info = EpisodeInfo {
+            task: self.spec.name.into(),
+            variation: episode.variation,
+            episode: index,
+            seed: ep_seed,
+            instruction: episode.instruction.clone(),
+        };
         if let Some(o) = &mut self.observer {
             o.on_episode(&info, stages.names(), &self.sim.state()?)?;
         }
@@ -236,7 +277,8 @@ impl Worker {
         };
         let needs = self.policy.needs();
         let observer_views = self.observer.as_ref().is_some_and(|o| o.wants_views());
-        let corrupt_for_observer = observer_views && self.observer.as_ref().is_some_and(|o| o.wants_corrupted_views());
+        let corrupt_for_observer =
+            observer_views && self.observer.as_ref().is_some_and(|o| o.wants_corrupted_views());
         let clean_for_observer = self.observer.as_ref().is_some_and(|o| o.wants_clean_views());
         let observer_ticks = self.observer.as_ref().is_some_and(|o| o.wants_ticks());
         let reset = {
@@ -249,23 +291,50 @@ impl Worker {
         let mut success = false;
         while reason.is_none() && record.keyposes < self.config.max_keyposes {
             let cameras = if needs.cameras || corrupt_for_observer {
-                // What the policy sees is corrupted and repaired, and so are the views of an observer that asks
-                // for them (a recording of an oracle episode shows what a camera policy would have got); views
+                // What the policy sees is corrupted and repaired, and so are the views of an observer that
+                // asks
+                // for them (a recording of an oracle episode shows what a camera policy would have got);
+                // views
                 // rendered for any other observer (a dataset) stay clean. The error of what the policy sees
                 // against the clean render goes into the record.
-                let at = StepKey { run_seed: self.config.seed, task: self.spec.name, episode: index, step: record.keyposes };
+                let at = StepKey {
+                    run_seed: self.config.seed,
+                    task: self.spec.name,
+                    episode: index,
+                    step: record.keyposes,
+                };
                 let seeds = |camera: &str, model: &str| at.seed(camera, model);
-                let corrupt: Option<(&DepthStage, &Seeds<'_>)> = (!self.depth.spec.is_none()).then_some((&self.depth, &seeds));
+                let corrupt: Option<(&DepthStage, &Seeds<'_>)> =
+                    (!self.depth.spec.is_none()).then_some((&self.depth, &seeds));
                 let step = record.keyposes;
                 let (views, err) = match (&mut self.observer, corrupt.is_some() && clean_for_observer) {
                     (Some(o), true) => {
                         let mut clean = |views: &[CameraObservation]| o.on_clean_views(step, views);
-                        observe_policy_views(&mut self.sim, &self.cameras, self.segmentation, corrupt, &self.repair, Some(&mut clean as &mut CleanViews<'_>), &mut timer)?
+                        observe_policy_views(
+                            &mut self.sim,
+                            &self.cameras,
+                            self.segmentation,
+                            corrupt,
+                            &self.repair,
+                            Some(&mut clean as &mut CleanViews<'_>),
+                            &mut timer,
+                        )?
                     }
-                    _ => observe_policy_views(&mut self.sim, &self.cameras, self.segmentation, corrupt, &self.repair, None, &mut timer)?,
+                    _ => observe_policy_views(
+                        &mut self.sim,
+                        &self.cameras,
+                        self.segmentation,
+                        corrupt,
+                        &self.repair,
+                        None,
+                        &mut timer,
+                    )?,
                 };
                 if needs.cameras {
-                    record.depth_error.get_or_insert_with(Default::default).merge(&err);
+                    record
+                        .depth_error
+                        .get_or_insert_with(Default::default)
+                        .merge(&err);
                 }
                 views
             } else if observer_views {
@@ -275,7 +344,11 @@ impl Worker {
             };
             // The expert commands, of its orientation and the half turn (the same grasp), the one the IK
             // reaches: the executor reaches only the commanded one unless `half_turn_symmetric`.
-            let expert = match needs.expert.then(|| self.task.expert(&state, record.keyposes)).flatten() {
+            let expert = match needs
+                .expert
+                .then(|| self.task.expert(&state, record.keyposes))
+                .flatten()
+            {
                 Some(a) => Some(self.exec.reachable_half_turns(&self.sim, &a)?),
                 None => None,
             };
@@ -344,7 +417,11 @@ impl Worker {
         record.stage = reached as u32;
         record.stage_name = reached.checked_sub(1).map(|k| stages.names()[k].to_string());
         record.staged_score = Stages::score(reached, stages.len());
-        record.failure_reason = if success { None } else { Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes))) };
+        record.failure_reason = if success {
+            None
+        } else {
+            Some(reason.unwrap_or_else(|| format!("no success within {} keyposes", self.config.max_keyposes)))
+        };
         record.timings = timer.totals;
         record.wall_s = t0.elapsed().as_secs_f64();
         if let Some(o) = &mut self.observer {
@@ -359,7 +436,11 @@ fn guard_policy<T>(f: impl FnOnce() -> Result<T, PolicyError>) -> Result<T, Poli
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(r) => r,
         Err(p) => {
-            let msg = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
             Err(PolicyError::Failed(format!("policy panicked: {msg}")))
         }
     }
@@ -378,7 +459,10 @@ pub(crate) fn run_with_retries(worker: &mut Worker, ep: u64, servers: usize) -> 
         let server = worker.policy().name();
         let reason = r.failure_reason.clone().filter(|f| adapters::is_server_lost(f));
         match reason {
-            Some(failure_reason) if lost.len() + 1 < servers => lost.push(LostAttempt { server, failure_reason }),
+            Some(failure_reason) if lost.len() + 1 < servers => lost.push(LostAttempt {
+                server,
+                failure_reason,
+            }),
             _ => {
                 r.server = Some(server);
                 r.lost_attempts = lost;

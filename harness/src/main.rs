@@ -5,7 +5,11 @@ mod cli;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "harness", version, about = "Evaluate bimanual keypose policies on the PerAct2 bimanual tasks, rebuilt in MuJoCo (`harness list` names the tasks implemented)")]
+#[command(
+    name = "harness",
+    version,
+    about = "Evaluate bimanual keypose policies on the PerAct2 bimanual tasks, rebuilt in MuJoCo (`harness list` names the tasks implemented)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -18,7 +22,8 @@ enum Cmd {
     /// Join the run directories of `run --shard K/N` runs into one run directory (checks that they are parts
     /// of one configuration and hold every episode exactly once).
     Merge(cli::merge::MergeArgs),
-    /// Success-rate table in the layout of the MV-Actor paper's Table 1, cited baselines beside measured rows.
+    /// Success-rate table in the layout of the MV-Actor paper's Table 1, cited baselines beside measured
+    /// rows.
     Table(cli::table::TableArgs),
     /// Per-episode time split by stage, and the overhead against the same MuJoCo calls made bare.
     Bench(cli::bench::BenchArgs),
@@ -27,7 +32,8 @@ enum Cmd {
     BenchPolicy(cli::bench_policy::BenchPolicyArgs),
     /// List tasks, policies and cameras.
     List,
-    /// Depth-repair error table (the MV-Actor paper's Table 4 layout) on expert episodes with corrupted depth.
+    /// Depth-repair error table (the MV-Actor paper's Table 4 layout) on expert episodes with corrupted
+    /// depth.
     DepthEval(cli::depth_eval::DepthEvalArgs),
     /// Per-view cost of each depth-corruption model, preset and repair method (one thread).
     BenchDepth(cli::bench_depth::BenchDepthArgs),
@@ -62,7 +68,9 @@ enum Cmd {
 /// The command-line reference, docs/cli.md: every (visible) subcommand, argument and default, from the clap
 /// definitions themselves, so it says what the binary accepts (a test compares the committed file).
 fn cli_reference() -> String {
-    let options = clap_markdown::MarkdownOptions::new().title("Command-line reference".into()).show_footer(false);
+    let options = clap_markdown::MarkdownOptions::new()
+        .title("Command-line reference".into())
+        .show_footer(false);
     let body = clap_markdown::help_markdown_custom::<Cli>(&options);
     format!("<!-- Generated from the clap definitions (harness/src/main.rs, harness/src/cli/); do not edit. Regenerate with\n     cargo run --release -p harness -- cli-reference > docs/cli.md -->\n\n{body}")
 }

@@ -24,17 +24,36 @@ pub fn camera_ids(sim: &Sim, names: &[String]) -> Result<Vec<usize>> {
 }
 
 /// Renders the cameras and back-projects each depth image into a world-frame point cloud.
-pub fn render_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
+pub fn render_cameras(
+    sim: &mut Sim,
+    cameras: &[usize],
+    segmentation: bool,
+    timer: &mut Timer,
+) -> Result<Vec<CameraObservation>> {
     observe_cameras(sim, cameras, segmentation, None, timer)
 }
 
 /// Renders the cameras, degrades their depth with the corruption stage when one is given (with the seeds of
-/// this step, `corruption::StepKey`), then back-projects each (final) depth image once. Segmentation the stage needed but the policy did not ask
+/// this step, `corruption::StepKey`), then back-projects each (final) depth image once. Segmentation the
+/// stage needed but the policy did not ask
 /// for (`segmentation` false) is rendered for the stage and dropped afterwards.
-pub fn observe_cameras(sim: &mut Sim, cameras: &[usize], segmentation: bool, depth: Option<(&DepthStage, &Seeds<'_>)>, timer: &mut Timer) -> Result<Vec<CameraObservation>> {
+pub fn observe_cameras(
+    sim: &mut Sim,
+    cameras: &[usize],
+    segmentation: bool,
+    depth: Option<(&DepthStage, &Seeds<'_>)>,
+    timer: &mut Timer,
+) -> Result<Vec<CameraObservation>> {
     let _t = timer.start(Stage::Render);
     let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
-    let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;
+    let mut views = sim.render(
+        cameras,
+        RenderWhat {
+            rgb: true,
+            depth: true,
+            segmentation: segmentation || stage_needs_seg,
+        },
+    )?;
     if let Some((stage, seeds)) = depth {
         stage.apply(&mut views, seeds)?;
         if !segmentation {
@@ -68,7 +87,14 @@ pub fn observe_policy_views(
 ) -> Result<(Vec<CameraObservation>, DepthError)> {
     let _t = timer.start(Stage::Render);
     let stage_needs_seg = depth.is_some_and(|(d, _)| d.needs_segmentation());
-    let mut views = sim.render(cameras, RenderWhat { rgb: true, depth: true, segmentation: segmentation || stage_needs_seg })?;
+    let mut views = sim.render(
+        cameras,
+        RenderWhat {
+            rgb: true,
+            depth: true,
+            segmentation: segmentation || stage_needs_seg,
+        },
+    )?;
     if let Some(watch) = clean_hook {
         watch(&views)?;
     }
@@ -87,8 +113,15 @@ pub fn observe_policy_views(
             v.compute_point_cloud();
         } else {
             repair_camera(v, repair);
-            let filled = missing.iter().zip(&v.depth).map(|(&m, &z)| m && valid(z)).collect();
-            v.masks.push(DepthMask { name: REPAIRED_MASK.into(), pixels: filled });
+            let filled = missing
+                .iter()
+                .zip(&v.depth)
+                .map(|(&m, &z)| m && valid(z))
+                .collect();
+            v.masks.push(DepthMask {
+                name: REPAIRED_MASK.into(),
+                pixels: filled,
+            });
         }
         err.views += 1;
         err.pixels += clean.len() as u64;
@@ -97,7 +130,11 @@ pub fn observe_policy_views(
                 continue;
             }
             let seen = v.depth[i];
-            let e = if valid(seen) { (seen as f64 - truth as f64).abs() } else { truth as f64 };
+            let e = if valid(seen) {
+                (seen as f64 - truth as f64).abs()
+            } else {
+                truth as f64
+            };
             err.all.add(e);
             if missing[i] {
                 err.miss.add(e);

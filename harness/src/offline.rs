@@ -10,9 +10,11 @@
 //! keyframe k the simulation stands exactly where the demo stood (the episode is deterministic given its
 //! seed), the policy under test gets row k's observation (with the expert's keypose from the re-simulated
 //! state, which only the oracle reads), and the simulation is then driven by the demo's own action (teacher
-//! forcing: the expert's keypose, which is the demo's commanded action at full precision), so the next keyframe is the
+//! forcing: the expert's keypose, which is the demo's commanded action at full precision), so the next
+//! keyframe is the
 //! demo's next keyframe whatever the policy predicted. A re-simulated
-//! expert keypose that differs from the recorded commanded action means the replay diverged: that is an error.
+//! expert keypose that differs from the recorded commanded action means the replay diverged: that is an
+//! error.
 //!
 //! Metrics, as 3DFA computes them (`utils/trainers/utils.py` `compute_metrics`), per hand and keyframe:
 //! pos_l2 = ‖p̂ − p‖₂ (m); pos_acc = share with pos_l2 < 0.01 m; rot_l1 = min(‖q̂ − q‖₁, ‖q̂ + q‖₁) over the
@@ -22,7 +24,9 @@
 use crate::dataset::{read_info, DemoRecord, Format, Zarr3dfaData, PERACT2_TASKS};
 use crate::episode::Worker;
 use anyhow::{bail, Context, Result};
-use contract::{Action, ArmState, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use contract::{
+    Action, ArmState, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError,
+};
 use serde::Serialize;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -80,7 +84,10 @@ struct Sums {
 
 impl Sums {
     fn add(&mut self, pred: &[f64; 8], gt: &[f32]) {
-        let d: f64 = (0..3).map(|i| (pred[i] - gt[i] as f64).powi(2)).sum::<f64>().sqrt();
+        let d: f64 = (0..3)
+            .map(|i| (pred[i] - gt[i] as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
         let norm = (3..7).map(|i| pred[i] * pred[i]).sum::<f64>().sqrt().max(1e-12);
         let q: Vec<f64> = (3..7).map(|i| pred[i] / norm).collect();
         let minus: f64 = (0..4).map(|i| (q[i] - gt[3 + i] as f64).abs()).sum();
@@ -134,7 +141,15 @@ impl OfflineReport {
         let mut s = format!("Offline action metrics (MV-Actor Table 3; 3DFA's definitions) of `{}` on {}, scored against {}\n\n", self.policy, self.dataset, self.scored_against);
         s.push_str("| task | rows | pos_l2 (m) | pos_acc@0.01 (%) | rot_l1 | rot_acc@0.025 (%) | gripper (%) |\n|---|---:|---:|---:|---:|---:|---:|\n");
         let line = |name: &str, m: &Metrics| {
-            format!("| {name} | {} | {:.4} | {:.1} | {:.4} | {:.1} | {:.1} |\n", m.rows, m.pos_l2, 100.0 * m.pos_acc, m.rot_l1, 100.0 * m.rot_acc, 100.0 * m.gripper_acc)
+            format!(
+                "| {name} | {} | {:.4} | {:.1} | {:.4} | {:.1} | {:.1} |\n",
+                m.rows,
+                m.pos_l2,
+                100.0 * m.pos_acc,
+                m.rot_l1,
+                100.0 * m.rot_acc,
+                100.0 * m.gripper_acc
+            )
         };
         for (t, m) in &self.per_task {
             s.push_str(&line(t, m));
@@ -168,12 +183,22 @@ struct Replay {
 }
 
 fn to8(k: &contract::ArmKeypose) -> [f64; 8] {
-    ArmState { position: k.position, quat_xyzw: k.quat_xyzw, gripper_open: k.gripper_open }.to_vec8()
+    ArmState {
+        position: k.position,
+        quat_xyzw: k.quat_xyzw,
+        gripper_open: k.gripper_open,
+    }
+    .to_vec8()
 }
 
 fn keypose(v: &[f32]) -> contract::ArmKeypose {
     let f = |i: usize| v[i] as f64;
-    contract::ArmKeypose { position: [f(0), f(1), f(2)], quat_xyzw: [f(3), f(4), f(5), f(6)], gripper_open: v[7] >= 0.5, ignore_collisions: false }
+    contract::ArmKeypose {
+        position: [f(0), f(1), f(2)],
+        quat_xyzw: [f(3), f(4), f(5), f(6)],
+        gripper_open: v[7] >= 0.5,
+        ignore_collisions: false,
+    }
 }
 
 impl Policy for Replay {
@@ -181,7 +206,11 @@ impl Policy for Replay {
         format!("replay({})", self.inner.name())
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: true, segmentation: false }
+        ObservationNeeds {
+            cameras: false,
+            expert: true,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError> {
         self.inner.reset(episode)
@@ -189,25 +218,44 @@ impl Policy for Replay {
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         let mut st = self.state.lock().unwrap();
         let k = obs.step as usize;
-        let Some(row) = st.rows.get(k) else { return Err(PolicyError::Stop("the demo's keyframes are done".into())) };
+        let Some(row) = st.rows.get(k) else {
+            return Err(PolicyError::Stop("the demo's keyframes are done".into()));
+        };
         let needs = self.inner.needs();
         let dataset_obs = Observation {
-            cameras: if needs.cameras { row.cameras.clone() } else { Vec::new() },
+            cameras: if needs.cameras {
+                row.cameras.clone()
+            } else {
+                Vec::new()
+            },
             proprio: row.proprio,
             expert: if needs.expert { obs.expert } else { None },
             ..obs.clone()
         };
-        let recorded = Action { left: keypose(&row.commanded[..8]), right: keypose(&row.commanded[8..]) };
+        let recorded = Action {
+            left: keypose(&row.commanded[..8]),
+            right: keypose(&row.commanded[8..]),
+        };
         if let Some(e) = obs.expert {
-            let (a, b) = ([to8(&e.left), to8(&e.right)], [to8(&recorded.left), to8(&recorded.right)]);
-            let off = (0..2).flat_map(|h| (0..8).map(move |i| (h, i))).map(|(h, i)| (a[h][i] - b[h][i]).abs()).fold(0.0, f64::max);
+            let (a, b) = (
+                [to8(&e.left), to8(&e.right)],
+                [to8(&recorded.left), to8(&recorded.right)],
+            );
+            let off = (0..2)
+                .flat_map(|h| (0..8).map(move |i| (h, i)))
+                .map(|(h, i)| (a[h][i] - b[h][i]).abs())
+                .fold(0.0, f64::max);
             // The recorded action is float32: the re-simulated one agrees to float32 rounding.
             if off > 1e-5 && st.diverged.is_none() {
                 st.diverged = Some(format!("keyframe {k}: the re-simulated expert keypose differs from the recorded action by {off:.2e}"));
             }
         }
         drop(st);
-        let pred = self.inner.act(&dataset_obs).ok().map(|a| [to8(&a.left), to8(&a.right)]);
+        let pred = self
+            .inner
+            .act(&dataset_obs)
+            .ok()
+            .map(|a| [to8(&a.left), to8(&a.right)]);
         self.state.lock().unwrap().predictions.push(pred);
         // The simulation follows the demo: the expert's keypose from the re-simulated state is the demo's
         // action at full precision (the dataset holds it as float32; executing the rounded one would nudge
@@ -232,14 +280,20 @@ struct Arrays<'a> {
 
 impl<'a> Arrays<'a> {
     fn new(data: &'a Zarr3dfaData) -> Arrays<'a> {
-        let [ncam, _, h, w] = data.shape("rgb")[1..] else { panic!("rgb rows are (cams, 3, H, W)") };
+        let [ncam, _, h, w] = data.shape("rgb")[1..] else {
+            panic!("rgb rows are (cams, 3, H, W)")
+        };
         Arrays {
             shape: [ncam, h, w],
             rgb: data.u8("rgb"),
             depth: data.f32("depth"),
             prop: data.f32("proprioception"),
             action: data.f32("action"),
-            commanded: data.f32(if data.has("action_commanded") { "action_commanded" } else { "action" }),
+            commanded: data.f32(if data.has("action_commanded") {
+                "action_commanded"
+            } else {
+                "action"
+            }),
             has_commanded: data.has("action_commanded"),
             extr: data.f32("extrinsics"),
             intr: data.f32("intrinsics"),
@@ -250,7 +304,8 @@ impl<'a> Arrays<'a> {
 /// The rows of one demo; the camera views only when the policy sees cameras (`with_views`).
 fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bool) -> Vec<Row> {
     let [ncam, h, w] = a.shape;
-    let (rgb, depth, prop, commanded, extr, intr) = (a.rgb, &a.depth, &a.prop, &a.commanded, &a.extr, &a.intr);
+    let (rgb, depth, prop, commanded, extr, intr) =
+        (a.rgb, &a.depth, &a.prop, &a.commanded, &a.extr, &a.intr);
     (demo.first_row as usize..(demo.first_row + demo.rows) as usize)
         .map(|r| {
             let cams = (0..if with_views { ncam } else { 0 })
@@ -285,16 +340,29 @@ fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bo
                 gripper_open: p[o + 7] >= 0.5,
             };
             let proprio = std::array::from_fn(|t| [arm(t * 16), arm(t * 16 + 8)]);
-            Row { cameras: cams, proprio, commanded: commanded[r * 16..(r + 1) * 16].try_into().unwrap() }
+            Row {
+                cameras: cams,
+                proprio,
+                commanded: commanded[r * 16..(r + 1) * 16].try_into().unwrap(),
+            }
         })
         .collect()
 }
 
 /// Scores `make_policy`'s policy on every keyframe of the 3DFA dataset in `dir`.
-pub fn offline_eval(dir: &Path, policy_name: &str, against: Against, make_policy: &dyn Fn() -> Result<Box<dyn Policy>>) -> Result<OfflineReport> {
+pub fn offline_eval(
+    dir: &Path,
+    policy_name: &str,
+    against: Against,
+    make_policy: &dyn Fn() -> Result<Box<dyn Policy>>,
+) -> Result<OfflineReport> {
     let (info, demos) = read_info(dir)?;
     if info.format != Format::Dfa3 {
-        bail!("offline-eval reads a 3dfa dataset; {} holds a {:?} one", dir.display(), info.format);
+        bail!(
+            "offline-eval reads a 3dfa dataset; {} holds a {:?} one",
+            dir.display(),
+            info.format
+        );
     }
     let data = Zarr3dfaData::read(&dir.join(format!("{}.zarr", info.split))).context("reading the zarr")?;
     let arrays = Arrays::new(&data);
@@ -305,7 +373,8 @@ pub fn offline_eval(dir: &Path, policy_name: &str, against: Against, make_policy
     let mut per_task = Vec::new();
     let mut pooled = Sums::default();
     for t in &info.tasks {
-        let spec = tasks::find(&t.task).with_context(|| format!("the dataset's task {} is not registered", t.task))?;
+        let spec = tasks::find(&t.task)
+            .with_context(|| format!("the dataset's task {} is not registered", t.task))?;
         let state = Arc::new(Mutex::new(ReplayState::default()));
         let inner = make_policy()?;
         if inner.needs().segmentation {
@@ -314,28 +383,57 @@ pub fn offline_eval(dir: &Path, policy_name: &str, against: Against, make_policy
             );
         }
         let with_views = inner.needs().cameras;
-        let replay = Replay { inner, state: state.clone() };
+        let replay = Replay {
+            inner,
+            state: state.clone(),
+        };
         let mut worker = Worker::new(spec, Box::new(replay), &t.config)?;
         let mut sums = Sums::default();
         for demo in demos.iter().filter(|d| d.task == t.task) {
             let tid = data.u8("task_id")[demo.first_row as usize];
             if PERACT2_TASKS[tid as usize] != format!("bimanual_{}", t.task) {
-                bail!("demo {} of {}: row {} has task_id {tid}", demo.episode, t.task, demo.first_row);
+                bail!(
+                    "demo {} of {}: row {} has task_id {tid}",
+                    demo.episode,
+                    t.task,
+                    demo.first_row
+                );
             }
             {
                 let mut st = state.lock().unwrap();
-                *st = ReplayState { rows: rows_of(&arrays, demo, &info.cameras, with_views), ..Default::default() };
+                *st = ReplayState {
+                    rows: rows_of(&arrays, demo, &info.cameras, with_views),
+                    ..Default::default()
+                };
             }
             let record = worker.run_episode(demo.episode)?;
             if record.seed != demo.seed {
-                bail!("{} episode {}: re-simulated with seed {}, recorded {}", t.task, demo.episode, record.seed, demo.seed);
+                bail!(
+                    "{} episode {}: re-simulated with seed {}, recorded {}",
+                    t.task,
+                    demo.episode,
+                    record.seed,
+                    demo.seed
+                );
             }
             let st = state.lock().unwrap();
             if let Some(d) = &st.diverged {
-                bail!("{} episode {} (seed {}): the replay diverged from the demo: {d}", t.task, demo.episode, demo.seed);
+                bail!(
+                    "{} episode {} (seed {}): the replay diverged from the demo: {d}",
+                    t.task,
+                    demo.episode,
+                    demo.seed
+                );
             }
             if st.predictions.len() as u64 != demo.rows {
-                bail!("{} episode {}: {} keyframes replayed of {} rows ({:?})", t.task, demo.episode, st.predictions.len(), demo.rows, record.failure_reason);
+                bail!(
+                    "{} episode {}: {} keyframes replayed of {} rows ({:?})",
+                    t.task,
+                    demo.episode,
+                    st.predictions.len(),
+                    demo.rows,
+                    record.failure_reason
+                );
             }
             for (k, pred) in st.predictions.iter().enumerate() {
                 let r = demo.first_row as usize + k;
@@ -356,7 +454,8 @@ pub fn offline_eval(dir: &Path, policy_name: &str, against: Against, make_policy
     Ok(OfflineReport {
         policy: policy_name.into(),
         dataset: dir.display().to_string(),
-        oracle_source: "re-simulated from each demo's recorded seed, teacher-forced with the recorded commanded actions",
+        oracle_source:
+            "re-simulated from each demo's recorded seed, teacher-forced with the recorded commanded actions",
         scored_against: against.describe(arrays.has_commanded),
         per_task,
         pooled: pooled.metrics(),

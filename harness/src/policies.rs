@@ -22,7 +22,10 @@ pub fn make_for_worker(p: &PolicySpec, worker: usize) -> Result<Box<dyn Policy>,
         return Ok(external);
     }
     if !p.args.is_empty() {
-        return Err(format!("--policy-arg is only for python: policies, not `{}`", p.spec));
+        return Err(format!(
+            "--policy-arg is only for python: policies, not `{}`",
+            p.spec
+        ));
     }
     policy::make_builtin(&p.spec).ok_or_else(|| {
         format!("unknown policy `{}`; valid policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT", p.spec, policy::BUILTIN_POLICIES.join(", "))
@@ -37,11 +40,17 @@ pub fn policy_factory(spec: &PolicySpec) -> Result<PolicyFactory> {
     match adapters::servers(&spec.spec).map_err(anyhow::Error::msg)? {
         Some(urls) if urls.len() > 1 => {
             for url in urls {
-                make(&PolicySpec { spec: url, ..spec.clone() }).map_err(anyhow::Error::msg)?;
+                make(&PolicySpec {
+                    spec: url,
+                    ..spec.clone()
+                })
+                .map_err(anyhow::Error::msg)?;
             }
         }
         _ => drop(make(spec).map_err(anyhow::Error::msg)?),
     }
     let spec = spec.clone();
-    Ok(Arc::new(move |w| make_for_worker(&spec, w).map_err(anyhow::Error::msg)))
+    Ok(Arc::new(move |w| {
+        make_for_worker(&spec, w).map_err(anyhow::Error::msg)
+    }))
 }

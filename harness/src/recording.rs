@@ -128,8 +128,15 @@ mod imp {
                 opts,
                 task: config.task.clone(),
                 run_seed: config.seed,
-                corrupts: corruption::parse_for_run(&config.depth_corruption, &config.cameras, config.render.width, config.render.height).is_ok_and(|s| !s.is_none()),
-                repairs: corruption::repair_for_run(&config.depth_repair).is_ok_and(|r| r != depth::repair::Repair::None),
+                corrupts: corruption::parse_for_run(
+                    &config.depth_corruption,
+                    &config.cameras,
+                    config.render.width,
+                    config.render.height,
+                )
+                .is_ok_and(|s| !s.is_none()),
+                repairs: corruption::repair_for_run(&config.depth_repair)
+                    .is_ok_and(|r| r != depth::repair::Repair::None),
                 robot: None,
                 arms: Vec::new(),
                 current: None,
@@ -151,15 +158,30 @@ mod imp {
 
         /// Both arms' link poses, tool frames and gripper openings at `state`.
         fn log_robot(&mut self, state: &SimState) -> Result<()> {
-            let (Some(rec), Some(robot)) = (self.current.as_ref(), self.robot.as_ref()) else { return Ok(()) };
+            let (Some(rec), Some(robot)) = (self.current.as_ref(), self.robot.as_ref()) else {
+                return Ok(());
+            };
             rec.set_time(self.step, state.time);
             for (a, arm) in self.arms.iter().enumerate() {
                 for (body, path) in &arm.links {
-                    rec.frame_series(path, &Pose::from_wxyz(state.xpos[*body], state.xquat[*body]), 0.05, self.first_frames)?;
+                    rec.frame_series(
+                        path,
+                        &Pose::from_wxyz(state.xpos[*body], state.xquat[*body]),
+                        0.05,
+                        self.first_frames,
+                    )?;
                 }
                 let xmat: [f64; 9] = state.site_xmat[arm.tip_site];
-                rec.frame_series(&arm.tool, &Pose::from_xmat(state.site_xpos[arm.tip_site], &xmat), 0.1, self.first_frames)?;
-                rec.scalar_series(&record::plot(arm.name, "gripper_opening"), robot.arms[a].finger_opening(&state.qpos))?;
+                rec.frame_series(
+                    &arm.tool,
+                    &Pose::from_xmat(state.site_xpos[arm.tip_site], &xmat),
+                    0.1,
+                    self.first_frames,
+                )?;
+                rec.scalar_series(
+                    &record::plot(arm.name, "gripper_opening"),
+                    robot.arms[a].finger_opening(&state.qpos),
+                )?;
             }
             self.first_frames = false;
             Ok(())
@@ -196,7 +218,11 @@ mod imp {
                         let ids = &robot.arms[arm.index()];
                         ArmLog {
                             name: arm.name(),
-                            links: ids.bodies.iter().map(|&b| (b, record::link(arm.name(), sim.model.name(ObjKind::Body, b)))).collect(),
+                            links: ids
+                                .bodies
+                                .iter()
+                                .map(|&b| (b, record::link(arm.name(), sim.model.name(ObjKind::Body, b))))
+                                .collect(),
                             tool: format!("{}/tool", record::arm(arm.name())),
                             tip_site: ids.tip_site,
                         }
@@ -207,20 +233,45 @@ mod imp {
             Ok(())
         }
 
-        fn on_episode(&mut self, info: &EpisodeInfo, stages: &[&'static str], state: &SimState) -> Result<()> {
+        fn on_episode(
+            &mut self,
+            info: &EpisodeInfo,
+            stages: &[&'static str],
+            state: &SimState,
+        ) -> Result<()> {
             self.active = self.opts.which.may_record(info.episode);
             self.current = None;
             if !self.active {
                 return Ok(());
             }
             let path = episode_path(&self.opts.dir, &self.task, info.episode);
-            let rec = EpisodeRecording::create(&path, &format!("{}-seed{}-ep{}", self.task, self.run_seed, info.episode))?;
-            (self.step, self.sim_time, self.first_frames, self.success_at, self.stage) = (0, state.time, true, None, 0);
+            let rec = EpisodeRecording::create(
+                &path,
+                &format!("{}-seed{}-ep{}", self.task, self.run_seed, info.episode),
+            )?;
+            (
+                self.step,
+                self.sim_time,
+                self.first_frames,
+                self.success_at,
+                self.stage,
+            ) = (0, state.time, true, None, 0);
             self.stage_names = stages.to_vec();
             rec.set_time(0, state.time);
             rec.instruction(&info.instruction)?;
-            rec.info(&format!("task {} episode {} (seed {}), variation {}", info.task, info.episode, info.seed, info.variation))?;
-            rec.info(&format!("stages: {}", stages.iter().enumerate().map(|(k, n)| format!("{} {n}", k + 1)).collect::<Vec<_>>().join(", ")))?;
+            rec.info(&format!(
+                "task {} episode {} (seed {}), variation {}",
+                info.task, info.episode, info.seed, info.variation
+            ))?;
+            rec.info(&format!(
+                "stages: {}",
+                stages
+                    .iter()
+                    .enumerate()
+                    .map(|(k, n)| format!("{} {n}", k + 1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))?;
             rec.scalar_series(record::STAGE, 0.0)?;
             for arm in &self.arms {
                 let base = record::arm(arm.name);
@@ -246,15 +297,36 @@ mod imp {
                 rec.camera_view(view)?;
                 if self.corrupts {
                     if let Some((_, clean)) = self.clean.iter().find(|(n, _)| *n == view.name) {
-                        rec.depth(&view.name, DepthKind::Clean, clean, view.width as u32, view.height as u32)?;
+                        rec.depth(
+                            &view.name,
+                            DepthKind::Clean,
+                            clean,
+                            view.width as u32,
+                            view.height as u32,
+                        )?;
                     }
                 }
                 if self.repairs {
                     // The repair fills invalid pixels only and marks them (`observe::REPAIRED_MASK`): zeroing
                     // those gives back exactly the corrupted depth it started from.
-                    if let Some(filled) = view.masks.iter().find(|m| m.name == crate::observe::REPAIRED_MASK) {
-                        let corrupted: Vec<f32> = view.depth.iter().zip(&filled.pixels).map(|(&z, &f)| if f { 0.0 } else { z }).collect();
-                        rec.depth(&view.name, DepthKind::Corrupted, &corrupted, view.width as u32, view.height as u32)?;
+                    if let Some(filled) = view
+                        .masks
+                        .iter()
+                        .find(|m| m.name == crate::observe::REPAIRED_MASK)
+                    {
+                        let corrupted: Vec<f32> = view
+                            .depth
+                            .iter()
+                            .zip(&filled.pixels)
+                            .map(|(&z, &f)| if f { 0.0 } else { z })
+                            .collect();
+                        rec.depth(
+                            &view.name,
+                            DepthKind::Corrupted,
+                            &corrupted,
+                            view.width as u32,
+                            view.height as u32,
+                        )?;
                     }
                 }
             }
@@ -270,12 +342,22 @@ mod imp {
             let newly = stage > self.stage;
             self.stage = stage;
             let r = self.log_robot(state).and_then(|_| {
-                let Some(rec) = self.current.as_ref() else { return Ok(()) };
+                let Some(rec) = self.current.as_ref() else {
+                    return Ok(());
+                };
                 rec.scalar_series(record::SUCCESS, success as u8 as f64)?;
                 rec.scalar_series(record::STAGE, stage as f64)?;
                 if newly {
-                    let name = stage.checked_sub(1).and_then(|k| self.stage_names.get(k)).copied().unwrap_or("?");
-                    rec.info(&format!("stage {stage}/{} reached: {name} (sim time {:.3} s)", self.stage_names.len(), state.time))?;
+                    let name = stage
+                        .checked_sub(1)
+                        .and_then(|k| self.stage_names.get(k))
+                        .copied()
+                        .unwrap_or("?");
+                    rec.info(&format!(
+                        "stage {stage}/{} reached: {name} (sim time {:.3} s)",
+                        self.stage_names.len(),
+                        state.time
+                    ))?;
                 }
                 Ok(())
             });
@@ -288,7 +370,13 @@ mod imp {
             }
         }
 
-        fn on_keypose(&mut self, step: u32, action: &Action, outcome: &KeyposeOutcome, state: &SimState) -> Result<()> {
+        fn on_keypose(
+            &mut self,
+            step: u32,
+            action: &Action,
+            outcome: &KeyposeOutcome,
+            state: &SimState,
+        ) -> Result<()> {
             self.check()?;
             if self.current.is_none() {
                 return Ok(());
@@ -306,19 +394,45 @@ mod imp {
                 let base = record::arm(log.name);
                 let tip = state.site_xpos[log.tip_site];
                 if kp.position.iter().chain(&kp.quat_xyzw).all(|v| v.is_finite()) {
-                    rec.frame(&format!("{base}/target"), &Pose::from_wxyz(kp.position, [w / n, x / n, y / n, z / n]), 0.08, false)?;
+                    rec.frame(
+                        &format!("{base}/target"),
+                        &Pose::from_wxyz(kp.position, [w / n, x / n, y / n, z / n]),
+                        0.08,
+                        false,
+                    )?;
                     rec.segment(&format!("{base}/target_error"), kp.position, tip)?;
                 }
-                rec.frame(&format!("{base}/reached"), &Pose::from_xmat(tip, &state.site_xmat[log.tip_site]), 0.06, false)?;
-                rec.scalar(&record::plot(log.name, "gripper_open_command"), kp.gripper_open as u8 as f64)?;
+                rec.frame(
+                    &format!("{base}/reached"),
+                    &Pose::from_xmat(tip, &state.site_xmat[log.tip_site]),
+                    0.06,
+                    false,
+                )?;
+                rec.scalar(
+                    &record::plot(log.name, "gripper_open_command"),
+                    kp.gripper_open as u8 as f64,
+                )?;
                 if outcome.pos_err[a].is_finite() {
                     rec.scalar(&record::plot(log.name, "position_error"), outcome.pos_err[a])?;
                 }
                 let what = match &outcome.rejected[a] {
                     Some(why) => format!("rejected ({why})"),
-                    None => format!("{} at {:.1} mm", if outcome.reached[a] { "reached" } else { "not reached" }, 1e3 * outcome.pos_err[a]),
+                    None => format!(
+                        "{} at {:.1} mm",
+                        if outcome.reached[a] {
+                            "reached"
+                        } else {
+                            "not reached"
+                        },
+                        1e3 * outcome.pos_err[a]
+                    ),
                 };
-                lines.push(format!("{}: target {:?} gripper {} → {what}", log.name, kp.position.map(|v| (v * 1e4).round() / 1e4), if kp.gripper_open { "open" } else { "closed" }));
+                lines.push(format!(
+                    "{}: target {:?} gripper {} → {what}",
+                    log.name,
+                    kp.position.map(|v| (v * 1e4).round() / 1e4),
+                    if kp.gripper_open { "open" } else { "closed" }
+                ));
             }
             lines.extend(outcome.notes.iter().cloned());
             lines.extend(outcome.grasp_events.iter().cloned());
@@ -334,16 +448,29 @@ mod imp {
 
         fn on_end(&mut self, record: &EpisodeRecord) -> Result<()> {
             self.check()?;
-            let Some(rec) = self.current.take() else { return Ok(()) };
+            let Some(rec) = self.current.take() else {
+                return Ok(());
+            };
             rec.set_time(self.step, self.sim_time);
             rec.scalar_series(record::SUCCESS, record.success as u8 as f64)?;
             rec.scalar_series(record::STAGE, record.stage as f64)?;
-            let stage = format!("stage {}/{} ({}), staged score {:.2}", record.stage, record.stages, record.stage_name.as_deref().unwrap_or("none"), record.staged_score);
+            let stage = format!(
+                "stage {}/{} ({}), staged score {:.2}",
+                record.stage,
+                record.stages,
+                record.stage_name.as_deref().unwrap_or("none"),
+                record.staged_score
+            );
             rec.info(&stage)?;
             match (&record.failure_reason, self.success_at) {
-                (None, Some((step, t))) => rec.info(&format!("success: the condition held at keypose {step}, sim time {t:.3} s ({} keyposes)", record.keyposes))?,
+                (None, Some((step, t))) => rec.info(&format!(
+                    "success: the condition held at keypose {step}, sim time {t:.3} s ({} keyposes)",
+                    record.keyposes
+                ))?,
                 (None, None) => rec.info(&format!("success after {} keyposes", record.keyposes))?,
-                (Some(reason), _) => rec.error(&format!("failure after {} keyposes: {reason}", record.keyposes))?,
+                (Some(reason), _) => {
+                    rec.error(&format!("failure after {} keyposes: {reason}", record.keyposes))?
+                }
             }
             if self.opts.which.keeps(record.success) {
                 rec.keep()?;

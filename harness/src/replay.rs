@@ -1,12 +1,14 @@
 //! `harness replay`: an episode rebuilt from its record alone and executed again.
 //!
 //! An episode is a function of (run configuration, episode index) and of the actions its policy returned:
-//! the task's setup draws from the episode's seed, and the executor and success checks are deterministic. Every
+//! the task's setup draws from the episode's seed, and the executor and success checks are deterministic.
+//! Every
 //! record keeps each keypose's action (both arms' targets, gripper and ignore_collisions), so the episode can
 //! be run again after the fact without the policy that produced it (a GPU policy on a cluster, a deleted
 //! policy file): a `ReplayPolicy` hands the recorded actions back in order to the same `Worker` loop a run
 //! uses. The replayed record is then compared with the stored one (success, keyposes, and per keypose: tries,
-//! reached, rejected, remaining position error to `POS_ERR_TOLERANCE_M`), and the first keypose where they part
+//! reached, rejected, remaining position error to `POS_ERR_TOLERANCE_M`), and the first keypose where they
+//! part
 //! is named. A `FrameWriter` observer renders the chosen cameras at every keypose (the view the policy acted
 //! on) and once more after the last, as PNGs.
 
@@ -15,7 +17,9 @@ use crate::observe::{camera_ids, observe_cameras};
 use crate::records::{EpisodeRecord, RunConfig};
 use crate::snapshot::write_png;
 use anyhow::{bail, Context, Result};
-use contract::{Action, ArmKeypose, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use contract::{
+    Action, ArmKeypose, CameraObservation, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError,
+};
 use robot::{KeyposeOutcome, Timer};
 use scenes::{Sim, SimState};
 use serde::{Deserialize, Serialize};
@@ -109,11 +113,19 @@ impl RecordedEpisode {
     /// Parses one line of episodes.jsonl.
     pub fn parse(line: &str) -> Result<RecordedEpisode> {
         let e: LoggedEpisode = serde_json::from_str(line)?;
-        let Some(log) = e.keypose_log else { bail!("the record of episode {} has no keypose_log (written by a harness too old to replay)", e.episode) };
+        let Some(log) = e.keypose_log else {
+            bail!(
+                "the record of episode {} has no keypose_log (written by a harness too old to replay)",
+                e.episode
+            )
+        };
         let log = log
             .into_iter()
             .map(|k| RecordedKeypose {
-                action: Action { left: k.action.left.keypose(), right: k.action.right.keypose() },
+                action: Action {
+                    left: k.action.left.keypose(),
+                    right: k.action.right.keypose(),
+                },
                 outcome: KeyposeOutcome {
                     tries: k.tries,
                     reached: k.reached,
@@ -152,9 +164,15 @@ impl RecordedRun {
         let cfg_path = dir.join("config.json");
         let text = std::fs::read_to_string(&cfg_path)
             .with_context(|| format!("{} has no config.json: not a run directory of one task (for `run --task all`, give one task's subdirectory)", dir.display()))?;
-        let config: RunConfig = serde_json::from_str(&text).with_context(|| format!("{} is not a run configuration", cfg_path.display()))?;
+        let config: RunConfig = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a run configuration", cfg_path.display()))?;
         let path = dir.join("episodes.jsonl");
-        let text = std::fs::read_to_string(&path).with_context(|| format!("{} has no episodes.jsonl (a summary alone cannot be replayed)", dir.display()))?;
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "{} has no episodes.jsonl (a summary alone cannot be replayed)",
+                dir.display()
+            )
+        })?;
         // A line cut off by a killed run is not an episode (the run drops it when it resumes).
         let complete = text.rfind('\n').map_or(0, |i| i + 1);
         let mut episodes = Vec::new();
@@ -162,16 +180,31 @@ impl RecordedRun {
             if line.trim().is_empty() {
                 continue;
             }
-            episodes.push(RecordedEpisode::parse(line).with_context(|| format!("{} line {} is not an episode record", path.display(), i + 1))?);
+            episodes
+                .push(RecordedEpisode::parse(line).with_context(|| {
+                    format!("{} line {} is not an episode record", path.display(), i + 1)
+                })?);
         }
-        Ok(RecordedRun { dir: dir.to_path_buf(), config, episodes })
+        Ok(RecordedRun {
+            dir: dir.to_path_buf(),
+            config,
+            episodes,
+        })
     }
 
     pub fn episode(&self, index: u64) -> Result<&RecordedEpisode> {
-        self.episodes.iter().find(|e| e.episode == index).with_context(|| {
-            let have: Vec<u64> = self.episodes.iter().map(|e| e.episode).collect();
-            format!("{} holds no record of episode {index} (it holds {} episodes{})", self.dir.display(), have.len(), range_note(&have))
-        })
+        self.episodes
+            .iter()
+            .find(|e| e.episode == index)
+            .with_context(|| {
+                let have: Vec<u64> = self.episodes.iter().map(|e| e.episode).collect();
+                format!(
+                    "{} holds no record of episode {index} (it holds {} episodes{})",
+                    self.dir.display(),
+                    have.len(),
+                    range_note(&have)
+                )
+            })
     }
 }
 
@@ -195,7 +228,8 @@ impl ReplayPolicy {
     pub fn new(rec: &RecordedEpisode, max_keyposes: u32) -> ReplayPolicy {
         let actions: Vec<Action> = rec.log.iter().map(|k| k.action).collect();
         let ended_by_policy = !rec.success && (actions.len() as u32) < max_keyposes;
-        let ended = ended_by_policy.then(|| PolicyError::from_reason(rec.failure_reason.as_deref().unwrap_or_default()));
+        let ended = ended_by_policy
+            .then(|| PolicyError::from_reason(rec.failure_reason.as_deref().unwrap_or_default()));
         ReplayPolicy { actions, ended }
     }
 }
@@ -205,7 +239,11 @@ impl Policy for ReplayPolicy {
         "replay".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: false, segmentation: false }
+        ObservationNeeds {
+            cameras: false,
+            expert: false,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, _episode: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())
@@ -213,7 +251,10 @@ impl Policy for ReplayPolicy {
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         match self.actions.get(obs.step as usize) {
             Some(a) => Ok(*a),
-            None => Err(self.ended.clone().unwrap_or_else(|| PolicyError::Stop(format!("the record has no keypose {}", obs.step)))),
+            None => Err(self
+                .ended
+                .clone()
+                .unwrap_or_else(|| PolicyError::Stop(format!("the record has no keypose {}", obs.step)))),
         }
     }
 }
@@ -275,10 +316,14 @@ impl EpisodeObserver for FrameWriter {
         self.inner.as_mut().map_or(Ok(()), |o| o.on_start(sim))
     }
     fn on_episode(&mut self, info: &EpisodeInfo, stages: &[&'static str], state: &SimState) -> Result<()> {
-        self.inner.as_mut().map_or(Ok(()), |o| o.on_episode(info, stages, state))
+        self.inner
+            .as_mut()
+            .map_or(Ok(()), |o| o.on_episode(info, stages, state))
     }
     fn on_clean_views(&mut self, step: u32, views: &[CameraObservation]) -> Result<()> {
-        self.inner.as_mut().map_or(Ok(()), |o| o.on_clean_views(step, views))
+        self.inner
+            .as_mut()
+            .map_or(Ok(()), |o| o.on_clean_views(step, views))
     }
     fn on_observation(&mut self, obs: &Observation) -> Result<()> {
         if let Some(dir) = self.dir.lock().unwrap().as_ref() {
@@ -286,7 +331,11 @@ impl EpisodeObserver for FrameWriter {
             for v in obs.cameras.iter().filter(|v| self.cameras.contains(&v.name)) {
                 let path = dir.join(frame_name(Some(obs.step), &v.name));
                 write_png(&path, v, false)?;
-                frames.push(Frame { keypose: Some(obs.step), camera: v.name.clone(), path });
+                frames.push(Frame {
+                    keypose: Some(obs.step),
+                    camera: v.name.clone(),
+                    path,
+                });
             }
         }
         self.inner.as_mut().map_or(Ok(()), |o| o.on_observation(obs))
@@ -296,8 +345,16 @@ impl EpisodeObserver for FrameWriter {
             o.on_tick(state, success, stage)
         }
     }
-    fn on_keypose(&mut self, step: u32, action: &Action, outcome: &KeyposeOutcome, state: &SimState) -> Result<()> {
-        self.inner.as_mut().map_or(Ok(()), |o| o.on_keypose(step, action, outcome, state))
+    fn on_keypose(
+        &mut self,
+        step: u32,
+        action: &Action,
+        outcome: &KeyposeOutcome,
+        state: &SimState,
+    ) -> Result<()> {
+        self.inner
+            .as_mut()
+            .map_or(Ok(()), |o| o.on_keypose(step, action, outcome, state))
     }
     fn on_end(&mut self, record: &EpisodeRecord) -> Result<()> {
         self.inner.as_mut().map_or(Ok(()), |o| o.on_end(record))
@@ -364,7 +421,10 @@ pub fn compare(recorded: &RecordedEpisode, replayed: &EpisodeRecord) -> (Option<
                 d.push(format!("{name} reached: {} → {}", a.reached[i], b.reached[i]));
             }
             if a.rejected[i] != b.rejected[i] {
-                d.push(format!("{name} rejected: {:?} → {:?}", a.rejected[i], b.rejected[i]));
+                d.push(format!(
+                    "{name} rejected: {:?} → {:?}",
+                    a.rejected[i], b.rejected[i]
+                ));
             }
             let (x, y) = (a.pos_err[i], b.pos_err[i]);
             match (x.is_nan(), y.is_nan()) {
@@ -382,15 +442,28 @@ pub fn compare(recorded: &RecordedEpisode, replayed: &EpisodeRecord) -> (Option<
             d.push(format!("success at this keypose: {} → {}", a.success, b.success));
         }
         if a.grasp_events != b.grasp_events {
-            d.push(format!("grasp events: {:?} → {:?}", a.grasp_events, b.grasp_events));
+            d.push(format!(
+                "grasp events: {:?} → {:?}",
+                a.grasp_events, b.grasp_events
+            ));
         }
         if !d.is_empty() {
-            return (Some(Divergence { keypose: Some(k as u32), differences: d }), max_diff);
+            return (
+                Some(Divergence {
+                    keypose: Some(k as u32),
+                    differences: d,
+                }),
+                max_diff,
+            );
         }
     }
     let mut d = Vec::new();
     if recorded.log.len() != replayed.keypose_log.len() {
-        d.push(format!("keyposes: {} → {}", recorded.log.len(), replayed.keypose_log.len()));
+        d.push(format!(
+            "keyposes: {} → {}",
+            recorded.log.len(),
+            replayed.keypose_log.len()
+        ));
     }
     if recorded.success != replayed.success {
         d.push(format!("success: {} → {}", recorded.success, replayed.success));
@@ -399,10 +472,16 @@ pub fn compare(recorded: &RecordedEpisode, replayed: &EpisodeRecord) -> (Option<
         d.push(format!("stages reached: {} → {}", recorded.stage, replayed.stage));
     }
     if recorded.failure_reason != replayed.failure_reason {
-        d.push(format!("failure reason: {:?} → {:?}", recorded.failure_reason, replayed.failure_reason));
+        d.push(format!(
+            "failure reason: {:?} → {:?}",
+            recorded.failure_reason, replayed.failure_reason
+        ));
     }
     let first = recorded.log.len().min(replayed.keypose_log.len()) as u32;
-    let divergence = (!d.is_empty()).then(|| Divergence { keypose: (recorded.log.len() != replayed.keypose_log.len()).then_some(first), differences: d });
+    let divergence = (!d.is_empty()).then(|| Divergence {
+        keypose: (recorded.log.len() != replayed.keypose_log.len()).then_some(first),
+        differences: d,
+    });
     (divergence, max_diff)
 }
 
@@ -418,11 +497,23 @@ pub struct Replayer {
 }
 
 impl Replayer {
-    /// A replayer of `run`'s episodes. With `frames`, every keypose's views of its cameras are written as PNGs
-    /// (into `frames.dir/<task>/epNNNN/` when replaying several, see `replay`); with `recorder`, the replay is
+    /// A replayer of `run`'s episodes. With `frames`, every keypose's views of its cameras are written as
+    /// PNGs
+    /// (into `frames.dir/<task>/epNNNN/` when replaying several, see `replay`); with `recorder`, the replay
+    /// is
     /// also recorded (`run --record`'s observer).
-    pub fn new(run: &RecordedRun, frames: Option<FrameOptions>, recorder: Option<(Box<dyn EpisodeObserver>, PathBuf)>) -> Result<Replayer> {
-        let spec = tasks::find(&run.config.task).with_context(|| format!("{}: unknown task `{}` in config.json", run.dir.display(), run.config.task))?;
+    pub fn new(
+        run: &RecordedRun,
+        frames: Option<FrameOptions>,
+        recorder: Option<(Box<dyn EpisodeObserver>, PathBuf)>,
+    ) -> Result<Replayer> {
+        let spec = tasks::find(&run.config.task).with_context(|| {
+            format!(
+                "{}: unknown task `{}` in config.json",
+                run.dir.display(),
+                run.config.task
+            )
+        })?;
         let mut config = run.config.clone();
         match (&frames, &recorder) {
             (Some(f), None) => {
@@ -454,26 +545,53 @@ impl Replayer {
         };
         let frame_dir = Arc::new(Mutex::new(None));
         let cameras = frames.as_ref().map(|f| f.cameras.clone()).unwrap_or_default();
-        let observer = FrameWriter { enabled: frames.is_some(), cameras: cameras.clone(), dir: frame_dir.clone(), frames: shared.clone(), inner };
+        let observer = FrameWriter {
+            enabled: frames.is_some(),
+            cameras: cameras.clone(),
+            dir: frame_dir.clone(),
+            frames: shared.clone(),
+            inner,
+        };
         // Built with a placeholder; each episode gets its own ReplayPolicy through `replace_policy`.
-        let placeholder = Box::new(ReplayPolicy { actions: Vec::new(), ended: None });
+        let placeholder = Box::new(ReplayPolicy {
+            actions: Vec::new(),
+            ended: None,
+        });
         let mut worker = Worker::with_observer(spec, placeholder, &config, Some(Box::new(observer)))?;
         let final_cameras = camera_ids(worker.sim_mut(), &cameras)?;
-        Ok(Replayer { worker, config, frames: shared, frame_dir, frame_opts: frames, final_cameras, recording })
+        Ok(Replayer {
+            worker,
+            config,
+            frames: shared,
+            frame_dir,
+            frame_opts: frames,
+            final_cameras,
+            recording,
+        })
     }
 
     /// Replays one recorded episode; its views go to `frame_dir` (when frames were asked for).
     pub fn replay(&mut self, rec: &RecordedEpisode, frame_dir: Option<&Path>) -> Result<ReplayReport> {
         if rec.task != self.config.task {
-            bail!("episode {} is of task {}, the run's configuration of {}", rec.episode, rec.task, self.config.task);
+            bail!(
+                "episode {} is of task {}, the run's configuration of {}",
+                rec.episode,
+                rec.task,
+                self.config.task
+            );
         }
-        let frame_dir = if self.frame_opts.is_some() { frame_dir } else { None };
+        let frame_dir = if self.frame_opts.is_some() {
+            frame_dir
+        } else {
+            None
+        };
         if let Some(dir) = frame_dir {
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         }
         *self.frame_dir.lock().unwrap() = frame_dir.map(Path::to_path_buf);
         self.frames.lock().unwrap().clear();
-        self.worker.set_policy(Box::new(ReplayPolicy::new(rec, self.config.max_keyposes)));
+        self.worker
+            .set_policy(Box::new(ReplayPolicy::new(rec, self.config.max_keyposes)));
         let replayed = self.worker.run_episode(rec.episode)?;
         if replayed.seed != rec.seed || replayed.variation != rec.variation {
             bail!(
@@ -495,12 +613,22 @@ impl Replayer {
             kept
         });
         if let (Some(dir), false) = (frame_dir, self.final_cameras.is_empty()) {
-            let views = observe_cameras(self.worker.sim_mut(), &self.final_cameras, false, None, &mut Timer::default())?;
+            let views = observe_cameras(
+                self.worker.sim_mut(),
+                &self.final_cameras,
+                false,
+                None,
+                &mut Timer::default(),
+            )?;
             let mut frames = self.frames.lock().unwrap();
             for v in &views {
                 let path = dir.join(frame_name(None, &v.name));
                 write_png(&path, v, false)?;
-                frames.push(Frame { keypose: None, camera: v.name.clone(), path });
+                frames.push(Frame {
+                    keypose: None,
+                    camera: v.name.clone(),
+                    path,
+                });
             }
         }
         let (divergence, max_pos_err_diff_m) = compare(rec, &replayed);
@@ -514,14 +642,20 @@ impl Replayer {
             divergence,
             max_pos_err_diff_m,
             frames: std::mem::take(&mut *self.frames.lock().unwrap()),
-            recording: self.recording.as_ref().map(|dir| crate::recording::episode_path(dir, &rec.task, rec.episode)),
+            recording: self
+                .recording
+                .as_ref()
+                .map(|dir| crate::recording::episode_path(dir, &rec.task, rec.episode)),
         })
     }
 }
 
 /// The episodes of `run` that `which` names (`all`, `failures`, or indices), in index order; an index the
 /// run does not hold is an error.
-pub fn select<'a>(run: &'a RecordedRun, which: &crate::recording::RecordWhich) -> Result<Vec<&'a RecordedEpisode>> {
+pub fn select<'a>(
+    run: &'a RecordedRun,
+    which: &crate::recording::RecordWhich,
+) -> Result<Vec<&'a RecordedEpisode>> {
     use crate::recording::RecordWhich;
     let mut chosen: Vec<&RecordedEpisode> = match which {
         RecordWhich::All => run.episodes.iter().collect(),
@@ -555,7 +689,9 @@ pub fn replay_dir(
     let mut reports = Vec::new();
     for rec in chosen {
         let fd = out.as_ref().map(|o| episode_frame_dir(o, rec.episode));
-        let r = replayer.replay(rec, fd.as_deref()).with_context(|| format!("replaying episode {} of {}", rec.episode, run.dir.display()))?;
+        let r = replayer
+            .replay(rec, fd.as_deref())
+            .with_context(|| format!("replaying episode {} of {}", rec.episode, run.dir.display()))?;
         each(&r);
         reports.push(r);
     }
@@ -588,7 +724,14 @@ mod tests {
             "keyposes": 1, "stage": 0, "failure_reason": "no success within 1 keyposes", "wall_s": 0.0
         }))
         .unwrap();
-        e.keypose_log = r.log.iter().map(|k| crate::records::KeyposeRecord { action: k.action, outcome: k.outcome.clone() }).collect();
+        e.keypose_log = r
+            .log
+            .iter()
+            .map(|k| crate::records::KeyposeRecord {
+                action: k.action,
+                outcome: k.outcome.clone(),
+            })
+            .collect();
         e
     }
 
@@ -611,8 +754,16 @@ mod tests {
         let (d, _) = compare(&r, &other);
         let d = d.expect("differences beyond the tolerance are a divergence");
         assert_eq!(d.keypose, Some(0));
-        assert!(d.differences.iter().any(|s| s.starts_with("right position error")), "{d}");
-        assert!(d.differences.iter().any(|s| s.starts_with("left rejected")), "{d}");
+        assert!(
+            d.differences
+                .iter()
+                .any(|s| s.starts_with("right position error")),
+            "{d}"
+        );
+        assert!(
+            d.differences.iter().any(|s| s.starts_with("left rejected")),
+            "{d}"
+        );
         // Within the tolerance, and a NaN against a number.
         let mut close = replayed_of(&r);
         close.keypose_log[0].outcome.pos_err[1] = 0.002 + 1e-10;
@@ -625,6 +776,10 @@ mod tests {
         won.failure_reason = None;
         let d = compare(&r, &won).0.unwrap();
         assert_eq!(d.keypose, None);
-        assert!(d.to_string().starts_with("diverges in the outcome: success: false → true"), "{d}");
+        assert!(
+            d.to_string()
+                .starts_with("diverges in the outcome: success: false → true"),
+            "{d}"
+        );
     }
 }

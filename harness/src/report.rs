@@ -33,7 +33,13 @@ pub struct ReportOptions {
 
 impl ReportOptions {
     pub fn new(out: PathBuf) -> ReportOptions {
-        ReportOptions { out, failures_per_task: 3, thumbnail: 128, camera: "front".into(), recordings: Vec::new() }
+        ReportOptions {
+            out,
+            failures_per_task: 3,
+            thumbnail: 128,
+            camera: "front".into(),
+            recordings: Vec::new(),
+        }
     }
 }
 
@@ -83,8 +89,20 @@ fn read_summary(path: &Path) -> Result<serde_json::Value> {
 
 /// A name for a directory's pages that no other input of the report has.
 fn unique_slug(dir: &Path, taken: &mut Vec<String>) -> String {
-    let base: String = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
-    let base: String = base.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' { c } else { '_' }).collect();
+    let base: String = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "run".into());
+    let base: String = base
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
     let mut slug = base.clone();
     let mut k = 2;
     while taken.contains(&slug) {
@@ -98,23 +116,60 @@ fn unique_slug(dir: &Path, taken: &mut Vec<String>) -> String {
 fn load_input(dir: &Path, taken: &mut Vec<String>) -> Result<Input> {
     if dir.join("robustness.json").exists() {
         let report = read_summary(&dir.join("robustness.json"))?;
-        return Ok(Input::Sweep(Sweep { dir: dir.to_path_buf(), slug: unique_slug(dir, taken), report }));
+        return Ok(Input::Sweep(Sweep {
+            dir: dir.to_path_buf(),
+            slug: unique_slug(dir, taken),
+            report,
+        }));
     }
     let path = dir.join("summary.json");
     if !path.exists() {
-        anyhow::bail!("{} holds neither summary.json (a run directory) nor robustness.json (a sweep directory)", dir.display());
+        anyhow::bail!(
+            "{} holds neither summary.json (a run directory) nor robustness.json (a sweep directory)",
+            dir.display()
+        );
     }
     let v = read_summary(&path)?;
     let (label, tasks) = if v.get("tasks").is_some() {
-        let all: RunAllSummary = serde_json::from_value(v).with_context(|| format!("{} is not a run summary", path.display()))?;
-        let label = if all.label.is_empty() { all.policy.clone() } else { all.label.clone() };
-        (label, all.tasks.into_iter().map(|s| TaskRun { dir: dir.join(&s.task), summary: s }).collect::<Vec<_>>())
+        let all: RunAllSummary =
+            serde_json::from_value(v).with_context(|| format!("{} is not a run summary", path.display()))?;
+        let label = if all.label.is_empty() {
+            all.policy.clone()
+        } else {
+            all.label.clone()
+        };
+        (
+            label,
+            all.tasks
+                .into_iter()
+                .map(|s| TaskRun {
+                    dir: dir.join(&s.task),
+                    summary: s,
+                })
+                .collect::<Vec<_>>(),
+        )
     } else {
-        let s: Summary = serde_json::from_value(v).with_context(|| format!("{} is not a run summary", path.display()))?;
-        let label = if s.label.is_empty() { s.policy.clone() } else { s.label.clone() };
-        (label, vec![TaskRun { dir: dir.to_path_buf(), summary: s }])
+        let s: Summary =
+            serde_json::from_value(v).with_context(|| format!("{} is not a run summary", path.display()))?;
+        let label = if s.label.is_empty() {
+            s.policy.clone()
+        } else {
+            s.label.clone()
+        };
+        (
+            label,
+            vec![TaskRun {
+                dir: dir.to_path_buf(),
+                summary: s,
+            }],
+        )
     };
-    Ok(Input::Run(Run { dir: dir.to_path_buf(), slug: unique_slug(dir, taken), label, tasks }))
+    Ok(Input::Run(Run {
+        dir: dir.to_path_buf(),
+        slug: unique_slug(dir, taken),
+        label,
+        tasks,
+    }))
 }
 
 /// HTML-escapes text.
@@ -166,15 +221,35 @@ pub fn markdown_to_html(md: &str) -> String {
             continue;
         }
         if line.starts_with('|') {
-            let row = |l: &str| -> Vec<String> { l.trim().trim_matches('|').split('|').map(|c| c.trim().to_string()).collect() };
+            let row = |l: &str| -> Vec<String> {
+                l.trim()
+                    .trim_matches('|')
+                    .split('|')
+                    .map(|c| c.trim().to_string())
+                    .collect()
+            };
             let header = row(line);
-            let _ = write!(html, "<table><thead><tr>{}</tr></thead><tbody>", header.iter().map(|c| format!("<th>{}</th>", inline_md(c))).collect::<String>());
+            let _ = write!(
+                html,
+                "<table><thead><tr>{}</tr></thead><tbody>",
+                header
+                    .iter()
+                    .map(|c| format!("<th>{}</th>", inline_md(c)))
+                    .collect::<String>()
+            );
             i += 1;
             if i < lines.len() && lines[i].trim().starts_with('|') && lines[i].contains("---") {
                 i += 1;
             }
             while i < lines.len() && lines[i].trim().starts_with('|') {
-                let _ = write!(html, "<tr>{}</tr>", row(lines[i]).iter().map(|c| format!("<td>{}</td>", inline_md(c))).collect::<String>());
+                let _ = write!(
+                    html,
+                    "<tr>{}</tr>",
+                    row(lines[i])
+                        .iter()
+                        .map(|c| format!("<td>{}</td>", inline_md(c)))
+                        .collect::<String>()
+                );
                 i += 1;
             }
             html.push_str("</tbody></table>\n");
@@ -183,7 +258,11 @@ pub fn markdown_to_html(md: &str) -> String {
         if let Some(h) = line.strip_prefix('#') {
             let level = 1 + h.chars().take_while(|&c| c == '#').count();
             let level = (level + 1).min(6);
-            let _ = writeln!(html, "<h{level}>{}</h{level}>", inline_md(h.trim_start_matches('#').trim()));
+            let _ = writeln!(
+                html,
+                "<h{level}>{}</h{level}>",
+                inline_md(h.trim_start_matches('#').trim())
+            );
         } else {
             let _ = writeln!(html, "<p>{}</p>", inline_md(line));
         }
@@ -213,7 +292,13 @@ fn pct(x: f64) -> String {
 /// The path of `target` relative to the directory `from` (both made absolute), for links that survive
 /// moving the report together with what it links to.
 fn relative(from: &Path, target: &Path) -> PathBuf {
-    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf()));
+    let abs = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            std::env::current_dir()
+                .map(|d| d.join(p))
+                .unwrap_or_else(|_| p.to_path_buf())
+        })
+    };
     let (from, target) = (abs(from), abs(target));
     let f: Vec<_> = from.components().collect();
     let t: Vec<_> = target.components().collect();
@@ -235,7 +320,13 @@ fn url(p: &Path) -> String {
             c.as_os_str()
                 .to_string_lossy()
                 .bytes()
-                .map(|b| if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) { (b as char).to_string() } else { format!("%{b:02X}") })
+                .map(|b| {
+                    if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+                        (b as char).to_string()
+                    } else {
+                        format!("%{b:02X}")
+                    }
+                })
                 .collect::<String>()
         })
         .collect::<Vec<_>>()
@@ -243,9 +334,16 @@ fn url(p: &Path) -> String {
 }
 
 /// Writes the report of `dirs` into `opts.out`.
-pub fn write_report(dirs: &[PathBuf], opts: &ReportOptions, progress: &mut dyn FnMut(&str)) -> Result<ReportStats> {
+pub fn write_report(
+    dirs: &[PathBuf],
+    opts: &ReportOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ReportStats> {
     let mut taken = vec!["style.css".to_string(), "index.html".to_string()];
-    let inputs = dirs.iter().map(|d| load_input(d, &mut taken)).collect::<Result<Vec<_>>>()?;
+    let inputs = dirs
+        .iter()
+        .map(|d| load_input(d, &mut taken))
+        .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?;
     std::fs::write(opts.out.join("style.css"), STYLE)?;
     let mut stats = ReportStats::default();
@@ -253,10 +351,23 @@ pub fn write_report(dirs: &[PathBuf], opts: &ReportOptions, progress: &mut dyn F
     let _ = writeln!(
         body,
         "<h1>bimanual-harness report</h1>\n<p class=\"note\">Made by <code>harness report {}</code>.</p>",
-        esc(&dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(" "))
+        esc(&dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" "))
     );
 
-    let run_dirs: Vec<PathBuf> = inputs.iter().filter_map(|i| if let Input::Run(r) = i { Some(r.dir.clone()) } else { None }).collect();
+    let run_dirs: Vec<PathBuf> = inputs
+        .iter()
+        .filter_map(|i| {
+            if let Input::Run(r) = i {
+                Some(r.dir.clone())
+            } else {
+                None
+            }
+        })
+        .collect();
     if !run_dirs.is_empty() {
         body.push_str("<h2>Table 1</h2>\n");
         body.push_str(&table_one(&run_dirs));
@@ -273,14 +384,25 @@ pub fn write_report(dirs: &[PathBuf], opts: &ReportOptions, progress: &mut dyn F
             }
         }
     }
-    std::fs::write(opts.out.join("index.html"), page("bimanual-harness report", "", &body))?;
+    std::fs::write(
+        opts.out.join("index.html"),
+        page("bimanual-harness report", "", &body),
+    )?;
     stats.bytes = dir_size(&opts.out);
     Ok(stats)
 }
 
 fn dir_size(dir: &Path) -> u64 {
     let Ok(rd) = std::fs::read_dir(dir) else { return 0 };
-    rd.flatten().map(|e| if e.path().is_dir() { dir_size(&e.path()) } else { e.metadata().map(|m| m.len()).unwrap_or(0) }).sum()
+    rd.flatten()
+        .map(|e| {
+            if e.path().is_dir() {
+                dir_size(&e.path())
+            } else {
+                e.metadata().map(|m| m.len()).unwrap_or(0)
+            }
+        })
+        .sum()
 }
 
 /// Table 1 of the runs beside the paper's rows, as `harness table` renders it; a table the runs cannot make
@@ -293,16 +415,31 @@ fn table_one(dirs: &[PathBuf]) -> String {
     })();
     match built {
         Ok(md) => markdown_to_html(&md),
-        Err(e) => format!("<p class=\"bad\">No Table 1 from these runs: {}</p>\n", esc(&format!("{e:#}"))),
+        Err(e) => format!(
+            "<p class=\"bad\">No Table 1 from these runs: {}</p>\n",
+            esc(&format!("{e:#}"))
+        ),
     }
 }
 
 fn config_line(s: &Summary) -> String {
     let c = &s.config;
-    let get = |k: &str| c.get(k).map(|v| v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()));
-    let grasp = c.get("control").and_then(|k| k.get("grasp")).and_then(|g| g.as_str()).map(str::to_string);
+    let get = |k: &str| {
+        c.get(k)
+            .map(|v| v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()))
+    };
+    let grasp = c
+        .get("control")
+        .and_then(|k| k.get("grasp"))
+        .and_then(|g| g.as_str())
+        .map(str::to_string);
     let mut parts = vec![format!("policy <code>{}</code>", esc(&s.policy))];
-    for (name, v) in [("seed", get("seed")), ("grasp", grasp), ("depth corruption", get("depth_corruption")), ("depth repair", get("depth_repair"))] {
+    for (name, v) in [
+        ("seed", get("seed")),
+        ("grasp", grasp),
+        ("depth corruption", get("depth_corruption")),
+        ("depth repair", get("depth_repair")),
+    ] {
         if let Some(v) = v {
             parts.push(format!("{name} <code>{}</code>", esc(&v)));
         }
@@ -310,14 +447,22 @@ fn config_line(s: &Summary) -> String {
     parts.join(", ")
 }
 
-fn run_section(run: &Run, opts: &ReportOptions, stats: &mut ReportStats, progress: &mut dyn FnMut(&str)) -> Result<String> {
+fn run_section(
+    run: &Run,
+    opts: &ReportOptions,
+    stats: &mut ReportStats,
+    progress: &mut dyn FnMut(&str),
+) -> Result<String> {
     let mut h = String::new();
     let _ = writeln!(h, "<h2 id=\"{}\">Run {}</h2>", esc(&run.slug), esc(&run.label));
     let _ = writeln!(
         h,
         "<p class=\"note\"><code>{}</code>{}</p>",
         esc(&run.dir.display().to_string()),
-        run.tasks.first().map(|t| format!(": {}", config_line(&t.summary))).unwrap_or_default()
+        run.tasks
+            .first()
+            .map(|t| format!(": {}", config_line(&t.summary)))
+            .unwrap_or_default()
     );
     h.push_str("<table><thead><tr><th>task</th><th>successes</th><th>success %</th><th>Wilson 95%</th><th>mean staged score</th><th>mean keyposes</th></tr></thead><tbody>\n");
     let run_out = opts.out.join(&run.slug);
@@ -348,12 +493,33 @@ fn run_section(run: &Run, opts: &ReportOptions, stats: &mut ReportStats, progres
     Ok(h)
 }
 
-fn task_page(run: &Run, t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats: &mut ReportStats) -> Result<String> {
+fn task_page(
+    run: &Run,
+    t: &TaskRun,
+    opts: &ReportOptions,
+    run_out: &Path,
+    stats: &mut ReportStats,
+) -> Result<String> {
     let s = &t.summary;
     let mut h = String::new();
-    let _ = writeln!(h, "<p><a href=\"../index.html#{}\">← report</a></p>", esc(&run.slug));
-    let _ = writeln!(h, "<h1>{} ({}) — {}</h1>", esc(&s.task), esc(&s.task_abbr), esc(&run.label));
-    let _ = writeln!(h, "<p class=\"note\"><code>{}</code>: {}</p>", esc(&t.dir.display().to_string()), config_line(s));
+    let _ = writeln!(
+        h,
+        "<p><a href=\"../index.html#{}\">← report</a></p>",
+        esc(&run.slug)
+    );
+    let _ = writeln!(
+        h,
+        "<h1>{} ({}) — {}</h1>",
+        esc(&s.task),
+        esc(&s.task_abbr),
+        esc(&run.label)
+    );
+    let _ = writeln!(
+        h,
+        "<p class=\"note\"><code>{}</code>: {}</p>",
+        esc(&t.dir.display().to_string()),
+        config_line(s)
+    );
     let _ = writeln!(
         h,
         "<p id=\"success\" data-task=\"{}\" data-successes=\"{}\" data-episodes=\"{}\"><strong>{}/{} successes ({}%)</strong>, Wilson 95% interval [{}, {}]%; mean staged score {:.3}; mean keyposes {:.1}.</p>",
@@ -373,7 +539,14 @@ fn task_page(run: &Run, t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats
             "<h2>Variations</h2>\n<table><thead><tr><th>variation</th><th>episodes</th><th>successes</th><th>success %</th><th>mean staged score</th></tr></thead><tbody>\n",
         );
         for (v, st) in &s.per_variation {
-            let _ = writeln!(h, "<tr><td>{v}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.3}</td></tr>", st.episodes, st.successes, pct(st.success_rate), st.mean_staged_score);
+            let _ = writeln!(
+                h,
+                "<tr><td>{v}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.3}</td></tr>",
+                st.episodes,
+                st.successes,
+                pct(st.success_rate),
+                st.mean_staged_score
+            );
         }
         h.push_str("</tbody></table>\n");
     }
@@ -385,8 +558,17 @@ fn task_page(run: &Run, t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats
         let stages = s.stage_names.len().max(s.stage_counts.len().saturating_sub(1));
         for k in 1..=stages {
             let reached: u64 = s.stage_counts.iter().skip(k).sum();
-            let name = s.stage_names.get(k - 1).cloned().unwrap_or_else(|| format!("stage {k}"));
-            let _ = writeln!(h, "<tr><td>{k}. {}</td><td>{reached}</td><td>{}</td></tr>", esc(&name), pct(reached as f64 / n));
+            let name = s
+                .stage_names
+                .get(k - 1)
+                .cloned()
+                .unwrap_or_else(|| format!("stage {k}"));
+            let _ = writeln!(
+                h,
+                "<tr><td>{k}. {}</td><td>{reached}</td><td>{}</td></tr>",
+                esc(&name),
+                pct(reached as f64 / n)
+            );
         }
         h.push_str("</tbody></table>\n");
     }
@@ -413,7 +595,11 @@ fn failures(t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats: &mut Repor
     let run = match RecordedRun::load(&t.dir) {
         Ok(r) => r,
         Err(e) => {
-            let _ = writeln!(h, "<p class=\"note\">No filmstrips: {}.</p>", esc(&format!("{e:#}")));
+            let _ = writeln!(
+                h,
+                "<p class=\"note\">No filmstrips: {}.</p>",
+                esc(&format!("{e:#}"))
+            );
             return h;
         }
     };
@@ -428,11 +614,19 @@ fn failures(t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats: &mut Repor
         esc(&t.dir.display().to_string()),
         esc(&opts.camera)
     );
-    let frames = FrameOptions { dir: run_out.join(&s.task), cameras: vec![opts.camera.clone()], size: opts.thumbnail };
+    let frames = FrameOptions {
+        dir: run_out.join(&s.task),
+        cameras: vec![opts.camera.clone()],
+        size: opts.thumbnail,
+    };
     let mut replayer = match Replayer::new(&run, Some(frames.clone()), None) {
         Ok(r) => r,
         Err(e) => {
-            let _ = writeln!(h, "<p class=\"bad\">The episodes could not be replayed: {}</p>", esc(&format!("{e:#}")));
+            let _ = writeln!(
+                h,
+                "<p class=\"bad\">The episodes could not be replayed: {}</p>",
+                esc(&format!("{e:#}"))
+            );
             return h;
         }
     };
@@ -450,20 +644,33 @@ fn failures(t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats: &mut Repor
         for dir in &opts.recordings {
             let rrd = crate::recording::episode_path(dir, &s.task, rec.episode);
             if rrd.exists() {
-                let _ = writeln!(h, "<p>Rerun recording: <a href=\"{}\">{}</a></p>", url(&relative(run_out, &rrd)), esc(&rrd.display().to_string()));
+                let _ = writeln!(
+                    h,
+                    "<p>Rerun recording: <a href=\"{}\">{}</a></p>",
+                    url(&relative(run_out, &rrd)),
+                    esc(&rrd.display().to_string())
+                );
             }
         }
         let ep_dir = crate::replay::episode_frame_dir(&frames.dir, rec.episode);
         match replayer.replay(rec, Some(&ep_dir)) {
             Err(e) => {
-                let _ = writeln!(h, "<p class=\"bad\">Replay failed: {}</p>", esc(&format!("{e:#}")));
+                let _ = writeln!(
+                    h,
+                    "<p class=\"bad\">Replay failed: {}</p>",
+                    esc(&format!("{e:#}"))
+                );
             }
             Ok(r) => {
                 match &r.divergence {
                     None => h.push_str("<p class=\"ok\">The replay reproduces the record.</p>\n"),
                     Some(d) => {
                         stats.diverged += 1;
-                        let _ = writeln!(h, "<p class=\"bad\">The replay parts from the record: {}</p>", esc(&d.to_string()));
+                        let _ = writeln!(
+                            h,
+                            "<p class=\"bad\">The replay parts from the record: {}</p>",
+                            esc(&d.to_string())
+                        );
                     }
                 }
                 h.push_str("<div class=\"strip\">\n");
@@ -494,9 +701,15 @@ fn failures(t: &TaskRun, opts: &ReportOptions, run_out: &Path, stats: &mut Repor
 
 /// Under the view before keypose k: what the policy then commanded and what became of it.
 fn keypose_caption(rec: &crate::replay::RecordedEpisode, k: u32) -> String {
-    let Some(kp) = rec.log.get(k as usize) else { return format!("kp {k}") };
+    let Some(kp) = rec.log.get(k as usize) else {
+        return format!("kp {k}");
+    };
     let grip = |open: bool| if open { "open" } else { "close" };
-    let mut c = format!("kp {k}: L {} R {}", grip(kp.action.left.gripper_open), grip(kp.action.right.gripper_open));
+    let mut c = format!(
+        "kp {k}: L {} R {}",
+        grip(kp.action.left.gripper_open),
+        grip(kp.action.right.gripper_open)
+    );
     for (i, arm) in ["L", "R"].iter().enumerate() {
         if kp.outcome.rejected[i].is_some() {
             let _ = write!(c, "<br><span class=\"rejected\">{arm} rejected</span>");
@@ -509,14 +722,25 @@ fn keypose_caption(rec: &crate::replay::RecordedEpisode, k: u32) -> String {
 
 fn sweep_section(sweep: &Sweep, opts: &ReportOptions) -> Result<String> {
     let mut h = String::new();
-    let label = sweep.report.get("label").and_then(|v| v.as_str()).unwrap_or("sweep");
-    let _ = writeln!(h, "<h2 id=\"{}\">Sweep {}</h2>\n<p class=\"note\"><code>{}</code></p>", esc(&sweep.slug), esc(label), esc(&sweep.dir.display().to_string()));
+    let label = sweep
+        .report
+        .get("label")
+        .and_then(|v| v.as_str())
+        .unwrap_or("sweep");
+    let _ = writeln!(
+        h,
+        "<h2 id=\"{}\">Sweep {}</h2>\n<p class=\"note\"><code>{}</code></p>",
+        esc(&sweep.slug),
+        esc(label),
+        esc(&sweep.dir.display().to_string())
+    );
     let assets = opts.out.join(&sweep.slug);
     std::fs::create_dir_all(&assets)?;
     for plot in ["robustness.png", "robustness.svg"] {
         let src = sweep.dir.join(plot);
         if src.exists() {
-            std::fs::copy(&src, assets.join(plot)).with_context(|| format!("cannot copy {}", src.display()))?;
+            std::fs::copy(&src, assets.join(plot))
+                .with_context(|| format!("cannot copy {}", src.display()))?;
         }
     }
     if assets.join("robustness.png").exists() {

@@ -69,16 +69,42 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     let shard = req.config.shard;
     let ours = move |e: &u64| shard.is_none_or(|s| s.contains(*e));
     let share: Vec<u64> = (0..req.episodes).filter(ours).collect();
-    let pending: Vec<u64> = share.iter().copied().filter(|e| !dir.done.contains_key(e)).collect();
+    let pending: Vec<u64> = share
+        .iter()
+        .copied()
+        .filter(|e| !dir.done.contains_key(e))
+        .collect();
     let resumed = (share.len() - pending.len()) as u64;
-    let bar = if req.progress { ProgressBar::new(share.len() as u64) } else { ProgressBar::hidden() };
-    bar.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} eps · {msg} · {elapsed_precise} (ETA {eta})").unwrap().progress_chars("=> "));
+    let bar = if req.progress {
+        ProgressBar::new(share.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} eps · {msg} · {elapsed_precise} (ETA {eta})",
+        )
+        .unwrap()
+        .progress_chars("=> "),
+    );
     bar.set_prefix(req.spec.name.to_string());
-    let count = |d: &RunDir| d.done.range(0..req.episodes).filter(|(e, r)| ours(e) && r.success).count();
+    let count = |d: &RunDir| {
+        d.done
+            .range(0..req.episodes)
+            .filter(|(e, r)| ours(e) && r.success)
+            .count()
+    };
     let update = |bar: &ProgressBar, d: &RunDir| {
         let n = d.done.range(0..req.episodes).filter(|(e, _)| ours(e)).count();
         bar.set_position(n as u64);
-        bar.set_message(format!("success {:.1}%", if n == 0 { 0.0 } else { 100.0 * count(d) as f64 / n as f64 }));
+        bar.set_message(format!(
+            "success {:.1}%",
+            if n == 0 {
+                0.0
+            } else {
+                100.0 * count(d) as f64 / n as f64
+            }
+        ));
     };
     update(&bar, &dir);
 
@@ -92,15 +118,23 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         let pending = Arc::new(pending);
         // A finished episode: its record, the line to write when a worker process serialised it already,
         // the policy's metadata and the task's stage names.
-        let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, Option<String>, Option<String>, Vec<String>)>>();
+        let (tx, rx) =
+            mpsc::channel::<Result<(EpisodeRecord, Option<String>, Option<String>, Vec<String>)>>();
         if req.processes.is_some() && req.observe.is_some() {
-            return Err(anyhow!("worker processes cannot be observed (recordings): run with worker threads"));
+            return Err(anyhow!(
+                "worker processes cannot be observed (recordings): run with worker threads"
+            ));
         }
         let mut handles = Vec::new();
         let servers = req.servers.max(1);
         for w in 0..workers {
             let (tx, next, stop, pending) = (tx.clone(), next.clone(), stop.clone(), pending.clone());
-            let (spec, config, make_policy, observe) = (req.spec, req.config.clone(), req.make_policy.clone(), req.observe.clone());
+            let (spec, config, make_policy, observe) = (
+                req.spec,
+                req.config.clone(),
+                req.make_policy.clone(),
+                req.observe.clone(),
+            );
             if let Some(spawner) = req.processes.clone() {
                 // This thread feeds one worker process: episodes out, records back.
                 handles.push(std::thread::spawn(move || {
@@ -112,7 +146,9 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                         }
                     };
                     while let Some(ep) = next_episode(&stop, &next, &pending) {
-                        let r = child.run_episode(ep).map(|(r, line, meta, stages)| (r, Some(line), meta, stages));
+                        let r = child
+                            .run_episode(ep)
+                            .map(|(r, line, meta, stages)| (r, Some(line), meta, stages));
                         if r.is_err() && child.stopped_on_sigterm() {
                             // The child was sent SIGTERM (scancel signals every process of a job) and ended
                             // between episodes: no error, the run stops as on a SIGTERM of its own.
@@ -129,15 +165,23 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
             }
             handles.push(std::thread::spawn(move || {
                 let observer = observe.map(|f| f(&config));
-                let mut worker = match make_policy(w).and_then(|p| Worker::with_observer(spec, p, &config, observer)) {
-                    Ok(w) => w,
-                    Err(e) => {
-                        let _ = tx.send(Err(e));
-                        return;
-                    }
-                };
+                let mut worker =
+                    match make_policy(w).and_then(|p| Worker::with_observer(spec, p, &config, observer)) {
+                        Ok(w) => w,
+                        Err(e) => {
+                            let _ = tx.send(Err(e));
+                            return;
+                        }
+                    };
                 while let Some(ep) = next_episode(&stop, &next, &pending) {
-                    let r = run_with_retries(&mut worker, ep, servers).map(|r| (r, None, worker.policy().metadata(), worker.stage_names().iter().map(|s| s.to_string()).collect()));
+                    let r = run_with_retries(&mut worker, ep, servers).map(|r| {
+                        (
+                            r,
+                            None,
+                            worker.policy().metadata(),
+                            worker.stage_names().iter().map(|s| s.to_string()).collect(),
+                        )
+                    });
                     if tx.send(r).is_err() {
                         break;
                     }
@@ -157,11 +201,14 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
                         first_error.get_or_insert(e);
                         stop.store(true, Ordering::Relaxed);
                     }
-                    policy_metadata = meta.and_then(|m: String| serde_json::from_str(&m).ok()).unwrap_or(serde_json::Value::Null);
+                    policy_metadata = meta
+                        .and_then(|m: String| serde_json::from_str(&m).ok())
+                        .unwrap_or(serde_json::Value::Null);
                     update(&bar, &dir);
                 }
                 Err(e) => {
-                    // A harness failure (not a policy failure): stop handing out episodes, keep what is written.
+                    // A harness failure (not a policy failure): stop handing out episodes, keep what is
+                    // written.
                     first_error.get_or_insert(e);
                     stop.store(true, Ordering::Relaxed);
                 }
@@ -173,9 +220,14 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     }
     if let Some(e) = first_error {
         bar.abandon();
-        return Err(e.context(format!("run stopped; the {} episodes recorded so far in {} are kept", dir.done.len(), dir.path.display())));
+        return Err(e.context(format!(
+            "run stopped; the {} episodes recorded so far in {} are kept",
+            dir.done.len(),
+            dir.path.display()
+        )));
     }
-    // A stop signal: the episodes in flight finished and were written; the ones not started wait for a resume.
+    // A stop signal: the episodes in flight finished and were written; the ones not started wait for a
+    // resume.
     if let Some(sig) = crate::stop::requested() {
         if share.iter().any(|e| !dir.done.contains_key(e)) {
             bar.abandon();
@@ -183,7 +235,12 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
         }
     }
     bar.finish();
-    let records: Vec<EpisodeRecord> = dir.done.range(0..req.episodes).filter(|(e, _)| ours(e)).map(|(_, r)| r.clone()).collect();
+    let records: Vec<EpisodeRecord> = dir
+        .done
+        .range(0..req.episodes)
+        .filter(|(e, _)| ours(e))
+        .map(|(_, r)| r.clone())
+        .collect();
     let mut full = serde_json::to_value(&req.config)?;
     if let (Some(obj), Some(extra)) = (full.as_object_mut(), req.extra.as_object()) {
         for (k, v) in extra {
@@ -193,10 +250,19 @@ pub fn run(req: RunRequest) -> Result<RunResult> {
     let mut summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
     summary.label = req.label.clone();
     // A resumed run that ran nothing now keeps the stage names its earlier summary had.
-    summary.stage_names = if stage_names.is_empty() { previous_stage_names(&req.out) } else { stage_names };
+    summary.stage_names = if stage_names.is_empty() {
+        previous_stage_names(&req.out)
+    } else {
+        stage_names
+    };
     summary.provenance = Some(Provenance::collect(started, crate::config::versions()?));
     dir.write_summary(&summary)?;
-    Ok(RunResult { summary, newly_run: share.len() as u64 - resumed, resumed, out: req.out })
+    Ok(RunResult {
+        summary,
+        newly_run: share.len() as u64 - resumed,
+        resumed,
+        out: req.out,
+    })
 }
 
 /// The next episode a worker takes, None once the run stops (a harness failure, or a stop signal:
@@ -209,5 +275,9 @@ fn next_episode(stop: &AtomicBool, next: &AtomicUsize, pending: &[u64]) -> Optio
 }
 
 fn previous_stage_names(dir: &std::path::Path) -> Vec<String> {
-    std::fs::read_to_string(dir.join("summary.json")).ok().and_then(|t| serde_json::from_str::<Summary>(&t).ok()).map(|s| s.stage_names).unwrap_or_default()
+    std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Summary>(&t).ok())
+        .map(|s| s.stage_names)
+        .unwrap_or_default()
 }

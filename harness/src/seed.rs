@@ -37,7 +37,10 @@ pub fn derive(parent: u64, path: &[Part<'_>]) -> u64 {
 
 /// The seed of one episode: depends only on (run seed, task, episode index).
 pub fn episode_seed(run_seed: u64, task: &str, episode: u64) -> u64 {
-    derive(run_seed, &[Part::Str("episode"), Part::Str(task), Part::U64(episode)])
+    derive(
+        run_seed,
+        &[Part::Str("episode"), Part::Str(task), Part::U64(episode)],
+    )
 }
 
 #[cfg(test)]
@@ -58,11 +61,18 @@ mod tests {
     #[test]
     fn every_part_of_the_path_changes_the_seed() {
         let a = episode_seed(0, "lift_ball", 0);
-        for other in [episode_seed(0, "lift_ball", 1), episode_seed(1, "lift_ball", 0), episode_seed(0, "lift_tray", 0), derive(0, &[Part::Str("episode"), Part::Str("lift_ball")])]
-        {
+        for other in [
+            episode_seed(0, "lift_ball", 1),
+            episode_seed(1, "lift_ball", 0),
+            episode_seed(0, "lift_tray", 0),
+            derive(0, &[Part::Str("episode"), Part::Str("lift_ball")]),
+        ] {
             assert_ne!(a, other);
         }
         // Strings are length-delimited: "ab" + "c" is not "a" + "bc".
-        assert_ne!(derive(0, &[Part::Str("ab"), Part::Str("c")]), derive(0, &[Part::Str("a"), Part::Str("bc")]));
+        assert_ne!(
+            derive(0, &[Part::Str("ab"), Part::Str("c")]),
+            derive(0, &[Part::Str("a"), Part::Str("bc")])
+        );
     }
 }

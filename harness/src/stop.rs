@@ -20,7 +20,10 @@ static SIGNAL: AtomicI32 = AtomicI32::new(0);
 pub const CHILD_STOPPED_STATUS: i32 = 143;
 
 extern "C" fn on_signal(sig: libc::c_int) {
-    if SIGNAL.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst).is_err() {
+    if SIGNAL
+        .compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst)
+        .is_err()
+    {
         // A second signal: its default action, now (signal and raise are async-signal-safe).
         unsafe {
             libc::signal(sig, libc::SIG_DFL);
@@ -100,7 +103,11 @@ pub struct Stopped(pub Signal);
 
 impl std::fmt::Display for Stopped {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "stopped by {} after the episodes in flight finished", self.0.name())
+        write!(
+            f,
+            "stopped by {} after the episodes in flight finished",
+            self.0.name()
+        )
     }
 }
 
@@ -118,13 +125,17 @@ pub fn check() -> anyhow::Result<()> {
 /// directory of `run --task all`, a sweep's directory).
 pub fn records_under(dir: &std::path::Path) -> u64 {
     let mut n = 0;
-    let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
     for e in entries.flatten() {
         let p = e.path();
         if p.is_dir() {
             n += records_under(&p);
         } else if p.file_name().is_some_and(|f| f == "episodes.jsonl") {
-            n += std::fs::read_to_string(&p).map(|t| t.lines().filter(|l| !l.trim().is_empty()).count() as u64).unwrap_or(0);
+            n += std::fs::read_to_string(&p)
+                .map(|t| t.lines().filter(|l| !l.trim().is_empty()).count() as u64)
+                .unwrap_or(0);
         }
     }
     n
@@ -132,11 +143,17 @@ pub fn records_under(dir: &std::path::Path) -> u64 {
 
 /// This process's command line as a shell would take it back: what resumes a stopped run.
 pub fn command_line() -> String {
-    std::env::args().map(|a| shell_quote(&a)).collect::<Vec<_>>().join(" ")
+    std::env::args()
+        .map(|a| shell_quote(&a))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn shell_quote(a: &str) -> String {
-    if !a.is_empty() && a.bytes().all(|b| b.is_ascii_alphanumeric() || b"_-./:=,@%+".contains(&b)) {
+    if !a.is_empty()
+        && a.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"_-./:=,@%+".contains(&b))
+    {
         a.to_string()
     } else {
         format!("'{}'", a.replace('\'', r"'\''"))
@@ -145,7 +162,12 @@ fn shell_quote(a: &str) -> String {
 
 /// The one line a stopped run or sweep prints.
 pub fn report(stopped: &Stopped, what: &str, dir: &std::path::Path) -> String {
-    format!("harness: {what} {stopped}; {} episodes are kept in {}; resume with the same command: {}", records_under(dir), dir.display(), command_line())
+    format!(
+        "harness: {what} {stopped}; {} episodes are kept in {}; resume with the same command: {}",
+        records_under(dir),
+        dir.display(),
+        command_line()
+    )
 }
 
 #[cfg(test)]

@@ -28,9 +28,17 @@ pub struct Ladder {
 /// (`depth::level_spec`, which the spec token `paper:N` expands through too), so a cell can be run alone by
 /// its level's name (`run --depth-corruption paper:4`).
 const LADDERS: &[(&str, &str, &[f64])] = &[
-    ("holes", "hole rate (share of pixels dropped)", &[0.0, 0.1, 0.2, 0.3]),
+    (
+        "holes",
+        "hole rate (share of pixels dropped)",
+        &[0.0, 0.1, 0.2, 0.3],
+    ),
     ("blocks", "missing blocks (28–60 px)", &[0.0, 4.0, 8.0, 12.0]),
-    ("paper", "× the paper preset (holes 0.01, 5 blocks)", &[0.0, 1.0, 2.0, 3.0]),
+    (
+        "paper",
+        "× the paper preset (holes 0.01, 5 blocks)",
+        &[0.0, 1.0, 2.0, 3.0],
+    ),
 ];
 
 /// A number without float noise (0.1 + 0.2 prints as 0.3).
@@ -48,24 +56,51 @@ impl Ladder {
             None => (text.trim(), None),
         };
         let Some(&(_, axis, default)) = LADDERS.iter().find(|(n, _, _)| *n == name) else {
-            bail!("unknown --severity `{name}` (valid: {}; levels of your own as e.g. holes:0,0.05,0.1)", LADDERS.iter().map(|l| l.0).collect::<Vec<_>>().join(", "));
+            bail!(
+                "unknown --severity `{name}` (valid: {}; levels of your own as e.g. holes:0,0.05,0.1)",
+                LADDERS.iter().map(|l| l.0).collect::<Vec<_>>().join(", ")
+            );
         };
         let levels: Vec<f64> = match levels {
             None => default.to_vec(),
-            Some(l) => l.split(',').map(|x| x.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("--severity {text}: `{x}` is not a number"))).collect::<Result<_>>()?,
+            Some(l) => l
+                .split(',')
+                .map(|x| {
+                    x.trim()
+                        .parse::<f64>()
+                        .map_err(|_| anyhow::anyhow!("--severity {text}: `{x}` is not a number"))
+                })
+                .collect::<Result<_>>()?,
         };
         for w in levels.windows(2) {
             if w[1] <= w[0] {
                 bail!("--severity {text}: levels must increase");
             }
         }
-        let levels = levels.into_iter().map(|x| depth::level_spec(name, x).map(|s| (x, s)).map_err(|e| anyhow::anyhow!("--severity {text}: {e:#}"))).collect::<Result<_>>()?;
-        Ok(Ladder { axis: axis.into(), levels })
+        let levels = levels
+            .into_iter()
+            .map(|x| {
+                depth::level_spec(name, x)
+                    .map(|s| (x, s))
+                    .map_err(|e| anyhow::anyhow!("--severity {text}: {e:#}"))
+            })
+            .collect::<Result<_>>()?;
+        Ok(Ladder {
+            axis: axis.into(),
+            levels,
+        })
     }
 
     /// Explicit specs (`split_specs`); a spec's severity is its index in the list.
     pub fn specs(specs: &[String]) -> Ladder {
-        Ladder { axis: "corruption (spec index)".into(), levels: specs.iter().enumerate().map(|(i, s)| (i as f64, s.clone())).collect() }
+        Ladder {
+            axis: "corruption (spec index)".into(),
+            levels: specs
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (i as f64, s.clone()))
+                .collect(),
+        }
     }
 }
 
@@ -99,7 +134,16 @@ pub fn split_specs(values: &[String]) -> Result<Vec<String>> {
 /// A cell's directory name: the spec and the repair, with characters other than letters, digits, `.` and
 /// `-` replaced by `_`, e.g. `holes_0.1__nearest`.
 pub fn cell_name(spec: &str, repair: &str) -> String {
-    let slug: String = spec.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect();
+    let slug: String = spec
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
     format!("{slug}__{repair}")
 }
 
@@ -134,7 +178,11 @@ pub fn run_sweep(req: SweepRequest) -> Result<SweepReport> {
         let spec = corruption::parse_for_run(s, &req.base.cameras, w, h)?;
         specs.push((*sev, spec.text.clone()));
     }
-    let repairs = req.repairs.iter().map(|r| corruption::repair_for_run(r).map(|r| r.name().to_string())).collect::<Result<Vec<_>>>()?;
+    let repairs = req
+        .repairs
+        .iter()
+        .map(|r| corruption::repair_for_run(r).map(|r| r.name().to_string()))
+        .collect::<Result<Vec<_>>>()?;
     let mut names = std::collections::BTreeSet::new();
     for (_, s) in &specs {
         for r in &repairs {
@@ -232,7 +280,10 @@ fn means(cells: &[CellResult], specs: &[(f64, String)], repairs: &[String]) -> V
     let mut out = Vec::new();
     for (sev, spec) in specs {
         for r in repairs {
-            let of: Vec<&CellResult> = cells.iter().filter(|c| &c.depth_corruption == spec && &c.depth_repair == r).collect();
+            let of: Vec<&CellResult> = cells
+                .iter()
+                .filter(|c| &c.depth_corruption == spec && &c.depth_repair == r)
+                .collect();
             if of.is_empty() {
                 continue;
             }
@@ -252,11 +303,13 @@ fn means(cells: &[CellResult], specs: &[(f64, String)], repairs: &[String]) -> V
 }
 
 fn mm(x: Option<f64>) -> String {
-    x.map(|v| format!("{:.1}", 1000.0 * v)).unwrap_or_else(|| "-".into())
+    x.map(|v| format!("{:.1}", 1000.0 * v))
+        .unwrap_or_else(|| "-".into())
 }
 
 fn pct(x: Option<f64>) -> String {
-    x.map(|v| format!("{:.1}", 100.0 * v)).unwrap_or_else(|| "-".into())
+    x.map(|v| format!("{:.1}", 100.0 * v))
+        .unwrap_or_else(|| "-".into())
 }
 
 /// The Markdown report: per task a grid of success (rows: corruption, columns: repair), then every cell.
@@ -270,8 +323,16 @@ pub fn to_markdown(r: &SweepReport) -> String {
             "---:|".repeat(r.depth_repairs.len())
         ));
         for (sev, spec) in &r.depth_corruptions {
-            let row: Vec<String> = r.depth_repairs.iter().map(|rep| rate(spec, rep).unwrap_or_else(|| "-".into())).collect();
-            s.push_str(&format!("| {} | `{spec}` | {} |\n", fmt_num(*sev), row.join(" | ")));
+            let row: Vec<String> = r
+                .depth_repairs
+                .iter()
+                .map(|rep| rate(spec, rep).unwrap_or_else(|| "-".into()))
+                .collect();
+            s.push_str(&format!(
+                "| {} | `{spec}` | {} |\n",
+                fmt_num(*sev),
+                row.join(" | ")
+            ));
         }
         s.push('\n');
     };
@@ -280,12 +341,22 @@ pub fn to_markdown(r: &SweepReport) -> String {
             r.cells
                 .iter()
                 .find(|c| c.task == *t && c.depth_corruption == spec && c.depth_repair == rep)
-                .map(|c| format!("{:.1} [{:.1}, {:.1}]", 100.0 * c.success_rate, 100.0 * c.wilson95[0], 100.0 * c.wilson95[1]))
+                .map(|c| {
+                    format!(
+                        "{:.1} [{:.1}, {:.1}]",
+                        100.0 * c.success_rate,
+                        100.0 * c.wilson95[0],
+                        100.0 * c.wilson95[1]
+                    )
+                })
         });
     }
     if tasks.len() > 1 {
         grid(&format!("mean over {} tasks", tasks.len()), &|spec, rep| {
-            r.mean_over_tasks.iter().find(|m| m.depth_corruption == spec && m.depth_repair == rep).map(|m| format!("{:.1}", 100.0 * m.mean_success_rate))
+            r.mean_over_tasks
+                .iter()
+                .find(|m| m.depth_corruption == spec && m.depth_repair == rep)
+                .map(|m| format!("{:.1}", 100.0 * m.mean_success_rate))
         });
     }
     s.push_str("## Every cell\n\nMAE: mean absolute error of the depth the policy saw against the clean render, mm, over the pixels with a true surface (all), those the corruption removed (miss: what a repair fills) and those it kept (obs).\n\n");

@@ -12,7 +12,14 @@ use std::path::Path;
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
 const FAMILY: &str = "sans-serif";
-const COLOURS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(23, 190, 207)];
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
 
 /// One point of a line: severity, success %, and the interval when there is one.
 type Point = (f64, f64, Option<(f64, f64)>);
@@ -42,7 +49,13 @@ fn panels(r: &SweepReport) -> Vec<Panel> {
                         .cells
                         .iter()
                         .filter(|c| c.task == *t && &c.depth_repair == rep)
-                        .map(|c| (c.severity, 100.0 * c.success_rate, Some((100.0 * c.wilson95[0], 100.0 * c.wilson95[1]))))
+                        .map(|c| {
+                            (
+                                c.severity,
+                                100.0 * c.success_rate,
+                                Some((100.0 * c.wilson95[0], 100.0 * c.wilson95[1])),
+                            )
+                        })
                         .collect();
                     (rep.clone(), pts)
                 })
@@ -55,7 +68,16 @@ fn panels(r: &SweepReport) -> Vec<Panel> {
             lines: r
                 .depth_repairs
                 .iter()
-                .map(|rep| (rep.clone(), r.mean_over_tasks.iter().filter(|m| &m.depth_repair == rep).map(|m| (m.severity, 100.0 * m.mean_success_rate, None)).collect()))
+                .map(|rep| {
+                    (
+                        rep.clone(),
+                        r.mean_over_tasks
+                            .iter()
+                            .filter(|m| &m.depth_repair == rep)
+                            .map(|m| (m.severity, 100.0 * m.mean_success_rate, None))
+                            .collect(),
+                    )
+                })
                 .collect(),
         });
     }
@@ -66,22 +88,39 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("drawing the sweep plot: {e}")
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, panels: &[Panel], cols: usize) -> Result<()> {
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    r: &SweepReport,
+    panels: &[Panel],
+    cols: usize,
+) -> Result<()> {
     root.fill(&WHITE).map_err(err)?;
     // A python: policy's label is a path; its file and class name it well enough in a title.
     let label = r.label.rsplit('/').next().unwrap_or(&r.label);
-    let title = format!("{label}: success vs depth corruption ({} episodes per point, seed {})", r.episodes, r.seed);
+    let title = format!(
+        "{label}: success vs depth corruption ({} episodes per point, seed {})",
+        r.episodes, r.seed
+    );
     let body = root.titled(&title, (FAMILY, 16)).map_err(err)?;
     let rows = panels.len().div_ceil(cols);
     let areas = body.split_evenly((rows, cols));
     let sevs: Vec<f64> = r.depth_corruptions.iter().map(|c| c.0).collect();
-    let (lo, hi) = sevs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = sevs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     let span = if hi > lo { hi - lo } else { 1.0 };
     let (x0, x1) = (lo - 0.06 * span, hi + 0.06 * span);
     let k = r.depth_repairs.len() as f64;
     for (area, p) in areas.iter().zip(panels) {
-        let mut chart =
-            ChartBuilder::on(area).caption(&p.title, (FAMILY, 15)).margin(10).x_label_area_size(40).y_label_area_size(46).build_cartesian_2d(x0..x1, 0f64..104f64).map_err(err)?;
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, (FAMILY, 15))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(46)
+            .build_cartesian_2d(x0..x1, 0f64..104f64)
+            .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc(r.severity_axis.as_str())
@@ -101,12 +140,24 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, pane
             // Lines side by side a little, so that equal rates and their intervals stay apart.
             let dx = (i as f64 - (k - 1.0) / 2.0) * 0.012 * span;
             chart
-                .draw_series(LineSeries::new(pts.iter().map(|p| (p.0 + dx, p.1)), colour.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.0 + dx, p.1)),
+                    colour.stroke_width(2),
+                ))
                 .map_err(err)?
                 .label(name.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
-            chart.draw_series(pts.iter().map(|p| Circle::new((p.0 + dx, p.1), 3, colour.filled()))).map_err(err)?;
-            chart.draw_series(pts.iter().filter_map(|p| p.2.map(|(l, h)| ErrorBar::new_vertical(p.0 + dx, l, p.1, h, colour.stroke_width(1), 6)))).map_err(err)?;
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|p| Circle::new((p.0 + dx, p.1), 3, colour.filled())),
+                )
+                .map_err(err)?;
+            chart
+                .draw_series(pts.iter().filter_map(|p| {
+                    p.2.map(|(l, h)| ErrorBar::new_vertical(p.0 + dx, l, p.1, h, colour.stroke_width(1), 6))
+                }))
+                .map_err(err)?;
         }
         chart
             .configure_series_labels()
@@ -123,7 +174,8 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &SweepReport, pane
 
 /// Writes `robustness.svg` and `robustness.png` into `dir`.
 pub fn write_plots(r: &SweepReport, dir: &Path) -> Result<()> {
-    plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).map_err(|_| anyhow!("the plot font in harness/assets is not a valid TrueType font"))?;
+    plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
+        .map_err(|_| anyhow!("the plot font in harness/assets is not a valid TrueType font"))?;
     let panels = panels(r);
     let cols = match panels.len() {
         0..=1 => 1,
@@ -133,9 +185,19 @@ pub fn write_plots(r: &SweepReport, dir: &Path) -> Result<()> {
     };
     let rows = panels.len().div_ceil(cols).max(1);
     let size = ((cols as u32 * 480).max(760), rows as u32 * 340 + 40);
-    draw(&SVGBackend::new(&dir.join("robustness.svg"), size).into_drawing_area(), r, &panels, cols)?;
+    draw(
+        &SVGBackend::new(&dir.join("robustness.svg"), size).into_drawing_area(),
+        r,
+        &panels,
+        cols,
+    )?;
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
-    draw(&BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(), r, &panels, cols)?;
+    draw(
+        &BitMapBackend::with_buffer(&mut buf, size).into_drawing_area(),
+        r,
+        &panels,
+        cols,
+    )?;
     let path = dir.join("robustness.png");
     let file = std::fs::File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);

@@ -50,13 +50,22 @@ pub struct Reply {
 
 impl Reply {
     fn none() -> Reply {
-        Reply { record_line: None, metadata: None, stages: Vec::new(), error: None }
+        Reply {
+            record_line: None,
+            metadata: None,
+            stages: Vec::new(),
+            error: None,
+        }
     }
 }
 
 /// The policy a run's configuration names, as the adapters build it: what a worker process loads.
 pub fn policy_spec(config: &RunConfig) -> adapters::PolicySpec {
-    adapters::PolicySpec { spec: config.policy.clone(), args: config.policy_args.clone(), timeout: Duration::from_secs_f64(config.policy_timeout_s) }
+    adapters::PolicySpec {
+        spec: config.policy.clone(),
+        args: config.policy_args.clone(),
+        timeout: Duration::from_secs_f64(config.policy_timeout_s),
+    }
 }
 
 /// How the parent starts its worker processes: this executable's `worker-process` subcommand, with the
@@ -70,12 +79,19 @@ pub struct Spawner {
 impl Spawner {
     /// The running harness binary as the worker process.
     pub fn current() -> Result<Spawner> {
-        Ok(Spawner { exe: std::env::current_exe().context("cannot find the harness executable to start worker processes")?, python_path: Vec::new() })
+        Ok(Spawner {
+            exe: std::env::current_exe()
+                .context("cannot find the harness executable to start worker processes")?,
+            python_path: Vec::new(),
+        })
     }
 
     /// The same, with `dirs` on every child's sys.path (`--python-path`).
     pub fn with_python_path(self, dirs: &[PathBuf]) -> Spawner {
-        Spawner { python_path: dirs.to_vec(), ..self }
+        Spawner {
+            python_path: dirs.to_vec(),
+            ..self
+        }
     }
 }
 
@@ -88,7 +104,13 @@ pub struct WorkerProcess {
 }
 
 impl WorkerProcess {
-    pub fn spawn(spawner: &Spawner, task: &str, config: &RunConfig, worker: usize, servers: usize) -> Result<WorkerProcess> {
+    pub fn spawn(
+        spawner: &Spawner,
+        task: &str,
+        config: &RunConfig,
+        worker: usize,
+        servers: usize,
+    ) -> Result<WorkerProcess> {
         let mut child = Command::new(&spawner.exe)
             .arg("worker-process")
             .stdin(Stdio::piped())
@@ -98,16 +120,31 @@ impl WorkerProcess {
             .with_context(|| format!("cannot start worker process {}", spawner.exe.display()))?;
         let stdin = child.stdin.take().expect("piped");
         let stdout = BufReader::new(child.stdout.take().expect("piped"));
-        let mut p = WorkerProcess { child, stdin: Some(stdin), stdout };
-        let job = Job { task: task.to_string(), config: config.clone(), worker, servers, python_path: spawner.python_path.clone() };
+        let mut p = WorkerProcess {
+            child,
+            stdin: Some(stdin),
+            stdout,
+        };
+        let job = Job {
+            task: task.to_string(),
+            config: config.clone(),
+            worker,
+            servers,
+            python_path: spawner.python_path.clone(),
+        };
         p.send(&serde_json::to_string(&job)?)?;
         Ok(p)
     }
 
     fn send(&mut self, line: &str) -> Result<()> {
         let id = self.child.id();
-        let stdin = self.stdin.as_mut().ok_or_else(|| anyhow!("worker process {id} is closed"))?;
-        writeln!(stdin, "{line}").and_then(|_| stdin.flush()).map_err(|e| anyhow!("worker process {id} is gone ({e}); its error, if any, is above"))
+        let stdin = self
+            .stdin
+            .as_mut()
+            .ok_or_else(|| anyhow!("worker process {id} is closed"))?;
+        writeln!(stdin, "{line}")
+            .and_then(|_| stdin.flush())
+            .map_err(|e| anyhow!("worker process {id} is gone ({e}); its error, if any, is above"))
     }
 
     /// Runs episode `ep` in the child: its record (parsed, and the line to write), the policy's metadata and
@@ -115,20 +152,49 @@ impl WorkerProcess {
     pub fn run_episode(&mut self, ep: u64) -> Result<(EpisodeRecord, String, Option<String>, Vec<String>)> {
         self.send(&ep.to_string())?;
         let mut line = String::new();
-        let n = self.stdout.read_line(&mut line).with_context(|| format!("reading worker process {}", self.child.id()))?;
+        let n = self
+            .stdout
+            .read_line(&mut line)
+            .with_context(|| format!("reading worker process {}", self.child.id()))?;
         if n == 0 {
-            let status = self.child.wait().map(|s| s.to_string()).unwrap_or_else(|e| e.to_string());
-            bail!("worker process {} exited ({status}) while running episode {ep}; its error, if any, is above", self.child.id());
+            let status = self
+                .child
+                .wait()
+                .map(|s| s.to_string())
+                .unwrap_or_else(|e| e.to_string());
+            bail!(
+                "worker process {} exited ({status}) while running episode {ep}; its error, if any, is above",
+                self.child.id()
+            );
         }
-        let reply: Reply = serde_json::from_str(&line).with_context(|| format!("worker process {} sent a line that is not a reply: {}", self.child.id(), line.trim()))?;
+        let reply: Reply = serde_json::from_str(&line).with_context(|| {
+            format!(
+                "worker process {} sent a line that is not a reply: {}",
+                self.child.id(),
+                line.trim()
+            )
+        })?;
         match (reply.record_line, reply.error) {
             (_, Some(e)) => Err(anyhow!("{e}")),
             (Some(line), None) => {
-                let r: EpisodeRecord = serde_json::from_str(&line).with_context(|| format!("worker process {} sent a record that does not parse", self.child.id()))?;
-                anyhow::ensure!(r.episode == ep, "worker process {} answered episode {ep} with episode {}", self.child.id(), r.episode);
+                let r: EpisodeRecord = serde_json::from_str(&line).with_context(|| {
+                    format!(
+                        "worker process {} sent a record that does not parse",
+                        self.child.id()
+                    )
+                })?;
+                anyhow::ensure!(
+                    r.episode == ep,
+                    "worker process {} answered episode {ep} with episode {}",
+                    self.child.id(),
+                    r.episode
+                );
                 Ok((r, line, reply.metadata, reply.stages))
             }
-            (None, None) => bail!("worker process {} sent neither a record nor an error for episode {ep}", self.child.id()),
+            (None, None) => bail!(
+                "worker process {} sent neither a record nor an error for episode {ep}",
+                self.child.id()
+            ),
         }
     }
 }
@@ -139,7 +205,9 @@ impl WorkerProcess {
     pub fn stopped_on_sigterm(&mut self) -> bool {
         use std::os::unix::process::ExitStatusExt;
         match self.child.try_wait() {
-            Ok(Some(s)) => s.code() == Some(crate::stop::CHILD_STOPPED_STATUS) || s.signal() == Some(libc::SIGTERM),
+            Ok(Some(s)) => {
+                s.code() == Some(crate::stop::CHILD_STOPPED_STATUS) || s.signal() == Some(libc::SIGTERM)
+            }
             _ => false,
         }
     }
@@ -179,13 +247,18 @@ pub fn serve() -> Result<()> {
 
 /// Whether `e` is a write to the parent's closed pipe.
 fn parent_gone(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 fn serve_episodes() -> Result<()> {
     let stdin = std::io::stdin();
     let mut lines = stdin.lock().lines();
-    let first = lines.next().ok_or_else(|| anyhow!("worker-process: no job on stdin (it is started by `harness run`, not by hand)"))??;
+    let first = lines.next().ok_or_else(|| {
+        anyhow!("worker-process: no job on stdin (it is started by `harness run`, not by hand)")
+    })??;
     let job: Job = serde_json::from_str(&first).context("worker-process: the first line is not a job")?;
     let spec = tasks::find(&job.task).ok_or_else(|| anyhow!("worker-process: unknown task {}", job.task))?;
     scenes::init_python()?;
@@ -205,7 +278,10 @@ fn serve_episodes() -> Result<()> {
             let error = format!("{e:#}");
             for line in lines {
                 line?;
-                answer(&Reply { error: Some(error.clone()), ..Reply::none() })?;
+                answer(&Reply {
+                    error: Some(error.clone()),
+                    ..Reply::none()
+                })?;
             }
             return Ok(());
         }
@@ -215,7 +291,10 @@ fn serve_episodes() -> Result<()> {
             return Ok(());
         }
         let line = line?;
-        let ep: u64 = line.trim().parse().with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
+        let ep: u64 = line
+            .trim()
+            .parse()
+            .with_context(|| format!("worker-process: `{}` is not an episode index", line.trim()))?;
         let reply = match crate::episode::run_with_retries(&mut worker, ep, job.servers) {
             Ok(r) => Reply {
                 record_line: Some(serde_json::to_string(&r)?),
@@ -223,7 +302,10 @@ fn serve_episodes() -> Result<()> {
                 stages: worker.stage_names().iter().map(|s| s.to_string()).collect(),
                 error: None,
             },
-            Err(e) => Reply { error: Some(format!("{e:#}")), ..Reply::none() },
+            Err(e) => Reply {
+                error: Some(format!("{e:#}")),
+                ..Reply::none()
+            },
         };
         answer(&reply)?;
         if crate::stop::requested().is_some() {

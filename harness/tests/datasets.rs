@@ -10,21 +10,37 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 fn harness(args: &[&str]) -> Output {
-    let o = Command::new(env!("CARGO_BIN_EXE_harness")).args(args).output().expect("harness runs");
-    assert!(o.status.success(), "harness {args:?} failed:\n{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .output()
+        .expect("harness runs");
+    assert!(
+        o.status.success(),
+        "harness {args:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     o
 }
 
 fn readers_env() -> PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let cache = std::env::var_os("HARNESS_CACHE_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(std::env::var("HOME").unwrap()).join(".cache/bimanual-harness"));
+        let cache = std::env::var_os("HARNESS_CACHE_DIR")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from(std::env::var("HOME").unwrap()).join(".cache/bimanual-harness"));
         let dir = cache.join("dataset-readers-zarr2.18.7-pyarrow22");
-        let st = Command::new("bash").arg(root().join("harness/tests/datasets/setup_readers_env.sh")).arg(&dir).status().unwrap();
+        let st = Command::new("bash")
+            .arg(root().join("harness/tests/datasets/setup_readers_env.sh"))
+            .arg(&dir)
+            .status()
+            .unwrap();
         assert!(st.success(), "could not install the readers' environment");
         dir
     })
@@ -39,7 +55,12 @@ fn check(script: &str, dataset: &Path, run: &Path) {
         .arg(run.join("episodes.jsonl"))
         .output()
         .unwrap();
-    assert!(o.status.success(), "{script} failed:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{script} failed:\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     eprintln!("{}", String::from_utf8_lossy(&o.stdout));
 }
 
@@ -47,10 +68,40 @@ fn check(script: &str, dataset: &Path, run: &Path) {
 fn collected(format: &str, tmp: &Path) -> (PathBuf, PathBuf) {
     let run = tmp.join("run");
     if !run.join("summary.json").exists() {
-        harness(&["run", "--task", "lift_ball", "--episodes", "2", "--seed", "11", "--policy", "oracle", "--workers", "1", "--no-progress", "--out", run.to_str().unwrap()]);
+        harness(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "2",
+            "--seed",
+            "11",
+            "--policy",
+            "oracle",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            run.to_str().unwrap(),
+        ]);
     }
     let out = tmp.join(format);
-    harness(&["collect", "--task", "lift_ball", "--episodes", "2", "--seed", "11", "--format", format, "--image-size", "128", "--no-progress", "--out", out.to_str().unwrap()]);
+    harness(&[
+        "collect",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "2",
+        "--seed",
+        "11",
+        "--format",
+        format,
+        "--image-size",
+        "128",
+        "--no-progress",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     (out, run)
 }
 
@@ -60,41 +111,95 @@ fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
     let (data, run) = collected("3dfa", tmp.path());
     check("check_3dfa.py", &data, &run);
     // 3DFA's chain: a row's action is the next row's current proprioception, on every within-episode row.
-    let o = Command::new("python3").env("PYTHONPATH", readers_env()).arg(root().join("harness/tests/datasets/chain_3dfa.py")).arg(&data).arg("1.0").output().unwrap();
-    assert!(o.status.success(), "chain_3dfa.py failed:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let o = Command::new("python3")
+        .env("PYTHONPATH", readers_env())
+        .arg(root().join("harness/tests/datasets/chain_3dfa.py"))
+        .arg(&data)
+        .arg("1.0")
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "chain_3dfa.py failed:\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     let metrics = |policy: &str, against: &str| -> Value {
         let out = tmp.path().join(format!("{policy}-{against}.json"));
-        harness(&["offline-eval", "--dataset", data.to_str().unwrap(), "--policy", policy, "--against", against, "--out", out.to_str().unwrap()]);
+        harness(&[
+            "offline-eval",
+            "--dataset",
+            data.to_str().unwrap(),
+            "--policy",
+            policy,
+            "--against",
+            against,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
     };
     // Against what it commanded the oracle is perfect; against what the arms reached (3DFA's action) it is
     // not: the squeeze presses the pads into the ball short of the commanded keypose, and the episode ends
     // partway through the lift, at the first tick the task succeeds.
     let commanded = metrics("oracle", "commanded");
-    assert!(commanded["scored_against"].as_str().unwrap().contains("action_commanded"), "{commanded}");
+    assert!(
+        commanded["scored_against"]
+            .as_str()
+            .unwrap()
+            .contains("action_commanded"),
+        "{commanded}"
+    );
     let oracle = &commanded["pooled"];
     assert_eq!(oracle["rows"], 8, "2 demos of 4 keyframe rows: {oracle}");
-    assert!(oracle["pos_l2"].as_f64().unwrap() < 1e-6 && oracle["rot_l1"].as_f64().unwrap() < 1e-6, "{oracle}");
+    assert!(
+        oracle["pos_l2"].as_f64().unwrap() < 1e-6 && oracle["rot_l1"].as_f64().unwrap() < 1e-6,
+        "{oracle}"
+    );
     for k in ["pos_acc", "rot_acc", "gripper_acc"] {
         assert_eq!(oracle[k], 1.0, "oracle {k}: {oracle}");
     }
     let reached = metrics("oracle", "action");
-    assert!(reached["scored_against"].as_str().unwrap().contains("reached"), "{reached}");
+    assert!(
+        reached["scored_against"].as_str().unwrap().contains("reached"),
+        "{reached}"
+    );
     let oracle = &reached["pooled"];
     assert!(
-        oracle["pos_l2"].as_f64().unwrap() > 1e-4 && oracle["pos_l2"].as_f64().unwrap() < 0.1 && oracle["pos_acc"].as_f64().unwrap() > 0.5 && oracle["gripper_acc"] == 1.0,
+        oracle["pos_l2"].as_f64().unwrap() > 1e-4
+            && oracle["pos_l2"].as_f64().unwrap() < 0.1
+            && oracle["pos_acc"].as_f64().unwrap() > 0.5
+            && oracle["gripper_acc"] == 1.0,
         "{oracle}"
     );
     let noop = &metrics("noop", "action")["pooled"];
-    assert!(noop["pos_l2"].as_f64().unwrap() > 0.05 && noop["pos_acc"].as_f64().unwrap() < 0.5 && noop["gripper_acc"].as_f64().unwrap() < 1.0, "{noop}");
+    assert!(
+        noop["pos_l2"].as_f64().unwrap() > 0.05
+            && noop["pos_acc"].as_f64().unwrap() < 0.5
+            && noop["gripper_acc"].as_f64().unwrap() < 1.0,
+        "{noop}"
+    );
     // The perception policy needs segmentation, which the dataset does not hold: refused, naming `run`.
     let out = tmp.path().join("perception.json");
     let o = Command::new(env!("CARGO_BIN_EXE_harness"))
-        .args(["offline-eval", "--dataset", data.to_str().unwrap(), "--policy", "perception", "--out", out.to_str().unwrap()])
+        .args([
+            "offline-eval",
+            "--dataset",
+            data.to_str().unwrap(),
+            "--policy",
+            "perception",
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("segmentation") && err.contains("harness run --policy perception"), "{err}");
+    assert!(
+        !o.status.success()
+            && err.contains("segmentation")
+            && err.contains("harness run --policy perception"),
+        "{err}"
+    );
     assert!(!out.exists(), "nothing written");
 }
 
@@ -109,18 +214,79 @@ fn lift_ball_lerobot_export_loads_in_pyarrow() {
 fn runs_record_stages_and_summaries_their_mean() {
     let tmp = tempfile::tempdir().unwrap();
     let (oracle, noop) = (tmp.path().join("oracle"), tmp.path().join("noop"));
-    harness(&["run", "--task", "lift_ball", "--episodes", "1", "--policy", "oracle", "--workers", "1", "--no-progress", "--out", oracle.to_str().unwrap()]);
-    harness(&["run", "--task", "lift_ball", "--episodes", "1", "--max-keyposes", "2", "--policy", "noop", "--workers", "1", "--no-progress", "--out", noop.to_str().unwrap()]);
-    let summary = |d: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap() };
+    harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "1",
+        "--policy",
+        "oracle",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        oracle.to_str().unwrap(),
+    ]);
+    harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "1",
+        "--max-keyposes",
+        "2",
+        "--policy",
+        "noop",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        noop.to_str().unwrap(),
+    ]);
+    let summary = |d: &Path| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
     let (so, sn) = (summary(&oracle), summary(&noop));
-    assert_eq!((so["mean_staged_score"].as_f64(), sn["mean_staged_score"].as_f64()), (Some(1.0), Some(0.0)));
-    assert_eq!(so["stage_names"], serde_json::json!(["both grippers squeeze the ball", "the ball lifted"]));
+    assert_eq!(
+        (so["mean_staged_score"].as_f64(), sn["mean_staged_score"].as_f64()),
+        (Some(1.0), Some(0.0))
+    );
+    assert_eq!(
+        so["stage_names"],
+        serde_json::json!(["both grippers squeeze the ball", "the ball lifted"])
+    );
     assert_eq!(so["per_variation"]["0"]["mean_staged_score"], 1.0);
-    let rec: Value = serde_json::from_str(std::fs::read_to_string(oracle.join("episodes.jsonl")).unwrap().lines().next().unwrap()).unwrap();
-    assert_eq!((rec["stage"].as_u64(), rec["stages"].as_u64(), rec["stage_name"].as_str()), (Some(2), Some(2), Some("the ball lifted")));
-    let table = String::from_utf8(harness(&["table", "--staged", oracle.to_str().unwrap(), noop.to_str().unwrap()]).stdout).unwrap();
+    let rec: Value = serde_json::from_str(
+        std::fs::read_to_string(oracle.join("episodes.jsonl"))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        (
+            rec["stage"].as_u64(),
+            rec["stages"].as_u64(),
+            rec["stage_name"].as_str()
+        ),
+        (Some(2), Some(2), Some("the ball lifted"))
+    );
+    let table = String::from_utf8(
+        harness(&[
+            "table",
+            "--staged",
+            oracle.to_str().unwrap(),
+            noop.to_str().unwrap(),
+        ])
+        .stdout,
+    )
+    .unwrap();
     assert!(
-        table.contains("| oracle | 100.0 |") && table.contains("| noop | 0.0 |") && table.contains("LB: both grippers squeeze the ball (0.50) → the ball lifted (1.00)"),
+        table.contains("| oracle | 100.0 |")
+            && table.contains("| noop | 0.0 |")
+            && table.contains("LB: both grippers squeeze the ball (0.50) → the ball lifted (1.00)"),
         "{table}"
     );
 }

@@ -18,7 +18,9 @@ use std::sync::{Arc, Mutex};
 fn scene(file: &str) -> Sim {
     let mut sim = Sim::load(&scenes::scene_path(file), Some(RenderSettings::default())).expect("scene loads");
     let robot = Robot::from_model(&sim.model).unwrap();
-    Executor::new(robot, ControlConfig::default()).home(&mut sim).unwrap();
+    Executor::new(robot, ControlConfig::default())
+        .home(&mut sim)
+        .unwrap();
     sim
 }
 
@@ -35,7 +37,13 @@ fn spec(s: &str) -> Spec {
 /// The view corrupted with the streams of view seed `seed`.
 fn corrupted(v: &CameraObservation, s: &Spec, seed: u64, tags: &MaterialTags) -> CameraObservation {
     let mut c = v.clone();
-    corrupt_view(&mut c, s.models_for(&v.name), &|_, model| model_seed(seed, model), tags).unwrap();
+    corrupt_view(
+        &mut c,
+        s.models_for(&v.name),
+        &|_, model| model_seed(seed, model),
+        tags,
+    )
+    .unwrap();
     c
 }
 
@@ -53,12 +61,24 @@ fn material_tags_come_from_the_mjcf_and_drop_exactly_the_tagged_geoms_pixels() {
     assert_eq!(tags.geoms(Surface::Transparent), vec![glass]);
     for v in render(&mut sim, &["front", "overhead"]) {
         let on = |i: usize, g: usize| v.segmentation[i] == g as i32;
-        assert!((0..v.depth.len()).filter(|&i| on(i, plate)).count() > 200, "{}: plate not in view", v.name);
-        assert!((0..v.depth.len()).filter(|&i| on(i, glass)).count() > 200, "{}: glass not in view", v.name);
+        assert!(
+            (0..v.depth.len()).filter(|&i| on(i, plate)).count() > 200,
+            "{}: plate not in view",
+            v.name
+        );
+        assert!(
+            (0..v.depth.len()).filter(|&i| on(i, glass)).count() > 200,
+            "{}: glass not in view",
+            v.name
+        );
         // The model at its default rates (1) removes exactly the tagged geoms' pixels.
         let c = corrupted(&v, &spec("material"), 5, &tags);
         let m = c.mask("material").unwrap();
-        assert!((0..m.len()).all(|i| m[i] == (on(i, plate) || on(i, glass))), "{}: the mask is not the tagged geoms' pixels", v.name);
+        assert!(
+            (0..m.len()).all(|i| m[i] == (on(i, plate) || on(i, glass))),
+            "{}: the mask is not the tagged geoms' pixels",
+            v.name
+        );
     }
 }
 
@@ -68,12 +88,18 @@ fn stereo_shadow_is_where_the_second_imager_cannot_see() {
     let ball = sim.model.id(ObjKind::Geom, "ball").unwrap() as i32;
     let bj = sim.model.id(ObjKind::Joint, "ball_joint").unwrap();
     let center = Vector3::new(0.3, 0.0, 0.752 + 0.15);
-    sim.set_free_pose(bj, [center.x, center.y, center.z], &UnitQuaternion::identity()).unwrap();
+    sim.set_free_pose(bj, [center.x, center.y, center.z], &UnitQuaternion::identity())
+        .unwrap();
     sim.forward().unwrap();
     let v = render(&mut sim, &["front"]).remove(0);
     // A wide baseline makes the band several pixels wide (about f·B·(1/z_ball − 1/z_table) per row).
     let baseline = 0.12;
-    let c = corrupted(&v, &spec(&format!("shadow:b={baseline}")), 0, &MaterialTags::default());
+    let c = corrupted(
+        &v,
+        &spec(&format!("shadow:b={baseline}")),
+        0,
+        &MaterialTags::default(),
+    );
     let shadow = c.mask("shadow").unwrap();
     let t = v.extrinsics;
     let origin = Vector3::new(t[0][3], t[1][3], t[2][3]);
@@ -87,7 +113,11 @@ fn stereo_shadow_is_where_the_second_imager_cannot_see() {
         let Some(&left_edge) = row.first() else { continue };
         // Table pixels left of the ball in this row with nothing but table between them and the ball (so the
         // ball is the only possible occluder), not in the image's left-edge band.
-        let first = (0..left_edge).rev().take_while(|&x| v.segmentation[y * w + x] == table).last().unwrap_or(left_edge);
+        let first = (0..left_edge)
+            .rev()
+            .take_while(|&x| v.segmentation[y * w + x] == table)
+            .last()
+            .unwrap_or(left_edge);
         for x in first..left_edge {
             let i = y * w + x;
             let z = v.depth[i] as f64;
@@ -104,22 +134,33 @@ fn stereo_shadow_is_where_the_second_imager_cannot_see() {
             }
             checked += 1;
             shadowed += shadow[i] as usize;
-            assert_eq!(shadow[i], miss < 0.0, "row {y}, column {x}: ray passes {miss:.4} m from the ball surface");
+            assert_eq!(
+                shadow[i],
+                miss < 0.0,
+                "row {y}, column {x}: ray passes {miss:.4} m from the ball surface"
+            );
         }
     }
-    assert!(checked > 1000 && shadowed > 100, "{checked} pixels checked, {shadowed} in the shadow");
+    assert!(
+        checked > 1000 && shadowed > 100,
+        "{checked} pixels checked, {shadowed} in the shadow"
+    );
     // The left-edge band: columns whose point the second imager sees outside its image.
     for y in 0..h {
         let i = y * w;
         if v.depth[i] > 0.0 {
-            assert!(shadow[i], "row {y}: the leftmost column is outside the second imager's view");
+            assert!(
+                shadow[i],
+                "row {y}: the leftmost column is outside the second imager's view"
+            );
         }
     }
 }
 
 #[test]
 fn every_preset_keeps_real_views_valid() {
-    // Extreme parameters are tried on synthetic views in the depth crate; here the presets on every real view.
+    // Extreme parameters are tried on synthetic views in the depth crate; here the presets on every real
+    // view.
     for file in ["lift_ball.xml", "test/depth_materials.xml"] {
         let mut sim = scene(file);
         let tags = material_tags(&sim.model);
@@ -127,8 +168,16 @@ fn every_preset_keeps_real_views_valid() {
         for (preset, _) in PRESETS {
             for v in &views {
                 let c = corrupted(v, &spec(preset), 1, &tags);
-                let valid = c.depth.iter().zip(&c.point_cloud).all(|(&z, p)| z.is_finite() && z >= 0.0 && (z == 0.0) == p[0].is_nan());
-                assert!(valid, "{preset} on {} of {file}: an invalid depth, or a point that disagrees with its depth", v.name);
+                let valid = c
+                    .depth
+                    .iter()
+                    .zip(&c.point_cloud)
+                    .all(|(&z, p)| z.is_finite() && z >= 0.0 && (z == 0.0) == p[0].is_nan());
+                assert!(
+                    valid,
+                    "{preset} on {} of {file}: an invalid depth, or a point that disagrees with its depth",
+                    v.name
+                );
             }
         }
     }
@@ -144,14 +193,19 @@ impl Policy for Recording {
         "recording".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: true, segmentation: false }
+        ObservationNeeds {
+            cameras: true,
+            expert: true,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         self.seen.lock().unwrap().push(obs.clone());
-        obs.expert.ok_or_else(|| PolicyError::Stop("plan complete".into()))
+        obs.expert
+            .ok_or_else(|| PolicyError::Stop("plan complete".into()))
     }
 }
 
@@ -166,7 +220,12 @@ fn config(depth: &str, seed: u64) -> RunConfig {
 fn observe_episode(depth: &str, seed: u64) -> Vec<Observation> {
     let spec = tasks::find("lift_ball").unwrap();
     let seen = Arc::new(Mutex::new(Vec::new()));
-    let mut w = Worker::new(spec, Box::new(Recording { seen: seen.clone() }), &config(depth, seed)).unwrap();
+    let mut w = Worker::new(
+        spec,
+        Box::new(Recording { seen: seen.clone() }),
+        &config(depth, seed),
+    )
+    .unwrap();
     let r = w.run_episode(2).unwrap();
     assert!(r.success, "{r:?}");
     let v = seen.lock().unwrap().clone();
@@ -197,18 +256,44 @@ fn the_episode_loop_corrupts_what_a_camera_policy_sees() {
             let vb = &b[k].cameras.iter().find(|v| v.name == va.name).unwrap();
             for (ma, mb) in va.masks.iter().zip(&vb.masks) {
                 let differ = ma.pixels.iter().zip(&mb.pixels).filter(|(x, y)| x != y).count();
-                assert!(ma.name == mb.name && differ == 0, "step {k}, {}: mask {} differs in {differ} px", va.name, ma.name);
+                assert!(
+                    ma.name == mb.name && differ == 0,
+                    "step {k}, {}: mask {} differs in {differ} px",
+                    va.name,
+                    ma.name
+                );
             }
-            assert!(va.depth.iter().zip(&vb.depth).all(|(x, y)| x.to_bits() == y.to_bits()));
+            assert!(va
+                .depth
+                .iter()
+                .zip(&vb.depth)
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
             // The stage's seed is the documented one.
             let mut again = vc.clone();
             again.segmentation = Vec::new();
             let spec = spec("d435,paper");
-            let no_material: Vec<_> = spec.models_for(&va.name).iter().filter(|m| m.name() != "material").cloned().collect();
+            let no_material: Vec<_> = spec
+                .models_for(&va.name)
+                .iter()
+                .filter(|m| m.name() != "material")
+                .cloned()
+                .collect();
             let seed = view_seed(0, "lift_ball", 2, &va.name, k as u32);
-            corrupt_view(&mut again, &no_material, &|_, model| model_seed(seed, model), &MaterialTags::default()).unwrap();
-            assert!(again.mask("block") == va.mask("block"), "the block mask is not the one of the documented seed");
+            corrupt_view(
+                &mut again,
+                &no_material,
+                &|_, model| model_seed(seed, model),
+                &MaterialTags::default(),
+            )
+            .unwrap();
+            assert!(
+                again.mask("block") == va.mask("block"),
+                "the block mask is not the one of the documented seed"
+            );
         }
     }
-    assert!(a[0].cameras[0].mask("block") != other_seed[0].cameras[0].mask("block"), "another run seed gives other masks");
+    assert!(
+        a[0].cameras[0].mask("block") != other_seed[0].cameras[0].mask("block"),
+        "another run seed gives other masks"
+    );
 }

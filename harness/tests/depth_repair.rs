@@ -26,11 +26,28 @@ struct Dump {
 
 impl Dump {
     fn read(dir: &Path) -> Dump {
-        let meta: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
-        let shape: Vec<usize> = meta["shape"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).collect();
-        let f32s = |name: &str| std::fs::read(dir.join(name)).unwrap().chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect::<Vec<f32>>();
+        let meta: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
+        let shape: Vec<usize> = meta["shape"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap() as usize)
+            .collect();
+        let f32s = |name: &str| {
+            std::fs::read(dir.join(name))
+                .unwrap()
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+                .collect::<Vec<f32>>()
+        };
         Dump {
-            cameras: meta["cameras"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect(),
+            cameras: meta["cameras"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_str().unwrap().to_string())
+                .collect(),
             h: shape[1],
             w: shape[2],
             depth: f32s("depth.f32"),
@@ -65,7 +82,14 @@ fn json(path: &Path) -> Value {
 }
 
 fn first_record(dir: &Path) -> Value {
-    serde_json::from_str(std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap().lines().next().unwrap()).unwrap()
+    serde_json::from_str(
+        std::fs::read_to_string(dir.join("episodes.jsonl"))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap(),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -75,7 +99,10 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     let (raw_run, fixed_run) = (tmp.path().join("run-none"), tmp.path().join("run-nearest"));
     // The same run (seed, task, episode, step 0, spec) twice: step 0 comes before any action, so both runs
     // corrupt the same rendered views with the same seeds; one hands them over as corrupted, one repaired.
-    for (repair, dump, out) in [("none", &raw_dump, &raw_run), ("nearest", &fixed_dump, &fixed_run)] {
+    for (repair, dump, out) in [
+        ("none", &raw_dump, &raw_run),
+        ("nearest", &fixed_dump, &fixed_run),
+    ] {
         let arg = format!("out={}", dump.display());
         run_ok(&[
             "run",
@@ -108,14 +135,26 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     for v in 0..raw.cameras.len() {
         let mut expect = raw.camera(v);
         let corrupted = expect.depth.clone();
-        assert!(corrupted.iter().filter(|&&z| z == 0.0).count() > n / 50, "{}: the paper corruption removed almost nothing", raw.cameras[v]);
+        assert!(
+            corrupted.iter().filter(|&&z| z == 0.0).count() > n / 50,
+            "{}: the paper corruption removed almost nothing",
+            raw.cameras[v]
+        );
         repair_camera(&mut expect, &Repair::Nearest);
         let got = &fixed.depth[n * v..n * (v + 1)];
         for (i, (&g, &e)) in got.iter().zip(&expect.depth).enumerate() {
-            assert!((g - e).abs() <= 1e-6, "{} pixel {i}: received {g} m, the policy crate's repair gives {e} m", raw.cameras[v]);
+            assert!(
+                (g - e).abs() <= 1e-6,
+                "{} pixel {i}: received {g} m, the policy crate's repair gives {e} m",
+                raw.cameras[v]
+            );
             for c in 0..3 {
                 let (g, e) = (fixed.pcd[3 * (n * v + i) + c], expect.point_cloud[i][c]);
-                assert!((g.is_nan() && e.is_nan()) || (g - e).abs() <= 1e-5, "{} pixel {i}: point {g} vs back-projected repair {e}", raw.cameras[v]);
+                assert!(
+                    (g.is_nan() && e.is_nan()) || (g - e).abs() <= 1e-5,
+                    "{} pixel {i}: point {g} vs back-projected repair {e}",
+                    raw.cameras[v]
+                );
             }
         }
         let differs = (0..n).filter(|&i| got[i] != corrupted[i]).count();
@@ -132,7 +171,9 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     }
     assert!(raw.mask("repaired").is_none());
     let repaired = fixed.mask("repaired").expect("mask_repaired");
-    let expect: Vec<u8> = (0..3 * n).map(|i| (raw.depth[i] == 0.0 && fixed.depth[i] > 0.0) as u8).collect();
+    let expect: Vec<u8> = (0..3 * n)
+        .map(|i| (raw.depth[i] == 0.0 && fixed.depth[i] > 0.0) as u8)
+        .collect();
     assert_eq!(repaired, expect);
     assert_eq!(repaired.iter().filter(|&&m| m == 1).count(), filled_total);
 
@@ -141,14 +182,29 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     assert!(json(&raw_run.join("config.json")).get("depth_repair").is_none());
     assert_eq!(json(&fixed_run.join("config.json"))["depth_repair"], "nearest");
     let s = json(&fixed_run.join("summary.json"));
-    assert_eq!(s["label"], format!("{DUMP}, RGB-D repaired depth (nearest) of corrupted depth (paper)"));
-    assert_eq!(json(&raw_run.join("summary.json"))["label"], format!("{DUMP}, RGB-D corrupted depth (paper)"));
-    let (e_raw, e_fixed) = (first_record(&raw_run)["depth_error"].clone(), first_record(&fixed_run)["depth_error"].clone());
+    assert_eq!(
+        s["label"],
+        format!("{DUMP}, RGB-D repaired depth (nearest) of corrupted depth (paper)")
+    );
+    assert_eq!(
+        json(&raw_run.join("summary.json"))["label"],
+        format!("{DUMP}, RGB-D corrupted depth (paper)")
+    );
+    let (e_raw, e_fixed) = (
+        first_record(&raw_run)["depth_error"].clone(),
+        first_record(&fixed_run)["depth_error"].clone(),
+    );
     assert_eq!(e_raw["views"], 3);
     assert_eq!(e_raw["miss"]["pixels"], e_fixed["miss"]["pixels"]);
-    assert!(e_raw["miss"]["pixels"].as_u64().unwrap() > 0 && e_raw["obs"]["sum_abs_m"].as_f64().unwrap() == 0.0, "{e_raw}");
+    assert!(
+        e_raw["miss"]["pixels"].as_u64().unwrap() > 0 && e_raw["obs"]["sum_abs_m"].as_f64().unwrap() == 0.0,
+        "{e_raw}"
+    );
     let mae = |e: &Value| e["miss"]["sum_abs_m"].as_f64().unwrap() / e["miss"]["pixels"].as_f64().unwrap();
-    assert!(mae(&e_fixed) < 0.5 * mae(&e_raw), "nearest should cut the missing pixels' error: {e_fixed} vs {e_raw}");
+    assert!(
+        mae(&e_fixed) < 0.5 * mae(&e_raw),
+        "nearest should cut the missing pixels' error: {e_fixed} vs {e_raw}"
+    );
     assert_eq!(s["depth_error"]["views"], 3);
 }
 
@@ -184,14 +240,39 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
     assert!(call("rgb").status.success());
     // Resuming with the same repair resumes; another repair is refused like any other configuration change.
     let again = call("rgb");
-    assert!(again.status.success() && String::from_utf8_lossy(&again.stdout).contains("1 resumed"), "{}", String::from_utf8_lossy(&again.stdout));
+    assert!(
+        again.status.success() && String::from_utf8_lossy(&again.stdout).contains("1 resumed"),
+        "{}",
+        String::from_utf8_lossy(&again.stdout)
+    );
     let other = call("nearest");
     let err = String::from_utf8_lossy(&other.stderr);
-    assert!(!other.status.success() && err.contains("different configuration") && err.contains("depth_repair"), "{err}");
+    assert!(
+        !other.status.success() && err.contains("different configuration") && err.contains("depth_repair"),
+        "{err}"
+    );
     let bad_dir = tmp.path().join("bad");
-    let o = harness(&["run", "--task", "lift_ball", "--episodes", "1", "--policy", DUMP, "--depth-repair", "bilateral", "--no-progress", "--out", bad_dir.to_str().unwrap()]);
+    let o = harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "1",
+        "--policy",
+        DUMP,
+        "--depth-repair",
+        "bilateral",
+        "--no-progress",
+        "--out",
+        bad_dir.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("unknown depth-repair method `bilateral`") && err.contains("valid: none, nearest, ipbasic, rgb"), "{err}");
+    assert!(
+        !o.status.success()
+            && err.contains("unknown depth-repair method `bilateral`")
+            && err.contains("valid: none, nearest, ipbasic, rgb"),
+        "{err}"
+    );
     assert!(!bad_dir.exists());
     // A repair of clean depth is allowed, with a note of what it fills.
     let clean = tmp.path().join("clean");
@@ -211,5 +292,10 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
         "--out",
         clean.to_str().unwrap(),
     ]);
-    assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).contains("without --depth-corruption fills only"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success()
+            && String::from_utf8_lossy(&o.stderr).contains("without --depth-corruption fills only"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }

@@ -15,24 +15,49 @@ use std::sync::{Arc, Mutex};
 const CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right"];
 
 fn run_ok(args: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_harness")).args(args).output().expect("harness runs");
-    assert!(o.status.success(), "harness {args:?} failed:\n{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .output()
+        .expect("harness runs");
+    assert!(
+        o.status.success(),
+        "harness {args:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 fn episodes(dir: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    std::fs::read_to_string(dir.join("episodes.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).map(|d| d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
     v.sort();
     v
 }
 
 fn has(s: &RecordingSummary, path: &str, component: &str) {
-    let e = s.entity(path).unwrap_or_else(|| panic!("no entity {path}; entities: {:?}", s.entities.keys().collect::<Vec<_>>()));
-    assert!(e.components.contains(component), "{path} lacks {component}: {:?}", e.components);
+    let e = s.entity(path).unwrap_or_else(|| {
+        panic!(
+            "no entity {path}; entities: {:?}",
+            s.entities.keys().collect::<Vec<_>>()
+        )
+    });
+    assert!(
+        e.components.contains(component),
+        "{path} lacks {component}: {:?}",
+        e.components
+    );
 }
 
 /// Runs next to the recorder and keeps what the policy was shown and the simulator's state after the last
@@ -69,12 +94,23 @@ impl EpisodeObserver for Tee {
             .iter()
             .map(|a| {
                 let ids = &robot.arms[a.index()];
-                (ids.bodies.iter().map(|&b| (b, sim.model.name(ObjKind::Body, b).to_string())).collect(), ids.tip_site)
+                (
+                    ids.bodies
+                        .iter()
+                        .map(|&b| (b, sim.model.name(ObjKind::Body, b).to_string()))
+                        .collect(),
+                    ids.tip_site,
+                )
             })
             .collect();
         self.inner.on_start(sim)
     }
-    fn on_episode(&mut self, info: &EpisodeInfo, stages: &[&'static str], state: &SimState) -> anyhow::Result<()> {
+    fn on_episode(
+        &mut self,
+        info: &EpisodeInfo,
+        stages: &[&'static str],
+        state: &SimState,
+    ) -> anyhow::Result<()> {
         self.inner.on_episode(info, stages, state)
     }
     fn on_clean_views(&mut self, step: u32, views: &[CameraObservation]) -> anyhow::Result<()> {
@@ -87,7 +123,13 @@ impl EpisodeObserver for Tee {
     fn on_tick(&mut self, state: &SimState, success: bool, stage: usize) {
         self.inner.on_tick(state, success, stage)
     }
-    fn on_keypose(&mut self, step: u32, action: &Action, outcome: &KeyposeOutcome, state: &SimState) -> anyhow::Result<()> {
+    fn on_keypose(
+        &mut self,
+        step: u32,
+        action: &Action,
+        outcome: &KeyposeOutcome,
+        state: &SimState,
+    ) -> anyhow::Result<()> {
         self.seen.lock().unwrap().last_state = Some(state.clone());
         self.inner.on_keypose(step, action, outcome, state)
     }
@@ -106,23 +148,53 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
     let dir = tmp.path().join("rrd");
     let mut config = harness::config::run_config("lift_ball", "oracle").unwrap();
     config.seed = 11;
-    config.depth_corruption = harness::corruption::parse_for_run("paper", &config.cameras, config.render.width, config.render.height).unwrap().text;
+    config.depth_corruption = harness::corruption::parse_for_run(
+        "paper",
+        &config.cameras,
+        config.render.width,
+        config.render.height,
+    )
+    .unwrap()
+    .text;
     config.depth_repair = "nearest".into();
-    let opts = RecordOptions { dir: dir.clone(), which: RecordWhich::All };
+    let opts = RecordOptions {
+        dir: dir.clone(),
+        which: RecordWhich::All,
+    };
     let seen = Arc::new(Mutex::new(Seen::default()));
-    let tee = Tee { inner: EpisodeRecorder::new(opts, &config), seen: seen.clone() };
+    let tee = Tee {
+        inner: EpisodeRecorder::new(opts, &config),
+        seen: seen.clone(),
+    };
     let spec = tasks::find("lift_ball").unwrap();
-    let mut w = Worker::with_observer(spec, policy::make_builtin("oracle").unwrap(), &config, Some(Box::new(tee))).unwrap();
+    let mut w = Worker::with_observer(
+        spec,
+        policy::make_builtin("oracle").unwrap(),
+        &config,
+        Some(Box::new(tee)),
+    )
+    .unwrap();
     let ep = w.run_episode(0).unwrap();
     let keyposes = ep.keyposes as usize;
-    assert!(ep.success, "the oracle should lift the ball: {:?}", ep.failure_reason);
-    assert_eq!(files(&dir.join("lift_ball")), vec!["ep0000.rrd".to_string()], "one finished file, no partial left");
+    assert!(
+        ep.success,
+        "the oracle should lift the ball: {:?}",
+        ep.failure_reason
+    );
+    assert_eq!(
+        files(&dir.join("lift_ball")),
+        vec!["ep0000.rrd".to_string()],
+        "one finished file, no partial left"
+    );
     let s = read(&harness::recording::episode_path(&dir, "lift_ball", 0)).unwrap();
     assert_eq!(s.application_id.as_deref(), Some(record::APPLICATION_ID));
     let seen = seen.lock().unwrap();
     assert_eq!(seen.observations.len(), keyposes);
     let obs0 = &seen.observations[0];
-    assert_eq!(obs0.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), CAMERAS);
+    assert_eq!(
+        obs0.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(),
+        CAMERAS
+    );
 
     // Cameras: pose, pinhole, RGB and depth once per observation (one per keypose), on both timelines; the
     // corrupted and repaired run also holds the clean and the corrupted depth, the paper preset's masks and
@@ -143,45 +215,110 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
         ] {
             let path = format!("{base}/{sub}");
             has(&s, &path, component);
-            assert_eq!(s.rows(&path, component), keyposes, "{path}: one frame per keypose");
+            assert_eq!(
+                s.rows(&path, component),
+                keyposes,
+                "{path}: one frame per keypose"
+            );
             let t = &s.entity(&path).unwrap().timelines;
-            assert!(t.contains(record::STEP) && t.contains(record::SIM_TIME), "{path} timelines {t:?}");
+            assert!(
+                t.contains(record::STEP) && t.contains(record::SIM_TIME),
+                "{path} timelines {t:?}"
+            );
             // Every frame has the view's size.
             let sizes = &s.image_sizes[&path];
             assert_eq!(sizes.len(), keyposes, "{path}");
-            assert!(sizes.iter().all(|&wh| wh == [view.width as u32, view.height as u32]), "{path}: sizes {sizes:?}");
+            assert!(
+                sizes
+                    .iter()
+                    .all(|&wh| wh == [view.width as u32, view.height as u32]),
+                "{path}: sizes {sizes:?}"
+            );
         }
         assert_eq!(s.rows(&base, "Pinhole:image_from_camera"), keyposes);
         // RGB and depth are exactly what the policy was shown at the first keypose (depth: the repaired one,
         // bit for bit); the corrupted depth is that with the repaired pixels invalid, and the clean render
         // has more valid pixels than the corrupted depth (the paper preset removed pixels).
         assert_eq!(s.first_image[&format!("{base}/rgb")], view.rgb, "{base}/rgb");
-        let depth: Vec<f32> = s.first_image[&format!("{base}/depth")].chunks(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+        let depth: Vec<f32> = s.first_image[&format!("{base}/depth")]
+            .chunks(4)
+            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
         assert_eq!(depth.len(), view.width * view.height);
-        assert!(depth.iter().zip(&view.depth).all(|(a, b)| a.to_bits() == b.to_bits()), "{base}/depth is not what the policy saw");
-        let clean: Vec<f32> = s.first_image[&format!("{base}/depth_clean")].chunks(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
-        let corrupted: Vec<f32> = s.first_image[&format!("{base}/depth_corrupted")].chunks(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
-        let filled = &view.masks.iter().find(|m| m.name == "repaired").expect("the repair's mask").pixels;
+        assert!(
+            depth
+                .iter()
+                .zip(&view.depth)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{base}/depth is not what the policy saw"
+        );
+        let clean: Vec<f32> = s.first_image[&format!("{base}/depth_clean")]
+            .chunks(4)
+            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        let corrupted: Vec<f32> = s.first_image[&format!("{base}/depth_corrupted")]
+            .chunks(4)
+            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        let filled = &view
+            .masks
+            .iter()
+            .find(|m| m.name == "repaired")
+            .expect("the repair's mask")
+            .pixels;
         assert!(filled.iter().any(|&f| f), "{base}: the repair filled nothing");
         for (i, &z) in corrupted.iter().enumerate() {
             let want = if filled[i] { 0.0 } else { view.depth[i] };
-            assert_eq!(z.to_bits(), want.to_bits(), "{base} pixel {i}: corrupted {z}, repaired {} (filled {})", view.depth[i], filled[i]);
+            assert_eq!(
+                z.to_bits(),
+                want.to_bits(),
+                "{base} pixel {i}: corrupted {z}, repaired {} (filled {})",
+                view.depth[i],
+                filled[i]
+            );
         }
         let valid = |d: &[f32]| d.iter().filter(|&&z| z > 0.0).count();
-        assert!(clean.iter().zip(&corrupted).any(|(a, b)| a != b), "{base}: clean and corrupted depth are the same");
-        assert!(valid(&clean) > valid(&corrupted), "{base}: corruption removes pixels");
-        assert!(valid(&view.depth) > valid(&corrupted), "{base}: the repair fills pixels");
+        assert!(
+            clean.iter().zip(&corrupted).any(|(a, b)| a != b),
+            "{base}: clean and corrupted depth are the same"
+        );
+        assert!(
+            valid(&clean) > valid(&corrupted),
+            "{base}: corruption removes pixels"
+        );
+        assert!(
+            valid(&view.depth) > valid(&corrupted),
+            "{base}: the repair fills pixels"
+        );
         // The pinhole is the observation's intrinsics (principal point +0.5 px: Rerun's pixel centres sit at
-        // +0.5, OpenCV's at 0), and the camera's pose the observation's extrinsics, at every keypose (the wrist
+        // +0.5, OpenCV's at 0), and the camera's pose the observation's extrinsics, at every keypose (the
+        // wrist
         // cameras move).
         for (k, obs) in seen.observations.iter().enumerate() {
             let v = obs.cameras.iter().find(|c| c.name == view.name).unwrap();
             let i = v.intrinsics;
             let pin = s.pinholes[&base][k];
-            let want = [i[0][0], 0.0, 0.0, 0.0, i[1][1], 0.0, i[0][2] + 0.5, i[1][2] + 0.5, 1.0];
-            assert!(pin.iter().zip(want).all(|(g, w)| close(*g as f64, w, 1e-3)), "{base} step {k}: pinhole {pin:?} vs intrinsics {i:?}");
+            let want = [
+                i[0][0],
+                0.0,
+                0.0,
+                0.0,
+                i[1][1],
+                0.0,
+                i[0][2] + 0.5,
+                i[1][2] + 0.5,
+                1.0,
+            ];
+            assert!(
+                pin.iter().zip(want).all(|(g, w)| close(*g as f64, w, 1e-3)),
+                "{base} step {k}: pinhole {pin:?} vs intrinsics {i:?}"
+            );
             let t = s.translations[&base][k];
-            assert!((0..3).all(|r| close(t[r] as f64, v.extrinsics[r][3], 1e-5)), "{base} step {k}: at {t:?}, observation says {:?}", v.extrinsics);
+            assert!(
+                (0..3).all(|r| close(t[r] as f64, v.extrinsics[r][3], 1e-5)),
+                "{base} step {k}: at {t:?}, observation says {:?}",
+                v.extrinsics
+            );
         }
     }
     // The fused cloud: one per keypose, coloured.
@@ -197,34 +334,63 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
         assert!(links.len() >= 8, "{arm}: links {links:?}");
         for (body, name) in links {
             let path = record::link(arm, name);
-            assert!(s.rows(&path, "Transform3D:translation") > keyposes, "{path} is logged at every control tick");
+            assert!(
+                s.rows(&path, "Transform3D:translation") > keyposes,
+                "{path} is logged at every control tick"
+            );
             // The last pose logged is the simulator's after the last keypose.
             let t = s.translations[&path].last().unwrap();
-            assert!((0..3).all(|r| close(t[r] as f64, last.xpos[*body][r], 1e-5)), "{path}: recorded {t:?}, simulator {:?}", last.xpos[*body]);
+            assert!(
+                (0..3).all(|r| close(t[r] as f64, last.xpos[*body][r], 1e-5)),
+                "{path}: recorded {t:?}, simulator {:?}",
+                last.xpos[*body]
+            );
         }
         has(&s, &format!("{base}/tool"), "TransformAxes3D:axis_length");
         assert!(s.rows(&format!("{base}/tool"), "Transform3D:mat3x3") > keyposes);
         let t = s.translations[&format!("{base}/tool")].last().unwrap();
-        assert!((0..3).all(|r| close(t[r] as f64, last.site_xpos[*tip][r], 1e-5)), "{arm} tool");
+        assert!(
+            (0..3).all(|r| close(t[r] as f64, last.site_xpos[*tip][r], 1e-5)),
+            "{arm} tool"
+        );
         for sub in ["target", "reached"] {
-            assert_eq!(s.rows(&format!("{base}/{sub}"), "Transform3D:translation"), keyposes, "{arm} {sub}");
+            assert_eq!(
+                s.rows(&format!("{base}/{sub}"), "Transform3D:translation"),
+                keyposes,
+                "{arm} {sub}"
+            );
         }
         // Each keypose's target is the action's position, and `reached` where the tool got.
         for (k, kp) in ep.keypose_log.iter().enumerate() {
             let target = s.translations[&format!("{base}/target")][k];
             let want = kp.action.arm(Arm::BOTH[a]).position;
-            assert!((0..3).all(|r| close(target[r] as f64, want[r], 1e-5)), "{arm} target {k}: {target:?} vs {want:?}");
+            assert!(
+                (0..3).all(|r| close(target[r] as f64, want[r], 1e-5)),
+                "{arm} target {k}: {target:?} vs {want:?}"
+            );
         }
         has(&s, &format!("{base}/target_error"), "LineStrips3D:strips");
         let opening = &s.scalars[&record::plot(arm, "gripper_opening")];
         // A gripper closed with nothing between its fingers presses them past 0 by up to a few tenths of a
         // millimetre (the joint limit is a soft constraint).
-        assert!(opening.iter().all(|&o| (-0.001..=0.09).contains(&o)) && opening.len() > keyposes, "{arm} gripper opening {opening:?}");
-        assert_eq!(s.scalars[&record::plot(arm, "gripper_open_command")].len(), keyposes);
-        assert!(s.scalars.contains_key(&record::plot(arm, "position_error")), "{arm} position error");
+        assert!(
+            opening.iter().all(|&o| (-0.001..=0.09).contains(&o)) && opening.len() > keyposes,
+            "{arm} gripper opening {opening:?}"
+        );
+        assert_eq!(
+            s.scalars[&record::plot(arm, "gripper_open_command")].len(),
+            keyposes
+        );
+        assert!(
+            s.scalars.contains_key(&record::plot(arm, "position_error")),
+            "{arm} position error"
+        );
     }
     let command = |arm| s.scalars[&record::plot(arm, "gripper_open_command")].clone();
-    assert!(command("left").contains(&0.0) || command("right").contains(&0.0), "a gripper closes to lift the ball");
+    assert!(
+        command("left").contains(&0.0) || command("right").contains(&0.0),
+        "a gripper closes to lift the ball"
+    );
 
     // The success condition over time: false first, true at the end; the stage reached rises to every stage.
     let success = &s.scalars[record::SUCCESS];
@@ -241,7 +407,11 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
     assert_eq!(s.texts[record::INSTRUCTION], vec![ep.instruction.clone()]);
     assert!(log.iter().any(|l| l.starts_with("stages: 1 ")), "{log:?}");
     for k in 1..=ep.stages {
-        assert!(log.iter().any(|l| l.starts_with(&format!("stage {k}/{} reached", ep.stages))), "stage {k} in {log:?}");
+        assert!(
+            log.iter()
+                .any(|l| l.starts_with(&format!("stage {k}/{} reached", ep.stages))),
+            "stage {k} in {log:?}"
+        );
     }
     assert!(log.last().unwrap().starts_with("success"), "{log:?}");
     assert_eq!(log.iter().filter(|l| l.starts_with("keypose ")).count(), keyposes);
@@ -249,16 +419,41 @@ fn a_recorded_lift_ball_episode_holds_every_entity() {
 
 /// `harness run` of lift_ball at seed 12 with the front camera, recording `which` episodes to `rec`; `policy`
 /// and `max_keyposes` of None keep the defaults (the oracle, 25).
-fn run_recorded(episodes: u32, policy: Option<&str>, max_keyposes: Option<u32>, out: &Path, rec: &Path, which: &str) {
+fn run_recorded(
+    episodes: u32,
+    policy: Option<&str>,
+    max_keyposes: Option<u32>,
+    out: &Path,
+    rec: &Path,
+    which: &str,
+) {
     let (episodes, max_keyposes) = (episodes.to_string(), max_keyposes.map(|k| k.to_string()));
-    let mut args = vec!["run", "--task", "lift_ball", "--episodes", &episodes, "--seed", "12", "--no-progress", "--cameras", "front"];
+    let mut args = vec![
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        &episodes,
+        "--seed",
+        "12",
+        "--no-progress",
+        "--cameras",
+        "front",
+    ];
     if let Some(p) = policy {
         args.extend(["--policy", p]);
     }
     if let Some(k) = &max_keyposes {
         args.extend(["--max-keyposes", k]);
     }
-    args.extend(["--out", out.to_str().unwrap(), "--record", rec.to_str().unwrap(), "--record-episodes", which]);
+    args.extend([
+        "--out",
+        out.to_str().unwrap(),
+        "--record",
+        rec.to_str().unwrap(),
+        "--record-episodes",
+        which,
+    ]);
     run_ok(&args);
 }
 
@@ -268,20 +463,60 @@ fn only_the_chosen_episodes_and_failures_are_kept() {
     // Failures only: the oracle's successes are written while they run and deleted, noop's failures kept.
     let rec = tmp.path().join("rrd");
     run_recorded(2, None, None, &tmp.path().join("ok"), &rec, "failures");
-    assert!(episodes(&tmp.path().join("ok")).iter().all(|e| e["success"].as_bool().unwrap()));
-    assert!(files(&rec.join("lift_ball")).is_empty(), "successes are not kept: {:?}", files(&rec.join("lift_ball")));
-    run_recorded(2, Some("noop"), Some(2), &tmp.path().join("noop"), &rec, "failures");
-    assert_eq!(files(&rec.join("lift_ball")), vec!["ep0000.rrd".to_string(), "ep0001.rrd".to_string()]);
+    assert!(episodes(&tmp.path().join("ok"))
+        .iter()
+        .all(|e| e["success"].as_bool().unwrap()));
+    assert!(
+        files(&rec.join("lift_ball")).is_empty(),
+        "successes are not kept: {:?}",
+        files(&rec.join("lift_ball"))
+    );
+    run_recorded(
+        2,
+        Some("noop"),
+        Some(2),
+        &tmp.path().join("noop"),
+        &rec,
+        "failures",
+    );
+    assert_eq!(
+        files(&rec.join("lift_ball")),
+        vec!["ep0000.rrd".to_string(), "ep0001.rrd".to_string()]
+    );
     let s = read(&rec.join("lift_ball/ep0001.rrd")).unwrap();
-    assert!(s.texts[record::LOG].last().unwrap().contains("failure after 2 keyposes: no success within 2 keyposes"), "{:?}", s.texts[record::LOG]);
-    assert_eq!(s.scalars[record::SUCCESS].last(), Some(&0.0), "a failure's success condition ends false");
-    assert!(s.texts[record::LOG].iter().any(|l| l.starts_with("stage 0/")), "the stage reached: {:?}", s.texts[record::LOG]);
-    assert_eq!(s.rows(&format!("{}/rgb", record::camera("front")), "Image:buffer"), 2);
-    assert!(s.entity(&record::camera("wrist_left")).is_none(), "only the run's cameras are recorded");
+    assert!(
+        s.texts[record::LOG]
+            .last()
+            .unwrap()
+            .contains("failure after 2 keyposes: no success within 2 keyposes"),
+        "{:?}",
+        s.texts[record::LOG]
+    );
+    assert_eq!(
+        s.scalars[record::SUCCESS].last(),
+        Some(&0.0),
+        "a failure's success condition ends false"
+    );
+    assert!(
+        s.texts[record::LOG].iter().any(|l| l.starts_with("stage 0/")),
+        "the stage reached: {:?}",
+        s.texts[record::LOG]
+    );
+    assert_eq!(
+        s.rows(&format!("{}/rgb", record::camera("front")), "Image:buffer"),
+        2
+    );
+    assert!(
+        s.entity(&record::camera("wrist_left")).is_none(),
+        "only the run's cameras are recorded"
+    );
     // An explicit list: only those episodes.
     let chosen = tmp.path().join("chosen");
     run_recorded(3, Some("noop"), Some(1), &tmp.path().join("list"), &chosen, "0,2");
-    assert_eq!(files(&chosen.join("lift_ball")), vec!["ep0000.rrd".to_string(), "ep0002.rrd".to_string()]);
+    assert_eq!(
+        files(&chosen.join("lift_ball")),
+        vec!["ep0000.rrd".to_string(), "ep0002.rrd".to_string()]
+    );
 }
 
 #[test]
@@ -290,20 +525,45 @@ fn a_replayed_episode_is_recorded_from_its_record_alone() {
     let out = tmp.path().join("run");
     let rec = tmp.path().join("rrd");
     // A run without a recording; the recording is made afterwards, by replaying the record.
-    run_ok(&["run", "--task", "lift_ball", "--episodes", "1", "--seed", "3636", "--no-progress", "--out", out.to_str().unwrap()]);
+    run_ok(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "1",
+        "--seed",
+        "3636",
+        "--no-progress",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let ep = &episodes(&out)[0];
     let keyposes = ep["keyposes"].as_u64().unwrap() as usize;
-    let text = run_ok(&["replay", out.to_str().unwrap(), "--episode", "0", "--no-frames", "--record", rec.to_str().unwrap()]);
+    let text = run_ok(&[
+        "replay",
+        out.to_str().unwrap(),
+        "--episode",
+        "0",
+        "--no-frames",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
     assert!(text.contains("1/1 episodes reproduce their records"), "{text}");
     let s = read(&rec.join("lift_ball/ep0000.rrd")).unwrap();
     let log = &s.texts[record::LOG];
     let ends_as_recorded = if ep["success"].as_bool().unwrap() {
-        log.iter().any(|l| l.starts_with("success:") && l.contains(&format!("({keyposes} keyposes)")))
+        log.iter()
+            .any(|l| l.starts_with("success:") && l.contains(&format!("({keyposes} keyposes)")))
     } else {
-        log.iter().any(|l| l.contains(&format!("failure after {keyposes} keyposes")))
+        log.iter()
+            .any(|l| l.contains(&format!("failure after {keyposes} keyposes")))
     };
     assert!(ends_as_recorded, "the recording ends as the record: {log:?}");
     for camera in CAMERAS {
-        assert_eq!(s.rows(&format!("{}/rgb", record::camera(camera)), "Image:buffer"), keyposes, "{camera}: the run's cameras, one frame per keypose");
+        assert_eq!(
+            s.rows(&format!("{}/rgb", record::camera(camera)), "Image:buffer"),
+            keyposes,
+            "{camera}: the run's cameras, one frame per keypose"
+        );
     }
 }

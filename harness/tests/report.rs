@@ -28,14 +28,24 @@ struct Browser {
 
 fn find_browser() -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
-    ["chromium", "chromium-browser", "google-chrome"].iter().flat_map(|b| std::env::split_paths(&path).map(move |d| d.join(b))).find(|p| p.is_file())
+    ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .flat_map(|b| std::env::split_paths(&path).map(move |d| d.join(b)))
+        .find(|p| p.is_file())
 }
 
 impl Browser {
     fn launch(binary: &Path) -> Browser {
         let profile = tempfile::tempdir().unwrap();
         let mut child = Command::new(binary)
-            .args(["--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run", "--remote-debugging-port=0", "--window-size=1280,1600"])
+            .args([
+                "--headless=new",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--no-first-run",
+                "--remote-debugging-port=0",
+                "--window-size=1280,1600",
+            ])
             .arg(format!("--user-data-dir={}", profile.path().display()))
             .arg("about:blank")
             .stdout(Stdio::null())
@@ -51,14 +61,33 @@ impl Browser {
                 }
             }
         });
-        let url = rx.recv_timeout(Duration::from_secs(120)).expect("chromium did not print its DevTools address within 120 s");
+        let url = rx
+            .recv_timeout(Duration::from_secs(120))
+            .expect("chromium did not print its DevTools address within 120 s");
         let (ws, _) = tungstenite::connect(url.as_str()).unwrap();
         if let MaybeTlsStream::Plain(s) = ws.get_ref() {
             s.set_read_timeout(Some(Duration::from_secs(120))).unwrap();
         }
-        let mut b = Browser { child, ws, session: String::new(), next_id: 0, errors: Vec::new(), _profile: profile };
-        let target = b.call("Target.createTarget", json!({ "url": "about:blank" }), false)["targetId"].as_str().unwrap().to_string();
-        b.session = b.call("Target.attachToTarget", json!({ "targetId": target, "flatten": true }), false)["sessionId"].as_str().unwrap().to_string();
+        let mut b = Browser {
+            child,
+            ws,
+            session: String::new(),
+            next_id: 0,
+            errors: Vec::new(),
+            _profile: profile,
+        };
+        let target = b.call("Target.createTarget", json!({ "url": "about:blank" }), false)["targetId"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        b.session = b.call(
+            "Target.attachToTarget",
+            json!({ "targetId": target, "flatten": true }),
+            false,
+        )["sessionId"]
+            .as_str()
+            .unwrap()
+            .to_string();
         for domain in ["Runtime.enable", "Log.enable", "Page.enable"] {
             b.call(domain, json!({}), true);
         }
@@ -68,7 +97,11 @@ impl Browser {
     /// Reads one protocol message; events are checked for errors as they pass.
     fn read(&mut self) -> Value {
         loop {
-            match self.ws.read().expect("the DevTools connection closed or timed out") {
+            match self
+                .ws
+                .read()
+                .expect("the DevTools connection closed or timed out")
+            {
                 Message::Text(t) => {
                     let v: Value = serde_json::from_str(&t).unwrap();
                     self.note_event(&v);
@@ -83,9 +116,15 @@ impl Browser {
     fn note_event(&mut self, v: &Value) {
         let p = &v["params"];
         match v["method"].as_str() {
-            Some("Runtime.exceptionThrown") => self.errors.push(format!("exception: {}", p["exceptionDetails"])),
-            Some("Runtime.consoleAPICalled") if p["type"] == "error" || p["type"] == "assert" => self.errors.push(format!("console.{}: {}", p["type"], p["args"])),
-            Some("Log.entryAdded") if p["entry"]["level"] == "error" => self.errors.push(format!("log: {} {}", p["entry"]["text"], p["entry"]["url"])),
+            Some("Runtime.exceptionThrown") => {
+                self.errors.push(format!("exception: {}", p["exceptionDetails"]))
+            }
+            Some("Runtime.consoleAPICalled") if p["type"] == "error" || p["type"] == "assert" => {
+                self.errors.push(format!("console.{}: {}", p["type"], p["args"]))
+            }
+            Some("Log.entryAdded") if p["entry"]["level"] == "error" => self
+                .errors
+                .push(format!("log: {} {}", p["entry"]["text"], p["entry"]["url"])),
             _ => {}
         }
     }
@@ -122,8 +161,16 @@ impl Browser {
     }
 
     fn eval(&mut self, js: &str) -> Value {
-        let r = self.call("Runtime.evaluate", json!({ "expression": js, "returnByValue": true }), true);
-        assert!(r.get("exceptionDetails").is_none(), "{js}: {}", r["exceptionDetails"]);
+        let r = self.call(
+            "Runtime.evaluate",
+            json!({ "expression": js, "returnByValue": true }),
+            true,
+        );
+        assert!(
+            r.get("exceptionDetails").is_none(),
+            "{js}: {}",
+            r["exceptionDetails"]
+        );
         r["result"]["value"].clone()
     }
 }
@@ -153,7 +200,22 @@ fn the_report_of_a_13_task_run_and_a_sweep_opens_in_a_browser_with_its_numbers_a
     let sweep = tmp.path().join("sweep");
     let out = tmp.path().join("report");
     // noop fails every episode, so every task gets a filmstrip; two keyposes keep it short.
-    run_ok(&["run", "--task", "all", "--policy", "noop", "--episodes", "1", "--max-keyposes", "2", "--seed", "3535", "--no-progress", "--out", run.to_str().unwrap()]);
+    run_ok(&[
+        "run",
+        "--task",
+        "all",
+        "--policy",
+        "noop",
+        "--episodes",
+        "1",
+        "--max-keyposes",
+        "2",
+        "--seed",
+        "3535",
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
     run_ok(&[
         "sweep",
         "--task",
@@ -172,28 +234,75 @@ fn the_report_of_a_13_task_run_and_a_sweep_opens_in_a_browser_with_its_numbers_a
         "--out",
         sweep.to_str().unwrap(),
     ]);
-    let o = run_ok(&["report", run.to_str().unwrap(), sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run_ok(&[
+        "report",
+        run.to_str().unwrap(),
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let line = String::from_utf8_lossy(&o.stdout).to_string();
     assert!(line.contains("13 task pages, 13 filmstrips"), "{line}");
 
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
-    let expected: Vec<(String, u64, u64)> =
-        summary["tasks"].as_array().unwrap().iter().map(|s| (s["task"].as_str().unwrap().to_string(), s["successes"].as_u64().unwrap(), s["episodes"].as_u64().unwrap())).collect();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let expected: Vec<(String, u64, u64)> = summary["tasks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s["task"].as_str().unwrap().to_string(),
+                s["successes"].as_u64().unwrap(),
+                s["episodes"].as_u64().unwrap(),
+            )
+        })
+        .collect();
     assert_eq!(expected.len(), 13);
 
     let mut browser = Browser::launch(&binary);
     browser.open(&out.join("index.html"));
     let facts: Value = serde_json::from_str(browser.eval(PAGE_FACTS).as_str().unwrap()).unwrap();
-    let counts: Vec<(String, u64, u64)> =
-        facts["counts"].as_array().unwrap().iter().map(|c| (c[0].as_str().unwrap().into(), c[1].as_u64().unwrap(), c[2].as_u64().unwrap())).collect();
+    let counts: Vec<(String, u64, u64)> = facts["counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c[0].as_str().unwrap().into(),
+                c[1].as_u64().unwrap(),
+                c[2].as_u64().unwrap(),
+            )
+        })
+        .collect();
     assert_eq!(counts, expected, "the index's success counts are the summary's");
     let images = facts["images"].as_array().unwrap();
-    assert!(images.iter().any(|i| i["src"].as_str().unwrap().ends_with("robustness.png")), "the sweep's plot is on the index");
-    assert!(images.iter().all(|i| i["ok"] == true), "an image of the index did not load: {images:?}");
-    let text = browser.eval("document.body.innerText").as_str().unwrap().to_string();
-    assert!(text.contains("Table 1") && text.contains("3DFA"), "Table 1 with the cited rows");
+    assert!(
+        images
+            .iter()
+            .any(|i| i["src"].as_str().unwrap().ends_with("robustness.png")),
+        "the sweep's plot is on the index"
+    );
+    assert!(
+        images.iter().all(|i| i["ok"] == true),
+        "an image of the index did not load: {images:?}"
+    );
+    let text = browser
+        .eval("document.body.innerText")
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(
+        text.contains("Table 1") && text.contains("3DFA"),
+        "Table 1 with the cited rows"
+    );
 
-    let pages: Vec<String> = facts["links"].as_array().unwrap().iter().map(|l| l.as_str().unwrap().to_string()).collect();
+    let pages: Vec<String> = facts["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap().to_string())
+        .collect();
     assert_eq!(pages.len(), 13, "{pages:?}");
     let mut strip_images = 0;
     for (page, (task, successes, episodes)) in pages.iter().zip(&expected) {
@@ -203,7 +312,10 @@ fn the_report_of_a_13_task_run_and_a_sweep_opens_in_a_browser_with_its_numbers_a
         let images = facts["images"].as_array().unwrap();
         // Two keyposes, then the end: three views of the failed episode.
         assert_eq!(images.len(), 3, "{page}: {images:?}");
-        assert!(images.iter().all(|i| i["ok"] == true), "{page}: an image did not load: {images:?}");
+        assert!(
+            images.iter().all(|i| i["ok"] == true),
+            "{page}: an image did not load: {images:?}"
+        );
         strip_images += images.len();
     }
     assert_eq!(strip_images, 39);
@@ -212,10 +324,23 @@ fn the_report_of_a_13_task_run_and_a_sweep_opens_in_a_browser_with_its_numbers_a
     // The check can fail: a missing image is seen as not loaded, and as a console error.
     let first = out.join(&pages[0]);
     let html = std::fs::read_to_string(&first).unwrap();
-    let img = html.split("<img src=\"").nth(1).unwrap().split('"').next().unwrap();
+    let img = html
+        .split("<img src=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
     std::fs::remove_file(first.parent().unwrap().join(img)).unwrap();
     browser.open(&first);
     let facts: Value = serde_json::from_str(browser.eval(PAGE_FACTS).as_str().unwrap()).unwrap();
-    assert!(facts["images"].as_array().unwrap().iter().any(|i| i["ok"] == false));
-    assert!(!browser.errors.is_empty(), "a missing image shows as a console error");
+    assert!(facts["images"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|i| i["ok"] == false));
+    assert!(
+        !browser.errors.is_empty(),
+        "a missing image shows as a console error"
+    );
 }

@@ -1,6 +1,7 @@
 //! Stopping a run or a sweep by signal, with the real harness binary, real worker processes and MuJoCo:
 //! SIGINT or SIGTERM to the harness process alone (as `timeout -s INT`, a job manager or scancel send it),
-//! or SIGINT to its whole process group (Ctrl-C), stops it after the episodes in flight; it exits 130 or 143, prints one line naming the episodes kept and
+//! or SIGINT to its whole process group (Ctrl-C), stops it after the episodes in flight; it exits 130 or 143,
+//! prints one line naming the episodes kept and
 //! the command that resumes, no error from any child, and leaves no worker process behind. The same command
 //! then completes the run: every episode exactly once, each record as an uninterrupted run's.
 
@@ -18,18 +19,27 @@ const SEED: &str = "8111";
 const EPISODES: u64 = 200;
 
 fn lines(path: &Path) -> usize {
-    std::fs::read_to_string(path).map(|s| s.lines().count()).unwrap_or(0)
+    std::fs::read_to_string(path)
+        .map(|s| s.lines().count())
+        .unwrap_or(0)
 }
 
 /// Records by episode, without what depends on the machine's speed; panics on a duplicate.
 fn records(dir: &Path) -> BTreeMap<u64, Value> {
     let mut m = BTreeMap::new();
-    for l in std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap().lines() {
+    for l in std::fs::read_to_string(dir.join("episodes.jsonl"))
+        .unwrap()
+        .lines()
+    {
         let mut v: Value = serde_json::from_str(l).unwrap();
         let o = v.as_object_mut().unwrap();
         o.remove("wall_s");
         o.remove("timings");
-        assert!(m.insert(o["episode"].as_u64().unwrap(), v).is_none(), "an episode recorded twice in {}", dir.display());
+        assert!(
+            m.insert(o["episode"].as_u64().unwrap(), v).is_none(),
+            "an episode recorded twice in {}",
+            dir.display()
+        );
     }
     m
 }
@@ -38,9 +48,15 @@ fn records(dir: &Path) -> BTreeMap<u64, Value> {
 fn children(pid: u32) -> Vec<u32> {
     let mut out = Vec::new();
     for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(p) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let Ok(stat) = std::fs::read_to_string(format!("/proc/{p}/stat")) else { continue };
-        let Some(after) = stat.rfind(')').map(|i| &stat[i + 1..]) else { continue };
+        let Ok(p) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{p}/stat")) else {
+            continue;
+        };
+        let Some(after) = stat.rfind(')').map(|i| &stat[i + 1..]) else {
+            continue;
+        };
         let ppid: Option<u32> = after.split_whitespace().nth(1).and_then(|x| x.parse().ok());
         if ppid == Some(pid) {
             out.push(p);
@@ -53,7 +69,14 @@ fn children(pid: u32) -> Vec<u32> {
 /// (which a terminal's Ctrl-C signals whole).
 fn spawn(args: &[String]) -> Child {
     use std::os::unix::process::CommandExt;
-    Command::new(env!("CARGO_BIN_EXE_harness")).current_dir(root()).args(args).process_group(0).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_harness"))
+        .current_dir(root())
+        .args(args)
+        .process_group(0)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 /// Whom a signal goes to.
@@ -87,45 +110,93 @@ fn reference() -> &'static BTreeMap<u64, Value> {
         let tmp = tempfile::tempdir().unwrap();
         let out = tmp.path().join("reference");
         let n = EPISODES.to_string();
-        run_ok(&["run", "--task", "lift_ball", "--episodes", &n, "--workers", "2", "--seed", SEED, "--no-progress", "--out", out.to_str().unwrap()]);
+        run_ok(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            &n,
+            "--workers",
+            "2",
+            "--seed",
+            SEED,
+            "--no-progress",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         records(&out)
     })
 }
 
 /// Starts the command, waits until `progress` (the records written so far) reaches `after`, sends `signal`
 /// to the harness process alone or its group, and checks how it stopped. Returns the kept count.
-fn interrupt(args: &[String], progress: &dyn Fn() -> usize, after: usize, (signal, to): (i32, To), dir: &Path, workers_as_processes: bool) -> usize {
+fn interrupt(
+    args: &[String],
+    progress: &dyn Fn() -> usize,
+    after: usize,
+    (signal, to): (i32, To),
+    dir: &Path,
+    workers_as_processes: bool,
+) -> usize {
     let child = spawn(args);
     let pid = child.id();
     let t0 = Instant::now();
     while progress() < after {
-        assert!(t0.elapsed() < Duration::from_secs(600), "the run wrote no records");
+        assert!(
+            t0.elapsed() < Duration::from_secs(600),
+            "the run wrote no records"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let kids = children(pid);
     if workers_as_processes {
         assert_eq!(kids.len(), 2, "two worker processes should be running: {kids:?}");
     }
-    let target = if to == To::Group { -(pid as i32) } else { pid as i32 };
+    let target = if to == To::Group {
+        -(pid as i32)
+    } else {
+        pid as i32
+    };
     assert_eq!(unsafe { libc::kill(target, signal) }, 0);
     let out = wait_bounded(child, Duration::from_secs(120));
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(128 + signal), "exit status; stderr:\n{err}");
+    assert_eq!(
+        out.status.code(),
+        Some(128 + signal),
+        "exit status; stderr:\n{err}"
+    );
     let kept = progress();
-    assert!(kept < EPISODES as usize, "the signal came too late to stop anything");
-    let name = if signal == libc::SIGINT { "SIGINT" } else { "SIGTERM" };
+    assert!(
+        kept < EPISODES as usize,
+        "the signal came too late to stop anything"
+    );
+    let name = if signal == libc::SIGINT {
+        "SIGINT"
+    } else {
+        "SIGTERM"
+    };
     let what = &args[0];
     // The notes a command prints as it starts (the sweep's: the oracle sees no cameras) are not the stop's.
-    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty() && !l.starts_with("harness: note:")).collect();
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with("harness: note:"))
+        .collect();
     let resume = format!("{} {}", env!("CARGO_BIN_EXE_harness"), args.join(" "));
     let expected =
         format!("harness: {what} stopped by {name} after the episodes in flight finished; {kept} episodes are kept in {}; resume with the same command: {resume}", dir.display());
-    assert_eq!(lines, vec![expected.as_str()], "one line naming the kept episodes and the resume command");
+    assert_eq!(
+        lines,
+        vec![expected.as_str()],
+        "one line naming the kept episodes and the resume command"
+    );
     for bad in ["error", "traceback", "broken pipe", "keyboardinterrupt"] {
         assert!(!err.to_lowercase().contains(bad), "`{bad}` in stderr:\n{err}");
     }
     for k in kids {
-        assert!(!Path::new(&format!("/proc/{k}")).exists(), "worker process {k} outlived the harness");
+        assert!(
+            !Path::new(&format!("/proc/{k}")).exists(),
+            "worker process {k} outlived the harness"
+        );
     }
     kept
 }
@@ -133,21 +204,48 @@ fn interrupt(args: &[String], progress: &dyn Fn() -> usize, after: usize, (signa
 fn stop_and_resume_a_run(mode: &str, signal: (i32, To)) {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("run");
-    let args: Vec<String> = ["run", "--task", "lift_ball", "--episodes", &EPISODES.to_string(), "--workers", "2", "--worker-mode", mode, "--seed", SEED, "--no-progress", "--out"]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([dir.to_str().unwrap().to_string()])
-        .collect();
+    let args: Vec<String> = [
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        &EPISODES.to_string(),
+        "--workers",
+        "2",
+        "--worker-mode",
+        mode,
+        "--seed",
+        SEED,
+        "--no-progress",
+        "--out",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([dir.to_str().unwrap().to_string()])
+    .collect();
     let jsonl = dir.join("episodes.jsonl");
     let kept = interrupt(&args, &|| lines(&jsonl), 5, signal, &dir, mode == "processes");
     assert!(kept >= 5);
     // The same command resumes and completes the run.
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = run_ok(&refs);
-    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("{} run now, {kept} resumed", EPISODES as usize - kept)), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains(&format!("{} run now, {kept} resumed", EPISODES as usize - kept)),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     let r = records(&dir);
-    assert_eq!(r.keys().copied().collect::<Vec<_>>(), (0..EPISODES).collect::<Vec<_>>(), "every episode exactly once");
-    assert_eq!(&r, reference(), "the stopped and resumed run's records differ from an uninterrupted run's");
+    assert_eq!(
+        r.keys().copied().collect::<Vec<_>>(),
+        (0..EPISODES).collect::<Vec<_>>(),
+        "every episode exactly once"
+    );
+    assert_eq!(
+        &r,
+        reference(),
+        "the stopped and resumed run's records differ from an uninterrupted run's"
+    );
 }
 
 #[test]
@@ -199,19 +297,44 @@ fn sigterm_stops_a_sweep_in_its_cell_and_the_same_command_completes_every_cell()
     .chain([dir.to_str().unwrap().to_string()])
     .collect();
     let cells = || -> Vec<PathBuf> {
-        let Ok(rd) = std::fs::read_dir(&dir) else { return Vec::new() };
-        rd.flatten().map(|e| e.path().join("lift_ball")).filter(|p| p.join("episodes.jsonl").is_file()).collect()
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            return Vec::new();
+        };
+        rd.flatten()
+            .map(|e| e.path().join("lift_ball"))
+            .filter(|p| p.join("episodes.jsonl").is_file())
+            .collect()
     };
-    let total = || cells().iter().map(|c| lines(&c.join("episodes.jsonl"))).sum::<usize>();
+    let total = || {
+        cells()
+            .iter()
+            .map(|c| lines(&c.join("episodes.jsonl")))
+            .sum::<usize>()
+    };
     // Into the second cell.
-    interrupt(&args, &total, per_cell + 5, (libc::SIGTERM, To::Harness), &dir, true);
-    assert!(!dir.join("robustness.md").exists(), "a stopped sweep wrote its report");
+    interrupt(
+        &args,
+        &total,
+        per_cell + 5,
+        (libc::SIGTERM, To::Harness),
+        &dir,
+        true,
+    );
+    assert!(
+        !dir.join("robustness.md").exists(),
+        "a stopped sweep wrote its report"
+    );
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     run_ok(&refs);
     let cells = cells();
     assert_eq!(cells.len(), 2, "{cells:?}");
     for c in cells {
-        assert_eq!(records(&c).keys().copied().collect::<Vec<_>>(), (0..per_cell as u64).collect::<Vec<_>>(), "{}", c.display());
+        assert_eq!(
+            records(&c).keys().copied().collect::<Vec<_>>(),
+            (0..per_cell as u64).collect::<Vec<_>>(),
+            "{}",
+            c.display()
+        );
     }
     assert!(dir.join("robustness.md").is_file());
 }
@@ -220,11 +343,25 @@ fn sigterm_stops_a_sweep_in_its_cell_and_the_same_command_completes_every_cell()
 fn worker_processes_of_a_killed_harness_end_quietly_and_the_same_command_resumes() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("run");
-    let args: Vec<String> = ["run", "--task", "lift_ball", "--episodes", "100", "--workers", "2", "--worker-mode", "processes", "--seed", "8113", "--no-progress", "--out"]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([dir.to_str().unwrap().to_string()])
-        .collect();
+    let args: Vec<String> = [
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "100",
+        "--workers",
+        "2",
+        "--worker-mode",
+        "processes",
+        "--seed",
+        "8113",
+        "--no-progress",
+        "--out",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([dir.to_str().unwrap().to_string()])
+    .collect();
     let jsonl = dir.join("episodes.jsonl");
     let mut child = spawn(&args);
     let pid = child.id();
@@ -238,7 +375,10 @@ fn worker_processes_of_a_killed_harness_end_quietly_and_the_same_command_resumes
     });
     let t0 = Instant::now();
     while lines(&jsonl) < 5 {
-        assert!(t0.elapsed() < Duration::from_secs(600), "the run wrote no records");
+        assert!(
+            t0.elapsed() < Duration::from_secs(600),
+            "the run wrote no records"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let kids = children(pid);
@@ -246,19 +386,30 @@ fn worker_processes_of_a_killed_harness_end_quietly_and_the_same_command_resumes
     // SIGKILL: no handler runs; the children find their stdin closed and their stdout pipe gone.
     assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGKILL) }, 0);
     child.wait().unwrap();
-    let err = rx.recv_timeout(Duration::from_secs(120)).expect("the worker processes did not exit within 120 s of the harness's death");
+    let err = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the worker processes did not exit within 120 s of the harness's death");
     for bad in ["error", "traceback", "broken pipe"] {
         assert!(!err.to_lowercase().contains(bad), "`{bad}` in stderr:\n{err}");
     }
     for k in kids {
         // Gone, or a zombie its new parent has not reaped yet: not running.
         let t0 = Instant::now();
-        while std::fs::read_to_string(format!("/proc/{k}/stat")).is_ok_and(|s| !s.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z')) {
-            assert!(t0.elapsed() < Duration::from_secs(120), "worker process {k} outlived the killed harness");
+        while std::fs::read_to_string(format!("/proc/{k}/stat"))
+            .is_ok_and(|s| !s.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'))
+        {
+            assert!(
+                t0.elapsed() < Duration::from_secs(120),
+                "worker process {k} outlived the killed harness"
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
     }
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     run_ok(&refs);
-    assert_eq!(records(&dir).keys().copied().collect::<Vec<_>>(), (0..100).collect::<Vec<_>>(), "every episode exactly once");
+    assert_eq!(
+        records(&dir).keys().copied().collect::<Vec<_>>(),
+        (0..100).collect::<Vec<_>>(),
+        "every episode exactly once"
+    );
 }

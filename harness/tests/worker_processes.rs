@@ -1,5 +1,6 @@
 //! `run --worker-mode processes`, end to end with real processes and MuJoCo: the records of a run on worker
-//! processes equal those of the same run on worker threads (every field but the wall and stage times: outcomes,
+//! processes equal those of the same run on worker threads (every field but the wall and stage times:
+//! outcomes,
 //! keypose logs with every float, depth errors), a resumed run mixes both, and recording on processes is
 //! refused up front.
 
@@ -28,11 +29,29 @@ fn records(dir: &Path) -> BTreeMap<u64, Value> {
 #[test]
 fn worker_processes_give_the_records_of_worker_threads() {
     let tmp = tempfile::tempdir().unwrap();
-    let (threads, processes, mixed) = (tmp.path().join("threads"), tmp.path().join("processes"), tmp.path().join("mixed"));
+    let (threads, processes, mixed) = (
+        tmp.path().join("threads"),
+        tmp.path().join("processes"),
+        tmp.path().join("mixed"),
+    );
     // The camera policy with corrupted and repaired depth: renders, segmentation, corruption seeds and
     // the repair all cross the process boundary.
-    let common =
-        ["run", "--task", "lift_ball", "--policy", "perception", "--seed", "4711", "--workers", "2", "--depth-corruption", "paper", "--depth-repair", "nearest", "--no-progress"];
+    let common = [
+        "run",
+        "--task",
+        "lift_ball",
+        "--policy",
+        "perception",
+        "--seed",
+        "4711",
+        "--workers",
+        "2",
+        "--depth-corruption",
+        "paper",
+        "--depth-repair",
+        "nearest",
+        "--no-progress",
+    ];
     let with = |mode: &str, episodes: &str, out: &Path| {
         let mut a: Vec<&str> = common.to_vec();
         a.extend(["--episodes", episodes, "--worker-mode", mode, "--out"]);
@@ -45,7 +64,10 @@ fn worker_processes_give_the_records_of_worker_threads() {
     with("processes", "4", &processes);
     let (t, p) = (records(&threads), records(&processes));
     assert_eq!(t.len(), 4);
-    assert!(!t[&0]["keypose_log"].as_array().unwrap().is_empty(), "the records carry their keypose logs");
+    assert!(
+        !t[&0]["keypose_log"].as_array().unwrap().is_empty(),
+        "the records carry their keypose logs"
+    );
     assert_eq!(t, p, "worker processes changed a record");
     // A run begun on threads and extended on processes is the same run.
     with("threads", "2", &mixed);
@@ -116,7 +138,8 @@ fn a_garbage_action_on_a_worker_process_fails_its_episode_not_the_run() {
 #[test]
 fn a_record_with_a_nan_in_its_keypose_log_crosses_the_pipe() {
     // An arm the executor refuses has a NaN position error, which JSON writes as null, and a null does not
-    // parse as an f64: the child sends the record as the line the run directory gets, and the parent keeps it.
+    // parse as an f64: the child sends the record as the line the run directory gets, and the parent keeps
+    // it.
     // The policy keeps the left arm where it is and sends the right one far outside the workspace.
     let tmp = tempfile::tempdir().unwrap();
     let policy = tmp.path().join("off_workspace.py");
@@ -159,7 +182,10 @@ fn a_record_with_a_nan_in_its_keypose_log_crosses_the_pipe() {
         assert_eq!(log.len(), 2);
         for k in log {
             assert!(k["rejected"][1].is_string(), "the right arm was refused: {k}");
-            assert!(k["pos_err"][1].is_null(), "its position error is NaN, written as null: {k}");
+            assert!(
+                k["pos_err"][1].is_null(),
+                "its position error is NaN, written as null: {k}"
+            );
         }
     }
 }

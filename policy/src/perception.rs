@@ -50,8 +50,15 @@ impl Perception {
     }
 
     fn bind(&mut self, scene: &Scene) -> Result<(), PolicyError> {
-        let task = (scene.spec.build)(&scene.model, &scene.robot).map_err(|e| PolicyError::Failed(format!("perception: building task {}: {e:#}", scene.spec.name)))?;
-        self.bound = Some(Bound { spec: scene.spec, model: scene.model.clone(), robot: scene.robot.clone(), task });
+        let task = (scene.spec.build)(&scene.model, &scene.robot).map_err(|e| {
+            PolicyError::Failed(format!("perception: building task {}: {e:#}", scene.spec.name))
+        })?;
+        self.bound = Some(Bound {
+            spec: scene.spec,
+            model: scene.model.clone(),
+            robot: scene.robot.clone(),
+            task,
+        });
         Ok(())
     }
 }
@@ -65,32 +72,61 @@ impl Policy for Perception {
         "perception".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: false, segmentation: true }
+        ObservationNeeds {
+            cameras: true,
+            expert: false,
+            segmentation: true,
+        }
     }
     fn bind_scene(&mut self, scene: &dyn std::any::Any) -> Result<(), PolicyError> {
-        let scene = scene.downcast_ref::<Scene>().ok_or_else(|| failed("the harness passed no policy::Scene to bind to"))?;
+        let scene = scene
+            .downcast_ref::<Scene>()
+            .ok_or_else(|| failed("the harness passed no policy::Scene to bind to"))?;
         self.bind(scene)
     }
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<(), PolicyError> {
-        let b = self.bound.as_ref().ok_or_else(|| failed("not bound to a scene (the harness binds it to each worker's)"))?;
+        let b = self
+            .bound
+            .as_ref()
+            .ok_or_else(|| failed("not bound to a scene (the harness binds it to each worker's)"))?;
         if b.spec.name != episode.task {
-            return Err(failed(format!("bound to task {}, asked for an episode of {}", b.spec.name, episode.task)));
+            return Err(failed(format!(
+                "bound to task {}, asked for an episode of {}",
+                b.spec.name, episode.task
+            )));
         }
         Ok(())
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
-        let b = self.bound.as_mut().ok_or_else(|| failed("not bound to a scene"))?;
-        let seen = Seen { views: &obs.cameras, proprio: &obs.proprio, variation: obs.variation, instruction: &obs.instruction };
+        let b = self
+            .bound
+            .as_mut()
+            .ok_or_else(|| failed("not bound to a scene"))?;
+        let seen = Seen {
+            views: &obs.cameras,
+            proprio: &obs.proprio,
+            variation: obs.variation,
+            instruction: &obs.instruction,
+        };
         if !seen.has_segmentation() {
-            return Err(failed("the views carry no segmentation (the harness renders it for this policy)"));
+            return Err(failed(
+                "the views carry no segmentation (the harness renders it for this policy)",
+            ));
         }
         let name = b.spec.name;
         if obs.step == 0 {
-            b.task.perceive_episode(&seen).map_err(|e| failed(format!("{name}: {e:#}")))?;
+            b.task
+                .perceive_episode(&seen)
+                .map_err(|e| failed(format!("{name}: {e:#}")))?;
         }
         let mut belief = seen.belief(&b.model, &b.robot);
-        b.task.perceive(&seen, obs.step, &mut belief).map_err(|e| failed(format!("{name} step {}: {e:#}", obs.step)))?;
-        let action = b.task.expert(&belief, obs.step).ok_or_else(|| PolicyError::Stop("expert plan complete".into()))?;
+        b.task
+            .perceive(&seen, obs.step, &mut belief)
+            .map_err(|e| failed(format!("{name} step {}: {e:#}", obs.step)))?;
+        let action = b
+            .task
+            .expert(&belief, obs.step)
+            .ok_or_else(|| PolicyError::Stop("expert plan complete".into()))?;
         let finite = |k: &ArmKeypose| k.position.iter().chain(&k.quat_xyzw).all(|x| x.is_finite());
         if !(finite(&action.left) && finite(&action.right)) {
             return Err(failed(format!("{name} step {}: the expert's keypose is not finite (it read something the estimator does not fill)", obs.step)));

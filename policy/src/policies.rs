@@ -26,13 +26,18 @@ impl Policy for Oracle {
         "oracle".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: true, segmentation: false }
+        ObservationNeeds {
+            cameras: false,
+            expert: true,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
-        obs.expert.ok_or_else(|| PolicyError::Stop("expert plan complete".into()))
+        obs.expert
+            .ok_or_else(|| PolicyError::Stop("expert plan complete".into()))
     }
 }
 
@@ -44,14 +49,26 @@ impl Policy for Noop {
         "noop".into()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: false, expert: false, segmentation: false }
+        ObservationNeeds {
+            cameras: false,
+            expert: false,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         Ok(())
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
         let now = obs.proprio[2];
-        let hold = |s: &ArmState| ArmKeypose { position: s.position, quat_xyzw: s.quat_xyzw, gripper_open: s.gripper_open, ignore_collisions: true };
-        Ok(Action { left: hold(&now[0]), right: hold(&now[1]) })
+        let hold = |s: &ArmState| ArmKeypose {
+            position: s.position,
+            quat_xyzw: s.quat_xyzw,
+            gripper_open: s.gripper_open,
+            ignore_collisions: true,
+        };
+        Ok(Action {
+            left: hold(&now[0]),
+            right: hold(&now[1]),
+        })
     }
 }

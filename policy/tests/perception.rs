@@ -7,7 +7,13 @@ use policy::{make_builtin, Scene};
 use scenes::{ObjKind, RenderSettings, RenderWhat, Sim};
 
 fn info(task: &str) -> EpisodeInfo {
-    EpisodeInfo { task: task.into(), variation: 0, episode: 0, seed: 0, instruction: String::new() }
+    EpisodeInfo {
+        task: task.into(),
+        variation: 0,
+        episode: 0,
+        seed: 0,
+        instruction: String::new(),
+    }
 }
 
 #[test]
@@ -17,7 +23,10 @@ fn unbound_it_refuses_episodes_and_it_asks_for_cameras_and_segmentation() {
     let needs = p.needs();
     assert!(needs.cameras && needs.segmentation && !needs.expert);
     let err = p.reset(&info("lift_ball")).unwrap_err();
-    assert!(matches!(&err, PolicyError::Failed(m) if m.contains("not bound")), "{err}");
+    assert!(
+        matches!(&err, PolicyError::Failed(m) if m.contains("not bound")),
+        "{err}"
+    );
     // Anything but a policy::Scene is refused.
     assert!(p.bind_scene(&42u32).is_err());
 }
@@ -28,17 +37,45 @@ fn bound(task: &str) -> (Sim, Box<dyn Policy>) {
     let sim = Sim::load(&scenes::scene_path(spec.scene), Some(RenderSettings::default())).unwrap();
     let robot = robot::Robot::from_model(&sim.model).unwrap();
     let mut p = make_builtin("perception").unwrap();
-    p.bind_scene(&Scene { spec, model: sim.model.clone(), robot }).unwrap();
+    p.bind_scene(&Scene {
+        spec,
+        model: sim.model.clone(),
+        robot,
+    })
+    .unwrap();
     (sim, p)
 }
 
 fn observe(sim: &mut Sim, task: &str, segmentation: bool) -> Observation {
-    let cams: Vec<usize> = ["front", "wrist_left", "wrist_right"].iter().map(|c| sim.model.id(ObjKind::Camera, c).unwrap()).collect();
-    let mut views = sim.render(&cams, RenderWhat { rgb: true, depth: true, segmentation }).unwrap();
-    views.iter_mut().for_each(contract::CameraObservation::compute_point_cloud);
+    let cams: Vec<usize> = ["front", "wrist_left", "wrist_right"]
+        .iter()
+        .map(|c| sim.model.id(ObjKind::Camera, c).unwrap())
+        .collect();
+    let mut views = sim
+        .render(
+            &cams,
+            RenderWhat {
+                rgb: true,
+                depth: true,
+                segmentation,
+            },
+        )
+        .unwrap();
+    views
+        .iter_mut()
+        .for_each(contract::CameraObservation::compute_point_cloud);
     let robot = robot::Robot::from_model(&sim.model).unwrap();
     let now = robot.arm_states(&sim.state().unwrap());
-    Observation { task: task.into(), variation: 0, episode: 0, step: 0, instruction: "Lift the ball".into(), cameras: views, proprio: [now; 3], expert: None }
+    Observation {
+        task: task.into(),
+        variation: 0,
+        episode: 0,
+        step: 0,
+        instruction: "Lift the ball".into(),
+        cameras: views,
+        proprio: [now; 3],
+        expert: None,
+    }
 }
 
 #[test]
@@ -46,11 +83,19 @@ fn bound_it_acts_from_the_views_and_says_what_it_cannot_do() {
     let (mut sim, mut p) = bound("lift_ball");
     sim.forward().unwrap();
     p.reset(&info("lift_ball")).unwrap();
-    assert!(p.reset(&info("push_box")).is_err(), "bound to lift_ball, asked for push_box");
+    assert!(
+        p.reset(&info("push_box")).is_err(),
+        "bound to lift_ball, asked for push_box"
+    );
     // Without segmentation it does not guess.
     let err = p.act(&observe(&mut sim, "lift_ball", false)).unwrap_err();
     assert!(err.to_string().contains("no segmentation"), "{err}");
     // With it, a finite keypose from the ball it sees (the scene's default pose).
     let a = p.act(&observe(&mut sim, "lift_ball", true)).unwrap();
-    assert!(a.left.position.iter().chain(&a.right.position).all(|x| x.is_finite()));
+    assert!(a
+        .left
+        .position
+        .iter()
+        .chain(&a.right.position)
+        .all(|x| x.is_finite()));
 }

@@ -21,18 +21,38 @@ pub struct StepLog {
 
 /// Replays `log` on `sim` and renders `cameras` `render_calls` times, straight from Python. Returns (physics
 /// seconds, render seconds).
-pub fn bare_replay(sim: &mut Sim, log: &StepLog, render_calls: usize, cameras: &[usize]) -> Result<(f64, f64)> {
+pub fn bare_replay(
+    sim: &mut Sim,
+    log: &StepLog,
+    render_calls: usize,
+    cameras: &[usize],
+) -> Result<(f64, f64)> {
     static MODULE: OnceLock<Py<PyModule>> = OnceLock::new();
     Python::attach(|py| -> PyResult<(f64, f64)> {
         let m = match MODULE.get() {
             Some(m) => m.bind(py).clone(),
             None => {
-                let m = PyModule::from_code(py, &std::ffi::CString::new(BARE_SRC).unwrap(), c"bare_replay.py", c"harness_bare_replay")?;
+                let m = PyModule::from_code(
+                    py,
+                    &std::ffi::CString::new(BARE_SRC).unwrap(),
+                    c"bare_replay.py",
+                    c"harness_bare_replay",
+                )?;
                 let _ = MODULE.set(m.clone().unbind());
                 m
             }
         };
-        m.getattr("bare_replay")?.call1((sim.obj.bind(py), log.qpos.clone(), log.qvel.clone(), log.ctrls.clone(), log.chunks.clone(), render_calls, cameras.to_vec()))?.extract()
+        m.getattr("bare_replay")?
+            .call1((
+                sim.obj.bind(py),
+                log.qpos.clone(),
+                log.qvel.clone(),
+                log.ctrls.clone(),
+                log.chunks.clone(),
+                render_calls,
+                cameras.to_vec(),
+            ))?
+            .extract()
     })
     .map_err(py_err)
 }

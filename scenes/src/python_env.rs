@@ -24,10 +24,19 @@ pub const PINNED_PACKAGES: &[&str] = &[
 ];
 
 /// The dataset writers and readers (`harness collect`, `offline-eval`): zarr-python 2 (3DFA's loader uses its
-/// `DirectoryStore` and `LRUStoreCache`, which zarr 3 removed) with numcodecs' Blosc, and pyarrow for LeRobot's
+/// `DirectoryStore` and `LRUStoreCache`, which zarr 3 removed) with numcodecs' Blosc, and pyarrow for
+/// LeRobot's
 /// parquet, with their pure-Python dependencies (installed without dependency resolution, so every one is
 /// listed). numpy is the pinned one above. Installed on first use only, into a directory of their own.
-pub const DATASET_PACKAGES: &[&str] = &["zarr==2.18.7", "numcodecs==0.15.2", "asciitree==1.0.0", "fasteners==0.20", "deprecated==1.3.1", "wrapt==2.5.2", "pyarrow==22.0.0"];
+pub const DATASET_PACKAGES: &[&str] = &[
+    "zarr==2.18.7",
+    "numcodecs==0.15.2",
+    "asciitree==1.0.0",
+    "fasteners==0.20",
+    "deprecated==1.3.1",
+    "wrapt==2.5.2",
+    "pyarrow==22.0.0",
+];
 
 /// Environment variable naming an existing directory (site-packages or a `--target` dir) that already holds
 /// the packages; provisioning is then skipped.
@@ -48,14 +57,21 @@ fn cache_root() -> PathBuf {
     if let Some(dir) = std::env::var_os(CACHE_ENV) {
         return PathBuf::from(dir);
     }
-    let base =
-        std::env::var_os("XDG_CACHE_HOME").map(PathBuf::from).or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache"))).unwrap_or_else(std::env::temp_dir);
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .unwrap_or_else(std::env::temp_dir);
     base.join("bimanual-harness")
 }
 
 /// Directory name that changes whenever the interpreter version or a pin changes.
 fn env_dir_name() -> String {
-    format!("py{}-mujoco{}-{:08x}", linked_python_version(), MUJOCO_VERSION, pins_hash(PINNED_PACKAGES))
+    format!(
+        "py{}-mujoco{}-{:08x}",
+        linked_python_version(),
+        MUJOCO_VERSION,
+        pins_hash(PINNED_PACKAGES)
+    )
 }
 
 fn pins_hash(pins: &[&str]) -> u32 {
@@ -81,7 +97,9 @@ pub fn feature_packages_dir(label: &str, pins: &[&str]) -> Result<PathBuf> {
 /// Returns the directory to put on `sys.path`, provisioning it if needed.
 pub fn packages_dir() -> Result<PathBuf> {
     static DIR: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    DIR.get_or_init(|| resolve().map_err(|e| format!("{e:#}"))).clone().map_err(|e| anyhow!(e))
+    DIR.get_or_init(|| resolve().map_err(|e| format!("{e:#}")))
+        .clone()
+        .map_err(|e| anyhow!(e))
 }
 
 fn resolve() -> Result<PathBuf> {
@@ -114,10 +132,20 @@ fn install(root: &Path, dir: &Path) -> Result<()> {
 }
 
 fn install_into(root: &Path, dir: &Path, name: &str, pins: &[&str]) -> Result<()> {
-    std::fs::create_dir_all(root).with_context(|| format!("cannot create the cache directory {} (set {CACHE_ENV} to a writable one)", root.display()))?;
+    std::fs::create_dir_all(root).with_context(|| {
+        format!(
+            "cannot create the cache directory {} (set {CACHE_ENV} to a writable one)",
+            root.display()
+        )
+    })?;
     let tmp = root.join(format!("{name}.partial-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    eprintln!("harness: first use: installing {} for Python {} into {} (one time, about a minute)…", pins.join(" "), linked_python_version(), dir.display());
+    eprintln!(
+        "harness: first use: installing {} for Python {} into {} (one time, about a minute)…",
+        pins.join(" "),
+        linked_python_version(),
+        dir.display()
+    );
     let python = linked_python();
     let out = Command::new(python)
         .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-deps", "--target"])
@@ -140,7 +168,9 @@ fn install_into(root: &Path, dir: &Path, name: &str, pins: &[&str]) -> Result<()
         Err(_) if dir.join(".complete").is_file() => {
             let _ = std::fs::remove_dir_all(&tmp);
         }
-        Err(e) => return Err(e).with_context(|| format!("cannot move {} to {}", tmp.display(), dir.display())),
+        Err(e) => {
+            return Err(e).with_context(|| format!("cannot move {} to {}", tmp.display(), dir.display()))
+        }
     }
     Ok(())
 }

@@ -44,7 +44,16 @@ impl ObjKind {
             ObjKind::Equality => "mjOBJ_EQUALITY",
         }
     }
-    const ALL: [ObjKind; 8] = [ObjKind::Body, ObjKind::Joint, ObjKind::Geom, ObjKind::Site, ObjKind::Actuator, ObjKind::Camera, ObjKind::Material, ObjKind::Equality];
+    const ALL: [ObjKind; 8] = [
+        ObjKind::Body,
+        ObjKind::Joint,
+        ObjKind::Geom,
+        ObjKind::Site,
+        ObjKind::Actuator,
+        ObjKind::Camera,
+        ObjKind::Material,
+        ObjKind::Equality,
+    ];
 }
 
 /// Static model tables, read once at load.
@@ -100,10 +109,17 @@ impl ModelInfo {
     /// Id of a named object, with an error that names what exists when it does not.
     pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize> {
         let names = &self.names[&kind];
-        names
-            .iter()
-            .position(|n| n == name)
-            .ok_or_else(|| anyhow!("the scene has no {kind:?} named `{name}` (it has: {})", names.iter().filter(|n| !n.is_empty()).cloned().collect::<Vec<_>>().join(", ")))
+        names.iter().position(|n| n == name).ok_or_else(|| {
+            anyhow!(
+                "the scene has no {kind:?} named `{name}` (it has: {})",
+                names
+                    .iter()
+                    .filter(|n| !n.is_empty())
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
     }
     pub fn name(&self, kind: ObjKind, id: usize) -> &str {
         &self.names[&kind][id]
@@ -190,7 +206,10 @@ pub struct SimState {
 impl SimState {
     /// The watched distance between two geoms (in either order), None when the pair is not watched.
     pub fn distance(&self, a: usize, b: usize) -> Option<f64> {
-        self.pair_distances.iter().find(|((x, y), _)| (*x == a && *y == b) || (*x == b && *y == a)).map(|(_, d)| *d)
+        self.pair_distances
+            .iter()
+            .find(|((x, y), _)| (*x == a && *y == b) || (*x == b && *y == a))
+            .map(|(_, d)| *d)
     }
 }
 
@@ -200,7 +219,12 @@ fn bridge(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
     if let Some(m) = MODULE.get() {
         return Ok(m.bind(py).clone());
     }
-    let m = PyModule::from_code(py, &std::ffi::CString::new(BRIDGE_SRC).unwrap(), c"bridge.py", c"harness_bridge")?;
+    let m = PyModule::from_code(
+        py,
+        &std::ffi::CString::new(BRIDGE_SRC).unwrap(),
+        c"bridge.py",
+        c"harness_bridge",
+    )?;
     let _ = MODULE.set(m.clone().unbind());
     Ok(m)
 }
@@ -271,7 +295,8 @@ pub fn add_feature_packages(label: &str, pins: &[&str]) -> Result<std::path::Pat
 /// Version of the mujoco package actually loaded.
 pub fn mujoco_version() -> Result<String> {
     init_python()?;
-    Python::attach(|py| -> PyResult<String> { bridge(py)?.getattr("version")?.call0()?.extract() }).map_err(py_err)
+    Python::attach(|py| -> PyResult<String> { bridge(py)?.getattr("version")?.call0()?.extract() })
+        .map_err(py_err)
 }
 
 /// The embedded interpreter's version, e.g. `3.12.3` (with its suffix, e.g. `3.13.0rc1`, on a pre-release).
@@ -334,18 +359,32 @@ impl Sim {
 
     /// Loads an MJCF file with, for each arm and each named graspable body, an inactive weld
     /// `<arm>_grasp_<body>` from the hand to the body (the rlbench grasp mode switches them).
-    pub fn load_with_graspables(xml: &Path, render: Option<RenderSettings>, graspables: &[&str]) -> Result<Sim> {
+    pub fn load_with_graspables(
+        xml: &Path,
+        render: Option<RenderSettings>,
+        graspables: &[&str],
+    ) -> Result<Sim> {
         init_python()?;
         if !xml.is_file() {
             bail!("scene file {} does not exist", xml.display());
         }
         Python::attach(|py| -> PyResult<Sim> {
             let b = bridge(py)?;
-            let obj = b.getattr("Sim")?.call1((xml.to_string_lossy().to_string(), graspables.to_vec()))?;
+            let obj = b
+                .getattr("Sim")?
+                .call1((xml.to_string_lossy().to_string(), graspables.to_vec()))?;
             let arrays = obj.call_method0("model_arrays")?;
             let arrays = arrays.cast::<PyDict>()?;
-            let get_i = |k: &str| -> PyResult<Vec<usize>> { Ok(PyBuffer::<i64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py)?.into_iter().map(|x| x as usize).collect()) };
-            let get_f = |k: &str| -> PyResult<Vec<f64>> { PyBuffer::<f64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py) };
+            let get_i = |k: &str| -> PyResult<Vec<usize>> {
+                Ok(PyBuffer::<i64>::get(&arrays.get_item(k)?.unwrap())?
+                    .to_vec(py)?
+                    .into_iter()
+                    .map(|x| x as usize)
+                    .collect())
+            };
+            let get_f = |k: &str| -> PyResult<Vec<f64>> {
+                PyBuffer::<f64>::get(&arrays.get_item(k)?.unwrap())?.to_vec(py)
+            };
             let dims = get_i("dims")?;
             let mut names = HashMap::new();
             for kind in ObjKind::ALL {
@@ -367,7 +406,11 @@ impl Sim {
                 jnt_type: PyBuffer::<i64>::get(&arrays.get_item("jnt_type")?.unwrap())?.to_vec(py)?,
                 jnt_range: chunk::<2>(&get_f("jnt_range")?),
                 geom_bodyid: get_i("geom_bodyid")?,
-                geom_matid: PyBuffer::<i64>::get(&arrays.get_item("geom_matid")?.unwrap())?.to_vec(py)?.into_iter().map(|m| usize::try_from(m).ok()).collect(),
+                geom_matid: PyBuffer::<i64>::get(&arrays.get_item("geom_matid")?.unwrap())?
+                    .to_vec(py)?
+                    .into_iter()
+                    .map(|m| usize::try_from(m).ok())
+                    .collect(),
                 geom_size: chunk::<3>(&get_f("geom_size")?),
                 geom_type: PyBuffer::<i64>::get(&arrays.get_item("geom_type")?.unwrap())?.to_vec(py)?,
                 geom_pos: chunk::<3>(&get_f("geom_pos")?),
@@ -391,7 +434,10 @@ impl Sim {
             let ik = obj.getattr("ik")?;
             let field = |o: &Bound<'_, PyAny>, n: &str| -> PyResult<Py<PyAny>> { Ok(o.getattr(n)?.unbind()) };
             if let Some(r) = &render {
-                obj.call_method1("setup_render", (r.width, r.height, r.shadows, r.reflections, r.multisample))?;
+                obj.call_method1(
+                    "setup_render",
+                    (r.width, r.height, r.shadows, r.reflections, r.multisample),
+                )?;
             }
             Ok(Sim {
                 model,
@@ -464,7 +510,13 @@ impl Sim {
 
     /// Sets a geom's colour in the model (for colour variations; affects RGB, not segmentation).
     pub fn set_geom_rgba(&mut self, geom: usize, rgba: [f32; 4]) -> Result<()> {
-        Python::attach(|py| self.obj.bind(py).call_method1("set_geom_rgba", (geom, rgba.to_vec())).map(|_| ())).map_err(py_err)
+        Python::attach(|py| {
+            self.obj
+                .bind(py)
+                .call_method1("set_geom_rgba", (geom, rgba.to_vec()))
+                .map(|_| ())
+        })
+        .map_err(py_err)
     }
 
     /// Writes a free joint's pose into qpos and zeroes its velocity. The one place where nalgebra's
@@ -485,14 +537,16 @@ impl Sim {
     /// Geom pairs whose distances every later `state` reports (RLBench's proximity sensors as overlap tests).
     pub fn watch_pairs(&mut self, pairs: &[(usize, usize)]) -> Result<()> {
         let flat: Vec<i64> = pairs.iter().flat_map(|&(a, b)| [a as i64, b as i64]).collect();
-        Python::attach(|py| self.obj.bind(py).call_method1("watch_pairs", (flat,)).map(|_| ())).map_err(py_err)?;
+        Python::attach(|py| self.obj.bind(py).call_method1("watch_pairs", (flat,)).map(|_| ()))
+            .map_err(py_err)?;
         self.watched = pairs.to_vec();
         Ok(())
     }
 
     /// Signed distance between two geoms now (capped at 1 cm), on demand.
     pub fn geom_distance(&self, a: usize, b: usize) -> Result<f64> {
-        Python::attach(|py| self.obj.bind(py).call_method1("geom_distance", (a, b))?.extract()).map_err(py_err)
+        Python::attach(|py| self.obj.bind(py).call_method1("geom_distance", (a, b))?.extract())
+            .map_err(py_err)
     }
 
     /// Switches equality constraint `eq` (a grasp weld) on, holding its second body where it is now
@@ -515,7 +569,15 @@ impl Sim {
                 let d = PyBuffer::<f64>::get(&obj.call_method0("distances")?)?.to_vec(py)?;
                 self.watched.iter().copied().zip(d).collect()
             };
-            let eq_active = if self.model.neq == 0 { Vec::new() } else { PyBuffer::<u8>::get(&obj.call_method0("eq_active")?)?.to_vec(py)?.into_iter().map(|b| b != 0).collect() };
+            let eq_active = if self.model.neq == 0 {
+                Vec::new()
+            } else {
+                PyBuffer::<u8>::get(&obj.call_method0("eq_active")?)?
+                    .to_vec(py)?
+                    .into_iter()
+                    .map(|b| b != 0)
+                    .collect()
+            };
             let time: f64 = obj.getattr("d")?.getattr("time")?.extract()?;
             Ok(SimState {
                 time,
@@ -525,7 +587,14 @@ impl Sim {
                 xquat: chunk::<4>(&read_f64(py, &self.xquat)?),
                 site_xpos: chunk::<3>(&read_f64(py, &self.site_xpos)?),
                 site_xmat: chunk::<9>(&read_f64(py, &self.site_xmat)?),
-                contacts: c.chunks_exact(3).map(|r| Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] }).collect(),
+                contacts: c
+                    .chunks_exact(3)
+                    .map(|r| Contact {
+                        geom1: r[0] as usize,
+                        geom2: r[1] as usize,
+                        dist: r[2],
+                    })
+                    .collect(),
                 pair_distances,
                 eq_active,
             })
@@ -539,7 +608,18 @@ impl Sim {
         Python::attach(|py| -> PyResult<Vec<(Contact, [f64; 6])>> {
             let out = self.obj.bind(py).call_method0("contact_forces")?;
             let c = PyBuffer::<f64>::get(&out)?.to_vec(py)?;
-            Ok(c.chunks_exact(9).map(|r| (Contact { geom1: r[0] as usize, geom2: r[1] as usize, dist: r[2] }, r[3..9].try_into().unwrap())).collect())
+            Ok(c.chunks_exact(9)
+                .map(|r| {
+                    (
+                        Contact {
+                            geom1: r[0] as usize,
+                            geom2: r[1] as usize,
+                            dist: r[2],
+                        },
+                        r[3..9].try_into().unwrap(),
+                    )
+                })
+                .collect())
         })
         .map_err(py_err)
     }
@@ -568,7 +648,10 @@ impl Sim {
     /// Renders the cameras at the current state; the point clouds are left empty (see
     /// `CameraObservation::compute_point_cloud`).
     pub fn render(&mut self, cameras: &[usize], what: RenderWhat) -> Result<Vec<CameraObservation>> {
-        let settings = self.render.clone().ok_or_else(|| anyhow!("this Sim was loaded without rendering"))?;
+        let settings = self
+            .render
+            .clone()
+            .ok_or_else(|| anyhow!("this Sim was loaded without rendering"))?;
         // One render at a time per process. Each worker has its own GL context, but concurrent rendering
         // on two threads (mujoco releases the GIL inside mjr_render) made Mesa's software rasteriser
         // return a different image now and then under load: measured, 1 of 6 loaded runs of 8 camera
@@ -580,11 +663,34 @@ impl Sim {
             let rgb = np.call_method1("zeros", ((v, h, w, 3), "uint8"))?;
             let depth = np.call_method1("zeros", ((v, h, w), "float32"))?;
             let seg = np.call_method1("zeros", ((v, h, w), "int32"))?;
-            self.obj.bind(py).call_method1("render", (cameras.to_vec(), what.rgb, what.depth, what.segmentation, &rgb, &depth, &seg))?;
+            self.obj.bind(py).call_method1(
+                "render",
+                (
+                    cameras.to_vec(),
+                    what.rgb,
+                    what.depth,
+                    what.segmentation,
+                    &rgb,
+                    &depth,
+                    &seg,
+                ),
+            )?;
             Ok((
-                if what.rgb { PyBuffer::<u8>::get(&rgb)?.to_vec(py)? } else { Vec::new() },
-                if what.depth { PyBuffer::<f32>::get(&depth)?.to_vec(py)? } else { Vec::new() },
-                if what.segmentation { PyBuffer::<i32>::get(&seg)?.to_vec(py)? } else { Vec::new() },
+                if what.rgb {
+                    PyBuffer::<u8>::get(&rgb)?.to_vec(py)?
+                } else {
+                    Vec::new()
+                },
+                if what.depth {
+                    PyBuffer::<f32>::get(&depth)?.to_vec(py)?
+                } else {
+                    Vec::new()
+                },
+                if what.segmentation {
+                    PyBuffer::<i32>::get(&seg)?.to_vec(py)?
+                } else {
+                    Vec::new()
+                },
                 read_f64(py, &self.cam_xpos)?,
                 read_f64(py, &self.cam_xmat)?,
             ))
@@ -628,7 +734,11 @@ impl Drop for Sim {
 /// centre is at coordinate (0,0), so the principal point sits at ((W-1)/2, (H-1)/2).
 pub fn intrinsics(fovy_deg: f64, width: usize, height: usize) -> [[f64; 3]; 3] {
     let f = 0.5 * height as f64 / (0.5 * fovy_deg.to_radians()).tan();
-    [[f, 0.0, (width as f64 - 1.0) / 2.0], [0.0, f, (height as f64 - 1.0) / 2.0], [0.0, 0.0, 1.0]]
+    [
+        [f, 0.0, (width as f64 - 1.0) / 2.0],
+        [0.0, f, (height as f64 - 1.0) / 2.0],
+        [0.0, 0.0, 1.0],
+    ]
 }
 
 /// Camera-to-world transform in the OpenCV camera convention: MuJoCo cameras look along their −z with y up,

@@ -26,7 +26,10 @@ impl<'a> SceneWriter<'a> {
 
     /// Sets a hinge or slide joint's position, at rest.
     pub fn set_joint(&mut self, joint: usize, value: f64) -> Result<()> {
-        let (qa, va) = (self.sim.model.jnt_qposadr[joint], self.sim.model.jnt_dofadr[joint]);
+        let (qa, va) = (
+            self.sim.model.jnt_qposadr[joint],
+            self.sim.model.jnt_dofadr[joint],
+        );
         let mut q = self.sim.qpos()?;
         q[qa] = value;
         self.sim.set_qpos(&q)?;
@@ -41,7 +44,10 @@ impl<'a> SceneWriter<'a> {
         let mut q = self.sim.qpos()?;
         let mut v = self.sim.qvel()?;
         for (joint, rot) in joints {
-            let (qa, va) = (self.sim.model.jnt_qposadr[*joint], self.sim.model.jnt_dofadr[*joint]);
+            let (qa, va) = (
+                self.sim.model.jnt_qposadr[*joint],
+                self.sim.model.jnt_dofadr[*joint],
+            );
             q[qa..qa + 4].copy_from_slice(&[rot.w, rot.i, rot.j, rot.k]);
             v[va..va + 3].fill(0.0);
         }

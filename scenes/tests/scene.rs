@@ -7,12 +7,23 @@ use robot::{ControlConfig, Executor, Robot};
 use scenes::{ObjKind, RenderSettings, RenderWhat, Sim};
 
 /// The six PerAct2 cameras every scene has.
-const CAMERAS: [&str; 6] = ["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
+const CAMERAS: [&str; 6] = [
+    "front",
+    "wrist_left",
+    "wrist_right",
+    "overhead",
+    "over_shoulder_left",
+    "over_shoulder_right",
+];
 /// The table top (PerAct2: 0.7500).
 const TABLE_Z: f64 = 0.750;
 
 fn lift_ball_scene(render: bool) -> Sim {
-    Sim::load(&scenes::scene_path("lift_ball.xml"), render.then(RenderSettings::default)).expect("scene loads")
+    Sim::load(
+        &scenes::scene_path("lift_ball.xml"),
+        render.then(RenderSettings::default),
+    )
+    .expect("scene loads")
 }
 
 #[test]
@@ -55,8 +66,20 @@ fn backprojected_depth_lands_on_true_surfaces_in_every_camera() {
     sim.forward().unwrap();
     let ball_geom = sim.model.id(ObjKind::Geom, "ball").unwrap() as i32;
     let table_geom = sim.model.id(ObjKind::Geom, "table").unwrap() as i32;
-    let ids: Vec<usize> = CAMERAS.iter().map(|c| sim.model.id(ObjKind::Camera, c).unwrap()).collect();
-    let mut views = sim.render(&ids, RenderWhat { rgb: true, depth: true, segmentation: true }).unwrap();
+    let ids: Vec<usize> = CAMERAS
+        .iter()
+        .map(|c| sim.model.id(ObjKind::Camera, c).unwrap())
+        .collect();
+    let mut views = sim
+        .render(
+            &ids,
+            RenderWhat {
+                rgb: true,
+                depth: true,
+                segmentation: true,
+            },
+        )
+        .unwrap();
     views.iter_mut().for_each(CameraObservation::compute_point_cloud);
     assert_eq!(views.len(), 6);
     let c = Vector3::from(center);
@@ -65,7 +88,11 @@ fn backprojected_depth_lands_on_true_surfaces_in_every_camera() {
         for i in 0..v.width * v.height {
             let p = v.point_cloud[i];
             if v.depth[i] == 0.0 {
-                assert!(p[0].is_nan(), "{}: invalid depth must give an invalid point", v.name);
+                assert!(
+                    p[0].is_nan(),
+                    "{}: invalid depth must give an invalid point",
+                    v.name
+                );
                 continue;
             }
             // Skip pixels on a silhouette edge, where the sample may fall on either surface.
@@ -73,7 +100,9 @@ fn backprojected_depth_lands_on_true_surfaces_in_every_camera() {
             if u == 0 || r == 0 || u + 1 == v.width || r + 1 == v.height {
                 continue;
             }
-            let same = [i - 1, i + 1, i - v.width, i + v.width].iter().all(|&j| v.segmentation[j] == v.segmentation[i]);
+            let same = [i - 1, i + 1, i - v.width, i + v.width]
+                .iter()
+                .all(|&j| v.segmentation[j] == v.segmentation[i]);
             if !same {
                 continue;
             }
@@ -86,11 +115,27 @@ fn backprojected_depth_lands_on_true_surfaces_in_every_camera() {
                 worst_table = worst_table.max((pw.z - TABLE_Z).abs());
             }
         }
-        assert!(n_ball + n_table > 500, "{}: sees too little of the ball and table ({n_ball}, {n_table} px)", v.name);
-        assert!(worst_ball < 0.002, "{}: ball points off the sphere by {worst_ball} m", v.name);
-        assert!(worst_table < 0.002, "{}: table points off the tabletop by {worst_table} m", v.name);
+        assert!(
+            n_ball + n_table > 500,
+            "{}: sees too little of the ball and table ({n_ball}, {n_table} px)",
+            v.name
+        );
+        assert!(
+            worst_ball < 0.002,
+            "{}: ball points off the sphere by {worst_ball} m",
+            v.name
+        );
+        assert!(
+            worst_table < 0.002,
+            "{}: table points off the tabletop by {worst_table} m",
+            v.name
+        );
         if !v.name.starts_with("wrist") {
-            assert!(n_ball > 200, "{}: the ball should be in view ({n_ball} px)", v.name);
+            assert!(
+                n_ball > 200,
+                "{}: the ball should be in view ({n_ball} px)",
+                v.name
+            );
         }
     }
 }

@@ -26,17 +26,27 @@ pub struct Detected {
 
 impl Detected {
     pub fn new(object_geoms: Vec<usize>, sensor: usize) -> Detected {
-        Detected { object_geoms, sensor, negated: false }
+        Detected {
+            object_geoms,
+            sensor,
+            negated: false,
+        }
     }
     pub fn not(object_geoms: Vec<usize>, sensor: usize) -> Detected {
-        Detected { object_geoms, sensor, negated: true }
+        Detected {
+            object_geoms,
+            sensor,
+            negated: true,
+        }
     }
 }
 
 /// Whether any of `geoms` overlaps `sensor` in this state. A pair the state does not report counts as apart
 /// (it was not watched: a programming error that the tests of every task would show).
 pub fn overlaps(s: &SimState, geoms: &[usize], sensor: usize) -> bool {
-    geoms.iter().any(|&g| s.distance(g, sensor).is_some_and(|d| d <= 0.0))
+    geoms
+        .iter()
+        .any(|&g| s.distance(g, sensor).is_some_and(|d| d <= 0.0))
 }
 
 impl Condition for Detected {
@@ -77,9 +87,12 @@ pub fn grasped(s: &SimState, arm: &ArmIds, object_geoms: &[usize]) -> bool {
     if arm.gripper_is_open(&s.qpos) {
         return false;
     }
-    arm.finger_geoms
-        .iter()
-        .all(|finger| s.contacts.iter().any(|c| (finger.contains(&c.geom1) && object_geoms.contains(&c.geom2)) || (finger.contains(&c.geom2) && object_geoms.contains(&c.geom1))))
+    arm.finger_geoms.iter().all(|finger| {
+        s.contacts.iter().any(|c| {
+            (finger.contains(&c.geom1) && object_geoms.contains(&c.geom2))
+                || (finger.contains(&c.geom2) && object_geoms.contains(&c.geom1))
+        })
+    })
 }
 
 /// The object is held by this gripper (both fingers in contact, fingers closed on it).
@@ -106,13 +119,26 @@ impl NothingGrasped {
     /// Neither arm holds any of `graspables`: RLBench's pair of `NothingGrasped` conditions, one per gripper.
     pub fn both(arms: &[ArmIds; 2], graspables: Vec<Vec<usize>>) -> [Box<dyn Condition>; 2] {
         let [left, right] = arms.clone();
-        [Box::new(NothingGrasped { arm: right, graspables: graspables.clone() }), Box::new(NothingGrasped { arm: left, graspables })]
+        [
+            Box::new(NothingGrasped {
+                arm: right,
+                graspables: graspables.clone(),
+            }),
+            Box::new(NothingGrasped {
+                arm: left,
+                graspables,
+            }),
+        ]
     }
 }
 
 impl Condition for NothingGrasped {
     fn check(&mut self, s: &SimState) -> bool {
-        let welded = self.arm.grasp_welds.iter().any(|w| s.eq_active.get(w.eq).copied().unwrap_or(false));
+        let welded = self
+            .arm
+            .grasp_welds
+            .iter()
+            .any(|w| s.eq_active.get(w.eq).copied().unwrap_or(false));
         !welded && !self.graspables.iter().any(|g| grasped(s, &self.arm, g))
     }
 }
@@ -205,13 +231,17 @@ pub struct TouchedBy {
 
 /// The geoms of an arm's gripper: its hand and both fingers.
 pub fn gripper_geoms(m: &scenes::ModelInfo, arm: &ArmIds) -> Vec<usize> {
-    (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], arm.hand_body)).collect()
+    (0..m.ngeom)
+        .filter(|&g| m.body_is_under(m.geom_bodyid[g], arm.hand_body))
+        .collect()
 }
 
 impl Condition for TouchedBy {
     fn check(&mut self, s: &SimState) -> bool {
         let (a, b) = (&self.gripper_geoms, &self.object_geoms);
-        s.contacts.iter().any(|c| (a.contains(&c.geom1) && b.contains(&c.geom2)) || (a.contains(&c.geom2) && b.contains(&c.geom1)))
+        s.contacts.iter().any(|c| {
+            (a.contains(&c.geom1) && b.contains(&c.geom2)) || (a.contains(&c.geom2) && b.contains(&c.geom1))
+        })
     }
 }
 
@@ -241,11 +271,20 @@ mod tests {
 
     /// A state in which joint `i`'s qpos is `pressed[i]` (1 = moved past the threshold).
     fn state(pressed: [bool; 2]) -> SimState {
-        SimState { qpos: pressed.iter().map(|&p| if p { 0.005 } else { 0.0 }).collect(), ..Default::default() }
+        SimState {
+            qpos: pressed.iter().map(|&p| if p { 0.005 } else { 0.0 }).collect(),
+            ..Default::default()
+        }
     }
 
     fn buttons() -> Ordered {
-        let moved = |i: usize| -> Box<dyn Condition> { Box::new(JointMoved { qpos_adr: i, initial: 0.0, delta: 0.001 }) };
+        let moved = |i: usize| -> Box<dyn Condition> {
+            Box::new(JointMoved {
+                qpos_adr: i,
+                initial: 0.0,
+                delta: 0.001,
+            })
+        };
         Ordered::new(vec![moved(0), moved(1)])
     }
 
@@ -257,7 +296,11 @@ mod tests {
 
     #[test]
     fn ordered_set_advances_in_order_and_latches() {
-        assert_eq!(run(&[[true, false], [false, false], [false, true]]), [false, false, true], "first, released, then second");
+        assert_eq!(
+            run(&[[true, false], [false, false], [false, true]]),
+            [false, false, true],
+            "first, released, then second"
+        );
         assert_eq!(run(&[[true, true]]), [true], "both at the same check");
     }
 
@@ -266,18 +309,30 @@ mod tests {
         // The second held before the first, and still held when the first registers: both pass at that check.
         assert_eq!(run(&[[false, true], [true, true]]), [false, true]);
         // The second pressed first and released, then the first alone: not yet (the second must hold again).
-        assert_eq!(run(&[[false, true], [false, false], [true, false]]), [false, false, false]);
-        assert_eq!(run(&[[false, true], [false, false], [true, false], [false, true]]), [false, false, false, true]);
+        assert_eq!(
+            run(&[[false, true], [false, false], [true, false]]),
+            [false, false, false]
+        );
+        assert_eq!(
+            run(&[[false, true], [false, false], [true, false], [false, true]]),
+            [false, false, false, true]
+        );
     }
 
     #[test]
     fn detected_reads_the_watched_distance_and_negation_inverts_it() {
-        let s = SimState { pair_distances: vec![((3, 9), -0.001), ((4, 9), 0.004)], ..Default::default() };
+        let s = SimState {
+            pair_distances: vec![((3, 9), -0.001), ((4, 9), 0.004)],
+            ..Default::default()
+        };
         assert!(Detected::new(vec![3], 9).check(&s), "overlapping by 1 mm");
         assert!(!Detected::new(vec![4], 9).check(&s), "4 mm apart");
         assert!(Detected::new(vec![4, 3], 9).check(&s), "any geom of the object");
         assert!(!Detected::not(vec![3], 9).check(&s));
-        assert!(!Detected::new(vec![5], 9).check(&s), "an unwatched pair is not detected");
+        assert!(
+            !Detected::new(vec![5], 9).check(&s),
+            "an unwatched pair is not detected"
+        );
         let mut pairs = Vec::new();
         All(vec![Box::new(Detected::new(vec![3, 4], 9))]).pairs(&mut pairs);
         assert_eq!(pairs, [(3, 9), (4, 9)]);

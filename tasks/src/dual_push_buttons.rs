@@ -4,7 +4,9 @@
 //! with button1.
 
 use crate::conditions::{Condition, JointMoved, Ordered};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER};
+use crate::geometry::{
+    choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER,
+};
 use crate::perceive::{match_colours, require_points, track, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
@@ -15,7 +17,14 @@ use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec = TaskSpec { name: "dual_push_buttons", abbr: "DB", scene: "dual_push_buttons.xml", variations: 50, graspables: &[], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "dual_push_buttons",
+    abbr: "DB",
+    scene: "dual_push_buttons.xml",
+    variations: 50,
+    graspables: &[],
+    build,
+};
 
 /// PerAct2's base colours (its list omits red, the colour of every cap).
 const COLOURS: [(&str, [f32; 3]); 18] = [
@@ -104,9 +113,18 @@ const PRESSED: f64 = 0.001;
 /// Spawn boundaries in the task frame (the workspace is static, so the root stays at the task centre):
 /// centre y and half extents. PerAct2's `_right` is 0.516 × 0.407 at y −0.2, `_left` the same at y +0.225,
 /// the full one 0.516 × 0.678 (its centre is not recorded; this harness centres it on the task).
-const RIGHT_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, -0.2], half: [0.258, 0.2035] };
-const LEFT_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, 0.225], half: [0.258, 0.2035] };
-const FULL_BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.0, 0.0], half: [0.258, 0.339] };
+const RIGHT_BOUNDARY: SpawnBoundary = SpawnBoundary {
+    center: [0.0, -0.2],
+    half: [0.258, 0.2035],
+};
+const LEFT_BOUNDARY: SpawnBoundary = SpawnBoundary {
+    center: [0.0, 0.225],
+    half: [0.258, 0.2035],
+};
+const FULL_BOUNDARY: SpawnBoundary = SpawnBoundary {
+    center: [0.0, 0.0],
+    half: [0.258, 0.339],
+};
 /// The distractor is redrawn until its base cannot overlap the other two (centres at least the base's
 /// diagonal apart). PerAct2 samples it without checking, which can interpenetrate its static buttons;
 /// here bases are bodies, and overlapping ones would push each other apart or cover a plate.
@@ -163,37 +181,69 @@ const MIN_POINTS: usize = 40;
 
 /// button0 pressed, then button1 (or both at once): RLBench's ConditionSet([joint0, joint1], order_matters).
 fn pressed_in_order(travel_adr: [usize; 3]) -> Ordered {
-    let pressed = |i: usize| -> Box<dyn Condition> { Box::new(JointMoved { qpos_adr: travel_adr[i], initial: 0.0, delta: PRESSED }) };
+    let pressed = |i: usize| -> Box<dyn Condition> {
+        Box::new(JointMoved {
+            qpos_adr: travel_adr[i],
+            initial: 0.0,
+            delta: PRESSED,
+        })
+    };
     Ordered::new(vec![pressed(0), pressed(1)])
 }
 
 impl Task for DualPushButtons {
     /// Two stages: the first button pressed, then both in order (the success condition).
     fn stages(&self) -> Vec<Stage> {
-        let first = JointMoved { qpos_adr: self.travel_adr[0], initial: 0.0, delta: PRESSED };
-        vec![("the first button pressed", Box::new(first)), ("both buttons pressed in order", Box::new(pressed_in_order(self.travel_adr)))]
+        let first = JointMoved {
+            qpos_adr: self.travel_adr[0],
+            initial: 0.0,
+            delta: PRESSED,
+        };
+        vec![
+            ("the first button pressed", Box::new(first)),
+            (
+                "both buttons pressed in order",
+                Box::new(pressed_in_order(self.travel_adr)),
+            ),
+        ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        variation: u32,
+    ) -> Result<Episode> {
         let colours = VARIATION_COLOURS[variation as usize];
         for (geom, c) in self.base_geoms.iter().zip(colours) {
             let [r, g, b] = COLOURS[c].1;
             scene.set_geom_rgba(*geom, [r, g, b, 1.0])?;
         }
         // Task-frame (x, y) and yaw of each base, kept inside its boundary whatever the yaw.
-        let draw_in = |rng: &mut ChaCha8Rng, boundary: &SpawnBoundary| boundary.sample(rng, self.base_half[0], PI);
+        let draw_in =
+            |rng: &mut ChaCha8Rng, boundary: &SpawnBoundary| boundary.sample(rng, self.base_half[0], PI);
         let right = draw_in(rng, &RIGHT_BOUNDARY);
         let left = draw_in(rng, &LEFT_BOUNDARY);
         let mut distractor = draw_in(rng, &FULL_BOUNDARY);
         let mut draws = 1;
-        while [right.0, left.0].iter().any(|p| (p - distractor.0).norm() < MIN_DISTRACTOR_DISTANCE) {
-            anyhow::ensure!(draws < MAX_DRAWS, "no place for the distractor button after {MAX_DRAWS} draws");
+        while [right.0, left.0]
+            .iter()
+            .any(|p| (p - distractor.0).norm() < MIN_DISTRACTOR_DISTANCE)
+        {
+            anyhow::ensure!(
+                draws < MAX_DRAWS,
+                "no place for the distractor button after {MAX_DRAWS} draws"
+            );
             distractor = draw_in(rng, &FULL_BOUNDARY);
             draws += 1;
         }
         for (joint, (p, a)) in self.button_joints.iter().zip([right, left, distractor]) {
             let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
-            let pos = Vector3::new(TASK_CENTER[0] + p.x, TASK_CENTER[1] + p.y, TABLE_TOP + self.base_half[2]);
+            let pos = Vector3::new(
+                TASK_CENTER[0] + p.x,
+                TASK_CENTER[1] + p.y,
+                TABLE_TOP + self.base_half[2],
+            );
             scene.place_free(*joint, pos, &rot)?;
         }
         let (c0, c1) = (COLOURS[colours[0]].0, COLOURS[colours[1]].0);
@@ -204,7 +254,11 @@ impl Task for DualPushButtons {
             format!("push down the buttons with the {c0} and the the {c1} base"),
         ];
         let instruction = choose_instruction(rng, &templates);
-        Ok(Episode { variation, instruction, success: Box::new(pressed_in_order(self.travel_adr)) })
+        Ok(Episode {
+            variation,
+            instruction,
+            success: Box::new(pressed_in_order(self.travel_adr)),
+        })
     }
 
     /// `setup` caches nothing the expert reads, but which base is which button has to be seen, and is seen
@@ -214,14 +268,24 @@ impl Task for DualPushButtons {
     /// geoms (the detector's instance ids) are kept for the episode.
     fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
         self.seen_caps = [None; 2];
-        let colours = VARIATION_COLOURS.get(seen.variation as usize).ok_or_else(|| anyhow::anyhow!("variation {} has no colours", seen.variation))?;
-        let expected: Vec<Vector3<f64>> = colours.iter().map(|&c| Vector3::from(COLOURS[c].1.map(|x| x as f64))).collect();
+        let colours = VARIATION_COLOURS
+            .get(seen.variation as usize)
+            .ok_or_else(|| anyhow::anyhow!("variation {} has no colours", seen.variation))?;
+        let expected: Vec<Vector3<f64>> = colours
+            .iter()
+            .map(|&c| Vector3::from(COLOURS[c].1.map(|x| x as f64)))
+            .collect();
         // Colours compare within one view (`Seen::median_rgb_in`): the front camera's when it shows all
         // three bases, else the first view that does.
         let seen_rgb: Vec<Vector3<f64>> = seen
             .views
             .iter()
-            .find_map(|v| self.base_geoms.iter().map(|&g| seen.median_rgb_in(&v.name, &[g])).collect::<Option<Vec<_>>>())
+            .find_map(|v| {
+                self.base_geoms
+                    .iter()
+                    .map(|&g| seen.median_rgb_in(&v.name, &[g]))
+                    .collect::<Option<Vec<_>>>()
+            })
             .ok_or_else(|| anyhow::anyhow!("no view shows all three button bases"))?;
         let which = match_colours(&seen_rgb, &expected).expect("three bases, three colours");
         self.seen_bases = Some([self.base_geoms[which[0]], self.base_geoms[which[1]]]);
@@ -234,14 +298,21 @@ impl Task for DualPushButtons {
     /// whose points still lie where it was last seen stays there (`track`: the hands above it hide most of
     /// its top at keypose 1, and a box seen in part can slide in a fit), as does one the hands hide.
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        let bases = self.seen_bases.ok_or_else(|| anyhow::anyhow!("the buttons were not told apart at the start"))?;
+        let bases = self
+            .seen_bases
+            .ok_or_else(|| anyhow::anyhow!("the buttons were not told apart at the start"))?;
         for (button, &base) in bases.iter().enumerate() {
             let pts = seen.points(&[base]);
             let pose = match self.seen_caps[button] {
                 Some(last) if pts.len() < MIN_POINTS => last,
                 last => {
                     let pts = require_points(seen, &[base], MIN_POINTS, &format!("button {button}'s base"))?;
-                    let inits = upright_inits(&pts, Some(TABLE_TOP + self.base_half[2]), std::f64::consts::FRAC_PI_2, 4);
+                    let inits = upright_inits(
+                        &pts,
+                        Some(TABLE_TOP + self.base_half[2]),
+                        std::f64::consts::FRAC_PI_2,
+                        4,
+                    );
                     track(&self.base_shape, &pts, last, &inits, Dof::Upright)
                 }
             };
@@ -265,13 +336,17 @@ impl Task for DualPushButtons {
             p.z = TABLE_TOP + PLATE_TOP + FINGERTIP + above;
             p
         };
-        // Pointing down. The closed fingertips are a small pad, so the opening axis matters only for the hands:
+        // Pointing down. The closed fingertips are a small pad, so the opening axis matters only for the
+        // hands:
         // a hand is 0.2 m long along it and 0.063 m across. PerAct2's waypoints open along world y; here the
         // fingers open along x, so the two hands lie side by side with their narrow sides facing across y,
         // and two buttons near the middle line (their centres are at least 0.118 m apart in y) cannot bring
         // the hands into each other. Each arm gets the half turn nearest its present orientation.
         let down = tool_orientation(-Vector3::z(), Vector3::x());
         let rot = |arm: usize| nearest_half_turn(&down, &self.arms[arm].tip_quat(state));
-        Some(Action { right: keypose(over(0), &rot(1), false), left: keypose(over(1), &rot(0), false) })
+        Some(Action {
+            right: keypose(over(0), &rot(1), false),
+            left: keypose(over(1), &rot(0), false),
+        })
     }
 }

@@ -14,7 +14,9 @@ pub fn tool_orientation(approach: Vector3<f64>, opening: Vector3<f64>) -> UnitQu
     let z = approach.normalize();
     let y = (opening - z * z.dot(&opening)).normalize();
     let x = y.cross(&z);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+        x, y, z,
+    ])))
 }
 
 /// MuJoCo's w,x,y,z to the policy's x,y,z,w.
@@ -23,7 +25,12 @@ pub fn quat_xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
 }
 
 pub fn keypose(pos: Vector3<f64>, rot: &UnitQuaternion<f64>, gripper_open: bool) -> ArmKeypose {
-    ArmKeypose { position: pos.into(), quat_xyzw: quat_xyzw(rot), gripper_open, ignore_collisions: true }
+    ArmKeypose {
+        position: pos.into(),
+        quat_xyzw: quat_xyzw(rot),
+        gripper_open,
+        ignore_collisions: true,
+    }
 }
 
 /// Rotation about world z.
@@ -43,7 +50,10 @@ pub const TABLE_TOP: f64 = 0.750;
 /// Centre of the task area (the RLBench task roots' nominal position, the workspace centre).
 /// The arms' bases (link0, left then right) where `bimanual_panda.xml` stands them (PerAct2's; the scene's
 /// own test checks them), for placement checks that run before the episode's scene exists.
-pub const ARM_BASES: [[f64; 3]; 2] = [[-0.2425672, 0.0222053, 0.7502148], [0.7920418, -0.2436097, 0.7502148]];
+pub const ARM_BASES: [[f64; 3]; 2] = [
+    [-0.2425672, 0.0222053, 0.7502148],
+    [0.7920418, -0.2436097, 0.7502148],
+];
 /// The Panda's shoulder (joint 2's axis) above its base.
 pub const SHOULDER_HEIGHT: f64 = 0.333;
 /// The wrist (the last joints' centre) behind the tcp, along the approach.
@@ -62,15 +72,31 @@ pub const TASK_CENTER: [f64; 3] = [0.25, 0.0, TASK_ROOT_Z];
 /// (PerAct2's released lift_ball test episodes, 3DFA's `peract2_test` set; scenes/mjcf/README.md, "Decoded
 /// model facts": the ball's root spans about x 0.10–0.41, y −0.09–0.19 with lift_ball's
 /// bounding box, which fits a plane of about 0.60–0.65 × 0.88 m about (0.25, 0)).
-pub const WORKSPACE: SpawnBoundary = SpawnBoundary { center: [TASK_CENTER[0], TASK_CENTER[1]], half: [0.31, 0.44] };
+pub const WORKSPACE: SpawnBoundary = SpawnBoundary {
+    center: [TASK_CENTER[0], TASK_CENTER[1]],
+    half: [0.31, 0.44],
+};
 
 /// RLBench's `_place_task`: the task's boundary root uniformly in the workspace plane shrunk by the root's
 /// model bounding box (`bbox_min`, `bbox_max`: x and y in the root frame, from PerAct2's models), so that a
 /// wide task moves less; then a yaw uniform in ±`max_yaw`. Returns the root (at TASK_ROOT_Z) and the yaw.
-pub fn place_root(rng: &mut ChaCha8Rng, bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw: f64) -> (Vector3<f64>, f64) {
+pub fn place_root(
+    rng: &mut ChaCha8Rng,
+    bbox_min: [f64; 2],
+    bbox_max: [f64; 2],
+    max_yaw: f64,
+) -> (Vector3<f64>, f64) {
     let w = &WORKSPACE;
-    let x = uniform(rng, w.center[0] - w.half[0] - bbox_min[0], w.center[0] + w.half[0] - bbox_max[0]);
-    let y = uniform(rng, w.center[1] - w.half[1] - bbox_min[1], w.center[1] + w.half[1] - bbox_max[1]);
+    let x = uniform(
+        rng,
+        w.center[0] - w.half[0] - bbox_min[0],
+        w.center[0] + w.half[0] - bbox_max[0],
+    );
+    let y = uniform(
+        rng,
+        w.center[1] - w.half[1] - bbox_min[1],
+        w.center[1] + w.half[1] - bbox_max[1],
+    );
     let a = uniform(rng, -max_yaw, max_yaw);
     (Vector3::new(x, y, TASK_ROOT_Z), a)
 }
@@ -80,15 +106,34 @@ pub fn place_root(rng: &mut ChaCha8Rng, bbox_min: [f64; 2], bbox_max: [f64; 2], 
 /// RLBench's `SpawnBoundary.sample` keeps a turned object's box inside the plane (`SpawnBoundary::sample`
 /// does the same for objects). With small yaws the two differ little; at ±π the unturned box would let the
 /// model hang past the plane by its own depth.
-pub fn place_root_turned(rng: &mut ChaCha8Rng, bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw: f64) -> (Vector3<f64>, f64) {
+pub fn place_root_turned(
+    rng: &mut ChaCha8Rng,
+    bbox_min: [f64; 2],
+    bbox_max: [f64; 2],
+    max_yaw: f64,
+) -> (Vector3<f64>, f64) {
     let a = uniform(rng, -max_yaw, max_yaw);
     let (c, s) = (a.cos(), a.sin());
-    let corners = [[bbox_min[0], bbox_min[1]], [bbox_min[0], bbox_max[1]], [bbox_max[0], bbox_min[1]], [bbox_max[0], bbox_max[1]]].map(|[x, y]| [c * x - s * y, s * x + c * y]);
+    let corners = [
+        [bbox_min[0], bbox_min[1]],
+        [bbox_min[0], bbox_max[1]],
+        [bbox_max[0], bbox_min[1]],
+        [bbox_max[0], bbox_max[1]],
+    ]
+    .map(|[x, y]| [c * x - s * y, s * x + c * y]);
     let lo = [0, 1].map(|i| corners.iter().map(|p| p[i]).fold(f64::MAX, f64::min));
     let hi = [0, 1].map(|i| corners.iter().map(|p| p[i]).fold(f64::MIN, f64::max));
     let w = &WORKSPACE;
-    let x = uniform(rng, w.center[0] - w.half[0] - lo[0], w.center[0] + w.half[0] - hi[0]);
-    let y = uniform(rng, w.center[1] - w.half[1] - lo[1], w.center[1] + w.half[1] - hi[1]);
+    let x = uniform(
+        rng,
+        w.center[0] - w.half[0] - lo[0],
+        w.center[0] + w.half[0] - hi[0],
+    );
+    let y = uniform(
+        rng,
+        w.center[1] - w.half[1] - lo[1],
+        w.center[1] + w.half[1] - hi[1],
+    );
     (Vector3::new(x, y, TASK_ROOT_Z), a)
 }
 
@@ -102,7 +147,12 @@ pub struct SpawnBoundary {
 }
 
 impl SpawnBoundary {
-    pub fn sample(&self, rng: &mut ChaCha8Rng, footprint_half: f64, max_yaw: f64) -> (nalgebra::Vector2<f64>, f64) {
+    pub fn sample(
+        &self,
+        rng: &mut ChaCha8Rng,
+        footprint_half: f64,
+        max_yaw: f64,
+    ) -> (nalgebra::Vector2<f64>, f64) {
         let a = uniform(rng, -max_yaw, max_yaw);
         let reach = footprint_half * (a.cos().abs() + a.sin().abs());
         let [cx, cy] = self.center;

@@ -119,7 +119,15 @@ pub(crate) struct HandoverTask<L: ItemLayout> {
 const MIN_POINTS: usize = 20;
 
 impl<L: ItemLayout> HandoverTask<L> {
-    pub fn new(layout: L, geometry: Handover, m: &ModelInfo, robot: &Robot, item: usize, item_geoms: Vec<usize>, neighbours: Vec<usize>) -> Result<Self> {
+    pub fn new(
+        layout: L,
+        geometry: Handover,
+        m: &ModelInfo,
+        robot: &Robot,
+        item: usize,
+        item_geoms: Vec<usize>,
+        neighbours: Vec<usize>,
+    ) -> Result<Self> {
         let left_base = m.id(ObjKind::Body, "left_link0")?;
         let item_shape = Shape::of_geoms(m, &item_geoms)?;
         let rest_z = crate::geometry::TABLE_TOP + m.geom_size[item_geoms[0]][2];
@@ -156,11 +164,19 @@ impl<L: ItemLayout> HandoverTask<L> {
         let base = Vector3::from(s.xpos[self.left_base]);
         let to_base = Vector3::new(base.x - center.x, base.y - center.y, 0.0);
         let clearance = |u: &Vector3<f64>| {
-            let fingers = [-1.0, 1.0].map(|side| Rect { center: center + u * side * FINGER_OUT, axis: *u, half: FINGER_HALF });
+            let fingers = [-1.0, 1.0].map(|side| Rect {
+                center: center + u * side * FINGER_OUT,
+                axis: *u,
+                half: FINGER_HALF,
+            });
             self.neighbours
                 .iter()
                 .flat_map(|&b| {
-                    let cube = Rect { center: Vector3::from(s.xpos[b]), axis: body_axes(s, b).column(0).into_owned(), half: [NEIGHBOUR_HALF; 2] };
+                    let cube = Rect {
+                        center: Vector3::from(s.xpos[b]),
+                        axis: body_axes(s, b).column(0).into_owned(),
+                        half: [NEIGHBOUR_HALF; 2],
+                    };
                     fingers.each_ref().map(|f| f.gap(&cube))
                 })
                 .fold(f64::INFINITY, f64::min)
@@ -182,12 +198,24 @@ impl<L: ItemLayout> HandoverTask<L> {
         } else {
             b
         };
-        let pick = (center + Vector3::z() * self.geometry.pick_above_center, tool_orientation(-Vector3::z(), opening));
+        let pick = (
+            center + Vector3::z() * self.geometry.pick_above_center,
+            tool_orientation(-Vector3::z(), opening),
+        );
         let [present, wait] = [(Vector3::x(), Vector3::z()), (Vector3::z(), Vector3::x())]
             .map(|(left_opening, right_opening)| {
-                let present = (self.geometry.point - LEFT_APPROACH * self.geometry.pick_above_center, tool_orientation(LEFT_APPROACH, left_opening));
+                let present = (
+                    self.geometry.point - LEFT_APPROACH * self.geometry.pick_above_center,
+                    tool_orientation(LEFT_APPROACH, left_opening),
+                );
                 let take = self.geometry.point + LEFT_APPROACH * self.geometry.take_beyond_center;
-                [present, (take - RIGHT_APPROACH * STANDOFF, tool_orientation(RIGHT_APPROACH, right_opening))]
+                [
+                    present,
+                    (
+                        take - RIGHT_APPROACH * STANDOFF,
+                        tool_orientation(RIGHT_APPROACH, right_opening),
+                    ),
+                ]
             })
             .into_iter()
             .min_by(|x, y| turn_from(&pick.1, &x[0].1).total_cmp(&turn_from(&pick.1, &y[0].1)))
@@ -198,7 +226,12 @@ impl<L: ItemLayout> HandoverTask<L> {
         let along = ((center - wait.0).dot(&back) / back.norm_squared()).clamp(0.0, 1.0);
         let gap = center - (wait.0 + back * along);
         let late = Vector3::new(gap.x, gap.y, 0.0).norm() < WAIT_CLEARANCE;
-        Plan { pick, present, wait, late }
+        Plan {
+            pick,
+            present,
+            wait,
+            late,
+        }
     }
 
     /// The right gripper's grasp of the item as the left holds it now: along the item's axis that points
@@ -207,13 +240,24 @@ impl<L: ItemLayout> HandoverTask<L> {
         let center = Vector3::from(s.xpos[self.item]);
         let axes = body_axes(s, self.item);
         let nearest = |dir: Vector3<f64>, skip: Option<usize>| {
-            (0..3).filter(|&a| Some(a) != skip).max_by(|&a, &b| axes.column(a).dot(&dir).abs().total_cmp(&axes.column(b).dot(&dir).abs())).unwrap()
+            (0..3)
+                .filter(|&a| Some(a) != skip)
+                .max_by(|&a, &b| {
+                    axes.column(a)
+                        .dot(&dir)
+                        .abs()
+                        .total_cmp(&axes.column(b).dot(&dir).abs())
+                })
+                .unwrap()
         };
         let along = nearest(LEFT_APPROACH, None);
         let free_end = axes.column(along).into_owned() * axes.column(along).dot(&LEFT_APPROACH).signum();
         let left_squeeze = nearest(self.arms[0].tip_rot(s).column(1).into_owned(), Some(along));
         let opening = axes.column(3 - along - left_squeeze).into_owned();
-        (center + free_end * self.geometry.take_beyond_center, tool_orientation(-free_end, opening))
+        (
+            center + free_end * self.geometry.take_beyond_center,
+            tool_orientation(-free_end, opening),
+        )
     }
 }
 
@@ -238,16 +282,23 @@ impl Rect {
             [u, Vector3::z().cross(&u)]
         };
         let (sa, sb) = (sides(self), sides(other));
-        let radius = |r: &Rect, s: &[Vector3<f64>; 2], n: &Vector3<f64>| r.half[0] * s[0].dot(n).abs() + r.half[1] * s[1].dot(n).abs();
+        let radius = |r: &Rect, s: &[Vector3<f64>; 2], n: &Vector3<f64>| {
+            r.half[0] * s[0].dot(n).abs() + r.half[1] * s[1].dot(n).abs()
+        };
         let d = other.center - self.center;
-        sa.iter().chain(sb.iter()).map(|n| (d.x * n.x + d.y * n.y).abs() - radius(self, &sa, n) - radius(other, &sb, n)).fold(f64::NEG_INFINITY, f64::max)
+        sa.iter()
+            .chain(sb.iter())
+            .map(|n| (d.x * n.x + d.y * n.y).abs() - radius(self, &sa, n) - radius(other, &sb, n))
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
 /// A body's rotation matrix (columns = its axes in the world).
 fn body_axes(s: &SimState, body: usize) -> Matrix3<f64> {
     let [w, x, y, z] = s.xquat[body];
-    *UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)).to_rotation_matrix().matrix()
+    *UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+        .to_rotation_matrix()
+        .matrix()
 }
 
 impl<L: ItemLayout> HandoverTask<L> {
@@ -259,7 +310,10 @@ impl<L: ItemLayout> HandoverTask<L> {
             // let go and withdraw), centre above SUCCESS_Z.
             Box::new(held_by(&right, self.item_geoms.clone())) as Box<dyn Condition>,
             Box::new(not_held_by(&left, self.item_geoms.clone())),
-            Box::new(LiftedAbove { body: self.item, z: SUCCESS_Z }),
+            Box::new(LiftedAbove {
+                body: self.item,
+                z: SUCCESS_Z,
+            }),
         ])
     }
 }
@@ -271,19 +325,40 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         let [left, right] = &self.arms;
         let item = || self.item_geoms.clone();
         vec![
-            ("the left holds the item", Box::new(held_by(left, item())) as Box<dyn Condition>),
-            ("the right has taken it from the left", Box::new(All(vec![Box::new(held_by(right, item())), Box::new(not_held_by(left, item()))]))),
+            (
+                "the left holds the item",
+                Box::new(held_by(left, item())) as Box<dyn Condition>,
+            ),
+            (
+                "the right has taken it from the left",
+                Box::new(All(vec![
+                    Box::new(held_by(right, item())),
+                    Box::new(not_held_by(left, item())),
+                ])),
+            ),
             ("the item lifted by the right", Box::new(self.success())),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
-        let Placed { variation, instruction } = self.layout.place(scene, rng, variation)?;
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        variation: u32,
+    ) -> Result<Episode> {
+        let Placed {
+            variation,
+            instruction,
+        } = self.layout.place(scene, rng, variation)?;
         self.plan = None;
         self.take = None;
         self.start_right = None;
         let success = self.success();
-        Ok(Episode { variation, instruction, success: Box::new(success) })
+        Ok(Episode {
+            variation,
+            instruction,
+            success: Box::new(success),
+        })
     }
 
     /// `setup` clears the expert's plan and take; so does the perception policy's episode start, which also
@@ -296,7 +371,12 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         self.seen_item = None;
         self.seen_others.clear();
         let ids = self.layout.seen_items(seen)?;
-        anyhow::ensure!(ids.1.len() == self.neighbours.len(), "{} other items seen, {} expected", ids.1.len(), self.neighbours.len());
+        anyhow::ensure!(
+            ids.1.len() == self.neighbours.len(),
+            "{} other items seen, {} expected",
+            ids.1.len(),
+            self.neighbours.len()
+        );
         self.seen_ids = Some(ids);
         Ok(())
     }
@@ -308,12 +388,17 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
     /// motion since (a held item moves with the hand); when the fingers hide it, that carried estimate
     /// stands. Once the left has let go nothing is estimated (the expert holds the take it fixed).
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        let (item_geom, others) = self.seen_ids.clone().ok_or_else(|| anyhow::anyhow!("the items were not told apart at the start"))?;
+        let (item_geom, others) = self
+            .seen_ids
+            .clone()
+            .ok_or_else(|| anyhow::anyhow!("the items were not told apart at the start"))?;
         let left_closed = !seen.proprio[2][0].gripper_open;
         let upright = |geom: usize, what: &str| -> Result<Isometry3<f64>> {
             let pts = require_points(seen, &[geom], MIN_POINTS, what)?;
             let inits = upright_inits(&pts, Some(self.rest_z), std::f64::consts::FRAC_PI_2, 4);
-            Ok(fit_best(&self.item_shape, &pts, &inits, Dof::Upright).expect("four starts").pose)
+            Ok(fit_best(&self.item_shape, &pts, &inits, Dof::Upright)
+                .expect("four starts")
+                .pose)
         };
         let item = match self.seen_item {
             Some((prev, then)) if left_closed && step > 1 => {
@@ -372,7 +457,12 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
             plan.late = late.unwrap_or(plan.late);
             self.plan = Some(plan);
         }
-        let Plan { pick, present, wait, late } = self.plan?;
+        let Plan {
+            pick,
+            present,
+            wait,
+            late,
+        } = self.plan?;
         // The late plan's extra keypose, then the rest as PerAct2's.
         let phase = match (late, step) {
             (true, 4) => None,
@@ -384,12 +474,18 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         }
         // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
         // keypose rolls a wrist that holds the item.
-        let pose = |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &self.arms[arm].tip_quat(s)), open);
+        let pose = |arm: usize, (p, r): Pose, open: bool| {
+            keypose(p, &nearest_half_turn(&r, &self.arms[arm].tip_quat(s)), open)
+        };
         let approach = pick.1 * Vector3::z();
         let above = (pick.0 - approach * ABOVE_PICK, pick.1);
         let lifted = (pick.0 + Vector3::z() * LIFT, pick.1);
         let retreat = (present.0 - LEFT_APPROACH * STANDOFF, present.1);
-        let waiting = if late { pose(1, self.start_right?, true) } else { pose(1, wait, true) };
+        let waiting = if late {
+            pose(1, self.start_right?, true)
+        } else {
+            pose(1, wait, true)
+        };
         let (left, right) = match phase {
             None => (pose(0, present, false), pose(1, wait, true)),
             Some(0) => (pose(0, above, true), waiting),

@@ -14,23 +14,41 @@ use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec =
-    TaskSpec { name: "handover_item", abbr: "HO", scene: "handover_item.xml", variations: COLORS.len() as u32, graspables: &["item0", "item1", "item2", "item3", "item4"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "handover_item",
+    abbr: "HO",
+    scene: "handover_item.xml",
+    variations: COLORS.len() as u32,
+    graspables: &["item0", "item1", "item2", "item3", "item4"],
+    build,
+};
 
 /// RLBench's colour list of this task; variation k gives item0 colour k.
-const COLORS: [(&str, [f32; 4]); 5] =
-    [("red", [1.0, 0.0, 0.0, 1.0]), ("green", [0.0, 1.0, 0.0, 1.0]), ("blue", [0.0, 0.0, 1.0, 1.0]), ("yellow", [1.0, 1.0, 0.0, 1.0]), ("purple", [0.5, 0.0, 0.5, 1.0])];
+const COLORS: [(&str, [f32; 4]); 5] = [
+    ("red", [1.0, 0.0, 0.0, 1.0]),
+    ("green", [0.0, 1.0, 0.0, 1.0]),
+    ("blue", [0.0, 0.0, 1.0, 1.0]),
+    ("yellow", [1.0, 1.0, 0.0, 1.0]),
+    ("purple", [0.5, 0.0, 0.5, 1.0]),
+];
 const INSTRUCTIONS: [&str; 2] = ["bring me the {c} item", "hand over the {c} object"];
 /// `handover_item_boundary` [TTM]: 0.464 × 0.305 m centred at task-root offset (0, 0.225), the root
 /// being static at (0.25, 0).
-const BOUNDARY: SpawnBoundary = SpawnBoundary { center: [0.25, 0.225], half: [0.232, 0.1525] };
+const BOUNDARY: SpawnBoundary = SpawnBoundary {
+    center: [0.25, 0.225],
+    half: [0.232, 0.1525],
+};
 /// RLBench samples each cube with `min_distance=0.05` and rejects collisions; here two cubes never
 /// overlap because their centres are at least the circumscribed diameter apart.
 const MIN_DISTANCE: f64 = 0.05;
 const MAX_SAMPLES: usize = 1000;
 /// The handover: RLBench's left presents at task (−0.03, −0.04, 0.46), the right takes at y −0.03, z 0.47;
 /// the cube is held at its centre by both.
-const HANDOVER: Handover = Handover { point: Vector3::new(0.22, -0.035, 1.215), pick_above_center: 0.005, take_beyond_center: 0.0 };
+const HANDOVER: Handover = Handover {
+    point: Vector3::new(0.22, -0.035, 1.215),
+    pick_above_center: 0.005,
+    take_beyond_center: 0.0,
+};
 
 struct Cubes {
     joints: [usize; 5],
@@ -41,14 +59,28 @@ struct Cubes {
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
     let ids = |kind: ObjKind, suffix: &str| -> Result<[usize; 5]> {
-        let v = (0..5).map(|i| m.id(kind, &format!("item{i}{suffix}"))).collect::<Result<Vec<_>>>()?;
+        let v = (0..5)
+            .map(|i| m.id(kind, &format!("item{i}{suffix}")))
+            .collect::<Result<Vec<_>>>()?;
         Ok(v.try_into().unwrap())
     };
     let bodies = ids(ObjKind::Body, "")?;
     let geoms = ids(ObjKind::Geom, "")?;
-    let cubes = Cubes { joints: ids(ObjKind::Joint, "_joint")?, geoms, half_size: m.geom_size[geoms[0]][0] };
+    let cubes = Cubes {
+        joints: ids(ObjKind::Joint, "_joint")?,
+        geoms,
+        half_size: m.geom_size[geoms[0]][0],
+    };
     let target_geoms = vec![cubes.geoms[0]];
-    Ok(Box::new(HandoverTask::new(cubes, HANDOVER, m, robot, bodies[0], target_geoms, bodies[1..].to_vec())?))
+    Ok(Box::new(HandoverTask::new(
+        cubes,
+        HANDOVER,
+        m,
+        robot,
+        bodies[0],
+        target_geoms,
+        bodies[1..].to_vec(),
+    )?))
 }
 
 impl ItemLayout for Cubes {
@@ -64,10 +96,17 @@ impl ItemLayout for Cubes {
         for &joint in &self.joints {
             let (xy, yaw) = sample_cube(rng, &placed, min_distance, self.half_size)?;
             placed.push(xy);
-            scene.place_free(joint, Vector3::new(xy.x, xy.y, TABLE_TOP + self.half_size), &crate::geometry::yaw(yaw))?;
+            scene.place_free(
+                joint,
+                Vector3::new(xy.x, xy.y, TABLE_TOP + self.half_size),
+                &crate::geometry::yaw(yaw),
+            )?;
         }
         let templates = INSTRUCTIONS.map(|t| t.replace("{c}", name));
-        Ok(Placed { variation, instruction: choose_instruction(rng, &templates) })
+        Ok(Placed {
+            variation,
+            instruction: choose_instruction(rng, &templates),
+        })
     }
 
     /// The item is the cube of the colour the instruction names. The five cubes wear the five colours once
@@ -77,14 +116,26 @@ impl ItemLayout for Cubes {
     fn seen_items(&self, seen: &Seen<'_>) -> Result<(usize, Vec<usize>)> {
         let named = COLORS
             .iter()
-            .position(|(n, _)| seen.instruction.split(|c: char| !c.is_alphanumeric()).any(|w| w == *n))
+            .position(|(n, _)| {
+                seen.instruction
+                    .split(|c: char| !c.is_alphanumeric())
+                    .any(|w| w == *n)
+            })
             .ok_or_else(|| anyhow::anyhow!("the instruction `{}` names no colour", seen.instruction))?;
         let rgb = seen
             .views
             .iter()
-            .find_map(|v| self.geoms.iter().map(|&g| seen.median_rgb_in(&v.name, &[g])).collect::<Option<Vec<_>>>())
+            .find_map(|v| {
+                self.geoms
+                    .iter()
+                    .map(|&g| seen.median_rgb_in(&v.name, &[g]))
+                    .collect::<Option<Vec<_>>>()
+            })
             .ok_or_else(|| anyhow::anyhow!("no view shows all five cubes"))?;
-        let expected: Vec<Vector3<f64>> = COLORS.iter().map(|(_, c)| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)).collect();
+        let expected: Vec<Vector3<f64>> = COLORS
+            .iter()
+            .map(|(_, c)| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64))
+            .collect();
         let which = match_colours(&rgb, &expected).expect("five cubes, five colours");
         let item = self.geoms[which[named]];
         Ok((item, self.geoms.iter().copied().filter(|&g| g != item).collect()))
@@ -93,7 +144,12 @@ impl ItemLayout for Cubes {
 
 /// RLBench's `SpawnBoundary.sample` (yaw in ±π, the cube's rotated footprint inside the boundary), redrawn
 /// while it is too close to a cube already placed.
-fn sample_cube(rng: &mut ChaCha8Rng, placed: &[Vector2<f64>], min_distance: f64, half_size: f64) -> Result<(Vector2<f64>, f64)> {
+fn sample_cube(
+    rng: &mut ChaCha8Rng,
+    placed: &[Vector2<f64>],
+    min_distance: f64,
+    half_size: f64,
+) -> Result<(Vector2<f64>, f64)> {
     for _ in 0..MAX_SAMPLES {
         let (xy, yaw) = BOUNDARY.sample(rng, half_size, PI);
         if placed.iter().all(|p| (p - xy).norm() >= min_distance) {

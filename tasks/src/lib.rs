@@ -43,7 +43,8 @@ pub trait Task: Send {
     /// Places the task's objects for a new episode. The harness has already reset the simulation and put
     /// both arms at home; the task samples its randomisation from `rng` (never a global RNG) and writes the
     /// state through `scene`; the harness recomputes derived state (mj_forward) afterwards.
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode>;
+    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32)
+        -> Result<Episode>;
     /// The expert's keypose for step `step` of the current episode, from true simulator state; None when
     /// the expert's plan is complete.
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action>;
@@ -85,10 +86,18 @@ impl Stages {
     /// The declared stages, or the single stage `success` when none are.
     pub fn new(declared: Vec<Stage>) -> Stages {
         if declared.is_empty() {
-            return Stages { names: vec!["success"], conditions: Vec::new(), met: 0 };
+            return Stages {
+                names: vec!["success"],
+                conditions: Vec::new(),
+                met: 0,
+            };
         }
         let (names, conditions) = declared.into_iter().unzip();
-        Stages { names, conditions, met: 0 }
+        Stages {
+            names,
+            conditions,
+            met: 0,
+        }
     }
     pub fn names(&self) -> &[&'static str] {
         &self.names
@@ -122,7 +131,8 @@ impl Stages {
         }
     }
     /// The partial score of `reached` of `of` stages as MV-Actor's Table 2 counts it: 0.5 per stage of a
-    /// two-stage task, 0.33, 0.66 and 1.0 for a three-stage one (k/n truncated to two decimals; all stages 1).
+    /// two-stage task, 0.33, 0.66 and 1.0 for a three-stage one (k/n truncated to two decimals; all stages
+    /// 1).
     pub fn score(reached: usize, of: usize) -> f64 {
         // The formula lives in `types` so the tables can score stages without linking the tasks.
         types::stage_score(reached, of)
@@ -184,7 +194,9 @@ pub static REGISTRY: &[TaskSpec] = &[
 ];
 
 pub fn find(name: &str) -> Option<&'static TaskSpec> {
-    REGISTRY.iter().find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))
+    REGISTRY
+        .iter()
+        .find(|t| t.name == name || t.abbr.eq_ignore_ascii_case(name))
 }
 
 pub fn names() -> Vec<&'static str> {

@@ -12,11 +12,19 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "lift_ball", abbr: "LB", scene: "lift_ball.xml", variations: 1, graspables: &[], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "lift_ball",
+    abbr: "LB",
+    scene: "lift_ball.xml",
+    variations: 1,
+    graspables: &[],
+    build,
+};
 
 /// Ball centre relative to the task root ([TTM]: (−0.025, −0.05)).
 const BALL_OFFSET: [f64; 2] = [-0.025, -0.05];
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_lift_ball.ttm`;
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's
+/// `rlbench/task_ttms/bimanual_lift_ball.ttm`;
 /// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.18, -0.35];
 const BBOX_MAX: [f64; 2] = [0.13, 0.25];
@@ -64,20 +72,50 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
 }
 
 impl Task for LiftBall {
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         let (root, yaw) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = crate::geometry::yaw(yaw);
-        let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius) + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
+        let center = Vector3::new(root.x, root.y, TABLE_TOP + self.radius)
+            + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;
         self.squeeze_axis = squeeze_axis();
-        Ok(Episode { variation: 0, instruction: "Lift the ball".into(), success: Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }) })
+        Ok(Episode {
+            variation: 0,
+            instruction: "Lift the ball".into(),
+            success: Box::new(LiftedAbove {
+                body: self.ball_body,
+                z: SUCCESS_Z,
+            }),
+        })
     }
 
     /// Two stages: both grippers on the ball, then the ball lifted (the success condition).
     fn stages(&self) -> Vec<Stage> {
-        let touch = |a: usize| Box::new(TouchedBy { gripper_geoms: self.grippers[a].clone(), object_geoms: self.ball_geoms.clone() }) as Box<dyn Condition>;
-        vec![("both grippers squeeze the ball", Box::new(All(vec![touch(0), touch(1)]))), ("the ball lifted", Box::new(LiftedAbove { body: self.ball_body, z: SUCCESS_Z }))]
+        let touch = |a: usize| {
+            Box::new(TouchedBy {
+                gripper_geoms: self.grippers[a].clone(),
+                object_geoms: self.ball_geoms.clone(),
+            }) as Box<dyn Condition>
+        };
+        vec![
+            (
+                "both grippers squeeze the ball",
+                Box::new(All(vec![touch(0), touch(1)])),
+            ),
+            (
+                "the ball lifted",
+                Box::new(LiftedAbove {
+                    body: self.ball_body,
+                    z: SUCCESS_Z,
+                }),
+            ),
+        ]
     }
 
     /// What `setup` caches for the expert is the same in every episode: the squeeze axis.
@@ -91,9 +129,16 @@ impl Task for LiftBall {
     /// ball while they squeeze it).
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
         let pts = require_points(seen, &self.ball_geoms, MIN_POINTS, "the ball")?;
-        let shape = Shape { parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: self.radius })] };
+        let shape = Shape {
+            parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: self.radius })],
+        };
         let c = centroid(&pts);
-        let fit = fit_shape(&shape, &pts, Isometry3::translation(c.x, c.y, c.z), Dof::Translation);
+        let fit = fit_shape(
+            &shape,
+            &pts,
+            Isometry3::translation(c.x, c.y, c.z),
+            Dof::Translation,
+        );
         belief.xpos[self.ball_body] = fit.pose.translation.vector.into();
         Ok(())
     }
@@ -101,7 +146,12 @@ impl Task for LiftBall {
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
         // Each keypose is placed around where the ball is now, so a ball nudged by the approach is still
         // squeezed evenly from both sides.
-        expert_keypose(Vector3::from(state.xpos[self.ball_body]), self.squeeze_axis, self.radius, step)
+        expert_keypose(
+            Vector3::from(state.xpos[self.ball_body]),
+            self.squeeze_axis,
+            self.radius,
+            step,
+        )
     }
 }
 
@@ -131,7 +181,10 @@ fn expert_keypose(center: Vector3<f64>, y_axis: Vector3<f64>, radius: f64, index
     let right_rot = tool_orientation(y_axis, up);
     let left_rot = tool_orientation(-y_axis, up);
     let surface = (radius * radius - CONTACT_BELOW_CENTER * CONTACT_BELOW_CENTER).sqrt();
-    let step = |dist: f64, lift: f64| Action { right: keypose(at(1.0, dist, lift), &right_rot, false), left: keypose(at(-1.0, dist, lift), &left_rot, false) };
+    let step = |dist: f64, lift: f64| Action {
+        right: keypose(at(1.0, dist, lift), &right_rot, false),
+        left: keypose(at(-1.0, dist, lift), &left_rot, false),
+    };
     match index {
         0 => Some(step(surface + APPROACH_GAP, 0.0)),
         1 => Some(step(surface + 0.01, 0.0)),

@@ -17,9 +17,17 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "lift_tray", abbr: "LT", scene: "lift_tray.xml", variations: 1, graspables: &["item"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "lift_tray",
+    abbr: "LT",
+    scene: "lift_tray.xml",
+    variations: 1,
+    graspables: &["item"],
+    build,
+};
 
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_lift_tray.ttm`;
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's
+/// `rlbench/task_ttms/bimanual_lift_tray.ttm`;
 /// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.11, -0.20];
 const BBOX_MAX: [f64; 2] = [0.11, 0.30];
@@ -72,7 +80,16 @@ const PAD_MARGIN: f64 = 0.002;
 const HAND_MARGIN: f64 = 0.005;
 const POST_MARGIN: f64 = 0.004;
 /// The stand's posts in the tray's frame (x, y) and their radius, as the MJCF has them.
-const POSTS: [[f64; 2]; 8] = [[-0.07, -0.13], [-0.07, -0.045], [-0.07, 0.045], [-0.07, 0.13], [0.07, -0.13], [0.07, -0.045], [0.07, 0.045], [0.07, 0.13]];
+const POSTS: [[f64; 2]; 8] = [
+    [-0.07, -0.13],
+    [-0.07, -0.045],
+    [-0.07, 0.045],
+    [-0.07, 0.13],
+    [0.07, -0.13],
+    [0.07, -0.045],
+    [0.07, 0.045],
+    [0.07, 0.13],
+];
 const POST_RADIUS: f64 = 0.0045;
 
 /// A tool pose: tcp position and orientation (world).
@@ -97,8 +114,10 @@ impl Pinch {
     fn nearest_clear(turn: f64, half: [f64; 2]) -> Option<Pinch> {
         let (w, l) = (half[0], half[1]);
         // Plate and posts in the end's frame (e inward from the end, s sideways); the same for both ends.
-        let inside = |e: f64, s: f64, margin: f64| e >= margin && e <= 2.0 * l - margin && s.abs() <= w - margin;
-        let outside = |e: f64, s: f64, margin: f64| e < -margin || e > 2.0 * l + margin || s.abs() > w + margin;
+        let inside =
+            |e: f64, s: f64, margin: f64| e >= margin && e <= 2.0 * l - margin && s.abs() <= w - margin;
+        let outside =
+            |e: f64, s: f64, margin: f64| e < -margin || e > 2.0 * l + margin || s.abs() > w + margin;
         let posts = POSTS.map(|[x, y]| (l - y, x));
         let (a, b) = ((turn.cos(), turn.sin()), (-turn.sin(), turn.cos()));
         let clear = |p: &Pinch| {
@@ -120,15 +139,27 @@ impl Pinch {
             let posts_clear = posts.iter().all(|&(e, s)| {
                 let d = (e - p.inset, s - p.side);
                 let (t, u) = (-(d.0 * a.0 + d.1 * a.1), d.0 * b.0 + d.1 * b.1);
-                let half_width = if t < HAND_FRONT { PAD_HALF_WIDTH } else { HAND_HALF_WIDTH };
+                let half_width = if t < HAND_FRONT {
+                    PAD_HALF_WIDTH
+                } else {
+                    HAND_HALF_WIDTH
+                };
                 t < PAD_T[0] - POST_RADIUS - POST_MARGIN || u.abs() > half_width + POST_RADIUS + POST_MARGIN
             });
             pads && hand && posts_clear
         };
         (0..=12)
-            .flat_map(|k| (0..=18).map(move |n| Pinch { turn, inset: PINCH_INSET + 0.0025 * k as f64, side: 0.005 * n as f64 * -turn.signum() }))
+            .flat_map(|k| {
+                (0..=18).map(move |n| Pinch {
+                    turn,
+                    inset: PINCH_INSET + 0.0025 * k as f64,
+                    side: 0.005 * n as f64 * -turn.signum(),
+                })
+            })
             .filter(|p| clear(p))
-            .min_by(|p, q| (p.side.abs() + (p.inset - PINCH_INSET)).total_cmp(&(q.side.abs() + (q.inset - PINCH_INSET))))
+            .min_by(|p, q| {
+                (p.side.abs() + (p.inset - PINCH_INSET)).total_cmp(&(q.side.abs() + (q.inset - PINCH_INSET)))
+            })
     }
 }
 
@@ -163,8 +194,14 @@ const MIN_POINTS: usize = 60;
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let tray_half = m.geom_size_of("tray")?;
-    let pinches = TURNS_DEG.iter().filter_map(|d| Pinch::nearest_clear(d.to_radians(), [tray_half[0], tray_half[1]])).collect::<Vec<_>>();
-    anyhow::ensure!(pinches.first().is_some_and(|p| p.turn == 0.0), "lift_tray: no clear pinch along the tray's axis");
+    let pinches = TURNS_DEG
+        .iter()
+        .filter_map(|d| Pinch::nearest_clear(d.to_radians(), [tray_half[0], tray_half[1]]))
+        .collect::<Vec<_>>();
+    anyhow::ensure!(
+        pinches.first().is_some_and(|p| p.turn == 0.0),
+        "lift_tray: no clear pinch along the tray's axis"
+    );
     Ok(Box::new(LiftTray {
         stand_joint: m.id(ObjKind::Joint, "stand_joint")?,
         tray_joint: m.id(ObjKind::Joint, "tray_joint")?,
@@ -175,7 +212,10 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         tray_half,
         item_half: m.geom_size_of("item")?,
         arms: robot.arms.clone(),
-        bases: [m.id(ObjKind::Body, "left_link0")?, m.id(ObjKind::Body, "right_link0")?],
+        bases: [
+            m.id(ObjKind::Body, "left_link0")?,
+            m.id(ObjKind::Body, "right_link0")?,
+        ],
         pinches,
         chosen: None,
         pinch: None,
@@ -188,7 +228,10 @@ impl LiftTray {
     /// The tray's centre and rotation as it lies now.
     fn tray_pose(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
         let [w, x, y, z] = s.xquat[self.tray_body];
-        (Vector3::from(s.xpos[self.tray_body]), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+        (
+            Vector3::from(s.xpos[self.tray_body]),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        )
     }
 
     /// The pinch poses of `pinch` on the tray as it lies now, left then right: the left takes the +y end,
@@ -217,13 +260,18 @@ impl LiftTray {
         let shoulder = Vector3::from(s.xpos[self.bases[arm]]) + Vector3::z() * SHOULDER_HEIGHT;
         let a = r * Vector3::z();
         let standoff = p - a * STANDOFF;
-        [(standoff + Vector3::z() * ABOVE_STANDOFF, APPROACH_BAND), (standoff, APPROACH_BAND), (p, REACH_BAND), (p + Vector3::z() * LIFT, REACH_BAND)]
-            .map(|(tcp, [lo, hi])| {
-                let d = (tcp - a * WRIST_BEHIND_TCP - shoulder).norm();
-                (lo - d).max(d - hi).max(0.0)
-            })
-            .into_iter()
-            .fold(0.0, f64::max)
+        [
+            (standoff + Vector3::z() * ABOVE_STANDOFF, APPROACH_BAND),
+            (standoff, APPROACH_BAND),
+            (p, REACH_BAND),
+            (p + Vector3::z() * LIFT, REACH_BAND),
+        ]
+        .map(|(tcp, [lo, hi])| {
+            let d = (tcp - a * WRIST_BEHIND_TCP - shoulder).norm();
+            (lo - d).max(d - hi).max(0.0)
+        })
+        .into_iter()
+        .fold(0.0, f64::max)
     }
 
     /// Each arm's pinch: the first in order of preference that keeps it in comfortable reach, else the one
@@ -232,7 +280,11 @@ impl LiftTray {
         let poses: Vec<[Pose; 2]> = self.pinches.iter().map(|p| self.pinch_poses(s, p)).collect();
         [0, 1].map(|arm| {
             let excess: Vec<f64> = poses.iter().map(|p| self.reach_excess(s, arm, p[arm])).collect();
-            let i = excess.iter().position(|&e| e == 0.0).unwrap_or_else(|| (0..excess.len()).min_by(|&a, &b| excess[a].total_cmp(&excess[b])).unwrap());
+            let i = excess.iter().position(|&e| e == 0.0).unwrap_or_else(|| {
+                (0..excess.len())
+                    .min_by(|&a, &b| excess[a].total_cmp(&excess[b]))
+                    .unwrap()
+            });
             self.pinches[i]
         })
     }
@@ -243,8 +295,14 @@ impl LiftTray {
     fn success(&self) -> All {
         let [left, right] = self.arms.clone();
         All(vec![
-            Box::new(LiftedAbove { body: self.tray_body, z: SUCCESS_Z }) as Box<dyn Condition>,
-            Box::new(LiftedAbove { body: self.item_body, z: SUCCESS_Z }),
+            Box::new(LiftedAbove {
+                body: self.tray_body,
+                z: SUCCESS_Z,
+            }) as Box<dyn Condition>,
+            Box::new(LiftedAbove {
+                body: self.item_body,
+                z: SUCCESS_Z,
+            }),
             // RLBench: the tray detected by both grippers' attach volumes (between the fingers).
             Box::new(held_by(&left, self.tray_geoms.clone())),
             Box::new(held_by(&right, self.tray_geoms.clone())),
@@ -258,17 +316,29 @@ impl Task for LiftTray {
     fn stages(&self) -> Vec<Stage> {
         let held = |a: usize| Box::new(held_by(&self.arms[a], self.tray_geoms.clone())) as Box<dyn Condition>;
         vec![
-            ("one gripper holds the tray", Box::new(Any(vec![held(0), held(1)]))),
-            ("both grippers hold the tray", Box::new(All(vec![held(0), held(1)]))),
+            (
+                "one gripper holds the tray",
+                Box::new(Any(vec![held(0), held(1)])),
+            ),
+            (
+                "both grippers hold the tray",
+                Box::new(All(vec![held(0), held(1)])),
+            ),
             ("tray and item lifted", Box::new(self.success())),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
         // The stand rests on the table top under the tray (the root is 2 mm above the table).
-        let under_tray = Vector3::new(root.x, root.y, TABLE_TOP) + rot * Vector3::new(TRAY_OFFSET[0], TRAY_OFFSET[1], 0.0);
+        let under_tray =
+            Vector3::new(root.x, root.y, TABLE_TOP) + rot * Vector3::new(TRAY_OFFSET[0], TRAY_OFFSET[1], 0.0);
         let tray = under_tray + Vector3::z() * TRAY_HEIGHT;
         scene.place_free(self.stand_joint, under_tray, &rot)?;
         scene.place_free(self.tray_joint, tray, &rot)?;
@@ -278,7 +348,11 @@ impl Task for LiftTray {
         self.chosen = None;
         self.pinch = None;
         let success = self.success();
-        Ok(Episode { variation: 0, instruction: "Lift the tray".into(), success: Box::new(success) })
+        Ok(Episode {
+            variation: 0,
+            instruction: "Lift the tray".into(),
+            success: Box::new(success),
+        })
     }
 
     /// `setup` clears the expert's chosen pinches; so does the perception policy's episode start.
@@ -301,7 +375,13 @@ impl Task for LiftTray {
         }
         let pts = require_points(seen, &self.tray_geoms, MIN_POINTS, "the tray")?;
         let inits = upright_inits(&pts, Some(TABLE_TOP + TRAY_HEIGHT), std::f64::consts::PI, 4);
-        let mut pose = track(&self.tray_shape, &pts, if step == 0 { None } else { self.seen_tray }, &inits, Dof::Upright);
+        let mut pose = track(
+            &self.tray_shape,
+            &pts,
+            if step == 0 { None } else { self.seen_tray },
+            &inits,
+            Dof::Upright,
+        );
         if (pose.rotation * Vector3::y()).y < 0.0 {
             pose = turned(&pose, std::f64::consts::PI);
         }
@@ -332,7 +412,12 @@ impl Task for LiftTray {
         let down = |(p, r): Pose| keypose(standoff((p, r)), &r, true);
         let pinched = |(p, r): Pose| keypose(p, &r, false);
         let lifted = |(p, r): Pose| keypose(p + Vector3::z() * LIFT, &r, false);
-        let both = |f: &dyn Fn(Pose) -> ArmKeypose| Some(Action { left: f(left), right: f(right) });
+        let both = |f: &dyn Fn(Pose) -> ArmKeypose| {
+            Some(Action {
+                left: f(left),
+                right: f(right),
+            })
+        };
         match step {
             0 => both(&above),
             1 => both(&down),

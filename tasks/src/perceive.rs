@@ -51,7 +51,11 @@ pub struct Seen<'a> {
 impl Seen<'_> {
     /// Whether every view carries its per-pixel geom ids.
     pub fn has_segmentation(&self) -> bool {
-        !self.views.is_empty() && self.views.iter().all(|v| v.segmentation.len() == v.width * v.height && !v.segmentation.is_empty())
+        !self.views.is_empty()
+            && self
+                .views
+                .iter()
+                .all(|v| v.segmentation.len() == v.width * v.height && !v.segmentation.is_empty())
     }
 
     /// The world points of every pixel of any of `geoms`, over all views; pixels with invalid depth (NaN
@@ -74,7 +78,10 @@ impl Seen<'_> {
     /// seen in full no longer outweighs a small part (a leg, a plate's edge) that alone fixes the object
     /// along some axis, once the fits thin the points to `MAX_FIT_POINTS`.
     pub fn points_balanced(&self, geoms: &[usize], per_geom: usize) -> Vec<Vector3<f64>> {
-        geoms.iter().flat_map(|&g| thin(&self.points(&[g]), per_geom)).collect()
+        geoms
+            .iter()
+            .flat_map(|&g| thin(&self.points(&[g]), per_geom))
+            .collect()
     }
 
     /// `points`, each with the position of the camera that saw it (its view's extrinsics): a point seen
@@ -87,7 +94,10 @@ impl Seen<'_> {
             for (i, &g) in v.segmentation.iter().enumerate() {
                 if g >= 0 && geoms.contains(&(g as usize)) {
                     if let Some(p) = v.point_cloud.get(i).filter(|p| p.iter().all(|c| c.is_finite())) {
-                        out.push(Sighting { point: Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64), eye });
+                        out.push(Sighting {
+                            point: Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64),
+                            eye,
+                        });
                     }
                 }
             }
@@ -101,7 +111,11 @@ impl Seen<'_> {
         for v in self.views {
             for (i, &g) in v.segmentation.iter().enumerate() {
                 if g >= 0 && geoms.contains(&(g as usize)) && v.rgb.len() >= 3 * (i + 1) {
-                    sum += Vector3::new(v.rgb[3 * i] as f64, v.rgb[3 * i + 1] as f64, v.rgb[3 * i + 2] as f64) / 255.0;
+                    sum += Vector3::new(
+                        v.rgb[3 * i] as f64,
+                        v.rgb[3 * i + 1] as f64,
+                        v.rgb[3 * i + 2] as f64,
+                    ) / 255.0;
                     n += 1;
                 }
             }
@@ -134,7 +148,10 @@ impl Seen<'_> {
     pub fn tip(&self, arm: usize) -> Isometry3<f64> {
         let s = &self.proprio[2][arm];
         let [x, y, z, w] = s.quat_xyzw;
-        Isometry3::from_parts(Translation3::from(Vector3::from(s.position)), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(s.position)),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        )
     }
 
     /// A belief shaped like `model`'s state with every number NaN except what a policy knows without
@@ -177,7 +194,10 @@ pub fn set_body_pose(belief: &mut SimState, body: usize, pose: &Isometry3<f64>) 
 /// A body's pose as a state has it (true state in tests, a belief in estimators).
 pub fn body_pose(s: &SimState, body: usize) -> Isometry3<f64> {
     let [w, x, y, z] = s.xquat[body];
-    Isometry3::from_parts(Translation3::from(Vector3::from(s.xpos[body])), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(s.xpos[body])),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    )
 }
 
 /// One geom's primitive in its body's frame.
@@ -215,7 +235,9 @@ impl Primitive {
                 let d = [p.xy().norm() - radius, p.z.abs() - half_length];
                 (d[0].max(0.0).hypot(d[1].max(0.0))) + d[0].max(d[1]).min(0.0)
             }
-            Primitive::Capsule { radius, half_length } => Vector3::new(p.x, p.y, (p.z.abs() - half_length).max(0.0)).norm() - radius,
+            Primitive::Capsule { radius, half_length } => {
+                Vector3::new(p.x, p.y, (p.z.abs() - half_length).max(0.0)).norm() - radius
+            }
         }
     }
 }
@@ -232,18 +254,36 @@ impl Shape {
         let mut parts = Vec::new();
         for &g in geoms {
             if m.geom_bodyid[g] != m.geom_bodyid[geoms[0]] {
-                bail!("geoms {} and {} belong to different bodies", m.name(ObjKind::Geom, geoms[0]), m.name(ObjKind::Geom, g));
+                bail!(
+                    "geoms {} and {} belong to different bodies",
+                    m.name(ObjKind::Geom, geoms[0]),
+                    m.name(ObjKind::Geom, g)
+                );
             }
             let s = m.geom_size[g];
             let prim = match m.geom_type[g] {
                 GEOM_SPHERE => Primitive::Sphere { radius: s[0] },
-                GEOM_BOX => Primitive::Box { half: Vector3::from(s) },
-                GEOM_CYLINDER => Primitive::Cylinder { radius: s[0], half_length: s[1] },
-                GEOM_CAPSULE => Primitive::Capsule { radius: s[0], half_length: s[1] },
-                t => bail!("geom {} is of type {t}, which the fits do not model", m.name(ObjKind::Geom, g)),
+                GEOM_BOX => Primitive::Box {
+                    half: Vector3::from(s),
+                },
+                GEOM_CYLINDER => Primitive::Cylinder {
+                    radius: s[0],
+                    half_length: s[1],
+                },
+                GEOM_CAPSULE => Primitive::Capsule {
+                    radius: s[0],
+                    half_length: s[1],
+                },
+                t => bail!(
+                    "geom {} is of type {t}, which the fits do not model",
+                    m.name(ObjKind::Geom, g)
+                ),
             };
             let [w, x, y, z] = m.geom_quat[g];
-            let pose = Isometry3::from_parts(Translation3::from(Vector3::from(m.geom_pos[g])), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)));
+            let pose = Isometry3::from_parts(
+                Translation3::from(Vector3::from(m.geom_pos[g])),
+                UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+            );
             parts.push((pose, prim));
         }
         Ok(Shape { parts })
@@ -259,21 +299,37 @@ impl Shape {
                 Primitive::Sphere { radius } => Vector3::repeat(radius),
                 Primitive::Box { half } => half,
                 Primitive::Cylinder { radius, half_length } => Vector3::new(radius, radius, half_length),
-                Primitive::Capsule { radius, half_length } => Vector3::new(radius, radius, half_length + radius),
+                Primitive::Capsule { radius, half_length } => {
+                    Vector3::new(radius, radius, half_length + radius)
+                }
             };
             for k in 0..8 {
-                let corner = Vector3::new(if k & 1 == 0 { -half.x } else { half.x }, if k & 2 == 0 { -half.y } else { half.y }, if k & 4 == 0 { -half.z } else { half.z });
+                let corner = Vector3::new(
+                    if k & 1 == 0 { -half.x } else { half.x },
+                    if k & 2 == 0 { -half.y } else { half.y },
+                    if k & 4 == 0 { -half.z } else { half.z },
+                );
                 let p = pose * nalgebra::Point3::from(corner);
                 lo = lo.inf(&p.coords);
                 hi = hi.sup(&p.coords);
             }
         }
-        Shape { parts: vec![(Isometry3::translation((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, (lo.z + hi.z) / 2.0), Primitive::Box { half: (hi - lo) / 2.0 })] }
+        Shape {
+            parts: vec![(
+                Isometry3::translation((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, (lo.z + hi.z) / 2.0),
+                Primitive::Box {
+                    half: (hi - lo) / 2.0,
+                },
+            )],
+        }
     }
 
     /// Signed distance of `p` (the body's frame) to the union of the parts.
     pub fn sdf(&self, p: &Vector3<f64>) -> f64 {
-        self.parts.iter().map(|(pose, prim)| prim.sdf(&pose.inverse_transform_vector(&(p - pose.translation.vector)))).fold(f64::INFINITY, f64::min)
+        self.parts
+            .iter()
+            .map(|(pose, prim)| prim.sdf(&pose.inverse_transform_vector(&(p - pose.translation.vector))))
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -333,9 +389,23 @@ const HUBER: f64 = 0.004;
 pub fn fit_shape(shape: &Shape, points: &[Vector3<f64>], init: Isometry3<f64>, dof: Dof) -> Fit {
     let pts = thin(points, MAX_FIT_POINTS);
     let n = dof.count();
-    let residuals = |pose: &Isometry3<f64>| -> Vec<f64> { pts.iter().map(|p| shape.sdf(&pose.inverse_transform_point(&(*p).into()).coords)).collect() };
+    let residuals = |pose: &Isometry3<f64>| -> Vec<f64> {
+        pts.iter()
+            .map(|p| shape.sdf(&pose.inverse_transform_point(&(*p).into()).coords))
+            .collect()
+    };
     let weight = |r: f64| if r.abs() <= HUBER { 1.0 } else { HUBER / r.abs() };
-    let cost = |r: &[f64]| -> f64 { r.iter().map(|&x| if x.abs() <= HUBER { 0.5 * x * x } else { HUBER * (x.abs() - 0.5 * HUBER) }).sum() };
+    let cost = |r: &[f64]| -> f64 {
+        r.iter()
+            .map(|&x| {
+                if x.abs() <= HUBER {
+                    0.5 * x * x
+                } else {
+                    HUBER * (x.abs() - 0.5 * HUBER)
+                }
+            })
+            .sum()
+    };
     let mut pose = init;
     let mut r = residuals(&pose);
     let mut c = cost(&r);
@@ -391,12 +461,19 @@ pub fn fit_shape(shape: &Shape, points: &[Vector3<f64>], init: Isometry3<f64>, d
         }
     }
     let rms = (r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt();
-    Fit { pose, rms, points: points.len() }
+    Fit {
+        pose,
+        rms,
+        points: points.len(),
+    }
 }
 
 /// The best of several fits from different initial poses (the one whose points lie closest to its shape).
 pub fn fit_best(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64>], dof: Dof) -> Option<Fit> {
-    inits.iter().map(|i| fit_shape(shape, points, *i, dof)).min_by(|a, b| a.rms.total_cmp(&b.rms))
+    inits
+        .iter()
+        .map(|i| fit_shape(shape, points, *i, dof))
+        .min_by(|a, b| a.rms.total_cmp(&b.rms))
 }
 
 /// The distance (rms, metres) below which an object's points count as still lying on its last estimated
@@ -406,7 +483,15 @@ pub const STILL: f64 = 0.001;
 /// The rms distance of `points` (thinned as the fits thin them) to `shape` posed at `pose`.
 pub fn rms_on(shape: &Shape, points: &[Vector3<f64>], pose: &Isometry3<f64>) -> f64 {
     let pts = thin(points, MAX_FIT_POINTS);
-    (pts.iter().map(|p| shape.sdf(&pose.inverse_transform_point(&(*p).into()).coords).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt()
+    (pts.iter()
+        .map(|p| {
+            shape
+                .sdf(&pose.inverse_transform_point(&(*p).into()).coords)
+                .powi(2)
+        })
+        .sum::<f64>()
+        / pts.len().max(1) as f64)
+        .sqrt()
 }
 
 /// Tracks an object that is often still: its last pose when the points it shows now still lie on it there
@@ -414,14 +499,22 @@ pub fn rms_on(shape: &Shape, points: &[Vector3<f64>], pose: &Isometry3<f64>) -> 
 /// however much of it a hand hides now: a face seen only in part constrains the pose one-sidedly (the
 /// shape may slide while it still covers the points), so a fit of a mostly hidden object can wander where
 /// its last pose, fitted while it was in full view, does not.
-pub fn track(shape: &Shape, points: &[Vector3<f64>], last: Option<Isometry3<f64>>, inits: &[Isometry3<f64>], dof: Dof) -> Isometry3<f64> {
+pub fn track(
+    shape: &Shape,
+    points: &[Vector3<f64>],
+    last: Option<Isometry3<f64>>,
+    inits: &[Isometry3<f64>],
+    dof: Dof,
+) -> Isometry3<f64> {
     if let Some(last) = last {
         if rms_on(shape, points, &last) < STILL {
             return last;
         }
     }
     let all: Vec<Isometry3<f64>> = inits.iter().copied().chain(last).collect();
-    fit_best(shape, points, &all, dof).expect("at least one start").pose
+    fit_best(shape, points, &all, dof)
+        .expect("at least one start")
+        .pose
 }
 
 pub fn centroid(points: &[Vector3<f64>]) -> Vector3<f64> {
@@ -431,12 +524,24 @@ pub fn centroid(points: &[Vector3<f64>]) -> Vector3<f64> {
 /// Initial poses of an upright object whose visible points are `points`: centred under their centroid at
 /// height `z` (its origin's height when resting, or None to take the centroid's), and yawed at `starts`
 /// evenly spread angles over `period` (its footprint's symmetry: π for a rectangle, π/2 for a square).
-pub fn upright_inits(points: &[Vector3<f64>], z: Option<f64>, period: f64, starts: usize) -> Vec<Isometry3<f64>> {
+pub fn upright_inits(
+    points: &[Vector3<f64>],
+    z: Option<f64>,
+    period: f64,
+    starts: usize,
+) -> Vec<Isometry3<f64>> {
     let mut c = centroid(points);
     if let Some(z) = z {
         c.z = z;
     }
-    (0..starts).map(|k| Isometry3::from_parts(Translation3::from(c), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), period * k as f64 / starts as f64))).collect()
+    (0..starts)
+        .map(|k| {
+            Isometry3::from_parts(
+                Translation3::from(c),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), period * k as f64 / starts as f64),
+            )
+        })
+        .collect()
 }
 
 /// The yaw of a pose's x axis about world z.
@@ -448,7 +553,10 @@ pub fn yaw_of(pose: &Isometry3<f64>) -> f64 {
 /// A pose turned about its own z axis by `angle` (to pick, among a symmetric shape's equivalent poses, the
 /// one a task's frame conventions want).
 pub fn turned(pose: &Isometry3<f64>, angle: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(pose.translation, pose.rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle))
+    Isometry3::from_parts(
+        pose.translation,
+        pose.rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle),
+    )
 }
 
 /// Wraps an angle into (−period/2, period/2].
@@ -467,7 +575,10 @@ const JNT_HINGE: i64 = 3;
 
 fn frame(pos: [f64; 3], quat: [f64; 4]) -> Isometry3<f64> {
     let [w, x, y, z] = quat;
-    Isometry3::from_parts(Translation3::from(Vector3::from(pos)), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(pos)),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    )
 }
 
 /// A body on one joint (a hinge or a slide) of its parent, as the MJCF places it: what a camera policy may
@@ -489,12 +600,23 @@ pub struct Jointed {
 impl Jointed {
     /// `body` and its one hinge or slide joint, from the model.
     pub fn of_body(m: &ModelInfo, body: usize) -> Result<Jointed> {
-        let joints: Vec<usize> = (0..m.jnt_bodyid.len()).filter(|&j| m.jnt_bodyid[j] == body).collect();
-        let [j] = joints[..] else { bail!("body {} has {} joints (one hinge or slide expected)", m.name(ObjKind::Body, body), joints.len()) };
+        let joints: Vec<usize> = (0..m.jnt_bodyid.len())
+            .filter(|&j| m.jnt_bodyid[j] == body)
+            .collect();
+        let [j] = joints[..] else {
+            bail!(
+                "body {} has {} joints (one hinge or slide expected)",
+                m.name(ObjKind::Body, body),
+                joints.len()
+            )
+        };
         let hinge = match m.jnt_type[j] {
             JNT_SLIDE => false,
             JNT_HINGE => true,
-            t => bail!("joint of body {} is of type {t} (a hinge or slide expected)", m.name(ObjKind::Body, body)),
+            t => bail!(
+                "joint of body {} is of type {t} (a hinge or slide expected)",
+                m.name(ObjKind::Body, body)
+            ),
         };
         Ok(Jointed {
             reference: frame(m.body_pos[body], m.body_quat[body]),
@@ -520,7 +642,10 @@ impl Jointed {
             let r = UnitQuaternion::from_axis_angle(&self.axis, d);
             Isometry3::from_parts(Translation3::from(self.anchor - r * self.anchor), r)
         } else {
-            Isometry3::from_parts(Translation3::from(self.axis.into_inner() * d), UnitQuaternion::identity())
+            Isometry3::from_parts(
+                Translation3::from(self.axis.into_inner() * d),
+                UnitQuaternion::identity(),
+            )
         };
         self.reference * motion
     }
@@ -546,7 +671,9 @@ pub fn set_site_pose(belief: &mut SimState, site: usize, pose: &Isometry3<f64>) 
 /// The geoms of `body` that a camera sees: every geom of it except those of `hidden` (sensor boxes, which
 /// never render).
 pub fn visible_geoms(m: &ModelInfo, body: usize, hidden: &[usize]) -> Vec<usize> {
-    (0..m.ngeom).filter(|&g| m.geom_bodyid[g] == body && !hidden.contains(&g)).collect()
+    (0..m.ngeom)
+        .filter(|&g| m.geom_bodyid[g] == body && !hidden.contains(&g))
+        .collect()
 }
 
 /// How far toward its camera a seen point is checked for lying in free space (`fit_joint`).
@@ -568,7 +695,9 @@ fn sighting_cost(shape: &Shape, sightings: &[Sighting], pose: &Isometry3<f64>) -
     for s in sightings {
         let local = |p: Vector3<f64>| pose.inverse_transform_point(&p.into()).coords;
         let r = shape.sdf(&local(s.point));
-        let toward = (s.eye - s.point).try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
+        let toward = (s.eye - s.point)
+            .try_normalize(1e-9)
+            .unwrap_or_else(Vector3::zeros);
         let through = shape.sdf(&local(s.point + toward * LOOK_BACK)).min(0.0);
         c += huber(r) + huber(through);
         sq += r * r;
@@ -585,12 +714,21 @@ fn sighting_cost(shape: &Shape, sightings: &[Sighting], pose: &Isometry3<f64>) -
 /// the value and the points' rms distance to the part there. Where the points fit a stretch of values alike
 /// (a part seen only along its motion), the value of that stretch nearest `prior` (the last estimate, or
 /// at an episode's start the model's reference: `Jointed::reference`).
-pub fn fit_joint(shape: &Shape, sightings: &[Sighting], pose_of: &dyn Fn(f64) -> Isometry3<f64>, range: [f64; 2], samples: usize, prior: f64) -> (f64, f64) {
+pub fn fit_joint(
+    shape: &Shape,
+    sightings: &[Sighting],
+    pose_of: &dyn Fn(f64) -> Isometry3<f64>,
+    range: [f64; 2],
+    samples: usize,
+    prior: f64,
+) -> (f64, f64) {
     let pts: Vec<Sighting> = if sightings.len() <= MAX_FIT_POINTS {
         sightings.to_vec()
     } else {
         let stride = sightings.len() as f64 / MAX_FIT_POINTS as f64;
-        (0..MAX_FIT_POINTS).map(|i| sightings[(i as f64 * stride) as usize]).collect()
+        (0..MAX_FIT_POINTS)
+            .map(|i| sightings[(i as f64 * stride) as usize])
+            .collect()
     };
     let cost = |q: f64| sighting_cost(shape, &pts, &pose_of(q));
     let n = samples.max(2);
@@ -599,7 +737,9 @@ pub fn fit_joint(shape: &Shape, sightings: &[Sighting], pose_of: &dyn Fn(f64) ->
     let costs: Vec<f64> = qs.iter().map(|&q| cost(q).0).collect();
     // The scan's local minima, best first: a thin part's true basin is narrow, so the best sample may lie
     // in a wider false one; the few best are refined and the best refinement taken.
-    let mut minima: Vec<usize> = (0..n).filter(|&k| (k == 0 || costs[k] <= costs[k - 1]) && (k + 1 == n || costs[k] <= costs[k + 1])).collect();
+    let mut minima: Vec<usize> = (0..n)
+        .filter(|&k| (k == 0 || costs[k] <= costs[k - 1]) && (k + 1 == n || costs[k] <= costs[k + 1]))
+        .collect();
     minima.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]));
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let refine = |k: usize| -> (f64, f64) {
@@ -624,7 +764,12 @@ pub fn fit_joint(shape: &Shape, sightings: &[Sighting], pose_of: &dyn Fn(f64) ->
         let q = (lo + hi) / 2.0;
         (q, cost(q).0)
     };
-    let (q, c) = minima.iter().take(REFINED_MINIMA).map(|&k| refine(k)).min_by(|a, b| a.1.total_cmp(&b.1)).expect("a minimum");
+    let (q, c) = minima
+        .iter()
+        .take(REFINED_MINIMA)
+        .map(|&k| refine(k))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("a minimum");
     // Points that do not fix the joint (a closed drawer of which only a side's edge shows slides freely
     // along its slide): every value whose cost is within AMBIGUOUS rms of the best fits them alike, and of
     // those the one nearest `prior` is taken.
@@ -633,11 +778,17 @@ pub fn fit_joint(shape: &Shape, sightings: &[Sighting], pose_of: &dyn Fn(f64) ->
     if near.iter().all(|&k| (qs[k] - q).abs() <= 2.0 * step) {
         return (q, cost(q).1);
     }
-    let (p, pc) = (prior.clamp(range[0], range[1]), cost(prior.clamp(range[0], range[1])));
+    let (p, pc) = (
+        prior.clamp(range[0], range[1]),
+        cost(prior.clamp(range[0], range[1])),
+    );
     if pc.0 <= c + margin {
         return (p, pc.1);
     }
-    let k = near.into_iter().min_by(|&a, &b| (qs[a] - p).abs().total_cmp(&(qs[b] - p).abs())).expect("the best's samples");
+    let k = near
+        .into_iter()
+        .min_by(|&a, &b| (qs[a] - p).abs().total_cmp(&(qs[b] - p).abs()))
+        .expect("the best's samples");
     let (q, _) = refine(k);
     (q, cost(q).1)
 }
@@ -651,12 +802,22 @@ const REFINED_MINIMA: usize = 4;
 /// The centre of a shape's parts (their frames' mean position in the body's frame): where a body's
 /// visible bulk lies relative to its origin, to start a fit of a body whose origin is off its geoms.
 pub fn parts_centre(shape: &Shape) -> Vector3<f64> {
-    shape.parts.iter().map(|(p, _)| p.translation.vector).sum::<Vector3<f64>>() / shape.parts.len().max(1) as f64
+    shape
+        .parts
+        .iter()
+        .map(|(p, _)| p.translation.vector)
+        .sum::<Vector3<f64>>()
+        / shape.parts.len().max(1) as f64
 }
 
 /// Initial poses of an upright body whose origin lies off its geoms: yawed at each of `yaws`, placed so
 /// that its parts' centre (`parts_centre`) lies under the points' centroid, the origin at height `z`.
-pub fn offset_upright_inits(shape: &Shape, points: &[Vector3<f64>], z: f64, yaws: &[f64]) -> Vec<Isometry3<f64>> {
+pub fn offset_upright_inits(
+    shape: &Shape,
+    points: &[Vector3<f64>],
+    z: f64,
+    yaws: &[f64],
+) -> Vec<Isometry3<f64>> {
     let c = centroid(points);
     let local = parts_centre(shape);
     yaws.iter()
@@ -676,7 +837,15 @@ pub fn offset_upright_inits(shape: &Shape, points: &[Vector3<f64>], z: f64, yaws
 /// can settle a quarter turn off). Returns the fit of the shape whose points lie closest to it.
 pub fn fit_walled(shape: &Shape, points: &[Vector3<f64>], inits: &[Isometry3<f64>], dof: Dof) -> Option<Fit> {
     let hull = shape.hull();
-    inits.iter().flat_map(|i| [fit_shape(shape, points, fit_shape(&hull, points, *i, dof).pose, dof), fit_shape(shape, points, *i, dof)]).min_by(|a, b| a.rms.total_cmp(&b.rms))
+    inits
+        .iter()
+        .flat_map(|i| {
+            [
+                fit_shape(shape, points, fit_shape(&hull, points, *i, dof).pose, dof),
+                fit_shape(shape, points, *i, dof),
+            ]
+        })
+        .min_by(|a, b| a.rms.total_cmp(&b.rms))
 }
 
 /// The points of `geoms` in `seen`, or an error naming what could not be seen when fewer than `min`.
@@ -708,7 +877,10 @@ pub fn match_colours(candidates: &[Vector3<f64>], expected: &[Vector3<f64>]) -> 
     let mut perm: Vec<usize> = (0..n).collect();
     permutations(&mut perm, 0, &mut |p| {
         // Fit seen = a + k·albedo over every channel of every pair, then the residual.
-        let pairs: Vec<(f64, f64)> = (0..n).flat_map(|i| (0..3).map(move |c| (i, c))).map(|(i, c)| (expected[i][c], candidates[p[i]][c])).collect();
+        let pairs: Vec<(f64, f64)> = (0..n)
+            .flat_map(|i| (0..3).map(move |c| (i, c)))
+            .map(|(i, c)| (expected[i][c], candidates[p[i]][c]))
+            .collect();
         let m = pairs.len() as f64;
         let (sx, sy) = pairs.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
         let (mx, my) = (sx / m, sy / m);
@@ -762,37 +934,69 @@ mod tests {
 
     #[test]
     fn the_box_sdf_is_signed_distance() {
-        let b = Primitive::Box { half: Vector3::new(0.1, 0.2, 0.3) };
+        let b = Primitive::Box {
+            half: Vector3::new(0.1, 0.2, 0.3),
+        };
         assert!((b.sdf(&Vector3::new(0.15, 0.0, 0.0)) - 0.05).abs() < 1e-12);
         assert!((b.sdf(&Vector3::new(0.0, 0.0, 0.0)) + 0.1).abs() < 1e-12);
         assert!((b.sdf(&Vector3::new(0.13, 0.24, 0.0)) - 0.05).abs() < 1e-12);
-        let c = Primitive::Cylinder { radius: 0.05, half_length: 0.01 };
+        let c = Primitive::Cylinder {
+            radius: 0.05,
+            half_length: 0.01,
+        };
         assert!((c.sdf(&Vector3::new(0.0, 0.0, 0.03)) - 0.02).abs() < 1e-12);
         assert!((c.sdf(&Vector3::new(0.08, 0.0, 0.0)) - 0.03).abs() < 1e-12);
-        let s = Primitive::Capsule { radius: 0.01, half_length: 0.1 };
+        let s = Primitive::Capsule {
+            radius: 0.01,
+            half_length: 0.1,
+        };
         assert!((s.sdf(&Vector3::new(0.0, 0.0, 0.12)) - 0.01).abs() < 1e-12);
     }
 
     #[test]
     fn a_box_seen_from_two_sides_is_posed_to_a_tenth_of_a_millimetre() {
         let half = Vector3::new(0.19, 0.096, 0.064);
-        let shape = Shape { parts: vec![(Isometry3::identity(), Primitive::Box { half })] };
-        let truth = Isometry3::from_parts(Translation3::new(0.3, -0.2, 0.814), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.12));
+        let shape = Shape {
+            parts: vec![(Isometry3::identity(), Primitive::Box { half })],
+        };
+        let truth = Isometry3::from_parts(
+            Translation3::new(0.3, -0.2, 0.814),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.12),
+        );
         // Top and one side only, as a camera in front sees it.
         let pts = sample_box(&truth, half, &[(2, 1.0), (0, -1.0)]);
-        let fit = fit_best(&shape, &pts, &upright_inits(&pts, None, std::f64::consts::PI, 4), Dof::Upright).unwrap();
+        let fit = fit_best(
+            &shape,
+            &pts,
+            &upright_inits(&pts, None, std::f64::consts::PI, 4),
+            Dof::Upright,
+        )
+        .unwrap();
         let d = (fit.pose.translation.vector - truth.translation.vector).norm();
         assert!(d < 1e-4, "centre off by {d}");
-        assert!(wrap(yaw_of(&fit.pose) - 0.12, std::f64::consts::PI).abs() < 1e-3, "yaw {}", yaw_of(&fit.pose));
+        assert!(
+            wrap(yaw_of(&fit.pose) - 0.12, std::f64::consts::PI).abs() < 1e-3,
+            "yaw {}",
+            yaw_of(&fit.pose)
+        );
         // A full fit from a pose turned and shifted finds it too.
-        let init = Isometry3::from_parts(Translation3::new(0.31, -0.19, 0.80), UnitQuaternion::from_euler_angles(0.05, -0.05, 0.2));
+        let init = Isometry3::from_parts(
+            Translation3::new(0.31, -0.19, 0.80),
+            UnitQuaternion::from_euler_angles(0.05, -0.05, 0.2),
+        );
         let full = fit_shape(&shape, &pts, init, Dof::Full);
-        assert!((full.pose.translation.vector - truth.translation.vector).norm() < 1e-4, "{:?}", full.pose);
+        assert!(
+            (full.pose.translation.vector - truth.translation.vector).norm() < 1e-4,
+            "{:?}",
+            full.pose
+        );
     }
 
     #[test]
     fn a_sphere_cap_gives_the_centre() {
-        let shape = Shape { parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: 0.15 })] };
+        let shape = Shape {
+            parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: 0.15 })],
+        };
         let c = Vector3::new(0.2, 0.1, 0.9);
         // Only the quarter facing +x and up.
         let pts: Vec<Vector3<f64>> = (0..20)
@@ -809,9 +1013,16 @@ mod tests {
 
     #[test]
     fn colours_are_matched_under_a_common_lighting() {
-        let albedo = [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.5, 0.0, 0.5)];
+        let albedo = [
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+            Vector3::new(0.5, 0.0, 0.5),
+        ];
         // Seen darker and with ambient light, in another order.
-        let seen: Vec<Vector3<f64>> = [2, 0, 1].iter().map(|&i| albedo[i] * 0.6 + Vector3::repeat(0.1)).collect();
+        let seen: Vec<Vector3<f64>> = [2, 0, 1]
+            .iter()
+            .map(|&i| albedo[i] * 0.6 + Vector3::repeat(0.1))
+            .collect();
         assert_eq!(match_colours(&seen, &albedo), Some(vec![1, 2, 0]));
     }
 

@@ -12,7 +12,9 @@
 
 use crate::conditions::{Any, Condition, GraspedBy, LiftedAbove};
 use crate::geometry::{keypose, nearest_half_turn, place_root_turned, tool_orientation, yaw, TABLE_TOP};
-use crate::perceive::{enough_points, set_body_pose, track, turned, upright_inits, Dof, Jointed, Seen, Shape};
+use crate::perceive::{
+    enough_points, set_body_pose, track, turned, upright_inits, Dof, Jointed, Seen, Shape,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -21,7 +23,14 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "pick_laptop", abbr: "PL", scene: "pick_laptop.xml", variations: 1, graspables: &[], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "pick_laptop",
+    abbr: "PL",
+    scene: "pick_laptop.xml",
+    variations: 1,
+    graspables: &[],
+    build,
+};
 
 /// The task's model bounding box in the root frame (x, y) [TTM]: the holder x −0.214…0.186, y −0.224…0.076,
 /// and the demonstration waypoints down to y −0.260 (the right's wait in front of the laptop).
@@ -29,7 +38,8 @@ const BBOX_MIN: [f64; 2] = [-0.214, -0.260];
 const BBOX_MAX: [f64; 2] = [0.186, 0.076];
 /// RLBench's default `base_rotation_bounds`: ±π.
 const MAX_YAW: f64 = std::f64::consts::PI;
-/// Holder and laptop base centres in the root frame [TTM laptop_holder (−0.014, −0.074), base (−0.029, −0.093)].
+/// Holder and laptop base centres in the root frame [TTM laptop_holder (−0.014, −0.074), base (−0.029,
+/// −0.093)].
 const HOLDER_OFFSET: [f64; 2] = [-0.014, -0.074];
 const BASE_OFFSET: [f64; 2] = [-0.029, -0.093];
 const SUCCESS_Z: f64 = 1.0;
@@ -146,7 +156,11 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let mut laptop_shape = Shape::of_geoms(m, &[m.id(ObjKind::Geom, "base")?])?;
     let lid = Shape::of_geoms(m, &[m.id(ObjKind::Geom, "lid")?])?;
     let lid_in_base = Jointed::of_body(m, lid_body)?.in_parent(LID_CLOSED);
-    laptop_shape.parts.extend(lid.parts.into_iter().map(|(pose, prim)| (lid_in_base * pose, prim)));
+    laptop_shape.parts.extend(
+        lid.parts
+            .into_iter()
+            .map(|(pose, prim)| (lid_in_base * pose, prim)),
+    );
     let holder = m.id(ObjKind::Geom, "laptop_holder")?;
     Ok(Box::new(PickLaptop {
         holder_geoms: vec![holder],
@@ -164,8 +178,15 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         holder_half: m.geom_size_of("laptop_holder")?,
         laptop_geoms: vec![m.id(ObjKind::Geom, "base")?, m.id(ObjKind::Geom, "lid")?],
         arms: robot.arms.clone(),
-        bases: [m.id(ObjKind::Body, "left_link0")?, m.id(ObjKind::Body, "right_link0")?],
-        plan: Plan { lifter: 1, turn: 0.0, lean: 0.0 },
+        bases: [
+            m.id(ObjKind::Body, "left_link0")?,
+            m.id(ObjKind::Body, "right_link0")?,
+        ],
+        plan: Plan {
+            lifter: 1,
+            turn: 0.0,
+            lean: 0.0,
+        },
         pusher_home: None,
         push_to: None,
         grip: None,
@@ -183,7 +204,10 @@ impl PickLaptop {
     /// The laptop base's centre and rotation as it lies now.
     fn base_pose(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
         let [w, x, y, z] = s.xquat[self.laptop_body];
-        (Vector3::from(s.xpos[self.laptop_body]), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+        (
+            Vector3::from(s.xpos[self.laptop_body]),
+            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+        )
     }
 
     fn shoulder(&self, s: &SimState, arm: usize) -> Vector3<f64> {
@@ -214,7 +238,10 @@ impl PickLaptop {
     /// The rear bottom edge's point behind the pinch (the laptop tilts about it) and the edge's direction.
     fn pivot(&self, s: &SimState) -> (Vector3<f64>, Vector3<f64>) {
         let (c, r) = self.base_pose(s);
-        (c + r * Vector3::new(ACROSS, self.base_half[1] + PIVOT_BEHIND, -self.base_half[2]), r * Vector3::x())
+        (
+            c + r * Vector3::new(ACROSS, self.base_half[1] + PIVOT_BEHIND, -self.base_half[2]),
+            r * Vector3::x(),
+        )
     }
 
     /// The pinch `grip` tilted up about the rear edge by `steps` tilt steps.
@@ -248,16 +275,27 @@ impl PickLaptop {
             let pusher = 1 - lifter;
             for lean in LEANS_DEG.map(f64::to_radians) {
                 let (b, bq) = self.behind(s, lean);
-                let push_cost = excess(pusher, (b, bq), PUSH_REACH).max(excess(pusher, (b + front * (PUSH_GAP + PUSH), bq), PUSH_REACH));
+                let push_cost = excess(pusher, (b, bq), PUSH_REACH).max(excess(
+                    pusher,
+                    (b + front * (PUSH_GAP + PUSH), bq),
+                    PUSH_REACH,
+                ));
                 for turn in TURNS_DEG.map(f64::to_radians) {
                     let (g, gq) = self.front_pinch(s, turn, 0.0);
                     let grip = (g + pushed, gq);
                     let (pre, _) = self.front_pinch(s, turn, PRE_GRASP);
-                    let (pre, above) = ((pre + pushed, gq), (pre + pushed + Vector3::z() * PRE_GRASP_ABOVE, gq));
+                    let (pre, above) = (
+                        (pre + pushed, gq),
+                        (pre + pushed + Vector3::z() * PRE_GRASP_ABOVE, gq),
+                    );
                     let tilts = (1..=TILT_STEPS).map(|k| Self::tilted(&(pivot + pushed), &across, grip, k));
                     let up = Self::tilted(&(pivot + pushed), &across, grip, TILT_STEPS);
                     let lifted = (up.0 + Vector3::z() * LIFT, up.1);
-                    let cost = [above, pre, grip, lifted].into_iter().chain(tilts).map(|p| excess(lifter, p, REACH_BAND[1])).fold(push_cost, f64::max);
+                    let cost = [above, pre, grip, lifted]
+                        .into_iter()
+                        .chain(tilts)
+                        .map(|p| excess(lifter, p, REACH_BAND[1]))
+                        .fold(push_cost, f64::max);
                     if best.is_none_or(|(b, _)| cost < b - 1e-9) {
                         best = Some((cost, Plan { lifter, turn, lean }));
                     }
@@ -278,28 +316,65 @@ impl Task for PickLaptop {
     /// is what the push is for. An edge that slips out during the tilt stands at the first stage, a laptop
     /// dropped on the lift at the second.
     fn stages(&self) -> Vec<Stage> {
-        let pinched = |a: usize| Box::new(GraspedBy { arm: self.arms[a].clone(), object_geoms: self.laptop_geoms.clone() }) as Box<dyn Condition>;
+        let pinched = |a: usize| {
+            Box::new(GraspedBy {
+                arm: self.arms[a].clone(),
+                object_geoms: self.laptop_geoms.clone(),
+            }) as Box<dyn Condition>
+        };
         let rest = TABLE_TOP + 2.0 * self.holder_half[2] + self.base_half[2];
         vec![
-            ("a gripper pinches the laptop", Box::new(Any(vec![pinched(0), pinched(1)]))),
-            ("the laptop tilted up off the holder", Box::new(LiftedAbove { body: self.laptop_body, z: rest + TILTED })),
-            ("the laptop lifted", Box::new(LiftedAbove { body: self.lid_body, z: SUCCESS_Z })),
+            (
+                "a gripper pinches the laptop",
+                Box::new(Any(vec![pinched(0), pinched(1)])),
+            ),
+            (
+                "the laptop tilted up off the holder",
+                Box::new(LiftedAbove {
+                    body: self.laptop_body,
+                    z: rest + TILTED,
+                }),
+            ),
+            (
+                "the laptop lifted",
+                Box::new(LiftedAbove {
+                    body: self.lid_body,
+                    z: SUCCESS_Z,
+                }),
+            ),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         // The root's yaw spans a full turn: the workspace is shrunk by the box turned by it.
         let (root, angle) = place_root_turned(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
-        let on_table = |o: [f64; 2], z: f64| Vector3::new(root.x, root.y, z) + rot * Vector3::new(o[0], o[1], 0.0);
+        let on_table =
+            |o: [f64; 2], z: f64| Vector3::new(root.x, root.y, z) + rot * Vector3::new(o[0], o[1], 0.0);
         let holder_z = TABLE_TOP + self.holder_half[2];
         scene.place_free(self.holder_joint, on_table(HOLDER_OFFSET, holder_z), &rot)?;
-        scene.place_free(self.laptop_joint, on_table(BASE_OFFSET, holder_z + self.holder_half[2] + self.base_half[2]), &rot)?;
+        scene.place_free(
+            self.laptop_joint,
+            on_table(BASE_OFFSET, holder_z + self.holder_half[2] + self.base_half[2]),
+            &rot,
+        )?;
         scene.set_joint(self.lid_joint, LID_CLOSED)?;
         self.pusher_home = None;
         self.push_to = None;
         self.grip = None;
-        Ok(Episode { variation: 0, instruction: "pick up the laptop".into(), success: Box::new(LiftedAbove { body: self.lid_body, z: SUCCESS_Z }) })
+        Ok(Episode {
+            variation: 0,
+            instruction: "pick up the laptop".into(),
+            success: Box::new(LiftedAbove {
+                body: self.lid_body,
+                z: SUCCESS_Z,
+            }),
+        })
     }
 
     /// `setup` clears the pusher's home, the push's end and the grip (the expert sets them, and chooses its
@@ -338,7 +413,12 @@ impl Task for PickLaptop {
             Some(last) if hpts.len() < MIN_POINTS => last,
             last => {
                 enough_points(&hpts, MIN_POINTS, "the laptop's holder")?;
-                let inits = upright_inits(&hpts, Some(TABLE_TOP + self.holder_half[2]), std::f64::consts::PI, 4);
+                let inits = upright_inits(
+                    &hpts,
+                    Some(TABLE_TOP + self.holder_half[2]),
+                    std::f64::consts::PI,
+                    4,
+                );
                 track(&self.holder_shape, &hpts, last, &inits, Dof::Upright)
             }
         };
@@ -385,20 +465,45 @@ impl Task for PickLaptop {
         let kp = |(p, q): Pose, open: bool| keypose(p, &q, open);
         let stay = |p: Vector3<f64>, q: UnitQuaternion<f64>, open: bool| keypose(p, &q, open);
         let (push_kp, lift_kp): (ArmKeypose, ArmKeypose) = match step {
-            0 => (kp((b + Vector3::z() * PUSH_ABOVE, bq), false), stay(lifter_tip, lifter_now, true)),
+            0 => (
+                kp((b + Vector3::z() * PUSH_ABOVE, bq), false),
+                stay(lifter_tip, lifter_now, true),
+            ),
             1 => (kp((b, bq), false), stay(lifter_tip, lifter_now, true)),
             2 => (kp(self.push_to?, false), stay(lifter_tip, lifter_now, true)),
-            3 => (stay(pusher_tip + Vector3::z() * PUSHER_RISE, pusher_now, false), kp((pre + Vector3::z() * PRE_GRASP_ABOVE, pre_q), true)),
+            3 => (
+                stay(pusher_tip + Vector3::z() * PUSHER_RISE, pusher_now, false),
+                kp((pre + Vector3::z() * PRE_GRASP_ABOVE, pre_q), true),
+            ),
             4 => (kp(self.pusher_home?, false), kp((pre, pre_q), true)),
             5 => (stay(pusher_tip, pusher_now, false), kp(self.grip?, false)),
-            6..=10 => (stay(pusher_tip, pusher_now, false), kp(Self::tilted(&self.pivot, &self.across, self.grip?, step - 5), false)),
+            6..=10 => (
+                stay(pusher_tip, pusher_now, false),
+                kp(
+                    Self::tilted(&self.pivot, &self.across, self.grip?, step - 5),
+                    false,
+                ),
+            ),
             11 => {
                 let (p, q) = Self::tilted(&self.pivot, &self.across, self.grip?, TILT_STEPS);
-                (stay(pusher_tip, pusher_now, false), kp((p + Vector3::z() * LIFT, q), false))
+                (
+                    stay(pusher_tip, pusher_now, false),
+                    kp((p + Vector3::z() * LIFT, q), false),
+                )
             }
             _ => return None,
         };
-        let action = if lifter == 1 { Action { left: push_kp, right: lift_kp } } else { Action { left: lift_kp, right: push_kp } };
+        let action = if lifter == 1 {
+            Action {
+                left: push_kp,
+                right: lift_kp,
+            }
+        } else {
+            Action {
+                left: lift_kp,
+                right: push_kp,
+            }
+        };
         Some(action)
     }
 }

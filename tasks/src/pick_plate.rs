@@ -5,7 +5,9 @@
 
 use crate::conditions::{body_geoms, gripper_geoms, held_by, Condition, LiftedAbove, TouchedBy};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, TABLE_TOP};
-use crate::perceive::{fit_best, require_points, set_body_pose, track, turned, upright_inits, wrap, yaw_of, Dof, Seen, Shape};
+use crate::perceive::{
+    fit_best, require_points, set_body_pose, track, turned, upright_inits, wrap, yaw_of, Dof, Seen, Shape,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -14,13 +16,21 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "pick_plate", abbr: "PP", scene: "pick_plate.xml", variations: 1, graspables: &["plate"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "pick_plate",
+    abbr: "PP",
+    scene: "pick_plate.xml",
+    variations: 1,
+    graspables: &["plate"],
+    build,
+};
 
 /// Plate centre relative to the task root ([TTM]); the plate's origin is this high above its bottom.
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
 const ORIGIN_HEIGHT: f64 = 0.008;
 const SUCCESS_Z: f64 = 1.0;
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_pick_plate.ttm`;
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's
+/// `rlbench/task_ttms/bimanual_pick_plate.ttm`;
 /// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.19, -0.38];
 const BBOX_MAX: [f64; 2] = [0.13, 0.13];
@@ -48,7 +58,8 @@ const PRESS_RADIUS: f64 = 0.062;
 /// sits 0.2169 m out along joint 7's axis, the pads' tips 0.2204 (hand 0.107, finger 0.0584, pad tip 0.055;
 /// bimanual_panda.xml).
 const FINGERTIP: f64 = 0.0035;
-/// The pads span 2.1 cm along the approach, from FINGERTIP ahead of the tool centre point to PAD_BACK behind it.
+/// The pads span 2.1 cm along the approach, from FINGERTIP ahead of the tool centre point to PAD_BACK behind
+/// it.
 const PAD_BACK: f64 = 0.0175;
 /// Left fingertips: first this far above the rim, then pressed down to this height above the table: the
 /// rim's 3 mm top when its underside lies on the table (a tilt equal to the rim's slope). PerAct2's press
@@ -120,7 +131,11 @@ const PLATE_SYMMETRY: f64 = std::f64::consts::FRAC_PI_4;
 /// The right grasp on the rim at angle `theta` about the plate's axis from its +x, for a plate at `pos` with
 /// orientation `rot`: the tcp on the rim's mid-surface GRASP_DEPTH in from the edge, approaching inward
 /// along the rim, fingers opening across it (so the squeeze is normal to the rim, whatever the tilt).
-fn rim_grasp(pos: Vector3<f64>, rot: &UnitQuaternion<f64>, theta: f64) -> (Vector3<f64>, UnitQuaternion<f64>) {
+fn rim_grasp(
+    pos: Vector3<f64>,
+    rot: &UnitQuaternion<f64>,
+    theta: f64,
+) -> (Vector3<f64>, UnitQuaternion<f64>) {
     let rot = rim_frame(rot, theta);
     let along = rot * Vector3::new(1.0, 0.0, RIM_SLOPE.tan()).normalize();
     let normal = rot * Vector3::new(-RIM_SLOPE.sin(), 0.0, RIM_SLOPE.cos());
@@ -161,21 +176,49 @@ impl Task for PickPlate {
     /// rim, the right takes the raised rim (inside its attach volume), the plate lifted (the success
     /// condition).
     fn stages(&self) -> Vec<Stage> {
-        let press = TouchedBy { gripper_geoms: self.left_gripper.clone(), object_geoms: self.plate_geoms.clone() };
+        let press = TouchedBy {
+            gripper_geoms: self.left_gripper.clone(),
+            object_geoms: self.plate_geoms.clone(),
+        };
         vec![
             ("the left presses the rim", Box::new(press) as Box<dyn Condition>),
-            ("the right holds the raised rim", Box::new(held_by(&self.arms[1], self.plate_geoms.clone()))),
-            ("the plate lifted", Box::new(LiftedAbove { body: self.plate_body, z: SUCCESS_Z })),
+            (
+                "the right holds the raised rim",
+                Box::new(held_by(&self.arms[1], self.plate_geoms.clone())),
+            ),
+            (
+                "the plate lifted",
+                Box::new(LiftedAbove {
+                    body: self.plate_body,
+                    z: SUCCESS_Z,
+                }),
+            ),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         // PerAct2 places this task's root without rotation.
         let (root, _) = place_root(rng, BBOX_MIN, BBOX_MAX, 0.0);
         // The plate rests on its foot on the table top (the root sits 2 mm above it).
-        let pos = Vector3::new(root.x + PLATE_OFFSET[0], root.y + PLATE_OFFSET[1], TABLE_TOP + ORIGIN_HEIGHT);
+        let pos = Vector3::new(
+            root.x + PLATE_OFFSET[0],
+            root.y + PLATE_OFFSET[1],
+            TABLE_TOP + ORIGIN_HEIGHT,
+        );
         scene.place_free(self.plate_joint, pos, &UnitQuaternion::identity())?;
-        Ok(Episode { variation: 0, instruction: "pick up the plate".into(), success: Box::new(LiftedAbove { body: self.plate_body, z: SUCCESS_Z }) })
+        Ok(Episode {
+            variation: 0,
+            instruction: "pick up the plate".into(),
+            success: Box::new(LiftedAbove {
+                body: self.plate_body,
+                z: SUCCESS_Z,
+            }),
+        })
     }
 
     /// `setup` caches nothing the expert reads (it fixes its press and grasp itself, from the plate's pose);
@@ -202,13 +245,21 @@ impl Task for PickPlate {
         let pose = match (step, self.seen_plate) {
             (0 | 1, last) | (_, last @ None) => {
                 let inits = upright_inits(&pts, Some(TABLE_TOP + ORIGIN_HEIGHT), PLATE_SYMMETRY, 3);
-                let fit = track(&self.plate_shape, &pts, last.filter(|_| step > 0), &inits, Dof::Upright);
+                let fit = track(
+                    &self.plate_shape,
+                    &pts,
+                    last.filter(|_| step > 0),
+                    &inits,
+                    Dof::Upright,
+                );
                 turned(&fit, wrap(yaw_of(&fit), PLATE_SYMMETRY) - yaw_of(&fit))
             }
             (_, Some(prev)) => {
                 let (p, r) = tilted(prev.translation.vector, &prev.rotation, RAISED);
                 let inits = [prev, Isometry3::from_parts(Translation3::from(p), r)];
-                fit_best(&self.plate_shape, &pts, &inits, Dof::Full).expect("two starts").pose
+                fit_best(&self.plate_shape, &pts, &inits, Dof::Full)
+                    .expect("two starts")
+                    .pose
             }
         };
         self.seen_plate = Some(pose);
@@ -225,19 +276,25 @@ impl Task for PickPlate {
         let pos = Vector3::from(state.xpos[self.plate_body]);
         let [w, x, y, z] = state.xquat[self.plate_body];
         let rot = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
-        // The pressed rim, opposite the rim to raise: its top at PRESS_RADIUS, aimed at the plate where it lies
+        // The pressed rim, opposite the rim to raise: its top at PRESS_RADIUS, aimed at the plate where it
+        // lies
         // until the press starts, then held there while the plate tilts.
         if step <= 1 {
             let press_frame = rim_frame(&rot, RAISED + std::f64::consts::PI);
-            let rim_top = RIM_EDGE_Z - (RIM_EDGE - PRESS_RADIUS) * RIM_SLOPE.tan() + RIM_HALF_THICKNESS / RIM_SLOPE.cos();
+            let rim_top = RIM_EDGE_Z - (RIM_EDGE - PRESS_RADIUS) * RIM_SLOPE.tan()
+                + RIM_HALF_THICKNESS / RIM_SLOPE.cos();
             self.press_at = pos + press_frame * Vector3::new(PRESS_RADIUS, 0.0, rim_top);
             self.press_tangent = press_frame * Vector3::y();
         }
         // Left pointing down with the fingers opening along the rim's tangent (PerAct2's waypoint0 and 2 open
         // along y, tangent to the −x rim): the hand's long side then lies along the rim instead of reaching
         // over the plate toward the right hand.
-        let down = nearest_half_turn(&tool_orientation(-Vector3::z(), self.press_tangent), &self.arms[0].tip_quat(state));
-        let left = |fingertips: Vector3<f64>| keypose(fingertips + Vector3::new(0.0, 0.0, FINGERTIP), &down, false);
+        let down = nearest_half_turn(
+            &tool_orientation(-Vector3::z(), self.press_tangent),
+            &self.arms[0].tip_quat(state),
+        );
+        let left =
+            |fingertips: Vector3<f64>| keypose(fingertips + Vector3::new(0.0, 0.0, FINGERTIP), &down, false);
         // The right hand keeps the half turn of its grasp nearest its present orientation, so that no keypose
         // rolls the wrist that holds the rim.
         let right_now = self.arms[1].tip_quat(state);
@@ -246,10 +303,17 @@ impl Task for PickPlate {
         let pre_grasp = |back: f64| {
             let (p, r) = tilted(pos, &rot, RAISED);
             let (g, gr) = rim_grasp(p, &r, RAISED);
-            keypose(g + gr * Vector3::new(0.0, 0.0, -back), &nearest_half_turn(&gr, &right_now), true)
+            keypose(
+                g + gr * Vector3::new(0.0, 0.0, -back),
+                &nearest_half_turn(&gr, &right_now),
+                true,
+            )
         };
         let (left, right) = match step {
-            0 => (left(self.press_at + Vector3::new(0.0, 0.0, PRESS_HOVER)), pre_grasp(PRE_GRASP_FAR)),
+            0 => (
+                left(self.press_at + Vector3::new(0.0, 0.0, PRESS_HOVER)),
+                pre_grasp(PRE_GRASP_FAR),
+            ),
             1 => (left(pressed), pre_grasp(PRE_GRASP_NEAR)),
             2 => {
                 // The grasp follows the plate as it actually tilted.
@@ -257,11 +321,23 @@ impl Task for PickPlate {
                 self.grasp = (g, nearest_half_turn(&gr, &right_now));
                 (left(pressed), keypose(self.grasp.0, &self.grasp.1, false))
             }
-            3 => (left(pressed + Vector3::from(LEFT_RETREAT)), keypose(self.grasp.0, &self.grasp.1, false)),
+            3 => (
+                left(pressed + Vector3::from(LEFT_RETREAT)),
+                keypose(self.grasp.0, &self.grasp.1, false),
+            ),
             4 => {
                 let (g, gr) = self.grasp;
-                let down = UnitQuaternion::rotation_between(&(gr * Vector3::z()), &-Vector3::z()).unwrap_or_else(UnitQuaternion::identity) * gr;
-                (left(pressed + Vector3::from(LEFT_RETREAT)), keypose(g + Vector3::from(LIFT), &nearest_half_turn(&down, &right_now), false))
+                let down = UnitQuaternion::rotation_between(&(gr * Vector3::z()), &-Vector3::z())
+                    .unwrap_or_else(UnitQuaternion::identity)
+                    * gr;
+                (
+                    left(pressed + Vector3::from(LEFT_RETREAT)),
+                    keypose(
+                        g + Vector3::from(LIFT),
+                        &nearest_half_turn(&down, &right_now),
+                        false,
+                    ),
+                )
             }
             _ => return None,
         };

@@ -12,12 +12,20 @@ use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "push_box", abbr: "PB", scene: "push_box.xml", variations: 1, graspables: &["box"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "push_box",
+    abbr: "PB",
+    scene: "push_box.xml",
+    variations: 1,
+    graspables: &["box"],
+    build,
+};
 
 /// Box and target centres relative to the task root ([TTM]).
 const BOX_OFFSET: [f64; 2] = [-0.008, -0.22];
 const TARGET_OFFSET: [f64; 2] = [0.013, 0.296];
-/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_push_box.ttm`;
+/// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's
+/// `rlbench/task_ttms/bimanual_push_box.ttm`;
 /// scenes/mjcf/README.md, "Decoded model facts").
 const BBOX_MIN: [f64; 2] = [-0.20, -0.40];
 const BBOX_MAX: [f64; 2] = [0.18, 0.40];
@@ -102,27 +110,58 @@ impl PushBox {
     fn see_box(&self, seen: &Seen<'_>) -> Result<Isometry3<f64>> {
         let pts = require_points(seen, &[self.box_geom], MIN_POINTS, "the box")?;
         let inits = upright_inits(&pts, Some(TABLE_TOP + self.box_half[2]), std::f64::consts::PI, 4);
-        Ok(fit_best(&self.box_shape, &pts, &inits, Dof::Upright).expect("four starts").pose)
+        Ok(fit_best(&self.box_shape, &pts, &inits, Dof::Upright)
+            .expect("four starts")
+            .pose)
     }
 }
 
 impl Task for PushBox {
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         let (root, a) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         self.root_rot = yaw(a);
         // Offsets in the root's frame; heights above the table top, where the box and the marker rest.
-        let at = |off: [f64; 2], z: f64| Vector3::new(root.x, root.y, TABLE_TOP + z) + self.root_rot * Vector3::new(off[0], off[1], 0.0);
+        let at = |off: [f64; 2], z: f64| {
+            Vector3::new(root.x, root.y, TABLE_TOP + z) + self.root_rot * Vector3::new(off[0], off[1], 0.0)
+        };
         scene.place_free(self.box_joint, at(BOX_OFFSET, self.box_half[2]), &self.root_rot)?;
-        scene.place_free(self.target_joint, at(TARGET_OFFSET, self.target_half[2]), &self.root_rot)?;
+        scene.place_free(
+            self.target_joint,
+            at(TARGET_OFFSET, self.target_half[2]),
+            &self.root_rot,
+        )?;
         // RLBench's DetectedCondition(cube, success0): any part of the box over the target's centre square.
         let success = Detected::new(vec![self.box_geom], self.sensor);
-        Ok(Episode { variation: 0, instruction: "push the box to the red area".into(), success: Box::new(success) })
+        Ok(Episode {
+            variation: 0,
+            instruction: "push the box to the red area".into(),
+            success: Box::new(success),
+        })
     }
 
     /// Two stages: both grippers against the box, then RLBench's success (the box over the target).
     fn stages(&self) -> Vec<Stage> {
-        let touch = |a: usize| Box::new(TouchedBy { gripper_geoms: self.grippers[a].clone(), object_geoms: self.box_geoms.clone() }) as Box<dyn Condition>;
-        vec![("both grippers push the box", Box::new(All(vec![touch(0), touch(1)]))), ("the box covers the target", Box::new(Detected::new(vec![self.box_geom], self.sensor)))]
+        let touch = |a: usize| {
+            Box::new(TouchedBy {
+                gripper_geoms: self.grippers[a].clone(),
+                object_geoms: self.box_geoms.clone(),
+            }) as Box<dyn Condition>
+        };
+        vec![
+            (
+                "both grippers push the box",
+                Box::new(All(vec![touch(0), touch(1)])),
+            ),
+            (
+                "the box covers the target",
+                Box::new(Detected::new(vec![self.box_geom], self.sensor)),
+            ),
+        ]
     }
 
     /// `setup` caches the task root's yaw, which the box and the marker share: the box's yaw as first
@@ -131,8 +170,17 @@ impl Task for PushBox {
     /// nothing stands over it (the box covers it at the end).
     fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
         let pts = require_points(seen, &[self.target_geom], MIN_POINTS, "the target marker")?;
-        let inits = upright_inits(&pts, Some(TABLE_TOP + self.target_half[2]), std::f64::consts::PI, 4);
-        let target = fit_best(&self.target_shape, &pts, &inits, Dof::Upright).expect("four starts").pose.translation.vector;
+        let inits = upright_inits(
+            &pts,
+            Some(TABLE_TOP + self.target_half[2]),
+            std::f64::consts::PI,
+            4,
+        );
+        let target = fit_best(&self.target_shape, &pts, &inits, Dof::Upright)
+            .expect("four starts")
+            .pose
+            .translation
+            .vector;
         let b = self.see_box(seen)?;
         let mut a = yaw_of(&b);
         if (yaw(a) * Vector3::y()).dot(&(target - b.translation.vector)) < 0.0 {
@@ -146,7 +194,9 @@ impl Task for PushBox {
     /// The expert reads the box's centre and the marker's (the push's remaining length and the hands'
     /// places): the box fitted at every keypose, the marker as seen at the start.
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        let target = self.seen_target.ok_or_else(|| anyhow::anyhow!("the target marker was not seen at the start"))?;
+        let target = self
+            .seen_target
+            .ok_or_else(|| anyhow::anyhow!("the target marker was not seen at the start"))?;
         belief.xpos[self.target_body] = target.into();
         set_body_pose(belief, self.box_body, &self.see_box(seen)?);
         Ok(())
@@ -176,6 +226,9 @@ impl Task for PushBox {
         };
         // Pointing down, fingers opening along the box's long side.
         let rot = tool_orientation(-Vector3::z(), self.root_rot * Vector3::x());
-        Some(Action { right: keypose(hand(RIGHT_PUSH_X), &rot, true), left: keypose(hand(LEFT_PUSH_X), &rot, true) })
+        Some(Action {
+            right: keypose(hand(RIGHT_PUSH_X), &rot, true),
+            left: keypose(hand(LEFT_PUSH_X), &rot, true),
+        })
     }
 }

@@ -6,8 +6,13 @@
 //! holding anything.
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, yaw, SpawnBoundary, TABLE_TOP};
-use crate::perceive::{fit_best, fit_joint, fixed_in_parent, require_points, set_body_pose, set_site_pose, site_in_body, visible_geoms, Dof, Jointed, Seen, Shape};
+use crate::geometry::{
+    choose_instruction, keypose, nearest_half_turn, tool_orientation, yaw, SpawnBoundary, TABLE_TOP,
+};
+use crate::perceive::{
+    fit_best, fit_joint, fixed_in_parent, require_points, set_body_pose, set_site_pose, site_in_body,
+    visible_geoms, Dof, Jointed, Seen, Shape,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -16,7 +21,14 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "put_bottle_in_fridge", abbr: "BF", scene: "put_bottle_in_fridge.xml", variations: 1, graspables: &["bottle"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "put_bottle_in_fridge",
+    abbr: "BF",
+    scene: "put_bottle_in_fridge.xml",
+    variations: 1,
+    graspables: &["bottle"],
+    build,
+};
 
 const INSTRUCTIONS: [&str; 4] = [
     "put bottle in fridge",
@@ -133,10 +145,17 @@ const HINGE_SAMPLES: usize = 121;
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let top_joint = m.id(ObjKind::Joint, "top_joint")?;
     let fridge_body = m.id(ObjKind::Body, "fridge")?;
-    anyhow::ensure!(m.body_parentid[fridge_body] == 0 && !m.jnt_bodyid.contains(&fridge_body), "put_bottle_in_fridge: the fridge is no longer welded to the world");
+    anyhow::ensure!(
+        m.body_parentid[fridge_body] == 0 && !m.jnt_bodyid.contains(&fridge_body),
+        "put_bottle_in_fridge: the fridge is no longer welded to the world"
+    );
     let door_body = m.id(ObjKind::Body, "door_top")?;
     let door_geoms = visible_geoms(m, door_body, &[]);
-    let bottle_geoms = vec![m.id(ObjKind::Geom, "bottle_body")?, m.id(ObjKind::Geom, "bottle_base")?, m.id(ObjKind::Geom, "bottle_neck")?];
+    let bottle_geoms = vec![
+        m.id(ObjKind::Geom, "bottle_body")?,
+        m.id(ObjKind::Geom, "bottle_base")?,
+        m.id(ObjKind::Geom, "bottle_neck")?,
+    ];
     Ok(Box::new(PutBottleInFridge {
         fridge_pose: fixed_in_parent(m, fridge_body),
         door_shape: Shape::of_geoms(m, &door_geoms)?,
@@ -170,8 +189,13 @@ fn body_rot(s: &SimState, body: usize) -> UnitQuaternion<f64> {
 impl PutBottleInFridge {
     /// RLBench's success: the bottle in the `success` box, neither gripper holding it.
     fn success(&self) -> All {
-        let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.bottle_geoms.clone()]);
-        All(vec![Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)), right_released, left_released])
+        let [right_released, left_released] =
+            NothingGrasped::both(&self.arms, vec![self.bottle_geoms.clone()]);
+        All(vec![
+            Box::new(Detected::new(self.bottle_geoms.clone(), self.success_geom)),
+            right_released,
+            left_released,
+        ])
     }
 
     /// The right's grasp of the top door's handle with the door at `angle`: the tcp just past the bar,
@@ -183,7 +207,10 @@ impl PutBottleInFridge {
         let hinge = Vector3::from(s.site_xpos[self.hinge_site]);
         let handle = hinge + turn * (Vector3::from(s.site_xpos[self.handle_site]) - hinge);
         let approach = rot * Vector3::x();
-        (handle + approach * TCP_PAST_AXIS, tool_orientation(approach, rot * Vector3::y()))
+        (
+            handle + approach * TCP_PAST_AXIS,
+            tool_orientation(approach, rot * Vector3::y()),
+        )
     }
 
     /// The left's grasp of the bottle where it stands: horizontal, fingers opening horizontally,
@@ -192,17 +219,29 @@ impl PutBottleInFridge {
     /// else turned toward the table's middle by the least of `PICK_TURNS_DEG` that keeps it there.
     fn bottle_pose(&self, s: &SimState) -> Pose {
         let bottle = Vector3::from(s.xpos[self.bottle_body]);
-        let axis_at_grasp = Vector3::new(bottle.x, bottle.y, bottle.z - BOTTLE_HALF_HEIGHT + GRASP_ABOVE_BASE);
+        let axis_at_grasp = Vector3::new(
+            bottle.x,
+            bottle.y,
+            bottle.z - BOTTLE_HALF_HEIGHT + GRASP_ABOVE_BASE,
+        );
         let fridge_axis = body_rot(s, self.fridge_body) * Vector3::x();
         let base = Vector3::from(s.xpos[self.left_base]);
-        let approach_at = |turn: f64| yaw(-turn.to_radians()) * Vector3::new(fridge_axis.x, fridge_axis.y, 0.0).normalize();
+        let approach_at =
+            |turn: f64| yaw(-turn.to_radians()) * Vector3::new(fridge_axis.x, fridge_axis.y, 0.0).normalize();
         let fits = |turn: f64| {
             let wrist = axis_at_grasp - approach_at(turn) * WRIST_BEHIND_TCP;
-            let max_y = if turn == 30.0 { WRIST_MAX_Y_AT_30 } else { WRIST_MAX_Y };
+            let max_y = if turn == 30.0 {
+                WRIST_MAX_Y_AT_30
+            } else {
+                WRIST_MAX_Y
+            };
             wrist.y >= -max_y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
         };
         let approach = approach_at(PICK_TURNS_DEG.iter().copied().find(|&t| fits(t)).unwrap_or(0.0));
-        (axis_at_grasp + approach * TCP_PAST_AXIS, tool_orientation(approach, Vector3::z().cross(&approach)))
+        (
+            axis_at_grasp + approach * TCP_PAST_AXIS,
+            tool_orientation(approach, Vector3::z().cross(&approach)),
+        )
     }
 
     /// The left's pose with the bottle upright at `depth` on the fridge's axis (fridge frame), its base
@@ -212,7 +251,10 @@ impl PutBottleInFridge {
         let origin = Vector3::from(s.xpos[self.fridge_body]);
         let approach = rot * Vector3::x();
         let axis = origin + rot * Vector3::new(depth, 0.0, SHELF1_TOP + RELEASE_GAP + GRASP_ABOVE_BASE);
-        (axis + approach * TCP_PAST_AXIS, tool_orientation(approach, rot * Vector3::y()))
+        (
+            axis + approach * TCP_PAST_AXIS,
+            tool_orientation(approach, rot * Vector3::y()),
+        )
     }
 
     fn right(&mut self, s: &SimState, step: u32) -> ArmKeypose {
@@ -229,7 +271,10 @@ impl PutBottleInFridge {
             k if k <= R_SWING_END => {
                 // An equal share of what is left of the swing, from where the door is now.
                 let remaining = (R_SWING_END + 1 - k) as f64;
-                kp(self.handle_pose(s, angle + (DOOR_OPEN - angle) / remaining), false)
+                kp(
+                    self.handle_pose(s, angle + (DOOR_OPEN - angle) / remaining),
+                    false,
+                )
             }
             R_RELEASE => kp(self.handle_pose(s, angle), true),
             R_BACK => {
@@ -238,7 +283,10 @@ impl PutBottleInFridge {
                 self.backed = Some(back);
                 kp(back, true)
             }
-            _ => kp(self.backed.unwrap_or_else(|| (arm.tip_pos(s), arm.tip_quat(s))), true),
+            _ => kp(
+                self.backed.unwrap_or_else(|| (arm.tip_pos(s), arm.tip_quat(s))),
+                true,
+            ),
         }
     }
 
@@ -281,23 +329,49 @@ impl Task for PutBottleInFridge {
     /// dropped stands at the first, a bottle carried to a closed door at none.
     fn stages(&self) -> Vec<Stage> {
         vec![
-            ("the fridge door opened", Box::new(JointMoved { qpos_adr: self.door_qpos, initial: 0.0, delta: DOOR_OPENED }) as Box<dyn Condition>),
-            ("the left holds the bottle", Box::new(held_by(&self.arms[0], self.bottle_geoms.clone()))),
+            (
+                "the fridge door opened",
+                Box::new(JointMoved {
+                    qpos_adr: self.door_qpos,
+                    initial: 0.0,
+                    delta: DOOR_OPENED,
+                }) as Box<dyn Condition>,
+            ),
+            (
+                "the left holds the bottle",
+                Box::new(held_by(&self.arms[0], self.bottle_geoms.clone())),
+            ),
             ("the bottle in the fridge, let go", Box::new(self.success())),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         // RLBench's SpawnBoundary in fridge_root's plane (its own frame), then into the world.
-        let plane = SpawnBoundary { center: [0.0, 0.0], half: SPAWN_HALF };
+        let plane = SpawnBoundary {
+            center: [0.0, 0.0],
+            half: SPAWN_HALF,
+        };
         let radius = scene.model().geom_size[self.bottle_geoms[0]][0];
         let (local, a) = plane.sample(rng, radius, std::f64::consts::PI);
         let xy = Vector2::from(SPAWN_CENTER) + nalgebra::Rotation2::new(SPAWN_YAW) * local;
-        scene.place_free(self.bottle_joint, Vector3::new(xy.x, xy.y, TABLE_TOP + BOTTLE_HALF_HEIGHT), &yaw(a))?;
+        scene.place_free(
+            self.bottle_joint,
+            Vector3::new(xy.x, xy.y, TABLE_TOP + BOTTLE_HALF_HEIGHT),
+            &yaw(a),
+        )?;
         self.lifted = None;
         self.backed = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
+        Ok(Episode {
+            variation: 0,
+            instruction,
+            success: Box::new(self.success()),
+        })
     }
 
     /// `setup` clears the left's lifted pose and the right's backed-off pose (the expert sets them); so does
@@ -318,13 +392,30 @@ impl Task for PutBottleInFridge {
     /// bottle (capsule, base and neck, round about its axis) is fitted upright by its position alone.
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
         set_body_pose(belief, self.fridge_body, &self.fridge_pose);
-        set_site_pose(belief, self.hinge_site, &(self.fridge_pose * self.hinge_in_fridge));
+        set_site_pose(
+            belief,
+            self.hinge_site,
+            &(self.fridge_pose * self.hinge_in_fridge),
+        );
         let sightings = seen.sightings(&self.door_geoms);
         let prior = self.seen_angle.unwrap_or(self.door_hinge.reference());
         let angle = if sightings.len() >= MIN_DOOR_POINTS {
-            fit_joint(&self.door_shape, &sightings, &|q| self.fridge_pose * self.door_hinge.in_parent(q), self.door_hinge.range, HINGE_SAMPLES, prior).0
+            fit_joint(
+                &self.door_shape,
+                &sightings,
+                &|q| self.fridge_pose * self.door_hinge.in_parent(q),
+                self.door_hinge.range,
+                HINGE_SAMPLES,
+                prior,
+            )
+            .0
         } else {
-            self.seen_angle.ok_or_else(|| anyhow::anyhow!("{} points of the top door (at least {MIN_DOOR_POINTS} needed)", sightings.len()))?
+            self.seen_angle.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{} points of the top door (at least {MIN_DOOR_POINTS} needed)",
+                    sightings.len()
+                )
+            })?
         };
         self.seen_angle = Some(angle);
         let door = self.fridge_pose * self.door_hinge.in_parent(angle);
@@ -334,7 +425,10 @@ impl Task for PutBottleInFridge {
         if step <= L_GRASP {
             let pts = require_points(seen, &self.bottle_geoms, MIN_BOTTLE_POINTS, "the bottle")?;
             let c = crate::perceive::centroid(&pts);
-            let init = Isometry3::from_parts(Translation3::new(c.x, c.y, TABLE_TOP + BOTTLE_HALF_HEIGHT), UnitQuaternion::identity());
+            let init = Isometry3::from_parts(
+                Translation3::new(c.x, c.y, TABLE_TOP + BOTTLE_HALF_HEIGHT),
+                UnitQuaternion::identity(),
+            );
             let fit = fit_best(&self.bottle_shape, &pts, &[init], Dof::Translation).expect("one start");
             set_body_pose(belief, self.bottle_body, &fit.pose);
         }

@@ -6,10 +6,13 @@
 //! drawer); releasing it and closing the drawer are not needed.
 
 use crate::conditions::{held_by, Condition, Detected, JointMoved};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw, TASK_ROOT_Z};
+use crate::geometry::{
+    choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw, TASK_ROOT_Z,
+};
 use crate::perceive::{
-    enough_points, fit_joint, fit_walled, offset_upright_inits, require_points, rms_on, set_body_pose, set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of,
-    Dof, Jointed, Seen, Shape, STILL,
+    enough_points, fit_joint, fit_walled, offset_upright_inits, require_points, rms_on, set_body_pose,
+    set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of, Dof, Jointed, Seen, Shape,
+    STILL,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
@@ -19,12 +22,23 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "put_item_in_drawer", abbr: "ID", scene: "put_item_in_drawer.xml", variations: OPTIONS.len() as u32, graspables: &["item"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "put_item_in_drawer",
+    abbr: "ID",
+    scene: "put_item_in_drawer.xml",
+    variations: OPTIONS.len() as u32,
+    graspables: &["item"],
+    build,
+};
 
 /// RLBench's `['bottom', 'middle', 'top'][variation]`: the drawer, its joint, handle and sensor.
 const OPTIONS: [&str; 3] = ["bottom", "middle", "top"];
-const INSTRUCTIONS: [&str; 4] =
-    ["put the item in the {o} drawer", "put the block away in the {o} drawer", "open the {o} drawer and place the block inside of it", "leave the block in the {o} drawer"];
+const INSTRUCTIONS: [&str; 4] = [
+    "put the item in the {o} drawer",
+    "put the block away in the {o} drawer",
+    "open the {o} drawer and place the block inside of it",
+    "leave the block in the {o} drawer",
+];
 /// The task's model bounding box in the root frame (x, y) [TTM]: the chest's shell x −0.166…0.216,
 /// y −0.439…, and the demonstration waypoints up to the pulled handle at y 0.195 (the models' boxes hold
 /// their waypoint dummies, as lift_tray's y −0.20…0.30 reaches its pre-grasps).
@@ -50,7 +64,8 @@ const ABOVE_CHEST: f64 = 0.05;
 const LEFT_RETREAT: [f64; 2] = [0.05, 0.08];
 /// The right: its tcp this far above the item before the pick; the item carried at this height above the
 /// task root (PerAct2's waypoint4 is at z 0.59; 0.55 still clears the chest's top by 6 cm under the cube
-/// and keeps the release point of a chest far on the left's side within the right's reach); released with the tcp at DROP in the open drawer's frame (x
+/// and keeps the release point of a chest far on the left's side within the right's reach); released with the
+/// tcp at DROP in the open drawer's frame (x
 /// across, y out, z up from its middle): PerAct2's waypoint5 is 0.025 to the +x side of the drawer's
 /// middle, 0.0526 above the handle anchor (itself 4.4 mm above the middle) and at y 0.083 of the root with
 /// the drawer pulled 0.225, i.e. 0.085 out from the drawer's middle: the cube then drops from 2 cm inside
@@ -174,7 +189,10 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         item_half: m.geom_size_of("item")?[0],
         drawers,
         arms: robot.arms.clone(),
-        bases: [m.id(ObjKind::Body, "left_link0")?, m.id(ObjKind::Body, "right_link0")?],
+        bases: [
+            m.id(ObjKind::Body, "left_link0")?,
+            m.id(ObjKind::Body, "right_link0")?,
+        ],
         chosen: 0,
         turn: 0.0,
         grasp_q: 0.0,
@@ -189,7 +207,10 @@ fn quat(q: [f64; 4]) -> UnitQuaternion<f64> {
 /// A site's frame: position and rotation matrix (MuJoCo's row-major xmat).
 fn site_frame(s: &SimState, site: usize) -> (Vector3<f64>, Matrix3<f64>) {
     let m = s.site_xmat[site];
-    (Vector3::from(s.site_xpos[site]), Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]))
+    (
+        Vector3::from(s.site_xpos[site]),
+        Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]),
+    )
 }
 
 /// Distance from a shoulder to the wrist of a tcp pose (the reach measure of lift_tray).
@@ -212,20 +233,37 @@ impl PutItemInDrawer {
     /// about the vertical by `turn`, the fingers opening across the bar (along the drawer's up), as PerAct2's
     /// waypoint1 does at turn 0. The pads squeeze the round bar from above and below whatever the turn.
     fn handle_rot(out: &Vector3<f64>, up: &Vector3<f64>, turn: f64) -> UnitQuaternion<f64> {
-        tool_orientation(UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*up), turn) * -out, *up)
+        tool_orientation(
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*up), turn) * -out,
+            *up,
+        )
     }
 
-    /// The left's turn for this episode: the first of TURNS_DEG that keeps its wrist within reach at the grasp
+    /// The left's turn for this episode: the first of TURNS_DEG that keeps its wrist within reach at the
+    /// grasp
     /// and at the end of the pull, else the one that strays least.
     fn choose_turn(&self, s: &SimState) -> f64 {
         let (p, out, up) = self.handle(s);
         let shoulder = self.shoulder(s, 0);
         let worst = |turn: f64| {
             let rot = Self::handle_rot(&out, &up, turn);
-            [p, p + out * PULL].iter().map(|tcp| wrist_reach(&shoulder, tcp, &rot)).fold(0.0, f64::max)
+            [p, p + out * PULL]
+                .iter()
+                .map(|tcp| wrist_reach(&shoulder, tcp, &rot))
+                .fold(0.0, f64::max)
         };
         let turns = TURNS_DEG.map(f64::to_radians);
-        turns.iter().copied().find(|&t| worst(t) <= REACH).unwrap_or_else(|| turns.iter().copied().min_by(|a, b| worst(*a).total_cmp(&worst(*b))).unwrap())
+        turns
+            .iter()
+            .copied()
+            .find(|&t| worst(t) <= REACH)
+            .unwrap_or_else(|| {
+                turns
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| worst(*a).total_cmp(&worst(*b)))
+                    .unwrap()
+            })
     }
 
     /// The right pointing down, fingers opening along the horizontal `opening`, its approach tipped away from
@@ -235,12 +273,18 @@ impl PutItemInDrawer {
         let shoulder = self.shoulder(s, 1);
         let away = tcps[0] - shoulder;
         let away = Vector3::new(away.x, away.y, 0.0);
-        let away = (away - opening * opening.dot(&away)).try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
+        let away = (away - opening * opening.dot(&away))
+            .try_normalize(1e-9)
+            .unwrap_or_else(Vector3::zeros);
         let tipped = |deg: f64| {
             let t = deg.to_radians();
             tool_orientation(-Vector3::z() * t.cos() + away * t.sin(), *opening)
         };
-        TIPS_DEG.iter().map(|&d| tipped(d)).find(|r| tcps.iter().all(|tcp| wrist_reach(&shoulder, tcp, r) <= REACH)).unwrap_or_else(|| tipped(TIPS_DEG[TIPS_DEG.len() - 1]))
+        TIPS_DEG
+            .iter()
+            .map(|&d| tipped(d))
+            .find(|r| tcps.iter().all(|tcp| wrist_reach(&shoulder, tcp, r) <= REACH))
+            .unwrap_or_else(|| tipped(TIPS_DEG[TIPS_DEG.len() - 1]))
     }
 
     /// The horizontal axis across the line from the right's shoulder to `tcp` (tipping about it reaches
@@ -251,16 +295,25 @@ impl PutItemInDrawer {
     }
 
     /// The right's grasp of the item where it lies: the tcp at its centre, fingers opening along the item's
-    /// horizontal face axis nearest the axis across the right's reach (at a chest turned by at most π/8 that is
-    /// PerAct2's waypoint3, opening along the root's x, where the item is in front of the right's base), tipped
+    /// horizontal face axis nearest the axis across the right's reach (at a chest turned by at most π/8 that
+    /// is
+    /// PerAct2's waypoint3, opening along the root's x, where the item is in front of the right's base),
+    /// tipped
     /// as its reach at the pick and at the carry height needs.
     fn item_grasp(&self, s: &SimState, carry_z: f64) -> Pose {
         let p = Vector3::from(s.xpos[self.item_body]);
         let item = quat(s.xquat[self.item_body]);
         let across = self.across_from_right(s, &p);
-        let opening = [Vector3::x(), Vector3::y()].map(|a| item * a).into_iter().max_by(|a, b| a.dot(&across).abs().total_cmp(&b.dot(&across).abs())).unwrap();
+        let opening = [Vector3::x(), Vector3::y()]
+            .map(|a| item * a)
+            .into_iter()
+            .max_by(|a, b| a.dot(&across).abs().total_cmp(&b.dot(&across).abs()))
+            .unwrap();
         let opening = Vector3::new(opening.x, opening.y, 0.0).normalize();
-        (p, self.right_rot(s, &[p, Vector3::new(p.x, p.y, carry_z)], &opening))
+        (
+            p,
+            self.right_rot(s, &[p, Vector3::new(p.x, p.y, carry_z)], &opening),
+        )
     }
 
     /// Where the right releases the item: DROP in the chosen drawer's frame, for the drawer pulled to `q`
@@ -269,8 +322,10 @@ impl PutItemInDrawer {
         let d = &self.drawers[self.chosen];
         let r = quat(s.xquat[d.body]);
         let now = s.qpos[d.qpos_adr];
-        // Out from the drawer's middle by PerAct2's 0.085, or, for a drawer pulled out less than 0.225, by the
-        // middle of what is open of it: between its front wall (less the cube's half and 1 cm) and the front of
+        // Out from the drawer's middle by PerAct2's 0.085, or, for a drawer pulled out less than 0.225, by
+        // the
+        // middle of what is open of it: between its front wall (less the cube's half and 1 cm) and the front
+        // of
         // the drawer above it (plus the cube's half and 3 cm for the fingers).
         let open_from = DRAWER_ABOVE_FRONT - q + self.item_half + 0.03;
         let open_to = DRAWER_INNER_FRONT - self.item_half - 0.01;
@@ -290,13 +345,31 @@ impl Task for PutItemInDrawer {
     fn stages(&self) -> Vec<Stage> {
         let d = &self.drawers[self.chosen];
         vec![
-            ("the drawer opened", Box::new(JointMoved { qpos_adr: d.qpos_adr, initial: 0.0, delta: DRAWER_OPENED }) as Box<dyn Condition>),
-            ("the right holds the item", Box::new(held_by(&self.arms[1], self.item_geoms.clone()))),
-            ("the item in the drawer", Box::new(Detected::new(self.item_geoms.clone(), d.sensor))),
+            (
+                "the drawer opened",
+                Box::new(JointMoved {
+                    qpos_adr: d.qpos_adr,
+                    initial: 0.0,
+                    delta: DRAWER_OPENED,
+                }) as Box<dyn Condition>,
+            ),
+            (
+                "the right holds the item",
+                Box::new(held_by(&self.arms[1], self.item_geoms.clone())),
+            ),
+            (
+                "the item in the drawer",
+                Box::new(Detected::new(self.item_geoms.clone(), d.sensor)),
+            ),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        variation: u32,
+    ) -> Result<Episode> {
         let (root, angle) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
         let rot = yaw(angle);
         scene.place_free(self.chest_joint, root, &rot)?;
@@ -313,7 +386,11 @@ impl Task for PutItemInDrawer {
         let templates = INSTRUCTIONS.map(|t| t.replace("{o}", OPTIONS[self.chosen]));
         let instruction = choose_instruction(rng, &templates);
         let success = Detected::new(self.item_geoms.clone(), self.drawers[self.chosen].sensor);
-        Ok(Episode { variation, instruction, success: Box::new(success) })
+        Ok(Episode {
+            variation,
+            instruction,
+            success: Box::new(success),
+        })
     }
 
     /// What `setup` caches for the expert: the drawer, from the variation (RLBench's
@@ -321,8 +398,18 @@ impl Task for PutItemInDrawer {
     /// joint position and the pick, cleared (the expert sets them). The estimator forgets what it saw.
     fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
         let chosen = seen.variation as usize;
-        anyhow::ensure!(chosen < OPTIONS.len(), "variation {} of {} drawers", seen.variation, OPTIONS.len());
-        anyhow::ensure!(seen.instruction.contains(OPTIONS[chosen]), "variation {chosen} is the {} drawer, the instruction says {:?}", OPTIONS[chosen], seen.instruction);
+        anyhow::ensure!(
+            chosen < OPTIONS.len(),
+            "variation {} of {} drawers",
+            seen.variation,
+            OPTIONS.len()
+        );
+        anyhow::ensure!(
+            seen.instruction.contains(OPTIONS[chosen]),
+            "variation {chosen} is the {} drawer, the instruction says {:?}",
+            OPTIONS[chosen],
+            seen.instruction
+        );
         self.chosen = chosen;
         self.turn = 0.0;
         self.grasp_q = 0.0;
@@ -340,7 +427,8 @@ impl Task for PutItemInDrawer {
     /// pose and the handle's follow from the chest's and the model's kinematics. A drawer the left's hand
     /// hides keeps its last opening; one seen only along its slide (closed, a side's edge showing between
     /// the drawers, its front facing away from every camera at the start) the opening nearest its last, at
-    /// the start the model's (closed, as RLBench's drawers start). The item's cube is fitted upright over its quarter-turn symmetry.
+    /// the start the model's (closed, as RLBench's drawers start). The item's cube is fitted upright over its
+    /// quarter-turn symmetry.
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
         // A chest the arms hide from every camera (it happened at keypose 6 of 100 episodes) is where it was
         // last seen: 40 kg, it does not move.
@@ -349,12 +437,17 @@ impl Task for PutItemInDrawer {
         // top and the side alone let the fit slide 8 mm along it).
         let pts = seen.points_balanced(&self.chest_geoms, POINTS_PER_PART);
         let chest = match self.seen_chest {
-            Some(last) if pts.len() < MIN_CHEST_POINTS || rms_on(&self.chest_shape, &pts, &last) < STILL => last,
+            Some(last) if pts.len() < MIN_CHEST_POINTS || rms_on(&self.chest_shape, &pts, &last) < STILL => {
+                last
+            }
             _ => {
                 enough_points(&pts, MIN_CHEST_POINTS, "the chest")?;
                 let a = MAX_YAW;
-                let inits = offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
-                fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright).expect("three starts").pose
+                let inits =
+                    offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
+                fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright)
+                    .expect("three starts")
+                    .pose
             }
         };
         self.seen_chest = Some(chest);
@@ -362,9 +455,23 @@ impl Task for PutItemInDrawer {
         let d = &self.drawers[self.chosen];
         let dpts = seen.sightings(&d.geoms);
         let q = if dpts.len() >= MIN_DRAWER_POINTS {
-            fit_joint(&d.shape, &dpts, &|q| chest * d.slide.in_parent(q), d.slide.range, SLIDE_SAMPLES, self.seen_q.unwrap_or(d.slide.reference())).0
+            fit_joint(
+                &d.shape,
+                &dpts,
+                &|q| chest * d.slide.in_parent(q),
+                d.slide.range,
+                SLIDE_SAMPLES,
+                self.seen_q.unwrap_or(d.slide.reference()),
+            )
+            .0
         } else {
-            self.seen_q.ok_or_else(|| anyhow::anyhow!("{} points of the {} drawer (at least {MIN_DRAWER_POINTS} needed)", dpts.len(), OPTIONS[self.chosen]))?
+            self.seen_q.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{} points of the {} drawer (at least {MIN_DRAWER_POINTS} needed)",
+                    dpts.len(),
+                    OPTIONS[self.chosen]
+                )
+            })?
         };
         self.seen_q = Some(q);
         let drawer = chest * d.slide.in_parent(q);
@@ -374,9 +481,15 @@ impl Task for PutItemInDrawer {
         if step <= 1 {
             let pts = require_points(seen, &self.item_geoms, MIN_ITEM_POINTS, "the item")?;
             let inits = upright_inits(&pts, None, std::f64::consts::FRAC_PI_2, 3);
-            let fit = crate::perceive::fit_best(&self.item_shape, &pts, &inits, Dof::Upright).expect("three starts").pose;
+            let fit = crate::perceive::fit_best(&self.item_shape, &pts, &inits, Dof::Upright)
+                .expect("three starts")
+                .pose;
             // Any of the cube's four yaws is the same cube: the one nearest the chest's.
-            let item = crate::perceive::turned(&fit, wrap(yaw_of(&fit) - yaw_of(&chest), std::f64::consts::FRAC_PI_2) - (yaw_of(&fit) - yaw_of(&chest)));
+            let item = crate::perceive::turned(
+                &fit,
+                wrap(yaw_of(&fit) - yaw_of(&chest), std::f64::consts::FRAC_PI_2)
+                    - (yaw_of(&fit) - yaw_of(&chest)),
+            );
             set_body_pose(belief, self.item_body, &item);
         }
         Ok(())
@@ -407,7 +520,8 @@ impl Task for PutItemInDrawer {
             let (p, r) = self.item_grasp(s, carry_z);
             self.pick = Some((p, nearest_half_turn(&r, &right_now)));
         }
-        // The pull's keypose k (1..=PULL_STEPS): the handle where the joint at grasp_q + PULL·k/PULL_STEPS puts
+        // The pull's keypose k (1..=PULL_STEPS): the handle where the joint at grasp_q + PULL·k/PULL_STEPS
+        // puts
         // it, from where it is now along the joint's axis (the tcp holds the bar, so it goes there too).
         let pull = |k: u32| -> ArmKeypose {
             let target_q = self.grasp_q + PULL * k as f64 / PULL_STEPS as f64;
@@ -417,7 +531,13 @@ impl Task for PutItemInDrawer {
         // drawer (PerAct2's waypoint5, along the root's x), so that the hand's long side stays parallel to
         // the chest's front while it goes down past the drawers above, tipped as its reach needs.
         let across_drawer = quat(s.xquat[self.drawers[self.chosen].body]) * Vector3::x();
-        let right_at = |tcp: Vector3<f64>| keypose(tcp, &nearest_half_turn(&self.right_rot(s, &[tcp], &across_drawer), &right_now), false);
+        let right_at = |tcp: Vector3<f64>| {
+            keypose(
+                tcp,
+                &nearest_half_turn(&self.right_rot(s, &[tcp], &across_drawer), &right_now),
+                false,
+            )
+        };
         let over = |q: f64| {
             let p = self.drop_point(s, q);
             Vector3::new(p.x, p.y, carry_z)
@@ -428,17 +548,43 @@ impl Task for PutItemInDrawer {
                 let (p, r) = self.item_grasp(s, carry_z);
                 let out_high = handle - approach * PRE_GRASP_FAR;
                 let high = s.xpos[self.chest_body][2] + CHEST_TOP + ABOVE_CHEST;
-                (keypose(Vector3::new(out_high.x, out_high.y, high), &left_rot, true), keypose(p + Vector3::z() * ABOVE_ITEM, &nearest_half_turn(&r, &right_now), true))
+                (
+                    keypose(Vector3::new(out_high.x, out_high.y, high), &left_rot, true),
+                    keypose(
+                        p + Vector3::z() * ABOVE_ITEM,
+                        &nearest_half_turn(&r, &right_now),
+                        true,
+                    ),
+                )
             }
-            1 => (keypose(handle - approach * PRE_GRASP_FAR, &left_rot, true), keypose(self.pick?.0, &self.pick?.1, false)),
-            2 => (keypose(handle - approach * PRE_GRASP, &left_rot, true), carry(self.pick?)),
+            1 => (
+                keypose(handle - approach * PRE_GRASP_FAR, &left_rot, true),
+                keypose(self.pick?.0, &self.pick?.1, false),
+            ),
+            2 => (
+                keypose(handle - approach * PRE_GRASP, &left_rot, true),
+                carry(self.pick?),
+            ),
             3 => (keypose(handle, &left_rot, false), carry(self.pick?)),
             4 | 5 => (pull(step - 3), carry(self.pick?)),
             6 => (pull(3), right_at(over(self.grasp_q + PULL))),
             7 => (keypose(left_tip, &left_now, true), right_at(over(q_now))),
-            8 => (keypose(left_tip - approach * LEFT_RETREAT[0] + Vector3::z() * LEFT_RETREAT[1], &left_now, true), right_at(self.drop_point(s, q_now))),
-            9 => (keypose(left_tip, &left_now, true), keypose(right_tip, &right_now, true)),
-            10 => (keypose(left_tip, &left_now, true), keypose(right_tip + Vector3::z() * RIGHT_RETREAT, &right_now, true)),
+            8 => (
+                keypose(
+                    left_tip - approach * LEFT_RETREAT[0] + Vector3::z() * LEFT_RETREAT[1],
+                    &left_now,
+                    true,
+                ),
+                right_at(self.drop_point(s, q_now)),
+            ),
+            9 => (
+                keypose(left_tip, &left_now, true),
+                keypose(right_tip, &right_now, true),
+            ),
+            10 => (
+                keypose(left_tip, &left_now, true),
+                keypose(right_tip + Vector3::z() * RIGHT_RETREAT, &right_now, true),
+            ),
             _ => return None,
         };
         Some(Action { left, right })

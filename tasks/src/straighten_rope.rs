@@ -6,8 +6,13 @@
 //! releases.
 
 use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::perceive::{enough_points, require_points, set_body_pose, track, upright_inits, Dof, Primitive, Seen, Shape};
+use crate::geometry::{
+    choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation,
+    uniform, yaw, TABLE_TOP,
+};
+use crate::perceive::{
+    enough_points, require_points, set_body_pose, track, upright_inits, Dof, Primitive, Seen, Shape,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
@@ -17,7 +22,14 @@ use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec = TaskSpec { name: "straighten_rope", abbr: "SR", scene: "straighten_rope.xml", variations: 1, graspables: &[], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "straighten_rope",
+    abbr: "SR",
+    scene: "straighten_rope.xml",
+    variations: 1,
+    graspables: &[],
+    build,
+};
 
 pub const INSTRUCTIONS: [&str; 6] = [
     "straighten rope",
@@ -157,16 +169,28 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let mut balls = Vec::new();
     let mut bodies = Vec::new();
     for i in 0..LINKS {
-        balls.push(if i == ROOT_LINK { None } else { Some(m.id(ObjKind::Joint, &format!("rope_ball{i}"))?) });
+        balls.push(if i == ROOT_LINK {
+            None
+        } else {
+            Some(m.id(ObjKind::Joint, &format!("rope_ball{i}"))?)
+        });
         bodies.push(m.id(ObjKind::Body, &format!("rope{i}"))?);
     }
     let head_geom = m.id(ObjKind::Geom, "head")?;
     let tail_geom = m.id(ObjKind::Geom, "tail")?;
     let marker_half = Vector3::from(m.geom_size_of("head_target")?);
     Ok(Box::new(StraightenRope {
-        markers: [m.id(ObjKind::Geom, "head_target")?, m.id(ObjKind::Geom, "head_tail")?],
-        marker_shape: Shape { parts: vec![(Isometry3::identity(), Primitive::Box { half: marker_half })] },
-        end_shapes: [Shape::of_geoms(m, &[head_geom])?, Shape::of_geoms(m, &[tail_geom])?],
+        markers: [
+            m.id(ObjKind::Geom, "head_target")?,
+            m.id(ObjKind::Geom, "head_tail")?,
+        ],
+        marker_shape: Shape {
+            parts: vec![(Isometry3::identity(), Primitive::Box { half: marker_half })],
+        },
+        end_shapes: [
+            Shape::of_geoms(m, &[head_geom])?,
+            Shape::of_geoms(m, &[tail_geom])?,
+        ],
         seen_ends: [None, None],
         rope_joint: m.id(ObjKind::Joint, "rope_joint")?,
         targets_joint: m.id(ObjKind::Joint, "targets_joint")?,
@@ -178,7 +202,10 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         success_tail: m.id(ObjKind::Geom, "success_tail")?,
         radius: m.geom_size_of("head")?[0],
         arms: robot.arms.clone(),
-        bases: [m.id(ObjKind::Body, "left_link0")?, m.id(ObjKind::Body, "right_link0")?],
+        bases: [
+            m.id(ObjKind::Body, "left_link0")?,
+            m.id(ObjKind::Body, "right_link0")?,
+        ],
         root: Vector3::zeros(),
         root_rot: UnitQuaternion::identity(),
         root_yaw: 0.0,
@@ -193,7 +220,9 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
 /// segments beside it (the one segment at an end).
 pub fn model_headings() -> [f64; LINKS] {
     let c = LINK_CENTRES;
-    let seg: Vec<f64> = (0..LINKS - 1).map(|i| (c[i + 1][1] - c[i][1]).atan2(c[i + 1][0] - c[i][0])).collect();
+    let seg: Vec<f64> = (0..LINKS - 1)
+        .map(|i| (c[i + 1][1] - c[i][1]).atan2(c[i + 1][0] - c[i][0]))
+        .collect();
     let mut h = [0.0; LINKS];
     for i in 0..LINKS {
         h[i] = match i {
@@ -209,12 +238,14 @@ pub fn model_headings() -> [f64; LINKS] {
 }
 
 /// Comfortable reach: the wrist's distance from the shoulder for a downward pinch (as the oven task's
-/// band; at seed 7103 the right's IK failed on ends whose wrists would have stood over 0.8 m from its shoulder).
+/// band; at seed 7103 the right's IK failed on ends whose wrists would have stood over 0.8 m from its
+/// shoulder).
 const REACH_BAND: [f64; 2] = [0.25, 0.72];
 const MAX_PLACEMENT_TRIES: usize = 200;
 
 /// An end link this close to its success box at the start is redrawn (PerAct2's model rope starts with its
-/// tail about 3 cm off its box in x and its head about 9 cm off in y; an end already on its box halves the task).
+/// tail about 3 cm off its box in x and its head about 9 cm off in y; an end already on its box halves the
+/// task).
 pub const START_CLEARANCE: f64 = 0.01;
 const MAX_CURVE_DRAWS: usize = 100;
 
@@ -227,13 +258,16 @@ fn draw_curve(rng: &mut ChaCha8Rng, radius: f64) -> Result<[f64; LINKS]> {
         let scale = uniform(rng, BEND_SCALE[0], BEND_SCALE[1]);
         let mut headings = model;
         for i in (0..ROOT_LINK).rev() {
-            headings[i] = headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+            headings[i] =
+                headings[i + 1] - scale * (model[i + 1] - model[i]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
         }
         for i in ROOT_LINK + 1..LINKS {
-            headings[i] = headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
+            headings[i] =
+                headings[i - 1] + scale * (model[i] - model[i - 1]) + uniform(rng, -TURN_NOISE, TURN_NOISE);
         }
         let c = lay_out(&headings, PITCH);
-        let gaps = [(0, HEAD_TARGET), (LINKS - 1, TAIL_TARGET)].map(|(i, target)| end_gap(c[i], headings[i], target, radius));
+        let gaps = [(0, HEAD_TARGET), (LINKS - 1, TAIL_TARGET)]
+            .map(|(i, target)| end_gap(c[i], headings[i], target, radius));
         if gaps.iter().all(|&g| g >= START_CLEARANCE) {
             return Ok(headings);
         }
@@ -249,7 +283,10 @@ pub fn end_gap(centre: Vector2<f64>, heading: f64, target: [f64; 2], radius: f64
     (0..=8)
         .map(|k| {
             let p = centre + axis * PITCH * (k as f64 / 8.0 - 0.5);
-            let d = Vector2::new(((p.x - target[0]).abs() - SUCCESS_HALF[0]).max(0.0), ((p.y - target[1]).abs() - SUCCESS_HALF[1]).max(0.0));
+            let d = Vector2::new(
+                ((p.x - target[0]).abs() - SUCCESS_HALF[0]).max(0.0),
+                ((p.y - target[1]).abs() - SUCCESS_HALF[1]).max(0.0),
+            );
             d.norm()
         })
         .fold(f64::INFINITY, f64::min)
@@ -274,14 +311,21 @@ pub fn lay_out(headings: &[f64; LINKS], pitch: f64) -> [Vector2<f64>; LINKS] {
 impl StraightenRope {
     /// RLBench's two conditions: the head on `success_head`, the tail on `success_tail`.
     fn ends_on_targets(&self) -> Vec<Box<dyn Condition>> {
-        vec![Box::new(Detected::new(vec![self.head_geom], self.success_head)), Box::new(Detected::new(vec![self.tail_geom], self.success_tail))]
+        vec![
+            Box::new(Detected::new(vec![self.head_geom], self.success_head)),
+            Box::new(Detected::new(vec![self.tail_geom], self.success_tail)),
+        ]
     }
 
     /// Writes the rope as laid out by `headings` (root frame) into the scene at the current root.
     fn write_rope(&self, scene: &mut SceneWriter<'_>, headings: &[f64; LINKS], pitch: f64) -> Result<()> {
         let centres = lay_out(headings, pitch);
         let c = self.root_rot * Vector3::new(centres[ROOT_LINK].x, centres[ROOT_LINK].y, 0.0);
-        scene.place_free(self.rope_joint, Vector3::new(self.root.x + c.x, self.root.y + c.y, TABLE_TOP + self.radius), &yaw(self.root_yaw + headings[ROOT_LINK]))?;
+        scene.place_free(
+            self.rope_joint,
+            Vector3::new(self.root.x + c.x, self.root.y + c.y, TABLE_TOP + self.radius),
+            &yaw(self.root_yaw + headings[ROOT_LINK]),
+        )?;
         let balls: Vec<(usize, UnitQuaternion<f64>)> = (0..LINKS)
             .filter_map(|i| {
                 let parent = if i < ROOT_LINK { i + 1 } else { i.checked_sub(1)? };
@@ -299,7 +343,11 @@ impl StraightenRope {
 
     /// Where an end's centre goes: `GOAL_INSET` from its box's centre toward the other box.
     fn goal(&self, link: usize) -> Vector3<f64> {
-        let (own, other) = if link == 0 { (HEAD_TARGET, TAIL_TARGET) } else { (TAIL_TARGET, HEAD_TARGET) };
+        let (own, other) = if link == 0 {
+            (HEAD_TARGET, TAIL_TARGET)
+        } else {
+            (TAIL_TARGET, HEAD_TARGET)
+        };
         let (own, other) = (self.world(own), self.world(other));
         own + (other - own).normalize() * GOAL_INSET
     }
@@ -322,17 +370,33 @@ impl StraightenRope {
     /// plane) keep the farther from the other arm's; when both keep `CLEAR` apart, the one where each arm
     /// takes the end lying (with its goal) nearer its own base along the line between the bases.
     fn assign(&self, s: &SimState) -> [usize; 2] {
-        let (left, right) = (Vector3::from(s.xpos[self.bases[0]]).xy(), Vector3::from(s.xpos[self.bases[1]]).xy());
+        let (left, right) = (
+            Vector3::from(s.xpos[self.bases[0]]).xy(),
+            Vector3::from(s.xpos[self.bases[1]]).xy(),
+        );
         let end = |link: usize| Vector3::from(s.xpos[self.bodies[link]]).xy();
         let clearance = |l: usize, r: usize| {
             let (lp, rp) = ([end(l), self.goal(l).xy()], [end(r), self.goal(r).xy()]);
-            lp.iter().flat_map(|a| rp.iter().map(move |b| segment_distance(left, *a, right, *b))).fold(f64::MAX, f64::min)
+            lp.iter()
+                .flat_map(|a| rp.iter().map(move |b| segment_distance(left, *a, right, *b)))
+                .fold(f64::MAX, f64::min)
         };
         let along = (right - left).normalize();
         let at = |link: usize| (end(link) + self.goal(link).xy()).dot(&along);
-        let by_base = if at(LINKS - 1) <= at(0) { [LINKS - 1, 0] } else { [0, LINKS - 1] };
+        let by_base = if at(LINKS - 1) <= at(0) {
+            [LINKS - 1, 0]
+        } else {
+            [0, LINKS - 1]
+        };
         let other = [by_base[1], by_base[0]];
-        let workable = |[l, r]: [usize; 2]| self.workable(l, Vector3::from(s.xpos[self.bodies[l]]), r, Vector3::from(s.xpos[self.bodies[r]]));
+        let workable = |[l, r]: [usize; 2]| {
+            self.workable(
+                l,
+                Vector3::from(s.xpos[self.bodies[l]]),
+                r,
+                Vector3::from(s.xpos[self.bodies[r]]),
+            )
+        };
         match (workable(by_base), workable(other)) {
             (true, false) => return by_base,
             (false, true) => return other,
@@ -350,7 +414,13 @@ impl StraightenRope {
     /// its goal within the arm's `REACH_BAND`, pinched pointing down.
     fn workable(&self, l: usize, at_l: Vector3<f64>, r: usize, at_r: Vector3<f64>) -> bool {
         let z = Vector3::z() * (self.radius + PINCH_ABOVE_AXIS);
-        let reach = |arm: usize, p: Vector3<f64>| (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, Vector3::new(p.x, p.y, TABLE_TOP) + z, -Vector3::z()));
+        let reach = |arm: usize, p: Vector3<f64>| {
+            (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(
+                arm,
+                Vector3::new(p.x, p.y, TABLE_TOP) + z,
+                -Vector3::z(),
+            ))
+        };
         reach(0, at_l) && reach(0, self.goal(l)) && reach(1, at_r) && reach(1, self.goal(r))
     }
 
@@ -378,7 +448,10 @@ fn segment_distance(a0: Vector2<f64>, a1: Vector2<f64>, b0: Vector2<f64>, b1: Ve
         let t = ((p - s0).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
         (p - (s0 + d * t)).norm()
     };
-    point(a0, b0, b1).min(point(a1, b0, b1)).min(point(b0, a0, a1)).min(point(b1, a0, a1))
+    point(a0, b0, b1)
+        .min(point(a1, b0, b1))
+        .min(point(b0, a0, a1))
+        .min(point(b1, a0, a1))
 }
 
 impl Task for StraightenRope {
@@ -389,22 +462,53 @@ impl Task for StraightenRope {
     /// gripper and the second for either end. "Brought onto" and not just "on": the second stage is RLBench's
     /// condition for that end ordered after its negation (`Ordered`), both checked only from the first pinch
     /// on (the stage's turn), so an end that lies on its box then (the start keeps every end off its box, but
-    /// an arm may push one onto it before any pinch) counts once it has left it and come back. An episode whose ends were taken but slipped out
+    /// an arm may push one onto it before any pinch) counts once it has left it and come back. An episode
+    /// whose ends were taken but slipped out
     /// on the drag stands at the first stage, one that brought one end home at the second.
     fn stages(&self) -> Vec<Stage> {
-        let pinched = |a: usize, g: usize| Box::new(GraspedBy { arm: self.arms[a].clone(), object_geoms: vec![g] }) as Box<dyn Condition>;
+        let pinched = |a: usize, g: usize| {
+            Box::new(GraspedBy {
+                arm: self.arms[a].clone(),
+                object_geoms: vec![g],
+            }) as Box<dyn Condition>
+        };
         let (h, t) = (self.head_geom, self.tail_geom);
         let brought = |g: usize, sensor: usize| {
-            Box::new(Ordered::new(vec![Box::new(Not(Box::new(Detected::new(vec![g], sensor)))), Box::new(Detected::new(vec![g], sensor))])) as Box<dyn Condition>
+            Box::new(Ordered::new(vec![
+                Box::new(Not(Box::new(Detected::new(vec![g], sensor)))),
+                Box::new(Detected::new(vec![g], sensor)),
+            ])) as Box<dyn Condition>
         };
         vec![
-            ("a gripper pinches an end", Box::new(Any(vec![pinched(0, h), pinched(0, t), pinched(1, h), pinched(1, t)]))),
-            ("an end brought onto its target", Box::new(Any(vec![brought(h, self.success_head), brought(t, self.success_tail)]))),
-            ("both ends on their targets", Box::new(All(self.ends_on_targets()))),
+            (
+                "a gripper pinches an end",
+                Box::new(Any(vec![
+                    pinched(0, h),
+                    pinched(0, t),
+                    pinched(1, h),
+                    pinched(1, t),
+                ])),
+            ),
+            (
+                "an end brought onto its target",
+                Box::new(Any(vec![
+                    brought(h, self.success_head),
+                    brought(t, self.success_tail),
+                ])),
+            ),
+            (
+                "both ends on their targets",
+                Box::new(All(self.ends_on_targets())),
+            ),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         // RLBench's placement with the footprint turned by the yaw (a half turn of the unturned box would put
         // the head's target 0.6 m out, off the table).
         // Redrawn (placement and curve) until the arms can work it: some assignment of the ends to the arms
@@ -419,20 +523,34 @@ impl Task for StraightenRope {
             let headings = draw_curve(rng, self.radius)?;
             let c = lay_out(&headings, PITCH);
             let ends = [0, LINKS - 1].map(|i| self.world([c[i].x, c[i].y]));
-            if [[LINKS - 1, 0], [0, LINKS - 1]].iter().any(|&[l, r]| self.workable(l, ends[usize::from(l != 0)], r, ends[usize::from(r != 0)])) {
+            if [[LINKS - 1, 0], [0, LINKS - 1]]
+                .iter()
+                .any(|&[l, r]| self.workable(l, ends[usize::from(l != 0)], r, ends[usize::from(r != 0)]))
+            {
                 break (root, headings);
             }
             tries += 1;
-            anyhow::ensure!(tries < MAX_PLACEMENT_TRIES, "straighten_rope: no workable start in {MAX_PLACEMENT_TRIES} draws");
+            anyhow::ensure!(
+                tries < MAX_PLACEMENT_TRIES,
+                "straighten_rope: no workable start in {MAX_PLACEMENT_TRIES} draws"
+            );
         };
         self.write_rope(scene, &headings, PITCH)?;
-        scene.place_free(self.targets_joint, Vector3::new(root.x, root.y, TABLE_TOP), &self.root_rot)?;
+        scene.place_free(
+            self.targets_joint,
+            Vector3::new(root.x, root.y, TABLE_TOP),
+            &self.root_rot,
+        )?;
         self.phase = Phase::Retreat;
         self.drags = 0;
         self.grips = None;
         let success = All(self.ends_on_targets());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
-        Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
+        Ok(Episode {
+            variation: 0,
+            instruction: choose_instruction(rng, &templates),
+            success: Box::new(success),
+        })
     }
 
     /// The task root from the two green markers (the perception policy; `setup` draws it): each marker's
@@ -445,7 +563,11 @@ impl Task for StraightenRope {
         for (k, what) in [(0, "the head's green target"), (1, "the tail's green target")] {
             let pts = require_points(seen, &[self.markers[k]], MIN_MARKER_POINTS, what)?;
             let inits = upright_inits(&pts, Some(TABLE_TOP + MARKER_HALF_HEIGHT), PI, 4);
-            centres[k] = crate::perceive::fit_best(&self.marker_shape, &pts, &inits, Dof::Upright).expect("four starts").pose.translation.vector;
+            centres[k] = crate::perceive::fit_best(&self.marker_shape, &pts, &inits, Dof::Upright)
+                .expect("four starts")
+                .pose
+                .translation
+                .vector;
         }
         let d = centres[1] - centres[0];
         // Head to tail runs along the root's +y: the root's yaw turns +y onto it.
@@ -469,10 +591,19 @@ impl Task for StraightenRope {
     /// the release the ends are left unknown: the expert reads no pinched end then, and a dragged end
     /// half hidden in a pinch fits worse than a free one.
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        if !matches!(self.phase, Phase::Retreat | Phase::High | Phase::Above | Phase::Down | Phase::Close | Phase::Done) {
+        if !matches!(
+            self.phase,
+            Phase::Retreat | Phase::High | Phase::Above | Phase::Down | Phase::Close | Phase::Done
+        ) {
             return Ok(());
         }
-        for (k, (geom, link, what)) in [(self.head_geom, 0, "the rope's head"), (self.tail_geom, LINKS - 1, "the rope's tail")].into_iter().enumerate() {
+        for (k, (geom, link, what)) in [
+            (self.head_geom, 0, "the rope's head"),
+            (self.tail_geom, LINKS - 1, "the rope's tail"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
             let pts = seen.points(&[geom]);
             let pose = match self.seen_ends[k] {
                 Some(last) if pts.len() < MIN_END_POINTS => last,
@@ -497,7 +628,12 @@ impl Task for StraightenRope {
             self.ends = self.assign(s);
         }
         if self.phase == Phase::Done {
-            let off = (0..2).any(|a| (Vector3::from(s.xpos[self.bodies[self.ends[a]]]) - self.goal(self.ends[a])).xy().norm() > RETRY_TOL);
+            let off = (0..2).any(|a| {
+                (Vector3::from(s.xpos[self.bodies[self.ends[a]]]) - self.goal(self.ends[a]))
+                    .xy()
+                    .norm()
+                    > RETRY_TOL
+            });
             if !off || step + SECOND_PASS > KEYPOSE_BUDGET {
                 return None;
             }
@@ -541,7 +677,9 @@ impl Task for StraightenRope {
             Phase::Done => return None,
         };
         let rots = match (self.phase, self.grips) {
-            (Phase::Retreat | Phase::High | Phase::Above | Phase::Down, _) | (_, None) => pinches.map(|(_, r)| r),
+            (Phase::Retreat | Phase::High | Phase::Above | Phase::Down, _) | (_, None) => {
+                pinches.map(|(_, r)| r)
+            }
             (_, Some(g)) => g,
         };
         // Next phase: the drag repeats until both tips are over their goals.
@@ -552,14 +690,23 @@ impl Task for StraightenRope {
             Phase::Down => Phase::Close,
             Phase::Close => Phase::Lift,
             Phase::Lift => Phase::Drag,
-            Phase::Drag if self.drags >= MAX_DRAGS || step + 1 + AFTER_DRAGS >= KEYPOSE_BUDGET || (0..2).all(|a| (poses[a] - goals[a]).xy().norm() < 1e-6) => Phase::Lower,
+            Phase::Drag
+                if self.drags >= MAX_DRAGS
+                    || step + 1 + AFTER_DRAGS >= KEYPOSE_BUDGET
+                    || (0..2).all(|a| (poses[a] - goals[a]).xy().norm() < 1e-6) =>
+            {
+                Phase::Lower
+            }
             Phase::Drag => Phase::Drag,
             Phase::Lower => Phase::Open,
             Phase::Open => Phase::Up,
             Phase::Up | Phase::Done => Phase::Done,
         };
         let k = |a: usize| -> ArmKeypose { keypose(poses[a], &rots[a], open) };
-        Some(Action { left: k(0), right: k(1) })
+        Some(Action {
+            left: k(0),
+            right: k(1),
+        })
     }
 }
 

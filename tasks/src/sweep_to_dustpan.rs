@@ -6,8 +6,13 @@
 //! the dustpan's box; the right grasps the dustpan's handle and holds it.
 
 use crate::conditions::{held_by, All, Any, Condition, Detected};
-use crate::geometry::{choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP};
-use crate::perceive::{enough_points, require_points, set_body_pose, set_site_pose, site_in_body, track, upright_inits, visible_geoms, Dof, Seen, Shape, MAX_FIT_POINTS};
+use crate::geometry::{
+    choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP,
+};
+use crate::perceive::{
+    enough_points, require_points, set_body_pose, set_site_pose, site_in_body, track, upright_inits,
+    visible_geoms, Dof, Seen, Shape, MAX_FIT_POINTS,
+};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::Action;
@@ -17,7 +22,14 @@ use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
-pub const SPEC: TaskSpec = TaskSpec { name: "sweep_to_dustpan", abbr: "SW", scene: "sweep_to_dustpan.xml", variations: 1, graspables: &["broom", "dustpan"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "sweep_to_dustpan",
+    abbr: "SW",
+    scene: "sweep_to_dustpan.xml",
+    variations: 1,
+    graspables: &["broom", "dustpan"],
+    build,
+};
 
 pub const INSTRUCTIONS: [&str; 7] = [
     "sweep dirt to dustpan",
@@ -117,11 +129,16 @@ struct SweepToDustpan {
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let ids = |kind: ObjKind, suffix: &str| -> Result<[usize; DIRT]> {
-        let v = (0..DIRT).map(|i| m.id(kind, &format!("dirt{i}{suffix}"))).collect::<Result<Vec<_>>>()?;
+        let v = (0..DIRT)
+            .map(|i| m.id(kind, &format!("dirt{i}{suffix}")))
+            .collect::<Result<Vec<_>>>()?;
         Ok(v.try_into().unwrap())
     };
     let dirt_geoms = ids(ObjKind::Geom, "")?;
-    let broom_geoms = vec![m.id(ObjKind::Geom, "broom_stick")?, m.id(ObjKind::Geom, "broom_head")?];
+    let broom_geoms = vec![
+        m.id(ObjKind::Geom, "broom_stick")?,
+        m.id(ObjKind::Geom, "broom_head")?,
+    ];
     let dustpan = m.id(ObjKind::Body, "dustpan")?;
     let dustpan_geoms = visible_geoms(m, dustpan, &[m.id(ObjKind::Geom, "success")?]);
     let head_site = m.id(ObjKind::Site, "broom_head")?;
@@ -157,13 +174,19 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
 
 fn pose(s: &SimState, body: usize) -> Isometry3<f64> {
     let [w, x, y, z] = s.xquat[body];
-    Isometry3::from_parts(Translation3::from(Vector3::from(s.xpos[body])), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(s.xpos[body])),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    )
 }
 
 impl SweepToDustpan {
     /// RLBench's five conditions: each dirt piece on the dustpan's sensor.
     fn dirt_in(&self) -> Vec<Box<dyn Condition>> {
-        self.dirt_geoms.iter().map(|&g| Box::new(Detected::new(vec![g], self.sensor)) as Box<dyn Condition>).collect()
+        self.dirt_geoms
+            .iter()
+            .map(|&g| Box::new(Detected::new(vec![g], self.sensor)) as Box<dyn Condition>)
+            .collect()
     }
 
     /// The left's grasp on the stick as the broom stands now: on the stick's axis at `GRASP_Z`, PerAct2's
@@ -176,7 +199,10 @@ impl SweepToDustpan {
         let c = b.translation.vector;
         let p = c + axis * ((GRASP_Z - c.z) / axis.z);
         let pitch = GRASP_PITCH.to_radians();
-        (p, tool_orientation(Vector3::new(0.0, pitch.sin(), -pitch.cos()), Vector3::x()))
+        (
+            p,
+            tool_orientation(Vector3::new(0.0, pitch.sin(), -pitch.cos()), Vector3::x()),
+        )
     }
 
     /// The right's grasp on the dustpan's handle: at `GRASP_Z`, approaching along −x, opening along y.
@@ -189,9 +215,17 @@ impl SweepToDustpan {
 
     /// The left tip's pose that puts the broom's head centre at `head` with the broom turned `rot`, the
     /// broom held as it is held now (the tip's pose in the broom's frame, from the state).
-    fn tip_for_head(&self, s: &SimState, head: Vector3<f64>, rot: UnitQuaternion<f64>) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    fn tip_for_head(
+        &self,
+        s: &SimState,
+        head: Vector3<f64>,
+        rot: UnitQuaternion<f64>,
+    ) -> (Vector3<f64>, UnitQuaternion<f64>) {
         let b = pose(s, self.broom);
-        let tip = Isometry3::from_parts(Translation3::from(self.arms[0].tip_pos(s)), self.arms[0].tip_quat(s));
+        let tip = Isometry3::from_parts(
+            Translation3::from(self.arms[0].tip_pos(s)),
+            self.arms[0].tip_quat(s),
+        );
         let held = b.inverse() * tip;
         let head_in_broom = b.inverse() * nalgebra::Point3::from(Vector3::from(s.site_xpos[self.head_site]));
         let broom = Isometry3::from_parts(Translation3::from(head - rot * head_in_broom.coords), rot);
@@ -218,17 +252,28 @@ impl Task for SweepToDustpan {
     /// second.
     fn stages(&self) -> Vec<Stage> {
         vec![
-            ("the left holds the broom", Box::new(held_by(&self.arms[0], self.broom_geoms.clone())) as Box<dyn Condition>),
+            (
+                "the left holds the broom",
+                Box::new(held_by(&self.arms[0], self.broom_geoms.clone())) as Box<dyn Condition>,
+            ),
             ("a dirt piece in the dustpan", Box::new(Any(self.dirt_in()))),
             ("all five in the dustpan", Box::new(All(self.dirt_in()))),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         // The broom's head as the scene has it at rest (the task never moves the broom): the dirt must not
         // start under it. Its footprint from the MJCF's resting pose, read from the model's head size.
         let head_front_y = HEAD_REST_Y - self.head_half[1] - HEAD_CLEARANCE;
-        let head_x = [HEAD_REST_X - self.head_half[0] - HEAD_CLEARANCE, HEAD_REST_X + self.head_half[0] + HEAD_CLEARANCE];
+        let head_x = [
+            HEAD_REST_X - self.head_half[0] - HEAD_CLEARANCE,
+            HEAD_REST_X + self.head_half[0] + HEAD_CLEARANCE,
+        ];
         let (c, h) = DIRT_BOUNDARY;
         let mut placed: Vec<Vector2<f64>> = Vec::new();
         for &joint in &self.dirt_joints {
@@ -237,16 +282,26 @@ impl Task for SweepToDustpan {
                 // RLBench's SpawnBoundary.sample: a yaw in ±π, the cube's rotated footprint inside the plane.
                 let a = uniform(rng, -PI, PI);
                 let reach = self.dirt_half * (a.cos().abs() + a.sin().abs());
-                let p = Vector2::new(ROOT[0] + uniform(rng, c[0] - h[0] + reach, c[0] + h[0] - reach), ROOT[1] + uniform(rng, c[1] - h[1] + reach, c[1] + h[1] - reach));
-                let under_head = p.y + reach > head_front_y && p.x + reach > head_x[0] && p.x - reach < head_x[1];
+                let p = Vector2::new(
+                    ROOT[0] + uniform(rng, c[0] - h[0] + reach, c[0] + h[0] - reach),
+                    ROOT[1] + uniform(rng, c[1] - h[1] + reach, c[1] + h[1] - reach),
+                );
+                let under_head =
+                    p.y + reach > head_front_y && p.x + reach > head_x[0] && p.x - reach < head_x[1];
                 if !under_head && placed.iter().all(|q| (q - p).norm() >= DIRT_MIN_DISTANCE) {
                     found = Some((p, a));
                     break;
                 }
             }
-            let Some((p, a)) = found else { bail!("no free place for a dirt piece after {MAX_SAMPLES} samples") };
+            let Some((p, a)) = found else {
+                bail!("no free place for a dirt piece after {MAX_SAMPLES} samples")
+            };
             placed.push(p);
-            scene.place_free(joint, Vector3::new(p.x, p.y, TABLE_TOP + self.dirt_half - DIRT_REST_SINK), &yaw(a))?;
+            scene.place_free(
+                joint,
+                Vector3::new(p.x, p.y, TABLE_TOP + self.dirt_half - DIRT_REST_SINK),
+                &yaw(a),
+            )?;
         }
         self.phase = Phase::PreGrasp;
         self.sweeps = 0;
@@ -254,7 +309,11 @@ impl Task for SweepToDustpan {
         self.right_hold = None;
         let success = All(self.dirt_in());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
-        Ok(Episode { variation: 0, instruction: choose_instruction(rng, &templates), success: Box::new(success) })
+        Ok(Episode {
+            variation: 0,
+            instruction: choose_instruction(rng, &templates),
+            success: Box::new(success),
+        })
     }
 
     /// `setup` caches nothing the expert reads; the expert's plan starts over and the estimator forgets
@@ -284,7 +343,8 @@ impl Task for SweepToDustpan {
     /// pose. The dirt is estimated only until the broom goes down behind it (the expert reads it to place
     /// the sweep's start); swept, it is left unknown.
     fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        // At least MIN_POINTS balanced points is at least MIN_POINTS seen (each part keeps up to half the cap).
+        // At least MIN_POINTS balanced points is at least MIN_POINTS seen (each part keeps up to half the
+        // cap).
         let pts = seen.points_balanced(&self.broom_geoms, MAX_FIT_POINTS / 2);
         enough_points(&pts, MIN_POINTS, "the broom")?;
         let tip = seen.tip(0);
@@ -297,10 +357,16 @@ impl Task for SweepToDustpan {
                 let stick = seen.points(&self.broom_geoms[..1]);
                 let c = crate::perceive::centroid(if stick.len() >= MIN_POINTS { &stick } else { &pts });
                 let lean = BROOM_LEAN.to_radians();
-                [Vector3::zeros(), Vector3::x() * lean, -Vector3::x() * lean, Vector3::y() * lean, -Vector3::y() * lean]
-                    .iter()
-                    .map(|a| Isometry3::from_parts(Translation3::from(c), UnitQuaternion::from_scaled_axis(*a)))
-                    .collect()
+                [
+                    Vector3::zeros(),
+                    Vector3::x() * lean,
+                    -Vector3::x() * lean,
+                    Vector3::y() * lean,
+                    -Vector3::y() * lean,
+                ]
+                .iter()
+                .map(|a| Isometry3::from_parts(Translation3::from(c), UnitQuaternion::from_scaled_axis(*a)))
+                .collect()
             }
         };
         let broom = track(&self.broom_shape, &pts, self.seen_broom, &inits, Dof::Full);
@@ -335,10 +401,13 @@ impl Task for SweepToDustpan {
     }
 
     /// Re-planned from the state at every keypose: both pre-grasps; both grasps; close; the broom lifted off
-    /// the holder, carried along x onto the sweep line, back behind the dirt, lowered; then sweeps along −y until the head's front face
+    /// the holder, carried along x onto the sweep line, back behind the dirt, lowered; then sweeps along −y
+    /// until the head's front face
     /// is `SWEEP_END` deep in the sensor's box. The right holds the handle from its close on.
     fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
-        let near = |arm: usize, (p, r): (Vector3<f64>, UnitQuaternion<f64>)| (p, nearest_half_turn(&r, &self.arms[arm].tip_quat(s)));
+        let near = |arm: usize, (p, r): (Vector3<f64>, UnitQuaternion<f64>)| {
+            (p, nearest_half_turn(&r, &self.arms[arm].tip_quat(s)))
+        };
         let stick = near(0, self.stick_grasp(s));
         let handle = self.right_hold.unwrap_or_else(|| near(1, self.handle_grasp(s)));
         let back = |(p, r): (Vector3<f64>, UnitQuaternion<f64>)| (p - (r * Vector3::z()) * STANDOFF, r);
@@ -347,8 +416,13 @@ impl Task for SweepToDustpan {
         let sweep_x = ROOT[0] + SWEEP_X;
         // The head's start: behind every dirt piece as they lie now (and no nearer the dustpan than the
         // head stands).
-        let dirt_max_y = self.dirt_bodies.iter().map(|&b| s.xpos[b][1]).fold(f64::MIN, f64::max);
-        let start_y = (dirt_max_y + self.dirt_half * 2f64.sqrt() + self.head_half[1] + SWEEP_START_MARGIN).max(head.y);
+        let dirt_max_y = self
+            .dirt_bodies
+            .iter()
+            .map(|&b| s.xpos[b][1])
+            .fold(f64::MIN, f64::max);
+        let start_y =
+            (dirt_max_y + self.dirt_half * 2f64.sqrt() + self.head_half[1] + SWEEP_START_MARGIN).max(head.y);
         let end_y = ROOT[1] + SWEEP_END + self.head_half[1];
         let (left, right_open, left_open) = match self.phase {
             Phase::PreGrasp => ((stick.0 - Vector3::y() * STICK_STANDOFF, stick.1), true, true),
@@ -359,15 +433,51 @@ impl Task for SweepToDustpan {
             }
             Phase::Lift => {
                 self.broom_rot = Some(rot);
-                (self.tip_for_head(s, Vector3::new(head.x, head.y - OFF_HOLDER, self.head_z(CARRY_CLEARANCE)), rot), false, false)
+                (
+                    self.tip_for_head(
+                        s,
+                        Vector3::new(head.x, head.y - OFF_HOLDER, self.head_z(CARRY_CLEARANCE)),
+                        rot,
+                    ),
+                    false,
+                    false,
+                )
             }
-            Phase::Carry => (self.tip_for_head(s, Vector3::new(sweep_x, head.y, self.head_z(CARRY_CLEARANCE)), rot), false, false),
-            Phase::Behind => (self.tip_for_head(s, Vector3::new(sweep_x, start_y, self.head_z(CARRY_CLEARANCE)), rot), false, false),
-            Phase::Lower => (self.tip_for_head(s, Vector3::new(sweep_x, head.y, self.head_z(SWEEP_CLEARANCE)), rot), false, false),
+            Phase::Carry => (
+                self.tip_for_head(
+                    s,
+                    Vector3::new(sweep_x, head.y, self.head_z(CARRY_CLEARANCE)),
+                    rot,
+                ),
+                false,
+                false,
+            ),
+            Phase::Behind => (
+                self.tip_for_head(
+                    s,
+                    Vector3::new(sweep_x, start_y, self.head_z(CARRY_CLEARANCE)),
+                    rot,
+                ),
+                false,
+                false,
+            ),
+            Phase::Lower => (
+                self.tip_for_head(
+                    s,
+                    Vector3::new(sweep_x, head.y, self.head_z(SWEEP_CLEARANCE)),
+                    rot,
+                ),
+                false,
+                false,
+            ),
             Phase::Sweep => {
                 self.sweeps += 1;
                 let y = (head.y - SWEEP_STEP).max(end_y);
-                (self.tip_for_head(s, Vector3::new(sweep_x, y, self.head_z(SWEEP_CLEARANCE)), rot), false, false)
+                (
+                    self.tip_for_head(s, Vector3::new(sweep_x, y, self.head_z(SWEEP_CLEARANCE)), rot),
+                    false,
+                    false,
+                )
             }
             Phase::Done => return None,
         };
@@ -388,7 +498,10 @@ impl Task for SweepToDustpan {
             Phase::Done => Phase::Done,
         };
         let (lp, lr) = left;
-        Some(Action { left: keypose(lp, &lr, left_open), right: keypose(right.0, &right.1, right_open) })
+        Some(Action {
+            left: keypose(lp, &lr, left_open),
+            right: keypose(right.0, &right.1, right_open),
+        })
     }
 }
 

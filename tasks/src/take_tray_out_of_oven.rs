@@ -9,10 +9,13 @@
 //! the door lies nearly flat below the tray's height when the left reaches in.
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
-use crate::geometry::{choose_instruction, half_turn, keypose, nearest_half_turn, place_root, shoulder_to_wrist, tool_orientation, yaw, ARM_BASES};
+use crate::geometry::{
+    choose_instruction, half_turn, keypose, nearest_half_turn, place_root, shoulder_to_wrist,
+    tool_orientation, yaw, ARM_BASES,
+};
 use crate::perceive::{
-    enough_points, fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose, set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof,
-    Jointed, Seen, Shape, STILL,
+    enough_points, fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose,
+    set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof, Jointed, Seen, Shape, STILL,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
@@ -22,7 +25,14 @@ use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 
-pub const SPEC: TaskSpec = TaskSpec { name: "take_tray_out_of_oven", abbr: "TO", scene: "take_tray_out_of_oven.xml", variations: 1, graspables: &["tray"], build };
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "take_tray_out_of_oven",
+    abbr: "TO",
+    scene: "take_tray_out_of_oven.xml",
+    variations: 1,
+    graspables: &["tray"],
+    build,
+};
 
 const INSTRUCTIONS: [&str; 7] = [
     "take tray out of oven",
@@ -56,7 +66,8 @@ const FOOTPRINT_MIN: [f64; 2] = [0.114, -0.2966];
 const FOOTPRINT_MAX: [f64; 2] = [0.5945, 0.2834];
 /// RLBench re-samples a placement whose demonstration its planner cannot reach (`_place_task`, up to 5
 /// tries, then the episode is dropped and another drawn). Here a placement is taken when the oven's
-/// footprint keeps `BASE_CLEARANCE` from both arms' bases (link0 axes: the base and link1 are 0.075 in radius,
+/// footprint keeps `BASE_CLEARANCE` from both arms' bases (link0 axes: the base and link1 are 0.075 in
+/// radius,
 /// the shoulder swings wider) and stays on the table, and when each arm's grasp is within comfortable
 /// reach (`REACH_BAND` of its wrist from its shoulder).
 const BASE_CLEARANCE: f64 = 0.20;
@@ -224,7 +235,11 @@ impl TakeTrayOutOfOven {
     /// RLBench's success: the tray out of the rack's `success` box, neither gripper holding it.
     fn success(&self) -> All {
         let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
-        All(vec![Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)), right_released, left_released])
+        All(vec![
+            Box::new(Detected::not(self.tray_geoms.clone(), self.success_geom)),
+            right_released,
+            left_released,
+        ])
     }
 
     /// The right's grasp of the handle with the door at `angle` (RLBench's: 90° closed): the tcp just past
@@ -234,11 +249,17 @@ impl TakeTrayOutOfOven {
         let door = rot_of(s.xquat[self.door_body]);
         let hinge = Vector3::from(s.xpos[self.door_body]);
         let axis = door * Vector3::y();
-        let turn = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle - s.qpos[self.door_qpos]);
+        let turn = UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_normalize(axis),
+            angle - s.qpos[self.door_qpos],
+        );
         let rot = turn * door;
         let handle = hinge + turn * (Vector3::from(s.site_xpos[self.handle_site]) - hinge);
         let approach = rot * Vector3::x();
-        (handle + approach * HANDLE_TCP_PAST, tool_orientation(approach, rot * Vector3::z()))
+        (
+            handle + approach * HANDLE_TCP_PAST,
+            tool_orientation(approach, rot * Vector3::z()),
+        )
     }
 
     /// The right's press on the door's inner face `PUSH_ALONG` from the hinge with the door at `angle`: the
@@ -248,10 +269,16 @@ impl TakeTrayOutOfOven {
         let door = rot_of(s.xquat[self.door_body]);
         let hinge = Vector3::from(s.xpos[self.door_body]);
         let axis = door * Vector3::y();
-        let turn = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle - s.qpos[self.door_qpos]);
+        let turn = UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_normalize(axis),
+            angle - s.qpos[self.door_qpos],
+        );
         let rot = turn * door;
         let face = hinge + rot * Vector3::new(DOOR_HALF_THICKNESS, 0.0, PUSH_ALONG);
-        (face + Vector3::z() * (FINGERTIP_PAST_TCP + gap), tool_orientation(-Vector3::z(), axis))
+        (
+            face + Vector3::z() * (FINGERTIP_PAST_TCP + gap),
+            tool_orientation(-Vector3::z(), axis),
+        )
     }
 
     /// The left's grasp of the tray's front edge where it lies: the tcp `TRAY_GRASP_IN` in from the middle of
@@ -264,13 +291,23 @@ impl TakeTrayOutOfOven {
         let inward = Vector3::new(inward.x, inward.y, 0.0).normalize();
         let edge = Vector3::from(s.xpos[self.tray_body]) - inward * self.tray_half[0];
         let reach = Vector3::new(edge.x - ARM_BASES[0][0], edge.y - ARM_BASES[0][1], 0.0).normalize();
-        let angle = inward.cross(&reach).z.atan2(inward.dot(&reach)).clamp(-MAX_TRAY_TURN, MAX_TRAY_TURN);
+        let angle = inward
+            .cross(&reach)
+            .z
+            .atan2(inward.dot(&reach))
+            .clamp(-MAX_TRAY_TURN, MAX_TRAY_TURN);
         let approach = yaw(angle) * inward;
-        (edge + approach * TRAY_GRASP_IN, tool_orientation(approach, Vector3::z()))
+        (
+            edge + approach * TRAY_GRASP_IN,
+            tool_orientation(approach, Vector3::z()),
+        )
     }
 
     fn oven_frame(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        (Vector3::from(s.xpos[self.oven_body]), rot_of(s.xquat[self.oven_body]))
+        (
+            Vector3::from(s.xpos[self.oven_body]),
+            rot_of(s.xquat[self.oven_body]),
+        )
     }
 
     fn right(&mut self, s: &SimState, step: u32) -> ArmKeypose {
@@ -282,7 +319,8 @@ impl TakeTrayOutOfOven {
         let (_, oven) = self.oven_frame(s);
         let out = -(oven * Vector3::x());
         // The door's top edge as it is now (its middle), and the pointing-down orientation of the press.
-        let edge = Vector3::from(s.xpos[self.door_body]) + rot_of(s.xquat[self.door_body]) * Vector3::z() * DOOR_HEIGHT;
+        let edge = Vector3::from(s.xpos[self.door_body])
+            + rot_of(s.xquat[self.door_body]) * Vector3::z() * DOOR_HEIGHT;
         let down = self.press_pose(s, angle, 0.0).1;
         match step {
             0 => kp(back(self.handle_pose(s, angle), STANDOFF), true),
@@ -290,23 +328,34 @@ impl TakeTrayOutOfOven {
             k if k <= R_SWING_END => {
                 // An equal share of what is left of the swing, from where the door is now; the last lets go.
                 let remaining = (R_SWING_END + 1 - k) as f64;
-                kp(self.handle_pose(s, angle + (RELEASE_ANGLE - angle) / remaining), k == R_SWING_END)
+                kp(
+                    self.handle_pose(s, angle + (RELEASE_ANGLE - angle) / remaining),
+                    k == R_SWING_END,
+                )
             }
             R_BACK => kp(back(here, HANDLE_BACK_OFF), true),
             R_OUT => {
                 // Out in front of the edge at its height, the tcp's sideways place kept.
                 let side = here.0 - edge;
                 let sideways = side - out * side.dot(&out) - Vector3::z() * side.z;
-                kp((edge + sideways + out * EDGE_OUT + Vector3::z() * EDGE_UP, here.1), true)
+                kp(
+                    (edge + sideways + out * EDGE_OUT + Vector3::z() * EDGE_UP, here.1),
+                    true,
+                )
             }
             R_OVER => {
                 let side = here.0 - edge;
                 let sideways = side - out * side.dot(&out) - Vector3::z() * side.z;
                 // Pointing down, the half turn away from the present one: the executor reaches the commanded
-                // orientation only, and from here its IK reaches only this one (measured: the oracle's IK choice
+                // orientation only, and from here its IK reaches only this one (measured: the oracle's IK
+                // choice
                 // was this half turn in all 100 episodes of seed 9797, the nearer one in none).
                 let turned = half_turn(&nearest_half_turn(&down, &arm.tip_quat(s)));
-                keypose(edge + sideways + out * OVER_EDGE_OUT + Vector3::z() * OVER_EDGE, &turned, false)
+                keypose(
+                    edge + sideways + out * OVER_EDGE_OUT + Vector3::z() * OVER_EDGE,
+                    &turned,
+                    false,
+                )
             }
             R_ABOVE_DOOR => kp(self.press_pose(s, angle, PUSH_ABOVE), false),
             k if k < R_RETREAT => {
@@ -371,11 +420,17 @@ impl TakeTrayOutOfOven {
         })
     }
 
-    /// Whether a placement of the oven's frame is one the arms can work: the footprint clear of both bases and
+    /// Whether a placement of the oven's frame is one the arms can work: the footprint clear of both bases
+    /// and
     /// on the table, the handle in the right's comfortable reach and the tray's edge in the left's.
     fn feasible_at_rest(&self, root: Vector3<f64>, rot: &UnitQuaternion<f64>) -> bool {
-        let corners = [[FOOTPRINT_MIN[0], FOOTPRINT_MIN[1]], [FOOTPRINT_MIN[0], FOOTPRINT_MAX[1]], [FOOTPRINT_MAX[0], FOOTPRINT_MAX[1]], [FOOTPRINT_MAX[0], FOOTPRINT_MIN[1]]]
-            .map(|[x, y]| root + rot * Vector3::new(x, y, 0.0));
+        let corners = [
+            [FOOTPRINT_MIN[0], FOOTPRINT_MIN[1]],
+            [FOOTPRINT_MIN[0], FOOTPRINT_MAX[1]],
+            [FOOTPRINT_MAX[0], FOOTPRINT_MAX[1]],
+            [FOOTPRINT_MAX[0], FOOTPRINT_MIN[1]],
+        ]
+        .map(|[x, y]| root + rot * Vector3::new(x, y, 0.0));
         if corners.iter().any(|c| c.y.abs() > TABLE_HALF_Y) {
             return false;
         }
@@ -387,10 +442,16 @@ impl TakeTrayOutOfOven {
             dx.hypot(dy) >= BASE_CLEARANCE
         };
         let depth = rot * Vector3::x();
-        let reach = |arm: usize, tcp: Vector3<f64>| (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, tcp, depth));
+        let reach = |arm: usize, tcp: Vector3<f64>| {
+            (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(arm, tcp, depth))
+        };
         let at = |p: [f64; 3]| root + rot * Vector3::from(p);
         let tray_edge = at(TRAY_IN_OVEN) - depth * (self.tray_half[0] - TRAY_GRASP_IN);
-        clear(ARM_BASES[0]) && clear(ARM_BASES[1]) && reach(1, at(HANDLE_IN_OVEN)) && reach(0, tray_edge) && reach(0, tray_edge - depth * PULL)
+        clear(ARM_BASES[0])
+            && clear(ARM_BASES[1])
+            && reach(1, at(HANDLE_IN_OVEN))
+            && reach(0, tray_edge)
+            && reach(0, tray_edge - depth * PULL)
     }
 }
 
@@ -402,13 +463,28 @@ impl Task for TakeTrayOutOfOven {
     /// tray dropped inside the oven or a grasp that misses stands at the first.
     fn stages(&self) -> Vec<Stage> {
         vec![
-            ("the oven door opened", Box::new(JointMoved { qpos_adr: self.door_qpos, initial: DOOR_CLOSED, delta: DOOR_OPENED }) as Box<dyn Condition>),
-            ("the left holds the tray", Box::new(held_by(&self.arms[0], self.tray_geoms.clone()))),
+            (
+                "the oven door opened",
+                Box::new(JointMoved {
+                    qpos_adr: self.door_qpos,
+                    initial: DOOR_CLOSED,
+                    delta: DOOR_OPENED,
+                }) as Box<dyn Condition>,
+            ),
+            (
+                "the left holds the tray",
+                Box::new(held_by(&self.arms[0], self.tray_geoms.clone())),
+            ),
             ("the tray out of the oven, let go", Box::new(self.success())),
         ]
     }
 
-    fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, _variation: u32) -> Result<Episode> {
+    fn setup(
+        &mut self,
+        scene: &mut SceneWriter<'_>,
+        rng: &mut ChaCha8Rng,
+        _variation: u32,
+    ) -> Result<Episode> {
         let mut placed = None;
         for _ in 0..MAX_PLACEMENT_TRIES {
             let (root, delta) = place_root(rng, BBOX_MIN, BBOX_MAX, MAX_YAW);
@@ -418,13 +494,19 @@ impl Task for TakeTrayOutOfOven {
                 break;
             }
         }
-        let Some((root, rot)) = placed else { bail!("take_tray_out_of_oven: no feasible oven placement in {MAX_PLACEMENT_TRIES} draws") };
+        let Some((root, rot)) = placed else {
+            bail!("take_tray_out_of_oven: no feasible oven placement in {MAX_PLACEMENT_TRIES} draws")
+        };
         scene.place_free(self.oven_joint, root, &rot)?;
         scene.place_free(self.tray_joint, root + rot * Vector3::from(TRAY_IN_OVEN), &rot)?;
         self.pressed = None;
         self.taken = None;
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
-        Ok(Episode { variation: 0, instruction, success: Box::new(self.success()) })
+        Ok(Episode {
+            variation: 0,
+            instruction,
+            success: Box::new(self.success()),
+        })
     }
 
     /// `setup` clears where the right pressed and where the left took the tray (the expert sets them); so
@@ -451,12 +533,21 @@ impl Task for TakeTrayOutOfOven {
     fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
         let pts = seen.points_balanced(&self.oven_geoms, POINTS_PER_PART);
         let oven = match self.seen_oven {
-            Some(last) if pts.len() < MIN_OVEN_POINTS || rms_on(&self.oven_shape, &pts, &last) < STILL => last,
+            Some(last) if pts.len() < MIN_OVEN_POINTS || rms_on(&self.oven_shape, &pts, &last) < STILL => {
+                last
+            }
             _ => {
                 enough_points(&pts, MIN_OVEN_POINTS, "the oven")?;
                 let mid = ROOT_YAW + YAW_OFFSET;
-                let inits = offset_upright_inits(&self.oven_shape, &pts, crate::geometry::TASK_ROOT_Z, &[mid - MAX_YAW, mid, mid + MAX_YAW]);
-                fit_walled(&self.oven_shape, &pts, &inits, Dof::Upright).expect("three starts").pose
+                let inits = offset_upright_inits(
+                    &self.oven_shape,
+                    &pts,
+                    crate::geometry::TASK_ROOT_Z,
+                    &[mid - MAX_YAW, mid, mid + MAX_YAW],
+                );
+                fit_walled(&self.oven_shape, &pts, &inits, Dof::Upright)
+                    .expect("three starts")
+                    .pose
             }
         };
         self.seen_oven = Some(oven);
@@ -464,9 +555,22 @@ impl Task for TakeTrayOutOfOven {
         let sightings = seen.sightings(&self.door_geoms);
         let prior = self.seen_angle.unwrap_or(self.door_hinge.reference());
         let angle = if sightings.len() >= MIN_DOOR_POINTS {
-            fit_joint(&self.door_shape, &sightings, &|q| oven * self.door_hinge.in_parent(q), self.door_hinge.range, HINGE_SAMPLES, prior).0
+            fit_joint(
+                &self.door_shape,
+                &sightings,
+                &|q| oven * self.door_hinge.in_parent(q),
+                self.door_hinge.range,
+                HINGE_SAMPLES,
+                prior,
+            )
+            .0
         } else {
-            self.seen_angle.ok_or_else(|| anyhow::anyhow!("{} points of the oven's door (at least {MIN_DOOR_POINTS} needed)", sightings.len()))?
+            self.seen_angle.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{} points of the oven's door (at least {MIN_DOOR_POINTS} needed)",
+                    sightings.len()
+                )
+            })?
         };
         self.seen_angle = Some(angle);
         let door = oven * self.door_hinge.in_parent(angle);
@@ -474,11 +578,13 @@ impl Task for TakeTrayOutOfOven {
         set_body_pose(belief, self.door_body, &door);
         set_site_pose(belief, self.handle_site, &(door * self.handle_in_door));
         if (L_ABOVE..=L_GRASP).contains(&step) {
-            // A tray no camera shows (inside the oven, the left's wrist camera not yet looking in) is where it
+            // A tray no camera shows (inside the oven, the left's wrist camera not yet looking in) is where
+            // it
             // was last seen, else where the model places it on the rack (its place in the oven's frame, the
             // task's layout, as a closed drawer's or door's reference).
             let pts = seen.points(&self.tray_geoms);
-            let placed = || oven * nalgebra::Isometry3::translation(TRAY_IN_OVEN[0], TRAY_IN_OVEN[1], TRAY_IN_OVEN[2]);
+            let placed =
+                || oven * nalgebra::Isometry3::translation(TRAY_IN_OVEN[0], TRAY_IN_OVEN[1], TRAY_IN_OVEN[2]);
             if self.seen_tray.is_none() {
                 self.seen_tray = Some(placed());
             }
@@ -489,7 +595,10 @@ impl Task for TakeTrayOutOfOven {
                 // well slid anywhere its box still covers those points; the fit from its last pose (or
                 // the rack's place) is taken unless another fits clearly better.
                 let best = fit_best(&self.tray_shape, &pts, &inits, Dof::Upright).expect("four starts");
-                match self.seen_tray.map(|last| fit_shape(&self.tray_shape, &pts, last, Dof::Upright)) {
+                match self
+                    .seen_tray
+                    .map(|last| fit_shape(&self.tray_shape, &pts, last, Dof::Upright))
+                {
                     Some(near) if near.rms <= best.rms + PRIOR_SLACK => near.pose,
                     _ => best.pose,
                 }

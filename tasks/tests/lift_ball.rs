@@ -36,8 +36,13 @@ fn setup_stays_in_range() {
         assert_eq!((variation, instruction.as_str()), (0, "Lift the ball"));
         let s = r.state();
         let (p, a) = (s.xpos[ball], yaw_of(&s.xquat[ball]));
-        let root = Vector3::new(p[0], p[1], 0.0) - UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a) * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
-        spread.record([root.x - (lo[0] + hi[0]) / 2.0, root.y - (lo[1] + hi[1]) / 2.0, a], &format!("episode {ep}"));
+        let root = Vector3::new(p[0], p[1], 0.0)
+            - UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a)
+                * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
+        spread.record(
+            [root.x - (lo[0] + hi[0]) / 2.0, root.y - (lo[1] + hi[1]) / 2.0, a],
+            &format!("episode {ep}"),
+        );
         assert!((p[2] - (TABLE_TOP + radius)).abs() < 1e-9, "episode {ep}: {p:?}");
     }
     spread.assert_covered();
@@ -52,17 +57,30 @@ fn success_wants_the_ball_lifted_not_just_squeezed() {
         r.setup_drawn(ep);
         // The expert without its lift: approached, closed in and squeezed, the ball still on the table.
         let states = r.run_expert(0..3);
-        assert!(states.iter().all(|(_, ok)| !ok), "episode {ep}: success before the lift");
+        assert!(
+            states.iter().all(|(_, ok)| !ok),
+            "episode {ep}: success before the lift"
+        );
         let (s, _) = states.last().unwrap();
-        assert!(s.xpos[ball][2] < TABLE_TOP + radius + 0.01, "episode {ep}: the squeeze alone raised the ball to {}", s.xpos[ball][2]);
+        assert!(
+            s.xpos[ball][2] < TABLE_TOP + radius + 0.01,
+            "episode {ep}: the squeeze alone raised the ball to {}",
+            s.xpos[ball][2]
+        );
         // The lift, the expert's fourth and last keypose, is the success.
         let (s, ok) = r.run_expert(3..4).remove(0);
-        assert!(ok && r.success(&s), "episode {ep}: the lift did not count (ball at {})", s.xpos[ball][2]);
+        assert!(
+            ok && r.success(&s),
+            "episode {ep}: the lift did not count (ball at {})",
+            s.xpos[ball][2]
+        );
         assert!(r.expert(&s, 4).is_none(), "the expert's plan is four keyposes");
     }
     // The ball's centre just under and just over 0.95 m (set directly; evaluated before it falls).
     let mut at = |zc: f64| {
-        r.sim.set_free_pose(joint, [0.25, 0.0, zc], &UnitQuaternion::identity()).unwrap();
+        r.sim
+            .set_free_pose(joint, [0.25, 0.0, zc], &UnitQuaternion::identity())
+            .unwrap();
         r.sim.forward().unwrap();
         let s = r.state();
         r.success(&s)

@@ -35,7 +35,12 @@ fn pose_error(est: &Isometry3<f64>, truth: &Isometry3<f64>, period: Option<f64>)
         None => 0.0,
         Some(p) => {
             let n = (2.0 * std::f64::consts::PI / p).round() as i32;
-            (0..n).map(|k| (est.rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), p * k as f64)).angle_to(&truth.rotation)).fold(f64::INFINITY, f64::min)
+            (0..n)
+                .map(|k| {
+                    (est.rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), p * k as f64))
+                        .angle_to(&truth.rotation)
+                })
+                .fold(f64::INFINITY, f64::min)
         }
     };
     (d, a)
@@ -61,16 +66,35 @@ fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what:
             continue;
         }
         n += 1;
-        let mut est =
-            if belief.xquat[b].iter().all(|x| x.is_finite()) { body_pose(belief, b) } else { Isometry3::translation(belief.xpos[b][0], belief.xpos[b][1], belief.xpos[b][2]) };
+        let mut est = if belief.xquat[b].iter().all(|x| x.is_finite()) {
+            body_pose(belief, b)
+        } else {
+            Isometry3::translation(belief.xpos[b][0], belief.xpos[b][1], belief.xpos[b][2])
+        };
         let tru = body_pose(truth, b);
         if c.horizontal {
             est.translation.vector.z = tru.translation.vector.z;
         }
-        let period = if belief.xquat[b].iter().all(|x| x.is_finite()) { c.period } else { None };
+        let period = if belief.xquat[b].iter().all(|x| x.is_finite()) {
+            c.period
+        } else {
+            None
+        };
         let (d, a) = pose_error(&est, &tru, period);
-        assert!(d < POSITION_TOL, "{what}: {} off by {:.2} mm ({:?} vs {:?})", c.body, 1e3 * d, est.translation.vector, tru.translation.vector);
-        assert!(a < ANGLE_TOL, "{what}: {} turned {:.2}° off", c.body, a.to_degrees());
+        assert!(
+            d < POSITION_TOL,
+            "{what}: {} off by {:.2} mm ({:?} vs {:?})",
+            c.body,
+            1e3 * d,
+            est.translation.vector,
+            tru.translation.vector
+        );
+        assert!(
+            a < ANGLE_TOL,
+            "{what}: {} turned {:.2}° off",
+            c.body,
+            a.to_degrees()
+        );
     }
     n
 }
@@ -90,14 +114,20 @@ fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, checks: &[
             let action = seen.action.unwrap_or_else(|e| panic!("{what}: {e}"));
             let n = compare(&r, &seen.belief, &truth, checks, &what);
             if step == 0 {
-                assert_eq!(n, checks.len(), "{what}: the estimator left some checked body unfilled");
+                assert_eq!(
+                    n,
+                    checks.len(),
+                    "{what}: the estimator left some checked body unfilled"
+                );
             }
             if action.is_none() {
                 break;
             }
             // The expert on the true state drives the episode (so a wrong estimate is caught at the step it
             // happens, not through the failures it causes).
-            let Some(expert) = r.expert(&truth, step) else { break };
+            let Some(expert) = r.expert(&truth, step) else {
+                break;
+            };
             let done = r.execute(&expert).1;
             history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
             if done {
@@ -116,19 +146,31 @@ fn perception_succeeds(task: &str, eps: std::ops::Range<u64>) {
         let mut ok = false;
         for step in 0..MAX_KEYPOSES {
             let seen = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
-            let Some(action) = seen.action.unwrap_or_else(|e| panic!("{task} episode {ep} step {step}: {e}")) else { break };
+            let Some(action) = seen
+                .action
+                .unwrap_or_else(|e| panic!("{task} episode {ep} step {step}: {e}"))
+            else {
+                break;
+            };
             ok = r.execute(&action).1;
             history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
             if ok {
                 break;
             }
         }
-        assert!(ok, "{task}: perception failed episode {ep} (variation {variation})");
+        assert!(
+            ok,
+            "{task}: perception failed episode {ep} (variation {variation})"
+        );
     }
 }
 
 const fn check(body: &'static str, period: Option<f64>) -> Check {
-    Check { body, period, horizontal: false }
+    Check {
+        body,
+        period,
+        horizontal: false,
+    }
 }
 
 #[test]
@@ -139,11 +181,23 @@ fn a_belief_nobody_filled_gives_no_finite_keypose() {
     let (variation, instruction) = r.setup(0, 0);
     let history = [r.exec.robot.arm_states(&r.state()); 3];
     let v = views(&mut r);
-    let seen = Seen { views: &v, proprio: &history, variation, instruction: &instruction };
+    let seen = Seen {
+        views: &v,
+        proprio: &history,
+        variation,
+        instruction: &instruction,
+    };
     p.perceive_episode(&seen).unwrap();
     let bare = seen.belief(&r.sim.model, &r.exec.robot);
-    let finite = |a: &Action| [a.left, a.right].iter().all(|k| k.position.iter().chain(&k.quat_xyzw).all(|x| x.is_finite()));
-    assert!(!finite(&p.expert(&bare, 0).unwrap()), "the expert found a finite keypose without the ball");
+    let finite = |a: &Action| {
+        [a.left, a.right]
+            .iter()
+            .all(|k| k.position.iter().chain(&k.quat_xyzw).all(|x| x.is_finite()))
+    };
+    assert!(
+        !finite(&p.expert(&bare, 0).unwrap()),
+        "the expert found a finite keypose without the ball"
+    );
     let mut belief = bare.clone();
     p.perceive(&seen, 0, &mut belief).unwrap();
     assert!(finite(&p.expert(&belief, 0).unwrap()));
@@ -162,15 +216,30 @@ fn every_task_has_an_estimator() {
         let (variation, instruction) = r.setup(0, 0);
         let history = [r.exec.robot.arm_states(&r.state()); 3];
         let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, 0);
-        let action = got.action.unwrap_or_else(|e| panic!("{}: {e}", spec.name)).unwrap_or_else(|| panic!("{}: no first keypose", spec.name));
+        let action = got
+            .action
+            .unwrap_or_else(|e| panic!("{}: {e}", spec.name))
+            .unwrap_or_else(|| panic!("{}: no first keypose", spec.name));
         let finite = |k: &contract::ArmKeypose| k.position.iter().chain(&k.quat_xyzw).all(|x| x.is_finite());
-        assert!(finite(&action.left) && finite(&action.right), "{}: a keypose read something the estimator left unknown", spec.name);
+        assert!(
+            finite(&action.left) && finite(&action.right),
+            "{}: a keypose read something the estimator left unknown",
+            spec.name
+        );
     }
 }
 
 #[test]
 fn lift_ball_estimates() {
-    estimates_follow_the_expert("lift_ball", 0..3, &[Check { body: "ball", period: None, horizontal: false }]);
+    estimates_follow_the_expert(
+        "lift_ball",
+        0..3,
+        &[Check {
+            body: "ball",
+            period: None,
+            horizontal: false,
+        }],
+    );
 }
 
 #[test]
@@ -180,7 +249,18 @@ fn lift_ball_perception_succeeds() {
 
 #[test]
 fn push_box_estimates() {
-    estimates_follow_the_expert("push_box", 0..3, &[check("box", Some(PI)), Check { body: "target", period: None, horizontal: true }]);
+    estimates_follow_the_expert(
+        "push_box",
+        0..3,
+        &[
+            check("box", Some(PI)),
+            Check {
+                body: "target",
+                period: None,
+                horizontal: true,
+            },
+        ],
+    );
 }
 
 #[test]
@@ -190,7 +270,18 @@ fn push_box_perception_succeeds() {
 
 #[test]
 fn dual_push_buttons_estimates() {
-    let caps = [Check { body: "button0_cap", period: None, horizontal: true }, Check { body: "button1_cap", period: None, horizontal: true }];
+    let caps = [
+        Check {
+            body: "button0_cap",
+            period: None,
+            horizontal: true,
+        },
+        Check {
+            body: "button1_cap",
+            period: None,
+            horizontal: true,
+        },
+    ];
     estimates_follow_the_expert("dual_push_buttons", 0..8, &caps);
 }
 
@@ -198,14 +289,28 @@ fn dual_push_buttons_estimates() {
 fn dual_push_buttons_tells_every_variations_buttons_apart() {
     // The buttons are told apart by their bases' colours: every one of the 50 variations' colour triples.
     let (mut r, mut p) = perceiving("dual_push_buttons");
-    let caps = [Check { body: "button0_cap", period: None, horizontal: true }, Check { body: "button1_cap", period: None, horizontal: true }];
+    let caps = [
+        Check {
+            body: "button0_cap",
+            period: None,
+            horizontal: true,
+        },
+        Check {
+            body: "button1_cap",
+            period: None,
+            horizontal: true,
+        },
+    ];
     for v in 0..50 {
         let (variation, instruction) = r.setup(v as u64, v);
         let history = [r.exec.robot.arm_states(&r.state()); 3];
         let truth = r.state();
         let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, 0);
         got.action.unwrap_or_else(|e| panic!("variation {v}: {e}"));
-        assert_eq!(compare(&r, &got.belief, &truth, &caps, &format!("variation {v}")), 2);
+        assert_eq!(
+            compare(&r, &got.belief, &truth, &caps, &format!("variation {v}")),
+            2
+        );
     }
 }
 

@@ -9,7 +9,8 @@
 //! `tests/perception.rs`: the executor reaches a target within 5 mm and 0.05 rad, so an estimate within
 //! these changes no keypose by more than the executor's own error. Joint values: a slide (a drawer) within
 //! 3 mm; a hinge (a door) within 1°, which moves a handle 0.29–0.32 m from its hinge by 5 mm, the
-//! tolerance of a door handle's site (a drawer's handle, which slides, is held to 3 mm). Only what the belief filled is compared, and every
+//! tolerance of a door handle's site (a drawer's handle, which slides, is held to 3 mm). Only what the belief
+//! filled is compared, and every
 //! checked quantity must be filled at the start.
 
 #[macro_use]
@@ -36,7 +37,12 @@ const TRAY_UNSEEN_TOL: f64 = 0.008;
 enum Check {
     /// A body's position, and its orientation modulo turns about its own z by `period` (None: position
     /// only); `horizontal`: only x and y.
-    Body { name: &'static str, period: Option<f64>, horizontal: bool, tol: f64 },
+    Body {
+        name: &'static str,
+        period: Option<f64>,
+        horizontal: bool,
+        tol: f64,
+    },
     /// A joint's value (its first qpos), within `tol`.
     Joint { name: &'static str, tol: f64 },
     /// A site's position, within `tol`.
@@ -44,12 +50,22 @@ enum Check {
 }
 
 const fn body(name: &'static str, period: Option<f64>) -> Check {
-    Check::Body { name, period, horizontal: false, tol: POSITION_TOL }
+    Check::Body {
+        name,
+        period,
+        horizontal: false,
+        tol: POSITION_TOL,
+    }
 }
 
 /// `body` held to `tol` in position instead of `POSITION_TOL` (the caller says why).
 const fn body_within(name: &'static str, period: Option<f64>, tol: f64) -> Check {
-    Check::Body { name, period, horizontal: false, tol }
+    Check::Body {
+        name,
+        period,
+        horizontal: false,
+        tol,
+    }
 }
 
 fn finite(x: &[f64]) -> bool {
@@ -62,13 +78,20 @@ fn min_turn_angle(est: &UnitQuaternion<f64>, truth: &UnitQuaternion<f64>, period
     if n == 4 {
         // A quarter turn about z looking alike is a cube here (the dirt, the item): one tipped onto a side
         // looks alike too, so any of the cube's 24 rotations (quarter turns about x and y, then z) counts.
-        let quarter = |axis: nalgebra::Unit<Vector3<f64>>, k: i32| UnitQuaternion::from_axis_angle(&axis, PI / 2.0 * k as f64);
+        let quarter = |axis: nalgebra::Unit<Vector3<f64>>, k: i32| {
+            UnitQuaternion::from_axis_angle(&axis, PI / 2.0 * k as f64)
+        };
         return (0..4)
             .flat_map(|i| (0..4).flat_map(move |j| (0..4).map(move |k| (i, j, k))))
-            .map(|(i, j, k)| (est * quarter(Vector3::x_axis(), i) * quarter(Vector3::y_axis(), j) * about_z(k)).angle_to(truth))
+            .map(|(i, j, k)| {
+                (est * quarter(Vector3::x_axis(), i) * quarter(Vector3::y_axis(), j) * about_z(k))
+                    .angle_to(truth)
+            })
             .fold(f64::INFINITY, f64::min);
     }
-    (0..n).map(|k| (est * about_z(k)).angle_to(truth)).fold(f64::INFINITY, f64::min)
+    (0..n)
+        .map(|k| (est * about_z(k)).angle_to(truth))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Compares every check the belief filled with the truth; returns which were compared.
@@ -77,7 +100,12 @@ fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what:
     for c in checks {
         filled.push(false);
         match *c {
-            Check::Body { name, period, horizontal, tol } => {
+            Check::Body {
+                name,
+                period,
+                horizontal,
+                tol,
+            } => {
                 let b = r.id(ObjKind::Body, name);
                 if !finite(&belief.xpos[b]) {
                     continue;
@@ -89,7 +117,12 @@ fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what:
                     p.z = tru.translation.vector.z;
                 }
                 let d = (p - tru.translation.vector).norm();
-                assert!(d < tol, "{what}: {name} off by {:.2} mm ({p:?} vs {:?})", 1e3 * d, tru.translation.vector);
+                assert!(
+                    d < tol,
+                    "{what}: {name} off by {:.2} mm ({p:?} vs {:?})",
+                    1e3 * d,
+                    tru.translation.vector
+                );
                 if let (Some(period), true) = (period, finite(&belief.xquat[b])) {
                     let est: Isometry3<f64> = body_pose(belief, b);
                     let a = min_turn_angle(&est.rotation, &tru.rotation, period);
@@ -103,7 +136,12 @@ fn compare(r: &Rig, belief: &SimState, truth: &SimState, checks: &[Check], what:
                 }
                 *filled.last_mut().unwrap() = true;
                 let d = (belief.qpos[adr] - truth.qpos[adr]).abs();
-                assert!(d < tol, "{what}: joint {name} at {:.4}, truly {:.4}", belief.qpos[adr], truth.qpos[adr]);
+                assert!(
+                    d < tol,
+                    "{what}: joint {name} at {:.4}, truly {:.4}",
+                    belief.qpos[adr],
+                    truth.qpos[adr]
+                );
             }
             Check::Site { name, tol } => {
                 let s = r.id(ObjKind::Site, name);
@@ -127,7 +165,12 @@ fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, checks: &d
     estimates_follow_the_expert_late(task, eps, checks, 0)
 }
 
-fn estimates_follow_the_expert_late(task: &str, eps: std::ops::Range<u64>, checks: &dyn Fn(u32) -> Vec<Check>, late: usize) {
+fn estimates_follow_the_expert_late(
+    task: &str,
+    eps: std::ops::Range<u64>,
+    checks: &dyn Fn(u32) -> Vec<Check>,
+    late: usize,
+) {
     let (mut r, mut p) = perceiving(task);
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
@@ -142,19 +185,27 @@ fn estimates_follow_the_expert_late(task: &str, eps: std::ops::Range<u64>, check
             let filled = compare(&r, &seen.belief, &truth, &checks, &what);
             ever.iter_mut().zip(&filled).for_each(|(e, f)| *e |= f);
             if step == 0 {
-                assert!(filled[..checks.len() - late].iter().all(|&f| f), "{what}: the estimator left some checked quantity unfilled: {filled:?}");
+                assert!(
+                    filled[..checks.len() - late].iter().all(|&f| f),
+                    "{what}: the estimator left some checked quantity unfilled: {filled:?}"
+                );
             }
             if action.is_none() {
                 break;
             }
-            let Some(expert) = r.expert(&truth, step) else { break };
+            let Some(expert) = r.expert(&truth, step) else {
+                break;
+            };
             let done = r.execute(&expert).1;
             history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
             if done {
                 break;
             }
         }
-        assert!(ever.iter().all(|&e| e), "{task} episode {ep}: some checked quantity was never estimated: {ever:?}");
+        assert!(
+            ever.iter().all(|&e| e),
+            "{task} episode {ep}: some checked quantity was never estimated: {ever:?}"
+        );
     }
 }
 
@@ -167,14 +218,22 @@ fn perception_succeeds(task: &str, eps: std::ops::Range<u64>) {
         let mut ok = false;
         for step in 0..MAX_KEYPOSES {
             let seen = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
-            let Some(action) = seen.action.unwrap_or_else(|e| panic!("{task} episode {ep} step {step}: {e}")) else { break };
+            let Some(action) = seen
+                .action
+                .unwrap_or_else(|e| panic!("{task} episode {ep} step {step}: {e}"))
+            else {
+                break;
+            };
             ok = r.execute(&action).1;
             history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
             if ok {
                 break;
             }
         }
-        assert!(ok, "{task}: perception failed episode {ep} (variation {variation})");
+        assert!(
+            ok,
+            "{task}: perception failed episode {ep} (variation {variation})"
+        );
     }
 }
 
@@ -185,9 +244,15 @@ fn drawer_checks(variation: u32) -> Vec<Check> {
     let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
     vec![
         body("chest", Some(2.0 * PI)),
-        Check::Joint { name: leak(format!("drawer_joint_{o}")), tol: SLIDE_TOL },
+        Check::Joint {
+            name: leak(format!("drawer_joint_{o}")),
+            tol: SLIDE_TOL,
+        },
         body(leak(format!("drawer_{o}")), Some(2.0 * PI)),
-        Check::Site { name: leak(format!("handle_{o}")), tol: POSITION_TOL },
+        Check::Site {
+            name: leak(format!("handle_{o}")),
+            tol: POSITION_TOL,
+        },
         body("item", Some(PI / 2.0)),
     ]
 }
@@ -209,9 +274,15 @@ fn put_bottle_in_fridge_estimates() {
     let checks = |_| {
         vec![
             body("fridge", Some(2.0 * PI)),
-            Check::Joint { name: "top_joint", tol: HINGE_TOL },
+            Check::Joint {
+                name: "top_joint",
+                tol: HINGE_TOL,
+            },
             body("door_top", Some(2.0 * PI)),
-            Check::Site { name: "handle_top_grasp", tol: HANDLE_ON_HINGE_TOL },
+            Check::Site {
+                name: "handle_top_grasp",
+                tol: HANDLE_ON_HINGE_TOL,
+            },
             body("bottle", None),
         ]
     };
@@ -229,7 +300,9 @@ fn pick_laptop_estimates() {
     // Position within 6 mm, not 3: right after the right's push (keypose 4 of test episode 1) the hand
     // still covers the base's pushed end and its estimate was measured 4.9 mm off; the grasp that
     // follows is aimed at the lid's front from the holder side, which the executor reaches to 5 mm anyway.
-    estimates_follow_the_expert("pick_laptop", 0..4, &|_| vec![body_within("laptop", Some(2.0 * PI), LAPTOP_PUSHED_TOL)]);
+    estimates_follow_the_expert("pick_laptop", 0..4, &|_| {
+        vec![body_within("laptop", Some(2.0 * PI), LAPTOP_PUSHED_TOL)]
+    });
 }
 
 #[test]
@@ -244,9 +317,15 @@ fn take_tray_out_of_oven_estimates() {
     let checks = |_| {
         vec![
             body("oven", Some(2.0 * PI)),
-            Check::Joint { name: "oven_door_joint", tol: HINGE_TOL },
+            Check::Joint {
+                name: "oven_door_joint",
+                tol: HINGE_TOL,
+            },
             body("oven_door", Some(2.0 * PI)),
-            Check::Site { name: "oven_handle_grasp", tol: HANDLE_ON_HINGE_TOL },
+            Check::Site {
+                name: "oven_handle_grasp",
+                tol: HANDLE_ON_HINGE_TOL,
+            },
             // Within 8 mm, not 3: at the left's approach (keypose 13 of test episode 2) no camera shows the
             // tray inside the oven, and the estimate is the model's place on the rack, measured 6.4 mm
             // from where the door's opening left it; the approach stands above it, and the pre-grasp and
@@ -265,7 +344,9 @@ fn take_tray_out_of_oven_perception_succeeds() {
 #[test]
 fn straighten_rope_estimates() {
     // The end links, position and heading (a capsule: a half turn looks alike).
-    estimates_follow_the_expert("straighten_rope", 0..3, &|_| vec![body("rope0", Some(PI)), body("rope17", Some(PI))]);
+    estimates_follow_the_expert("straighten_rope", 0..3, &|_| {
+        vec![body("rope0", Some(PI)), body("rope17", Some(PI))]
+    });
 }
 
 #[test]
@@ -278,7 +359,14 @@ fn sweep_to_dustpan_estimates() {
     // The broom (its full pose; its head's centre, which the sweep is aimed by), the dustpan and the five
     // dirt cubes (a quarter turn looks alike).
     let checks = |_| {
-        let mut c = vec![body("broom", Some(2.0 * PI)), Check::Site { name: "broom_head", tol: POSITION_TOL }, body("dustpan", Some(2.0 * PI))];
+        let mut c = vec![
+            body("broom", Some(2.0 * PI)),
+            Check::Site {
+                name: "broom_head",
+                tol: POSITION_TOL,
+            },
+            body("dustpan", Some(2.0 * PI)),
+        ];
         c.extend(["dirt0", "dirt1", "dirt2", "dirt3", "dirt4"].map(|d| body(d, Some(PI / 2.0))));
         c
     };

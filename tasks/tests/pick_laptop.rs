@@ -50,18 +50,34 @@ fn randomisation_stays_in_range() {
         assert!((yaw_of(&holder[3..]) - yaw).abs() < 1e-9);
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
         // Both free bodies at their model offsets from one root.
-        let root = Vector3::new(base[0], base[1], 0.0) - rot * Vector3::new(BASE_OFFSET[0], BASE_OFFSET[1], 0.0);
+        let root =
+            Vector3::new(base[0], base[1], 0.0) - rot * Vector3::new(BASE_OFFSET[0], BASE_OFFSET[1], 0.0);
         let holder_at = root + rot * Vector3::new(HOLDER_OFFSET[0], HOLDER_OFFSET[1], 0.0);
         assert!((holder_at.x - holder[0]).abs() < 1e-9 && (holder_at.y - holder[1]).abs() < 1e-9);
-        for corner in [[BBOX_MIN[0], BBOX_MIN[1]], [BBOX_MIN[0], BBOX_MAX[1]], [BBOX_MAX[0], BBOX_MIN[1]], [BBOX_MAX[0], BBOX_MAX[1]]] {
+        for corner in [
+            [BBOX_MIN[0], BBOX_MIN[1]],
+            [BBOX_MIN[0], BBOX_MAX[1]],
+            [BBOX_MAX[0], BBOX_MIN[1]],
+            [BBOX_MAX[0], BBOX_MAX[1]],
+        ] {
             let p = root + rot * Vector3::new(corner[0], corner[1], 0.0);
             for a in 0..2 {
-                assert!((p[a] - WORKSPACE.center[a]).abs() <= WORKSPACE.half[a] + 1e-9, "episode {ep}: corner {p:?} outside the workspace");
+                assert!(
+                    (p[a] - WORKSPACE.center[a]).abs() <= WORKSPACE.half[a] + 1e-9,
+                    "episode {ep}: corner {p:?} outside the workspace"
+                );
             }
         }
-        spread.record([root.x - WORKSPACE.center[0], root.y - WORKSPACE.center[1], yaw], &format!("episode {ep}"));
+        spread.record(
+            [root.x - WORKSPACE.center[0], root.y - WORKSPACE.center[1], yaw],
+            &format!("episode {ep}"),
+        );
         // The holder on the table, the base on the holder, the lid closed.
-        assert!((holder[2] - (TABLE_TOP + 0.05)).abs() < 1e-9 && (base[2] - (TABLE_TOP + 0.1 + 0.0077)).abs() < 1e-9, "episode {ep}");
+        assert!(
+            (holder[2] - (TABLE_TOP + 0.05)).abs() < 1e-9
+                && (base[2] - (TABLE_TOP + 0.1 + 0.0077)).abs() < 1e-9,
+            "episode {ep}"
+        );
         assert!((q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "lid_joint")]] - CLOSED).abs() < 1e-9);
     }
     spread.assert_covered();
@@ -84,13 +100,19 @@ fn opening_the_lid_alone_is_not_success() {
         set_lid(&mut r, CLOSED * k as f64 / 10.0);
         r.hold(0.2);
         let s = r.state();
-        assert!(!r.success(&s), "lid at {:.2} rad: centre {}", CLOSED * k as f64 / 10.0, lid_z(&r));
+        assert!(
+            !r.success(&s),
+            "lid at {:.2} rad: centre {}",
+            CLOSED * k as f64 / 10.0,
+            lid_z(&r)
+        );
     }
 }
 
 #[test]
 fn the_lid_stays_where_it_is_left() {
-    // mujoco_notes.md §3.3's friction on the hinge holds the 0.083 kg lid at any angle (MuJoCo's friction loss
+    // mujoco_notes.md §3.3's friction on the hinge holds the 0.083 kg lid at any angle (MuJoCo's friction
+    // loss
     // is a soft constraint: it gives a few degrees as it takes the load).
     let mut r = rig(TASK);
     r.setup(3, 0);
@@ -113,8 +135,14 @@ fn the_expert_lifts_the_laptop_with_its_lid_closed() {
         // the lid within 20° of closed.
         let s = r.state();
         let base_z = s.xpos[r.id(ObjKind::Body, "laptop")][2];
-        assert!(base_z > TABLE_TOP + 0.1 + 0.0077 + 0.08, "episode {ep}: the base at {base_z}");
+        assert!(
+            base_z > TABLE_TOP + 0.1 + 0.0077 + 0.08,
+            "episode {ep}: the base at {base_z}"
+        );
         let lid = s.qpos[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "lid_joint")]];
-        assert!(lid > CLOSED - 20f64.to_radians(), "episode {ep}: the lid at {lid}");
+        assert!(
+            lid > CLOSED - 20f64.to_radians(),
+            "episode {ep}: the lid at {lid}"
+        );
     }
 }

@@ -19,7 +19,8 @@ common_task_tests!(TASK);
 const TABLE_Z: f64 = tasks::geometry::TABLE_TOP;
 /// The plate's centre counts as lifted at this height (world).
 const SUCCESS_Z: f64 = 1.0;
-/// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says it).
+/// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says
+/// it).
 const ORIGIN_HEIGHT: f64 = 0.008;
 /// The plate relative to the task root, and the task's model bounding box in the root frame (x, y), from
 /// PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_pick_plate.ttm`; scenes/mjcf/README.md).
@@ -33,7 +34,12 @@ fn setup_stays_in_range() {
     let plate = r.id(ObjKind::Body, "plate");
     // RLBench's _place_task: the root uniformly in the workspace plane shrunk by the task's bounding box.
     let w = &tasks::geometry::WORKSPACE;
-    let range: [(f64, f64); 2] = std::array::from_fn(|a| (w.center[a] - w.half[a] - BBOX_MIN[a], w.center[a] + w.half[a] - BBOX_MAX[a]));
+    let range: [(f64, f64); 2] = std::array::from_fn(|a| {
+        (
+            w.center[a] - w.half[a] - BBOX_MIN[a],
+            w.center[a] + w.half[a] - BBOX_MAX[a],
+        )
+    });
     let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
     for ep in 0..50 {
         assert_eq!(r.setup(ep, 0).1, "pick up the plate");
@@ -41,17 +47,34 @@ fn setup_stays_in_range() {
         // The root inside its range, unrotated; the plate at (−0.03, −0.31) from it, resting on its foot.
         for a in 0..2 {
             let root = s.xpos[plate][a] - PLATE_OFFSET[a];
-            assert!(root >= range[a].0 - 1e-9 && root <= range[a].1 + 1e-9, "episode {ep}: root axis {a} at {root}, outside {:?}", range[a]);
+            assert!(
+                root >= range[a].0 - 1e-9 && root <= range[a].1 + 1e-9,
+                "episode {ep}: root axis {a} at {root}, outside {:?}",
+                range[a]
+            );
             lo[a] = lo[a].min(root);
             hi[a] = hi[a].max(root);
         }
-        assert!((s.xpos[plate][2] - (TABLE_Z + ORIGIN_HEIGHT)).abs() < 1e-9, "the plate rests on the table top");
-        assert_eq!(s.xquat[plate], [1.0, 0.0, 0.0, 0.0], "PerAct2 does not rotate this task");
+        assert!(
+            (s.xpos[plate][2] - (TABLE_Z + ORIGIN_HEIGHT)).abs() < 1e-9,
+            "the plate rests on the table top"
+        );
+        assert_eq!(
+            s.xquat[plate],
+            [1.0, 0.0, 0.0, 0.0],
+            "PerAct2 does not rotate this task"
+        );
     }
     for a in 0..2 {
         // The draws spread over most of the range.
         let (mid, half) = (0.5 * (range[a].0 + range[a].1), 0.5 * (range[a].1 - range[a].0));
-        assert!(lo[a] < mid - 0.6 * half && hi[a] > mid + 0.6 * half, "axis {a} covers only {} .. {} of {:?}", lo[a], hi[a], range[a]);
+        assert!(
+            lo[a] < mid - 0.6 * half && hi[a] > mid + 0.6 * half,
+            "axis {a} covers only {} .. {} of {:?}",
+            lo[a],
+            hi[a],
+            range[a]
+        );
     }
     // At rest the plate lies still on its foot.
     r.setup(0, 0);
@@ -60,7 +83,10 @@ fn setup_stays_in_range() {
     r.hold(1.0);
     let s = r.state();
     assert!((s.xpos[plate][2] - z0).abs() < 5e-4, "the plate settles in place");
-    assert!(s.qvel[dof..dof + 6].iter().all(|v| v.abs() < 1e-3), "the plate comes to rest");
+    assert!(
+        s.qvel[dof..dof + 6].iter().all(|v| v.abs() < 1e-3),
+        "the plate comes to rest"
+    );
 }
 
 #[test]
@@ -74,10 +100,16 @@ fn success_wants_the_plate_lifted_not_just_tilted() {
     let (s, _) = states.last().unwrap();
     let [qw, qx, qy, qz] = s.xquat[plate];
     let tilt = 2.0 * (qx * qx + qy * qy).sqrt().atan2((qw * qw + qz * qz).sqrt());
-    assert!(tilt > 10f64.to_radians(), "the plate is tilted up ({} deg)", tilt.to_degrees());
+    assert!(
+        tilt > 10f64.to_radians(),
+        "the plate is tilted up ({} deg)",
+        tilt.to_degrees()
+    );
     // The plate's centre just under and just over 1.0 m (set directly; evaluated before it falls).
     let mut at = |zc: f64| {
-        r.sim.set_free_pose(joint, [0.25, -0.3, zc], &UnitQuaternion::identity()).unwrap();
+        r.sim
+            .set_free_pose(joint, [0.25, -0.3, zc], &UnitQuaternion::identity())
+            .unwrap();
         r.sim.forward().unwrap();
         let s = r.state();
         r.success(&s)
@@ -99,7 +131,10 @@ fn the_right_hand_keeps_the_plate_in_both_grasp_modes() {
             assert!(ok, "{mode:?} episode {ep}: the expert failed");
             r.hold(1.0);
             let z = r.state().xpos[plate][2];
-            assert!(z > SUCCESS_Z - 0.01, "{mode:?} episode {ep}: the plate dropped to {z}");
+            assert!(
+                z > SUCCESS_Z - 0.01,
+                "{mode:?} episode {ep}: the plate dropped to {z}"
+            );
         }
     }
 }

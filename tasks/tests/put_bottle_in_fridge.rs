@@ -36,14 +36,26 @@ fn randomisation_stays_in_range() {
         // In the plane's frame (turned 45°), inside it by the bottle's radius at any yaw.
         let (dx, dy) = (bottle[0] - PLANE_CENTER[0], bottle[1] - PLANE_CENTER[1]);
         let (u, v) = (c * (dx + dy), c * (dy - dx));
-        assert!(u.abs() <= PLANE_HALF[0] - radius + 1e-9 && v.abs() <= PLANE_HALF[1] - radius + 1e-9, "episode {ep}: bottle at {bottle:?}");
-        assert!((bottle[2] - STANDING_Z).abs() < 1e-9, "episode {ep}: the bottle stands on the table");
-        let up = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(bottle[3], bottle[4], bottle[5], bottle[6])) * Vector3::z();
+        assert!(
+            u.abs() <= PLANE_HALF[0] - radius + 1e-9 && v.abs() <= PLANE_HALF[1] - radius + 1e-9,
+            "episode {ep}: bottle at {bottle:?}"
+        );
+        assert!(
+            (bottle[2] - STANDING_Z).abs() < 1e-9,
+            "episode {ep}: the bottle stands on the table"
+        );
+        let up = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            bottle[3], bottle[4], bottle[5], bottle[6],
+        )) * Vector3::z();
         assert!(up.z > 1.0 - 1e-9, "episode {ep}: upright");
         spread.record([u, v, yaw_of(&bottle[3..])], &format!("episode {ep}"));
         // Both doors closed at the start.
         for door in ["top_joint", "bottom_joint"] {
-            assert_eq!(q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, door)]], 0.0, "episode {ep}: {door}");
+            assert_eq!(
+                q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, door)]],
+                0.0,
+                "episode {ep}: {door}"
+            );
         }
     }
     assert!(instructions.len() >= 3, "instructions drawn: {instructions:?}");
@@ -63,20 +75,32 @@ fn success_only_at_release(mode: GraspMode, ep: u64) -> bool {
         if closed && action.left.gripper_open {
             // The bottle is in the fridge, in the left's closed hand: not yet a success.
             let inside = s.xpos[bottle];
-            assert!(inside[2] > 1.1, "{mode:?} episode {ep}: the bottle is carried into the fridge ({inside:?})");
+            assert!(
+                inside[2] > 1.1,
+                "{mode:?} episode {ep}: the bottle is carried into the fridge ({inside:?})"
+            );
             return r.execute(&action).1;
         }
         closed |= !action.left.gripper_open;
         let (_, ok) = r.execute(&action);
-        assert!(!ok, "{mode:?} episode {ep}: success at step {step}, with the bottle still held");
+        assert!(
+            !ok,
+            "{mode:?} episode {ep}: success at step {step}, with the bottle still held"
+        );
     }
     panic!("{mode:?} episode {ep}: the left never let go");
 }
 
 #[test]
 fn the_bottle_in_the_fridge_still_held_is_not_success() {
-    assert!(success_only_at_release(GraspMode::Rlbench, 5), "letting go in the fridge succeeds");
-    assert!(success_only_at_release(GraspMode::Physical, 6), "letting go in the fridge succeeds");
+    assert!(
+        success_only_at_release(GraspMode::Rlbench, 5),
+        "letting go in the fridge succeeds"
+    );
+    assert!(
+        success_only_at_release(GraspMode::Physical, 6),
+        "letting go in the fridge succeeds"
+    );
 }
 
 #[test]
@@ -88,8 +112,14 @@ fn the_bottle_on_the_lower_shelf_is_not_success() {
     // On a shelf, upright, 2 cm behind the base's centre (fridge frame x = depth, turned 45°).
     let on_shelf = |r: &mut Rig, shelf_top: f64| {
         let c = std::f64::consts::FRAC_1_SQRT_2;
-        let p = Vector3::new(fridge[0] + 0.02 * c, fridge[1] + 0.02 * c, 0.752 + shelf_top + 0.0775 + 0.001);
-        SceneWriter::new(&mut r.sim).place_free(joint, p, &UnitQuaternion::identity()).unwrap();
+        let p = Vector3::new(
+            fridge[0] + 0.02 * c,
+            fridge[1] + 0.02 * c,
+            0.752 + shelf_top + 0.0775 + 0.001,
+        );
+        SceneWriter::new(&mut r.sim)
+            .place_free(joint, p, &UnitQuaternion::identity())
+            .unwrap();
         r.sim.forward().unwrap();
         r.hold(0.3);
         let s = r.state();
@@ -98,7 +128,10 @@ fn the_bottle_on_the_lower_shelf_is_not_success() {
     // shelf2 (the bottom door's compartment, top at 0.0394) and shelf1 (top at 0.3794): only the middle
     // shelf's box counts. Nothing is held in either.
     assert!(!on_shelf(&mut r, 0.0394), "the bottle on the lower shelf");
-    assert!(on_shelf(&mut r, 0.3794), "the bottle on the middle shelf, released");
+    assert!(
+        on_shelf(&mut r, 0.3794),
+        "the bottle on the middle shelf, released"
+    );
 }
 
 /// Bottles at the far −y end of the plane, where the pick approach turns 30° or more (seed 9191's episodes
@@ -106,13 +139,26 @@ fn the_bottle_on_the_lower_shelf_is_not_success() {
 #[test]
 fn bottles_at_the_far_end_are_put_in() {
     let mut r = rig(TASK);
-    let spots = [(-0.050, -0.430), (-0.084, -0.397), (-0.069, -0.397), (-0.052, -0.413), (-0.085, -0.407), (-0.047, -0.412), (-0.076, -0.404)];
+    let spots = [
+        (-0.050, -0.430),
+        (-0.084, -0.397),
+        (-0.069, -0.397),
+        (-0.052, -0.413),
+        (-0.085, -0.407),
+        (-0.047, -0.412),
+        (-0.076, -0.404),
+    ];
     for (x, y) in spots {
         r.setup(0, 0);
         let joint = r.id(ObjKind::Joint, "bottle_joint");
-        SceneWriter::new(&mut r.sim).place_free(joint, Vector3::new(x, y, STANDING_Z), &UnitQuaternion::identity()).unwrap();
+        SceneWriter::new(&mut r.sim)
+            .place_free(joint, Vector3::new(x, y, STANDING_Z), &UnitQuaternion::identity())
+            .unwrap();
         r.sim.forward().unwrap();
         let (ok, keyposes) = r.expert_episode();
-        assert!(ok, "the bottle at ({x}, {y}): no success after {keyposes} keyposes");
+        assert!(
+            ok,
+            "the bottle at ({x}, {y}): no success after {keyposes} keyposes"
+        );
     }
 }

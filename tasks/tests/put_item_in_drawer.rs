@@ -31,27 +31,51 @@ fn randomisation_stays_in_range_and_variations_name_their_drawer() {
     // ±π/8; every drawer closed; the item on the chest's top at its model place, turned with the chest.
     let lo = [0, 1].map(|a| WORKSPACE.center[a] - WORKSPACE.half[a] - BBOX_MIN[a]);
     let hi = [0, 1].map(|a| WORKSPACE.center[a] + WORKSPACE.half[a] - BBOX_MAX[a]);
-    let mut spread = Spread::new([(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, std::f64::consts::FRAC_PI_8]);
+    let mut spread = Spread::new([
+        (hi[0] - lo[0]) / 2.0,
+        (hi[1] - lo[1]) / 2.0,
+        std::f64::consts::FRAC_PI_8,
+    ]);
     let mut seen = [false; 3];
     for ep in 0..30 {
         let (variation, instruction) = r.setup_drawn(ep);
         seen[variation as usize] = true;
         let o = OPTIONS[variation as usize];
-        let templates =
-            ["put the item in the {o} drawer", "put the block away in the {o} drawer", "open the {o} drawer and place the block inside of it", "leave the block in the {o} drawer"];
-        assert!(templates.iter().any(|t| t.replace("{o}", o) == instruction), "episode {ep}: `{instruction}` for variation {variation}");
+        let templates = [
+            "put the item in the {o} drawer",
+            "put the block away in the {o} drawer",
+            "open the {o} drawer and place the block inside of it",
+            "leave the block in the {o} drawer",
+        ];
+        assert!(
+            templates.iter().any(|t| t.replace("{o}", o) == instruction),
+            "episode {ep}: `{instruction}` for variation {variation}"
+        );
         let q = r.sim.qpos().unwrap();
         let chest = r.free_pose(&q, "chest_joint");
         let yaw = yaw_of(&chest[3..]);
-        spread.record([chest[0] - (lo[0] + hi[0]) / 2.0, chest[1] - (lo[1] + hi[1]) / 2.0, yaw], &format!("episode {ep}"));
+        spread.record(
+            [
+                chest[0] - (lo[0] + hi[0]) / 2.0,
+                chest[1] - (lo[1] + hi[1]) / 2.0,
+                yaw,
+            ],
+            &format!("episode {ep}"),
+        );
         assert!((chest[2] - TASK_ROOT_Z).abs() < 1e-9);
         for o in OPTIONS {
-            assert!(drawer_q(&r, &q, o).abs() < 1e-12, "episode {ep}: the {o} drawer starts open");
+            assert!(
+                drawer_q(&r, &q, o).abs() < 1e-12,
+                "episode {ep}: the {o} drawer starts open"
+            );
         }
         let item = r.free_pose(&q, "item_joint");
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
         let expected = Vector3::new(chest[0], chest[1], chest[2]) + rot * Vector3::from(ITEM_OFFSET);
-        assert!((Vector3::new(item[0], item[1], item[2]) - expected).norm() < 1e-9, "episode {ep}: item at {item:?}");
+        assert!(
+            (Vector3::new(item[0], item[1], item[2]) - expected).norm() < 1e-9,
+            "episode {ep}: item at {item:?}"
+        );
     }
     spread.assert_covered();
     assert_eq!(seen, [true; 3], "every drawer is drawn");
@@ -66,8 +90,14 @@ fn item_in_drawer(r: &mut Rig, o: &str, q: f64) {
     r.sim.forward().unwrap();
     let s = r.state();
     let floor = r.id(ObjKind::Body, &format!("drawer_{o}"));
-    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(s.xquat[floor][0], s.xquat[floor][1], s.xquat[floor][2], s.xquat[floor][3]));
-    // 0.052 below the drawer's middle is its floor's top (a 0.118 box with 7 mm walls); the item's half is 0.02.
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        s.xquat[floor][0],
+        s.xquat[floor][1],
+        s.xquat[floor][2],
+        s.xquat[floor][3],
+    ));
+    // 0.052 below the drawer's middle is its floor's top (a 0.118 box with 7 mm walls); the item's half is
+    // 0.02.
     let at = Vector3::from(s.xpos[floor]) + rot * Vector3::new(0.0, 0.06, -0.052 + 0.021);
     let item = r.id(ObjKind::Joint, "item_joint");
     r.sim.set_free_pose(item, at.into(), &rot).unwrap();
@@ -83,20 +113,31 @@ fn the_item_in_another_drawer_or_on_the_chest_is_not_success() {
             r.setup(5, chosen);
             item_in_drawer(&mut r, o, 0.225);
             let s = r.state();
-            assert_eq!(r.success(&s), other as u32 == chosen, "variation {chosen} ({}), the item in the {o} drawer", OPTIONS[chosen as usize]);
+            assert_eq!(
+                r.success(&s),
+                other as u32 == chosen,
+                "variation {chosen} ({}), the item in the {o} drawer",
+                OPTIONS[chosen as usize]
+            );
         }
         // Left on the chest's top (where it starts) and after the drawer is opened: not in the drawer.
         r.setup(6, chosen);
         let s = r.state();
         assert!(!r.success(&s), "variation {chosen}: the item on the chest");
-        let joint = r.id(ObjKind::Joint, &format!("drawer_joint_{}", OPTIONS[chosen as usize]));
+        let joint = r.id(
+            ObjKind::Joint,
+            &format!("drawer_joint_{}", OPTIONS[chosen as usize]),
+        );
         let mut qpos = r.sim.qpos().unwrap();
         qpos[r.sim.model.jnt_qposadr[joint]] = 0.225;
         r.sim.set_qpos(&qpos).unwrap();
         r.sim.forward().unwrap();
         r.hold(0.3);
         let s = r.state();
-        assert!(!r.success(&s), "variation {chosen}: the drawer open, the item on the chest");
+        assert!(
+            !r.success(&s),
+            "variation {chosen}: the drawer open, the item on the chest"
+        );
     }
 }
 
@@ -125,7 +166,10 @@ fn the_expert_opens_the_chosen_drawer_only_in_both_grasp_modes() {
                 if i as u32 == v {
                     assert!(dq > 0.15, "{mode:?} variation {v}: the {o} drawer out only {dq}");
                 } else {
-                    assert!(dq.abs() < 0.02, "{mode:?} variation {v}: the {o} drawer moved {dq}");
+                    assert!(
+                        dq.abs() < 0.02,
+                        "{mode:?} variation {v}: the {o} drawer moved {dq}"
+                    );
                 }
             }
             // The plan's 10 keyposes, and one more when the released item lands in the drawer during the

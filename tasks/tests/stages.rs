@@ -15,12 +15,18 @@ fn staged_expert(task: &str) -> (Vec<usize>, bool, usize) {
     r.setup_drawn(0);
     let mut stages = Stages::new(r.task.stages());
     // The rig's `setup` began the episode with the success condition's pairs only; watch the stages' too.
-    r.episode.as_mut().unwrap().begin_with_stages(&mut r.sim, &mut stages).unwrap();
+    r.episode
+        .as_mut()
+        .unwrap()
+        .begin_with_stages(&mut r.sim, &mut stages)
+        .unwrap();
     let n = stages.len();
     let mut after = Vec::new();
     for step in 0..MAX_KEYPOSES {
         let state = r.state();
-        let Some(action) = r.expert(&state, step) else { break };
+        let Some(action) = r.expert(&state, step) else {
+            break;
+        };
         let condition = &mut r.episode.as_mut().unwrap().success;
         let out = r
             .exec
@@ -46,19 +52,44 @@ fn check(task: &str, expect_stages: usize) {
     let (after, success, n) = staged_expert(task);
     assert_eq!(n, expect_stages, "{task} declares {expect_stages} stages");
     assert!(success, "{task}: the expert succeeds ({after:?})");
-    assert!(after.windows(2).all(|w| w[0] <= w[1]), "{task}: stages never go back: {after:?}");
-    assert_eq!(*after.last().unwrap(), n, "{task}: a successful episode reached every stage");
-    assert_eq!(after[0], 0, "{task}: the first keypose (an approach) reaches no stage: {after:?}");
+    assert!(
+        after.windows(2).all(|w| w[0] <= w[1]),
+        "{task}: stages never go back: {after:?}"
+    );
+    assert_eq!(
+        *after.last().unwrap(),
+        n,
+        "{task}: a successful episode reached every stage"
+    );
+    assert_eq!(
+        after[0], 0,
+        "{task}: the first keypose (an approach) reaches no stage: {after:?}"
+    );
     // A partial episode: ended after the first keypose that reached stage k < n, it stands at k, not k + 1.
-    let (cut, &k) = after.iter().enumerate().find(|(_, &k)| k > 0 && k < n).unwrap_or_else(|| panic!("{task}: some keypose ends partway: {after:?}"));
-    assert!(k < n && after[..cut].iter().all(|&j| j < k), "{task}: stage {k} first reached at keypose {cut}: {after:?}");
+    let (cut, &k) = after
+        .iter()
+        .enumerate()
+        .find(|(_, &k)| k > 0 && k < n)
+        .unwrap_or_else(|| panic!("{task}: some keypose ends partway: {after:?}"));
+    assert!(
+        k < n && after[..cut].iter().all(|&j| j < k),
+        "{task}: stage {k} first reached at keypose {cut}: {after:?}"
+    );
     assert!(Stages::score(k, n) < 1.0 && Stages::score(k, n) > 0.0);
 }
 
 #[test]
 fn stage_scores_follow_table2() {
     assert_eq!([Stages::score(1, 2), Stages::score(2, 2)], [0.5, 1.0]);
-    assert_eq!([Stages::score(0, 3), Stages::score(1, 3), Stages::score(2, 3), Stages::score(3, 3)], [0.0, 0.33, 0.66, 1.0]);
+    assert_eq!(
+        [
+            Stages::score(0, 3),
+            Stages::score(1, 3),
+            Stages::score(2, 3),
+            Stages::score(3, 3)
+        ],
+        [0.0, 0.33, 0.66, 1.0]
+    );
     // A task that declares no stages has one: the success condition.
     let s = Stages::new(Vec::new());
     assert_eq!((s.len(), s.reached(false), s.reached(true)), (1, 0, 1));
@@ -93,7 +124,11 @@ fn push_box_and_buttons_stages() {
     let mut r = rig("dual_push_buttons");
     r.setup_drawn(0);
     let mut stages = Stages::new(r.task.stages());
-    r.episode.as_mut().unwrap().begin_with_stages(&mut r.sim, &mut stages).unwrap();
+    r.episode
+        .as_mut()
+        .unwrap()
+        .begin_with_stages(&mut r.sim, &mut stages)
+        .unwrap();
     let first = r.sim.model.jnt_qposadr[r.id(scenes::ObjKind::Joint, "button0_joint")];
     let second = r.sim.model.jnt_qposadr[r.id(scenes::ObjKind::Joint, "button1_joint")];
     let mut s = r.state();
@@ -106,7 +141,11 @@ fn push_box_and_buttons_stages() {
     assert_eq!(stages.reached(false), 1, "the first button pressed");
     s.qpos[second] = 0.005;
     stages.check(&s);
-    assert_eq!(stages.reached(false), 1, "both pressed, yet no success: the last stage is the success condition's");
+    assert_eq!(
+        stages.reached(false),
+        1,
+        "both pressed, yet no success: the last stage is the success condition's"
+    );
     assert_eq!(stages.reached(true), 2);
 }
 
@@ -115,7 +154,11 @@ fn noop_reaches_no_stage() {
     let mut r = rig("handover_item");
     r.setup_drawn(1);
     let mut stages = Stages::new(r.task.stages());
-    r.episode.as_mut().unwrap().begin_with_stages(&mut r.sim, &mut stages).unwrap();
+    r.episode
+        .as_mut()
+        .unwrap()
+        .begin_with_stages(&mut r.sim, &mut stages)
+        .unwrap();
     for _ in 0..3 {
         r.hold(0.5);
         stages.check(&r.state());

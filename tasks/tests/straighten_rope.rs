@@ -33,9 +33,18 @@ fn lay_straight(r: &mut Rig, head: Vector3<f64>, dir: Vector3<f64>) {
     let root = head + u * (9.0 * PITCH);
     let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), u.y.atan2(u.x));
     let joint = r.id(ObjKind::Joint, "rope_joint");
-    let balls: Vec<_> = (0..18).filter(|&i| i != 9).map(|i| (r.id(ObjKind::Joint, &format!("rope_ball{i}")), UnitQuaternion::identity())).collect();
+    let balls: Vec<_> = (0..18)
+        .filter(|&i| i != 9)
+        .map(|i| {
+            (
+                r.id(ObjKind::Joint, &format!("rope_ball{i}")),
+                UnitQuaternion::identity(),
+            )
+        })
+        .collect();
     let mut w = SceneWriter::new(&mut r.sim);
-    w.place_free(joint, Vector3::new(root.x, root.y, TABLE_TOP + 0.005), &yaw).unwrap();
+    w.place_free(joint, Vector3::new(root.x, root.y, TABLE_TOP + 0.005), &yaw)
+        .unwrap();
     w.set_ball_joints(&balls).unwrap();
     r.sim.forward().unwrap();
 }
@@ -80,16 +89,26 @@ fn the_rope_starts_in_a_curve_on_the_table_with_its_ends_off_the_boxes() {
     for ep in 0..40 {
         r.setup(ep, 0);
         let s = r.state();
-        let c: Vec<[f64; 3]> = (0..18).map(|i| s.xpos[r.id(ObjKind::Body, &format!("rope{i}"))]).collect();
+        let c: Vec<[f64; 3]> = (0..18)
+            .map(|i| s.xpos[r.id(ObjKind::Body, &format!("rope{i}"))])
+            .collect();
         for (i, p) in c.iter().enumerate() {
-            assert!((p[2] - (TABLE_TOP + 0.005)).abs() < 1e-6, "episode {ep}: link {i} at {p:?}");
+            assert!(
+                (p[2] - (TABLE_TOP + 0.005)).abs() < 1e-6,
+                "episode {ep}: link {i} at {p:?}"
+            );
         }
         let chord = ((c[0][0] - c[17][0]).powi(2) + (c[0][1] - c[17][1]).powi(2)).sqrt();
-        assert!(chord < 0.36, "episode {ep}: the rope starts nearly straight ({chord} m end to end)");
+        assert!(
+            chord < 0.36,
+            "episode {ep}: the rope starts nearly straight ({chord} m end to end)"
+        );
         assert!(!r.success(&s), "episode {ep}: success at the start");
         // Neither end starts on its own box (PerAct2's tail starts 3 cm off it): the task takes both ends.
         for (end, target) in [("head", "success_head"), ("tail", "success_tail")] {
-            let d = s.distance(r.id(ObjKind::Geom, end), r.id(ObjKind::Geom, target)).unwrap();
+            let d = s
+                .distance(r.id(ObjKind::Geom, end), r.id(ObjKind::Geom, target))
+                .unwrap();
             assert!(d > 0.005, "episode {ep}: the {end} starts {d} m from its box");
         }
     }

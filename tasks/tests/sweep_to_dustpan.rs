@@ -38,27 +38,46 @@ fn the_dirt_is_placed_in_the_boundary_on_the_table_apart() {
         assert!(INSTRUCTIONS.contains(&instruction.as_str()), "{instruction}");
         seen.insert(instruction);
         let s = r.state();
-        let p: Vec<[f64; 3]> = (0..5).map(|i| s.xpos[r.id(ObjKind::Body, &format!("dirt{i}"))]).collect();
+        let p: Vec<[f64; 3]> = (0..5)
+            .map(|i| s.xpos[r.id(ObjKind::Body, &format!("dirt{i}"))])
+            .collect();
         for (i, q) in p.iter().enumerate() {
-            assert!(q[0] >= DIRT_X[0] && q[0] <= DIRT_X[1] && q[1] >= DIRT_Y[0] && q[1] <= DIRT_Y[1], "episode {ep}: dirt{i} at {q:?}");
-            assert!((q[2] - (TABLE_TOP + 0.005)).abs() < 0.0005, "episode {ep}: dirt{i} not on the table: {q:?}");
+            assert!(
+                q[0] >= DIRT_X[0] && q[0] <= DIRT_X[1] && q[1] >= DIRT_Y[0] && q[1] <= DIRT_Y[1],
+                "episode {ep}: dirt{i} at {q:?}"
+            );
+            assert!(
+                (q[2] - (TABLE_TOP + 0.005)).abs() < 0.0005,
+                "episode {ep}: dirt{i} not on the table: {q:?}"
+            );
             for a in 0..2 {
                 lo[a] = lo[a].min(q[a]);
                 hi[a] = hi[a].max(q[a]);
             }
             for (j, o) in p.iter().enumerate().skip(i + 1) {
-                assert!(((q[0] - o[0]).powi(2) + (q[1] - o[1]).powi(2)).sqrt() >= 0.015 - 1e-9, "episode {ep}: dirt{i} and dirt{j} overlap");
+                assert!(
+                    ((q[0] - o[0]).powi(2) + (q[1] - o[1]).powi(2)).sqrt() >= 0.015 - 1e-9,
+                    "episode {ep}: dirt{i} and dirt{j} overlap"
+                );
             }
         }
     }
-    assert!(lo[0] < DIRT_X[0] + 0.03 && hi[0] > DIRT_X[1] - 0.03 && lo[1] < DIRT_Y[0] + 0.03 && hi[1] > DIRT_Y[1] - 0.06, "the dirt covers only {lo:?}..{hi:?}");
+    assert!(
+        lo[0] < DIRT_X[0] + 0.03
+            && hi[0] > DIRT_X[1] - 0.03
+            && lo[1] < DIRT_Y[0] + 0.03
+            && hi[1] > DIRT_Y[1] - 0.06,
+        "the dirt covers only {lo:?}..{hi:?}"
+    );
     assert!(seen.len() >= 5, "instructions drawn: {seen:?}");
 }
 
 /// Puts dirt piece `i` on the table at world (x, y).
 fn put(r: &mut Rig, i: usize, x: f64, y: f64) {
     let joint = r.id(ObjKind::Joint, &format!("dirt{i}_joint"));
-    r.sim.set_free_pose(joint, [x, y, TABLE_TOP + 0.005], &UnitQuaternion::identity()).unwrap();
+    r.sim
+        .set_free_pose(joint, [x, y, TABLE_TOP + 0.005], &UnitQuaternion::identity())
+        .unwrap();
 }
 
 #[test]
@@ -92,9 +111,15 @@ fn the_expert_sweeps_every_piece_and_holds_the_dustpan_in_both_grasp_modes() {
         let (ok, keyposes) = r.expert_episode();
         assert!(ok, "{mode:?}: the expert failed");
         let s = r.state();
-        assert!(r.holds(&s, 0, "broom_stick") || mode == robot::GraspMode::Rlbench, "{mode:?}: the left lost the broom");
+        assert!(
+            r.holds(&s, 0, "broom_stick") || mode == robot::GraspMode::Rlbench,
+            "{mode:?}: the left lost the broom"
+        );
         // The right holds the handle still: the dustpan (and its sensor) where it stood.
-        assert!((Vector3::from(s.xpos[pan]) - before).norm() < 0.01, "{mode:?}: the dustpan moved");
+        assert!(
+            (Vector3::from(s.xpos[pan]) - before).norm() < 0.01,
+            "{mode:?}: the dustpan moved"
+        );
         assert!(keyposes <= 25);
     }
 }

@@ -32,23 +32,48 @@ fn randomisation_stays_in_range() {
         let q = r.sim.qpos().unwrap();
         let oven = r.free_pose(&q, "oven_joint");
         let yaw = yaw_of(&oven[3..]).to_degrees();
-        assert!((YAW_RANGE_DEG[0] - 1e-6..=YAW_RANGE_DEG[1] + 1e-6).contains(&yaw), "episode {ep}: oven yaw {yaw}");
+        assert!(
+            (YAW_RANGE_DEG[0] - 1e-6..=YAW_RANGE_DEG[1] + 1e-6).contains(&yaw),
+            "episode {ep}: oven yaw {yaw}"
+        );
         (lo, hi) = (lo.min(yaw), hi.max(yaw));
-        assert!((oven[2] - 0.752).abs() < 1e-9, "episode {ep}: the oven stands on the table");
+        assert!(
+            (oven[2] - 0.752).abs() < 1e-9,
+            "episode {ep}: the oven stands on the table"
+        );
         // Door closed (RLBench's 90°), rack in, the tray on the rack at the model's place.
-        assert!((q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "oven_door_joint")]] - std::f64::consts::FRAC_PI_2).abs() < 1e-4, "episode {ep}: door");
-        assert_eq!(q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "oven_tray_joint")]], 0.0, "episode {ep}: rack");
+        assert!(
+            (q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "oven_door_joint")]]
+                - std::f64::consts::FRAC_PI_2)
+                .abs()
+                < 1e-4,
+            "episode {ep}: door"
+        );
+        assert_eq!(
+            q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "oven_tray_joint")]],
+            0.0,
+            "episode {ep}: rack"
+        );
         let tray = r.free_pose(&q, "tray_joint");
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw.to_radians());
         let want = Vector3::new(oven[0], oven[1], oven[2]) + rot * Vector3::from(TRAY_IN_OVEN);
-        assert!((Vector3::new(tray[0], tray[1], tray[2]) - want).norm() < 1e-6, "episode {ep}: tray {tray:?}, want {want:?}");
+        assert!(
+            (Vector3::new(tray[0], tray[1], tray[2]) - want).norm() < 1e-6,
+            "episode {ep}: tray {tray:?}, want {want:?}"
+        );
         // The oven stays on the table.
-        assert!(oven[1].abs() < 0.55 && oven[0] > -0.5 && oven[0] < 1.1, "episode {ep}: oven at {oven:?}");
+        assert!(
+            oven[1].abs() < 0.55 && oven[0] > -0.5 && oven[0] < 1.1,
+            "episode {ep}: oven at {oven:?}"
+        );
     }
     // The placement re-samples draws the arms cannot work (the oven within 0.20 of the left's base, the
     // pulled-out tray beyond the left's reach): above about 80° nearly every draw is one, so the accepted
     // yaws spread over the lower part of the drawn range.
-    assert!(lo < YAW_RANGE_DEG[0] + 5.0 && hi > 72.0, "yaws cover only {lo}..{hi}");
+    assert!(
+        lo < YAW_RANGE_DEG[0] + 5.0 && hi > 72.0,
+        "yaws cover only {lo}..{hi}"
+    );
     assert!(instructions.len() >= 4, "instructions drawn: {instructions:?}");
 }
 
@@ -71,18 +96,25 @@ fn the_tray_still_on_the_rack_is_not_success() {
     let q = r.sim.qpos().unwrap();
     let pose = r.free_pose(&q, "tray_joint");
     let oven = r.free_pose(&q, "oven_joint");
-    let out = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(oven[3], oven[4], oven[5], oven[6])) * -Vector3::x();
+    let out = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(oven[3], oven[4], oven[5], oven[6]))
+        * -Vector3::x();
     let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(pose[3], pose[4], pose[5], pose[6]));
     let mut w = SceneWriter::new(&mut r.sim);
     w.set_joint(rack, 0.30).unwrap();
-    w.place_free(tray, Vector3::new(pose[0], pose[1], pose[2]) + out * 0.30, &rot).unwrap();
+    w.place_free(tray, Vector3::new(pose[0], pose[1], pose[2]) + out * 0.30, &rot)
+        .unwrap();
     r.sim.forward().unwrap();
     r.hold(0.3);
     let s = r.state();
     assert!(!r.success(&s), "rack out with the tray on it");
     // Positive control: the tray lifted 5 cm off the pulled-out rack, nothing holding it (checked at once).
     let mut w = SceneWriter::new(&mut r.sim);
-    w.place_free(tray, Vector3::new(pose[0], pose[1], pose[2] + 0.05) + out * 0.30, &rot).unwrap();
+    w.place_free(
+        tray,
+        Vector3::new(pose[0], pose[1], pose[2] + 0.05) + out * 0.30,
+        &rot,
+    )
+    .unwrap();
     r.sim.forward().unwrap();
     let s = r.state();
     assert!(r.success(&s), "the tray off the rack and released");
@@ -102,17 +134,26 @@ fn success_only_at_release(mode: GraspMode, ep: u64) -> bool {
         let action = r.expert(&s, step).expect("the expert's plan reaches the release");
         if closed && action.left.gripper_open {
             let now = s.xpos[tray];
-            assert!(now[2] > start[2] + 0.2, "{mode:?} episode {ep}: the tray is carried up ({now:?})");
+            assert!(
+                now[2] > start[2] + 0.2,
+                "{mode:?} episode {ep}: the tray is carried up ({now:?})"
+            );
             return r.execute(&action).1;
         }
         closed |= !action.left.gripper_open;
         let (_, ok) = r.execute(&action);
-        assert!(!ok, "{mode:?} episode {ep}: success at step {step}, with the tray still held");
+        assert!(
+            !ok,
+            "{mode:?} episode {ep}: success at step {step}, with the tray still held"
+        );
     }
     panic!("{mode:?} episode {ep}: the left never let go");
 }
 
 #[test]
 fn the_tray_out_but_still_held_is_not_success() {
-    assert!(success_only_at_release(GraspMode::Rlbench, 5), "letting go over the stove succeeds");
+    assert!(
+        success_only_at_release(GraspMode::Rlbench, 5),
+        "letting go over the stove succeeds"
+    );
 }

@@ -27,7 +27,8 @@ use contract::CameraObservation;
 use re_sdk::log::TimeColumn;
 use re_sdk::{RecordingStream, RecordingStreamBuilder};
 use re_sdk_types::archetypes::{
-    DepthImage, Image, LineStrips3D, Pinhole, Points3D, Scalars, SegmentationImage, TextDocument, TextLog, Transform3D, TransformAxes3D, ViewCoordinates,
+    DepthImage, Image, LineStrips3D, Pinhole, Points3D, Scalars, SegmentationImage, TextDocument, TextLog,
+    Transform3D, TransformAxes3D, ViewCoordinates,
 };
 use re_sdk_types::components::{ImageFormat, TextLogLevel};
 use re_sdk_types::datatypes::ChannelDatatype;
@@ -94,21 +95,43 @@ pub struct Pose {
 impl Pose {
     /// From MuJoCo's row-major `xmat` (9 values).
     pub fn from_xmat(pos: [f64; 3], xmat: &[f64; 9]) -> Pose {
-        Pose { pos, rot: [[xmat[0], xmat[1], xmat[2]], [xmat[3], xmat[4], xmat[5]], [xmat[6], xmat[7], xmat[8]]] }
+        Pose {
+            pos,
+            rot: [
+                [xmat[0], xmat[1], xmat[2]],
+                [xmat[3], xmat[4], xmat[5]],
+                [xmat[6], xmat[7], xmat[8]],
+            ],
+        }
     }
     /// From a unit quaternion in MuJoCo's order (w, x, y, z).
     pub fn from_wxyz(pos: [f64; 3], q: [f64; 4]) -> Pose {
         let [w, x, y, z] = q;
         let rot = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
         ];
         Pose { pos, rot }
     }
     /// A camera-to-world 4×4 (row-major, as `CameraObservation::extrinsics`).
     pub fn from_matrix(t: &[[f64; 4]; 4]) -> Pose {
-        Pose { pos: [t[0][3], t[1][3], t[2][3]], rot: std::array::from_fn(|i| [t[i][0], t[i][1], t[i][2]]) }
+        Pose {
+            pos: [t[0][3], t[1][3], t[2][3]],
+            rot: std::array::from_fn(|i| [t[i][0], t[i][1], t[i][2]]),
+        }
     }
     /// Rerun's `Transform3D`: its 3×3 takes COLUMNS, so the row-major matrix is transposed here.
     fn transform(&self) -> Transform3D {
@@ -123,7 +146,12 @@ impl Pose {
 /// top-left pixel at (0, 0); Rerun puts its top-left corner there (pixel centres at +0.5), so the principal
 /// point moves by half a pixel.
 pub fn rerun_image_from_camera(k: &[[f64; 3]; 3]) -> [[f32; 3]; 3] {
-    let (fx, fy, cx, cy) = (k[0][0] as f32, k[1][1] as f32, k[0][2] as f32 + 0.5, k[1][2] as f32 + 0.5);
+    let (fx, fy, cx, cy) = (
+        k[0][0] as f32,
+        k[1][1] as f32,
+        k[0][2] as f32 + 0.5,
+        k[1][2] as f32 + 0.5,
+    );
     [[fx, 0.0, 0.0], [0.0, fy, 0.0], [cx, cy, 1.0]]
 }
 
@@ -140,7 +168,10 @@ impl Default for CloudOptions {
         // makes a lift_ball recording 3.4 MB instead of 5.1 MB at every 2nd pixel (the measured time cost
         // did not separate from the noise); the full-resolution geometry is in each camera's depth image,
         // which the viewer shows in 3-D under its pinhole.
-        CloudOptions { stride: 4, radius_m: 0.004 }
+        CloudOptions {
+            stride: 4,
+            radius_m: 0.004,
+        }
     }
 }
 
@@ -175,7 +206,11 @@ struct Column<T> {
 
 impl<T> Default for Column<T> {
     fn default() -> Self {
-        Column { steps: Vec::new(), secs: Vec::new(), values: Vec::new() }
+        Column {
+            steps: Vec::new(),
+            secs: Vec::new(),
+            values: Vec::new(),
+        }
     }
 }
 
@@ -186,7 +221,10 @@ impl<T> Column<T> {
         self.values.push(value);
     }
     fn times(&mut self) -> [TimeColumn; 2] {
-        [TimeColumn::new_sequence(STEP, std::mem::take(&mut self.steps)), TimeColumn::new_duration_secs(SIM_TIME, std::mem::take(&mut self.secs))]
+        [
+            TimeColumn::new_sequence(STEP, std::mem::take(&mut self.steps)),
+            TimeColumn::new_duration_secs(SIM_TIME, std::mem::take(&mut self.secs)),
+        ]
     }
 }
 
@@ -200,9 +238,19 @@ impl EpisodeRecording {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         }
-        let rec = RecordingStreamBuilder::new(APPLICATION_ID).recording_id(recording_id).save(&partial).with_context(|| format!("cannot write recording {}", partial.display()))?;
+        let rec = RecordingStreamBuilder::new(APPLICATION_ID)
+            .recording_id(recording_id)
+            .save(&partial)
+            .with_context(|| format!("cannot write recording {}", partial.display()))?;
         rec.log_static(WORLD, &ViewCoordinates::RIGHT_HAND_Z_UP())?;
-        Ok(EpisodeRecording { rec, partial, path: path.to_path_buf(), cloud: CloudOptions::default(), now: Cell::new((0, 0.0)), series: RefCell::default() })
+        Ok(EpisodeRecording {
+            rec,
+            partial,
+            path: path.to_path_buf(),
+            cloud: CloudOptions::default(),
+            now: Cell::new((0, 0.0)),
+            series: RefCell::default(),
+        })
     }
 
     /// Sets both timelines for what is logged next.
@@ -286,12 +334,21 @@ impl EpisodeRecording {
         }
         for (path, col) in s.poses.iter_mut().filter(|(_, c)| !c.values.is_empty()) {
             let poses = std::mem::take(&mut col.values);
-            let update = Transform3D::update_fields().with_many_translation(poses.iter().map(|p| p.pos.map(|v| v as f32))).with_many_mat3x3(poses.iter().map(|p| p.columns()));
-            self.rec.send_columns(path.as_str(), col.times(), update.columns_of_unit_batches()?)?;
+            let update = Transform3D::update_fields()
+                .with_many_translation(poses.iter().map(|p| p.pos.map(|v| v as f32)))
+                .with_many_mat3x3(poses.iter().map(|p| p.columns()));
+            self.rec
+                .send_columns(path.as_str(), col.times(), update.columns_of_unit_batches()?)?;
         }
         for (path, col) in s.scalars.iter_mut().filter(|(_, c)| !c.values.is_empty()) {
             let values = std::mem::take(&mut col.values);
-            self.rec.send_columns(path.as_str(), col.times(), Scalars::update_fields().with_scalars(values).columns_of_unit_batches()?)?;
+            self.rec.send_columns(
+                path.as_str(),
+                col.times(),
+                Scalars::update_fields()
+                    .with_scalars(values)
+                    .columns_of_unit_batches()?,
+            )?;
         }
         s.rows = 0;
         Ok(())
@@ -304,7 +361,10 @@ impl EpisodeRecording {
 
     /// The segment from a target to where the tool got.
     pub fn segment(&self, path: &str, from: [f64; 3], to: [f64; 3]) -> Result<()> {
-        Ok(self.rec.log(path, &LineStrips3D::new([[from.map(|v| v as f32), to.map(|v| v as f32)]]).with_colors([[255, 64, 64]]))?)
+        Ok(self.rec.log(
+            path,
+            &LineStrips3D::new([[from.map(|v| v as f32), to.map(|v| v as f32)]]).with_colors([[255, 64, 64]]),
+        )?)
     }
 
     /// One camera: pose, pinhole and RGB (every call), the depth the policy saw (`kind` Seen), and the clean
@@ -312,13 +372,23 @@ impl EpisodeRecording {
     pub fn camera_view(&self, view: &CameraObservation) -> Result<()> {
         let base = camera(&view.name);
         let (w, h) = (view.width as u32, view.height as u32);
-        self.rec.log(base.as_str(), &Pose::from_matrix(&view.extrinsics).transform())?;
-        self.rec.log(base.as_str(), &Pinhole::new(rerun_image_from_camera(&view.intrinsics)).with_resolution([w as f32, h as f32]))?;
-        self.rec.log(format!("{base}/rgb"), &Image::from_rgb24(view.rgb.clone(), [w, h]))?;
+        self.rec
+            .log(base.as_str(), &Pose::from_matrix(&view.extrinsics).transform())?;
+        self.rec.log(
+            base.as_str(),
+            &Pinhole::new(rerun_image_from_camera(&view.intrinsics)).with_resolution([w as f32, h as f32]),
+        )?;
+        self.rec.log(
+            format!("{base}/rgb"),
+            &Image::from_rgb24(view.rgb.clone(), [w, h]),
+        )?;
         self.depth(&view.name, DepthKind::Seen, &view.depth, w, h)?;
         for m in &view.masks {
             let bytes: Vec<u8> = m.pixels.iter().map(|&p| p as u8).collect();
-            self.rec.log(format!("{base}/masks/{}", m.name), &SegmentationImage::new(bytes, ImageFormat::segmentation([w, h], ChannelDatatype::U8)))?;
+            self.rec.log(
+                format!("{base}/masks/{}", m.name),
+                &SegmentationImage::new(bytes, ImageFormat::segmentation([w, h], ChannelDatatype::U8)),
+            )?;
         }
         Ok(())
     }
@@ -327,9 +397,13 @@ impl EpisodeRecording {
     /// got (a u16 mm image would round away the sensor models' sub-millimetre noise).
     pub fn depth(&self, camera_name: &str, kind: DepthKind, depth: &[f32], w: u32, h: u32) -> Result<()> {
         let mut bytes: Vec<u8> = Vec::with_capacity(4 * depth.len());
-        depth.iter().for_each(|z| bytes.extend_from_slice(&z.to_le_bytes()));
+        depth
+            .iter()
+            .for_each(|z| bytes.extend_from_slice(&z.to_le_bytes()));
         let img = DepthImage::from_data_type_and_bytes(bytes, [w, h], ChannelDatatype::F32).with_meter(1.0);
-        Ok(self.rec.log(format!("{}/{}", camera(camera_name), kind.entity()), &img)?)
+        Ok(self
+            .rec
+            .log(format!("{}/{}", camera(camera_name), kind.entity()), &img)?)
     }
 
     /// The fused point cloud of the views (their `point_cloud`, NaN where depth is invalid), coloured by RGB.
@@ -352,25 +426,39 @@ impl EpisodeRecording {
                 }
             }
         }
-        Ok(self.rec.log(POINTS, &Points3D::new(pts).with_colors(cols).with_radii([self.cloud.radius_m]))?)
+        Ok(self.rec.log(
+            POINTS,
+            &Points3D::new(pts)
+                .with_colors(cols)
+                .with_radii([self.cloud.radius_m]),
+        )?)
     }
 
     /// Flushes and moves the file to its final name.
     pub fn keep(self) -> Result<PathBuf> {
         self.close()?;
-        std::fs::rename(&self.partial, &self.path).with_context(|| format!("cannot rename {} to {}", self.partial.display(), self.path.display()))?;
+        std::fs::rename(&self.partial, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.partial.display(),
+                self.path.display()
+            )
+        })?;
         Ok(self.path.clone())
     }
 
     /// Flushes and deletes the file.
     pub fn discard(self) -> Result<()> {
         self.close()?;
-        std::fs::remove_file(&self.partial).with_context(|| format!("cannot remove {}", self.partial.display()))
+        std::fs::remove_file(&self.partial)
+            .with_context(|| format!("cannot remove {}", self.partial.display()))
     }
 
     fn close(&self) -> Result<()> {
         self.flush_series_over(0)?;
-        self.rec.flush_blocking().map_err(|e| anyhow::anyhow!("flushing {}: {e}", self.partial.display()))?;
+        self.rec
+            .flush_blocking()
+            .map_err(|e| anyhow::anyhow!("flushing {}: {e}", self.partial.display()))?;
         // Ends the file sink (its thread writes the end-of-stream marker and closes the file).
         self.rec.disconnect();
         Ok(())

@@ -38,7 +38,8 @@ pub struct RecordingSummary {
     pub scalars: BTreeMap<String, Vec<f64>>,
     /// Every text (`TextLog`, `TextDocument`), by entity path, in log order.
     pub texts: BTreeMap<String, Vec<String>>,
-    /// Every image's (`Image`, `DepthImage`, `SegmentationImage`) width and height, by entity path, in log order.
+    /// Every image's (`Image`, `DepthImage`, `SegmentationImage`) width and height, by entity path, in log
+    /// order.
     pub image_sizes: BTreeMap<String, Vec<[u32; 2]>>,
     /// The first image buffer (raw bytes: RGB8, little-endian f32 depth, u8 masks) of every image entity.
     pub first_image: BTreeMap<String, Vec<u8>>,
@@ -50,7 +51,11 @@ impl RecordingSummary {
     }
     /// Temporal rows of `component` at `path` (0 when absent).
     pub fn rows(&self, path: &str, component: &str) -> usize {
-        self.entities.get(path).and_then(|e| e.rows.get(component)).copied().unwrap_or(0)
+        self.entities
+            .get(path)
+            .and_then(|e| e.rows.get(component))
+            .copied()
+            .unwrap_or(0)
     }
 }
 
@@ -63,12 +68,18 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
         match msg {
             LogMsg::SetStoreInfo(info) => out.application_id = Some(info.info.application_id().to_string()),
             LogMsg::ArrowMsg(_, arrow) => {
-                let chunk = Chunk::from_arrow_msg(&arrow).with_context(|| format!("a chunk of {}", path.display()))?;
+                let chunk = Chunk::from_arrow_msg(&arrow)
+                    .with_context(|| format!("a chunk of {}", path.display()))?;
                 // Rerun prints entity paths with a leading `/`; the writer's paths (and this crate's
                 // constants) have none.
-                let entity = chunk.entity_path().to_string().trim_start_matches('/').to_string();
+                let entity = chunk
+                    .entity_path()
+                    .to_string()
+                    .trim_start_matches('/')
+                    .to_string();
                 let e = out.entities.entry(entity.clone()).or_default();
-                e.timelines.extend(chunk.timelines().keys().map(|t| t.to_string()));
+                e.timelines
+                    .extend(chunk.timelines().keys().map(|t| t.to_string()));
                 for d in chunk.component_descriptors() {
                     e.components.insert(d.component.to_string());
                     if let Some(a) = &d.archetype {
@@ -76,7 +87,10 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
                     }
                     if !chunk.is_static() {
                         // Rows that hold this component (a batched chunk may leave it null in some).
-                        let held = chunk.components().get_array(d.component).map_or(0, |a| a.len() - a.null_count());
+                        let held = chunk
+                            .components()
+                            .get_array(d.component)
+                            .map_or(0, |a| a.len() - a.null_count());
                         *e.rows.entry(d.component.to_string()).or_default() += held;
                     }
                 }
@@ -86,15 +100,21 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
                 let has = |c: &'static str| chunk.components().get_array(c.into()).is_some();
                 if has("Pinhole:image_from_camera") {
                     let list = out.pinholes.entry(entity.clone()).or_default();
-                    chunk.iter_component::<PinholeProjection>("Pinhole:image_from_camera".into()).for_each(|row| list.extend(row.iter().map(|p| p.0 .0)));
+                    chunk
+                        .iter_component::<PinholeProjection>("Pinhole:image_from_camera".into())
+                        .for_each(|row| list.extend(row.iter().map(|p| p.0 .0)));
                 }
                 if has("Transform3D:translation") {
                     let list = out.translations.entry(entity.clone()).or_default();
-                    chunk.iter_component::<Translation3D>("Transform3D:translation".into()).for_each(|row| list.extend(row.iter().map(|t| t.0 .0)));
+                    chunk
+                        .iter_component::<Translation3D>("Transform3D:translation".into())
+                        .for_each(|row| list.extend(row.iter().map(|t| t.0 .0)));
                 }
                 if has("Scalars:scalars") {
                     let list = out.scalars.entry(entity.clone()).or_default();
-                    chunk.iter_component::<Scalar>("Scalars:scalars".into()).for_each(|row| list.extend(row.iter().map(|v| v.0 .0)));
+                    chunk
+                        .iter_component::<Scalar>("Scalars:scalars".into())
+                        .for_each(|row| list.extend(row.iter().map(|v| v.0 .0)));
                 }
                 for kind in ["Image", "DepthImage", "SegmentationImage"] {
                     let (format, buffer): (&'static str, &'static str) = match kind {
@@ -104,10 +124,15 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
                     };
                     if has(format) {
                         let list = out.image_sizes.entry(entity.clone()).or_default();
-                        chunk.iter_component::<ImageFormat>(format.into()).for_each(|row| list.extend(row.iter().map(|f| [f.0.width, f.0.height])));
+                        chunk
+                            .iter_component::<ImageFormat>(format.into())
+                            .for_each(|row| list.extend(row.iter().map(|f| [f.0.width, f.0.height])));
                     }
                     if has(buffer) && !out.first_image.contains_key(&entity) {
-                        if let Some(b) = chunk.iter_component::<ImageBuffer>(buffer.into()).find_map(|row| row.iter().next().map(|b| b.0.to_vec())) {
+                        if let Some(b) = chunk
+                            .iter_component::<ImageBuffer>(buffer.into())
+                            .find_map(|row| row.iter().next().map(|b| b.0.to_vec()))
+                        {
                             out.first_image.insert(entity.clone(), b);
                         }
                     }
@@ -115,7 +140,9 @@ pub fn read(path: &Path) -> Result<RecordingSummary> {
                 for c in ["TextLog:text", "TextDocument:text"] {
                     if has(c) {
                         let list = out.texts.entry(entity.clone()).or_default();
-                        chunk.iter_component::<Text>(c.into()).for_each(|row| list.extend(row.iter().map(|t| t.as_str().to_string())));
+                        chunk
+                            .iter_component::<Text>(c.into())
+                            .for_each(|row| list.extend(row.iter().map(|t| t.as_str().to_string())));
                     }
                 }
             }

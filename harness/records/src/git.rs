@@ -21,18 +21,44 @@ pub struct GitState {
 /// The state of the checkout holding `dir`. Never fails: anything git cannot answer is "unknown".
 pub fn git_state(dir: &Path) -> GitState {
     let git = |args: &[&str]| -> Option<String> {
-        let o = Command::new("git").arg("-C").arg(dir).args(args).env_remove("GIT_DIR").env_remove("GIT_WORK_TREE").output().ok()?;
-        o.status.success().then(|| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        let o = Command::new("git")
+            .arg("-C")
+            .arg(dir)
+            .args(args)
+            .env_remove("GIT_DIR")
+            .env_remove("GIT_WORK_TREE")
+            .output()
+            .ok()?;
+        o.status
+            .success()
+            .then(|| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
     let commit = git(&["rev-parse", "--verify", "-q", "HEAD"]).filter(|c| is_commit_hash(c));
-    let Some(commit) = commit else { return GitState { commit: "unknown".into(), dirty: None, watch: Vec::new() } };
+    let Some(commit) = commit else {
+        return GitState {
+            commit: "unknown".into(),
+            dirty: None,
+            watch: Vec::new(),
+        };
+    };
     // --no-optional-locks: status must not refresh the index, which would rerun this script on every build.
-    let dirty = git(&["--no-optional-locks", "status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty());
+    let dirty = git(&[
+        "--no-optional-locks",
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+    ])
+    .map(|s| !s.is_empty());
     let mut names = vec!["HEAD".to_string(), "packed-refs".into(), "index".into()];
     names.extend(git(&["symbolic-ref", "-q", "HEAD"]));
     // `--git-path` resolves each name where git keeps it (a worktree's HEAD and index in its own git
     // directory, the branches in the common one); a relative answer is relative to `dir`.
-    let watch = names.iter().filter_map(|n| git(&["rev-parse", "--git-path", n])).map(|p| dir.join(p)).filter(|p| p.exists()).collect();
+    let watch = names
+        .iter()
+        .filter_map(|n| git(&["rev-parse", "--git-path", n]))
+        .map(|p| dir.join(p))
+        .filter(|p| p.exists())
+        .collect();
     GitState { commit, dirty, watch }
 }
 

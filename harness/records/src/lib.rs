@@ -70,10 +70,15 @@ pub const IDENTITY_EXCEPT: &[&str] = &["shard"];
 /// The fields in which two configurations (as JSON objects) differ, `name: a → b` (`absent` for a missing
 /// field), leaving out `except`.
 pub fn config_diff(a: &serde_json::Value, b: &serde_json::Value, except: &[&str]) -> Vec<String> {
-    let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else { return vec!["(not a JSON object)".into()] };
+    let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else {
+        return vec!["(not a JSON object)".into()];
+    };
     let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
     let show = |v: Option<&serde_json::Value>| v.map(|v| v.to_string()).unwrap_or_else(|| "absent".into());
-    keys.into_iter().filter(|k| !except.contains(&k.as_str()) && a.get(*k) != b.get(*k)).map(|k| format!("{k}: {} → {}", show(a.get(k)), show(b.get(k)))).collect()
+    keys.into_iter()
+        .filter(|k| !except.contains(&k.as_str()) && a.get(*k) != b.get(*k))
+        .map(|k| format!("{k}: {} → {}", show(a.get(k)), show(b.get(k))))
+        .collect()
 }
 
 fn no_depth_corruption() -> String {
@@ -89,7 +94,14 @@ fn is_no_depth_repair(s: &String) -> bool {
 }
 
 /// The six PerAct2 cameras; 3DFA and MV-Actor use the first three.
-pub const ALL_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
+pub const ALL_CAMERAS: &[&str] = &[
+    "front",
+    "wrist_left",
+    "wrist_right",
+    "overhead",
+    "over_shoulder_left",
+    "over_shoulder_right",
+];
 pub const DEFAULT_CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right"];
 
 impl RunConfig {
@@ -120,7 +132,10 @@ impl RunConfig {
     /// Checks what a user can get wrong, with messages that name the fix.
     pub fn validate(&self) -> Result<()> {
         if self.cameras.iter().all(|c| c.trim().is_empty()) {
-            bail!("--cameras names no camera; valid cameras: {}", ALL_CAMERAS.join(", "));
+            bail!(
+                "--cameras names no camera; valid cameras: {}",
+                ALL_CAMERAS.join(", ")
+            );
         }
         for (i, c) in self.cameras.iter().enumerate() {
             if !ALL_CAMERAS.contains(&c.as_str()) {
@@ -156,11 +171,24 @@ mod render_serde {
         multisample: bool,
     }
     pub fn serialize<S: Serializer>(r: &RenderSettings, s: S) -> Result<S::Ok, S::Error> {
-        R { width: r.width, height: r.height, shadows: r.shadows, reflections: r.reflections, multisample: r.multisample }.serialize(s)
+        R {
+            width: r.width,
+            height: r.height,
+            shadows: r.shadows,
+            reflections: r.reflections,
+            multisample: r.multisample,
+        }
+        .serialize(s)
     }
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<RenderSettings, D::Error> {
         let r = R::deserialize(d)?;
-        Ok(RenderSettings { width: r.width, height: r.height, shadows: r.shadows, reflections: r.reflections, multisample: r.multisample })
+        Ok(RenderSettings {
+            width: r.width,
+            height: r.height,
+            shadows: r.shadows,
+            reflections: r.reflections,
+            multisample: r.multisample,
+        })
     }
 }
 
@@ -355,14 +383,25 @@ pub struct RunAllSummary {
 }
 
 impl Summary {
-    pub fn from_records(records: &[EpisodeRecord], config: &RunConfig, abbr: &str, full_config: serde_json::Value, policy_metadata: serde_json::Value) -> Summary {
+    pub fn from_records(
+        records: &[EpisodeRecord],
+        config: &RunConfig,
+        abbr: &str,
+        full_config: serde_json::Value,
+        policy_metadata: serde_json::Value,
+    ) -> Summary {
         let n = records.len() as u64;
         let s = records.iter().filter(|r| r.success).count() as u64;
         let mut per_variation: BTreeMap<u32, VariationStats> = BTreeMap::new();
         let mut failure_reasons = BTreeMap::new();
         let mut stage_counts: Vec<u64> = Vec::new();
         for r in records {
-            let v = per_variation.entry(r.variation).or_insert(VariationStats { episodes: 0, successes: 0, success_rate: 0.0, mean_staged_score: 0.0 });
+            let v = per_variation.entry(r.variation).or_insert(VariationStats {
+                episodes: 0,
+                successes: 0,
+                success_rate: 0.0,
+                mean_staged_score: 0.0,
+            });
             v.episodes += 1;
             v.successes += r.success as u64;
             v.mean_staged_score += r.staged_score;
@@ -381,7 +420,13 @@ impl Summary {
             v.success_rate = v.successes as f64 / v.episodes as f64;
             v.mean_staged_score /= v.episodes as f64;
         }
-        let mean = |f: &dyn Fn(&EpisodeRecord) -> f64| if n == 0 { 0.0 } else { records.iter().map(f).sum::<f64>() / n as f64 };
+        let mean = |f: &dyn Fn(&EpisodeRecord) -> f64| {
+            if n == 0 {
+                0.0
+            } else {
+                records.iter().map(f).sum::<f64>() / n as f64
+            }
+        };
         Summary {
             task: config.task.clone(),
             task_abbr: abbr.into(),
@@ -443,7 +488,8 @@ impl RunDir {
         let episodes_path = path.join("episodes.jsonl");
         if cfg_path.exists() {
             let text = std::fs::read_to_string(&cfg_path)?;
-            let existing: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", cfg_path.display()))?;
+            let existing: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("{} is not valid JSON", cfg_path.display()))?;
             let ours = serde_json::to_value(config)?;
             if existing != ours {
                 let diff = config_diff(&existing, &ours, &[]);
@@ -456,12 +502,25 @@ impl RunDir {
         } else if episodes_path.exists() {
             bail!("{} holds episodes.jsonl but no config.json; refusing to append to a run of unknown configuration", path.display());
         } else {
-            write_atomic(&cfg_path, &serde_json::to_string_pretty(config)?)
-                .with_context(|| format!("the output directory {} is not writable (choose a writable --out)", path.display()))?;
+            write_atomic(&cfg_path, &serde_json::to_string_pretty(config)?).with_context(|| {
+                format!(
+                    "the output directory {} is not writable (choose a writable --out)",
+                    path.display()
+                )
+            })?;
         }
         let done = Self::load_records(&episodes_path)?;
-        let file = OpenOptions::new().create(true).append(true).open(&episodes_path).with_context(|| format!("cannot open {} for appending", episodes_path.display()))?;
-        Ok(RunDir { path: path.to_path_buf(), file, done, _lock: lock })
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&episodes_path)
+            .with_context(|| format!("cannot open {} for appending", episodes_path.display()))?;
+        Ok(RunDir {
+            path: path.to_path_buf(),
+            file,
+            done,
+            _lock: lock,
+        })
     }
 
     /// Reads the finished episodes. A trailing partial line (a run killed mid-write) is cut off; any other
@@ -472,9 +531,17 @@ impl RunDir {
             return Ok(done);
         }
         let bytes = std::fs::read(path)?;
-        let complete = bytes.iter().rposition(|&b| b == b'\n').map(|i| i + 1).unwrap_or(0);
+        let complete = bytes
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map(|i| i + 1)
+            .unwrap_or(0);
         if complete < bytes.len() {
-            eprintln!("harness: {}: dropping a partial last line ({} bytes) left by an interrupted run", path.display(), bytes.len() - complete);
+            eprintln!(
+                "harness: {}: dropping a partial last line ({} bytes) left by an interrupted run",
+                path.display(),
+                bytes.len() - complete
+            );
             let f = OpenOptions::new().write(true).open(path)?;
             f.set_len(complete as u64)?;
         }
@@ -483,9 +550,14 @@ impl RunDir {
             if line.trim().is_empty() {
                 continue;
             }
-            let r: EpisodeRecord = serde_json::from_str(&line).with_context(|| format!("{} line {} is not an episode record", path.display(), i + 1))?;
+            let r: EpisodeRecord = serde_json::from_str(&line)
+                .with_context(|| format!("{} line {} is not an episode record", path.display(), i + 1))?;
             if done.insert(r.episode, r).is_some() {
-                bail!("{} records episode twice (line {}); the file was edited by hand?", path.display(), i + 1);
+                bail!(
+                    "{} records episode twice (line {}); the file was edited by hand?",
+                    path.display(),
+                    i + 1
+                );
             }
         }
         Ok(done)
@@ -513,6 +585,9 @@ impl RunDir {
     }
 
     pub fn write_summary(&self, summary: &Summary) -> Result<()> {
-        write_atomic(&self.path.join("summary.json"), &serde_json::to_string_pretty(summary)?)
+        write_atomic(
+            &self.path.join("summary.json"),
+            &serde_json::to_string_pretty(summary)?,
+        )
     }
 }

@@ -28,11 +28,26 @@ pub struct Holder {
 
 impl Holder {
     fn me() -> Holder {
-        Holder { pid: std::process::id(), host: hostname(), since_unix_s: SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) }
+        Holder {
+            pid: std::process::id(),
+            host: hostname(),
+            since_unix_s: SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0),
+        }
     }
     fn describe(&self) -> String {
-        let now = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-        format!("pid {} on host {}, for {} s", self.pid, self.host, now.saturating_sub(self.since_unix_s))
+        let now = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        format!(
+            "pid {} on host {}, for {} s",
+            self.pid,
+            self.host,
+            now.saturating_sub(self.since_unix_s)
+        )
     }
 }
 
@@ -56,7 +71,12 @@ impl DirLock {
     /// Locks `dir` (created if missing). Refuses a directory another process holds, naming that process;
     /// a refused call leaves every file in `dir` as it was.
     pub fn acquire(dir: &Path) -> Result<DirLock> {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output directory {} (choose a writable --out)", dir.display()))?;
+        std::fs::create_dir_all(dir).with_context(|| {
+            format!(
+                "cannot create the output directory {} (choose a writable --out)",
+                dir.display()
+            )
+        })?;
         let path = dir.join(LOCK_FILE);
         // No truncation on open: the holder's pid and host must survive a refused open.
         let file = OpenOptions::new()
@@ -65,26 +85,44 @@ impl DirLock {
             .create(true)
             .truncate(false)
             .open(&path)
-            .with_context(|| format!("cannot create the lock file {} (choose a writable --out)", path.display()))?;
+            .with_context(|| {
+                format!(
+                    "cannot create the lock file {} (choose a writable --out)",
+                    path.display()
+                )
+            })?;
         // A few tries over 0.1 s: `check_free` elsewhere holds a shared lock for an instant.
         for attempt in 0.. {
             match file.try_lock() {
                 Ok(()) => break,
                 Err(TryLockError::WouldBlock) if attempt < 5 => std::thread::sleep(Duration::from_millis(20)),
                 Err(TryLockError::WouldBlock) => bail!("{}", busy_message(dir)),
-                Err(TryLockError::Error(e)) => return Err(e).with_context(|| format!("cannot lock {} (does this filesystem support file locks?)", path.display())),
+                Err(TryLockError::Error(e)) => {
+                    return Err(e).with_context(|| {
+                        format!(
+                            "cannot lock {} (does this filesystem support file locks?)",
+                            path.display()
+                        )
+                    })
+                }
             }
         }
         file.set_len(0)?;
         (&file).write_all(format!("{}\n", serde_json::to_string(&Holder::me())?).as_bytes())?;
         (&file).flush()?;
-        Ok(DirLock { dir: dir.to_path_buf(), _file: file })
+        Ok(DirLock {
+            dir: dir.to_path_buf(),
+            _file: file,
+        })
     }
 
-    /// Fails if another process holds `dir`'s lock, without creating or changing anything (for checking before
+    /// Fails if another process holds `dir`'s lock, without creating or changing anything (for checking
+    /// before
     /// slow start-up work; `acquire` is the real claim).
     pub fn check_free(dir: &Path) -> Result<()> {
-        let Ok(file) = File::open(dir.join(LOCK_FILE)) else { return Ok(()) };
+        let Ok(file) = File::open(dir.join(LOCK_FILE)) else {
+            return Ok(());
+        };
         match file.try_lock_shared() {
             Err(TryLockError::WouldBlock) => bail!("{}", busy_message(dir)),
             // Released when `file` closes.
@@ -114,7 +152,9 @@ fn busy_message(dir: &Path) -> String {
         std::thread::sleep(Duration::from_millis(20));
         holder = DirLock::recorded_holder(dir);
     }
-    let who = holder.map(|h| h.describe()).unwrap_or_else(|| "a process that has not recorded its pid".into());
+    let who = holder
+        .map(|h| h.describe())
+        .unwrap_or_else(|| "a process that has not recorded its pid".into());
     format!(
         "{} is in use by another harness process ({who}); one run directory has one owner at a time: wait for that run to end, or choose another --out (for parallel runs, --shard K/N with a directory per shard)",
         dir.display()
@@ -135,9 +175,16 @@ mod tests {
         // flock locks belong to the open file, so a second open in the same process conflicts too.
         let before = std::fs::read(tmp.join(LOCK_FILE)).unwrap();
         let e = DirLock::acquire(&tmp).unwrap_err().to_string();
-        assert!(e.contains(&format!("pid {}", std::process::id())) && e.contains("in use"), "{e}");
+        assert!(
+            e.contains(&format!("pid {}", std::process::id())) && e.contains("in use"),
+            "{e}"
+        );
         assert!(DirLock::check_free(&tmp).is_err());
-        assert_eq!(std::fs::read(tmp.join(LOCK_FILE)).unwrap(), before, "a refused lock changed the lock file");
+        assert_eq!(
+            std::fs::read(tmp.join(LOCK_FILE)).unwrap(),
+            before,
+            "a refused lock changed the lock file"
+        );
         drop(a);
         DirLock::check_free(&tmp).unwrap();
         let b = DirLock::acquire(&tmp).unwrap();

@@ -60,7 +60,8 @@ pub struct Versions {
 }
 
 impl Provenance {
-    /// This process's provenance for a run that started at `started`, finishing now, with the `versions` it loaded.
+    /// This process's provenance for a run that started at `started`, finishing now, with the `versions` it
+    /// loaded.
     pub fn collect(started: SystemTime, versions: Versions) -> Provenance {
         Provenance {
             git_commit: BUILD_COMMIT.to_string(),
@@ -93,7 +94,12 @@ pub fn rfc3339_utc(t: SystemTime) -> String {
     let secs = t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let (days, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, d) = civil_from_days(days as i64);
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// The proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's `civil_from_days`).
@@ -120,16 +126,34 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("records-not-a-checkout-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         // The temporary directory must not itself sit in a checkout, or the test would not test anything.
-        let inside = std::process::Command::new("git").arg("-C").arg(&dir).args(["rev-parse", "--git-dir"]).output().map(|o| o.status.success()).unwrap_or(false);
+        let inside = std::process::Command::new("git")
+            .arg("-C")
+            .arg(&dir)
+            .args(["rev-parse", "--git-dir"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
         assert!(!inside, "{} is inside a git checkout", dir.display());
-        assert_eq!(git_state(&dir), GitState { commit: "unknown".into(), dirty: None, watch: Vec::new() });
+        assert_eq!(
+            git_state(&dir),
+            GitState {
+                commit: "unknown".into(),
+                dirty: None,
+                watch: Vec::new()
+            }
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn inside_this_checkout_the_commit_is_its_head() {
         let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let head = std::process::Command::new("git").arg("-C").arg(here).args(["rev-parse", "HEAD"]).output().unwrap();
+        let head = std::process::Command::new("git")
+            .arg("-C")
+            .arg(here)
+            .args(["rev-parse", "HEAD"])
+            .output()
+            .unwrap();
         let s = git_state(here);
         assert_eq!(s.commit, String::from_utf8_lossy(&head.stdout).trim());
         assert!(is_commit_hash(&s.commit), "{}", s.commit);
@@ -142,7 +166,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("records-cpuinfo-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("cpuinfo");
-        std::fs::write(&f, "processor\t: 0\nmodel name\t: Example CPU @ 2.00GHz\n\nprocessor\t: 1\nmodel name\t: Other\n").unwrap();
+        std::fs::write(
+            &f,
+            "processor\t: 0\nmodel name\t: Example CPU @ 2.00GHz\n\nprocessor\t: 1\nmodel name\t: Other\n",
+        )
+        .unwrap();
         assert_eq!(cpu_model(&f), "Example CPU @ 2.00GHz");
         std::fs::write(&f, "processor\t: 0\nCPU implementer\t: 0x41\n").unwrap();
         assert_eq!(cpu_model(&f), "unknown");
@@ -154,8 +182,14 @@ mod tests {
     fn rfc3339_of_known_instants() {
         assert_eq!(rfc3339_utc(UNIX_EPOCH), "1970-01-01T00:00:00Z");
         // 2000-02-29 (a leap day of a century leap year) 12:34:56 UTC.
-        assert_eq!(rfc3339_utc(UNIX_EPOCH + Duration::from_secs(951_827_696)), "2000-02-29T12:34:56Z");
+        assert_eq!(
+            rfc3339_utc(UNIX_EPOCH + Duration::from_secs(951_827_696)),
+            "2000-02-29T12:34:56Z"
+        );
         // 2026-12-24 00:25:02 UTC.
-        assert_eq!(rfc3339_utc(UNIX_EPOCH + Duration::from_secs(1_798_071_902)), "2026-12-24T00:25:02Z");
+        assert_eq!(
+            rfc3339_utc(UNIX_EPOCH + Duration::from_secs(1_798_071_902)),
+            "2026-12-24T00:25:02Z"
+        );
     }
 }

@@ -18,14 +18,22 @@ impl Shard {
     /// Parses `K/N` (1 ≤ K ≤ N); errors say what is wrong and give the valid form.
     pub fn parse(s: &str) -> Result<Shard, String> {
         let form = "expected K/N, shard K of N counted from 1 (e.g. 1/4 … 4/4)";
-        let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard `{s}`: {form}"))?;
-        let num = |t: &str| t.trim().parse::<u64>().map_err(|_| format!("--shard `{s}`: `{t}` is not a whole number; {form}"));
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard `{s}`: {form}"))?;
+        let num = |t: &str| {
+            t.trim()
+                .parse::<u64>()
+                .map_err(|_| format!("--shard `{s}`: `{t}` is not a whole number; {form}"))
+        };
         let (index, count) = (num(k)?, num(n)?);
         if count == 0 {
             return Err(format!("--shard `{s}`: N must be at least 1"));
         }
         if index == 0 {
-            return Err(format!("--shard `{s}`: shards count from 1 (1/{count} … {count}/{count})"));
+            return Err(format!(
+                "--shard `{s}`: shards count from 1 (1/{count} … {count}/{count})"
+            ));
         }
         if index > count {
             return Err(format!("--shard `{s}`: K ({index}) must be at most N ({count})"));

@@ -28,8 +28,18 @@ pub struct BenchArgs {
 pub fn run(a: BenchArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
     let mut config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
-    config.depth_corruption = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?.text;
-    let record = RecordArgs { record: a.record.clone(), record_episodes: None }.options()?;
+    config.depth_corruption = harness::corruption::parse_for_run(
+        &a.depth_corruption,
+        &a.sim.cameras,
+        a.sim.image_size,
+        a.sim.image_size,
+    )?
+    .text;
+    let record = RecordArgs {
+        record: a.record.clone(),
+        record_episodes: None,
+    }
+    .options()?;
     let observe = record.map(recorder_factory);
     let mut rep = harness::bench::run_bench(spec, &config, a.episodes.max(1), observe)?;
     if let (Some(cost), Some(dir)) = (&mut rep.recording, &a.record) {

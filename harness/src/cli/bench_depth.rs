@@ -22,8 +22,14 @@ pub struct BenchDepthArgs {
 
 pub fn run(a: BenchDepthArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
-    let corruption = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let corruption = harness::corruption::parse_for_run(
+        &a.depth_corruption,
+        &a.sim.cameras,
+        a.sim.image_size,
+        a.sim.image_size,
+    )?;
     let config = make_config(spec.name, "oracle", 0, None, &a.sim)?;
-    harness::depth_bench::run_depth_bench(spec, &config, a.episodes.max(1), a.reps.max(1), &corruption)?.print();
+    harness::depth_bench::run_depth_bench(spec, &config, a.episodes.max(1), a.reps.max(1), &corruption)?
+        .print();
     Ok(())
 }

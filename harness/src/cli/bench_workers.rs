@@ -27,14 +27,25 @@ pub struct BenchWorkersArgs {
 /// N worker threads, N worker processes. Checks the three agree on every outcome.
 pub fn run(a: BenchWorkersArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
-    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(2);
+    let workers = a
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+        .max(2);
     let config = make_config(spec.name, &a.policy, a.seed, None, &a.sim)?;
     let make_policy = policy_factory(&harness::worker_process::policy_spec(&config))?;
     let tmp = std::env::temp_dir().join(format!("harness-bench-workers-{}", std::process::id()));
     let mut rows = Vec::new();
-    for (name, n, processes) in [("1 worker", 1, false), ("threads", workers, false), ("processes", workers, true)] {
+    for (name, n, processes) in [
+        ("1 worker", 1, false),
+        ("threads", workers, false),
+        ("processes", workers, true),
+    ] {
         let out = tmp.join(name.replace(' ', "-"));
-        let processes = if processes { Some(harness::worker_process::Spawner::current()?) } else { None };
+        let processes = if processes {
+            Some(harness::worker_process::Spawner::current()?)
+        } else {
+            None
+        };
         let t0 = std::time::Instant::now();
         let res = runner::run(RunRequest {
             spec,
@@ -56,7 +67,14 @@ pub fn run(a: BenchWorkersArgs) -> Result<()> {
         rows.push((name, n, wall, res.summary.successes));
     }
     let _ = std::fs::remove_dir_all(&tmp);
-    println!("bench-workers: {} × {} episodes with {}, {} views of {}²", spec.name, a.episodes, a.policy, a.sim.cameras.len(), a.sim.image_size);
+    println!(
+        "bench-workers: {} × {} episodes with {}, {} views of {}²",
+        spec.name,
+        a.episodes,
+        a.policy,
+        a.sim.cameras.len(),
+        a.sim.image_size
+    );
     let base = rows[0].2;
     for (name, n, wall, successes) in &rows {
         println!(

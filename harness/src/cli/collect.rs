@@ -36,12 +36,20 @@ pub struct CollectArgs {
 }
 
 pub fn run(a: CollectArgs) -> Result<()> {
-    let format = harness::dataset::Format::parse(&a.format).with_context(|| format!("--format must be 3dfa or lerobot, not `{}`", a.format))?;
+    let format = harness::dataset::Format::parse(&a.format)
+        .with_context(|| format!("--format must be 3dfa or lerobot, not `{}`", a.format))?;
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
-    let tasks = specs.iter().map(|s| Ok((*s, make_config(s.name, "oracle", a.seed, None, &a.sim)?))).collect::<Result<Vec<_>>>()?;
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
+        tasks::REGISTRY.iter().collect()
+    } else {
+        vec![find_task(&a.task)?]
+    };
+    let tasks = specs
+        .iter()
+        .map(|s| Ok((*s, make_config(s.name, "oracle", a.seed, None, &a.sim)?)))
+        .collect::<Result<Vec<_>>>()?;
     let info = harness::dataset::collect(harness::dataset::CollectRequest {
         tasks,
         demos: a.episodes,
@@ -53,7 +61,10 @@ pub fn run(a: CollectArgs) -> Result<()> {
         progress: !a.no_progress,
     })?;
     for t in &info.tasks {
-        println!("{}: {} demos of {} tried ({} failed)", t.task, t.demos, t.attempts, t.failed);
+        println!(
+            "{}: {} demos of {} tried ({} failed)",
+            t.task, t.demos, t.attempts, t.failed
+        );
     }
     println!("dataset ({}) in {}", a.format, a.out.display());
     Ok(())

@@ -31,12 +31,29 @@ pub fn run(a: DepthEvalArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let corruption = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
-    let repairs = a.repair.iter().map(|r| policy::repair::Repair::parse(r).map_err(anyhow::Error::msg)).collect::<Result<Vec<_>>>()?;
+    let corruption = harness::corruption::parse_for_run(
+        &a.depth_corruption,
+        &a.sim.cameras,
+        a.sim.image_size,
+        a.sim.image_size,
+    )?;
+    let repairs = a
+        .repair
+        .iter()
+        .map(|r| policy::repair::Repair::parse(r).map_err(anyhow::Error::msg))
+        .collect::<Result<Vec<_>>>()?;
     let config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
-    let out = a.out.unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", spec.name, a.seed)));
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", spec.name, a.seed)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let rep = harness::depth_eval::run_depth_eval(harness::depth_eval::DepthEvalRequest { spec, config, corruption, repairs, episodes: a.episodes })?;
+    let rep = harness::depth_eval::run_depth_eval(harness::depth_eval::DepthEvalRequest {
+        spec,
+        config,
+        corruption,
+        repairs,
+        episodes: a.episodes,
+    })?;
     let md = harness::depth_eval::write_report(&rep, &out)?;
     print!("{md}");
     eprintln!("wrote depth_eval.md, .tex, .csv, .json to {}", out.display());

@@ -7,6 +7,13 @@ pub fn run() {
     for t in tasks::REGISTRY {
         println!("  {:<24} {}  ({} variation(s))", t.name, t.abbr, t.variations);
     }
-    println!("policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT", policy::BUILTIN_POLICIES.join(", "));
-    println!("cameras: {} (default: {})", ALL_CAMERAS.join(", "), DEFAULT_CAMERAS.join(","));
+    println!(
+        "policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT",
+        policy::BUILTIN_POLICIES.join(", ")
+    );
+    println!(
+        "cameras: {} (default: {})",
+        ALL_CAMERAS.join(", "),
+        DEFAULT_CAMERAS.join(",")
+    );
 }

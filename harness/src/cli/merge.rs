@@ -22,10 +22,26 @@ pub struct MergeArgs {
 }
 
 pub fn run(a: MergeArgs) -> Result<()> {
-    let merged = merge(&a.dirs, &a.out, &MergeOptions { episodes: a.episodes, label: a.label, versions: harness::config::versions })?;
+    let merged = merge(
+        &a.dirs,
+        &a.out,
+        &MergeOptions {
+            episodes: a.episodes,
+            label: a.label,
+            versions: harness::config::versions,
+        },
+    )?;
     for m in &merged {
         let s = &m.summary;
-        println!("{}: {}/{} successes ({:.1}%) merged from {} directories into {}", s.task, s.successes, s.episodes, 100.0 * s.success_rate, m.inputs, m.out.display());
+        println!(
+            "{}: {}/{} successes ({:.1}%) merged from {} directories into {}",
+            s.task,
+            s.successes,
+            s.episodes,
+            100.0 * s.success_rate,
+            m.inputs,
+            m.out.display()
+        );
     }
     Ok(())
 }

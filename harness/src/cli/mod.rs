@@ -40,14 +40,22 @@ pub enum WorkerMode {
 
 /// The worker processes' spawner of a run, or None for threads. `python_path` (`--python-path`) reaches every
 /// worker process's sys.path.
-pub fn worker_processes(mode: WorkerMode, workers: usize, recording: bool, python_path: &[PathBuf]) -> Result<Option<harness::worker_process::Spawner>> {
+pub fn worker_processes(
+    mode: WorkerMode,
+    workers: usize,
+    recording: bool,
+    python_path: &[PathBuf],
+) -> Result<Option<harness::worker_process::Spawner>> {
     let processes = match mode {
         WorkerMode::Threads => false,
         WorkerMode::Processes if recording => bail!("--worker-mode processes cannot record (--record): a recorder lives in the parent process; use --worker-mode threads"),
         WorkerMode::Processes => true,
         WorkerMode::Auto => workers > 1 && !recording,
     };
-    Ok(processes.then(harness::worker_process::Spawner::current).transpose()?.map(|s| s.with_python_path(python_path)))
+    Ok(processes
+        .then(harness::worker_process::Spawner::current)
+        .transpose()?
+        .map(|s| s.with_python_path(python_path)))
 }
 
 /// How an external (python: or ws://) policy is made: the options `run`, `sweep` and `offline-eval` share.
@@ -77,7 +85,11 @@ impl ExternalPolicyArgs {
     pub fn spec(&self, policy: &str) -> Result<adapters::PolicySpec> {
         self.check()?;
         scenes::extend_sys_path(&self.python_path)?;
-        Ok(adapters::PolicySpec { spec: policy.to_string(), args: self.policy_args.clone(), timeout: std::time::Duration::from_secs_f64(self.policy_timeout) })
+        Ok(adapters::PolicySpec {
+            spec: policy.to_string(),
+            args: self.policy_args.clone(),
+            timeout: std::time::Duration::from_secs_f64(self.policy_timeout),
+        })
     }
 }
 
@@ -97,14 +109,23 @@ impl RecordArgs {
     pub fn options(&self) -> Result<Option<harness::recording::RecordOptions>> {
         let Some(dir) = &self.record else { return Ok(None) };
         harness::recording::check_available()?;
-        Ok(Some(harness::recording::RecordOptions { dir: dir.clone(), which: self.record_episodes.clone().unwrap_or(harness::recording::RecordWhich::All) }))
+        Ok(Some(harness::recording::RecordOptions {
+            dir: dir.clone(),
+            which: self
+                .record_episodes
+                .clone()
+                .unwrap_or(harness::recording::RecordWhich::All),
+        }))
     }
 }
 
 /// The observer factory of a run with `--record`.
 #[cfg(feature = "rerun")]
 pub fn recorder_factory(opts: harness::recording::RecordOptions) -> harness::runner::ObserverFactory {
-    Arc::new(move |config: &RunConfig| Box::new(harness::recording::EpisodeRecorder::new(opts.clone(), config)) as Box<dyn harness::episode::EpisodeObserver>)
+    Arc::new(move |config: &RunConfig| {
+        Box::new(harness::recording::EpisodeRecorder::new(opts.clone(), config))
+            as Box<dyn harness::episode::EpisodeObserver>
+    })
 }
 
 #[cfg(not(feature = "rerun"))]
@@ -130,7 +151,11 @@ impl std::error::Error for StoppedReport {}
 /// `e`, or its report when a stop signal ended the `what` (run, sweep) writing into `dir`.
 pub fn stopped(e: anyhow::Error, what: &str, dir: &std::path::Path) -> anyhow::Error {
     match e.downcast_ref::<harness::stop::Stopped>() {
-        Some(s) => StoppedReport { line: harness::stop::report(s, what, dir), status: s.0.exit_status() }.into(),
+        Some(s) => StoppedReport {
+            line: harness::stop::report(s, what, dir),
+            status: s.0.exit_status(),
+        }
+        .into(),
         None => e,
     }
 }
@@ -141,12 +166,33 @@ mod tests {
 
     #[test]
     fn auto_runs_several_workers_as_processes_for_every_policy_and_threads_to_record_or_on_one() {
-        assert!(worker_processes(WorkerMode::Auto, 2, false, &[]).unwrap().is_some(), "several workers: processes");
-        assert!(worker_processes(WorkerMode::Auto, 1, false, &[]).unwrap().is_none(), "one worker: a thread");
-        assert!(worker_processes(WorkerMode::Auto, 2, true, &[]).unwrap().is_none(), "a recording: threads");
-        assert!(worker_processes(WorkerMode::Threads, 2, false, &[]).unwrap().is_none());
-        assert!(worker_processes(WorkerMode::Processes, 1, false, &[]).unwrap().is_some());
-        let refused = worker_processes(WorkerMode::Processes, 2, true, &[]).unwrap_err().to_string();
+        assert!(
+            worker_processes(WorkerMode::Auto, 2, false, &[])
+                .unwrap()
+                .is_some(),
+            "several workers: processes"
+        );
+        assert!(
+            worker_processes(WorkerMode::Auto, 1, false, &[])
+                .unwrap()
+                .is_none(),
+            "one worker: a thread"
+        );
+        assert!(
+            worker_processes(WorkerMode::Auto, 2, true, &[])
+                .unwrap()
+                .is_none(),
+            "a recording: threads"
+        );
+        assert!(worker_processes(WorkerMode::Threads, 2, false, &[])
+            .unwrap()
+            .is_none());
+        assert!(worker_processes(WorkerMode::Processes, 1, false, &[])
+            .unwrap()
+            .is_some());
+        let refused = worker_processes(WorkerMode::Processes, 2, true, &[])
+            .unwrap_err()
+            .to_string();
         assert!(refused.contains("--worker-mode threads"), "{refused}");
     }
 }

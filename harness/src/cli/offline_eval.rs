@@ -31,7 +31,8 @@ pub fn run(a: OfflineEvalArgs) -> Result<()> {
     let rep = harness::offline::offline_eval(&a.dataset, &a.policy, a.against, &|| make(0))?;
     print!("{}", rep.to_markdown());
     if let Some(out) = a.out {
-        std::fs::write(&out, serde_json::to_string_pretty(&rep)?).with_context(|| format!("cannot write {}", out.display()))?;
+        std::fs::write(&out, serde_json::to_string_pretty(&rep)?)
+            .with_context(|| format!("cannot write {}", out.display()))?;
     }
     Ok(())
 }

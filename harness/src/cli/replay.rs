@@ -25,7 +25,8 @@ pub struct ReplayArgs {
     /// Only check the replay against the record: render and write no views (faster).
     #[arg(long)]
     pub no_frames: bool,
-    /// Also write a Rerun recording of each replayed episode to DIR/<task>/epNNNN.rrd (needs `--features rerun`).
+    /// Also write a Rerun recording of each replayed episode to DIR/<task>/epNNNN.rrd (needs `--features
+    /// rerun`).
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
 }
@@ -34,13 +35,21 @@ pub struct ReplayArgs {
 pub fn describe(r: &ReplayReport) -> String {
     let outcome = if r.recorded_success { "success" } else { "failure" };
     match &r.divergence {
-        None => format!("{} episode {}: reproduces the record ({outcome}, {} keyposes; position errors within {:.1e} m)", r.task, r.episode, r.keyposes, r.max_pos_err_diff_m),
+        None => format!(
+            "{} episode {}: reproduces the record ({outcome}, {} keyposes; position errors within {:.1e} m)",
+            r.task, r.episode, r.keyposes, r.max_pos_err_diff_m
+        ),
         Some(d) => format!("{} episode {}: {d}", r.task, r.episode),
     }
 }
 
 pub fn run(a: ReplayArgs) -> Result<()> {
-    let recorder = super::RecordArgs { record: a.record.clone(), record_episodes: None }.options()?.map(super::recorder_factory);
+    let recorder = super::RecordArgs {
+        record: a.record.clone(),
+        record_episodes: None,
+    }
+    .options()?
+    .map(super::recorder_factory);
     run_with(a, recorder)
 }
 
@@ -52,12 +61,18 @@ pub fn run_with(a: ReplayArgs, recorder: Option<harness::runner::ObserverFactory
     if a.record.is_some() && size != run.config.render.width {
         bail!("--image-size {size} with --record: a recording keeps the run's views ({} px); drop one of the two", run.config.render.width);
     }
-    let frames = (!a.no_frames).then(|| FrameOptions { dir: out.clone(), cameras: a.cameras.clone(), size });
+    let frames = (!a.no_frames).then(|| FrameOptions {
+        dir: out.clone(),
+        cameras: a.cameras.clone(),
+        size,
+    });
     let recorder = match (&a.record, recorder) {
         (Some(dir), Some(make)) => Some((make(&run.config), dir.clone())),
         _ => None,
     };
-    let reports = replay_dir(&run, &a.episode, frames, recorder, &mut |r| println!("{}", describe(r)))?;
+    let reports = replay_dir(&run, &a.episode, frames, recorder, &mut |r| {
+        println!("{}", describe(r))
+    })?;
     if reports.is_empty() {
         println!("{}: no episode matches --episode", a.dir.display());
         return Ok(());
@@ -72,10 +87,17 @@ pub fn run_with(a: ReplayArgs, recorder: Option<harness::runner::ObserverFactory
         "{}/{} episodes reproduce their records{}",
         reports.len() - diverged,
         reports.len(),
-        if a.no_frames { String::new() } else { format!("; {frames} views and replay.json in {}", out.display()) }
+        if a.no_frames {
+            String::new()
+        } else {
+            format!("; {frames} views and replay.json in {}", out.display())
+        }
     );
     if diverged > 0 {
-        bail!("{diverged} of {} replayed episodes part from their records (see above)", reports.len());
+        bail!(
+            "{diverged} of {} replayed episodes part from their records (see above)",
+            reports.len()
+        );
     }
     Ok(())
 }

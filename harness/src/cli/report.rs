@@ -29,7 +29,14 @@ pub struct ReportArgs {
 
 /// The closing line of a report.
 pub fn describe(out: &Path, s: &ReportStats) -> String {
-    let diverged = if s.diverged > 0 { format!("; {} replays part from their records (marked on their pages)", s.diverged) } else { String::new() };
+    let diverged = if s.diverged > 0 {
+        format!(
+            "; {} replays part from their records (marked on their pages)",
+            s.diverged
+        )
+    } else {
+        String::new()
+    };
     format!(
         "report: {} ({} runs, {} sweeps, {} task pages, {} filmstrips of {} images, {:.1} MB){diverged}",
         out.join("index.html").display(),

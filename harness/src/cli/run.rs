@@ -17,7 +17,8 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 100)]
     pub episodes: u64,
     /// Policy: oracle (the task expert), noop, perception (the task expert on what the cameras show:
-    /// estimated from segmented depth, never from simulator state; renders segmentation), python:PATH.py:ClassName, python:module.path:ClassName,
+    /// estimated from segmented depth, never from simulator state; renders segmentation),
+    /// python:PATH.py:ClassName, python:module.path:ClassName,
     /// ws://HOST:PORT (an openpi-protocol policy server), or ws://HOST1:PORT,ws://HOST2:PORT (several servers
     /// of one policy: worker w uses server w mod S; a lost server's episodes are run again on another).
     #[arg(long, default_value = "oracle")]
@@ -71,23 +72,55 @@ pub fn run(a: RunArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
+        tasks::REGISTRY.iter().collect()
+    } else {
+        vec![find_task(&a.task)?]
+    };
     a.ext.check()?;
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
-    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let workers = a
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     if workers == 0 {
         bail!("--workers must be at least 1");
     }
     // Before the recording's own checks: a build without the rerun feature still names the worker-mode clash.
-    let processes = worker_processes(a.worker_mode, workers, a.record.record.is_some(), &a.ext.python_path)?;
+    let processes = worker_processes(
+        a.worker_mode,
+        workers,
+        a.record.record.is_some(),
+        &a.ext.python_path,
+    )?;
     let record = a.record.options()?;
     let repair = harness::corruption::repair_for_run(&a.depth_repair)?;
-    let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
-    let policy_slug: String = a.policy.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' }).collect();
-    let shard_slug = a.shard.map(|s| format!("-shard{}of{}", s.index, s.count)).unwrap_or_default();
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/runs").join(format!("{}-{}-seed{}{shard_slug}", a.task, policy_slug, a.seed)));
-    let dirs: Vec<PathBuf> = if specs.len() > 1 { specs.iter().map(|s| out.join(s.name)).collect() } else { vec![out.clone()] };
+    let servers = adapters::servers(&a.policy)
+        .map_err(anyhow::Error::msg)?
+        .map_or(1, |s| s.len());
+    let policy_slug: String = a
+        .policy
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let shard_slug = a
+        .shard
+        .map(|s| format!("-shard{}of{}", s.index, s.count))
+        .unwrap_or_default();
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("results/runs").join(format!("{}-{}-seed{}{shard_slug}", a.task, policy_slug, a.seed))
+    });
+    let dirs: Vec<PathBuf> = if specs.len() > 1 {
+        specs.iter().map(|s| out.join(s.name)).collect()
+    } else {
+        vec![out.clone()]
+    };
     // A directory another run holds is refused before the policy loads (and before anything is written).
     for d in std::iter::once(&out).chain(&dirs) {
         DirLock::check_free(d)?;
@@ -97,13 +130,25 @@ pub fn run(a: RunArgs) -> Result<()> {
     if let Some(v) = a.variation {
         for s in &specs {
             if v >= s.variations {
-                bail!("--variation {v} is out of range for {} (it has {} variation(s): 0..{})", s.name, s.variations, s.variations - 1);
+                bail!(
+                    "--variation {v} is out of range for {} (it has {} variation(s): 0..{})",
+                    s.name,
+                    s.variations,
+                    s.variations - 1
+                );
             }
         }
     }
-    let depth_spec = harness::corruption::parse_for_run(&a.depth_corruption, &a.sim.cameras, a.sim.image_size, a.sim.image_size)?;
+    let depth_spec = harness::corruption::parse_for_run(
+        &a.depth_corruption,
+        &a.sim.cameras,
+        a.sim.image_size,
+        a.sim.image_size,
+    )?;
     // Only a built-in policy is asked (an external one may be a server to connect to).
-    if !(depth_spec.is_none() && repair == policy::repair::Repair::None) && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras) {
+    if !(depth_spec.is_none() && repair == policy::repair::Repair::None)
+        && policy::make_builtin(&a.policy).is_some_and(|p| !p.needs().cameras)
+    {
         eprintln!("harness: note: policy {} sees no cameras, so --depth-corruption and --depth-repair change nothing it sees (recorded all the same)", a.policy);
     }
     if depth_spec.is_none() && repair != policy::repair::Repair::None {
@@ -116,8 +161,15 @@ pub fn run(a: RunArgs) -> Result<()> {
         eprintln!("harness: note: {workers} worker(s) for {servers} policy servers: only the first {workers} are used until one is lost (--workers {servers} uses them all)");
     }
     // One owner per directory: the combined summary's directory and every task's, all taken before any runs.
-    let top_lock = if specs.len() > 1 { Some(DirLock::acquire(&out)?) } else { None };
-    let mut locks = dirs.iter().map(|d| DirLock::acquire(d).map(Some)).collect::<Result<Vec<_>>>()?;
+    let top_lock = if specs.len() > 1 {
+        Some(DirLock::acquire(&out)?)
+    } else {
+        None
+    };
+    let mut locks = dirs
+        .iter()
+        .map(|d| DirLock::acquire(d).map(Some))
+        .collect::<Result<Vec<_>>>()?;
     let mut summaries = Vec::new();
     for (k, spec) in specs.iter().enumerate() {
         let mut config = make_config(spec.name, &a.policy, a.seed, a.variation, &a.sim)?;
@@ -127,7 +179,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         config.depth_repair = repair.name().to_string();
         config.shard = a.shard;
         let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers, "depth_corruption_expanded": depth_spec.canonical() });
-        let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
+        let label = a
+            .label
+            .clone()
+            .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
         let (make_policy, dir, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
         let observe = record.clone().map(recorder_factory);
         let processes = processes.clone();
@@ -148,7 +203,10 @@ pub fn run(a: RunArgs) -> Result<()> {
         })
         .map_err(|e| stopped(e, "run", &out))?;
         let w = &res.summary.wilson95;
-        let shard = a.shard.map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes)).unwrap_or_default();
+        let shard = a
+            .shard
+            .map(|s| format!(" (shard {s} of episodes 0..{})", a.episodes))
+            .unwrap_or_default();
         println!(
             "{}{shard}: {}/{} successes ({:.1}%, Wilson 95% [{:.1}, {:.1}]) with {}; {} run now, {} resumed; results in {}",
             spec.name,
@@ -167,18 +225,32 @@ pub fn run(a: RunArgs) -> Result<()> {
     if let Some(_held) = top_lock {
         let all = RunAllSummary {
             policy: a.policy.clone(),
-            label: a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name())),
+            label: a
+                .label
+                .clone()
+                .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name())),
             tasks: summaries,
         };
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;
-        println!("per-task summaries combined in {}", out.join("summary.json").display());
+        println!(
+            "per-task summaries combined in {}",
+            out.join("summary.json").display()
+        );
     }
     let report_dir = out.join("report");
     if a.report {
-        let stats = harness::report::write_report(std::slice::from_ref(&out), &harness::report::ReportOptions::new(report_dir.clone()), &mut |_| {})?;
+        let stats = harness::report::write_report(
+            std::slice::from_ref(&out),
+            &harness::report::ReportOptions::new(report_dir.clone()),
+            &mut |_| {},
+        )?;
         println!("{}", super::report::describe(&report_dir, &stats));
     } else {
-        println!("report: harness report {} --out {} (or run with --report)", out.display(), report_dir.display());
+        println!(
+            "report: harness report {} --out {} (or run with --report)",
+            out.display(),
+            report_dir.display()
+        );
     }
     Ok(())
 }

@@ -31,11 +31,17 @@ pub fn run(a: SnapshotArgs) -> Result<()> {
     let spec = find_task(&a.task)?;
     let mut config = harness::config::run_config(spec.name, "noop")?;
     config.cameras = a.cameras.clone();
-    config.render = RenderSettings { width: a.image_size, height: a.image_size, ..RenderSettings::default() };
+    config.render = RenderSettings {
+        width: a.image_size,
+        height: a.image_size,
+        ..RenderSettings::default()
+    };
     config.seed = a.seed;
     config.variation = a.variation;
     config.validate()?;
-    let out = a.out.unwrap_or_else(|| PathBuf::from("results/snapshots").join(spec.name));
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("results/snapshots").join(spec.name));
     let files = harness::snapshot::snapshot(spec, &config, a.episode, &out)?;
     println!("{}: {} images in {}", spec.name, files.len(), out.display());
     Ok(())

@@ -56,12 +56,18 @@ pub fn run(a: SweepArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" { tasks::REGISTRY.iter().collect() } else { vec![find_task(&a.task)?] };
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
+        tasks::REGISTRY.iter().collect()
+    } else {
+        vec![find_task(&a.task)?]
+    };
     let ladder = match (&a.severity, a.depth_corruption.is_empty()) {
         (Some(s), true) => Ladder::severity(s)?,
         (None, false) => Ladder::specs(&split_specs(&a.depth_corruption)?),
         (Some(_), false) => bail!("give --severity or --depth-corruption, not both"),
-        (None, true) => bail!("a sweep needs --severity (holes, blocks, paper) or --depth-corruption SPEC1,SPEC2,..."),
+        (None, true) => {
+            bail!("a sweep needs --severity (holes, blocks, paper) or --depth-corruption SPEC1,SPEC2,...")
+        }
     };
     // Specs and repairs are checked before the policy loads or anything is written.
     for (_, s) in &ladder.levels {
@@ -79,9 +85,17 @@ pub fn run(a: SweepArgs) -> Result<()> {
     }
     let pspec = a.ext.spec(&a.policy)?;
     let make_policy = policy_factory(&pspec)?;
-    let servers = adapters::servers(&a.policy).map_err(anyhow::Error::msg)?.map_or(1, |s| s.len());
-    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
-    let label = a.label.clone().unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
+    let servers = adapters::servers(&a.policy)
+        .map_err(anyhow::Error::msg)?
+        .map_or(1, |s| s.len());
+    let workers = a
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+        .max(1);
+    let label = a
+        .label
+        .clone()
+        .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, "none", "none"));
     let extra = serde_json::json!({ "episodes": a.episodes, "workers": workers });
     let out = a.out.clone();
     let processes = worker_processes(a.worker_mode, workers, false, &a.ext.python_path)?;
@@ -104,6 +118,9 @@ pub fn run(a: SweepArgs) -> Result<()> {
         Err(e) => return Err(stopped(e, "sweep", &out)),
     };
     print!("{}", harness::sweep::to_markdown(&rep));
-    eprintln!("wrote robustness.md, .csv, .json, .png, .svg to {}", out.display());
+    eprintln!(
+        "wrote robustness.md, .csv, .json, .png, .svg to {}",
+        out.display()
+    );
     Ok(())
 }

@@ -20,7 +20,8 @@ pub enum Format {
 pub struct TableArgs {
     /// Result directories (or summary.json files) to add as measured rows. Several directories of one row
     /// (label) and task that differ only in the seed are averaged: mean ± sample standard deviation (n − 1)
-    /// of the per-seed success rates; directories that differ in anything else, or repeat a seed, are refused.
+    /// of the per-seed success rates; directories that differ in anything else, or repeat a seed, are
+    /// refused.
     pub dirs: Vec<PathBuf>,
     #[arg(long, value_enum, default_value_t = Format::Markdown)]
     pub format: Format,
@@ -48,7 +49,14 @@ pub fn run(a: TableArgs) -> Result<()> {
         Format::Json => print!("{json}"),
         Format::All => print!("{md}\n{tex}\n{csv}"),
     }
-    let staged = if a.staged { Some(harness::table::staged_markdown(&layout, &harness::table::load_staged(&layout, &a.dirs)?)?) } else { None };
+    let staged = if a.staged {
+        Some(harness::table::staged_markdown(
+            &layout,
+            &harness::table::load_staged(&layout, &a.dirs)?,
+        )?)
+    } else {
+        None
+    };
     if let Some(s) = &staged {
         print!("\n{s}");
     }
@@ -61,7 +69,10 @@ pub fn run(a: TableArgs) -> Result<()> {
         std::fs::write(dir.join("table.tex"), &tex)?;
         std::fs::write(dir.join("table.csv"), &csv)?;
         std::fs::write(dir.join("table.json"), &json)?;
-        eprintln!("wrote table.md, table.tex, table.csv, table.json to {}", dir.display());
+        eprintln!(
+            "wrote table.md, table.tex, table.csv, table.json to {}",
+            dir.display()
+        );
     }
     Ok(())
 }

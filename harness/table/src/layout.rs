@@ -67,25 +67,49 @@ fn parse_paper(text: &str) -> Result<Paper> {
     let mut tasks = Vec::new();
     for a in &t.task_order {
         ensure!(!tasks.iter().any(|(b, _)| b == a), "task_order lists {a} twice");
-        let name = t.task_names.get(a).ok_or_else(|| anyhow!("no task name for {a}"))?;
+        let name = t
+            .task_names
+            .get(a)
+            .ok_or_else(|| anyhow!("no task name for {a}"))?;
         tasks.push((a.clone(), name.clone()));
     }
-    ensure!(t.task_names.len() == tasks.len(), "task_names has tasks that task_order lacks");
+    ensure!(
+        t.task_names.len() == tasks.len(),
+        "task_names has tasks that task_order lacks"
+    );
     let flat: Vec<&String> = t.halves.iter().flatten().filter(|c| *c != AVG).collect();
-    ensure!(flat.iter().copied().eq(&t.task_order) && t.halves.iter().flatten().filter(|c| *c == AVG).count() == 1, "halves must hold {AVG} once and then task_order, in order");
+    ensure!(
+        flat.iter().copied().eq(&t.task_order)
+            && t.halves.iter().flatten().filter(|c| *c == AVG).count() == 1,
+        "halves must hold {AVG} once and then task_order, in order"
+    );
     let mut rows = Vec::new();
     for r in t.rows {
         let mut cells = BTreeMap::new();
         for (abbr, v) in &r.per_task {
-            ensure!(tasks.iter().any(|(a, _)| a == abbr), "{}: unknown task {abbr}", r.method);
+            ensure!(
+                tasks.iter().any(|(a, _)| a == abbr),
+                "{}: unknown task {abbr}",
+                r.method
+            );
             if let Some(v) = v {
                 let t = pct_tenths(*v).with_context(|| format!("{} {abbr}", r.method))?;
                 cells.insert(abbr.clone(), t);
             }
         }
-        rows.push(CitedRow { method: r.method, category: r.category, avg_cited: r.avg_cited, cells });
+        rows.push(CitedRow {
+            method: r.method,
+            category: r.category,
+            avg_cited: r.avg_cited,
+            cells,
+        });
     }
-    Ok(Paper { source: t.source, tasks, halves: t.halves, rows })
+    Ok(Paper {
+        source: t.source,
+        tasks,
+        halves: t.halves,
+        rows,
+    })
 }
 
 /// One task column.
@@ -128,34 +152,62 @@ impl Layout {
     /// the paper's name and abbreviation both.
     pub fn new<'a>(registered: impl IntoIterator<Item = (&'a str, &'a str)>) -> Result<Layout> {
         let p = paper();
-        let mut tasks: Vec<TaskColumn> = p.tasks.iter().map(|(abbr, name)| TaskColumn { abbr: abbr.clone(), name: name.clone(), in_paper: true }).collect();
+        let mut tasks: Vec<TaskColumn> = p
+            .tasks
+            .iter()
+            .map(|(abbr, name)| TaskColumn {
+                abbr: abbr.clone(),
+                name: name.clone(),
+                in_paper: true,
+            })
+            .collect();
         let paper_tasks = tasks.len();
         for (name, abbr) in registered {
-            ensure!(!name.trim().is_empty() && !abbr.trim().is_empty(), "a registered task has an empty name or abbreviation");
+            ensure!(
+                !name.trim().is_empty() && !abbr.trim().is_empty(),
+                "a registered task has an empty name or abbreviation"
+            );
             let same_abbr = tasks.iter().find(|t| t.abbr.eq_ignore_ascii_case(abbr));
             let same_name = tasks.iter().find(|t| t.name.eq_ignore_ascii_case(name));
             match (same_abbr, same_name) {
                 (None, None) if is_avg(abbr) || is_avg(name) => {
                     bail!("task {name} ({abbr}): the name is taken by the {AVG} column")
                 }
-                (None, None) => tasks.push(TaskColumn { abbr: abbr.to_string(), name: name.to_string(), in_paper: false }),
+                (None, None) => tasks.push(TaskColumn {
+                    abbr: abbr.to_string(),
+                    name: name.to_string(),
+                    in_paper: false,
+                }),
                 (Some(a), Some(b)) if a == b && a.in_paper => {}
                 (Some(a), Some(b)) if a == b => bail!("task {name} ({abbr}) is registered twice"),
-                (Some(t), _) | (_, Some(t)) => bail!("task {name} ({abbr}) clashes with {} ({}){}", t.name, t.abbr, if t.in_paper { " of the paper" } else { "" }),
+                (Some(t), _) | (_, Some(t)) => bail!(
+                    "task {name} ({abbr}) clashes with {} ({}){}",
+                    t.name,
+                    t.abbr,
+                    if t.in_paper { " of the paper" } else { "" }
+                ),
             }
         }
         let column = |c: &String| {
             if c == AVG {
                 0
             } else {
-                1 + p.tasks.iter().position(|(a, _)| a == c).expect("checked in parse_paper")
+                1 + p
+                    .tasks
+                    .iter()
+                    .position(|(a, _)| a == c)
+                    .expect("checked in parse_paper")
             }
         };
         let mut groups: Vec<Vec<usize>> = p.halves.iter().map(|h| h.iter().map(column).collect()).collect();
         if tasks.len() > paper_tasks {
             groups.push((paper_tasks + 1..=tasks.len()).collect());
         }
-        Ok(Layout { tasks, paper_tasks, groups })
+        Ok(Layout {
+            tasks,
+            paper_tasks,
+            groups,
+        })
     }
 
     /// Task columns: the paper's, then the extra ones.
@@ -175,7 +227,9 @@ impl Layout {
 
     /// Header of every column: [`AVG`], then the task abbreviations.
     pub fn columns(&self) -> Vec<&str> {
-        std::iter::once(AVG).chain(self.tasks.iter().map(|t| t.abbr.as_str())).collect()
+        std::iter::once(AVG)
+            .chain(self.tasks.iter().map(|t| t.abbr.as_str()))
+            .collect()
     }
 
     /// Column groups, each printed as its own table: the paper's halves, then
@@ -212,7 +266,11 @@ impl Layout {
 
     /// "push_box (PB), lift_ball (LB), ...", for error messages.
     pub(crate) fn valid_names(&self) -> String {
-        let names: Vec<String> = self.tasks.iter().map(|t| format!("{} ({})", t.name, t.abbr)).collect();
+        let names: Vec<String> = self
+            .tasks
+            .iter()
+            .map(|t| format!("{} ({})", t.name, t.abbr))
+            .collect();
         names.join(", ")
     }
 }
@@ -226,7 +284,10 @@ pub(crate) fn to_tenths(pct: f64) -> i64 {
 }
 
 pub(crate) fn pct_tenths(pct: f64) -> Result<i64> {
-    ensure!(pct.is_finite() && (0.0..=100.0).contains(&pct), "success rate {pct}% is not in 0..=100");
+    ensure!(
+        pct.is_finite() && (0.0..=100.0).contains(&pct),
+        "success rate {pct}% is not in 0..=100"
+    );
     Ok(to_tenths(pct))
 }
 

@@ -176,14 +176,17 @@ impl Row {
 
     /// The runs averaged in a task column (col ≥ 1), sorted by seed: empty for cited cells.
     pub fn seeds(&self, col: usize) -> &[SeedValue] {
-        col.checked_sub(1).and_then(|t| self.seeds.get(t)).map_or(&[], |v| v.as_slice())
+        col.checked_sub(1)
+            .and_then(|t| self.seeds.get(t))
+            .map_or(&[], |v| v.as_slice())
     }
 
     /// The ± of a column: for a task (col ≥ 1) the sample standard deviation (n − 1) of its per-seed rates,
     /// for Avg. (col 0) that of the per-seed averages ([`Row::seed_averages`]). None for a single run.
     pub fn std(&self, col: usize) -> Option<f64> {
         if col == 0 {
-            self.seed_averages().and_then(|a| sample_std(&a.iter().map(|(_, v)| *v).collect::<Vec<_>>()))
+            self.seed_averages()
+                .and_then(|a| sample_std(&a.iter().map(|(_, v)| *v).collect::<Vec<_>>()))
         } else {
             sample_std(&self.seeds(col).iter().map(|v| v.pct).collect::<Vec<_>>())
         }
@@ -192,7 +195,11 @@ impl Row {
     /// Per seed, the mean of its rates over the reported paper tasks, when every one of them has the same
     /// two or more seeds (what Avg.'s ± is computed from); None otherwise.
     pub fn seed_averages(&self) -> Option<Vec<(u64, f64)>> {
-        let cells: Vec<&[SeedValue]> = self.seeds[..self.paper_tasks].iter().filter(|v| !v.is_empty()).map(|v| v.as_slice()).collect();
+        let cells: Vec<&[SeedValue]> = self.seeds[..self.paper_tasks]
+            .iter()
+            .filter(|v| !v.is_empty())
+            .map(|v| v.as_slice())
+            .collect();
         if cells.len() != self.reported() {
             return None;
         }
@@ -234,8 +241,11 @@ fn resolve(layout: &Layout, cells: &[MeasuredCell]) -> Result<Vec<usize>> {
     let mut seen: BTreeMap<(&str, usize), Vec<&MeasuredCell>> = BTreeMap::new();
     let mut out = Vec::with_capacity(cells.len());
     for c in cells {
-        let t = layout.task_index(&c.task).ok_or_else(|| load::unknown_task(layout, &c.source, &c.task))?;
-        pct_tenths(c.success_pct).with_context(|| format!("{}: {} on {}", c.source.display(), c.method, c.task))?;
+        let t = layout
+            .task_index(&c.task)
+            .ok_or_else(|| load::unknown_task(layout, &c.source, &c.task))?;
+        pct_tenths(c.success_pct)
+            .with_context(|| format!("{}: {} on {}", c.source.display(), c.method, c.task))?;
         let earlier = seen.entry((c.method.as_str(), t)).or_default();
         let task = &layout.tasks()[t];
         for prev in earlier.iter() {
@@ -270,7 +280,9 @@ impl Table {
                 let mut row = Row::new(layout, &c.method, &c.category, RowKind::Cited, p.source.clone());
                 row.avg_cited = Some(c.avg_cited);
                 for (abbr, &t) in &c.cells {
-                    let i = layout.task_index(abbr).expect("the layout holds the paper's tasks");
+                    let i = layout
+                        .task_index(abbr)
+                        .expect("the layout holds the paper's tasks");
                     row.tenths[i] = Some(t);
                 }
                 row
@@ -279,7 +291,11 @@ impl Table {
         // Measured rows with the first cell that made each (for error messages and ordering).
         let mut measured_rows: Vec<(Row, &MeasuredCell)> = Vec::new();
         for (c, &t) in measured.iter().zip(&tasks) {
-            let kind = if is_reference_policy(&c.policy) { RowKind::Reference } else { RowKind::Measured };
+            let kind = if is_reference_policy(&c.policy) {
+                RowKind::Reference
+            } else {
+                RowKind::Measured
+            };
             let i = match measured_rows.iter().position(|(r, _)| r.method == c.method) {
                 Some(i) => i,
                 None => {
@@ -303,7 +319,15 @@ impl Table {
                 );
             }
             let at = row.seeds[t].partition_point(|v| v.seed < c.seed);
-            row.seeds[t].insert(at, SeedValue { seed: c.seed, pct: c.success_pct, episodes: c.episodes, source: c.source.clone() });
+            row.seeds[t].insert(
+                at,
+                SeedValue {
+                    seed: c.seed,
+                    pct: c.success_pct,
+                    episodes: c.episodes,
+                    source: c.source.clone(),
+                },
+            );
             let pcts: Vec<f64> = row.seeds[t].iter().map(|v| v.pct).collect();
             row.tenths[t] = Some(to_tenths(seeds::mean(&pcts)));
             row.episodes[t] = Some(row.seeds[t].iter().map(|v| v.episodes).sum());
@@ -320,7 +344,10 @@ impl Table {
         measured_rows.sort_by_key(|(r, c)| (r.kind == RowKind::Reference, builtin(&c.policy)));
         rows.extend(measured_rows.into_iter().map(|(r, _)| r));
         rank(&mut rows);
-        Ok(Table { layout: layout.clone(), rows })
+        Ok(Table {
+            layout: layout.clone(),
+            rows,
+        })
     }
 
     /// The paper's cited rows alone, in the paper's columns.
@@ -361,13 +388,29 @@ impl Table {
             })
             .collect();
         let n = self.layout.paper_tasks();
-        let partial: Vec<String> = self.rows.iter().filter(|r| r.reported() > 0 && !r.is_full()).map(|r| format!("{} {}/{n}", r.method, r.reported())).collect();
+        let partial: Vec<String> = self
+            .rows
+            .iter()
+            .filter(|r| r.reported() > 0 && !r.is_full())
+            .map(|r| format!("{} {}/{n}", r.method, r.reported()))
+            .collect();
         if !partial.is_empty() {
-            notes.push(format!("Avg. over fewer than {n} tasks (mean of the reported cells only; not ranked): {}.", partial.join(", ")));
+            notes.push(format!(
+                "Avg. over fewer than {n} tasks (mean of the reported cells only; not ranked): {}.",
+                partial.join(", ")
+            ));
         }
-        let extra: Vec<String> = self.layout.extra_tasks().iter().map(|t| format!("{} ({})", t.abbr, t.name)).collect();
+        let extra: Vec<String> = self
+            .layout
+            .extra_tasks()
+            .iter()
+            .map(|t| format!("{} ({})", t.abbr, t.name))
+            .collect();
         if !extra.is_empty() {
-            notes.push(format!("Tasks registered here that the paper's Table 1 lacks (not part of Avg.): {}.", extra.join(", ")));
+            notes.push(format!(
+                "Tasks registered here that the paper's Table 1 lacks (not part of Avg.): {}.",
+                extra.join(", ")
+            ));
         }
         let seeded: Vec<&Row> = self.rows.iter().filter(|r| r.has_seeds()).collect();
         if !seeded.is_empty() {
@@ -375,7 +418,10 @@ impl Table {
                 "a ± b: mean ± sample standard deviation (n − 1) of the per-seed success rates of runs that differ only in the seed; Avg. is the mean over tasks of the per-task means, its ± the sample standard deviation over seeds of the per-seed averages over tasks (given only when every task of the row has the same seeds)."
                     .to_string(),
             );
-            let described: Vec<String> = seeded.iter().map(|r| format!("{} ({})", r.method, self.seed_list(r))).collect();
+            let described: Vec<String> = seeded
+                .iter()
+                .map(|r| format!("{} ({})", r.method, self.seed_list(r)))
+                .collect();
             notes.push(format!("Seeds: {}.", described.join("; ")));
         }
         if self.rows.iter().any(|r| r.kind == RowKind::Reference) {
@@ -391,13 +437,27 @@ impl Table {
     /// The seeds of a row's cells: `seeds 11, 12, 13` when every task has the same ones, else per task
     /// (`LB: 11, 12 / PB: 11`); an unknown seed is `?`.
     fn seed_list(&self, r: &Row) -> String {
-        let show = |v: &[SeedValue]| v.iter().map(|s| s.seed.map_or("?".to_string(), |x| x.to_string())).collect::<Vec<_>>().join(", ");
-        let cells: Vec<(usize, &Vec<SeedValue>)> = r.seeds.iter().enumerate().filter(|(_, v)| !v.is_empty()).collect();
+        let show = |v: &[SeedValue]| {
+            v.iter()
+                .map(|s| s.seed.map_or("?".to_string(), |x| x.to_string()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let cells: Vec<(usize, &Vec<SeedValue>)> = r
+            .seeds
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| !v.is_empty())
+            .collect();
         let first = cells.first().map(|(_, v)| show(v)).unwrap_or_default();
         if cells.iter().all(|(_, v)| show(v) == first) {
             format!("seeds {first}")
         } else {
-            cells.iter().map(|(t, v)| format!("{}: {}", self.layout.tasks()[*t].abbr, show(v))).collect::<Vec<_>>().join(" / ")
+            cells
+                .iter()
+                .map(|(t, v)| format!("{}: {}", self.layout.tasks()[*t].abbr, show(v)))
+                .collect::<Vec<_>>()
+                .join(" / ")
         }
     }
 }
@@ -410,7 +470,11 @@ fn rank(rows: &mut [Row]) {
     };
     for col in 0..ncols {
         let eligible = |r: &Row| r.kind != RowKind::Reference && (col > 0 || r.is_full());
-        let mut distinct: Vec<i64> = rows.iter().filter(|r| eligible(r)).filter_map(|r| r.value_tenths(col)).collect();
+        let mut distinct: Vec<i64> = rows
+            .iter()
+            .filter(|r| eligible(r))
+            .filter_map(|r| r.value_tenths(col))
+            .collect();
         distinct.sort_unstable_by(|a, b| b.cmp(a));
         distinct.dedup();
         for r in rows.iter_mut() {

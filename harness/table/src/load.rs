@@ -41,7 +41,11 @@ pub struct MeasuredCell {
 pub fn load_measured(layout: &Layout, paths: &[PathBuf]) -> Result<Vec<MeasuredCell>> {
     let mut cells = Vec::new();
     for p in paths {
-        let file = if p.is_dir() { p.join("summary.json") } else { p.clone() };
+        let file = if p.is_dir() {
+            p.join("summary.json")
+        } else {
+            p.clone()
+        };
         let text = fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
         let parse = || -> Result<RunAllSummary> {
             // Only the presence of `tasks` is looked at untyped, to pick the type;
@@ -51,7 +55,11 @@ pub fn load_measured(layout: &Layout, paths: &[PathBuf]) -> Result<Vec<MeasuredC
             Ok(if v.get("tasks").is_some() {
                 serde_json::from_value(v)?
             } else {
-                RunAllSummary { policy: String::new(), label: String::new(), tasks: vec![serde_json::from_value(v)?] }
+                RunAllSummary {
+                    policy: String::new(),
+                    label: String::new(),
+                    tasks: vec![serde_json::from_value(v)?],
+                }
             })
         };
         let all = parse().with_context(|| format!("parsing {}", file.display()))?;
@@ -64,12 +72,22 @@ pub fn load_measured(layout: &Layout, paths: &[PathBuf]) -> Result<Vec<MeasuredC
 }
 
 fn cell(layout: &Layout, s: &Summary, parent: &RunAllSummary, file: &Path) -> Result<MeasuredCell> {
-    let abbr = layout.task_abbr(&s.task).ok_or_else(|| unknown_task(layout, file, &s.task))?;
-    ensure!(s.task_abbr.is_empty() || s.task_abbr == abbr, "{}: task {} is {abbr}, not {}", file.display(), s.task, s.task_abbr);
+    let abbr = layout
+        .task_abbr(&s.task)
+        .ok_or_else(|| unknown_task(layout, file, &s.task))?;
+    ensure!(
+        s.task_abbr.is_empty() || s.task_abbr == abbr,
+        "{}: task {} is {abbr}, not {}",
+        file.display(),
+        s.task,
+        s.task_abbr
+    );
     let first = |names: [&String; 2]| names.into_iter().find(|n| !n.is_empty()).cloned();
     let policy = first([&s.policy, &parent.policy]);
     // A label is a display-name override, so any label beats any policy name.
-    let method = first([&s.label, &parent.label]).or_else(|| policy.clone()).ok_or_else(|| anyhow!("{}: {}: no label or policy", file.display(), s.task))?;
+    let method = first([&s.label, &parent.label])
+        .or_else(|| policy.clone())
+        .ok_or_else(|| anyhow!("{}: {}: no label or policy", file.display(), s.task))?;
     let n = s.episodes;
     ensure!(n > 0, "{}: {}: no episodes", file.display(), s.task);
     ensure!(
@@ -93,5 +111,9 @@ fn cell(layout: &Layout, s: &Summary, parent: &RunAllSummary, file: &Path) -> Re
 }
 
 pub(crate) fn unknown_task(layout: &Layout, file: &Path, name: &str) -> anyhow::Error {
-    anyhow!("{}: unknown task '{name}'; valid names: {}", file.display(), layout.valid_names())
+    anyhow!(
+        "{}: unknown task '{name}'; valid names: {}",
+        file.display(),
+        layout.valid_names()
+    )
 }

@@ -107,7 +107,11 @@ impl Table {
         let columns = self.layout.columns();
         for (h, cols) in self.layout.groups().iter().enumerate() {
             if h > 0 {
-                out.push_str(if f == Format::Latex { "\n\\vspace{4pt}\n\n" } else { "\n" });
+                out.push_str(if f == Format::Latex {
+                    "\n\\vspace{4pt}\n\n"
+                } else {
+                    "\n"
+                });
             }
             let n = cols.len();
             let mut header = vec!["Method".to_string(), "Category".to_string()];
@@ -118,7 +122,10 @@ impl Table {
                     out.push_str(&format!("|:---|:---|{}\n", "---:|".repeat(n)));
                 }
                 Format::Latex => {
-                    out.push_str(&format!("\\begin{{tabular}}{{@{{}}ll{}@{{}}}}\n\\toprule\n", "c".repeat(n)));
+                    out.push_str(&format!(
+                        "\\begin{{tabular}}{{@{{}}ll{}@{{}}}}\n\\toprule\n",
+                        "c".repeat(n)
+                    ));
                     out.push_str(&f.line(&header));
                     out.push_str("\\midrule\n");
                 }
@@ -130,7 +137,11 @@ impl Table {
                     out.push_str("\\midrule\n");
                 }
                 prev = Some(&row.category);
-                let category = if new_group || f == Format::Markdown { f.escape(&row.category) } else { String::new() };
+                let category = if new_group || f == Format::Markdown {
+                    f.escape(&row.category)
+                } else {
+                    String::new()
+                };
                 let mut cells = vec![f.escape(&row.method), category];
                 cells.extend(cols.iter().map(|&c| self.cell_text(row, c, f)));
                 out.push_str(&f.line(&cells));
@@ -142,7 +153,10 @@ impl Table {
         for note in self.notes() {
             match f {
                 Format::Markdown => out.push_str(&format!("\n{}\n", f.escape(&note))),
-                Format::Latex => out.push_str(&format!("\n\\par\\smallskip\\noindent{{\\footnotesize {}}}\n", f.escape(&note))),
+                Format::Latex => out.push_str(&format!(
+                    "\n\\par\\smallskip\\noindent{{\\footnotesize {}}}\n",
+                    f.escape(&note)
+                )),
             }
         }
         out
@@ -171,18 +185,39 @@ impl Table {
             f.extend(r.tenths.iter().map(|t| t.map(fmt_tenths).unwrap_or_default()));
             f.push(r.source.clone());
             f.push(r.avg_cited.map(|a| fmt_tenths(to_tenths(a))).unwrap_or_default());
-            let eps: Vec<String> = tasks.iter().zip(&r.episodes).filter_map(|(t, e)| e.map(|e| format!("{}:{e}", t.abbr))).collect();
+            let eps: Vec<String> = tasks
+                .iter()
+                .zip(&r.episodes)
+                .filter_map(|(t, e)| e.map(|e| format!("{}:{e}", t.abbr)))
+                .collect();
             f.push(eps.join(";"));
             f.push(r.std(0).map(|sd| fmt_tenths(to_tenths(sd))).unwrap_or_default());
-            let stds: Vec<String> = tasks.iter().enumerate().filter_map(|(i, t)| r.std(i + 1).map(|sd| format!("{}:{}", t.abbr, fmt_tenths(to_tenths(sd))))).collect();
+            let stds: Vec<String> = tasks
+                .iter()
+                .enumerate()
+                .filter_map(|(i, t)| {
+                    r.std(i + 1)
+                        .map(|sd| format!("{}:{}", t.abbr, fmt_tenths(to_tenths(sd))))
+                })
+                .collect();
             f.push(stds.join(";"));
             let runs: Vec<String> = tasks
                 .iter()
                 .enumerate()
                 .filter(|(i, _)| !r.seeds(i + 1).is_empty())
                 .map(|(i, t)| {
-                    let each: Vec<String> =
-                        r.seeds(i + 1).iter().map(|v| format!("{}={}/{}", v.seed.map_or("?".into(), |s| s.to_string()), fmt_tenths(to_tenths(v.pct)), v.episodes)).collect();
+                    let each: Vec<String> = r
+                        .seeds(i + 1)
+                        .iter()
+                        .map(|v| {
+                            format!(
+                                "{}={}/{}",
+                                v.seed.map_or("?".into(), |s| s.to_string()),
+                                fmt_tenths(to_tenths(v.pct)),
+                                v.episodes
+                            )
+                        })
+                        .collect();
                     format!("{}:{}", t.abbr, each.join(","))
                 })
                 .collect();
@@ -198,7 +233,8 @@ impl Table {
 impl Table {
     /// The table as JSON, for machines: every row with its Avg. as shown (and its ± unrounded, with the
     /// per-seed averages it comes from), and per task column its value as shown, ± (unrounded, null for one
-    /// run), episodes and the runs it averages (seed, exact success %, episodes, summary path); then the notes.
+    /// run), episodes and the runs it averages (seed, exact success %, episodes, summary path); then the
+    /// notes.
     pub fn to_json(&self) -> String {
         use serde_json::{json, Value};
         let tasks = self.layout.tasks();

@@ -53,13 +53,33 @@ pub fn seed_averages(cells: &[&[SeedValue]]) -> Option<Vec<(u64, f64)>> {
             return None;
         }
     }
-    Some(seeds.iter().map(|&seed| (seed, mean(&cells.iter().map(|c| c.iter().find(|v| v.seed == Some(seed)).map_or(0.0, |v| v.pct)).collect::<Vec<_>>()))).collect())
+    Some(
+        seeds
+            .iter()
+            .map(|&seed| {
+                (
+                    seed,
+                    mean(
+                        &cells
+                            .iter()
+                            .map(|c| c.iter().find(|v| v.seed == Some(seed)).map_or(0.0, |v| v.pct))
+                            .collect::<Vec<_>>(),
+                    ),
+                )
+            })
+            .collect(),
+    )
 }
 
 /// Refuses a second run of one row and task unless the two differ in the seed alone: both must record a
 /// seed, the seeds must differ, and their configurations must agree but for [`SEED_FREE_FIELDS`] (a field
 /// that differs is named with both values).
-pub fn check_same_run_but_seed(row: &str, task: &str, a: (Option<u64>, &serde_json::Value, &Path), b: (Option<u64>, &serde_json::Value, &Path)) -> Result<()> {
+pub fn check_same_run_but_seed(
+    row: &str,
+    task: &str,
+    a: (Option<u64>, &serde_json::Value, &Path),
+    b: (Option<u64>, &serde_json::Value, &Path),
+) -> Result<()> {
     let (pa, pb) = (a.2.display(), b.2.display());
     match (a.0, b.0) {
         (Some(x), Some(y)) if x == y => bail!("row '{row}' has task {task} twice with seed {x}: {pa} and {pb}; give each seed once"),
@@ -81,7 +101,14 @@ pub fn check_same_run_but_seed(row: &str, task: &str, a: (Option<u64>, &serde_js
 /// "rlbench"`), leaving out [`SEED_FREE_FIELDS`] at the top level.
 pub fn leaf_diff(a: &serde_json::Value, b: &serde_json::Value, prefix: &str) -> Vec<String> {
     let (Some(oa), Some(ob)) = (a.as_object(), b.as_object()) else {
-        return if a == b { Vec::new() } else { vec![format!("{}: {a} → {b}", if prefix.is_empty() { "config" } else { prefix })] };
+        return if a == b {
+            Vec::new()
+        } else {
+            vec![format!(
+                "{}: {a} → {b}",
+                if prefix.is_empty() { "config" } else { prefix }
+            )]
+        };
     };
     let keys: std::collections::BTreeSet<&String> = oa.keys().chain(ob.keys()).collect();
     let mut out = Vec::new();
@@ -89,11 +116,16 @@ pub fn leaf_diff(a: &serde_json::Value, b: &serde_json::Value, prefix: &str) -> 
         if prefix.is_empty() && SEED_FREE_FIELDS.contains(&k.as_str()) {
             continue;
         }
-        let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let name = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match (oa.get(k), ob.get(k)) {
             (Some(x), Some(y)) if x.is_object() && y.is_object() => out.extend(leaf_diff(x, y, &name)),
             (x, y) if x != y => {
-                let show = |v: Option<&serde_json::Value>| v.map_or_else(|| "absent".to_string(), |v| v.to_string());
+                let show =
+                    |v: Option<&serde_json::Value>| v.map_or_else(|| "absent".to_string(), |v| v.to_string());
                 out.push(format!("{name}: {} → {}", show(x), show(y)));
             }
             _ => {}
@@ -118,13 +150,24 @@ mod tests {
     fn leaf_diff_names_nested_fields_and_ignores_the_seed_and_workers() {
         let a = serde_json::json!({"seed": 1, "workers": 2, "max_keyposes": 25, "control": {"grasp": "physical", "tick_steps": 10}});
         let b = serde_json::json!({"seed": 2, "workers": 1, "max_keyposes": 25, "control": {"grasp": "rlbench", "tick_steps": 10}, "shard": "1/2"});
-        assert_eq!(leaf_diff(&a, &b, ""), ["control.grasp: \"physical\" → \"rlbench\"", "shard: absent → \"1/2\""]);
+        assert_eq!(
+            leaf_diff(&a, &b, ""),
+            [
+                "control.grasp: \"physical\" → \"rlbench\"",
+                "shard: absent → \"1/2\""
+            ]
+        );
         assert!(leaf_diff(&a, &a, "").is_empty());
     }
 
     #[test]
     fn seed_averages_need_the_same_seeds_everywhere() {
-        let v = |seed, pct| SeedValue { seed: Some(seed), pct, episodes: 4, source: PathBuf::new() };
+        let v = |seed, pct| SeedValue {
+            seed: Some(seed),
+            pct,
+            episodes: 4,
+            source: PathBuf::new(),
+        };
         let (a, b) = ([v(1, 100.0), v(2, 50.0)], [v(2, 0.0), v(1, 50.0)]);
         assert_eq!(seed_averages(&[&a, &b]), Some(vec![(1, 75.0), (2, 25.0)]));
         let c = [v(1, 100.0), v(3, 50.0)];

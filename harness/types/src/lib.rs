@@ -17,7 +17,13 @@ pub struct RenderSettings {
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        RenderSettings { width: 256, height: 256, shadows: false, reflections: false, multisample: false }
+        RenderSettings {
+            width: 256,
+            height: 256,
+            shadows: false,
+            reflections: false,
+            multisample: false,
+        }
     }
 }
 
@@ -36,7 +42,8 @@ pub struct ControlConfig {
     /// Longest gripper phase.
     pub gripper_s: f64,
     /// The gripper phase ends early, after at least `gripper_min_s`, once every finger that was commanded
-    /// has slowed below `finger_stop_m_s` for two ticks: closed on an object, or fully open or closed. RLBench
+    /// has slowed below `finger_stop_m_s` for two ticks: closed on an object, or fully open or closed.
+    /// RLBench
     /// does the same (it actuates the gripper until its joints stop). A closing gripper stops after about
     /// 0.18 s (lift_tray), so the phase takes about a third of `gripper_s`. 0 disables the early end; the
     /// fields are absent from the configs of runs made before the early end existed, which always took the
@@ -207,10 +214,17 @@ mod tests {
     #[test]
     fn a_config_without_the_half_turn_field_reads_as_the_freedom_it_ran_with() {
         let mut old = serde_json::to_value(ControlConfig::default()).unwrap();
-        assert_eq!(old["half_turn_symmetric"], false, "a new run records that the commanded orientation must be reached");
+        assert_eq!(
+            old["half_turn_symmetric"], false,
+            "a new run records that the commanded orientation must be reached"
+        );
         old.as_object_mut().unwrap().remove("half_turn_symmetric");
         let read: ControlConfig = serde_json::from_value(old).unwrap();
         assert!(read.half_turn_symmetric);
-        assert_ne!(read, ControlConfig::default(), "an old run is a different configuration from a new one");
+        assert_ne!(
+            read,
+            ControlConfig::default(),
+            "an old run is a different configuration from a new one"
+        );
     }
 }

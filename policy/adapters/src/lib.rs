@@ -53,13 +53,19 @@ pub fn is_server_lost(reason: &str) -> bool {
 /// (the next reachable one if that one is down) and keeps one connection.
 pub fn make_external_for_worker(p: &PolicySpec, worker: usize) -> Result<Option<Box<dyn Policy>>, String> {
     if let Some(rest) = p.spec.strip_prefix("python:") {
-        return Ok(Some(Box::new(python::PythonPolicy::load(rest, &p.args, p.timeout)?)));
+        return Ok(Some(Box::new(python::PythonPolicy::load(
+            rest, &p.args, p.timeout,
+        )?)));
     }
     if let Some(urls) = servers(&p.spec)? {
         if urls.len() == 1 {
-            return Ok(Some(Box::new(websocket::WebsocketPolicy::connect(&urls[0], p.timeout)?)));
+            return Ok(Some(Box::new(websocket::WebsocketPolicy::connect(
+                &urls[0], p.timeout,
+            )?)));
         }
-        return Ok(Some(Box::new(websocket::WebsocketPolicy::connect_servers(urls, worker, p.timeout)?)));
+        return Ok(Some(Box::new(websocket::WebsocketPolicy::connect_servers(
+            urls, worker, p.timeout,
+        )?)));
     }
     Ok(None)
 }
@@ -72,8 +78,13 @@ mod tests {
     fn server_lists_parse_and_lost_servers_are_told_from_policy_failures() {
         assert_eq!(servers("oracle").unwrap(), None);
         assert_eq!(servers("ws://a:1").unwrap(), Some(vec!["ws://a:1".to_string()]));
-        assert_eq!(servers("ws://a:1, ws://b:2").unwrap(), Some(vec!["ws://a:1".to_string(), "ws://b:2".to_string()]));
-        assert!(servers("ws://a:1,noop").unwrap_err().contains("`noop` is not a ws:// URL"));
+        assert_eq!(
+            servers("ws://a:1, ws://b:2").unwrap(),
+            Some(vec!["ws://a:1".to_string(), "ws://b:2".to_string()])
+        );
+        assert!(servers("ws://a:1,noop")
+            .unwrap_err()
+            .contains("`noop` is not a ws:// URL"));
         assert!(servers("ws://a:1,ws://a:1").unwrap_err().contains("twice"));
         for lost in [
             "policy error: policy server ws://a:1 unreachable: refused (after 6 attempts)",
@@ -82,7 +93,11 @@ mod tests {
         ] {
             assert!(is_server_lost(lost), "{lost}");
         }
-        for not in ["policy error: policy server error: ValueError: x", "policy error: policy timeout: no answer from ws://a:1 within 1.0 s", "invalid action: NaN"] {
+        for not in [
+            "policy error: policy server error: ValueError: x",
+            "policy error: policy timeout: no answer from ws://a:1 within 1.0 s",
+            "invalid action: NaN",
+        ] {
             assert!(!is_server_lost(not), "{not}");
         }
     }

@@ -66,7 +66,12 @@ pub struct PythonPolicy {
 }
 
 fn glue(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
-    PyModule::from_code(py, &CString::new(GLUE).unwrap(), c"harness_policy_glue.py", c"harness_policy_glue")
+    PyModule::from_code(
+        py,
+        &CString::new(GLUE).unwrap(),
+        c"harness_policy_glue.py",
+        c"harness_policy_glue",
+    )
 }
 
 /// Guesses a Python value for `--policy-arg key=value`: int, float, bool, else the string.
@@ -86,7 +91,10 @@ fn arg_value<'py>(py: Python<'py>, v: &str) -> Bound<'py, PyAny> {
 }
 
 fn describe(py: Python<'_>, glue: &Bound<'_, PyModule>, e: &PyErr) -> String {
-    glue.getattr("describe").and_then(|d| d.call1((e.value(py), e.traceback(py)))).and_then(|s| s.extract::<String>()).unwrap_or_else(|_| e.to_string())
+    glue.getattr("describe")
+        .and_then(|d| d.call1((e.value(py), e.traceback(py))))
+        .and_then(|s| s.extract::<String>())
+        .unwrap_or_else(|_| e.to_string())
 }
 
 impl PythonPolicy {
@@ -95,7 +103,9 @@ impl PythonPolicy {
         let (target, class) = spec
             .rsplit_once(':')
             .filter(|(t, c)| !t.is_empty() && !c.is_empty())
-            .ok_or_else(|| format!("`python:{spec}`: expected python:PATH.py:ClassName or python:module.path:ClassName"))?;
+            .ok_or_else(|| {
+                format!("`python:{spec}`: expected python:PATH.py:ClassName or python:module.path:ClassName")
+            })?;
         if target.ends_with(".py") && !std::path::Path::new(target).is_file() {
             return Err(format!("python policy file {target} does not exist"));
         }
@@ -105,13 +115,21 @@ impl PythonPolicy {
             for (k, v) in args {
                 kwargs.set_item(k, arg_value(py, v)).map_err(|e| e.to_string())?;
             }
-            let obj = g.getattr("load").and_then(|f| f.call1((target, class, kwargs))).map_err(|e| format!("cannot load python policy {spec}: {}", describe(py, &g, &e)))?;
+            let obj = g
+                .getattr("load")
+                .and_then(|f| f.call1((target, class, kwargs)))
+                .map_err(|e| format!("cannot load python policy {spec}: {}", describe(py, &g, &e)))?;
             for m in ["reset", "act"] {
                 if !obj.hasattr(m).unwrap_or(false) {
                     return Err(format!("python policy {spec} has no method `{m}` (it needs reset(task, instruction) and act(obs))"));
                 }
             }
-            Ok(PythonPolicy { spec: spec.into(), obj: obj.unbind(), glue: g.unbind(), timeout })
+            Ok(PythonPolicy {
+                spec: spec.into(),
+                obj: obj.unbind(),
+                glue: g.unbind(),
+                timeout,
+            })
         })
     }
 
@@ -121,28 +139,71 @@ impl PythonPolicy {
         let fields = PyList::empty(py);
         for (key, f) in encode_observation(obs) {
             let item = match f {
-                Field::Array(a) => (key, "array", PyBytes::new(py, &a.data).into_any(), a.dtype.numpy(), a.shape).into_pyobject(py),
-                Field::Str(s) => (key, "value", s.into_pyobject(py).unwrap().into_any(), "", Vec::<usize>::new()).into_pyobject(py),
-                Field::Int(i) => (key, "value", i.into_pyobject(py).unwrap().into_any(), "", Vec::<usize>::new()).into_pyobject(py),
-                Field::StrList(v) => (key, "value", v.into_pyobject(py).unwrap().into_any(), "", Vec::<usize>::new()).into_pyobject(py),
+                Field::Array(a) => (
+                    key,
+                    "array",
+                    PyBytes::new(py, &a.data).into_any(),
+                    a.dtype.numpy(),
+                    a.shape,
+                )
+                    .into_pyobject(py),
+                Field::Str(s) => (
+                    key,
+                    "value",
+                    s.into_pyobject(py).unwrap().into_any(),
+                    "",
+                    Vec::<usize>::new(),
+                )
+                    .into_pyobject(py),
+                Field::Int(i) => (
+                    key,
+                    "value",
+                    i.into_pyobject(py).unwrap().into_any(),
+                    "",
+                    Vec::<usize>::new(),
+                )
+                    .into_pyobject(py),
+                Field::StrList(v) => (
+                    key,
+                    "value",
+                    v.into_pyobject(py).unwrap().into_any(),
+                    "",
+                    Vec::<usize>::new(),
+                )
+                    .into_pyobject(py),
             };
             fields.append(item.map_err(py_err)?).map_err(py_err)?;
         }
-        let obs_dict = g.getattr("obs_dict").and_then(|f| f.call1((fields,))).map_err(py_err)?;
+        let obs_dict = g
+            .getattr("obs_dict")
+            .and_then(|f| f.call1((fields,)))
+            .map_err(py_err)?;
         let t0 = Instant::now();
-        let r = self.obj.bind(py).call_method1("act", (obs_dict,)).map_err(py_err)?;
+        let r = self
+            .obj
+            .bind(py)
+            .call_method1("act", (obs_dict,))
+            .map_err(py_err)?;
         let took = t0.elapsed();
         if took > self.timeout {
-            return Err(PolicyError::Failed(format!("policy timeout: act took {:.1} s, over the --policy-timeout of {:.1} s", took.as_secs_f64(), self.timeout.as_secs_f64())));
+            return Err(PolicyError::Failed(format!(
+                "policy timeout: act took {:.1} s, over the --policy-timeout of {:.1} s",
+                took.as_secs_f64(),
+                self.timeout.as_secs_f64()
+            )));
         }
-        let parsed = g.getattr("parse").and_then(|f| f.call1((r,))).map_err(|e| PolicyError::Failed(format!("invalid action: {}", describe(py, g, &e))))?;
+        let parsed = g
+            .getattr("parse")
+            .and_then(|f| f.call1((r,)))
+            .map_err(|e| PolicyError::Failed(format!("invalid action: {}", describe(py, g, &e))))?;
         let kind: String = parsed.get_item(0).and_then(|k| k.extract()).map_err(py_err)?;
         if kind == "array" {
             let shape: Vec<usize> = parsed.get_item(1).and_then(|v| v.extract()).map_err(py_err)?;
             let values: Vec<f64> = parsed.get_item(2).and_then(|v| v.extract()).map_err(py_err)?;
             action_from_array(&shape, &values)
         } else {
-            let map: std::collections::HashMap<String, (Vec<usize>, Vec<f64>)> = parsed.get_item(1).and_then(|v| v.extract()).map_err(py_err)?;
+            let map: std::collections::HashMap<String, (Vec<usize>, Vec<f64>)> =
+                parsed.get_item(1).and_then(|v| v.extract()).map_err(py_err)?;
             action_from_fields(&|k| map.get(k).cloned())
         }
     }
@@ -153,7 +214,11 @@ impl Policy for PythonPolicy {
         format!("python:{}", self.spec)
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: false, segmentation: false }
+        ObservationNeeds {
+            cameras: true,
+            expert: false,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, ep: &EpisodeInfo) -> Result<(), PolicyError> {
         Python::attach(|py| {
@@ -162,7 +227,9 @@ impl Policy for PythonPolicy {
                 .bind(py)
                 .call_method1("reset", (ep.task.as_str(), ep.instruction.as_str()))
                 .map(|_| ())
-                .map_err(|e| PolicyError::Failed(format!("python policy reset raised {}", describe(py, g, &e))))
+                .map_err(|e| {
+                    PolicyError::Failed(format!("python policy reset raised {}", describe(py, g, &e)))
+                })
         })
     }
     fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {

@@ -50,7 +50,10 @@ fn ndarray(a: Array) -> Value {
         (bin("__ndarray__"), Value::Boolean(true)),
         (bin("data"), Value::Binary(a.data)),
         (bin("dtype"), Value::String(a.dtype.numpy().into())),
-        (bin("shape"), Value::Array(a.shape.iter().map(|&d| Value::from(d as u64)).collect())),
+        (
+            bin("shape"),
+            Value::Array(a.shape.iter().map(|&d| Value::from(d as u64)).collect()),
+        ),
     ])
 }
 
@@ -89,19 +92,31 @@ fn get<'a>(map: &'a [(Value, Value)], name: &str) -> Option<&'a Value> {
 fn numeric(v: &Value) -> Result<(Vec<usize>, Vec<f64>), String> {
     match v {
         Value::Map(m) if get(m, "__ndarray__").is_some() => {
-            let dtype = get(m, "dtype").and_then(|d| d.as_str()).ok_or("ndarray without dtype")?;
+            let dtype = get(m, "dtype")
+                .and_then(|d| d.as_str())
+                .ok_or("ndarray without dtype")?;
             let dtype = DType::from_numpy(dtype).ok_or_else(|| format!("unsupported dtype {dtype}"))?;
-            let shape: Vec<usize> = get(m, "shape").and_then(|s| s.as_array()).ok_or("ndarray without shape")?.iter().map(|d| d.as_u64().unwrap_or(0) as usize).collect();
+            let shape: Vec<usize> = get(m, "shape")
+                .and_then(|s| s.as_array())
+                .ok_or("ndarray without shape")?
+                .iter()
+                .map(|d| d.as_u64().unwrap_or(0) as usize)
+                .collect();
             let data = match get(m, "data") {
                 Some(Value::Binary(b)) => b.clone(),
                 _ => return Err("ndarray without data".into()),
             };
             if data.len() != shape.iter().product::<usize>() * dtype.size() {
-                return Err(format!("ndarray data of {} bytes does not match shape {shape:?} {dtype:?}", data.len()));
+                return Err(format!(
+                    "ndarray data of {} bytes does not match shape {shape:?} {dtype:?}",
+                    data.len()
+                ));
             }
             Ok((shape.clone(), Array { dtype, shape, data }.to_f64()))
         }
-        Value::Map(m) if get(m, "__npgeneric__").is_some() => numeric(get(m, "data").ok_or("npgeneric without data")?),
+        Value::Map(m) if get(m, "__npgeneric__").is_some() => {
+            numeric(get(m, "data").ok_or("npgeneric without data")?)
+        }
         Value::Array(items) => {
             let parts: Vec<(Vec<usize>, Vec<f64>)> = items.iter().map(numeric).collect::<Result<_, _>>()?;
             let inner = parts.first().map(|p| p.0.clone()).unwrap_or_default();
@@ -125,7 +140,11 @@ fn numeric(v: &Value) -> Result<(Vec<usize>, Vec<f64>), String> {
 pub fn decode_action(bytes: &[u8]) -> Result<Action, PolicyError> {
     let bad = |m: String| PolicyError::Failed(format!("invalid action from the policy server: {m}"));
     let v = rmpv::decode::read_value(&mut &bytes[..]).map_err(|e| bad(format!("not msgpack ({e})")))?;
-    let arr = |v: &Value| numeric(v).map_err(bad).and_then(|(s, x)| action_from_array(&s, &x));
+    let arr = |v: &Value| {
+        numeric(v)
+            .map_err(bad)
+            .and_then(|(s, x)| action_from_array(&s, &x))
+    };
     match &v {
         Value::Map(m) if get(m, "__ndarray__").is_none() => {
             if let Some(a) = get(m, "actions").or_else(|| get(m, "action")) {
@@ -141,7 +160,11 @@ fn to_json(v: &Value) -> serde_json::Value {
     match v {
         Value::Nil => serde_json::Value::Null,
         Value::Boolean(b) => (*b).into(),
-        Value::Integer(i) => i.as_i64().map(Into::into).or_else(|| i.as_u64().map(Into::into)).unwrap_or(serde_json::Value::Null),
+        Value::Integer(i) => i
+            .as_i64()
+            .map(Into::into)
+            .or_else(|| i.as_u64().map(Into::into))
+            .unwrap_or(serde_json::Value::Null),
         Value::F32(x) => (*x as f64).into(),
         Value::F64(x) => (*x).into(),
         Value::String(s) => s.as_str().unwrap_or("").into(),
@@ -152,7 +175,14 @@ fn to_json(v: &Value) -> serde_json::Value {
                 return serde_json::json!({ "ndarray_shape": get(m, "shape").map(to_json) });
             }
             m.iter()
-                .map(|(k, v)| (k.as_str().map(String::from).unwrap_or_else(|| String::from_utf8_lossy(k.as_slice().unwrap_or(b"?")).into()), to_json(v)))
+                .map(|(k, v)| {
+                    (
+                        k.as_str()
+                            .map(String::from)
+                            .unwrap_or_else(|| String::from_utf8_lossy(k.as_slice().unwrap_or(b"?")).into()),
+                        to_json(v),
+                    )
+                })
                 .collect::<serde_json::Map<_, _>>()
                 .into()
         }
@@ -164,16 +194,34 @@ impl WebsocketPolicy {
     /// Connects (with backoff) and reads the server's metadata; an unreachable server is an error here,
     /// before any episode runs.
     pub fn connect(url: &str, timeout: Duration) -> Result<WebsocketPolicy, String> {
-        let mut p = WebsocketPolicy { urls: vec![url.into()], current: 0, lost: false, conn: None, timeout, metadata: serde_json::Value::Null };
+        let mut p = WebsocketPolicy {
+            urls: vec![url.into()],
+            current: 0,
+            lost: false,
+            conn: None,
+            timeout,
+            metadata: serde_json::Value::Null,
+        };
         p.ensure_connected().map_err(|e| format!("cannot reach the policy server at {url}: {e} (start the server first, e.g. policy/examples/serve_policy.py)"))?;
         Ok(p)
     }
 
     /// One instance over several servers of the same policy, starting on `urls[first mod S]`, or the next
     /// reachable one in the list when that one is down; an error only when none is reachable.
-    pub fn connect_servers(urls: Vec<String>, first: usize, timeout: Duration) -> Result<WebsocketPolicy, String> {
+    pub fn connect_servers(
+        urls: Vec<String>,
+        first: usize,
+        timeout: Duration,
+    ) -> Result<WebsocketPolicy, String> {
         let n = urls.len();
-        let mut p = WebsocketPolicy { urls, current: first % n.max(1), lost: false, conn: None, timeout, metadata: serde_json::Value::Null };
+        let mut p = WebsocketPolicy {
+            urls,
+            current: first % n.max(1),
+            lost: false,
+            conn: None,
+            timeout,
+            metadata: serde_json::Value::Null,
+        };
         let mut errors = Vec::new();
         for _ in 0..n {
             match p.ensure_connected() {
@@ -193,9 +241,13 @@ impl WebsocketPolicy {
     fn open(&self) -> Result<(Conn, serde_json::Value), String> {
         let (mut ws, _) = tungstenite::connect(self.url()).map_err(|e| e.to_string())?;
         set_timeout(&mut ws, Some(self.timeout));
-        match ws.read().map_err(|e| format!("no metadata from the server: {e}"))? {
+        match ws
+            .read()
+            .map_err(|e| format!("no metadata from the server: {e}"))?
+        {
             Message::Binary(b) => {
-                let v = rmpv::decode::read_value(&mut &b[..]).map_err(|e| format!("metadata is not msgpack: {e}"))?;
+                let v = rmpv::decode::read_value(&mut &b[..])
+                    .map_err(|e| format!("metadata is not msgpack: {e}"))?;
                 Ok((ws, to_json(&v)))
             }
             Message::Text(t) => Err(format!("server error: {t}")),
@@ -227,19 +279,48 @@ impl WebsocketPolicy {
         let conn = self.conn.as_mut().expect("connected");
         let url = &self.urls[self.current];
         if let Err(e) = conn.send(Message::Binary(request.to_vec().into())) {
-            return Err((true, PolicyError::Failed(format!("policy server {url} connection lost: {e}"))));
+            return Err((
+                true,
+                PolicyError::Failed(format!("policy server {url} connection lost: {e}")),
+            ));
         }
         let t0 = Instant::now();
         loop {
             match conn.read() {
                 Ok(Message::Binary(b)) => return decode_action(&b).map_err(|e| (false, e)),
-                Ok(Message::Text(t)) => return Err((false, PolicyError::Failed(format!("policy server error: {}", t.as_str().trim())))),
-                Ok(Message::Ping(_) | Message::Pong(_) | Message::Frame(_)) => continue,
-                Ok(Message::Close(_)) => return Err((true, PolicyError::Failed(format!("policy server {url} closed the connection")))),
-                Err(tungstenite::Error::Io(e)) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
-                    return Err((false, PolicyError::Failed(format!("policy timeout: no answer from {url} within {:.1} s (--policy-timeout)", t0.elapsed().as_secs_f64()))));
+                Ok(Message::Text(t)) => {
+                    return Err((
+                        false,
+                        PolicyError::Failed(format!("policy server error: {}", t.as_str().trim())),
+                    ))
                 }
-                Err(e) => return Err((true, PolicyError::Failed(format!("policy server {url} connection lost: {e}")))),
+                Ok(Message::Ping(_) | Message::Pong(_) | Message::Frame(_)) => continue,
+                Ok(Message::Close(_)) => {
+                    return Err((
+                        true,
+                        PolicyError::Failed(format!("policy server {url} closed the connection")),
+                    ))
+                }
+                Err(tungstenite::Error::Io(e))
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    return Err((
+                        false,
+                        PolicyError::Failed(format!(
+                            "policy timeout: no answer from {url} within {:.1} s (--policy-timeout)",
+                            t0.elapsed().as_secs_f64()
+                        )),
+                    ));
+                }
+                Err(e) => {
+                    return Err((
+                        true,
+                        PolicyError::Failed(format!("policy server {url} connection lost: {e}")),
+                    ))
+                }
             }
         }
     }
@@ -268,7 +349,10 @@ const CLOSE_TIMEOUT: Duration = Duration::from_secs(2);
 /// Whether a failure reason is one of this client's lost-server failures (`policy server URL unreachable`,
 /// `… connection lost`, `… closed the connection`), not an answer of the policy.
 pub fn is_connection_failure(reason: &str) -> bool {
-    reason.contains("policy server ") && (reason.contains(" unreachable: ") || reason.contains(" connection lost: ") || reason.ends_with(" closed the connection"))
+    reason.contains("policy server ")
+        && (reason.contains(" unreachable: ")
+            || reason.contains(" connection lost: ")
+            || reason.ends_with(" closed the connection"))
 }
 
 impl Drop for WebsocketPolicy {
@@ -291,7 +375,11 @@ impl Policy for WebsocketPolicy {
         self.url().to_string()
     }
     fn needs(&self) -> ObservationNeeds {
-        ObservationNeeds { cameras: true, expert: false, segmentation: false }
+        ObservationNeeds {
+            cameras: true,
+            expert: false,
+            segmentation: false,
+        }
     }
     fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
         if std::mem::take(&mut self.lost) {
@@ -308,13 +396,17 @@ impl Policy for WebsocketPolicy {
         for attempt in 0..2 {
             if let Err(e) = self.ensure_connected() {
                 self.lost = true;
-                return Err(PolicyError::Failed(format!("policy server {} unreachable: {e}", self.url())));
+                return Err(PolicyError::Failed(format!(
+                    "policy server {} unreachable: {e}",
+                    self.url()
+                )));
             }
             match self.round_trip(&request) {
                 Ok(a) => return Ok(a),
                 Err((broken, e)) => {
                     // After a timeout or a broken connection the stream may still deliver a stale answer:
-                    // start the next request on a fresh connection (ending this one with a close frame when the
+                    // start the next request on a fresh connection (ending this one with a close frame when
+                    // the
                     // server is still there to receive it).
                     if let Some(ws) = self.conn.take() {
                         close_gracefully(ws);

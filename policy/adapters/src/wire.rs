@@ -51,7 +51,11 @@ pub struct Array {
 impl Array {
     /// Concatenates the raw bytes of per-camera slices: one memcpy each (the wire format is little-endian,
     /// as are the machines this runs on).
-    fn concat<'a, T: bytemuck::Pod>(dtype: DType, shape: Vec<usize>, parts: impl Iterator<Item = &'a [T]>) -> Array {
+    fn concat<'a, T: bytemuck::Pod>(
+        dtype: DType,
+        shape: Vec<usize>,
+        parts: impl Iterator<Item = &'a [T]>,
+    ) -> Array {
         let mut data = Vec::with_capacity(shape.iter().product::<usize>() * dtype.size());
         parts.for_each(|p| data.extend_from_slice(bytemuck::cast_slice(p)));
         Array { dtype, shape, data }
@@ -91,14 +95,56 @@ pub fn encode_observation(obs: &Observation) -> Vec<(String, Field)> {
     let v = obs.cameras.len();
     let (h, w) = obs.cameras.first().map(|c| (c.height, c.width)).unwrap_or((0, 0));
     let cams = &obs.cameras;
-    let proprio: Vec<f64> = obs.proprio.iter().flat_map(|t| t.iter().flat_map(|a| a.to_vec8())).collect();
+    let proprio: Vec<f64> = obs
+        .proprio
+        .iter()
+        .flat_map(|t| t.iter().flat_map(|a| a.to_vec8()))
+        .collect();
     let fixed = vec![
-        ("rgb", Field::Array(Array::concat(DType::U8, vec![v, h, w, 3], cams.iter().map(|c| c.rgb.as_slice())))),
-        ("depth", Field::Array(Array::concat(DType::F32, vec![v, h, w], cams.iter().map(|c| c.depth.as_slice())))),
-        ("pcd", Field::Array(Array::concat(DType::F32, vec![v, h, w, 3], cams.iter().map(|c| c.point_cloud.as_slice())))),
-        ("intrinsics", Field::Array(Array::concat(DType::F64, vec![v, 3, 3], cams.iter().map(|c| c.intrinsics.as_slice())))),
-        ("extrinsics", Field::Array(Array::concat(DType::F64, vec![v, 4, 4], cams.iter().map(|c| c.extrinsics.as_slice())))),
-        ("camera_names", Field::StrList(cams.iter().map(|c| c.name.clone()).collect())),
+        (
+            "rgb",
+            Field::Array(Array::concat(
+                DType::U8,
+                vec![v, h, w, 3],
+                cams.iter().map(|c| c.rgb.as_slice()),
+            )),
+        ),
+        (
+            "depth",
+            Field::Array(Array::concat(
+                DType::F32,
+                vec![v, h, w],
+                cams.iter().map(|c| c.depth.as_slice()),
+            )),
+        ),
+        (
+            "pcd",
+            Field::Array(Array::concat(
+                DType::F32,
+                vec![v, h, w, 3],
+                cams.iter().map(|c| c.point_cloud.as_slice()),
+            )),
+        ),
+        (
+            "intrinsics",
+            Field::Array(Array::concat(
+                DType::F64,
+                vec![v, 3, 3],
+                cams.iter().map(|c| c.intrinsics.as_slice()),
+            )),
+        ),
+        (
+            "extrinsics",
+            Field::Array(Array::concat(
+                DType::F64,
+                vec![v, 4, 4],
+                cams.iter().map(|c| c.extrinsics.as_slice()),
+            )),
+        ),
+        (
+            "camera_names",
+            Field::StrList(cams.iter().map(|c| c.name.clone()).collect()),
+        ),
         ("proprio", Field::Array(Array::f64(vec![3, 2, 8], &proprio))),
         ("instruction", Field::Str(obs.instruction.clone())),
         ("task", Field::Str(obs.task.clone())),
@@ -123,10 +169,24 @@ pub fn encode_observation(obs: &Observation) -> Vec<(String, Field)> {
                 None => data.resize(data.len() + h * w, 0),
             }
         }
-        out.push((format!("mask_{name}"), Field::Array(Array { dtype: DType::U8, shape: vec![v, h, w], data })));
+        out.push((
+            format!("mask_{name}"),
+            Field::Array(Array {
+                dtype: DType::U8,
+                shape: vec![v, h, w],
+                data,
+            }),
+        ));
     }
     if cams.iter().all(|c| !c.segmentation.is_empty()) && v > 0 {
-        out.push(("segmentation".into(), Field::Array(Array::concat(DType::I32, vec![v, h, w], cams.iter().map(|c| c.segmentation.as_slice())))));
+        out.push((
+            "segmentation".into(),
+            Field::Array(Array::concat(
+                DType::I32,
+                vec![v, h, w],
+                cams.iter().map(|c| c.segmentation.as_slice()),
+            )),
+        ));
     }
     out
 }
@@ -152,15 +212,30 @@ pub fn action_from_array(shape: &[usize], values: &[f64]) -> Result<Action, Poli
     let row = |r: usize| -> Result<ArmKeypose, PolicyError> {
         let v = &values[r * cols..(r + 1) * cols];
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(bad(format!("non-finite value {} at [{r}, {i}] ({} arm)", v[i], ["left", "right"][r])));
+            return Err(bad(format!(
+                "non-finite value {} at [{r}, {i}] ({} arm)",
+                v[i],
+                ["left", "right"][r]
+            )));
         }
         let q = [v[3], v[4], v[5], v[6]];
         if q.iter().map(|x| x * x).sum::<f64>().sqrt() < QUAT_NORM_MIN {
-            return Err(bad(format!("zero quaternion for the {} arm", ["left", "right"][r])));
+            return Err(bad(format!(
+                "zero quaternion for the {} arm",
+                ["left", "right"][r]
+            )));
         }
-        Ok(ArmKeypose { position: [v[0], v[1], v[2]], quat_xyzw: q, gripper_open: v[7] > 0.5, ignore_collisions: cols == 9 && v[8] > 0.5 })
+        Ok(ArmKeypose {
+            position: [v[0], v[1], v[2]],
+            quat_xyzw: q,
+            gripper_open: v[7] > 0.5,
+            ignore_collisions: cols == 9 && v[8] > 0.5,
+        })
     };
-    Ok(Action { left: row(0)?, right: row(1)? })
+    Ok(Action {
+        left: row(0)?,
+        right: row(1)?,
+    })
 }
 
 /// Parses the named-field form: `position` (2,3), `quat_xyzw` (2,4), `gripper_open` (2,), optional
@@ -172,12 +247,17 @@ pub fn action_from_fields(get: &FieldLookup<'_>) -> Result<Action, PolicyError> 
     let field = |name: &str, n: usize| -> Result<Option<Vec<f64>>, PolicyError> {
         match get(name) {
             None => Ok(None),
-            Some((shape, v)) if v.len() == 2 * n && (shape == [2, n] || (n == 1 && shape == [2])) => Ok(Some(v)),
-            Some((shape, _)) => Err(bad(format!("field `{name}` must have shape (2, {n}) for (left, right), got {shape:?}"))),
+            Some((shape, v)) if v.len() == 2 * n && (shape == [2, n] || (n == 1 && shape == [2])) => {
+                Ok(Some(v))
+            }
+            Some((shape, _)) => Err(bad(format!(
+                "field `{name}` must have shape (2, {n}) for (left, right), got {shape:?}"
+            ))),
         }
     };
-    let need =
-        |name: &str, n: usize| field(name, n)?.ok_or_else(|| bad(format!("missing field `{name}` (expected position, quat_xyzw, gripper_open[, ignore_collisions], or an array)")));
+    let need = |name: &str, n: usize| {
+        field(name, n)?.ok_or_else(|| bad(format!("missing field `{name}` (expected position, quat_xyzw, gripper_open[, ignore_collisions], or an array)")))
+    };
     let p = need("position", 3)?;
     let q = need("quat_xyzw", 4)?;
     let g = need("gripper_open", 1)?;
@@ -198,7 +278,9 @@ mod tests {
 
     #[test]
     fn arrays_and_fields_parse_alike() {
-        let v = [0.3, 0.2, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.3, -0.2, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let v = [
+            0.3, 0.2, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.3, -0.2, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+        ];
         let a = action_from_array(&[2, 8], &v).unwrap();
         assert!(a.left.gripper_open && !a.right.gripper_open);
         let get = |k: &str| -> Option<(Vec<usize>, Vec<f64>)> {
@@ -215,12 +297,18 @@ mod tests {
     #[test]
     fn bad_actions_have_precise_reasons() {
         let e = action_from_array(&[3, 8], &[0.0; 24]).unwrap_err().to_string();
-        assert!(e.contains("shape (2, 8) or (2, 9)") && e.contains("[3, 8]"), "{e}");
+        assert!(
+            e.contains("shape (2, 8) or (2, 9)") && e.contains("[3, 8]"),
+            "{e}"
+        );
         let mut v = [0.0; 16];
         v[3] = 1.0;
         v[11] = 1.0;
         v[9] = f64::NAN;
         let e = action_from_array(&[2, 8], &v).unwrap_err().to_string();
-        assert!(e.contains("non-finite") && e.contains("[1, 1]") && e.contains("right"), "{e}");
+        assert!(
+            e.contains("non-finite") && e.contains("[1, 1]") && e.contains("right"),
+            "{e}"
+        );
     }
 }

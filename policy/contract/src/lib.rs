@@ -7,7 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Names of the built-in policies (`policy::make_builtin` builds them; keep the two in step): in this crate so
+/// Names of the built-in policies (`policy::make_builtin` builds them; keep the two in step): in this crate
+/// so
 /// that the tables and the adapters can name them without linking the policies and the simulator.
 pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop", "perception"];
 
@@ -81,7 +82,16 @@ impl ArmState {
     pub fn to_vec8(&self) -> [f64; 8] {
         let p = self.position;
         let q = self.quat_xyzw;
-        [p[0], p[1], p[2], q[0], q[1], q[2], q[3], if self.gripper_open { 1.0 } else { 0.0 }]
+        [
+            p[0],
+            p[1],
+            p[2],
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            if self.gripper_open { 1.0 } else { 0.0 },
+        ]
     }
 }
 
@@ -122,7 +132,10 @@ pub struct CameraObservation {
 impl CameraObservation {
     /// The mask a corruption model recorded, by name (see `DepthMask`).
     pub fn mask(&self, name: &str) -> Option<&[bool]> {
-        self.masks.iter().find(|m| m.name == name).map(|m| m.pixels.as_slice())
+        self.masks
+            .iter()
+            .find(|m| m.name == name)
+            .map(|m| m.pixels.as_slice())
     }
 
     /// Back-projects `depth` through the intrinsics and extrinsics into world-frame points.
@@ -139,15 +152,25 @@ impl CameraObservation {
         // per pixel one more column step, so each point costs three multiply-adds.
         let col = |j: usize| [t[0][j], t[1][j], t[2][j]];
         let (rx, ry, rz) = (col(0), col(1), col(2));
-        let steps: Vec<[f64; 3]> = (0..self.width).map(|u| rx.map(|r| r * (u as f64 - cx) / fx)).collect();
+        let steps: Vec<[f64; 3]> = (0..self.width)
+            .map(|u| rx.map(|r| r * (u as f64 - cx) / fx))
+            .collect();
         for v in 0..self.height {
             let b = (v as f64 - cy) / fy;
             let base: [f64; 3] = std::array::from_fn(|i| ry[i] * b + rz[i]);
             let row = &self.depth[v * self.width..(v + 1) * self.width];
-            for ((&zf, p), s) in row.iter().zip(&mut out[v * self.width..(v + 1) * self.width]).zip(&steps) {
+            for ((&zf, p), s) in row
+                .iter()
+                .zip(&mut out[v * self.width..(v + 1) * self.width])
+                .zip(&steps)
+            {
                 let z = zf as f64;
                 if z > 0.0 && z.is_finite() {
-                    *p = [(z * (base[0] + s[0]) + t[0][3]) as f32, (z * (base[1] + s[1]) + t[1][3]) as f32, (z * (base[2] + s[2]) + t[2][3]) as f32];
+                    *p = [
+                        (z * (base[0] + s[0]) + t[0][3]) as f32,
+                        (z * (base[1] + s[1]) + t[1][3]) as f32,
+                        (z * (base[2] + s[2]) + t[2][3]) as f32,
+                    ];
                 }
             }
         }
@@ -208,7 +231,10 @@ impl PolicyError {
     /// The error a failure reason was written from (its `Display`), so that a replay ends an episode with the
     /// reason the record holds; a reason of no policy error's form is `Failed` with that text.
     pub fn from_reason(reason: &str) -> PolicyError {
-        match (reason.strip_prefix("policy stopped: "), reason.strip_prefix("policy error: ")) {
+        match (
+            reason.strip_prefix("policy stopped: "),
+            reason.strip_prefix("policy error: "),
+        ) {
             (Some(r), _) => PolicyError::Stop(r.to_string()),
             (_, Some(r)) => PolicyError::Failed(r.to_string()),
             _ => PolicyError::Failed(reason.to_string()),

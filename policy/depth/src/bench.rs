@@ -2,7 +2,8 @@
 //! each repair method over a set of views (the harness feeds real renders along expert episodes; any views
 //! do), one thread. A model is timed through `corrupt_view`, so its cost includes the stage's fixed work
 //! (copying the clean depth, recording masks, recomputing the point cloud); the `(stage overhead)` row is
-//! that fixed work alone (an empty model list is skipped, so it is measured with a hole rate of 0). Costs are reported as wall time and as this thread's CPU time: on a
+//! that fixed work alone (an empty model list is skipped, so it is measured with a hole rate of 0). Costs are
+//! reported as wall time and as this thread's CPU time: on a
 //! shared machine the wall time includes waiting for a core, the CPU time is the one-core cost.
 
 use crate::corrupt::{corrupt_view, MaterialTags, Spec};
@@ -27,7 +28,10 @@ pub const BENCH_PRESETS: &[&str] = &["paper", "d405", "d435", "realsense"];
 
 /// CPU time consumed by the calling thread, seconds.
 pub fn thread_cpu_s() -> f64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: clock_gettime only writes the timespec it is given.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     if rc != 0 {
@@ -62,7 +66,11 @@ pub struct DepthBench {
 }
 
 /// Mean wall and CPU milliseconds of `f` over every view, `reps` times.
-fn per_view(views: &[CameraObservation], reps: usize, mut f: impl FnMut(usize, usize, &CameraObservation) -> Result<(f64, f64)>) -> Result<(f64, f64)> {
+fn per_view(
+    views: &[CameraObservation],
+    reps: usize,
+    mut f: impl FnMut(usize, usize, &CameraObservation) -> Result<(f64, f64)>,
+) -> Result<(f64, f64)> {
     let (mut wall, mut cpu) = (0.0, 0.0);
     for r in 0..reps {
         for (i, v) in views.iter().enumerate() {
@@ -79,10 +87,23 @@ fn per_view(views: &[CameraObservation], reps: usize, mut f: impl FnMut(usize, u
 /// camera, model)`. The repairs run on the views as corrupted with `rep` 0.
 pub type BenchSeeds<'a> = dyn Fn(u64, u64, &str, &str) -> u64 + 'a;
 
-fn time_corruption(views: &[CameraObservation], spec: &Spec, tags: &MaterialTags, reps: usize, seeds: &BenchSeeds<'_>) -> Result<(f64, f64)> {
+fn time_corruption(
+    views: &[CameraObservation],
+    spec: &Spec,
+    tags: &MaterialTags,
+    reps: usize,
+    seeds: &BenchSeeds<'_>,
+) -> Result<(f64, f64)> {
     per_view(views, reps, |r, i, v| {
         let mut view = v.clone();
-        let (res, w, c) = timed(|| corrupt_view(&mut view, spec.models_for(&v.name), &|cam, model| seeds(r as u64, i as u64, cam, model), tags));
+        let (res, w, c) = timed(|| {
+            corrupt_view(
+                &mut view,
+                spec.models_for(&v.name),
+                &|cam, model| seeds(r as u64, i as u64, cam, model),
+                tags,
+            )
+        });
         res.map(|_| (w, c))
     })
 }
@@ -90,15 +111,31 @@ fn time_corruption(views: &[CameraObservation], spec: &Spec, tags: &MaterialTags
 /// Times every model of `BENCH_MODELS`, every preset of `BENCH_PRESETS` and every repair method over `views`
 /// (clean renders with segmentation, for the material model), `reps` times; the repairs run on the views
 /// corrupted by `repair_input`. `valid_cameras` are the names a spec's camera patterns may use.
-pub fn run_depth_bench(views: &[CameraObservation], tags: &MaterialTags, valid_cameras: &[&str], reps: usize, repair_input: &Spec, seeds: &BenchSeeds<'_>) -> Result<DepthBench> {
+pub fn run_depth_bench(
+    views: &[CameraObservation],
+    tags: &MaterialTags,
+    valid_cameras: &[&str],
+    reps: usize,
+    repair_input: &Spec,
+    seeds: &BenchSeeds<'_>,
+) -> Result<DepthBench> {
     anyhow::ensure!(!views.is_empty(), "no views were rendered");
     let mut rows = Vec::new();
     for (kind, list) in [("model", BENCH_MODELS), ("preset", BENCH_PRESETS)] {
         for text in list.iter() {
             let spec = Spec::parse(text, valid_cameras)?;
-            let name = if *text == "holes:0" { "(stage overhead)".to_string() } else { text.to_string() };
+            let name = if *text == "holes:0" {
+                "(stage overhead)".to_string()
+            } else {
+                text.to_string()
+            };
             let (wall_ms_per_view, cpu_ms_per_view) = time_corruption(views, &spec, tags, reps, seeds)?;
-            rows.push(BenchRow { kind, name, wall_ms_per_view, cpu_ms_per_view });
+            rows.push(BenchRow {
+                kind,
+                name,
+                wall_ms_per_view,
+                cpu_ms_per_view,
+            });
         }
     }
     // Repairs run on corrupted views, as a policy would get them.
@@ -111,14 +148,33 @@ pub fn run_depth_bench(views: &[CameraObservation], tags: &MaterialTags, valid_c
         let method = Repair::parse(name).map_err(anyhow::Error::msg)?;
         let (wall_ms_per_view, cpu_ms_per_view) = per_view(&corrupted, reps, |_, _, v| {
             let invalid: Vec<bool> = v.depth.iter().map(|&z| z <= 0.0).collect();
-            let input = RepairInput { width: v.width, height: v.height, depth: &v.depth, rgb: &v.rgb, invalid: &invalid };
+            let input = RepairInput {
+                width: v.width,
+                height: v.height,
+                depth: &v.depth,
+                rgb: &v.rgb,
+                invalid: &invalid,
+            };
             let (out, w, c) = timed(|| method.repair(&input));
             std::hint::black_box(out);
             Ok((w, c))
         })?;
-        rows.push(BenchRow { kind: "repair", name: name.to_string(), wall_ms_per_view, cpu_ms_per_view });
+        rows.push(BenchRow {
+            kind: "repair",
+            name: name.to_string(),
+            wall_ms_per_view,
+            cpu_ms_per_view,
+        });
     }
-    Ok(DepthBench { source: String::new(), views: views.len(), reps, width: views[0].width, height: views[0].height, repair_input: repair_input.text.clone(), rows })
+    Ok(DepthBench {
+        source: String::new(),
+        views: views.len(),
+        reps,
+        width: views[0].width,
+        height: views[0].height,
+        repair_input: repair_input.text.clone(),
+        rows,
+    })
 }
 
 impl DepthBench {
@@ -127,9 +183,15 @@ impl DepthBench {
             "bench-depth: {} views of {}×{} px ({}), {} repetitions, one thread; repairs on `{}`-corrupted views",
             self.views, self.width, self.height, self.source, self.reps, self.repair_input
         );
-        println!("  {:<8} {:<44} {:>12} {:>12}", "kind", "name", "CPU ms/view", "wall ms/view");
+        println!(
+            "  {:<8} {:<44} {:>12} {:>12}",
+            "kind", "name", "CPU ms/view", "wall ms/view"
+        );
         for r in &self.rows {
-            println!("  {:<8} {:<44} {:>12.3} {:>12.3}", r.kind, r.name, r.cpu_ms_per_view, r.wall_ms_per_view);
+            println!(
+                "  {:<8} {:<44} {:>12.3} {:>12.3}",
+                r.kind, r.name, r.cpu_ms_per_view, r.wall_ms_per_view
+            );
         }
     }
 }

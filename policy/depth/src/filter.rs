@@ -98,14 +98,21 @@ impl<T: Copy> Running<T> {
 /// pixels outside the image ignored.
 pub fn square<T: Copy, E: Extremum<T>>(src: &[T], width: usize, r: usize, e: E) -> Vec<T> {
     let w = width;
-    assert!(w > 0 && src.chunks_exact(w).remainder().is_empty(), "image is not {w} pixels wide");
+    assert!(
+        w > 0 && src.chunks_exact(w).remainder().is_empty(),
+        "image is not {w} pixels wide"
+    );
     let h = src.len() / w;
     if src.is_empty() || r == 0 {
         return src.to_vec();
     }
     let r = r.min(w.max(h)); // a wider window sees the whole image anyway
     let id = e.identity();
-    let mut ext = Running { x: Vec::new(), g: Vec::new(), h: Vec::new() };
+    let mut ext = Running {
+        x: Vec::new(),
+        g: Vec::new(),
+        h: Vec::new(),
+    };
     let mut tmp = vec![id; src.len()];
     for (s, d) in src.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
         ext.run(s, d, r, e);
@@ -114,9 +121,19 @@ pub fn square<T: Copy, E: Extremum<T>>(src: &[T], width: usize, r: usize, e: E) 
     let k = 2 * r + 1;
     let m = h + 2 * r;
     let ident = vec![id; w];
-    let row = |i: usize| if i >= r && i < r + h { &tmp[(i - r) * w..(i - r + 1) * w] } else { &ident[..] };
+    let row = |i: usize| {
+        if i >= r && i < r + h {
+            &tmp[(i - r) * w..(i - r + 1) * w]
+        } else {
+            &ident[..]
+        }
+    };
     let (mut g, mut hh) = (vec![id; m * w], vec![id; m * w]);
-    let combine = |dst: &mut [T], a: &[T], b: &[T]| dst.iter_mut().zip(a.iter().zip(b)).for_each(|(d, (&x, &y))| *d = e.pick(x, y));
+    let combine = |dst: &mut [T], a: &[T], b: &[T]| {
+        dst.iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(d, (&x, &y))| *d = e.pick(x, y))
+    };
     for start in (0..m).step_by(k) {
         let end = (start + k).min(m);
         g[start * w..(start + 1) * w].copy_from_slice(row(start));
@@ -140,7 +157,15 @@ pub fn square<T: Copy, E: Extremum<T>>(src: &[T], width: usize, r: usize, e: E) 
 /// `square` at the one pixel (x, y) of a `width`×`height` image whose pixel j is `value(j)`: for callers that
 /// need the window at a few pixels only (it costs (2r+1)² reads there, where `square` costs a few per pixel
 /// everywhere).
-pub fn at<T: Copy, E: Extremum<T>>(width: usize, height: usize, x: usize, y: usize, r: usize, e: E, value: impl Fn(usize) -> T) -> T {
+pub fn at<T: Copy, E: Extremum<T>>(
+    width: usize,
+    height: usize,
+    x: usize,
+    y: usize,
+    r: usize,
+    e: E,
+    value: impl Fn(usize) -> T,
+) -> T {
     let mut acc = e.identity();
     for yy in y.saturating_sub(r)..=(y + r).min(height - 1) {
         for xx in x.saturating_sub(r)..=(x + r).min(width - 1) {
@@ -180,10 +205,14 @@ pub fn dilate_diamond(src: &[f32], width: usize, r: usize) -> Vec<f32> {
         for y in 0..rows {
             let out = &mut next[y * w..(y + 1) * w];
             if y > 0 {
-                out.iter_mut().zip(&cur[(y - 1) * w..y * w]).for_each(|(o, &a)| *o = o.max(a));
+                out.iter_mut()
+                    .zip(&cur[(y - 1) * w..y * w])
+                    .for_each(|(o, &a)| *o = o.max(a));
             }
             if y + 1 < rows {
-                out.iter_mut().zip(&cur[(y + 1) * w..(y + 2) * w]).for_each(|(o, &b)| *o = o.max(b));
+                out.iter_mut()
+                    .zip(&cur[(y + 1) * w..(y + 2) * w])
+                    .for_each(|(o, &b)| *o = o.max(b));
             }
         }
         std::mem::swap(&mut cur, &mut next);
@@ -196,15 +225,25 @@ mod tests {
     use super::*;
 
     /// The extremum over the window `inside` selects, by brute force.
-    fn brute<T: Copy, E: Extremum<T>>(src: &[T], w: usize, r: i64, inside: &dyn Fn(i64, i64) -> bool, e: E) -> Vec<T> {
+    fn brute<T: Copy, E: Extremum<T>>(
+        src: &[T],
+        w: usize,
+        r: i64,
+        inside: &dyn Fn(i64, i64) -> bool,
+        e: E,
+    ) -> Vec<T> {
         let h = src.len() / w;
         (0..w * h)
             .map(|i| {
                 let (x, y) = ((i % w) as i64, (i / w) as i64);
-                let vals = (-r..=r).flat_map(|dy| (-r..=r).map(move |dx| (dx, dy))).filter(|&(dx, dy)| inside(dx, dy)).filter_map(|(dx, dy)| {
-                    let (xx, yy) = (x + dx, y + dy);
-                    (xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64).then(|| src[yy as usize * w + xx as usize])
-                });
+                let vals = (-r..=r)
+                    .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+                    .filter(|&(dx, dy)| inside(dx, dy))
+                    .filter_map(|(dx, dy)| {
+                        let (xx, yy) = (x + dx, y + dy);
+                        (xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64)
+                            .then(|| src[yy as usize * w + xx as usize])
+                    });
                 vals.fold(e.identity(), |a, b| e.pick(a, b))
             })
             .collect()
@@ -216,18 +255,46 @@ mod tests {
         let src: Vec<f32> = (0..w * h).map(|i| ((i * 7919) % 101) as f32).collect();
         let bits: Vec<bool> = (0..w * h).map(|i| (i * 7919) % 37 == 0).collect();
         for r in [0usize, 1, 2, 3, 7, 40] {
-            assert_eq!(dilate(&src, w, r), brute(&src, w, r as i64, &|_, _| true, Max), "dilate r={r}");
-            assert_eq!(erode(&src, w, r), brute(&src, w, r as i64, &|_, _| true, Min), "erode r={r}");
-            assert_eq!(square(&bits, w, r, Max), brute(&bits, w, r as i64, &|_, _| true, Max), "bool max r={r}");
-            assert_eq!(square(&bits, w, r, Min), brute(&bits, w, r as i64, &|_, _| true, Min), "bool min r={r}");
+            assert_eq!(
+                dilate(&src, w, r),
+                brute(&src, w, r as i64, &|_, _| true, Max),
+                "dilate r={r}"
+            );
+            assert_eq!(
+                erode(&src, w, r),
+                brute(&src, w, r as i64, &|_, _| true, Min),
+                "erode r={r}"
+            );
+            assert_eq!(
+                square(&bits, w, r, Max),
+                brute(&bits, w, r as i64, &|_, _| true, Max),
+                "bool max r={r}"
+            );
+            assert_eq!(
+                square(&bits, w, r, Min),
+                brute(&bits, w, r as i64, &|_, _| true, Min),
+                "bool min r={r}"
+            );
             let (max, min) = (dilate(&src, w, r), erode(&src, w, r));
             for i in 0..w * h {
-                assert_eq!(at(w, h, i % w, i / w, r, Max, |j| src[j]), max[i], "at, max r={r}, pixel {i}");
-                assert_eq!(at(w, h, i % w, i / w, r, Min, |j| src[j]), min[i], "at, min r={r}, pixel {i}");
+                assert_eq!(
+                    at(w, h, i % w, i / w, r, Max, |j| src[j]),
+                    max[i],
+                    "at, max r={r}, pixel {i}"
+                );
+                assert_eq!(
+                    at(w, h, i % w, i / w, r, Min, |j| src[j]),
+                    min[i],
+                    "at, min r={r}, pixel {i}"
+                );
             }
         }
         for r in [1usize, 2, 3] {
-            assert_eq!(dilate_diamond(&src, w, r), brute(&src, w, r as i64, &|dx, dy| dx.abs() + dy.abs() <= r as i64, Max), "diamond r={r}");
+            assert_eq!(
+                dilate_diamond(&src, w, r),
+                brute(&src, w, r as i64, &|dx, dy| dx.abs() + dy.abs() <= r as i64, Max),
+                "diamond r={r}"
+            );
         }
         // One row, one column.
         assert_eq!(dilate(&[1.0, 5.0, 2.0], 3, 1), vec![5.0, 5.0, 5.0]);

@@ -20,4 +20,7 @@ pub mod repair;
 pub mod score;
 pub mod synthetic;
 
-pub use corrupt::{corrupt_view, level_spec, parse_for_run, BlockShape, DepthStage, MaterialTags, Model, Seeds, Spec, Surface, PRESETS, SENSORS};
+pub use corrupt::{
+    corrupt_view, level_spec, parse_for_run, BlockShape, DepthStage, MaterialTags, Model, Seeds, Spec,
+    Surface, PRESETS, SENSORS,
+};

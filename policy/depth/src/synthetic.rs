@@ -61,8 +61,17 @@ pub fn tabletop_view(name: &str, width: usize, height: usize) -> CameraObservati
         rgb,
         depth,
         segmentation,
-        intrinsics: [[f, 0.0, (width as f64 - 1.0) / 2.0], [0.0, f, (height as f64 - 1.0) / 2.0], [0.0, 0.0, 1.0]],
-        extrinsics: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]],
+        intrinsics: [
+            [f, 0.0, (width as f64 - 1.0) / 2.0],
+            [0.0, f, (height as f64 - 1.0) / 2.0],
+            [0.0, 0.0, 1.0],
+        ],
+        extrinsics: [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
         point_cloud: Vec::new(),
         masks: Vec::new(),
     };

@@ -13,7 +13,14 @@ use depth::synthetic::{box_rect, tabletop_view, BOX};
 use depth::{corrupt_view, parse_for_run, BlockShape, DepthStage, MaterialTags, Spec, Surface, PRESETS};
 use rand::SeedableRng;
 
-const CAMERAS: &[&str] = &["front", "wrist_left", "wrist_right", "overhead", "over_shoulder_left", "over_shoulder_right"];
+const CAMERAS: &[&str] = &[
+    "front",
+    "wrist_left",
+    "wrist_right",
+    "overhead",
+    "over_shoulder_left",
+    "over_shoulder_right",
+];
 
 fn spec(s: &str) -> Spec {
     Spec::parse(s, CAMERAS).unwrap()
@@ -36,7 +43,10 @@ fn tagged_view(name: &str) -> (CameraObservation, MaterialTags) {
             *g = 2;
         }
     }
-    (v, MaterialTags::from_geom_materials([None, Some("reflective_metal"), Some("transparent_glass")]))
+    (
+        v,
+        MaterialTags::from_geom_materials([None, Some("reflective_metal"), Some("transparent_glass")]),
+    )
 }
 
 #[test]
@@ -53,13 +63,20 @@ fn hole_rate_matches_the_requested_rate_within_sampling_error() {
                 holes += count(m);
                 pixels += m.len();
                 for (i, &hole) in m.iter().enumerate() {
-                    assert_eq!(c.depth[i] == 0.0, hole || v.depth[i] == 0.0, "depth is 0 exactly on holes (and where nothing was hit)");
+                    assert_eq!(
+                        c.depth[i] == 0.0,
+                        hole || v.depth[i] == 0.0,
+                        "depth is 0 exactly on holes (and where nothing was hit)"
+                    );
                 }
             }
         }
         let measured = holes as f64 / pixels as f64;
         let sigma = (rate * (1.0 - rate) / pixels as f64).sqrt();
-        assert!((measured - rate).abs() < 5.0 * sigma, "rate {rate}: measured {measured} over {pixels} px (σ {sigma})");
+        assert!(
+            (measured - rate).abs() < 5.0 * sigma,
+            "rate {rate}: measured {measured} over {pixels} px (σ {sigma})"
+        );
     }
 }
 
@@ -91,14 +108,23 @@ fn blocks_have_the_requested_count_and_sizes() {
             assert_eq!(blocks.len(), count_req);
             let mask = rasterize(256, 256, &blocks);
             for b in &blocks {
-                assert!(b.x0 + b.width <= 256 && b.y0 + b.height <= 256, "block leaves the image: {b:?}");
-                assert!((size[0]..=size[1]).contains(&b.width) && (size[0]..=size[1]).contains(&b.height), "{b:?}");
+                assert!(
+                    b.x0 + b.width <= 256 && b.y0 + b.height <= 256,
+                    "block leaves the image: {b:?}"
+                );
+                assert!(
+                    (size[0]..=size[1]).contains(&b.width) && (size[0]..=size[1]).contains(&b.height),
+                    "{b:?}"
+                );
                 if shape != BlockShape::Mixed {
                     assert_eq!(b.shape, shape);
                 }
                 // The region's pixels: all inside its box, all in the mask; a rectangle fills its box, a blob
                 // spans at least half of its box each way and covers at least a quarter of it.
-                let px: Vec<(usize, usize)> = (b.y0..b.y0 + b.height).flat_map(|y| (b.x0..b.x0 + b.width).map(move |x| (x, y))).filter(|&(x, y)| b.contains(x, y)).collect();
+                let px: Vec<(usize, usize)> = (b.y0..b.y0 + b.height)
+                    .flat_map(|y| (b.x0..b.x0 + b.width).map(move |x| (x, y)))
+                    .filter(|&(x, y)| b.contains(x, y))
+                    .collect();
                 assert!(px.iter().all(|&(x, y)| mask[y * 256 + x]));
                 let (xs, ys) = (px.iter().map(|p| p.0), px.iter().map(|p| p.1));
                 let span_x = xs.clone().max().unwrap() - xs.min().unwrap() + 1;
@@ -106,19 +132,38 @@ fn blocks_have_the_requested_count_and_sizes() {
                 if b.shape == BlockShape::Rect {
                     assert_eq!(px.len(), b.width * b.height);
                 } else {
-                    assert!(2 * span_x >= b.width && 2 * span_y >= b.height && 4 * px.len() >= b.width * b.height, "{b:?}: {span_x}×{span_y}, {} px", px.len());
+                    assert!(
+                        2 * span_x >= b.width && 2 * span_y >= b.height && 4 * px.len() >= b.width * b.height,
+                        "{b:?}: {span_x}×{span_y}, {} px",
+                        px.len()
+                    );
                     assert!(blob_is_connected(&px), "{b:?} is not contiguous");
                 }
             }
             // The mask is exactly the union of the regions.
-            assert_eq!(count(&mask), (0..256 * 256).filter(|&i| blocks.iter().any(|b| b.contains(i % 256, i / 256))).count());
+            assert_eq!(
+                count(&mask),
+                (0..256 * 256)
+                    .filter(|&i| blocks.iter().any(|b| b.contains(i % 256, i / 256)))
+                    .count()
+            );
         }
     }
-    // Through the spec: the block mask is what the model's own stream, seeded by seeds(camera, "blocks"), draws.
+    // Through the spec: the block mask is what the model's own stream, seeded by seeds(camera, "blocks"),
+    // draws.
     let v = tabletop_view("front", 256, 256);
-    let c = corrupted(&v, &spec("blocks:3x(30-40px):shape=rect"), 9, &MaterialTags::default());
+    let c = corrupted(
+        &v,
+        &spec("blocks:3x(30-40px):shape=rect"),
+        9,
+        &MaterialTags::default(),
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seeds(9)("front", "blocks"));
-    let expected = rasterize(256, 256, &draw_blocks(256, 256, 3, [30, 40], BlockShape::Rect, &mut rng));
+    let expected = rasterize(
+        256,
+        256,
+        &draw_blocks(256, 256, 3, [30, 40], BlockShape::Rect, &mut rng),
+    );
     assert!(c.mask("block").unwrap() == expected.as_slice());
     let n = count(&expected);
     assert!((900..=3 * 1600).contains(&n), "{n} px");
@@ -131,9 +176,16 @@ fn the_same_seeds_give_the_same_corruption_and_other_seeds_another() {
     let a = corrupted(&v, &s, 3, &tags);
     let b = corrupted(&v, &s, 3, &tags);
     assert!(a.masks == b.masks);
-    assert!(a.depth.iter().zip(&b.depth).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(a
+        .depth
+        .iter()
+        .zip(&b.depth)
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
     let names: Vec<&str> = a.masks.iter().map(|m| m.name.as_str()).collect();
-    assert_eq!(names, ["range", "material", "shadow", "edge", "flying", "hole", "block"]);
+    assert_eq!(
+        names,
+        ["range", "material", "shadow", "edge", "flying", "hole", "block"]
+    );
     for other in [4, 5, 6] {
         let c = corrupted(&v, &s, other, &tags);
         assert!(c.mask("hole") != a.mask("hole") && c.mask("block") != a.mask("block"));
@@ -152,10 +204,36 @@ fn the_same_seeds_give_the_same_corruption_and_other_seeds_another() {
     stage.apply(&mut both, &seeds(3)).unwrap();
     for (applied, view) in both.iter().zip([&v, &w]) {
         let direct = corrupted(view, &stage.spec, 3, &tags);
-        assert!(applied.masks == direct.masks && applied.depth.iter().zip(&direct.depth).all(|(x, y)| x.to_bits() == y.to_bits()), "{}", view.name);
-        assert!(applied.point_cloud.iter().zip(&view.point_cloud).all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)), "{}: apply back-projected", view.name);
+        assert!(
+            applied.masks == direct.masks
+                && applied
+                    .depth
+                    .iter()
+                    .zip(&direct.depth)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{}",
+            view.name
+        );
+        assert!(
+            applied
+                .point_cloud
+                .iter()
+                .zip(&view.point_cloud)
+                .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)),
+            "{}: apply back-projected",
+            view.name
+        );
     }
-    assert_eq!(both[1].mask("range").map(count), Some(count(&v.depth.iter().map(|&z| !(0.07..=1.0).contains(&z)).collect::<Vec<_>>())), "wrist cameras get the D405 range");
+    assert_eq!(
+        both[1].mask("range").map(count),
+        Some(count(
+            &v.depth
+                .iter()
+                .map(|&z| !(0.07..=1.0).contains(&z))
+                .collect::<Vec<_>>()
+        )),
+        "wrist cameras get the D405 range"
+    );
 }
 
 #[test]
@@ -182,8 +260,14 @@ fn axial_noise_has_the_standard_deviation_of_the_d4xx_formula() {
         // The formula at the band's middle, as a sanity check of the constants: z²·s/(f·B).
         let mid = (lo + hi) as f64 / 2.0;
         let nominal = mid * mid * 0.08 / (fx as f64 * 0.05);
-        assert!((predicted / nominal - 1.0).abs() < 0.15, "{predicted} vs {nominal}");
-        assert!((measured / predicted - 1.0).abs() < 0.05, "in [{lo}, {hi}) m: σ measured {measured:.6} m, formula {predicted:.6} m ({n} px)");
+        assert!(
+            (predicted / nominal - 1.0).abs() < 0.15,
+            "{predicted} vs {nominal}"
+        );
+        assert!(
+            (measured / predicted - 1.0).abs() < 0.05,
+            "in [{lo}, {hi}) m: σ measured {measured:.6} m, formula {predicted:.6} m ({n} px)"
+        );
     }
 }
 
@@ -193,9 +277,11 @@ fn material_dropout_removes_exactly_the_tagged_geoms_pixels() {
     assert_eq!(tags.geoms(Surface::Reflective), vec![1]);
     assert_eq!(tags.geoms(Surface::Transparent), vec![2]);
     let on = |i: usize, g: i32| v.segmentation[i] == g;
-    for (text, drops_reflective, drops_transparent) in
-        [("material", true, true), ("material:reflective=0:transparent=1", false, true), ("material:reflective=1:transparent=0", true, false)]
-    {
+    for (text, drops_reflective, drops_transparent) in [
+        ("material", true, true),
+        ("material:reflective=0:transparent=1", false, true),
+        ("material:reflective=1:transparent=0", true, false),
+    ] {
         let c = corrupted(&v, &spec(text), 5, &tags);
         let m = c.mask("material").unwrap();
         for (i, &dropped) in m.iter().enumerate() {
@@ -205,18 +291,33 @@ fn material_dropout_removes_exactly_the_tagged_geoms_pixels() {
                 assert_eq!(c.depth[i], 0.0);
                 assert!(c.point_cloud[i][0].is_nan());
             } else {
-                assert_eq!(c.depth[i].to_bits(), v.depth[i].to_bits(), "an untagged pixel changed");
+                assert_eq!(
+                    c.depth[i].to_bits(),
+                    v.depth[i].to_bits(),
+                    "an untagged pixel changed"
+                );
             }
         }
     }
     // A rate between 0 and 1 drops about that share of the tagged pixels.
     let c = corrupted(&v, &spec("material:reflective=0.5:transparent=0"), 5, &tags);
-    let (dropped, tagged) = (count(c.mask("material").unwrap()), (0..v.depth.len()).filter(|&i| on(i, 1)).count());
-    assert!((dropped as f64 / tagged as f64 - 0.5).abs() < 0.05, "{dropped} of {tagged}");
+    let (dropped, tagged) = (
+        count(c.mask("material").unwrap()),
+        (0..v.depth.len()).filter(|&i| on(i, 1)).count(),
+    );
+    assert!(
+        (dropped as f64 / tagged as f64 - 0.5).abs() < 0.05,
+        "{dropped} of {tagged}"
+    );
     // Without segmentation the model cannot run.
     let mut blind = v.clone();
     blind.segmentation.clear();
-    assert!(corrupt_view(&mut blind, spec("material").models_for("front"), &seeds(0), &tags).unwrap_err().to_string().contains("needs segmentation"));
+    assert!(
+        corrupt_view(&mut blind, spec("material").models_for("front"), &seeds(0), &tags)
+            .unwrap_err()
+            .to_string()
+            .contains("needs segmentation")
+    );
 }
 
 #[test]
@@ -241,7 +342,11 @@ fn no_corruption_ever_produces_negative_nan_or_infinite_depth() {
             for (v, tags) in &views {
                 let c = corrupted(v, &s, seed, tags);
                 for (i, &z) in c.depth.iter().enumerate() {
-                    assert!(z.is_finite() && z >= 0.0, "{text} on {}: depth {z} at {i}", v.name);
+                    assert!(
+                        z.is_finite() && z >= 0.0,
+                        "{text} on {}: depth {z} at {i}",
+                        v.name
+                    );
                     let p = c.point_cloud[i];
                     assert_eq!(z == 0.0, p[0].is_nan(), "{text}: point/depth validity disagree");
                     assert!(z == 0.0 || p != [0.0; 3], "{text}: a point at the camera origin");
@@ -263,20 +368,34 @@ fn range_gate_and_edges_act_where_they_should() {
         for (&gated, &z) in m.iter().zip(&v.depth) {
             assert_eq!(gated, !(0.5..=1.2).contains(&z), "{}: pixel at {z} m", v.name);
         }
-        let c = corrupted(&v, &spec("edge:0.05:rel=0:drop=0.5:fly=0.5"), 0, &MaterialTags::default());
+        let c = corrupted(
+            &v,
+            &spec("edge:0.05:rel=0:drop=0.5:fly=0.5"),
+            0,
+            &MaterialTags::default(),
+        );
         let (drop, fly) = (c.mask("edge").unwrap(), c.mask("flying").unwrap());
         assert!(count(drop) > 0 && count(fly) > 0, "{}: no edge pixels", v.name);
         let (w, h) = (v.width, v.height);
         for i in 0..drop.len() {
             let (x, y) = (i % w, i / w);
-            let nb: Vec<f32> = [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (i + w < drop.len()).then(|| i + w)]
-                .into_iter()
-                .flatten()
-                .map(|j| v.depth[j])
-                .collect();
+            let nb: Vec<f32> = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (i + w < drop.len()).then(|| i + w),
+            ]
+            .into_iter()
+            .flatten()
+            .map(|j| v.depth[j])
+            .collect();
             let on_edge = nb.iter().any(|&zj| zj > 0.0 && (zj - v.depth[i]).abs() > 0.05);
             if drop[i] || fly[i] {
-                assert!(on_edge && !(drop[i] && fly[i]), "{}: pixel {i} is not at a discontinuity", v.name);
+                assert!(
+                    on_edge && !(drop[i] && fly[i]),
+                    "{}: pixel {i} is not at a discontinuity",
+                    v.name
+                );
             }
             if fly[i] {
                 let (near, far) = (y.saturating_sub(1)..=(y + 1).min(h - 1))
@@ -284,12 +403,25 @@ fn range_gate_and_edges_act_where_they_should() {
                     .map(|j| v.depth[j])
                     .filter(|&z| z > 0.0)
                     .fold((f32::INFINITY, 0f32), |(a, b), z| (a.min(z), b.max(z)));
-                assert!(c.depth[i] >= near - 1e-6 && c.depth[i] <= far + 1e-6, "flying pixel outside [{near}, {far}]");
+                assert!(
+                    c.depth[i] >= near - 1e-6 && c.depth[i] <= far + 1e-6,
+                    "flying pixel outside [{near}, {far}]"
+                );
             }
         }
         // A wider band reaches further from the discontinuity, never less far.
-        let wide = corrupted(&v, &spec("edge:0.05:rel=0:width=3:drop=1"), 0, &MaterialTags::default());
-        let narrow = corrupted(&v, &spec("edge:0.05:rel=0:width=1:drop=1"), 0, &MaterialTags::default());
+        let wide = corrupted(
+            &v,
+            &spec("edge:0.05:rel=0:width=3:drop=1"),
+            0,
+            &MaterialTags::default(),
+        );
+        let narrow = corrupted(
+            &v,
+            &spec("edge:0.05:rel=0:width=1:drop=1"),
+            0,
+            &MaterialTags::default(),
+        );
         let (wm, nm) = (wide.mask("edge").unwrap(), narrow.mask("edge").unwrap());
         assert!(nm.iter().zip(wm).all(|(&n, &w)| !n || w) && count(wm) > 2 * count(nm));
     }
@@ -299,11 +431,21 @@ fn range_gate_and_edges_act_where_they_should() {
 fn a_spec_for_a_run_checks_cameras_and_image_size() {
     let err = |text: &str, cams: &[&str], size: usize| {
         let cams: Vec<String> = cams.iter().map(|c| c.to_string()).collect();
-        format!("{:#}", parse_for_run(text, CAMERAS, &cams, size, size).unwrap_err())
+        format!(
+            "{:#}",
+            parse_for_run(text, CAMERAS, &cams, size, size).unwrap_err()
+        )
     };
     assert!(err("blocks:2x(100-300px)", &["front"], 256)
         .contains("bad --depth-corruption `blocks:2x(100-300px)`: token `blocks:2x(100-300px):shape=mixed`: a block of up to 300 px does not fit a 256×256 image"));
     assert!(err("paper", &["front", "left_eye"], 256).contains("unknown camera `left_eye`"));
-    assert!(err("wrist=d405", &["front"], 256).contains("camera pattern `wrist` in `wrist=d405` matches no camera"));
-    assert!(parse_for_run("realsense", CAMERAS, &["front".to_string()], 256, 256).unwrap().models_for("wrist_left").len() == 6);
+    assert!(err("wrist=d405", &["front"], 256)
+        .contains("camera pattern `wrist` in `wrist=d405` matches no camera"));
+    assert!(
+        parse_for_run("realsense", CAMERAS, &["front".to_string()], 256, 256)
+            .unwrap()
+            .models_for("wrist_left")
+            .len()
+            == 6
+    );
 }

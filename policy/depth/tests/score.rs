@@ -37,10 +37,16 @@ fn methods() -> Vec<Repair> {
 /// Scores every method on two views of each camera with the `paper` masks.
 fn scored(corruption: &str) -> (Scorer, Spec) {
     let spec = Spec::parse(corruption, CAMERAS).unwrap();
-    let mut scorer = Scorer::new(spec.clone(), methods(), CAMERAS.iter().map(|c| c.to_string()).collect());
+    let mut scorer = Scorer::new(
+        spec.clone(),
+        methods(),
+        CAMERAS.iter().map(|c| c.to_string()).collect(),
+    );
     for seed in 0..2 {
         for v in views(CAMERAS) {
-            scorer.add_view(&v, &seeds(seed), &MaterialTags::default()).unwrap();
+            scorer
+                .add_view(&v, &seeds(seed), &MaterialTags::default())
+                .unwrap();
         }
     }
     (scorer, spec)
@@ -60,24 +66,50 @@ fn scores_have_the_structure_of_the_papers_table() {
     // Without noise the observed pixels are exact; a missing pixel's error is its whole depth.
     assert_eq!(obs, 0.0);
     let truth = &scorer.truth;
-    let mean_depth = truth.iter().map(|t| t.depth_sum).sum::<f64>() / truth.iter().map(|t| t.surface_pixels).sum::<u64>() as f64;
-    assert!((miss / mean_depth - 1.0).abs() < 0.3, "none miss {miss} vs mean depth {mean_depth}");
+    let mean_depth = truth.iter().map(|t| t.depth_sum).sum::<f64>()
+        / truth.iter().map(|t| t.surface_pixels).sum::<u64>() as f64;
+    assert!(
+        (miss / mean_depth - 1.0).abs() < 0.3,
+        "none miss {miss} vs mean depth {mean_depth}"
+    );
     assert!(all > 0.0 && all < miss);
     for (mi, m) in methods().iter().enumerate() {
         let p = pooled(&scorer, mi);
-        assert_eq!(p.regions[2].mae(), Some(0.0), "{} changed observed pixels", m.name());
+        assert_eq!(
+            p.regions[2].mae(),
+            Some(0.0),
+            "{} changed observed pixels",
+            m.name()
+        );
         assert_eq!(p.views, 4);
-        assert_eq!(p.regions[0].pixels, none.regions[0].pixels, "the same pixels are scored for every method");
+        assert_eq!(
+            p.regions[0].pixels, none.regions[0].pixels,
+            "the same pixels are scored for every method"
+        );
         if *m != Repair::None {
-            assert!(p.regions[1].mae().unwrap() < 0.1 * miss, "{}: miss MAE {:?}", m.name(), p.regions[1].mae());
+            assert!(
+                p.regions[1].mae().unwrap() < 0.1 * miss,
+                "{}: miss MAE {:?}",
+                m.name(),
+                p.regions[1].mae()
+            );
         }
     }
-    assert!(pooled(&scorer, 3).regions[1].mae() < pooled(&scorer, 1).regions[1].mae(), "rgb beats nearest inside the blocks");
+    assert!(
+        pooled(&scorer, 3).regions[1].mae() < pooled(&scorer, 1).regions[1].mae(),
+        "rgb beats nearest inside the blocks"
+    );
     // The scorer corrupts each view exactly as the stage does with the same seeds.
     let mut expected = std::collections::BTreeMap::new();
     for seed in 0..2 {
         let mut v = views(&["front"]).remove(0);
-        corrupt_view(&mut v, spec.models_for("front"), &seeds(seed), &MaterialTags::default()).unwrap();
+        corrupt_view(
+            &mut v,
+            spec.models_for("front"),
+            &seeds(seed),
+            &MaterialTags::default(),
+        )
+        .unwrap();
         for m in &v.masks {
             *expected.entry(m.name.clone()).or_insert(0) += count(&m.pixels) as u64;
         }
@@ -114,19 +146,39 @@ fn the_report_lists_every_method_and_camera_then_the_cited_rows() {
     let md = rep.render(&Plain, &cited);
     assert!(md.contains("| Method | Camera | MAE all (m) | MAE miss (m) | MAE obs (m) | RMSE all (m) | AbsRel all | ≤5 mm (%) | ≤10 mm (%) | ≤20 mm (%) | CPU ms/view |"), "{md}");
     assert!(!md.contains("Δobs"));
-    assert!(md.contains("| Sensor only (MV-Actor, cited) | - | 0.150 | 1.146 | 0.010 | - | - | - | - | - | - |"), "{md}");
+    assert!(
+        md.contains("| Sensor only (MV-Actor, cited) | - | 0.150 | 1.146 | 0.010 | - | - | - | - | - | - |"),
+        "{md}"
+    );
     assert!(md.contains("Cited rows: MV-Actor, Table 4."));
-    let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| Method")).collect();
+    let rows: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| Method"))
+        .collect();
     assert_eq!(rows.len(), REPAIR_METHODS.len() * (1 + CAMERAS.len()) + 2);
-    assert!(rows.iter().all(|r| r.matches(" | ").count() == HEADER.len() - 1), "every row has every column");
+    assert!(
+        rows.iter().all(|r| r.matches(" | ").count() == HEADER.len() - 1),
+        "every row has every column"
+    );
     assert!(rows[0].starts_with("| none | pooled |") && rows[1].starts_with("|  | front |"));
     // With noise the observed pixels carry the sensor's error, the same for every method.
-    let obs: Vec<f64> = (0..REPAIR_METHODS.len()).map(|m| rep.pooled(m).regions[2].mae().unwrap()).collect();
+    let obs: Vec<f64> = (0..REPAIR_METHODS.len())
+        .map(|m| rep.pooled(m).regions[2].mae().unwrap())
+        .collect();
     assert!(obs[0] > 0.0 && obs.iter().all(|&o| o == obs[0]), "{obs:?}");
-    let csv = rep.to_csv(&cited, |f| if f.contains(',') { format!("\"{f}\"") } else { f.to_string() });
+    let csv = rep.to_csv(&cited, |f| {
+        if f.contains(',') {
+            format!("\"{f}\"")
+        } else {
+            f.to_string()
+        }
+    });
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines[0], "method,camera,region,pixels,mae_m,rmse_m,absrel,within_5mm_pct,within_10mm_pct,within_20mm_pct,ms_per_view,source");
-    assert_eq!(lines.len(), 1 + REPAIR_METHODS.len() * (1 + CAMERAS.len()) * REGIONS.len() + 2 * 3);
+    assert_eq!(
+        lines.len(),
+        1 + REPAIR_METHODS.len() * (1 + CAMERAS.len()) * REGIONS.len() + 2 * 3
+    );
     assert!(lines.iter().any(|l| l.starts_with("rgb,pooled,miss,")));
     assert!(lines.contains(&"Sensor only,,miss,,1.146,,,,,,,\"MV-Actor, Table 4\""));
     let json = serde_json::to_value(&rep).unwrap();
@@ -141,10 +193,19 @@ fn every_model_preset_and_method_can_be_timed_without_a_renderer() {
     views.iter_mut().for_each(|v| assert!(!v.segmentation.is_empty()));
     let input = Spec::parse("paper", CAMERAS).unwrap();
     let all = ["front", "wrist_left", "wrist_right"];
-    let bench = depth::bench::run_depth_bench(&views, &tags, &all, 1, &input, &|rep, view, camera, model| seeds(rep * 1000 + view)(camera, model)).unwrap();
+    let bench = depth::bench::run_depth_bench(&views, &tags, &all, 1, &input, &|rep, view, camera, model| {
+        seeds(rep * 1000 + view)(camera, model)
+    })
+    .unwrap();
     let kinds: Vec<&str> = bench.rows.iter().map(|r| r.kind).collect();
-    assert_eq!(kinds.len(), depth::bench::BENCH_MODELS.len() + depth::bench::BENCH_PRESETS.len() + REPAIR_METHODS.len());
+    assert_eq!(
+        kinds.len(),
+        depth::bench::BENCH_MODELS.len() + depth::bench::BENCH_PRESETS.len() + REPAIR_METHODS.len()
+    );
     assert!(kinds.contains(&"model") && kinds.contains(&"preset") && kinds.contains(&"repair"));
-    assert!(bench.rows.iter().all(|r| r.cpu_ms_per_view >= 0.0 && r.wall_ms_per_view > 0.0));
+    assert!(bench
+        .rows
+        .iter()
+        .all(|r| r.cpu_ms_per_view >= 0.0 && r.wall_ms_per_view > 0.0));
     assert_eq!((bench.views, bench.width, bench.height), (2, 256, 256));
 }

@@ -24,13 +24,21 @@ const AREA_GRID: [usize; 2] = [21, 29];
 const VISIBLE_TOL: f64 = 0.01;
 
 pub fn box_corners() -> [Vector3<f64>; 8] {
-    std::array::from_fn(|i| Vector3::new([BOX_MIN[0], BOX_MAX[0]][i & 1], [BOX_MIN[1], BOX_MAX[1]][(i >> 1) & 1], [BOX_MIN[2], BOX_MAX[2]][(i >> 2) & 1]))
+    std::array::from_fn(|i| {
+        Vector3::new(
+            [BOX_MIN[0], BOX_MAX[0]][i & 1],
+            [BOX_MIN[1], BOX_MAX[1]][(i >> 1) & 1],
+            [BOX_MIN[2], BOX_MAX[2]][(i >> 2) & 1],
+        )
+    })
 }
 
 /// Camera-frame coordinates (x right, y down, z forward) of a world point.
 fn camera_frame(view: &CameraObservation, p: &Vector3<f64>) -> Vector3<f64> {
     let e = &view.extrinsics;
-    let r = Matrix3::new(e[0][0], e[0][1], e[0][2], e[1][0], e[1][1], e[1][2], e[2][0], e[2][1], e[2][2]);
+    let r = Matrix3::new(
+        e[0][0], e[0][1], e[0][2], e[1][0], e[1][1], e[1][2], e[2][0], e[2][1], e[2][2],
+    );
     r.transpose() * (p - Vector3::new(e[0][3], e[1][3], e[2][3]))
 }
 
@@ -83,20 +91,39 @@ pub struct HomeViews {
 
 /// Renders every camera of `scene` at home (`size`×`size`, depth and segmentation).
 pub fn render_home(scene: &Path, size: usize) -> Result<HomeViews> {
-    let mut sim = Sim::load(scene, Some(RenderSettings { width: size, height: size, ..RenderSettings::default() }))?;
+    let mut sim = Sim::load(
+        scene,
+        Some(RenderSettings {
+            width: size,
+            height: size,
+            ..RenderSettings::default()
+        }),
+    )?;
     let robot = Robot::from_model(&sim.model)?;
     crate::home(&mut sim, &robot)?;
     let state = sim.state()?;
-    let ball = sim.model.id(ObjKind::Geom, "ball").ok().map(|g| (g as i32, Vector3::from(state.xpos[sim.model.geom_bodyid[g]])));
+    let ball = sim
+        .model
+        .id(ObjKind::Geom, "ball")
+        .ok()
+        .map(|g| (g as i32, Vector3::from(state.xpos[sim.model.geom_bodyid[g]])));
     let cams: Vec<usize> = (0..sim.model.ncam).collect();
-    let views = sim.render(&cams, RenderWhat { rgb: false, depth: true, segmentation: true })?;
+    let views = sim.render(
+        &cams,
+        RenderWhat {
+            rgb: false,
+            depth: true,
+            segmentation: true,
+        },
+    )?;
     Ok(HomeViews { views, ball })
 }
 
 /// The pixel (column, row) nearest to (u, v), None off the image.
 fn pixel(view: &CameraObservation, (u, v): (f64, f64)) -> Option<usize> {
     let (col, row) = (u.round(), v.round());
-    (col >= 0.0 && row >= 0.0 && (col as usize) < view.width && (row as usize) < view.height).then(|| row as usize * view.width + col as usize)
+    (col >= 0.0 && row >= 0.0 && (col as usize) < view.width && (row as usize) < view.height)
+        .then(|| row as usize * view.width + col as usize)
 }
 
 /// Coverage of each view (see `CameraResult`).
@@ -106,18 +133,29 @@ pub fn coverage(home: &HomeViews) -> Vec<CameraResult> {
         .flat_map(|i| {
             (0..AREA_GRID[1]).map(move |j| {
                 let s = |k: usize, n: usize, a: f64, b: f64| a + (b - a) * k as f64 / (n - 1) as f64;
-                Vector3::new(s(i, AREA_GRID[0], BOX_MIN[0], BOX_MAX[0]), s(j, AREA_GRID[1], BOX_MIN[1], BOX_MAX[1]), BOX_MIN[2])
+                Vector3::new(
+                    s(i, AREA_GRID[0], BOX_MIN[0], BOX_MAX[0]),
+                    s(j, AREA_GRID[1], BOX_MIN[1], BOX_MAX[1]),
+                    BOX_MIN[2],
+                )
             })
         })
         .collect();
     home.views
         .iter()
         .map(|v| {
-            let margins: Vec<f64> = corners.iter().map(|c| project(v, c).map_or(f64::NEG_INFINITY, |px| edge_margin(v, px))).collect();
-            let tightest = (0..8).min_by(|&a, &b| margins[a].total_cmp(&margins[b])).unwrap_or(0);
+            let margins: Vec<f64> = corners
+                .iter()
+                .map(|c| project(v, c).map_or(f64::NEG_INFINITY, |px| edge_margin(v, px)))
+                .collect();
+            let tightest = (0..8)
+                .min_by(|&a, &b| margins[a].total_cmp(&margins[b]))
+                .unwrap_or(0);
             let (mut in_view, mut visible) = (0usize, 0usize);
             for p in &area {
-                let Some(i) = project(v, p).and_then(|px| pixel(v, px)) else { continue };
+                let Some(i) = project(v, p).and_then(|px| pixel(v, px)) else {
+                    continue;
+                };
                 in_view += 1;
                 if (v.depth[i] as f64 - camera_frame(v, p).z).abs() < VISIBLE_TOL {
                     visible += 1;
@@ -130,12 +168,21 @@ pub fn coverage(home: &HomeViews) -> Vec<CameraResult> {
                 corners_inside: margins.iter().filter(|m| **m >= 0.0).count(),
                 margin_px: margins[tightest],
                 tightest_corner: corners[tightest],
-                outside: (0..8).filter(|&i| margins[i] < 0.0).map(|i| (corners[i], margins[i])).collect(),
+                outside: (0..8)
+                    .filter(|&i| margins[i] < 0.0)
+                    .map(|i| (corners[i], margins[i]))
+                    .collect(),
                 area_in_view: in_view as f64 / area.len() as f64,
                 area_visible: visible as f64 / area.len() as f64,
                 no_surface: v.depth.iter().filter(|d| **d == 0.0).count() as f64 / v.depth.len() as f64,
-                ball_px: home.ball.map(|(b, _)| v.segmentation.iter().filter(|s| **s == b).count()),
-                ball_centre_hit: home.ball.and_then(|(b, c)| project(v, &c).and_then(|px| pixel(v, px)).map(|i| v.segmentation[i] == b)),
+                ball_px: home
+                    .ball
+                    .map(|(b, _)| v.segmentation.iter().filter(|s| **s == b).count()),
+                ball_centre_hit: home.ball.and_then(|(b, c)| {
+                    project(v, &c)
+                        .and_then(|px| pixel(v, px))
+                        .map(|i| v.segmentation[i] == b)
+                }),
             }
         })
         .collect()

@@ -5,8 +5,10 @@
 //!
 //! The hand is put over the block in one of two ways (`Centring`). RLBench's tip frame `<p>_tip` is not
 //! centred between the fingers: the pads' midpoint lies 2.0 mm along the tip's y (the opening axis) from it
-//! (the tip's 1.4 mm x and y offsets on joint 7's frame, turned by the hand's 45°). With the tip on the block's
-//! centre, as a policy would put it, finger1 meets the block 2 mm early; closing, it pushes the hand until the
+//! (the tip's 1.4 mm x and y offsets on joint 7's frame, turned by the hand's 45°). With the tip on the
+//! block's
+//! centre, as a policy would put it, finger1 meets the block 2 mm early; closing, it pushes the hand until
+//! the
 //! pads are centred, and the arm's position servos, deflected by those 2 mm, push back through finger1: the
 //! fingers share the tendon's force unequally, finger1 − finger2 = the arm's push (stiffer, so larger, nearer
 //! the arm's base). With the pads centred on the block the two fingers press equally. Either way the two
@@ -74,7 +76,8 @@ fn other_geom(c: &Contact, geom: usize) -> Option<usize> {
     }
 }
 
-/// The gripper servo's stiffness and force range on the tendon (`<default class="gripper">` of the robot scene).
+/// The gripper servo's stiffness and force range on the tendon (`<default class="gripper">` of the robot
+/// scene).
 pub const GRIPPER_KP: f64 = 10000.0;
 pub const GRIPPER_FORCE_LIMIT: f64 = 100.0;
 
@@ -90,17 +93,24 @@ pub fn measure(scene: &Path, seconds: f64, centring: Centring) -> Result<Vec<Gri
     let robot = Robot::from_model(&sim.model)?;
     let arm = &robot.arms[RIGHT];
     let m = sim.model.clone();
-    let blocks: Vec<usize> = (0..m.nbody).filter(|&b| m.name(ObjKind::Body, b).starts_with(BLOCK_PREFIX)).collect();
+    let blocks: Vec<usize> = (0..m.nbody)
+        .filter(|&b| m.name(ObjKind::Body, b).starts_with(BLOCK_PREFIX))
+        .collect();
     if blocks.is_empty() {
         bail!("{} has no bodies named {BLOCK_PREFIX}*", scene.display());
     }
     let steps = (seconds / m.timestep).round() as usize;
     let window = ((AVERAGE_S / m.timestep).round() as usize).min(steps);
-    let fingers = [m.id(ObjKind::Body, &format!("{}finger1", arm.prefix))?, m.id(ObjKind::Body, &format!("{}finger2", arm.prefix))?];
+    let fingers = [
+        m.id(ObjKind::Body, &format!("{}finger1", arm.prefix))?,
+        m.id(ObjKind::Body, &format!("{}finger2", arm.prefix))?,
+    ];
     let mut out = Vec::new();
     for body in blocks {
         let name = m.name(ObjKind::Body, body).to_string();
-        let geom = (0..m.ngeom).find(|&g| m.geom_bodyid[g] == body).with_context(|| format!("block {name} has no geom"))?;
+        let geom = (0..m.ngeom)
+            .find(|&g| m.geom_bodyid[g] == body)
+            .with_context(|| format!("block {name} has no geom"))?;
         sim.reset()?;
         crate::home(&mut sim, &robot)?;
         let state = sim.state()?;
@@ -112,8 +122,16 @@ pub fn measure(scene: &Path, seconds: f64, centring: Centring) -> Result<Vec<Gri
             // Only the offset along the opening axis is taken out; the pads stay 7 mm behind the tip in z.
             Centring::Pads => centre - rot * Vector3::new(0.0, pad_offset(&state, arm, fingers).y, 0.0),
         };
-        let sol = robot::solve_arm_ik(&sim, &robot, RIGHT, &state.qpos, target, &rot, &ControlConfig::default())?
-            .with_context(|| format!("no IK solution puts the right tip at {target:?} ({name})"))?;
+        let sol = robot::solve_arm_ik(
+            &sim,
+            &robot,
+            RIGHT,
+            &state.qpos,
+            target,
+            &rot,
+            &ControlConfig::default(),
+        )?
+        .with_context(|| format!("no IK solution puts the right tip at {target:?} ({name})"))?;
         let mut q = state.qpos.clone();
         let mut u = sim.ctrl()?;
         for j in 0..7 {
@@ -138,7 +156,9 @@ pub fn measure(scene: &Path, seconds: f64, centring: Centring) -> Result<Vec<Gri
             if done + window >= steps {
                 let mut f = [0.0; 2];
                 for (c, force) in sim.contact_forces()? {
-                    let Some(other) = other_geom(&c, geom) else { continue };
+                    let Some(other) = other_geom(&c, geom) else {
+                        continue;
+                    };
                     for (k, geoms) in arm.finger_geoms.iter().enumerate() {
                         if geoms.contains(&other) {
                             f[k] += force[0];
@@ -149,10 +169,20 @@ pub fn measure(scene: &Path, seconds: f64, centring: Centring) -> Result<Vec<Gri
             }
         }
         let mean = |k: usize| samples.iter().map(|s| s[k]).sum::<f64>() / samples.len() as f64;
-        let spread = |k: usize| samples.iter().map(|s| s[k]).fold(f64::NEG_INFINITY, f64::max) - samples.iter().map(|s| s[k]).fold(f64::INFINITY, f64::min);
+        let spread = |k: usize| {
+            samples.iter().map(|s| s[k]).fold(f64::NEG_INFINITY, f64::max)
+                - samples.iter().map(|s| s[k]).fold(f64::INFINITY, f64::min)
+        };
         let end = sim.state()?;
-        let finger_block = |c: &Contact| other_geom(c, geom).filter(|other| arm.finger_geoms.iter().any(|g| g.contains(other)));
-        let non_pad_contacts = end.contacts.iter().filter_map(finger_block).filter(|&g| !m.name(ObjKind::Geom, g).ends_with("_pad")).count();
+        let finger_block = |c: &Contact| {
+            other_geom(c, geom).filter(|other| arm.finger_geoms.iter().any(|g| g.contains(other)))
+        };
+        let non_pad_contacts = end
+            .contacts
+            .iter()
+            .filter_map(finger_block)
+            .filter(|&g| !m.name(ObjKind::Geom, g).ends_with("_pad"))
+            .count();
         let other_contacts = end.contacts.iter().filter(|c| finger_block(c).is_none()).count();
         let opening = arm.finger_qpos_adr.map(|a| end.qpos[a]);
         out.push(GripResult {

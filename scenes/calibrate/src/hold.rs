@@ -38,7 +38,10 @@ pub struct HoldResult {
 /// The scene files in the scenes directory (not its test/ subdirectory), sorted.
 pub fn all_scenes() -> Result<Vec<PathBuf>> {
     let dir = scenes::scene_path("");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "xml")).collect();
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "xml"))
+        .collect();
     v.sort();
     Ok(v)
 }
@@ -48,7 +51,10 @@ pub fn hold(scene: &Path, seconds: f64) -> Result<HoldResult> {
     let robot = Robot::from_model(&sim.model)?;
     crate::home(&mut sim, &robot)?;
     let m = sim.model.clone();
-    let free_adr: Vec<usize> = (0..m.jnt_type.len()).filter(|&j| m.jnt_type[j] == FREE_JOINT).map(|j| m.jnt_qposadr[j]).collect();
+    let free_adr: Vec<usize> = (0..m.jnt_type.len())
+        .filter(|&j| m.jnt_type[j] == FREE_JOINT)
+        .map(|j| m.jnt_qposadr[j])
+        .collect();
     let steps = (seconds / m.timestep).round() as usize;
     let (mut max_joint_dev, mut max_finger_dev) = (0.0f64, 0.0f64);
     let mut halfway: Option<Vec<f64>> = None;
@@ -68,10 +74,21 @@ pub fn hold(scene: &Path, seconds: f64) -> Result<HoldResult> {
         }
     }
     let end = sim.state()?;
-    let object_drift_mm = halfway.map_or(0.0, |h| free_adr.iter().map(|&a| ((0..3).map(|k| (end.qpos[a + k] - h[a + k]).powi(2)).sum::<f64>()).sqrt() * 1e3).fold(0.0, f64::max));
+    let object_drift_mm = halfway.map_or(0.0, |h| {
+        free_adr
+            .iter()
+            .map(|&a| ((0..3).map(|k| (end.qpos[a + k] - h[a + k]).powi(2)).sum::<f64>()).sqrt() * 1e3)
+            .fold(0.0, f64::max)
+    });
     let mut contacts = BTreeMap::new();
     for c in &end.contacts {
-        *contacts.entry(format!("{}–{}", crate::geom_label(&sim, c.geom1), crate::geom_label(&sim, c.geom2))).or_insert(0) += 1;
+        *contacts
+            .entry(format!(
+                "{}–{}",
+                crate::geom_label(&sim, c.geom1),
+                crate::geom_label(&sim, c.geom2)
+            ))
+            .or_insert(0) += 1;
     }
     let deepest_mm = end.contacts.iter().map(|c| -c.dist * 1e3).fold(0.0, f64::max);
     let mut times: Vec<f64> = (0..TIMING_RUNS)
@@ -83,7 +100,10 @@ pub fn hold(scene: &Path, seconds: f64) -> Result<HoldResult> {
         .collect::<Result<_>>()?;
     times.sort_by(f64::total_cmp);
     Ok(HoldResult {
-        scene: scene.file_name().map_or_else(|| scene.display().to_string(), |f| f.to_string_lossy().into_owned()),
+        scene: scene.file_name().map_or_else(
+            || scene.display().to_string(),
+            |f| f.to_string_lossy().into_owned(),
+        ),
         nq: m.nq,
         nv: m.nv,
         nu: m.nu,

@@ -1,6 +1,7 @@
 //! The scene's calibration as runnable tools: the numbers that `scenes/mjcf/README.md` gives for the reach of
 //! PerAct2's demonstration waypoints from PerAct2's bases (`reach`), the static cameras (`cameras`), the grip
-//! force (`grip`) and the physics at rest (`hold`) are measured here, on the MJCF files as they stand, through
+//! force (`grip`) and the physics at rest (`hold`) are measured here, on the MJCF files as they stand,
+//! through
 //! the same bridge and IK the harness uses.
 //! `main.rs` prints each result as a table; the tests check that the scene still meets its claims.
 pub mod cameras;
@@ -40,7 +41,10 @@ pub struct Table {
 
 impl Table {
     pub fn new(headers: &[&str]) -> Table {
-        Table { headers: headers.iter().map(|h| h.to_string()).collect(), rows: Vec::new() }
+        Table {
+            headers: headers.iter().map(|h| h.to_string()).collect(),
+            rows: Vec::new(),
+        }
     }
     pub fn row(&mut self, cells: Vec<String>) {
         self.rows.push(cells);
@@ -50,7 +54,14 @@ impl Table {
 impl fmt::Display for Table {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let cols = self.headers.len();
-        let width = |c: usize| self.rows.iter().map(|r| r.get(c).map_or(0, |s| s.chars().count())).chain([self.headers[c].chars().count(), 3]).max().unwrap_or(3);
+        let width = |c: usize| {
+            self.rows
+                .iter()
+                .map(|r| r.get(c).map_or(0, |s| s.chars().count()))
+                .chain([self.headers[c].chars().count(), 3])
+                .max()
+                .unwrap_or(3)
+        };
         let widths: Vec<usize> = (0..cols).map(width).collect();
         let line = |f: &mut fmt::Formatter<'_>, cells: &[String]| -> fmt::Result {
             for (c, w) in widths.iter().enumerate() {

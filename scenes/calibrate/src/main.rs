@@ -35,7 +35,11 @@ enum Cmd {
     /// empty pixels and the ball's pixels, at home.
     Cameras {
         /// Scene files in the scenes directory.
-        #[arg(long, value_delimiter = ',', default_value = "bimanual_panda.xml,lift_ball.xml")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "bimanual_panda.xml,lift_ball.xml"
+        )]
         scene: Vec<String>,
         /// Image width and height (the harness's default is 256).
         #[arg(long, default_value_t = 256)]
@@ -62,7 +66,18 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     println!("mujoco {}", scenes::mujoco_version()?);
     match cli.cmd {
-        Cmd::Reach { left, right, both_arms, search } => run_reach([left, right], &reach::ScanOptions { both_arms, search_starts: search }),
+        Cmd::Reach {
+            left,
+            right,
+            both_arms,
+            search,
+        } => run_reach(
+            [left, right],
+            &reach::ScanOptions {
+                both_arms,
+                search_starts: search,
+            },
+        ),
         Cmd::Cameras { scene, size } => run_cameras(&scene, size),
         Cmd::Grip { seconds } => run_grip(seconds),
         Cmd::Hold { scene, seconds } => run_hold(&scene, seconds),
@@ -72,7 +87,11 @@ fn main() -> Result<()> {
 fn run_reach(bases: [Option<BasePose>; 2], opts: &reach::ScanOptions) -> Result<()> {
     let t = std::time::Instant::now();
     let moved = bases.iter().any(Option::is_some);
-    let path = if moved { reach::scene_with_bases(bases)? } else { scenes::scene_path("bimanual_panda.xml") };
+    let path = if moved {
+        reach::scene_with_bases(bases)?
+    } else {
+        scenes::scene_path("bimanual_panda.xml")
+    };
     let r = reach::scan(&path, opts, None);
     if moved {
         let _ = std::fs::remove_file(&path);
@@ -81,7 +100,10 @@ fn run_reach(bases: [Option<BasePose>; 2], opts: &reach::ScanOptions) -> Result<
     let r = r?;
     println!();
     for (a, b) in r.bases.iter().enumerate() {
-        println!("{} base (link0) at ({:.4}, {:+.4}, {:.4}), yaw {:+.1}°", ARM_NAMES[a], b.pos[0], b.pos[1], b.pos[2], b.yaw_deg);
+        println!(
+            "{} base (link0) at ({:.4}, {:+.4}, {:.4}), yaw {:+.1}°",
+            ARM_NAMES[a], b.pos[0], b.pos[1], b.pos[2], b.yaw_deg
+        );
     }
     let mut table = Table::new(&[
         "group",
@@ -96,15 +118,28 @@ fn run_reach(bases: [Option<BasePose>; 2], opts: &reach::ScanOptions) -> Result<
         "solutions in contact",
     ]);
     for g in &r.groups {
-        let contact = if g.in_contact == 0 { "0".to_string() } else { format!("{} ({})", g.in_contact, g.touched.join(", ")) };
+        let contact = if g.in_contact == 0 {
+            "0".to_string()
+        } else {
+            format!("{} ({})", g.in_contact, g.touched.join(", "))
+        };
         table.row(vec![
             g.group.into(),
             ARM_NAMES[g.arm].into(),
             if g.own { "own" } else { "other's" }.into(),
             format!("{}/{}", g.reached, g.total),
-            if opts.search_starts > 0 { g.search_solved.to_string() } else { "–".into() },
-            if g.reached > 0 { format!("{:.2}", g.min_margin) } else { "–".into() },
-            g.margin_joint.map_or("–".into(), |(j, v)| reach::joint_label(j, v)),
+            if opts.search_starts > 0 {
+                g.search_solved.to_string()
+            } else {
+                "–".into()
+            },
+            if g.reached > 0 {
+                format!("{:.2}", g.min_margin)
+            } else {
+                "–".into()
+            },
+            g.margin_joint
+                .map_or("–".into(), |(j, v)| reach::joint_label(j, v)),
             format!("{:.2}", g.max_pos_err_mm),
             format!("{:.2}", g.max_rot_err_deg),
             contact,
@@ -120,7 +155,13 @@ fn run_reach(bases: [Option<BasePose>; 2], opts: &reach::ScanOptions) -> Result<
         let search = match &m.search {
             None => String::new(),
             Some(None) => format!("; no solution from {} random starts", opts.search_starts),
-            Some(Some(q)) => format!("; solvable: [{}]", q.iter().map(|v| format!("{v:+.2}")).collect::<Vec<_>>().join(", ")),
+            Some(Some(q)) => format!(
+                "; solvable: [{}]",
+                q.iter()
+                    .map(|v| format!("{v:+.2}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         };
         println!(
             "unreached: {} {} {}: tip ({:.3}, {:+.3}, {:.3}), {}{search}",
@@ -183,19 +224,36 @@ fn run_cameras(scenes: &[String], size: usize) -> Result<()> {
             t.row(vec![
                 c.name.clone(),
                 if c.fixed { "yes" } else { "no (hand)" }.into(),
-                if c.fixed { format!("{}/8", c.corners_inside) } else { "–".into() },
-                if c.fixed { format!("{:.1}", c.margin_px) } else { "–".into() },
-                if c.fixed { format!("({:.2}, {:+.2}, {:.2})", k.x, k.y, k.z) } else { "–".into() },
+                if c.fixed {
+                    format!("{}/8", c.corners_inside)
+                } else {
+                    "–".into()
+                },
+                if c.fixed {
+                    format!("{:.1}", c.margin_px)
+                } else {
+                    "–".into()
+                },
+                if c.fixed {
+                    format!("({:.2}, {:+.2}, {:.2})", k.x, k.y, k.z)
+                } else {
+                    "–".into()
+                },
                 format!("{:.1}%", c.area_in_view * 100.0),
                 format!("{:.1}%", c.area_visible * 100.0),
                 format!("{:.1}%", c.no_surface * 100.0),
                 c.ball_px.map_or("–".into(), |n| n.to_string()),
-                c.ball_centre_hit.map_or("–".into(), |h| if h { "yes" } else { "no" }.into()),
+                c.ball_centre_hit
+                    .map_or("–".into(), |h| if h { "yes" } else { "no" }.into()),
             ]);
         }
         print!("{t}");
         for c in res.iter().filter(|c| c.fixed && !c.outside.is_empty()) {
-            let v: Vec<String> = c.outside.iter().map(|(k, m)| format!("({:.2}, {:+.2}, {:.2}) by {:.1} px", k.x, k.y, k.z, -m)).collect();
+            let v: Vec<String> = c
+                .outside
+                .iter()
+                .map(|(k, m)| format!("({:.2}, {:+.2}, {:.2}) by {:.1} px", k.x, k.y, k.z, -m))
+                .collect();
             println!("{}: corners outside the image: {}", c.name, v.join(", "));
         }
     }
@@ -225,7 +283,10 @@ fn run_grip(seconds: f64) -> Result<()> {
                 centring.name().into(),
                 r.block.clone(),
                 format!("{:.0}", r.width_mm),
-                format!("{:+.2} → {:+.2}", r.pads_off_centre_mm[0], r.pads_off_centre_mm[1]),
+                format!(
+                    "{:+.2} → {:+.2}",
+                    r.pads_off_centre_mm[0], r.pads_off_centre_mm[1]
+                ),
                 format!("{:.2}", r.finger_n[0]),
                 format!("{:.2}", r.finger_n[1]),
                 format!("{:.2}", r.finger_n[0] + r.finger_n[1]),
@@ -243,7 +304,11 @@ fn run_grip(seconds: f64) -> Result<()> {
 }
 
 fn run_hold(names: &[String], seconds: f64) -> Result<()> {
-    let files = if names.is_empty() { hold::all_scenes()? } else { names.iter().map(|n| scenes::scene_path(n)).collect() };
+    let files = if names.is_empty() {
+        hold::all_scenes()?
+    } else {
+        names.iter().map(|n| scenes::scene_path(n)).collect()
+    };
     println!("arms at home (ctrl = home, grippers open) for {seconds} s; timing: median of 5 × 500 steps after the hold, one thread");
     let mut t = Table::new(&[
         "scene",
@@ -262,7 +327,11 @@ fn run_hold(names: &[String], seconds: f64) -> Result<()> {
         let contacts = if r.contacts.is_empty() {
             "none".into()
         } else {
-            r.contacts.iter().map(|(k, n)| if *n > 1 { format!("{k} ×{n}") } else { k.clone() }).collect::<Vec<_>>().join(", ")
+            r.contacts
+                .iter()
+                .map(|(k, n)| if *n > 1 { format!("{k} ×{n}") } else { k.clone() })
+                .collect::<Vec<_>>()
+                .join(", ")
         };
         t.row(vec![
             r.scene,

@@ -30,11 +30,14 @@ pub fn tool_orientation(approach: Vector3<f64>, opening: Vector3<f64>) -> UnitQu
     let z = approach.normalize();
     let y = (opening - z * z.dot(&opening)).normalize();
     let x = y.cross(&z);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+        x, y, z,
+    ])))
 }
 
 /// The world orientation of a decoded CoppeliaSim object, `eul=(roll, pitch, yaw)` in degrees as
-/// decoded from RLBench's `.ttm` models (scenes/mjcf/README.md, "Decoded model facts"): Z-Y-X, R = Rz(yaw) · Ry(pitch) · Rx(roll). (With this order
+/// decoded from RLBench's `.ttm` models (scenes/mjcf/README.md, "Decoded model facts"): Z-Y-X, R = Rz(yaw) ·
+/// Ry(pitch) · Rx(roll). (With this order
 /// lift_ball's and lift_tray's grasp waypoints approach their objects, e.g. the right arm's lift_tray
 /// waypoint0 approaches +y toward the tray; CoppeliaSim's own X-Y-Z order would point them away.)
 pub fn from_eul_deg([roll, pitch, yaw]: [f64; 3]) -> UnitQuaternion<f64> {
@@ -48,12 +51,21 @@ pub enum Placement {
     Fixed,
     /// `Scene._place_task`: the boundary root uniform in the workspace plane shrunk by the root's model
     /// bounding box (`bbox_min`, `bbox_max`, x and y relative to the frame's origin), then a yaw within
-    /// ±`max_yaw_deg` about it. Sampled here at the model pose, the four edge midpoints of that rectangle (yaw
+    /// ±`max_yaw_deg` about it. Sampled here at the model pose, the four edge midpoints of that rectangle
+    /// (yaw
     /// 0) and the model pose at ±`max_yaw_deg`.
-    Workspace { bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw_deg: f64 },
+    Workspace {
+        bbox_min: [f64; 2],
+        bbox_max: [f64; 2],
+        max_yaw_deg: f64,
+    },
     /// `SpawnBoundary.sample` of an object in a boundary plane (centre relative to the task root, half
     /// extents already shrunk by the object's footprint): a 3×3 grid of the plane at each of `yaws_deg`.
-    Boundary { centre: [f64; 2], half: [f64; 2], yaws_deg: &'static [f64] },
+    Boundary {
+        centre: [f64; 2],
+        half: [f64; 2],
+        yaws_deg: &'static [f64],
+    },
 }
 
 /// A parent of waypoints: its model position relative to the task root (x, y) and how it is placed.
@@ -86,41 +98,115 @@ pub struct TaskWaypoints {
 
 const ROOT: &str = "task root";
 const fn wp(name: &'static str, arm: usize, rel: [f64; 3], eul_deg: [f64; 3], frame: usize) -> Waypoint {
-    Waypoint { name, arm, rel, eul_deg, frame }
+    Waypoint {
+        name,
+        arm,
+        rel,
+        eul_deg,
+        frame,
+    }
 }
 const fn root(bbox_min: [f64; 2], bbox_max: [f64; 2], max_yaw_deg: f64) -> Frame {
-    Frame { name: ROOT, rel: [0.0, 0.0], placement: Placement::Workspace { bbox_min, bbox_max, max_yaw_deg } }
+    Frame {
+        name: ROOT,
+        rel: [0.0, 0.0],
+        placement: Placement::Workspace {
+            bbox_min,
+            bbox_max,
+            max_yaw_deg,
+        },
+    }
 }
-const FIXED: Frame = Frame { name: "fixed", rel: [0.0, 0.0], placement: Placement::Fixed };
+const FIXED: Frame = Frame {
+    name: "fixed",
+    rel: [0.0, 0.0],
+    placement: Placement::Fixed,
+};
 
 /// The demonstration waypoints of the seven implemented tasks (markusgrotz/RLBench@8af748c5: poses from
 /// `rlbench/task_ttms/bimanual_<task>.ttm` as decoded in scenes/mjcf/README.md, arms from the
 /// `waypoint_mapping` of `rlbench/bimanual_tasks/bimanual_<task>.py`, placements from those files and
 /// `Scene._place_task`; the bounding boxes are the ones the harness's tasks use, from the same models).
 pub const TASKS: [TaskWaypoints; 7] = [
-    // push_box: mapping {0, 2} → right, default left; rotation ±10°. 0/1 sit behind the box, 2/3 at the target.
+    // push_box: mapping {0, 2} → right, default left; rotation ±10°. 0/1 sit behind the box, 2/3 at the
+    // target.
     TaskWaypoints {
         task: "push_box",
         frames: &[root([-0.20, -0.40], [0.18, 0.40], 10.0)],
         waypoints: &[
-            wp("waypoint0", RIGHT, [0.1296, -0.4007, 0.062], [-180.0, 0.0, 90.0], 0),
-            wp("waypoint1", LEFT, [-0.1454, -0.4007, 0.062], [180.0, 0.0, -90.0], 0),
-            wp("waypoint2", RIGHT, [0.1421, 0.1825, 0.062], [-180.0, 0.0, 90.0], 0),
-            wp("waypoint3", LEFT, [-0.1324, 0.1857, 0.062], [180.0, 0.0, -90.0], 0),
+            wp(
+                "waypoint0",
+                RIGHT,
+                [0.1296, -0.4007, 0.062],
+                [-180.0, 0.0, 90.0],
+                0,
+            ),
+            wp(
+                "waypoint1",
+                LEFT,
+                [-0.1454, -0.4007, 0.062],
+                [180.0, 0.0, -90.0],
+                0,
+            ),
+            wp(
+                "waypoint2",
+                RIGHT,
+                [0.1421, 0.1825, 0.062],
+                [-180.0, 0.0, 90.0],
+                0,
+            ),
+            wp(
+                "waypoint3",
+                LEFT,
+                [-0.1324, 0.1857, 0.062],
+                [180.0, 0.0, -90.0],
+                0,
+            ),
         ],
     },
-    // lift_ball: even → right (range(0, 7, 2)), default left; rotation ±22.5°. Approach, squeeze, press, lift.
+    // lift_ball: even → right (range(0, 7, 2)), default left; rotation ±22.5°. Approach, squeeze, press,
+    // lift.
     TaskWaypoints {
         task: "lift_ball",
         frames: &[root([-0.18, -0.35], [0.13, 0.25], 22.5)],
         waypoints: &[
-            wp("waypoint0", RIGHT, [-0.025, -0.35, 0.048], [180.0, 30.0, -81.4], 0),
-            wp("waypoint2", RIGHT, [-0.025, -0.19, 0.0481], [180.0, 50.0, -81.4], 0),
-            wp("waypoint4", RIGHT, [-0.0248, -0.1712, 0.0548], [180.0, 50.0, -81.4], 0),
-            wp("waypoint6", RIGHT, [-0.025, -0.17, 0.2981], [180.0, 30.0, -81.4], 0),
+            wp(
+                "waypoint0",
+                RIGHT,
+                [-0.025, -0.35, 0.048],
+                [180.0, 30.0, -81.4],
+                0,
+            ),
+            wp(
+                "waypoint2",
+                RIGHT,
+                [-0.025, -0.19, 0.0481],
+                [180.0, 50.0, -81.4],
+                0,
+            ),
+            wp(
+                "waypoint4",
+                RIGHT,
+                [-0.0248, -0.1712, 0.0548],
+                [180.0, 50.0, -81.4],
+                0,
+            ),
+            wp(
+                "waypoint6",
+                RIGHT,
+                [-0.025, -0.17, 0.2981],
+                [180.0, 30.0, -81.4],
+                0,
+            ),
             wp("waypoint1", LEFT, [-0.025, 0.25, 0.048], [-180.0, 30.0, 98.6], 0),
             wp("waypoint3", LEFT, [-0.025, 0.09, 0.048], [-180.0, 50.0, 98.6], 0),
-            wp("waypoint5", LEFT, [-0.0252, 0.0712, 0.0548], [-180.0, 50.0, 98.6], 0),
+            wp(
+                "waypoint5",
+                LEFT,
+                [-0.0252, 0.0712, 0.0548],
+                [-180.0, 50.0, 98.6],
+                0,
+            ),
             wp("waypoint7", LEFT, [-0.025, 0.07, 0.298], [-180.0, 30.0, 98.6], 0),
         ],
     },
@@ -132,8 +218,24 @@ pub const TASKS: [TaskWaypoints; 7] = [
     TaskWaypoints {
         task: "dual_push_buttons",
         frames: &[
-            Frame { name: "button0", rel: [0.0, -0.2], placement: Placement::Boundary { centre: [0.0, -0.2], half: [0.208, 0.1534], yaws_deg: &[0.0] } },
-            Frame { name: "button1", rel: [0.0, 0.0], placement: Placement::Boundary { centre: [0.0, 0.225], half: [0.208, 0.1534], yaws_deg: &[0.0] } },
+            Frame {
+                name: "button0",
+                rel: [0.0, -0.2],
+                placement: Placement::Boundary {
+                    centre: [0.0, -0.2],
+                    half: [0.208, 0.1534],
+                    yaws_deg: &[0.0],
+                },
+            },
+            Frame {
+                name: "button1",
+                rel: [0.0, 0.0],
+                placement: Placement::Boundary {
+                    centre: [0.0, 0.225],
+                    half: [0.208, 0.1534],
+                    yaws_deg: &[0.0],
+                },
+            },
         ],
         waypoints: &[
             wp("waypoint0", RIGHT, [0.0, -0.2, 0.0915], [-180.0, 0.0, -180.0], 0),
@@ -148,32 +250,119 @@ pub const TASKS: [TaskWaypoints; 7] = [
         task: "pick_plate",
         frames: &[root([-0.19, -0.38], [0.13, 0.13], 0.0)],
         waypoints: &[
-            wp("waypoint0", LEFT, [-0.0956, -0.2986, 0.0416], [-180.0, -3.2, -176.5], 0),
-            wp("waypoint2", LEFT, [-0.0956, -0.2986, 0.0046], [-180.0, -3.2, -176.5], 0),
-            wp("waypoint1", RIGHT, [0.1304, -0.3046, 0.2446], [126.8, 0.0, -86.5], 0),
-            wp("waypoint3", RIGHT, [0.0881, -0.3104, 0.2084], [126.8, 0.0, -86.5], 0),
-            wp("waypoint4", RIGHT, [0.0296, -0.3122, 0.0124], [106.8, 0.0, -86.5], 0),
-            wp("waypoint5", RIGHT, [0.1036, -0.1842, 0.4004], [86.8, 0.0, -86.5], 0),
+            wp(
+                "waypoint0",
+                LEFT,
+                [-0.0956, -0.2986, 0.0416],
+                [-180.0, -3.2, -176.5],
+                0,
+            ),
+            wp(
+                "waypoint2",
+                LEFT,
+                [-0.0956, -0.2986, 0.0046],
+                [-180.0, -3.2, -176.5],
+                0,
+            ),
+            wp(
+                "waypoint1",
+                RIGHT,
+                [0.1304, -0.3046, 0.2446],
+                [126.8, 0.0, -86.5],
+                0,
+            ),
+            wp(
+                "waypoint3",
+                RIGHT,
+                [0.0881, -0.3104, 0.2084],
+                [126.8, 0.0, -86.5],
+                0,
+            ),
+            wp(
+                "waypoint4",
+                RIGHT,
+                [0.0296, -0.3122, 0.0124],
+                [106.8, 0.0, -86.5],
+                0,
+            ),
+            wp(
+                "waypoint5",
+                RIGHT,
+                [0.1036, -0.1842, 0.4004],
+                [86.8, 0.0, -86.5],
+                0,
+            ),
         ],
     },
     // handover_item: mapping {0, 5} → right, default left; a static workspace. waypoint1/2 are children of
-    // item0, which `init_episode` samples in `handover_item_boundary` (0.4644 × 0.3051 at (0, 0.225), shrunk by
+    // item0, which `init_episode` samples in `handover_item_boundary` (0.4644 × 0.3051 at (0, 0.225), shrunk
+    // by
     // the cube's half diagonal 0.028) with a random yaw (here −45, 0, 45, 90°: a parallel grasp repeats after
     // 180°); the others hang from `handover_item_boundary0`, which never moves.
     TaskWaypoints {
         task: "handover_item",
         frames: &[
             FIXED,
-            Frame { name: "item0", rel: [-0.0252, 0.2501], placement: Placement::Boundary { centre: [0.0, 0.225], half: [0.204, 0.1243], yaws_deg: &[-45.0, 0.0, 45.0, 90.0] } },
+            Frame {
+                name: "item0",
+                rel: [-0.0252, 0.2501],
+                placement: Placement::Boundary {
+                    centre: [0.0, 0.225],
+                    half: [0.204, 0.1243],
+                    yaws_deg: &[-45.0, 0.0, 45.0, 90.0],
+                },
+            },
         ],
         waypoints: &[
-            wp("waypoint0", RIGHT, [-0.0251, -0.1951, 0.4205], [0.1, 75.0, 90.1], 0),
-            wp("waypoint5", RIGHT, [-0.0251, -0.0261, 0.4658], [0.1, 75.0, 90.1], 0),
-            wp("waypoint1", LEFT, [-0.0252, 0.2501, 0.1768], [-180.0, 0.0, -90.0], 1),
-            wp("waypoint2", LEFT, [-0.0252, 0.2501, 0.0128], [-180.0, 0.0, -90.0], 1),
-            wp("waypoint3", LEFT, [-0.025, 0.1715, 0.4736], [-75.0, 0.0, 180.0], 0),
-            wp("waypoint4", LEFT, [-0.0251, -0.0381, 0.4625], [-105.0, 0.0, 180.0], 0),
-            wp("waypoint6", LEFT, [-0.025, 0.0826, 0.4949], [-105.0, 0.0, 180.0], 0),
+            wp(
+                "waypoint0",
+                RIGHT,
+                [-0.0251, -0.1951, 0.4205],
+                [0.1, 75.0, 90.1],
+                0,
+            ),
+            wp(
+                "waypoint5",
+                RIGHT,
+                [-0.0251, -0.0261, 0.4658],
+                [0.1, 75.0, 90.1],
+                0,
+            ),
+            wp(
+                "waypoint1",
+                LEFT,
+                [-0.0252, 0.2501, 0.1768],
+                [-180.0, 0.0, -90.0],
+                1,
+            ),
+            wp(
+                "waypoint2",
+                LEFT,
+                [-0.0252, 0.2501, 0.0128],
+                [-180.0, 0.0, -90.0],
+                1,
+            ),
+            wp(
+                "waypoint3",
+                LEFT,
+                [-0.025, 0.1715, 0.4736],
+                [-75.0, 0.0, 180.0],
+                0,
+            ),
+            wp(
+                "waypoint4",
+                LEFT,
+                [-0.0251, -0.0381, 0.4625],
+                [-105.0, 0.0, 180.0],
+                0,
+            ),
+            wp(
+                "waypoint6",
+                LEFT,
+                [-0.025, 0.0826, 0.4949],
+                [-105.0, 0.0, 180.0],
+                0,
+            ),
         ],
     },
     // lift_tray: even → right (range(0, 7, 2)), default left; rotation ±22.5°. Approach, pinch, lift.
@@ -181,9 +370,27 @@ pub const TASKS: [TaskWaypoints; 7] = [
         task: "lift_tray",
         frames: &[root([-0.11, -0.20], [0.11, 0.30], 22.5)],
         waypoints: &[
-            wp("waypoint0", RIGHT, [-0.0026, -0.1946, 0.1075], [90.0, 0.0, 175.6], 0),
-            wp("waypoint2", RIGHT, [-0.0026, -0.1046, 0.1075], [90.0, 0.0, 175.6], 0),
-            wp("waypoint4", RIGHT, [-0.0025, -0.1046, 0.498], [90.0, 0.0, 175.6], 0),
+            wp(
+                "waypoint0",
+                RIGHT,
+                [-0.0026, -0.1946, 0.1075],
+                [90.0, 0.0, 175.6],
+                0,
+            ),
+            wp(
+                "waypoint2",
+                RIGHT,
+                [-0.0026, -0.1046, 0.1075],
+                [90.0, 0.0, 175.6],
+                0,
+            ),
+            wp(
+                "waypoint4",
+                RIGHT,
+                [-0.0025, -0.1046, 0.498],
+                [90.0, 0.0, 175.6],
+                0,
+            ),
             wp("waypoint1", LEFT, [0.0034, 0.3004, 0.1095], [90.0, 0.0, -5.4], 0),
             wp("waypoint3", LEFT, [0.0054, 0.2214, 0.1095], [90.0, 0.0, -5.4], 0),
             wp("waypoint5", LEFT, [0.0054, 0.2214, 0.498], [90.0, 0.0, -5.4], 0),
@@ -196,16 +403,66 @@ pub const TASKS: [TaskWaypoints; 7] = [
         task: "handover_item_easy",
         frames: &[
             FIXED,
-            Frame { name: "item plane", rel: [0.0, 0.25], placement: Placement::Workspace { bbox_min: [-0.2322, -0.15255], bbox_max: [0.2322, 0.15255], max_yaw_deg: 22.5 } },
+            Frame {
+                name: "item plane",
+                rel: [0.0, 0.25],
+                placement: Placement::Workspace {
+                    bbox_min: [-0.2322, -0.15255],
+                    bbox_max: [0.2322, 0.15255],
+                    max_yaw_deg: 22.5,
+                },
+            },
         ],
         waypoints: &[
-            wp("waypoint0", RIGHT, [-0.0251, -0.1951, 0.3135], [140.7, 90.0, -129.3], 0),
-            wp("waypoint5", RIGHT, [-0.0251, -0.0451, 0.3135], [140.7, 90.0, -129.3], 0),
-            wp("waypoint1", LEFT, [-0.0002, 0.2242, 0.1879], [-180.0, 0.0, -90.0], 1),
-            wp("waypoint2", LEFT, [-0.0002, 0.2241, 0.0469], [-180.0, 0.0, -90.0], 1),
-            wp("waypoint3", LEFT, [-0.0002, 0.2242, 0.3379], [-180.0, 0.0, -90.0], 1),
-            wp("waypoint4", LEFT, [-0.0251, -0.0326, 0.3135], [-90.0, 0.0, 180.0], 0),
-            wp("waypoint6", LEFT, [-0.0251, 0.0924, 0.3135], [-90.0, 0.0, 180.0], 0),
+            wp(
+                "waypoint0",
+                RIGHT,
+                [-0.0251, -0.1951, 0.3135],
+                [140.7, 90.0, -129.3],
+                0,
+            ),
+            wp(
+                "waypoint5",
+                RIGHT,
+                [-0.0251, -0.0451, 0.3135],
+                [140.7, 90.0, -129.3],
+                0,
+            ),
+            wp(
+                "waypoint1",
+                LEFT,
+                [-0.0002, 0.2242, 0.1879],
+                [-180.0, 0.0, -90.0],
+                1,
+            ),
+            wp(
+                "waypoint2",
+                LEFT,
+                [-0.0002, 0.2241, 0.0469],
+                [-180.0, 0.0, -90.0],
+                1,
+            ),
+            wp(
+                "waypoint3",
+                LEFT,
+                [-0.0002, 0.2242, 0.3379],
+                [-180.0, 0.0, -90.0],
+                1,
+            ),
+            wp(
+                "waypoint4",
+                LEFT,
+                [-0.0251, -0.0326, 0.3135],
+                [-90.0, 0.0, 180.0],
+                0,
+            ),
+            wp(
+                "waypoint6",
+                LEFT,
+                [-0.0251, 0.0924, 0.3135],
+                [-90.0, 0.0, 180.0],
+                0,
+            ),
         ],
     },
 ];
@@ -230,33 +487,78 @@ pub struct Placed {
 /// The placements `reach` samples for a frame (see `Placement`).
 pub fn placements(frame: &Frame) -> Vec<Placed> {
     let model = [TASK_ROOT[0] + frame.rel[0], TASK_ROOT[1] + frame.rel[1]];
-    let at = |origin: [f64; 2], yaw_deg: f64, label: String| Placed { origin, yaw: yaw_deg.to_radians(), label, model_pose: false };
-    let model_pose = |p: Placed| Placed { model_pose: true, ..p };
+    let at = |origin: [f64; 2], yaw_deg: f64, label: String| Placed {
+        origin,
+        yaw: yaw_deg.to_radians(),
+        label,
+        model_pose: false,
+    };
+    let model_pose = |p: Placed| Placed {
+        model_pose: true,
+        ..p
+    };
     match frame.placement {
         Placement::Fixed => vec![model_pose(at(model, 0.0, "fixed".into()))],
-        Placement::Workspace { bbox_min, bbox_max, max_yaw_deg } => {
-            let lo = [TASK_ROOT[0] - WORKSPACE_HALF[0] - bbox_min[0], TASK_ROOT[1] - WORKSPACE_HALF[1] - bbox_min[1]];
-            let hi = [TASK_ROOT[0] + WORKSPACE_HALF[0] - bbox_max[0], TASK_ROOT[1] + WORKSPACE_HALF[1] - bbox_max[1]];
+        Placement::Workspace {
+            bbox_min,
+            bbox_max,
+            max_yaw_deg,
+        } => {
+            let lo = [
+                TASK_ROOT[0] - WORKSPACE_HALF[0] - bbox_min[0],
+                TASK_ROOT[1] - WORKSPACE_HALF[1] - bbox_min[1],
+            ];
+            let hi = [
+                TASK_ROOT[0] + WORKSPACE_HALF[0] - bbox_max[0],
+                TASK_ROOT[1] + WORKSPACE_HALF[1] - bbox_max[1],
+            ];
             let mid = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
-            let mut v = vec![model_pose(at(model, 0.0, format!("{} at its model pose", frame.name)))];
+            let mut v = vec![model_pose(at(
+                model,
+                0.0,
+                format!("{} at its model pose", frame.name),
+            ))];
             for p in [[lo[0], mid[1]], [hi[0], mid[1]], [mid[0], lo[1]], [mid[0], hi[1]]] {
-                v.push(at(p, 0.0, format!("{} at ({:.3}, {:+.3})", frame.name, p[0], p[1])));
+                v.push(at(
+                    p,
+                    0.0,
+                    format!("{} at ({:.3}, {:+.3})", frame.name, p[0], p[1]),
+                ));
             }
             if max_yaw_deg > 0.0 {
                 for s in [-1.0, 1.0] {
-                    v.push(at(model, s * max_yaw_deg, format!("{} at its model pose, yaw {:+.1}°", frame.name, s * max_yaw_deg)));
+                    v.push(at(
+                        model,
+                        s * max_yaw_deg,
+                        format!("{} at its model pose, yaw {:+.1}°", frame.name, s * max_yaw_deg),
+                    ));
                 }
             }
             v
         }
-        Placement::Boundary { centre, half, yaws_deg } => {
+        Placement::Boundary {
+            centre,
+            half,
+            yaws_deg,
+        } => {
             let mut v = Vec::new();
             for dx in [-1.0, 0.0, 1.0] {
                 for dy in [-1.0, 0.0, 1.0] {
-                    let p = [TASK_ROOT[0] + centre[0] + dx * half[0], TASK_ROOT[1] + centre[1] + dy * half[1]];
+                    let p = [
+                        TASK_ROOT[0] + centre[0] + dx * half[0],
+                        TASK_ROOT[1] + centre[1] + dy * half[1],
+                    ];
                     for &y in yaws_deg {
-                        let placed = at(p, y, format!("{} at ({:.3}, {:+.3}), yaw {y:+.0}°", frame.name, p[0], p[1]));
-                        v.push(if dx == 0.0 && dy == 0.0 && y == 0.0 { model_pose(placed) } else { placed });
+                        let placed = at(
+                            p,
+                            y,
+                            format!("{} at ({:.3}, {:+.3}), yaw {y:+.0}°", frame.name, p[0], p[1]),
+                        );
+                        v.push(if dx == 0.0 && dy == 0.0 && y == 0.0 {
+                            model_pose(placed)
+                        } else {
+                            placed
+                        });
                     }
                 }
             }
@@ -323,7 +625,16 @@ pub fn targets(both_arms: bool) -> Vec<ReachTarget> {
                 for (name, opening) in [("x", Vector3::x()), ("y", Vector3::y())] {
                     let rot = tool_orientation(-Vector3::z(), opening);
                     let what = format!("({x:.3}, {y:+.3}), fingers along {name}");
-                    t.push(ReachTarget { group: GRID_GROUP, arm, own: true, model_pose: false, waypoint: "", pos: Vector3::new(x, y, GRID_Z), rot, what });
+                    t.push(ReachTarget {
+                        group: GRID_GROUP,
+                        arm,
+                        own: true,
+                        model_pose: false,
+                        waypoint: "",
+                        pos: Vector3::new(x, y, GRID_Z),
+                        rot,
+                        what,
+                    });
                 }
             }
         }
@@ -342,8 +653,17 @@ pub struct BasePose {
 impl std::str::FromStr for BasePose {
     type Err = anyhow::Error;
     fn from_str(s: &str) -> Result<BasePose> {
-        let v: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>().with_context(|| format!("`{p}` in base pose `{s}` is not a number"))).collect::<Result<_>>()?;
-        let [x, y, yaw_deg] = v[..] else { bail!("a base pose is X,Y,YAW (metres, metres, degrees about z), got `{s}`") };
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|p| {
+                p.trim()
+                    .parse::<f64>()
+                    .with_context(|| format!("`{p}` in base pose `{s}` is not a number"))
+            })
+            .collect::<Result<_>>()?;
+        let [x, y, yaw_deg] = v[..] else {
+            bail!("a base pose is X,Y,YAW (metres, metres, degrees about z), got `{s}`")
+        };
         Ok(BasePose { x, y, yaw_deg })
     }
 }
@@ -407,7 +727,10 @@ pub struct ScanOptions {
 
 impl Default for ScanOptions {
     fn default() -> ScanOptions {
-        ScanOptions { both_arms: false, search_starts: 32 }
+        ScanOptions {
+            both_arms: false,
+            search_starts: 32,
+        }
     }
 }
 
@@ -424,10 +747,15 @@ pub struct ReachReport {
 impl ReachReport {
     /// Targets reached and tried by `arm`, its own targets only (RLBench's waypoint mapping, and the grid).
     pub fn reached(&self, arm: usize) -> (usize, usize) {
-        self.groups.iter().filter(|g| g.arm == arm && g.own).fold((0, 0), |(r, t), g| (r + g.reached, t + g.total))
+        self.groups
+            .iter()
+            .filter(|g| g.arm == arm && g.own)
+            .fold((0, 0), |(r, t), g| (r + g.reached, t + g.total))
     }
     pub fn group(&self, group: &str, arm: usize, own: bool) -> Option<&GroupResult> {
-        self.groups.iter().find(|g| g.group == group && g.arm == arm && g.own == own)
+        self.groups
+            .iter()
+            .find(|g| g.group == group && g.arm == arm && g.own == own)
     }
 }
 
@@ -435,15 +763,27 @@ impl ReachReport {
 pub fn bases(sim: &Sim, robot: &Robot) -> Result<[Base; 2]> {
     let state = sim.state()?;
     Ok([LEFT, RIGHT].map(|a| {
-        let body = sim.model.id(ObjKind::Body, &format!("{}link0", robot.arms[a].prefix)).expect("the robot resolved, so its base exists");
+        let body = sim
+            .model
+            .id(ObjKind::Body, &format!("{}link0", robot.arms[a].prefix))
+            .expect("the robot resolved, so its base exists");
         let [w, x, y, z] = state.xquat[body];
-        let yaw = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2;
-        Base { pos: state.xpos[body], yaw_deg: yaw.to_degrees() }
+        let yaw = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
+            .euler_angles()
+            .2;
+        Base {
+            pos: state.xpos[body],
+            yaw_deg: yaw.to_degrees(),
+        }
     }))
 }
 
 /// Runs the targets (all of `targets(opts.both_arms)`, or those `only` keeps) on the robot of `xml`.
-pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -> bool>) -> Result<ReachReport> {
+pub fn scan(
+    xml: &Path,
+    opts: &ScanOptions,
+    only: Option<&dyn Fn(&ReachTarget) -> bool>,
+) -> Result<ReachReport> {
     let mut sim = Sim::load(xml, None)?;
     let robot = Robot::from_model(&sim.model)?;
     crate::home(&mut sim, &robot)?;
@@ -451,13 +791,22 @@ pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -
     let home_q = sim.qpos()?;
     // A grasp counts as reachable when either of its half turns is: the experts command whichever the arm
     // reaches (the executor itself reaches only the commanded one by default).
-    let cfg = ControlConfig { half_turn_symmetric: true, ..ControlConfig::default() };
-    let all: Vec<ReachTarget> = targets(opts.both_arms).into_iter().filter(|t| only.is_none_or(|f| f(t))).collect();
+    let cfg = ControlConfig {
+        half_turn_symmetric: true,
+        ..ControlConfig::default()
+    };
+    let all: Vec<ReachTarget> = targets(opts.both_arms)
+        .into_iter()
+        .filter(|t| only.is_none_or(|f| f(t)))
+        .collect();
     let mut groups: Vec<GroupResult> = Vec::new();
     let mut unreached = Vec::new();
     let mut touching = Vec::new();
     for t in &all {
-        let i = match groups.iter().position(|g| g.group == t.group && g.arm == t.arm && g.own == t.own) {
+        let i = match groups
+            .iter()
+            .position(|g| g.group == t.group && g.arm == t.arm && g.own == t.own)
+        {
             Some(i) => i,
             None => {
                 groups.push(GroupResult {
@@ -480,11 +829,18 @@ pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -
         let ids = &robot.arms[t.arm];
         groups[i].total += 1;
         let Some(sol) = robot::solve_arm_ik(&sim, &robot, t.arm, &home_q, t.pos, &t.rot, &cfg)? else {
-            let search = if opts.search_starts > 0 { Some(search_ik(&sim, &robot, &home_q, t, &cfg, opts.search_starts)?) } else { None };
+            let search = if opts.search_starts > 0 {
+                Some(search_ik(&sim, &robot, &home_q, t, &cfg, opts.search_starts)?)
+            } else {
+                None
+            };
             if matches!(search, Some(Some(_))) {
                 groups[i].search_solved += 1;
             }
-            unreached.push(Miss { target: t.clone(), search });
+            unreached.push(Miss {
+                target: t.clone(),
+                search,
+            });
             continue;
         };
         let g = &mut groups[i];
@@ -496,7 +852,11 @@ pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -
         let k = sim.site_kinematics(&q, &[ids.tip_site])?.remove(0);
         g.max_pos_err_mm = g.max_pos_err_mm.max((t.pos - k.pos).norm() * 1e3);
         let got = UnitQuaternion::from_matrix(&k.rot);
-        g.max_rot_err_deg = g.max_rot_err_deg.max(got.angle_to(&t.rot).min(got.angle_to(&half_turn(&t.rot))).to_degrees());
+        g.max_rot_err_deg = g.max_rot_err_deg.max(
+            got.angle_to(&t.rot)
+                .min(got.angle_to(&half_turn(&t.rot)))
+                .to_degrees(),
+        );
         for (j, v) in sol.iter().enumerate() {
             let [lo, hi] = ids.joint_range[j];
             let m = (v - lo).min(hi - v);
@@ -518,10 +878,16 @@ pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -
                 _ => None,
             })
             .collect();
-        let mut touched: Vec<String> = arm_contacts.iter().map(|&(_, other, _)| touched_label(&sim, &robot, other)).collect();
+        let mut touched: Vec<String> = arm_contacts
+            .iter()
+            .map(|&(_, other, _)| touched_label(&sim, &robot, other))
+            .collect();
         touched.sort();
         touched.dedup();
-        let mut parts: Vec<String> = arm_contacts.iter().map(|&(own, _, _)| crate::geom_label(&sim, own)).collect();
+        let mut parts: Vec<String> = arm_contacts
+            .iter()
+            .map(|&(own, _, _)| crate::geom_label(&sim, own))
+            .collect();
         parts.sort();
         parts.dedup();
         let deepest_mm = arm_contacts.iter().map(|c| -c.2 * 1e3).fold(0.0, f64::max);
@@ -532,22 +898,43 @@ pub fn scan(xml: &Path, opts: &ScanOptions, only: Option<&dyn Fn(&ReachTarget) -
                     g.touched.push(l.clone());
                 }
             }
-            touching.push(Touch { target: t.clone(), touched, parts, deepest_mm });
+            touching.push(Touch {
+                target: t.clone(),
+                touched,
+                parts,
+                deepest_mm,
+            });
         }
     }
     sim.set_qpos(&home_q)?;
     sim.forward()?;
     // Tasks in TASKS order then the grid; own targets first; left before right.
-    let order = |g: &GroupResult| (TASKS.iter().position(|t| t.task == g.group).unwrap_or(TASKS.len()), !g.own, g.arm);
+    let order = |g: &GroupResult| {
+        (
+            TASKS
+                .iter()
+                .position(|t| t.task == g.group)
+                .unwrap_or(TASKS.len()),
+            !g.own,
+            g.arm,
+        )
+    };
     groups.sort_by_key(order);
-    Ok(ReachReport { bases, groups, unreached, contacts: touching })
+    Ok(ReachReport {
+        bases,
+        groups,
+        unreached,
+        contacts: touching,
+    })
 }
 
 /// A touched geom's label: "left arm" / "right arm" for robot geoms, else the geom's name.
 fn touched_label(sim: &Sim, robot: &Robot, geom: usize) -> String {
     let body = sim.model.geom_bodyid[geom];
     for (a, name) in [(LEFT, "left arm"), (RIGHT, "right arm")] {
-        if robot.arms[a].bodies.contains(&body) || sim.model.name(ObjKind::Body, body) == format!("{}link0", robot.arms[a].prefix) {
+        if robot.arms[a].bodies.contains(&body)
+            || sim.model.name(ObjKind::Body, body) == format!("{}link0", robot.arms[a].prefix)
+        {
             return name.into();
         }
     }
@@ -565,14 +952,24 @@ fn random_starts(ranges: &[[f64; 2]; 7], n: usize) -> Vec<[f64; 7]> {
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
     };
-    (0..n).map(|_| std::array::from_fn(|j| ranges[j][0] + (ranges[j][1] - ranges[j][0]) * next())).collect()
+    (0..n)
+        .map(|_| std::array::from_fn(|j| ranges[j][0] + (ranges[j][1] - ranges[j][0]) * next()))
+        .collect()
 }
 
-/// Whether a target pose has any IK solution (for its arm) within the joint limits, looked for harder than the executor does:
+/// Whether a target pose has any IK solution (for its arm) within the joint limits, looked for harder than
+/// the executor does:
 /// plain damped least squares (no pull toward home) from `starts` random configurations, each with the
 /// orientation as given and half-turned, 100 iterations each, accepted with the executor's tolerance.
 /// Tells a pose out of the arm's reach from one the executor's fixed starts miss.
-pub fn search_ik(sim: &Sim, robot: &Robot, home_q: &[f64], t: &ReachTarget, cfg: &ControlConfig, starts: usize) -> Result<Option<[f64; 7]>> {
+pub fn search_ik(
+    sim: &Sim,
+    robot: &Robot,
+    home_q: &[f64],
+    t: &ReachTarget,
+    cfg: &ControlConfig,
+    starts: usize,
+) -> Result<Option<[f64; 7]>> {
     let (pos, rot) = (t.pos, &t.rot);
     let ids = &robot.arms[t.arm];
     let nv = sim.model.nv;
@@ -600,7 +997,11 @@ pub fn search_ik(sim: &Sim, robot: &Robot, home_q: &[f64], t: &ReachTarget, cfg:
                 let mut e = SVector::<f64, 6>::zeros();
                 e.fixed_rows_mut::<3>(0).copy_from(&ep);
                 e.fixed_rows_mut::<3>(3).copy_from(&er);
-                let Some(inv) = (jac * jac.transpose() + SMatrix::<f64, 6, 6>::identity() * 1e-4).try_inverse() else { break };
+                let Some(inv) =
+                    (jac * jac.transpose() + SMatrix::<f64, 6, 6>::identity() * 1e-4).try_inverse()
+                else {
+                    break;
+                };
                 let mut dq = jac.transpose() * inv * e;
                 if dq.norm() > 0.5 {
                     dq *= 0.5 / dq.norm();
@@ -630,13 +1031,22 @@ pub fn with_bases(xml: &str, bases: [Option<BasePose>; 2]) -> Result<String> {
     for (prefix, pose) in [("left_", bases[LEFT]), ("right_", bases[RIGHT])] {
         let Some(b) = pose else { continue };
         let open = format!("<body name=\"{prefix}link0\"");
-        ensure!(out.matches(&open).count() == 1, "expected exactly one `{open}` in the robot scene");
+        ensure!(
+            out.matches(&open).count() == 1,
+            "expected exactly one `{open}` in the robot scene"
+        );
         let start = out.find(&open).unwrap();
         let end = start + out[start..].find('>').context("unterminated body tag")?;
         let tag = &out[start..end];
         let pos_start = tag.find(" pos=\"").context("the base has no pos")? + 6;
-        let old_pos: Vec<f64> = tag[pos_start..pos_start + tag[pos_start..].find('"').unwrap()].split_whitespace().map(|v| v.parse().unwrap_or(f64::NAN)).collect();
-        ensure!(old_pos.len() == 3 && old_pos.iter().all(|v| v.is_finite()), "cannot read the base pos in `{tag}`");
+        let old_pos: Vec<f64> = tag[pos_start..pos_start + tag[pos_start..].find('"').unwrap()]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap_or(f64::NAN))
+            .collect();
+        ensure!(
+            old_pos.len() == 3 && old_pos.iter().all(|v| v.is_finite()),
+            "cannot read the base pos in `{tag}`"
+        );
         let half = b.yaw_deg.to_radians() / 2.0;
         let tag = set_attr(tag, "pos", &format!("{} {} {}", b.x, b.y, old_pos[2]))?;
         let tag = set_attr(&tag, "quat", &format!("{:.9} 0 0 {:.9}", half.cos(), half.sin()))?;
@@ -652,8 +1062,13 @@ pub fn scene_with_bases(bases: [Option<BasePose>; 2]) -> Result<PathBuf> {
     let xml = std::fs::read_to_string(&src).with_context(|| format!("reading {}", src.display()))?;
     let dir = std::env::temp_dir().join(format!("calibrate-reach-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let label = |b: Option<BasePose>| b.map_or("scene".to_string(), |b| format!("{}_{}_{}", b.x, b.y, b.yaw_deg));
-    let path = dir.join(format!("bimanual_panda_L{}_R{}.xml", label(bases[LEFT]), label(bases[RIGHT])));
+    let label =
+        |b: Option<BasePose>| b.map_or("scene".to_string(), |b| format!("{}_{}_{}", b.x, b.y, b.yaw_deg));
+    let path = dir.join(format!(
+        "bimanual_panda_L{}_R{}.xml",
+        label(bases[LEFT]),
+        label(bases[RIGHT])
+    ));
     std::fs::write(&path, with_bases(&xml, bases)?)?;
     Ok(path)
 }

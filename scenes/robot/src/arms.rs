@@ -32,7 +32,15 @@ pub fn nearest_half_turn(rot: &UnitQuaternion<f64>, current: &UnitQuaternion<f64
 /// single precision; read back from CoppeliaSim: alinjar1996/3d_flowmatch_actor@85c2b83
 /// `tests/fixtures/source_arm_kinematics.json`; RLBench's `rlbench/robot_ttms/dual_panda.ttm`).
 #[allow(clippy::approx_constant)]
-pub const HOME_JOINTS: [f64; 7] = [0.0, 0.1745329201221466, 0.0, -0.8726646304130554, 0.0, 1.2217304706573486, 0.7853981256484985];
+pub const HOME_JOINTS: [f64; 7] = [
+    0.0,
+    0.1745329201221466,
+    0.0,
+    -0.8726646304130554,
+    0.0,
+    1.2217304706573486,
+    0.7853981256484985,
+];
 /// Finger opening (per finger, metres) when the gripper is fully open; the gripper actuator's ctrl is the
 /// commanded per-finger opening.
 pub const FINGER_OPEN: f64 = 0.04;
@@ -96,9 +104,13 @@ impl ArmIds {
             finger_qpos_adr[f] = m.jnt_qposadr[j];
             finger_dof_adr[f] = m.jnt_dofadr[j];
             let body = m.jnt_bodyid[j];
-            finger_geoms[f] = (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], body)).collect();
+            finger_geoms[f] = (0..m.ngeom)
+                .filter(|&g| m.body_is_under(m.geom_bodyid[g], body))
+                .collect();
         }
-        let base = m.id(ObjKind::Body, &format!("{prefix}link0")).or_else(|_| m.id(ObjKind::Body, &format!("{prefix}base")))?;
+        let base = m
+            .id(ObjKind::Body, &format!("{prefix}link0"))
+            .or_else(|_| m.id(ObjKind::Body, &format!("{prefix}base")))?;
         let bodies = (0..m.nbody).filter(|&b| m.body_is_under(b, base)).collect();
         Ok(ArmIds {
             prefix,
@@ -118,10 +130,19 @@ impl ArmIds {
                 .names(ObjKind::Equality)
                 .iter()
                 .enumerate()
-                .filter_map(|(eq, n)| n.strip_prefix(&format!("{prefix}grasp_")).map(|b| (eq, b.to_string())))
+                .filter_map(|(eq, n)| {
+                    n.strip_prefix(&format!("{prefix}grasp_"))
+                        .map(|b| (eq, b.to_string()))
+                })
                 .map(|(eq, b)| {
                     let body = m.id(ObjKind::Body, &b)?;
-                    Ok(GraspWeld { eq, body, geoms: (0..m.ngeom).filter(|&g| m.body_is_under(m.geom_bodyid[g], body)).collect() })
+                    Ok(GraspWeld {
+                        eq,
+                        body,
+                        geoms: (0..m.ngeom)
+                            .filter(|&g| m.body_is_under(m.geom_bodyid[g], body))
+                            .collect(),
+                    })
                 })
                 .collect::<Result<_>>()?,
         })
@@ -162,7 +183,10 @@ pub struct Robot {
 impl Robot {
     pub fn from_model(m: &ModelInfo) -> Result<Robot> {
         Ok(Robot {
-            arms: [ArmIds::resolve(m, "left_").context("resolving the left Panda in the scene")?, ArmIds::resolve(m, "right_").context("resolving the right Panda in the scene")?],
+            arms: [
+                ArmIds::resolve(m, "left_").context("resolving the left Panda in the scene")?,
+                ArmIds::resolve(m, "right_").context("resolving the right Panda in the scene")?,
+            ],
         })
     }
 
@@ -187,7 +211,11 @@ impl Robot {
         std::array::from_fn(|i| {
             let arm = &self.arms[i];
             let q = arm.tip_quat(s);
-            ArmState { position: arm.tip_pos(s).into(), quat_xyzw: [q.i, q.j, q.k, q.w], gripper_open: arm.gripper_is_open(&s.qpos) }
+            ArmState {
+                position: arm.tip_pos(s).into(),
+                quat_xyzw: [q.i, q.j, q.k, q.w],
+                gripper_open: arm.gripper_is_open(&s.qpos),
+            }
         })
     }
 }
@@ -201,8 +229,14 @@ mod tests {
         let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
         let t = half_turn(&q);
         let (m, n) = (q.to_rotation_matrix(), t.to_rotation_matrix());
-        assert!((m * Vector3::z() - n * Vector3::z()).norm() < 1e-12, "same approach axis");
-        assert!((m * Vector3::y() + n * Vector3::y()).norm() < 1e-12, "opening axis reversed");
+        assert!(
+            (m * Vector3::z() - n * Vector3::z()).norm() < 1e-12,
+            "same approach axis"
+        );
+        assert!(
+            (m * Vector3::y() + n * Vector3::y()).norm() < 1e-12,
+            "opening axis reversed"
+        );
         assert!((q.angle_to(&t) - std::f64::consts::PI).abs() < 1e-9);
         assert!(half_turn(&t).angle_to(&q) < 1e-12, "two half turns are none");
         // The nearer of the pair to an orientation close to the turned one is the turned one.

@@ -15,8 +15,18 @@ pub use types::{ControlConfig, GraspMode, KeyposeOutcome};
 
 /// Checks a policy's keypose: finite numbers, a usable quaternion (normalised when off by more than 1e-3),
 /// inside the workspace.
-fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: Arm) -> Result<Target, String> {
-    if kp.position.iter().chain(kp.quat_xyzw.iter()).any(|v| !v.is_finite()) {
+fn validate(
+    kp: &ArmKeypose,
+    cfg: &ControlConfig,
+    notes: &mut Vec<String>,
+    arm: Arm,
+) -> Result<Target, String> {
+    if kp
+        .position
+        .iter()
+        .chain(kp.quat_xyzw.iter())
+        .any(|v| !v.is_finite())
+    {
         return Err(format!("non-finite target {:?} {:?}", kp.position, kp.quat_xyzw));
     }
     let [x, y, z, w] = kp.quat_xyzw;
@@ -30,7 +40,10 @@ fn validate(kp: &ArmKeypose, cfg: &ControlConfig, notes: &mut Vec<String>, arm: 
     let p = kp.position;
     for i in 0..3 {
         if p[i] < cfg.workspace_min[i] || p[i] > cfg.workspace_max[i] {
-            return Err(format!("target {:?} outside the workspace {:?}..{:?}", p, cfg.workspace_min, cfg.workspace_max));
+            return Err(format!(
+                "target {:?} outside the workspace {:?}..{:?}",
+                p, cfg.workspace_min, cfg.workspace_max
+            ));
         }
     }
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
@@ -67,7 +80,12 @@ pub struct Executor {
 
 impl Executor {
     pub fn new(robot: Robot, cfg: ControlConfig) -> Executor {
-        Executor { robot, cfg, ctrl: Vec::new(), observer: None }
+        Executor {
+            robot,
+            cfg,
+            ctrl: Vec::new(),
+            observer: None,
+        }
     }
 
     /// Installs (or with None removes) the tick observer.
@@ -100,14 +118,21 @@ impl Executor {
     }
 
     /// One tick, then the success condition on the state it left.
-    fn tick_and_check(&mut self, sim: &mut Sim, timer: &mut Timer, success: &mut dyn FnMut(&SimState) -> bool) -> Result<bool> {
+    fn tick_and_check(
+        &mut self,
+        sim: &mut Sim,
+        timer: &mut Timer,
+        success: &mut dyn FnMut(&SimState) -> bool,
+    ) -> Result<bool> {
         self.tick(sim, timer)?;
         let _t = timer.start(Stage::Success);
         Ok(success(&sim.state()?))
     }
 
     fn ticks(&self, seconds: f64, sim: &Sim) -> usize {
-        (seconds / (sim.model.timestep * self.cfg.tick_steps as f64)).ceil().max(1.0) as usize
+        (seconds / (sim.model.timestep * self.cfg.tick_steps as f64))
+            .ceil()
+            .max(1.0) as usize
     }
 
     /// `action` with each arm's orientation replaced by the one of it and its half turn about the approach
@@ -116,14 +141,20 @@ impl Executor {
     /// it; the nearer one when it reaches neither. An arm with an invalid target is left as it is. For the
     /// task experts (their keypose in the observation); a policy's action is executed as commanded.
     pub fn reachable_half_turns(&self, sim: &Sim, action: &Action) -> Result<Action> {
-        let exact = ControlConfig { half_turn_symmetric: false, ..self.cfg.clone() };
+        let exact = ControlConfig {
+            half_turn_symmetric: false,
+            ..self.cfg.clone()
+        };
         let state = sim.state()?;
         let q = sim.qpos()?;
         let quat = |kp: &ArmKeypose| {
             let [x, y, z, w] = kp.quat_xyzw;
             UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
         };
-        let with = |kp: &ArmKeypose, r: &UnitQuaternion<f64>| ArmKeypose { quat_xyzw: [r.i, r.j, r.k, r.w], ..*kp };
+        let with = |kp: &ArmKeypose, r: &UnitQuaternion<f64>| ArmKeypose {
+            quat_xyzw: [r.i, r.j, r.k, r.w],
+            ..*kp
+        };
         // Per arm: (index, the nearer orientation, the other one), for the valid targets.
         let mut arms: Vec<(usize, ArmKeypose, ArmKeypose)> = Vec::new();
         let mut notes = Vec::new();
@@ -140,7 +171,15 @@ impl Executor {
         let mut out = *action;
         let solve = |kps: &[(usize, ArmKeypose)]| -> Result<Vec<Option<[f64; 7]>>> {
             let mut notes = Vec::new();
-            let targets: Vec<(usize, Target)> = kps.iter().map(|(a, kp)| (*a, validate(kp, &exact, &mut notes, Arm::BOTH[*a]).expect("validated above"))).collect();
+            let targets: Vec<(usize, Target)> = kps
+                .iter()
+                .map(|(a, kp)| {
+                    (
+                        *a,
+                        validate(kp, &exact, &mut notes, Arm::BOTH[*a]).expect("validated above"),
+                    )
+                })
+                .collect();
             solve_ik(sim, &self.robot, &q, &targets, &exact)
         };
         let near: Vec<(usize, ArmKeypose)> = arms.iter().map(|(a, n, _)| (*a, *n)).collect();
@@ -148,7 +187,15 @@ impl Executor {
         for ((a, kp), sol) in near.iter().zip(solve(&near)?) {
             *out.arm_mut(Arm::BOTH[*a]) = *kp;
             if sol.is_none() {
-                missing.push(*arms.iter().find(|(b, ..)| b == a).map(|(_, _, f)| f).map(|f| (*a, *f)).as_ref().expect("the arm is listed"));
+                missing.push(
+                    *arms
+                        .iter()
+                        .find(|(b, ..)| b == a)
+                        .map(|(_, _, f)| f)
+                        .map(|f| (*a, *f))
+                        .as_ref()
+                        .expect("the arm is listed"),
+                );
             }
         }
         if !missing.is_empty() {
@@ -161,11 +208,26 @@ impl Executor {
         Ok(out)
     }
 
-    /// Executes one bimanual keypose. `success` is evaluated at every control tick of the arm motion and after
+    /// Executes one bimanual keypose. `success` is evaluated at every control tick of the arm motion and
+    /// after
     /// the gripper phase; once it holds, the keypose stops there (RLBench stops the arms at the first
     /// success, and the episode ends).
-    pub fn execute(&mut self, sim: &mut Sim, action: &Action, success: &mut dyn FnMut(&SimState) -> bool, timer: &mut Timer) -> Result<KeyposeOutcome> {
-        let mut out = KeyposeOutcome { tries: 0, reached: [false; 2], pos_err: [f64::NAN; 2], rejected: [None, None], notes: Vec::new(), success: false, grasp_events: Vec::new() };
+    pub fn execute(
+        &mut self,
+        sim: &mut Sim,
+        action: &Action,
+        success: &mut dyn FnMut(&SimState) -> bool,
+        timer: &mut Timer,
+    ) -> Result<KeyposeOutcome> {
+        let mut out = KeyposeOutcome {
+            tries: 0,
+            reached: [false; 2],
+            pos_err: [f64::NAN; 2],
+            rejected: [None, None],
+            notes: Vec::new(),
+            success: false,
+            grasp_events: Vec::new(),
+        };
         let mut targets: Vec<(usize, Target)> = Vec::new();
         for arm in Arm::BOTH {
             match validate(action.arm(arm), &self.cfg, &mut out.notes, arm) {
@@ -174,7 +236,9 @@ impl Executor {
             }
         }
         for attempt in 0..self.cfg.max_tries {
-            let pending: Vec<usize> = (0..targets.len()).filter(|&i| !out.reached[targets[i].0]).collect();
+            let pending: Vec<usize> = (0..targets.len())
+                .filter(|&i| !out.reached[targets[i].0])
+                .collect();
             if pending.is_empty() {
                 break;
             }
@@ -197,7 +261,9 @@ impl Executor {
                         }
                         moved = true;
                     }
-                    None if attempt == 0 => out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into()),
+                    None if attempt == 0 => {
+                        out.rejected[a] = Some("no IK solution within tolerance (unreachable pose)".into())
+                    }
                     None => {}
                 }
             }
@@ -219,7 +285,10 @@ impl Executor {
                 out.success = true;
                 return Ok(out);
             }
-            if targets.iter().all(|(a, _)| out.reached[*a] || out.rejected[*a].is_some()) {
+            if targets
+                .iter()
+                .all(|(a, _)| out.reached[*a] || out.rejected[*a].is_some())
+            {
                 break;
             }
         }
@@ -244,9 +313,17 @@ impl Executor {
                 let active = sim.state()?.eq_active;
                 for &a in &opening {
                     let arm = &self.robot.arms[a];
-                    for w in arm.grasp_welds.iter().filter(|w| active.get(w.eq).copied().unwrap_or(false)) {
+                    for w in arm
+                        .grasp_welds
+                        .iter()
+                        .filter(|w| active.get(w.eq).copied().unwrap_or(false))
+                    {
                         sim.detach(w.eq)?;
-                        out.grasp_events.push(format!("{} released {}", Arm::BOTH[a].name(), sim.model.name(scenes::ObjKind::Body, w.body)));
+                        out.grasp_events.push(format!(
+                            "{} released {}",
+                            Arm::BOTH[a].name(),
+                            sim.model.name(scenes::ObjKind::Body, w.body)
+                        ));
                     }
                 }
             }
@@ -256,7 +333,12 @@ impl Executor {
                 self.tick(sim, timer)?;
                 if self.cfg.finger_stop_m_s > 0.0 {
                     let qvel = sim.qvel()?;
-                    let moving = changed.iter().any(|&(a, _)| self.robot.arms[a].finger_dof_adr.iter().any(|&d| qvel[d].abs() >= self.cfg.finger_stop_m_s));
+                    let moving = changed.iter().any(|&(a, _)| {
+                        self.robot.arms[a]
+                            .finger_dof_adr
+                            .iter()
+                            .any(|&d| qvel[d].abs() >= self.cfg.finger_stop_m_s)
+                    });
                     still = if moving { 0 } else { still + 1 };
                     if still >= STOPPED_TICKS && k >= min_ticks {
                         break;
@@ -274,7 +356,11 @@ impl Executor {
                         }
                         if inside {
                             sim.attach(w.eq)?;
-                            out.grasp_events.push(format!("{} attached {}", Arm::BOTH[a].name(), sim.model.name(scenes::ObjKind::Body, w.body)));
+                            out.grasp_events.push(format!(
+                                "{} attached {}",
+                                Arm::BOTH[a].name(),
+                                sim.model.name(scenes::ObjKind::Body, w.body)
+                            ));
                         }
                     }
                 }
@@ -288,9 +374,19 @@ impl Executor {
 
     /// Smooth joint-space path from the current commanded joints to `goal`, then a settle, checking `success`
     /// after every tick. Returns true when it held (the path stops there).
-    fn move_to(&mut self, sim: &mut Sim, goal: &[f64], timer: &mut Timer, success: &mut dyn FnMut(&SimState) -> bool) -> Result<bool> {
+    fn move_to(
+        &mut self,
+        sim: &mut Sim,
+        goal: &[f64],
+        timer: &mut Timer,
+        success: &mut dyn FnMut(&SimState) -> bool,
+    ) -> Result<bool> {
         let start = self.ctrl.clone();
-        let max_delta = start.iter().zip(goal).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let max_delta = start
+            .iter()
+            .zip(goal)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         let duration = (max_delta / self.cfg.max_joint_speed).max(self.cfg.min_move_s);
         let n = self.ticks(duration, sim);
         for k in 1..=n {

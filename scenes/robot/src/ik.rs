@@ -44,13 +44,18 @@ impl Target {
     /// `half_turn_symmetric`: the half turn of `q` counts as reached too.
     pub fn new(pos: Vector3<f64>, q: &UnitQuaternion<f64>, half_turn_symmetric: bool) -> Target {
         let flipped = half_turn_symmetric.then(|| *half_turn(q).to_rotation_matrix().matrix());
-        Target { pos, rot: *q.to_rotation_matrix().matrix(), flipped }
+        Target {
+            pos,
+            rot: *q.to_rotation_matrix().matrix(),
+            flipped,
+        }
     }
     /// Rotation error to the commanded orientation, or to the nearer of the two equivalent ones when the
     /// half turn counts.
     pub fn rot_err(&self, current: &Matrix3<f64>) -> f64 {
         let direct = rot_error(&self.rot, current).norm();
-        self.flipped.map_or(direct, |f| direct.min(rot_error(&f, current).norm()))
+        self.flipped
+            .map_or(direct, |f| direct.min(rot_error(&f, current).norm()))
     }
 }
 
@@ -58,13 +63,35 @@ impl Target {
 /// and then the executor's fixed starts: the executor's own solver and acceptance, for tools such as the
 /// reachability scan (`cargo run -p calibrate -- reach`). `rot`'s half turn counts only with
 /// `cfg.half_turn_symmetric`.
-pub fn solve_arm_ik(sim: &Sim, robot: &Robot, arm: usize, qpos: &[f64], pos: Vector3<f64>, rot: &UnitQuaternion<f64>, cfg: &ControlConfig) -> Result<Option<[f64; 7]>> {
-    Ok(solve_ik(sim, robot, qpos, &[(arm, Target::new(pos, rot, cfg.half_turn_symmetric))], cfg)?.pop().flatten())
+pub fn solve_arm_ik(
+    sim: &Sim,
+    robot: &Robot,
+    arm: usize,
+    qpos: &[f64],
+    pos: Vector3<f64>,
+    rot: &UnitQuaternion<f64>,
+    cfg: &ControlConfig,
+) -> Result<Option<[f64; 7]>> {
+    Ok(solve_ik(
+        sim,
+        robot,
+        qpos,
+        &[(arm, Target::new(pos, rot, cfg.half_turn_symmetric))],
+        cfg,
+    )?
+    .pop()
+    .flatten())
 }
 
 /// Solves IK for the given arms together (one FK crossing per iteration serves both). Returns per arm the
 /// joint solution, or None when no solution within tolerance was found from any start.
-pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize, Target)], cfg: &ControlConfig) -> Result<Vec<Option<[f64; 7]>>> {
+pub(crate) fn solve_ik(
+    sim: &Sim,
+    robot: &Robot,
+    qpos: &[f64],
+    targets: &[(usize, Target)],
+    cfg: &ControlConfig,
+) -> Result<Vec<Option<[f64; 7]>>> {
     let nv = sim.model.nv;
     let sites: Vec<usize> = targets.iter().map(|(a, _)| robot.arms[*a].tip_site).collect();
     let mut result: Vec<Option<[f64; 7]>> = vec![None; targets.len()];
@@ -80,9 +107,15 @@ pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize
         [1.2, -0.3, -0.8, -0.8, 0.8, 0.6, 0.0],
         [-1.2, -0.3, 0.8, -0.8, -0.8, 0.6, 0.0],
     ];
-    let starts: Vec<[f64; 7]> = std::iter::once([f64::NAN; 7]).chain(offsets.iter().map(|o| std::array::from_fn(|i| home[i] + o[i]))).collect();
+    let starts: Vec<[f64; 7]> = std::iter::once([f64::NAN; 7])
+        .chain(offsets.iter().map(|o| std::array::from_fn(|i| home[i] + o[i])))
+        .collect();
     // Each start with the target as given, then (when that counts) half-turned about the approach axis.
-    let flips: &[bool] = if cfg.half_turn_symmetric { &[false, true] } else { &[false] };
+    let flips: &[bool] = if cfg.half_turn_symmetric {
+        &[false, true]
+    } else {
+        &[false]
+    };
     let attempts = starts.iter().flat_map(|s| flips.iter().map(move |&f| (*s, f)));
     for (start, flip) in attempts {
         let pending: Vec<usize> = (0..targets.len()).filter(|&i| result[i].is_none()).collect();
@@ -109,7 +142,10 @@ pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize
                 let (a, t) = &targets[i];
                 let arm = &robot.arms[*a];
                 let ep = t.pos - kin[i].pos;
-                let er = rot_error(&if flip { t.flipped.unwrap_or(t.rot) } else { t.rot }, &kin[i].rot);
+                let er = rot_error(
+                    &if flip { t.flipped.unwrap_or(t.rot) } else { t.rot },
+                    &kin[i].rot,
+                );
                 if ep.norm() < 2e-4 && er.norm() < 2e-3 {
                     done[i] = true;
                     continue;
@@ -146,7 +182,8 @@ pub(crate) fn solve_ik(sim: &Sim, robot: &Robot, qpos: &[f64], targets: &[(usize
         let kin = sim.site_kinematics(&q, &sites)?;
         for &i in &pending {
             let (a, t) = &targets[i];
-            let ok = (t.pos - kin[i].pos).norm() < cfg.reach_tol_m * 0.5 && t.rot_err(&kin[i].rot) < cfg.reach_tol_rad * 0.5;
+            let ok = (t.pos - kin[i].pos).norm() < cfg.reach_tol_m * 0.5
+                && t.rot_err(&kin[i].rot) < cfg.reach_tol_rad * 0.5;
             if ok {
                 result[i] = Some(robot.arms[*a].joints(&q));
             }

@@ -8,7 +8,9 @@ pub mod control;
 mod ik;
 pub mod timing;
 
-pub use arms::{half_turn, nearest_half_turn, ArmIds, GraspWeld, Robot, FINGER_OPEN, HOME_JOINTS, OPEN_FRACTION};
+pub use arms::{
+    half_turn, nearest_half_turn, ArmIds, GraspWeld, Robot, FINGER_OPEN, HOME_JOINTS, OPEN_FRACTION,
+};
 pub use control::{ControlConfig, Executor, GraspMode, KeyposeOutcome, TickObserver};
 pub use ik::solve_arm_ik;
 pub use timing::{Stage, Timer, Timings};

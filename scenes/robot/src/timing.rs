@@ -18,7 +18,11 @@ pub struct Guard<'a> {
 
 impl Timer {
     pub fn start(&mut self, stage: Stage) -> Guard<'_> {
-        Guard { timer: self, stage, t0: Instant::now() }
+        Guard {
+            timer: self,
+            stage,
+            t0: Instant::now(),
+        }
     }
 }
 

@@ -32,26 +32,49 @@ fn ik_and_control_reach_random_reachable_poses() {
         for arm in &robot.arms {
             for j in 0..7 {
                 let [lo, hi] = arm.joint_range[j];
-                q[arm.qpos_adr[j]] = (HOME_JOINTS[j] + rng.random_range(-0.6..0.6)).clamp(lo + 0.05, hi - 0.05);
+                q[arm.qpos_adr[j]] =
+                    (HOME_JOINTS[j] + rng.random_range(-0.6..0.6)).clamp(lo + 0.05, hi - 0.05);
             }
         }
-        let kin = sim.site_kinematics(&q, &[robot.arms[0].tip_site, robot.arms[1].tip_site]).unwrap();
+        let kin = sim
+            .site_kinematics(&q, &[robot.arms[0].tip_site, robot.arms[1].tip_site])
+            .unwrap();
         let ws = ControlConfig::default();
-        let inside = |p: &Vector3<f64>| (0..3).all(|a| p[a] > ws.workspace_min[a] + 0.05 && p[a] < ws.workspace_max[a] - 0.05);
-        let ok = kin.iter().enumerate().all(|(i, k)| inside(&k.pos) && k.pos.z > TABLE_Z + 0.15 && if i == 0 { k.pos.y > 0.05 } else { k.pos.y < -0.05 });
+        let inside = |p: &Vector3<f64>| {
+            (0..3).all(|a| p[a] > ws.workspace_min[a] + 0.05 && p[a] < ws.workspace_max[a] - 0.05)
+        };
+        let ok = kin.iter().enumerate().all(|(i, k)| {
+            inside(&k.pos)
+                && k.pos.z > TABLE_Z + 0.15
+                && if i == 0 { k.pos.y > 0.05 } else { k.pos.y < -0.05 }
+        });
         if !ok {
             continue;
         }
         let kp = |k: &SiteKinematics| {
             let r = UnitQuaternion::from_matrix(&k.rot);
-            ArmKeypose { position: k.pos.into(), quat_xyzw: [r.i, r.j, r.k, r.w], gripper_open: true, ignore_collisions: true }
+            ArmKeypose {
+                position: k.pos.into(),
+                quat_xyzw: [r.i, r.j, r.k, r.w],
+                gripper_open: true,
+                ignore_collisions: true,
+            }
         };
-        let action = Action { left: kp(&kin[0]), right: kp(&kin[1]) };
-        let out = exec.execute(&mut sim, &action, &mut |_| false, &mut Timer::default()).unwrap();
+        let action = Action {
+            left: kp(&kin[0]),
+            right: kp(&kin[1]),
+        };
+        let out = exec
+            .execute(&mut sim, &action, &mut |_| false, &mut Timer::default())
+            .unwrap();
         let s = sim.state().unwrap();
         for (i, arm) in robot.arms.iter().enumerate() {
             let err = (arm.tip_pos(&s) - kin[i].pos).norm();
-            assert!(err < 0.005, "{}: missed a reachable pose by {err} m ({out:?})", arm.prefix);
+            assert!(
+                err < 0.005,
+                "{}: missed a reachable pose by {err} m ({out:?})",
+                arm.prefix
+            );
             assert!(out.reached[i], "{out:?}");
         }
         tested += 1;
@@ -64,20 +87,89 @@ fn unreachable_and_invalid_targets_are_rejected_not_fatal() {
     let robot = Robot::from_model(&sim.model).unwrap();
     let mut exec = Executor::new(robot, ControlConfig::default());
     exec.home(&mut sim).unwrap();
-    let good = ArmKeypose { position: [0.3, 0.3, 1.1], quat_xyzw: [1.0, 0.0, 0.0, 0.0], gripper_open: true, ignore_collisions: false };
-    let nan = ArmKeypose { position: [f64::NAN, 0.0, 1.0], ..good };
-    let out = exec.execute(&mut sim, &Action { left: good, right: nan }, &mut |_| false, &mut Timer::default()).unwrap();
-    assert!(out.rejected[1].as_deref().unwrap().contains("non-finite"), "{out:?}");
-    let far = ArmKeypose { position: [0.3, -0.3, 3.0], ..good };
-    let out = exec.execute(&mut sim, &Action { left: good, right: far }, &mut |_| false, &mut Timer::default()).unwrap();
-    assert!(out.rejected[1].as_deref().unwrap().contains("outside the workspace"), "{out:?}");
+    let good = ArmKeypose {
+        position: [0.3, 0.3, 1.1],
+        quat_xyzw: [1.0, 0.0, 0.0, 0.0],
+        gripper_open: true,
+        ignore_collisions: false,
+    };
+    let nan = ArmKeypose {
+        position: [f64::NAN, 0.0, 1.0],
+        ..good
+    };
+    let out = exec
+        .execute(
+            &mut sim,
+            &Action {
+                left: good,
+                right: nan,
+            },
+            &mut |_| false,
+            &mut Timer::default(),
+        )
+        .unwrap();
+    assert!(
+        out.rejected[1].as_deref().unwrap().contains("non-finite"),
+        "{out:?}"
+    );
+    let far = ArmKeypose {
+        position: [0.3, -0.3, 3.0],
+        ..good
+    };
+    let out = exec
+        .execute(
+            &mut sim,
+            &Action {
+                left: good,
+                right: far,
+            },
+            &mut |_| false,
+            &mut Timer::default(),
+        )
+        .unwrap();
+    assert!(
+        out.rejected[1]
+            .as_deref()
+            .unwrap()
+            .contains("outside the workspace"),
+        "{out:?}"
+    );
     // Inside the workspace box but beyond the arm's reach: the far corner at the left arm's end, 1.4 m from
     // the right arm's base.
-    let beyond = ArmKeypose { position: [-0.24, 0.64, 0.76], ..good };
-    let out = exec.execute(&mut sim, &Action { left: good, right: beyond }, &mut |_| false, &mut Timer::default()).unwrap();
-    assert!(out.rejected[1].as_deref().unwrap().contains("unreachable"), "{out:?}");
-    let skewed = ArmKeypose { quat_xyzw: [2.0, 0.0, 0.0, 0.0], ..good };
-    let out = exec.execute(&mut sim, &Action { left: skewed, right: skewed }, &mut |_| false, &mut Timer::default()).unwrap();
+    let beyond = ArmKeypose {
+        position: [-0.24, 0.64, 0.76],
+        ..good
+    };
+    let out = exec
+        .execute(
+            &mut sim,
+            &Action {
+                left: good,
+                right: beyond,
+            },
+            &mut |_| false,
+            &mut Timer::default(),
+        )
+        .unwrap();
+    assert!(
+        out.rejected[1].as_deref().unwrap().contains("unreachable"),
+        "{out:?}"
+    );
+    let skewed = ArmKeypose {
+        quat_xyzw: [2.0, 0.0, 0.0, 0.0],
+        ..good
+    };
+    let out = exec
+        .execute(
+            &mut sim,
+            &Action {
+                left: skewed,
+                right: skewed,
+            },
+            &mut |_| false,
+            &mut Timer::default(),
+        )
+        .unwrap();
     assert!(out.notes.iter().any(|n| n.contains("normalised")), "{out:?}");
 }
 
@@ -90,7 +182,10 @@ fn a_half_turned_target_counts_as_reached_only_with_the_option() {
     let mut sim = lift_ball_scene();
     let robot = Robot::from_model(&sim.model).unwrap();
     for symmetric in [false, true] {
-        let cfg = ControlConfig { half_turn_symmetric: symmetric, ..ControlConfig::default() };
+        let cfg = ControlConfig {
+            half_turn_symmetric: symmetric,
+            ..ControlConfig::default()
+        };
         let tol = cfg.reach_tol_rad;
         let mut exec = Executor::new(robot.clone(), cfg);
         sim.reset().unwrap();
@@ -114,20 +209,52 @@ fn a_half_turned_target_counts_as_reached_only_with_the_option() {
         };
         let kp = |i: usize| {
             let (p, r) = target(i);
-            ArmKeypose { position: p.into(), quat_xyzw: [r.i, r.j, r.k, r.w], gripper_open: true, ignore_collisions: true }
+            ArmKeypose {
+                position: p.into(),
+                quat_xyzw: [r.i, r.j, r.k, r.w],
+                gripper_open: true,
+                ignore_collisions: true,
+            }
         };
-        let out = exec.execute(&mut sim, &Action { left: kp(0), right: kp(1) }, &mut |_| false, &mut Timer::default()).unwrap();
+        let out = exec
+            .execute(
+                &mut sim,
+                &Action {
+                    left: kp(0),
+                    right: kp(1),
+                },
+                &mut |_| false,
+                &mut Timer::default(),
+            )
+            .unwrap();
         let s = sim.state().unwrap();
         for (i, arm) in robot.arms.iter().enumerate() {
             let (_, commanded) = target(i);
             let off = arm.tip_quat(&s).angle_to(&commanded);
             let from_held = arm.tip_quat(&s).angle_to(&arm.tip_quat(&held));
             if symmetric {
-                assert!(out.reached[i], "{}: the held half turn counts with the option ({out:?})", arm.prefix);
-                assert!(from_held < tol, "{}: the arm turned {from_held} rad though it held an equivalent orientation", arm.prefix);
+                assert!(
+                    out.reached[i],
+                    "{}: the held half turn counts with the option ({out:?})",
+                    arm.prefix
+                );
+                assert!(
+                    from_held < tol,
+                    "{}: the arm turned {from_held} rad though it held an equivalent orientation",
+                    arm.prefix
+                );
             } else {
-                assert!(out.reached[i] == (off <= tol), "{}: reached {} with the tip {off} rad from the commanded orientation ({out:?})", arm.prefix, out.reached[i]);
-                assert!(from_held > 1.0 || !out.reached[i], "{}: the held half turn counted as reached", arm.prefix);
+                assert!(
+                    out.reached[i] == (off <= tol),
+                    "{}: reached {} with the tip {off} rad from the commanded orientation ({out:?})",
+                    arm.prefix,
+                    out.reached[i]
+                );
+                assert!(
+                    from_held > 1.0 || !out.reached[i],
+                    "{}: the held half turn counted as reached",
+                    arm.prefix
+                );
             }
         }
     }

@@ -46,11 +46,27 @@ pub fn rendering_rig(task: &str) -> Rig {
 
 fn load(task: &str, render: Option<RenderSettings>, mode: GraspMode) -> Rig {
     let spec = tasks::find(task).unwrap_or_else(|| panic!("{task} is registered"));
-    let graspables: &[&str] = if mode == GraspMode::Rlbench { spec.graspables } else { &[] };
+    let graspables: &[&str] = if mode == GraspMode::Rlbench {
+        spec.graspables
+    } else {
+        &[]
+    };
     let sim = Sim::load_with_graspables(&scenes::scene_path(spec.scene), render, graspables).unwrap();
     let robot = Robot::from_model(&sim.model).unwrap();
     let task = (spec.build)(&sim.model, &robot).unwrap();
-    Rig { spec, sim, exec: Executor::new(robot, ControlConfig { grasp: mode, ..ControlConfig::default() }), task, episode: None }
+    Rig {
+        spec,
+        sim,
+        exec: Executor::new(
+            robot,
+            ControlConfig {
+                grasp: mode,
+                ..ControlConfig::default()
+            },
+        ),
+        task,
+        episode: None,
+    }
 }
 
 impl Rig {
@@ -69,7 +85,10 @@ impl Rig {
         let mut rng = episode_rng(self.spec.name, ep);
         self.sim.reset().unwrap();
         self.exec.home(&mut self.sim).unwrap();
-        let mut episode = self.task.setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation).unwrap();
+        let mut episode = self
+            .task
+            .setup(&mut SceneWriter::new(&mut self.sim), &mut rng, variation)
+            .unwrap();
         self.sim.forward().unwrap();
         episode.begin(&mut self.sim).unwrap();
         let out = (episode.variation, episode.instruction.clone());
@@ -85,14 +104,26 @@ impl Rig {
 
     /// The episode's success condition on `state` (latched conditions remember the states checked before).
     pub fn success(&mut self, state: &SimState) -> bool {
-        self.episode.as_mut().expect("an episode is set up").success.check(state)
+        self.episode
+            .as_mut()
+            .expect("an episode is set up")
+            .success
+            .check(state)
     }
 
     /// Executes one action, checking success as the harness does; returns the state after it and whether
     /// the task's success held at any check.
     pub fn execute(&mut self, action: &Action) -> (SimState, bool) {
         let condition = &mut self.episode.as_mut().expect("an episode is set up").success;
-        let out = self.exec.execute(&mut self.sim, action, &mut |s| condition.check(s), &mut Timer::default()).unwrap();
+        let out = self
+            .exec
+            .execute(
+                &mut self.sim,
+                action,
+                &mut |s| condition.check(s),
+                &mut Timer::default(),
+            )
+            .unwrap();
         (self.sim.state().unwrap(), out.success)
     }
 
@@ -120,7 +151,9 @@ impl Rig {
     pub fn expert_episode(&mut self) -> (bool, u32) {
         for step in 0..MAX_KEYPOSES {
             let state = self.state();
-            let Some(action) = self.expert(&state, step) else { return (false, step) };
+            let Some(action) = self.expert(&state, step) else {
+                return (false, step);
+            };
             if self.execute(&action).1 {
                 return (true, step + 1);
             }
@@ -131,8 +164,16 @@ impl Rig {
     /// 25 keyposes of holding still where the arms are (the noop policy). Returns whether success held.
     pub fn noop_episode(&mut self) -> bool {
         let now = self.exec.robot.arm_states(&self.state());
-        let hold = |s: &contract::ArmState| contract::ArmKeypose { position: s.position, quat_xyzw: s.quat_xyzw, gripper_open: s.gripper_open, ignore_collisions: true };
-        let action = Action { left: hold(&now[0]), right: hold(&now[1]) };
+        let hold = |s: &contract::ArmState| contract::ArmKeypose {
+            position: s.position,
+            quat_xyzw: s.quat_xyzw,
+            gripper_open: s.gripper_open,
+            ignore_collisions: true,
+        };
+        let action = Action {
+            left: hold(&now[0]),
+            right: hold(&now[1]),
+        };
         (0..MAX_KEYPOSES).any(|_| self.execute(&action).1)
     }
 
@@ -151,7 +192,17 @@ impl Rig {
     /// One camera's RGB and segmentation at the current state (a `rendering_rig`'s).
     pub fn view(&mut self, camera: &str) -> CameraObservation {
         let cam = self.id(ObjKind::Camera, camera);
-        self.sim.render(&[cam], RenderWhat { rgb: true, depth: false, segmentation: true }).unwrap().remove(0)
+        self.sim
+            .render(
+                &[cam],
+                RenderWhat {
+                    rgb: true,
+                    depth: false,
+                    segmentation: true,
+                },
+            )
+            .unwrap()
+            .remove(0)
     }
 
     /// qpos slice of a free joint (x y z qw qx qy qz).
@@ -170,7 +221,10 @@ pub fn yaw_of(q: &[f64]) -> f64 {
 
 /// World (x, y) of a body relative to the task centre.
 pub fn offset_from_center(s: &SimState, body: usize) -> [f64; 2] {
-    [s.xpos[body][0] - tasks::geometry::TASK_CENTER[0], s.xpos[body][1] - tasks::geometry::TASK_CENTER[1]]
+    [
+        s.xpos[body][0] - tasks::geometry::TASK_CENTER[0],
+        s.xpos[body][1] - tasks::geometry::TASK_CENTER[1],
+    ]
 }
 
 /// Setup is a function of the seed: the same episode twice gives the same state and instruction, another
@@ -187,7 +241,11 @@ pub fn setup_is_reproducible(task: &str, variation: Option<u32>) {
     start(&mut r, 4);
     let qb = r.sim.qpos().unwrap();
     let a_again = start(&mut r, 3);
-    assert_eq!(qa, r.sim.qpos().unwrap(), "{task}: episode 3 set up twice differs");
+    assert_eq!(
+        qa,
+        r.sim.qpos().unwrap(),
+        "{task}: episode 3 set up twice differs"
+    );
     assert_eq!(a, a_again);
     assert_ne!(qa, qb, "{task}: episodes 3 and 4 start the same");
 }
@@ -203,7 +261,11 @@ pub fn scene_rests_after_setup(task: &str) {
         let after = r.state();
         for b in 0..r.sim.model.nbody {
             let d = (nalgebra::Vector3::from(after.xpos[b]) - nalgebra::Vector3::from(before.xpos[b])).norm();
-            assert!(d < 0.002, "{task} episode {ep}: body {} moved {d} m while resting", r.sim.model.name(ObjKind::Body, b));
+            assert!(
+                d < 0.002,
+                "{task} episode {ep}: body {} moved {d} m while resting",
+                r.sim.model.name(ObjKind::Body, b)
+            );
         }
     }
 }
@@ -216,7 +278,10 @@ pub fn expert_succeeds_and_noop_fails(task: &str, eps: std::ops::Range<u64>) {
         let (ok, _) = r.expert_episode();
         assert!(ok, "{task}: the expert failed episode {ep} (variation {v})");
         r.setup_drawn(ep);
-        assert!(!r.noop_episode(), "{task}: holding still succeeded on episode {ep}");
+        assert!(
+            !r.noop_episode(),
+            "{task}: holding still succeeded on episode {ep}"
+        );
     }
 }
 
@@ -230,18 +295,31 @@ pub struct Spread {
 
 impl Spread {
     pub fn new(bound: [f64; 3]) -> Spread {
-        Spread { bound, lo: [f64::MAX; 3], hi: [f64::MIN; 3] }
+        Spread {
+            bound,
+            lo: [f64::MAX; 3],
+            hi: [f64::MIN; 3],
+        }
     }
     pub fn record(&mut self, offset: [f64; 3], what: &str) {
         for a in 0..3 {
-            assert!(offset[a].abs() <= self.bound[a] + 1e-9, "{what}: offset {offset:?} beyond {:?}", self.bound);
+            assert!(
+                offset[a].abs() <= self.bound[a] + 1e-9,
+                "{what}: offset {offset:?} beyond {:?}",
+                self.bound
+            );
             self.lo[a] = self.lo[a].min(offset[a]);
             self.hi[a] = self.hi[a].max(offset[a]);
         }
     }
     pub fn assert_covered(&self) {
         for a in 0..3 {
-            assert!(self.lo[a] < -0.6 * self.bound[a] && self.hi[a] > 0.6 * self.bound[a], "axis {a} covers only {} .. {}", self.lo[a], self.hi[a]);
+            assert!(
+                self.lo[a] < -0.6 * self.bound[a] && self.hi[a] > 0.6 * self.bound[a],
+                "axis {a} covers only {} .. {}",
+                self.lo[a],
+                self.hi[a]
+            );
         }
     }
 }

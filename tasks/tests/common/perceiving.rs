@@ -13,7 +13,17 @@ pub const CAMERAS: [&str; 3] = ["front", "wrist_left", "wrist_right"];
 /// The views a camera policy gets (clean depth, its point cloud, segmentation).
 pub fn views(r: &mut Rig) -> Vec<CameraObservation> {
     let cams: Vec<usize> = CAMERAS.iter().map(|c| r.id(ObjKind::Camera, c)).collect();
-    let mut v = r.sim.render(&cams, RenderWhat { rgb: true, depth: true, segmentation: true }).unwrap();
+    let mut v = r
+        .sim
+        .render(
+            &cams,
+            RenderWhat {
+                rgb: true,
+                depth: true,
+                segmentation: true,
+            },
+        )
+        .unwrap();
     v.iter_mut().for_each(CameraObservation::compute_point_cloud);
     v
 }
@@ -32,20 +42,41 @@ pub struct Perceived {
     pub action: Result<Option<Action>, String>,
 }
 
-pub fn perceive_step(r: &mut Rig, p: &mut dyn Task, history: &[[ArmState; 2]; 3], variation: u32, instruction: &str, step: u32) -> Perceived {
+pub fn perceive_step(
+    r: &mut Rig,
+    p: &mut dyn Task,
+    history: &[[ArmState; 2]; 3],
+    variation: u32,
+    instruction: &str,
+    step: u32,
+) -> Perceived {
     let v = views(r);
-    let seen = Seen { views: &v, proprio: history, variation, instruction };
+    let seen = Seen {
+        views: &v,
+        proprio: history,
+        variation,
+        instruction,
+    };
     if step == 0 {
         if let Err(e) = p.perceive_episode(&seen) {
-            return Perceived { belief: SimState::default(), action: Err(format!("{e:#}")) };
+            return Perceived {
+                belief: SimState::default(),
+                action: Err(format!("{e:#}")),
+            };
         }
     }
     let mut belief = seen.belief(&r.sim.model, &r.exec.robot);
     match p.perceive(&seen, step, &mut belief) {
         Ok(()) => {
             let action = p.expert(&belief, step);
-            Perceived { belief, action: Ok(action) }
+            Perceived {
+                belief,
+                action: Ok(action),
+            }
         }
-        Err(e) => Perceived { belief, action: Err(format!("{e:#}")) },
+        Err(e) => Perceived {
+            belief,
+            action: Err(format!("{e:#}")),
+        },
     }
 }

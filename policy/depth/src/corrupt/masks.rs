@@ -84,7 +84,14 @@ const BLOB_AMPLITUDE: f32 = 0.45;
 
 /// Draws `count` regions. A rectangle's width and height are drawn independently from `size`; a blob is
 /// drawn inside a square of side drawn from `size`, scaled so its outline touches at most that square.
-pub fn draw_blocks(width: usize, height: usize, count: usize, size: [usize; 2], shape: BlockShape, rng: &mut ChaCha8Rng) -> Vec<Block> {
+pub fn draw_blocks(
+    width: usize,
+    height: usize,
+    count: usize,
+    size: [usize; 2],
+    shape: BlockShape,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Block> {
     (0..count)
         .map(|_| {
             let shape = match shape {
@@ -98,18 +105,34 @@ pub fn draw_blocks(width: usize, height: usize, count: usize, size: [usize; 2], 
                 s => s,
             };
             let (bw, bh) = match shape {
-                BlockShape::Rect => (rng.random_range(size[0]..=size[1]), rng.random_range(size[0]..=size[1])),
+                BlockShape::Rect => (
+                    rng.random_range(size[0]..=size[1]),
+                    rng.random_range(size[0]..=size[1]),
+                ),
                 _ => {
                     let s = rng.random_range(size[0]..=size[1]);
                     (s, s)
                 }
             };
-            let polar: [(f32, f32); 3] = std::array::from_fn(|_| (rng.random_range(0.0..BLOB_AMPLITUDE / 3.0), rng.random_range(0.0..std::f32::consts::TAU)));
+            let polar: [(f32, f32); 3] = std::array::from_fn(|_| {
+                (
+                    rng.random_range(0.0..BLOB_AMPLITUDE / 3.0),
+                    rng.random_range(0.0..std::f32::consts::TAU),
+                )
+            });
             let total: f32 = polar.iter().map(|h| h.0).sum();
             let harmonics = polar.map(|(a, ph)| (a * ph.cos(), a * ph.sin()));
             let x0 = rng.random_range(0..=width - bw);
             let y0 = rng.random_range(0..=height - bh);
-            Block { shape, x0, y0, width: bw, height: bh, r0: (bw as f32 / 2.0) / (1.0 + total), harmonics }
+            Block {
+                shape,
+                x0,
+                y0,
+                width: bw,
+                height: bh,
+                r0: (bw as f32 / 2.0) / (1.0 + total),
+                harmonics,
+            }
         })
         .collect()
 }

@@ -35,11 +35,18 @@ impl MaterialTags {
 
     /// The class of a segmentation id (−1 = background: none).
     pub fn surface(&self, geom: i32) -> Option<Surface> {
-        usize::try_from(geom).ok().and_then(|g| self.per_geom.get(g).copied().flatten())
+        usize::try_from(geom)
+            .ok()
+            .and_then(|g| self.per_geom.get(g).copied().flatten())
     }
 
     /// Geom ids tagged with `s`.
     pub fn geoms(&self, s: Surface) -> Vec<usize> {
-        self.per_geom.iter().enumerate().filter(|(_, t)| **t == Some(s)).map(|(i, _)| i).collect()
+        self.per_geom
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| **t == Some(s))
+            .map(|(i, _)| i)
+            .collect()
     }
 }

@@ -31,14 +31,24 @@ pub type Seeds<'a> = dyn Fn(&str, &str) -> u64 + 'a;
 
 /// Applies `models` to one view in place (the clean depth is the view's depth on entry), records the masks
 /// and recomputes the point cloud. Afterwards every depth is finite and ≥ 0.
-pub fn corrupt_view(view: &mut CameraObservation, models: &[Model], seeds: &Seeds<'_>, tags: &MaterialTags) -> Result<()> {
+pub fn corrupt_view(
+    view: &mut CameraObservation,
+    models: &[Model],
+    seeds: &Seeds<'_>,
+    tags: &MaterialTags,
+) -> Result<()> {
     corrupt_depth(view, models, seeds, tags)?;
     view.compute_point_cloud();
     Ok(())
 }
 
 /// `corrupt_view` without the point cloud, for callers that back-project once afterwards.
-fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seeds: &Seeds<'_>, tags: &MaterialTags) -> Result<()> {
+fn corrupt_depth(
+    view: &mut CameraObservation,
+    models: &[Model],
+    seeds: &Seeds<'_>,
+    tags: &MaterialTags,
+) -> Result<()> {
     if models.is_empty() {
         return Ok(());
     }
@@ -54,33 +64,78 @@ fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seeds: &Seeds<'
                 *z = 0.0;
             }
         }
-        masks.push(DepthMask { name: name.into(), pixels: m });
+        masks.push(DepthMask {
+            name: name.into(),
+            pixels: m,
+        });
     };
     for model in models {
         let mut rng = ChaCha8Rng::seed_from_u64(seeds(&view.name, model.name()));
         match *model {
-            Model::Range { min, max } => remove(&mut depth, &mut out_masks, "range", sensor::range(&clean, min, max)),
-            Model::Material { reflective, transparent } => {
+            Model::Range { min, max } => remove(
+                &mut depth,
+                &mut out_masks,
+                "range",
+                sensor::range(&clean, min, max),
+            ),
+            Model::Material {
+                reflective,
+                transparent,
+            } => {
                 if view.segmentation.len() != n {
                     bail!("the material model needs segmentation of camera {}", view.name);
                 }
                 let m = sensor::material(&view.segmentation, tags, reflective, transparent, &mut rng);
                 remove(&mut depth, &mut out_masks, "material", m);
             }
-            Model::Shadow { baseline, focal } => remove(&mut depth, &mut out_masks, "shadow", sensor::shadow(&clean, w, focal.unwrap_or(fx), baseline)),
-            Model::Edge { threshold, relative, width, drop, fly } => {
-                let (dropped, flying) = sensor::edges(&clean, &mut depth, w, threshold, relative, width, drop, fly, &mut rng);
+            Model::Shadow { baseline, focal } => remove(
+                &mut depth,
+                &mut out_masks,
+                "shadow",
+                sensor::shadow(&clean, w, focal.unwrap_or(fx), baseline),
+            ),
+            Model::Edge {
+                threshold,
+                relative,
+                width,
+                drop,
+                fly,
+            } => {
+                let (dropped, flying) = sensor::edges(
+                    &clean, &mut depth, w, threshold, relative, width, drop, fly, &mut rng,
+                );
                 remove(&mut depth, &mut out_masks, "edge", dropped);
                 if fly > 0.0 {
-                    out_masks.push(DepthMask { name: "flying".into(), pixels: flying });
+                    out_masks.push(DepthMask {
+                        name: "flying".into(),
+                        pixels: flying,
+                    });
                 }
             }
-            Model::Axial { subpixel, baseline, focal } => sensor::axial(&mut depth, subpixel, focal.unwrap_or(fx), baseline, &mut rng),
-            Model::Quant { step, baseline, focal } => sensor::quantize(&mut depth, step, focal.unwrap_or(fx), baseline),
-            Model::Holes { rate } => remove(&mut depth, &mut out_masks, "hole", masks::holes(n, rate, &mut rng)),
+            Model::Axial {
+                subpixel,
+                baseline,
+                focal,
+            } => sensor::axial(&mut depth, subpixel, focal.unwrap_or(fx), baseline, &mut rng),
+            Model::Quant {
+                step,
+                baseline,
+                focal,
+            } => sensor::quantize(&mut depth, step, focal.unwrap_or(fx), baseline),
+            Model::Holes { rate } => remove(
+                &mut depth,
+                &mut out_masks,
+                "hole",
+                masks::holes(n, rate, &mut rng),
+            ),
             Model::Blocks { count, size, shape } => {
                 let blocks = masks::draw_blocks(w, h, count, size, shape, &mut rng);
-                remove(&mut depth, &mut out_masks, "block", masks::rasterize(w, h, &blocks));
+                remove(
+                    &mut depth,
+                    &mut out_masks,
+                    "block",
+                    masks::rasterize(w, h, &blocks),
+                );
             }
         }
     }
@@ -92,9 +147,16 @@ fn corrupt_depth(view: &mut CameraObservation, models: &[Model], seeds: &Seeds<'
         let bad: Vec<bool> = depth.iter().map(|z| !(z.is_finite() && *z >= 0.0)).collect();
         match out_masks.iter_mut().find(|m| m.name == "range") {
             Some(m) => m.pixels.iter_mut().zip(&bad).for_each(|(p, &b)| *p |= b),
-            None => out_masks.push(DepthMask { name: "range".into(), pixels: bad.clone() }),
+            None => out_masks.push(DepthMask {
+                name: "range".into(),
+                pixels: bad.clone(),
+            }),
         }
-        depth.iter_mut().zip(&bad).filter(|(_, &b)| b).for_each(|(z, _)| *z = 0.0);
+        depth
+            .iter_mut()
+            .zip(&bad)
+            .filter(|(_, &b)| b)
+            .for_each(|(z, _)| *z = 0.0);
     }
     view.depth = depth;
     view.masks = out_masks;
@@ -129,7 +191,13 @@ impl DepthStage {
 
 /// Parses a `--depth-corruption` spec for a run: camera patterns may name any of `valid_cameras`, the run's
 /// `cameras` must be among them, and blocks must fit a `width`×`height` image. The error quotes the spec.
-pub fn parse_for_run(text: &str, valid_cameras: &[&str], cameras: &[String], width: usize, height: usize) -> Result<Spec> {
+pub fn parse_for_run(
+    text: &str,
+    valid_cameras: &[&str],
+    cameras: &[String],
+    width: usize,
+    height: usize,
+) -> Result<Spec> {
     let run = || -> Result<Spec> {
         let spec = Spec::parse(text, valid_cameras)?;
         for c in cameras {

@@ -14,7 +14,13 @@ pub fn range(clean: &[f32], min: f32, max: f32) -> Vec<bool> {
 }
 
 /// Pixels of tagged geoms (by segmentation), each dropped with its class's rate.
-pub fn material(segmentation: &[i32], tags: &MaterialTags, reflective: f32, transparent: f32, rng: &mut ChaCha8Rng) -> Vec<bool> {
+pub fn material(
+    segmentation: &[i32],
+    tags: &MaterialTags,
+    reflective: f32,
+    transparent: f32,
+    rng: &mut ChaCha8Rng,
+) -> Vec<bool> {
     segmentation
         .iter()
         .map(|&g| {
@@ -57,7 +63,17 @@ pub fn shadow(clean: &[f32], width: usize, focal: f32, baseline: f32) -> Vec<boo
 /// with probability `fly` it reads α·z_near + (1 − α)·z_far, α ~ U(0, 1), from the nearest and farthest
 /// surface in its 3×3 neighbourhood. Returns (dropped, flying); flying values are written into `depth`.
 #[allow(clippy::too_many_arguments)]
-pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, relative: f32, band: usize, drop: f32, fly: f32, rng: &mut ChaCha8Rng) -> (Vec<bool>, Vec<bool>) {
+pub fn edges(
+    clean: &[f32],
+    depth: &mut [f32],
+    width: usize,
+    threshold: f32,
+    relative: f32,
+    band: usize,
+    drop: f32,
+    fly: f32,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<bool>, Vec<bool>) {
     let n = clean.len();
     let height = n / width;
     let mut edge = vec![false; n];
@@ -70,7 +86,10 @@ pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, rel
             }
             let tau = threshold.max(relative * z);
             let jump = |j: usize| clean[j] > 0.0 && (clean[j] - z).abs() > tau;
-            edge[i] = (x > 0 && jump(i - 1)) || (x + 1 < width && jump(i + 1)) || (y > 0 && jump(i - width)) || (y + 1 < height && jump(i + width));
+            edge[i] = (x > 0 && jump(i - 1))
+                || (x + 1 < width && jump(i + 1))
+                || (y > 0 && jump(i - width))
+                || (y + 1 < height && jump(i + width));
         }
     }
     // Widen the band by (band − 1) px with a square max filter.
@@ -86,8 +105,20 @@ pub fn edges(clean: &[f32], depth: &mut [f32], width: usize, threshold: f32, rel
         } else if u < drop + fly {
             // The nearest and farthest surface in the pixel's 3×3 neighbourhood.
             let (x, y) = (i % width, i / width);
-            let near = at(width, height, x, y, 1, Min, |j| if clean[j] > 0.0 { clean[j] } else { f32::INFINITY });
-            let far = at(width, height, x, y, 1, Max, |j| if clean[j] > 0.0 { clean[j] } else { 0.0 });
+            let near = at(width, height, x, y, 1, Min, |j| {
+                if clean[j] > 0.0 {
+                    clean[j]
+                } else {
+                    f32::INFINITY
+                }
+            });
+            let far = at(width, height, x, y, 1, Max, |j| {
+                if clean[j] > 0.0 {
+                    clean[j]
+                } else {
+                    0.0
+                }
+            });
             let a: f32 = rng.random();
             if depth[i] > 0.0 {
                 depth[i] = a * near + (1.0 - a) * far;

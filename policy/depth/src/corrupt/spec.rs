@@ -35,12 +35,31 @@ pub struct Sensor {
 /// D415: 55 mm baseline, Min-Z 0.16 m. Subpixel RMS 0.08 px and 1/32-px disparity steps for all three
 /// (Intel's D400 tuning guide and subpixel-linearity white paper).
 pub const SENSORS: &[Sensor] = &[
-    Sensor { name: "d405", baseline: 0.018, subpixel: 0.08, disparity_step: 1.0 / 32.0, range: [0.07, 1.0] },
-    Sensor { name: "d435", baseline: 0.050, subpixel: 0.08, disparity_step: 1.0 / 32.0, range: [0.11, 3.0] },
-    Sensor { name: "d415", baseline: 0.055, subpixel: 0.08, disparity_step: 1.0 / 32.0, range: [0.16, 3.0] },
+    Sensor {
+        name: "d405",
+        baseline: 0.018,
+        subpixel: 0.08,
+        disparity_step: 1.0 / 32.0,
+        range: [0.07, 1.0],
+    },
+    Sensor {
+        name: "d435",
+        baseline: 0.050,
+        subpixel: 0.08,
+        disparity_step: 1.0 / 32.0,
+        range: [0.11, 3.0],
+    },
+    Sensor {
+        name: "d415",
+        baseline: 0.055,
+        subpixel: 0.08,
+        disparity_step: 1.0 / 32.0,
+        range: [0.16, 3.0],
+    },
 ];
 
-/// Named specs. `paper`: MV-Actor's two removal masks (its parameters are unpublished; see docs/depth.md: sparse
+/// Named specs. `paper`: MV-Actor's two removal masks (its parameters are unpublished; see docs/depth.md:
+/// sparse
 /// holes at 1% and five blocks of 28–60 px covering about a tenth of a 256×256 view, which reproduces the
 /// structure of its "sensor only" row). `d405`/`d435`: the realistic models with that sensor's constants.
 /// `realsense`: D405 on the wrist cameras and D435 on the others, as a real bimanual rig would mount them.
@@ -70,7 +89,10 @@ pub fn level_spec(name: &str, level: f64) -> Result<String> {
             "holes" => level <= 1.0,
             "blocks" => level.fract() == 0.0,
             "paper" => level <= 100.0,
-            _ => bail!("unknown severity ladder `{name}` (ladders: {})", LADDERS.join(", ")),
+            _ => bail!(
+                "unknown severity ladder `{name}` (ladders: {})",
+                LADDERS.join(", ")
+            ),
         };
     if !ok {
         return out_of_range();
@@ -81,7 +103,11 @@ pub fn level_spec(name: &str, level: f64) -> Result<String> {
     Ok(match name {
         "holes" => format!("holes:{level}"),
         "blocks" => format!("blocks:{}x(28-60px)", level as u64),
-        _ => format!("holes:{},blocks:{}x(28-60px)", fmt_level(0.01 * level), (5.0 * level).round() as u64),
+        _ => format!(
+            "holes:{},blocks:{}x(28-60px)",
+            fmt_level(0.01 * level),
+            (5.0 * level).round() as u64
+        ),
     })
 }
 
@@ -121,22 +147,42 @@ pub enum Model {
     Shadow { baseline: f32, focal: Option<f32> },
     /// Within `width` px of a depth jump larger than max(threshold, relative·z): drop with probability
     /// `drop`, else become a flying pixel (between foreground and background) with probability `fly`.
-    Edge { threshold: f32, relative: f32, width: usize, drop: f32, fly: f32 },
+    Edge {
+        threshold: f32,
+        relative: f32,
+        width: usize,
+        drop: f32,
+        fly: f32,
+    },
     /// Gaussian axial noise with the D4xx RMS: σ = z²·s/(f·B).
-    Axial { subpixel: f32, baseline: f32, focal: Option<f32> },
+    Axial {
+        subpixel: f32,
+        baseline: f32,
+        focal: Option<f32>,
+    },
     /// Disparity f·B/z rounded to multiples of `step` px.
-    Quant { step: f32, baseline: f32, focal: Option<f32> },
+    Quant {
+        step: f32,
+        baseline: f32,
+        focal: Option<f32>,
+    },
     /// i.i.d. pixel dropout (MV-Actor's sparse random holes).
     Holes { rate: f32 },
     /// `count` contiguous regions with sides in [size[0], size[1]] px (MV-Actor's block-missing mask).
-    Blocks { count: usize, size: [usize; 2], shape: BlockShape },
+    Blocks {
+        count: usize,
+        size: [usize; 2],
+        shape: BlockShape,
+    },
 }
 
 impl Model {
     /// Model names in the order they are applied: geometry-driven removal on the clean render first (range,
     /// material, stereo shadow, edges), then the measurement of what remains (noise, quantization), then the
     /// paper's masks, which remove pixels whatever their value.
-    pub const ORDER: [&'static str; 8] = ["range", "material", "shadow", "edge", "axial", "quant", "holes", "blocks"];
+    pub const ORDER: [&'static str; 8] = [
+        "range", "material", "shadow", "edge", "axial", "quant", "holes", "blocks",
+    ];
 
     pub fn name(&self) -> &'static str {
         match self {
@@ -152,7 +198,10 @@ impl Model {
     }
 
     fn order(&self) -> usize {
-        Self::ORDER.iter().position(|n| *n == self.name()).expect("every model is in ORDER")
+        Self::ORDER
+            .iter()
+            .position(|n| *n == self.name())
+            .expect("every model is in ORDER")
     }
 
     /// The model in spec syntax with every parameter spelled out.
@@ -161,11 +210,28 @@ impl Model {
         match self {
             Model::Range { min, max } if max.is_infinite() => format!("range:min={min}"),
             Model::Range { min, max } => format!("range:{min}-{max}"),
-            Model::Material { reflective, transparent } => format!("material:reflective={reflective}:transparent={transparent}"),
+            Model::Material {
+                reflective,
+                transparent,
+            } => format!("material:reflective={reflective}:transparent={transparent}"),
             Model::Shadow { baseline, focal } => format!("shadow:b={baseline}{}", f(focal)),
-            Model::Edge { threshold, relative, width, drop, fly } => format!("edge:{threshold}:rel={relative}:width={width}:drop={drop}:fly={fly}"),
-            Model::Axial { subpixel, baseline, focal } => format!("axial:s={subpixel}:b={baseline}{}", f(focal)),
-            Model::Quant { step, baseline, focal } => format!("quant:step={step}:b={baseline}{}", f(focal)),
+            Model::Edge {
+                threshold,
+                relative,
+                width,
+                drop,
+                fly,
+            } => format!("edge:{threshold}:rel={relative}:width={width}:drop={drop}:fly={fly}"),
+            Model::Axial {
+                subpixel,
+                baseline,
+                focal,
+            } => format!("axial:s={subpixel}:b={baseline}{}", f(focal)),
+            Model::Quant {
+                step,
+                baseline,
+                focal,
+            } => format!("quant:step={step}:b={baseline}{}", f(focal)),
             Model::Holes { rate } => format!("holes:{rate}"),
             Model::Blocks { count, size, shape } => {
                 let shape = match shape {
@@ -229,7 +295,11 @@ struct Args<'a> {
 
 impl<'a> Args<'a> {
     fn new(token: &'a str, parts: &[&'a str]) -> Result<Args<'a>> {
-        let mut a = Args { token, positional: Vec::new(), keyed: Vec::new() };
+        let mut a = Args {
+            token,
+            positional: Vec::new(),
+            keyed: Vec::new(),
+        };
         for p in parts {
             if p.is_empty() {
                 bail!("token `{token}`: empty argument");
@@ -260,7 +330,13 @@ impl<'a> Args<'a> {
     fn sensor(&mut self) -> Result<Option<&'static Sensor>> {
         match self.positional.first() {
             Some(p) if p.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) => {
-                let s = sensor(p).ok_or_else(|| anyhow::anyhow!("token `{}`: unknown sensor `{p}` (known: {})", self.token, sensor_names()))?;
+                let s = sensor(p).ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "token `{}`: unknown sensor `{p}` (known: {})",
+                        self.token,
+                        sensor_names()
+                    )
+                })?;
                 self.positional.remove(0);
                 Ok(Some(s))
             }
@@ -296,7 +372,10 @@ impl<'a> Args<'a> {
         let t = v.trim_end_matches("px");
         match t.parse::<usize>() {
             Ok(x) if x > 0 => Ok(x),
-            _ => bail!("token `{}`: {what} `{v}` is not a positive whole number of pixels", self.token),
+            _ => bail!(
+                "token `{}`: {what} `{v}` is not a positive whole number of pixels",
+                self.token
+            ),
         }
     }
 
@@ -305,13 +384,20 @@ impl<'a> Args<'a> {
         let (a, b) = v.split_once('-').unwrap_or((v, v));
         let r = [self.pixels(what, a)?, self.pixels(what, b)?];
         if r[0] > r[1] {
-            bail!("token `{}`: {what} {}-{} has its minimum above its maximum", self.token, r[0], r[1]);
+            bail!(
+                "token `{}`: {what} {}-{} has its minimum above its maximum",
+                self.token,
+                r[0],
+                r[1]
+            );
         }
         Ok(r)
     }
 
     fn focal(&mut self) -> Result<Option<f32>> {
-        self.key("f").map(|v| self.positive("focal length f", v)).transpose()
+        self.key("f")
+            .map(|v| self.positive("focal length f", v))
+            .transpose()
     }
 
     fn finish(self) -> Result<()> {
@@ -464,7 +550,10 @@ fn parse_terms(terms: &str, depth: usize) -> Result<Vec<Model>> {
         };
         for m in expanded {
             if models.iter().any(|x| x.name() == m.name()) {
-                bail!("model `{}` is given twice in `{terms}` (a preset may already set it)", m.name());
+                bail!(
+                    "model `{}` is given twice in `{terms}` (a preset may already set it)",
+                    m.name()
+                );
             }
             models.push(m);
         }
@@ -497,25 +586,40 @@ impl Spec {
                     for p in &pats {
                         let sc = Scope(vec![p.clone()]);
                         if p.is_empty() || !valid_cameras.iter().any(|c| sc.matches(c)) {
-                            bail!("camera pattern `{p}` in `{raw}` matches no camera (cameras: {})", valid_cameras.join(", "));
+                            bail!(
+                                "camera pattern `{p}` in `{raw}` matches no camera (cameras: {})",
+                                valid_cameras.join(", ")
+                            );
                         }
                     }
                     Some(Scope(pats))
                 }
             };
-            sections.push(Section { scope, models: parse_terms(terms, 0)? });
+            sections.push(Section {
+                scope,
+                models: parse_terms(terms, 0)?,
+            });
         }
-        Ok(Spec { text: trimmed.to_string(), sections })
+        Ok(Spec {
+            text: trimmed.to_string(),
+            sections,
+        })
     }
 
     /// The models applied to one camera's views (empty: that camera's depth stays clean).
     pub fn models_for(&self, camera: &str) -> &[Model] {
-        self.sections.iter().find(|s| s.scope.as_ref().is_none_or(|sc| sc.matches(camera))).map(|s| s.models.as_slice()).unwrap_or(&[])
+        self.sections
+            .iter()
+            .find(|s| s.scope.as_ref().is_none_or(|sc| sc.matches(camera)))
+            .map(|s| s.models.as_slice())
+            .unwrap_or(&[])
     }
 
     /// Whether some camera's models read segmentation (the material model does).
     pub fn needs_segmentation(&self) -> bool {
-        self.sections.iter().any(|s| s.models.iter().any(|m| matches!(m, Model::Material { .. })))
+        self.sections
+            .iter()
+            .any(|s| s.models.iter().any(|m| matches!(m, Model::Material { .. })))
     }
 
     pub fn is_none(&self) -> bool {
@@ -530,9 +634,18 @@ impl Spec {
         self.sections
             .iter()
             .map(|s| {
-                let models = s.models.iter().map(Model::canonical).collect::<Vec<_>>().join(",");
+                let models = s
+                    .models
+                    .iter()
+                    .map(Model::canonical)
+                    .collect::<Vec<_>>()
+                    .join(",");
                 match &s.scope {
-                    Some(sc) => format!("{}={}", sc.0.join("|"), if models.is_empty() { "none".into() } else { models }),
+                    Some(sc) => format!(
+                        "{}={}",
+                        sc.0.join("|"),
+                        if models.is_empty() { "none".into() } else { models }
+                    ),
                     None => models,
                 }
             })
@@ -546,7 +659,11 @@ impl Spec {
             for m in &s.models {
                 if let Model::Blocks { size, .. } = m {
                     if size[1] > width.min(height) {
-                        bail!("token `{}`: a block of up to {} px does not fit a {width}×{height} image", m.canonical(), size[1]);
+                        bail!(
+                            "token `{}`: a block of up to {} px does not fit a {width}×{height} image",
+                            m.canonical(),
+                            size[1]
+                        );
                     }
                 }
             }
@@ -575,9 +692,19 @@ mod tests {
         let s = Spec::parse("holes:0.05,blocks:4x(20-48px),axial:d405", CAMS).unwrap();
         let names: Vec<_> = s.models_for("front").iter().map(Model::name).collect();
         assert_eq!(names, ["axial", "holes", "blocks"]);
-        assert_eq!(s.models_for("front")[2], Model::Blocks { count: 4, size: [20, 48], shape: BlockShape::Mixed });
+        assert_eq!(
+            s.models_for("front")[2],
+            Model::Blocks {
+                count: 4,
+                size: [20, 48],
+                shape: BlockShape::Mixed
+            }
+        );
         let r = Spec::parse("realsense", CAMS).unwrap();
-        assert_eq!(r.models_for("wrist_left")[0], Model::Range { min: 0.07, max: 1.0 });
+        assert_eq!(
+            r.models_for("wrist_left")[0],
+            Model::Range { min: 0.07, max: 1.0 }
+        );
         assert_eq!(r.models_for("front")[0], Model::Range { min: 0.11, max: 3.0 });
         let p = Spec::parse("wrist_*=d405,paper;paper", CAMS).unwrap();
         assert_eq!(p.models_for("wrist_right").len(), 8);
@@ -603,20 +730,37 @@ mod tests {
         assert!(err("edge:0.02:drop=0.7:fly=0.5").contains("exceeds 1"));
         assert!(err("holes:0.1:size=3").contains("unknown parameter `size`"));
         assert!(err("range:0.5-0.2").contains("min < max"));
-        assert!(err("paper:x").contains("token `paper:x`: `x` is not a severity level"), "{}", err("paper:x"));
-        assert!(err("paper:-1").contains("token `paper:-1`: level -1 of `paper` is out of range"), "{}", err("paper:-1"));
+        assert!(
+            err("paper:x").contains("token `paper:x`: `x` is not a severity level"),
+            "{}",
+            err("paper:x")
+        );
+        assert!(
+            err("paper:-1").contains("token `paper:-1`: level -1 of `paper` is out of range"),
+            "{}",
+            err("paper:-1")
+        );
         assert!(err("paper:101").contains("level 101 of `paper` is out of range"));
         assert!(err("paper:4,holes:0.1").contains("`holes` is given twice"));
         let s = Spec::parse("blocks:2x(100-300px)", CAMS).unwrap();
-        assert!(format!("{:#}", s.check_image(256, 256).unwrap_err()).contains("does not fit a 256×256 image"));
+        assert!(
+            format!("{:#}", s.check_image(256, 256).unwrap_err()).contains("does not fit a 256×256 image")
+        );
         assert!(s.check_image(512, 512).is_ok());
     }
 
     #[test]
     fn a_ladder_level_as_a_token_is_the_sweeps_cell_at_that_level() {
-        assert_eq!(level_spec("paper", 4.0).unwrap(), "holes:0.04,blocks:20x(28-60px)");
+        assert_eq!(
+            level_spec("paper", 4.0).unwrap(),
+            "holes:0.04,blocks:20x(28-60px)"
+        );
         assert_eq!(level_spec("paper", 0.0).unwrap(), "none");
-        for (name, levels) in [("paper", &[0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 12.0][..]), ("holes", &[0.1, 0.3]), ("blocks", &[4.0, 12.0])] {
+        for (name, levels) in [
+            ("paper", &[0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 12.0][..]),
+            ("holes", &[0.1, 0.3]),
+            ("blocks", &[4.0, 12.0]),
+        ] {
             for &n in levels {
                 let cell = Spec::parse(&level_spec(name, n).unwrap(), CAMS).unwrap();
                 let token = Spec::parse(&format!("{name}:{n}"), CAMS).unwrap();
@@ -626,7 +770,14 @@ mod tests {
         // holes:0 and blocks:0 are models that remove nothing; the cells at level 0 have none.
         assert!(Spec::parse("paper:0", CAMS).unwrap().is_none());
         // paper:1 is the paper preset.
-        assert_eq!(Spec::parse("paper:1", CAMS).unwrap().sections, Spec::parse("paper", CAMS).unwrap().sections);
-        assert!(level_spec("holes", 1.5).is_err() && level_spec("blocks", 2.5).is_err() && level_spec("paper", f64::NAN).is_err());
+        assert_eq!(
+            Spec::parse("paper:1", CAMS).unwrap().sections,
+            Spec::parse("paper", CAMS).unwrap().sections
+        );
+        assert!(
+            level_spec("holes", 1.5).is_err()
+                && level_spec("blocks", 2.5).is_err()
+                && level_spec("paper", f64::NAN).is_err()
+        );
     }
 }

@@ -28,7 +28,13 @@ pub struct GuidedParams {
 
 impl Default for GuidedParams {
     fn default() -> Self {
-        GuidedParams { sigma_color: 6.0, min_weight: 1e-4, sweeps: 8, coarse_sweeps: 200, omega: 1.6 }
+        GuidedParams {
+            sigma_color: 6.0,
+            min_weight: 1e-4,
+            sweeps: 8,
+            coarse_sweeps: 200,
+            omega: 1.6,
+        }
     }
 }
 
@@ -44,7 +50,13 @@ struct Level {
 impl Level {
     fn down(&self) -> Level {
         let (w, h) = (self.w.div_ceil(2), self.h.div_ceil(2));
-        let mut l = Level { w, h, q: vec![0.0; w * h], known: vec![false; w * h], rgb: vec![[0.0; 3]; w * h] };
+        let mut l = Level {
+            w,
+            h,
+            q: vec![0.0; w * h],
+            known: vec![false; w * h],
+            rgb: vec![[0.0; 3]; w * h],
+        };
         for y in 0..h {
             for x in 0..w {
                 let (mut qs, mut nq, mut c, mut nc) = (0f32, 0u32, [0f32; 3], 0f32);
@@ -72,7 +84,16 @@ impl Level {
     /// within `bounds`: the exact solution obeys the maximum principle (it lies between the smallest and
     /// largest known value), and clamping stops over-relaxation from overshooting to a near-zero 1/z.
     fn solve(&mut self, p: &GuidedParams, sweeps: usize, bounds: [f32; 2]) {
-        const NEIGHBOURS: [(i64, i64, f32); 8] = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0), (-1, -1, 0.5), (1, -1, 0.5), (-1, 1, 0.5), (1, 1, 0.5)];
+        const NEIGHBOURS: [(i64, i64, f32); 8] = [
+            (-1, 0, 1.0),
+            (1, 0, 1.0),
+            (0, -1, 1.0),
+            (0, 1, 1.0),
+            (-1, -1, 0.5),
+            (1, -1, 0.5),
+            (-1, 1, 0.5),
+            (1, 1, 0.5),
+        ];
         let inv2s2 = 1.0 / (2.0 * p.sigma_color * p.sigma_color);
         // Stencils of the unknown pixels: (pixel, 8 neighbours, their weights normalised to sum 1). Missing
         // neighbours at the border get weight 0 (pointing at the pixel itself), so every stencil has 8 taps
@@ -102,7 +123,11 @@ impl Level {
         }
         for _ in 0..sweeps {
             for (i, idx, wts) in &stencils {
-                let avg: f32 = idx.iter().zip(wts).map(|(&j, &wgt)| wgt * self.q[j as usize]).sum();
+                let avg: f32 = idx
+                    .iter()
+                    .zip(wts)
+                    .map(|(&j, &wgt)| wgt * self.q[j as usize])
+                    .sum();
                 let q = &mut self.q[*i as usize];
                 *q = (*q + p.omega * (avg - *q)).clamp(bounds[0], bounds[1]);
             }
@@ -123,18 +148,36 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
     let base = Level {
         w,
         h,
-        q: (0..n).map(|i| if known[i] { 1.0 / input.depth[i] } else { 0.0 }).collect(),
+        q: (0..n)
+            .map(|i| if known[i] { 1.0 / input.depth[i] } else { 0.0 })
+            .collect(),
         known,
-        rgb: (0..n).map(|i| [input.rgb[3 * i] as f32, input.rgb[3 * i + 1] as f32, input.rgb[3 * i + 2] as f32]).collect(),
+        rgb: (0..n)
+            .map(|i| {
+                [
+                    input.rgb[3 * i] as f32,
+                    input.rgb[3 * i + 1] as f32,
+                    input.rgb[3 * i + 2] as f32,
+                ]
+            })
+            .collect(),
     };
     let mut levels = vec![base];
     // Coarsen until nothing is unknown or the image is small; the coarsest level then starts from the mean.
-    while levels.last().unwrap().known.iter().any(|&k| !k) && levels.last().unwrap().w.max(levels.last().unwrap().h) > 8 {
+    while levels.last().unwrap().known.iter().any(|&k| !k)
+        && levels.last().unwrap().w.max(levels.last().unwrap().h) > 8
+    {
         let next = levels.last().unwrap().down();
         levels.push(next);
     }
     let coarsest = levels.last_mut().unwrap();
-    let known_q: Vec<f32> = coarsest.q.iter().zip(&coarsest.known).filter(|(_, &k)| k).map(|(&q, _)| q).collect();
+    let known_q: Vec<f32> = coarsest
+        .q
+        .iter()
+        .zip(&coarsest.known)
+        .filter(|(_, &k)| k)
+        .map(|(&q, _)| q)
+        .collect();
     let mean = known_q.iter().sum::<f32>() / known_q.len().max(1) as f32;
     for i in 0..coarsest.q.len() {
         if !coarsest.known[i] {
@@ -156,7 +199,9 @@ pub fn rgb_guided_fill(input: &RepairInput<'_>, p: &GuidedParams) -> Vec<f32> {
         fine.solve(p, p.sweeps, bounds);
     }
     let fine = &levels[0];
-    (0..n).map(|i| if fine.q[i] > 0.0 { 1.0 / fine.q[i] } else { 0.0 }).collect()
+    (0..n)
+        .map(|i| if fine.q[i] > 0.0 { 1.0 / fine.q[i] } else { 0.0 })
+        .collect()
 }
 
 #[cfg(test)]
@@ -174,12 +219,32 @@ mod tests {
         let (depth, rgb) = (&v.depth, &v.rgb);
         // A block over the box's right edge and the plane beside it.
         let invalid = rect_mask(w, h, 28..48, 20..28);
-        let input = RepairInput { width: w, height: h, depth, rgb, invalid: &invalid };
+        let input = RepairInput {
+            width: w,
+            height: h,
+            depth,
+            rgb,
+            invalid: &invalid,
+        };
         let out = rgb_guided_fill(&input, &GuidedParams::default());
         let near = nearest_fill(&input);
-        let mae = |o: &[f32]| (0..w * h).filter(|&i| invalid[i]).map(|i| (o[i] - depth[i]).abs() as f64).sum::<f64>() / invalid.iter().filter(|&&b| b).count() as f64;
-        let worst = (0..w * h).filter(|&i| invalid[i]).map(|i| (out[i] - depth[i]).abs()).fold(0f32, f32::max);
+        let mae = |o: &[f32]| {
+            (0..w * h)
+                .filter(|&i| invalid[i])
+                .map(|i| (o[i] - depth[i]).abs() as f64)
+                .sum::<f64>()
+                / invalid.iter().filter(|&&b| b).count() as f64
+        };
+        let worst = (0..w * h)
+            .filter(|&i| invalid[i])
+            .map(|i| (out[i] - depth[i]).abs())
+            .fold(0f32, f32::max);
         assert!(worst < 0.01, "worst error {worst} m");
-        assert!(mae(&out) < 0.25 * mae(&near), "rgb {} vs nearest {}", mae(&out), mae(&near));
+        assert!(
+            mae(&out) < 0.25 * mae(&near),
+            "rgb {} vs nearest {}",
+            mae(&out),
+            mae(&near)
+        );
     }
 }

@@ -28,7 +28,12 @@ pub struct IpBasicParams {
 
 impl Default for IpBasicParams {
     fn default() -> Self {
-        IpBasicParams { bins: [0.3, 0.8], max_depth: 4.0, large_fill_radius: 7, smooth_radius: 1 }
+        IpBasicParams {
+            bins: [0.3, 0.8],
+            max_depth: 4.0,
+            large_fill_radius: 7,
+            smooth_radius: 1,
+        }
     }
 }
 
@@ -40,17 +45,26 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
     let (w, h) = (input.width, input.height);
     let n = w * h;
     let known: Vec<bool> = (0..n).map(|i| input.known(i)).collect();
-    let far_most = (0..n).filter(|&i| known[i]).map(|i| input.depth[i]).fold(0f32, f32::max);
+    let far_most = (0..n)
+        .filter(|&i| known[i])
+        .map(|i| input.depth[i])
+        .fold(0f32, f32::max);
     if far_most == 0.0 {
         return vec![0.0; n];
     }
     let max_d = p.max_depth.max(far_most + 0.1);
-    let inv: Vec<f32> = (0..n).map(|i| if known[i] { max_d - input.depth[i] } else { 0.0 }).collect();
+    let inv: Vec<f32> = (0..n)
+        .map(|i| if known[i] { max_d - input.depth[i] } else { 0.0 })
+        .collect();
 
     // Multiscale dilation by depth bin; nearer bins are applied last, so they win.
     // Kernels: far 3×3 cross (diamond of radius 1), middle 5×5 diamond, near 7×7 diamond.
     let mut s = inv.clone();
-    for (lo, hi, radius) in [(p.bins[1], f32::INFINITY, 1), (p.bins[0], p.bins[1], 2), (0.0, p.bins[0], 3)] {
+    for (lo, hi, radius) in [
+        (p.bins[1], f32::INFINITY, 1),
+        (p.bins[0], p.bins[1], 2),
+        (0.0, p.bins[0], 3),
+    ] {
         let in_bin = |i: usize| known[i] && input.depth[i] >= lo && input.depth[i] < hi;
         if !(0..n).any(in_bin) {
             continue;
@@ -87,7 +101,10 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
     let sr = p.smooth_radius;
     let to_fill = input.invalid;
     let near_fill = square(to_fill, w, sr, Max);
-    let window = |y: usize, x: usize| (y.saturating_sub(sr)..=(y + sr).min(h - 1)).flat_map(move |yy| (x.saturating_sub(sr)..=(x + sr).min(w - 1)).map(move |xx| (yy, xx)));
+    let window = |y: usize, x: usize| {
+        (y.saturating_sub(sr)..=(y + sr).min(h - 1))
+            .flat_map(move |yy| (x.saturating_sub(sr)..=(x + sr).min(w - 1)).map(move |xx| (yy, xx)))
+    };
     let mut med = s.clone();
     let mut win = Vec::with_capacity((2 * sr + 1).pow(2));
     for y in 0..h {
@@ -104,7 +121,9 @@ pub fn ip_basic_fill(input: &RepairInput<'_>, p: &IpBasicParams) -> Vec<f32> {
     }
     let ksize = 2 * sr + 1;
     let sigma = 0.3 * ((ksize as f32 - 1.0) * 0.5 - 1.0) + 0.8;
-    let taps: Vec<f32> = (0..=sr).map(|d| (-((d as f32).powi(2)) / (2.0 * sigma * sigma)).exp()).collect();
+    let taps: Vec<f32> = (0..=sr)
+        .map(|d| (-((d as f32).powi(2)) / (2.0 * sigma * sigma)).exp())
+        .collect();
     let gauss = |d: usize| taps[d];
     let mut out = vec![0f32; n];
     for y in 0..h {

@@ -41,7 +41,10 @@ impl Repair {
             "nearest" => Ok(Repair::Nearest),
             "ipbasic" => Ok(Repair::IpBasic(IpBasicParams::default())),
             "rgb" => Ok(Repair::Rgb(GuidedParams::default())),
-            other => Err(format!("unknown depth-repair method `{other}` (valid: {})", REPAIR_METHODS.join(", "))),
+            other => Err(format!(
+                "unknown depth-repair method `{other}` (valid: {})",
+                REPAIR_METHODS.join(", ")
+            )),
         }
     }
 
@@ -75,7 +78,9 @@ impl Repair {
             assert_eq!(input.rgb.len(), 3 * n, "rgb is not H×W×3");
         }
         match self {
-            Repair::None => (0..n).map(|i| if input.known(i) { input.depth[i] } else { 0.0 }).collect(),
+            Repair::None => (0..n)
+                .map(|i| if input.known(i) { input.depth[i] } else { 0.0 })
+                .collect(),
             Repair::Nearest => nearest_fill(input),
             Repair::IpBasic(p) => ip_basic_fill(input, p),
             Repair::Rgb(p) => rgb_guided_fill(input, p),
@@ -99,7 +104,13 @@ fn keep_observed(input: &RepairInput<'_>, mut out: Vec<f32>) -> Vec<f32> {
 /// cloud. The corruption masks stay as they were, so a policy still knows which points were filled in.
 pub fn repair_camera(cam: &mut CameraObservation, method: &Repair) {
     let invalid: Vec<bool> = cam.depth.iter().map(|&z| !(z > 0.0 && z.is_finite())).collect();
-    let input = RepairInput { width: cam.width, height: cam.height, depth: &cam.depth, rgb: &cam.rgb, invalid: &invalid };
+    let input = RepairInput {
+        width: cam.width,
+        height: cam.height,
+        depth: &cam.depth,
+        rgb: &cam.rgb,
+        invalid: &invalid,
+    };
     cam.depth = method.repair(&input);
     cam.compute_point_cloud();
 }
@@ -107,8 +118,15 @@ pub fn repair_camera(cam: &mut CameraObservation, method: &Repair) {
 #[cfg(test)]
 pub(crate) mod test_images {
     /// The mask of the rectangle of columns `xs` and rows `ys`.
-    pub fn rect_mask(w: usize, h: usize, xs: std::ops::Range<usize>, ys: std::ops::Range<usize>) -> Vec<bool> {
-        (0..w * h).map(|i| xs.contains(&(i % w)) && ys.contains(&(i / w))).collect()
+    pub fn rect_mask(
+        w: usize,
+        h: usize,
+        xs: std::ops::Range<usize>,
+        ys: std::ops::Range<usize>,
+    ) -> Vec<bool> {
+        (0..w * h)
+            .map(|i| xs.contains(&(i % w)) && ys.contains(&(i / w)))
+            .collect()
     }
 }
 
@@ -122,7 +140,8 @@ mod tests {
         REPAIR_METHODS.iter().map(|n| Repair::parse(n).unwrap()).collect()
     }
 
-    /// What each method's own fill (before `keep_observed`) must achieve on the synthetic tabletop: fill every
+    /// What each method's own fill (before `keep_observed`) must achieve on the synthetic tabletop: fill
+    /// every
     /// pixel it is asked to, and come within `tol` metres of the truth wherever the pixel lies at least
     /// `bleed` px (Chebyshev) from the other surface across the box outline. IP-Basic's dilations let the
     /// nearer surface grow into a hole by a few pixels, so it is held to that only beyond them, but its box
@@ -135,9 +154,24 @@ mod tests {
     }
 
     const EXPECT: [Expect; 3] = [
-        Expect { name: "nearest", bleed: 2, tol: 0.05, box_kept: false },
-        Expect { name: "ipbasic", bleed: 7, tol: 0.06, box_kept: true },
-        Expect { name: "rgb", bleed: 0, tol: 0.015, box_kept: true },
+        Expect {
+            name: "nearest",
+            bleed: 2,
+            tol: 0.05,
+            box_kept: false,
+        },
+        Expect {
+            name: "ipbasic",
+            bleed: 7,
+            tol: 0.06,
+            box_kept: true,
+        },
+        Expect {
+            name: "rgb",
+            bleed: 0,
+            tol: 0.015,
+            box_kept: true,
+        },
     ];
 
     #[test]
@@ -150,33 +184,70 @@ mod tests {
         let gap = |i: usize| {
             let (x, y) = (i % w, i / w);
             (1..w.max(h))
-                .find(|&r| (y.saturating_sub(r)..=(y + r).min(h - 1)).any(|yy| (x.saturating_sub(r)..=(x + r).min(w - 1)).any(|xx| on_box(xx, yy) != on_box(x, y))))
+                .find(|&r| {
+                    (y.saturating_sub(r)..=(y + r).min(h - 1)).any(|yy| {
+                        (x.saturating_sub(r)..=(x + r).min(w - 1)).any(|xx| on_box(xx, yy) != on_box(x, y))
+                    })
+                })
                 .unwrap_or(usize::MAX)
         };
-        let sparse: Vec<bool> = (0..w * h).map(|i| v.depth[i] > 0.0 && (i * 7919) % 13 == 0).collect();
+        let sparse: Vec<bool> = (0..w * h)
+            .map(|i| v.depth[i] > 0.0 && (i * 7919) % 13 == 0)
+            .collect();
         // 1-px holes everywhere; a 9×9 block in the plane; a block across the box's right edge and the plane.
-        let cases = [("sparse holes", sparse), ("plane block", rect_mask(w, h, 44..53, 32..41)), ("box-edge block", rect_mask(w, h, 28..48, 20..28))];
+        let cases = [
+            ("sparse holes", sparse),
+            ("plane block", rect_mask(w, h, 44..53, 32..41)),
+            ("box-edge block", rect_mask(w, h, 28..48, 20..28)),
+        ];
         for (case, mask) in &cases {
-            let input = RepairInput { width: w, height: h, depth: &v.depth, rgb: &v.rgb, invalid: mask };
+            let input = RepairInput {
+                width: w,
+                height: h,
+                depth: &v.depth,
+                rgb: &v.rgb,
+                invalid: mask,
+            };
             let holes: Vec<usize> = (0..w * h).filter(|&i| mask[i]).collect();
             let none = Repair::None.fill(&input);
-            assert!(holes.iter().all(|&i| none[i] == 0.0), "none filled a pixel of the {case}");
+            assert!(
+                holes.iter().all(|&i| none[i] == 0.0),
+                "none filled a pixel of the {case}"
+            );
             for e in &EXPECT {
                 let out = Repair::parse(e.name).unwrap().fill(&input);
                 for &i in &holes {
                     let (z, truth) = (out[i], v.depth[i]);
                     let err = (z - truth).abs();
-                    assert!(z.is_finite() && z > 0.0, "{} left pixel {i} of the {case} empty ({z})", e.name);
+                    assert!(
+                        z.is_finite() && z > 0.0,
+                        "{} left pixel {i} of the {case} empty ({z})",
+                        e.name
+                    );
                     if gap(i) >= e.bleed {
-                        assert!(err <= e.tol, "{} on the {case}: pixel ({}, {}) is {z} m, truth {truth} m", e.name, i % w, i / w);
+                        assert!(
+                            err <= e.tol,
+                            "{} on the {case}: pixel ({}, {}) is {z} m, truth {truth} m",
+                            e.name,
+                            i % w,
+                            i / w
+                        );
                     }
                     if e.box_kept && on_box(i % w, i / w) {
-                        assert!(err <= 0.01, "{} on the {case}: box pixel ({}, {}) receded to {z} m", e.name, i % w, i / w);
+                        assert!(
+                            err <= 0.01,
+                            "{} on the {case}: box pixel ({}, {}) receded to {z} m",
+                            e.name,
+                            i % w,
+                            i / w
+                        );
                     }
                 }
             }
         }
-        assert!(Repair::parse("bilateral").unwrap_err().contains("valid: none, nearest, ipbasic, rgb"));
+        assert!(Repair::parse("bilateral")
+            .unwrap_err()
+            .contains("valid: none, nearest, ipbasic, rgb"));
     }
 
     #[test]
@@ -184,10 +255,22 @@ mod tests {
         let (w, h) = (64, 48);
         let v = tabletop_view("front", w, h);
         let invalid = rect_mask(w, h, 28..48, 20..28);
-        let input = RepairInput { width: w, height: h, depth: &v.depth, rgb: &v.rgb, invalid: &invalid };
+        let input = RepairInput {
+            width: w,
+            height: h,
+            depth: &v.depth,
+            rgb: &v.rgb,
+            invalid: &invalid,
+        };
         for m in methods() {
             let out = m.repair(&input);
-            assert!((0..w * h).filter(|&i| !invalid[i]).all(|i| out[i].to_bits() == v.depth[i].to_bits()), "{}", m.name());
+            assert!(
+                (0..w * h)
+                    .filter(|&i| !invalid[i])
+                    .all(|i| out[i].to_bits() == v.depth[i].to_bits()),
+                "{}",
+                m.name()
+            );
         }
     }
 
@@ -198,7 +281,13 @@ mod tests {
         let rgb = vec![100u8; 3 * w * h];
         let invalid = vec![true; w * h];
         for m in methods() {
-            let out = m.repair(&RepairInput { width: w, height: h, depth: &depth, rgb: &rgb, invalid: &invalid });
+            let out = m.repair(&RepairInput {
+                width: w,
+                height: h,
+                depth: &depth,
+                rgb: &rgb,
+                invalid: &invalid,
+            });
             assert!(out.iter().all(|&z| z == 0.0), "{}", m.name());
         }
     }

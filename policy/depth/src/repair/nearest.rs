@@ -76,7 +76,10 @@ pub(crate) fn nearest_known(input: &RepairInput<'_>) -> Vec<Option<usize>> {
 
 /// The `nearest` repair.
 pub fn nearest_fill(input: &RepairInput<'_>) -> Vec<f32> {
-    nearest_known(input).iter().map(|n| n.map_or(0.0, |j| input.depth[j])).collect()
+    nearest_known(input)
+        .iter()
+        .map(|n| n.map_or(0.0, |j| input.depth[j]))
+        .collect()
 }
 
 #[cfg(test)]
@@ -88,14 +91,24 @@ mod tests {
         let (w, h) = (37, 23);
         let depth: Vec<f32> = (0..w * h).map(|i| 1.0 + i as f32 * 1e-3).collect();
         let invalid: Vec<bool> = (0..w * h).map(|i| (i * 2654435761usize) % 100 > 6).collect();
-        let input = RepairInput { width: w, height: h, depth: &depth, rgb: &[], invalid: &invalid };
+        let input = RepairInput {
+            width: w,
+            height: h,
+            depth: &depth,
+            rgb: &[],
+            invalid: &invalid,
+        };
         let near = nearest_known(&input);
         let d2 = |a: usize, b: usize| {
             let (ax, ay, bx, by) = ((a % w) as i64, (a / w) as i64, (b % w) as i64, (b / w) as i64);
             (ax - bx).pow(2) + (ay - by).pow(2)
         };
         for (i, n) in near.iter().enumerate() {
-            let best = (0..w * h).filter(|&j| !invalid[j]).map(|j| d2(i, j)).min().unwrap();
+            let best = (0..w * h)
+                .filter(|&j| !invalid[j])
+                .map(|j| d2(i, j))
+                .min()
+                .unwrap();
             let j = n.unwrap();
             assert!(!invalid[j]);
             assert_eq!(d2(i, j), best, "pixel {i}");

@@ -38,14 +38,28 @@ pub struct Scorer {
 impl Scorer {
     pub fn new(corruption: Spec, repairs: Vec<Repair>, cameras: Vec<String>) -> Scorer {
         let n = cameras.len();
-        Scorer { truth: vec![CameraTruth::default(); n], stats: vec![vec![MethodStats::default(); n]; repairs.len()], corruption, repairs, cameras }
+        Scorer {
+            truth: vec![CameraTruth::default(); n],
+            stats: vec![vec![MethodStats::default(); n]; repairs.len()],
+            corruption,
+            repairs,
+            cameras,
+        }
     }
 
-    /// Corrupts one clean view with its camera's models (streams seeded by `seeds`, as in a run), records what
+    /// Corrupts one clean view with its camera's models (streams seeded by `seeds`, as in a run), records
+    /// what
     /// the corruption did, repairs it with every method (timed on this thread's CPU clock) and scores each
     /// repair against the clean depth.
-    pub fn add_view(&mut self, clean: &CameraObservation, seeds: &Seeds<'_>, tags: &MaterialTags) -> Result<()> {
-        let Some(ci) = self.cameras.iter().position(|c| *c == clean.name) else { bail!("unexpected camera {}", clean.name) };
+    pub fn add_view(
+        &mut self,
+        clean: &CameraObservation,
+        seeds: &Seeds<'_>,
+        tags: &MaterialTags,
+    ) -> Result<()> {
+        let Some(ci) = self.cameras.iter().position(|c| *c == clean.name) else {
+            bail!("unexpected camera {}", clean.name)
+        };
         let mut cor = clean.clone();
         corrupt_view(&mut cor, self.corruption.models_for(&clean.name), seeds, tags)?;
         let t = &mut self.truth[ci];
@@ -58,11 +72,22 @@ impl Scorer {
             }
         }
         for m in &cor.masks {
-            *t.mask_pixels.entry(m.name.clone()).or_insert(0) += m.pixels.iter().filter(|&&b| b).count() as u64;
+            *t.mask_pixels.entry(m.name.clone()).or_insert(0) +=
+                m.pixels.iter().filter(|&&b| b).count() as u64;
         }
         let invalid: Vec<bool> = cor.depth.iter().map(|&z| z <= 0.0).collect();
-        t.removed_pixels += invalid.iter().zip(&clean.depth).filter(|(&inv, &z)| inv && z > 0.0).count() as u64;
-        let input = RepairInput { width: cor.width, height: cor.height, depth: &cor.depth, rgb: &cor.rgb, invalid: &invalid };
+        t.removed_pixels += invalid
+            .iter()
+            .zip(&clean.depth)
+            .filter(|(&inv, &z)| inv && z > 0.0)
+            .count() as u64;
+        let input = RepairInput {
+            width: cor.width,
+            height: cor.height,
+            depth: &cor.depth,
+            rgb: &cor.rgb,
+            invalid: &invalid,
+        };
         for (mi, method) in self.repairs.iter().enumerate() {
             let (repaired, _, cpu) = timed(|| method.repair(&input));
             let s = &mut self.stats[mi][ci];

@@ -9,7 +9,14 @@ use depth::synthetic::tabletop_view;
 pub fn seeds(seed: u64) -> impl Fn(&str, &str) -> u64 {
     move |camera: &str, model: &str| {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in seed.to_le_bytes().iter().chain([0xff].iter()).chain(camera.as_bytes()).chain([0xff].iter()).chain(model.as_bytes()) {
+        for b in seed
+            .to_le_bytes()
+            .iter()
+            .chain([0xff].iter())
+            .chain(camera.as_bytes())
+            .chain([0xff].iter())
+            .chain(model.as_bytes())
+        {
             h = (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3);
         }
         h
