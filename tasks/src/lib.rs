@@ -4,22 +4,23 @@
 //! RLBench, success is a tree of small condition objects (`conditions`).
 
 pub mod conditions;
-mod dual_push_buttons;
+pub mod dual_push_buttons;
+pub mod expert;
 pub mod geometry;
-mod handover;
-mod handover_item;
-mod handover_item_easy;
-mod lift_ball;
-mod lift_tray;
+pub mod handover;
+pub mod handover_item;
+pub mod handover_item_easy;
+pub mod lift_ball;
+pub mod lift_tray;
 pub mod perceive;
-mod pick_laptop;
-mod pick_plate;
-mod push_box;
-mod put_bottle_in_fridge;
-mod put_item_in_drawer;
-mod straighten_rope;
-mod sweep_to_dustpan;
-mod take_tray_out_of_oven;
+pub mod pick_laptop;
+pub mod pick_plate;
+pub mod push_box;
+pub mod put_bottle_in_fridge;
+pub mod put_item_in_drawer;
+pub mod straighten_rope;
+pub mod sweep_to_dustpan;
+pub mod take_tray_out_of_oven;
 
 use anyhow::Result;
 use conditions::Condition;
@@ -48,6 +49,11 @@ pub trait Task: Send {
     /// The expert's keypose for step `step` of the current episode, from true simulator state; None when
     /// the expert's plan is complete.
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action>;
+    /// The oracle's reading of what the expert reads (the task's `Inputs`) from `state`, field by field:
+    /// what the perception policy's estimates are compared with.
+    fn expert_fields(&self, _state: &SimState) -> Vec<expert::Field> {
+        Vec::new()
+    }
     /// The stages of the current episode's staged score (MV-Actor's Table 2), in order, each a named
     /// condition; the last one is the task's success. Called right after `setup`. The default declares none:
     /// the success condition is then the only stage (score 0 or 1).

@@ -2,12 +2,12 @@
 //! (held by contact alone, it is not graspable) and lifted until its centre is at world z ≥ 0.95.
 
 use crate::conditions::{body_geoms, gripper_geoms, All, Condition, LiftedAbove, TouchedBy};
+use crate::expert::{oracle_keypose, Arms, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{keypose, place_root, tool_orientation, TABLE_TOP};
-use crate::perceive::{centroid, fit_shape, require_points, Dof, Primitive, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -47,13 +47,53 @@ const SQUEEZE_TURN: f64 = 20.0 * std::f64::consts::PI / 180.0;
 /// ball from underneath as well as by friction.
 const CONTACT_BELOW_CENTER: f64 = 0.01;
 
+/// What the expert reads: the ball's centre (of which it uses x and y; heights are from the table).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub ball_centre: Vector3<f64>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        vec![Field::new("ball", Value::Horizontal(self.ball_centre))]
+    }
+}
+
+/// The expert: PerAct2's squeeze and lift, placed around the ball.
+pub struct LiftBallExpert {
+    /// The ball's radius (from the MJCF).
+    radius: f64,
+}
+
+impl LiftBallExpert {
+    pub fn new(m: &ModelInfo) -> Result<LiftBallExpert> {
+        Ok(LiftBallExpert {
+            radius: m.geom_size_of("ball")?[0],
+        })
+    }
+}
+
+impl Expert for LiftBallExpert {
+    type Inputs = Inputs;
+    fn keypose(&mut self, inputs: &Inputs, _arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        // Each keypose is placed around where the ball is now, so a ball nudged by the approach is still
+        // squeezed evenly from both sides.
+        Ok(expert_keypose(
+            inputs.ball_centre,
+            squeeze_axis(),
+            self.radius,
+            step,
+        ))
+    }
+}
+
 struct LiftBall {
     ball_body: usize,
     ball_joint: usize,
     /// The ball's radius (from the MJCF).
     radius: f64,
-    /// The expert's squeeze axis (world; the left squeezes from its + end).
-    squeeze_axis: Vector3<f64>,
+    expert: LiftBallExpert,
+    robot: Robot,
     /// Geoms of the two grippers (left, right) and of the ball, for the staged score.
     grippers: [Vec<usize>; 2],
     ball_geoms: Vec<usize>,
@@ -67,7 +107,8 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         ball_body,
         ball_joint: m.id(ObjKind::Joint, "ball_joint")?,
         radius: m.geom_size_of("ball")?[0],
-        squeeze_axis: Vector3::y(),
+        expert: LiftBallExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
@@ -84,7 +125,6 @@ impl Task for LiftBall {
             + rot * Vector3::new(BALL_OFFSET[0], BALL_OFFSET[1], 0.0);
         // The ball's own yaw follows the task root (a sphere looks the same, but the state is recorded).
         scene.place_free(self.ball_joint, center, &rot)?;
-        self.squeeze_axis = squeeze_axis();
         Ok(Episode {
             variation: 0,
             instruction: "Lift the ball".into(),
@@ -118,40 +158,27 @@ impl Task for LiftBall {
         ]
     }
 
-    /// What `setup` caches for the expert is the same in every episode: the squeeze axis.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        self.squeeze_axis = squeeze_axis();
-        Ok(())
-    }
-
-    /// The expert reads the ball's centre (horizontally; heights are from the table): a sphere of the
-    /// model's radius fitted to the ball's points, which a cap of it fixes (the grippers hide part of the
-    /// ball while they squeeze it).
-    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        let pts = require_points(seen, &self.ball_geoms, MIN_POINTS, "the ball")?;
-        let shape = Shape {
-            parts: vec![(Isometry3::identity(), Primitive::Sphere { radius: self.radius })],
-        };
-        let c = centroid(&pts);
-        let fit = fit_shape(
-            &shape,
-            &pts,
-            Isometry3::translation(c.x, c.y, c.z),
-            Dof::Translation,
-        );
-        belief.xpos[self.ball_body] = fit.pose.translation.vector.into();
-        Ok(())
-    }
-
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
-        // Each keypose is placed around where the ball is now, so a ball nudged by the approach is still
-        // squeezed evenly from both sides.
-        expert_keypose(
-            Vector3::from(state.xpos[self.ball_body]),
-            self.squeeze_axis,
-            self.radius,
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
             step,
         )
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl LiftBall {
+    /// The oracle's reading of the expert's inputs.
+    fn read(&self, state: &SimState) -> Inputs {
+        Inputs {
+            ball_centre: Vector3::from(state.xpos[self.ball_body]),
+        }
     }
 }
 
@@ -160,9 +187,6 @@ impl Task for LiftBall {
 fn squeeze_axis() -> Vector3<f64> {
     crate::geometry::yaw(SQUEEZE_TURN) * Vector3::y()
 }
-
-/// Fewer of the ball's points than this and the perception policy says it cannot see the ball.
-const MIN_POINTS: usize = 30;
 
 /// PerAct2's four zipped steps: approach from ±y (task frame), close in on the surface, squeeze, lift.
 /// `y_axis` is the squeeze axis in the world (horizontal); the right arm comes from its − end, the left

@@ -2,12 +2,12 @@
 //! until it covers the red target area's centre.
 
 use crate::conditions::{body_geoms, gripper_geoms, All, Condition, Detected, TouchedBy};
+use crate::expert::{oracle_keypose, Arms, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{keypose, place_root, tool_orientation, yaw, TABLE_TOP};
-use crate::perceive::{fit_best, require_points, set_body_pose, upright_inits, yaw_of, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -55,6 +55,45 @@ const DONE_TOL: f64 = 0.01;
 /// Push keyposes at most (0.52 m of push in PUSH_STEP pieces leaves room for slip).
 const MAX_PUSHES: u32 = 8;
 
+/// What the expert reads: the box's centre, the target marker's, and the task frame's yaw (the push runs
+/// along its y axis).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub box_centre: Vector3<f64>,
+    pub target: Vector3<f64>,
+    pub task_yaw: UnitQuaternion<f64>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        vec![
+            Field::new("box", Value::Point(self.box_centre)),
+            Field::new("target", Value::Horizontal(self.target)),
+            Field::new(
+                "push axis",
+                Value::Direction {
+                    dir: self.task_yaw * Vector3::y(),
+                    signless: false,
+                },
+            ),
+        ]
+    }
+}
+
+/// The expert: both hands behind the box's long side, pushing it in short re-aimed steps.
+pub struct PushBoxExpert {
+    /// The box's half extents (from the MJCF).
+    box_half: [f64; 3],
+}
+
+impl PushBoxExpert {
+    pub fn new(m: &ModelInfo) -> Result<PushBoxExpert> {
+        Ok(PushBoxExpert {
+            box_half: m.geom_size_of("box")?,
+        })
+    }
+}
+
 struct PushBox {
     box_body: usize,
     box_geom: usize,
@@ -71,12 +110,8 @@ struct PushBox {
     /// Geoms of the two grippers (left, right) and of the box, for the staged score.
     grippers: [Vec<usize>; 2],
     box_geoms: Vec<usize>,
-    /// The perception policy's models of the box and the target marker (from the MJCF), and the marker's
-    /// centre as it saw it at the episode's start.
-    box_shape: Shape,
-    target_shape: Shape,
-    target_geom: usize,
-    seen_target: Option<Vector3<f64>>,
+    expert: PushBoxExpert,
+    robot: Robot,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -93,26 +128,19 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         box_half: m.geom_size_of("box")?,
         target_half: m.geom_size_of("target")?,
         root_rot: UnitQuaternion::identity(),
-        box_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "box")?])?,
-        target_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "target")?])?,
-        target_geom: m.id(ObjKind::Geom, "target")?,
-        seen_target: None,
+        expert: PushBoxExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
-/// Fewer points of the box or the marker than this and the perception policy says it cannot see them.
-const MIN_POINTS: usize = 40;
-
 impl PushBox {
-    /// The box's pose from its points: its model box fitted upright (position and yaw; it rests on the
-    /// table), from four starting yaws over its half-turn symmetry. The box's faces that the hands hide
-    /// while pushing leave the others to fit.
-    fn see_box(&self, seen: &Seen<'_>) -> Result<Isometry3<f64>> {
-        let pts = require_points(seen, &[self.box_geom], MIN_POINTS, "the box")?;
-        let inits = upright_inits(&pts, Some(TABLE_TOP + self.box_half[2]), std::f64::consts::PI, 4);
-        Ok(fit_best(&self.box_shape, &pts, &inits, Dof::Upright)
-            .expect("four starts")
-            .pose)
+    /// The oracle's reading of the expert's inputs.
+    fn read(&self, state: &SimState) -> Inputs {
+        Inputs {
+            box_centre: Vector3::from(state.xpos[self.box_body]),
+            target: Vector3::from(state.xpos[self.target_body]),
+            task_yaw: self.root_rot,
+        }
     }
 }
 
@@ -164,55 +192,33 @@ impl Task for PushBox {
         ]
     }
 
-    /// `setup` caches the task root's yaw, which the box and the marker share: the box's yaw as first
-    /// seen, turned by the half turn (the box looks the same either way) that makes the push axis point
-    /// from the box to the marker. The marker, flat on the table and fixed there, is fitted once here, while
-    /// nothing stands over it (the box covers it at the end).
-    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
-        let pts = require_points(seen, &[self.target_geom], MIN_POINTS, "the target marker")?;
-        let inits = upright_inits(
-            &pts,
-            Some(TABLE_TOP + self.target_half[2]),
-            std::f64::consts::PI,
-            4,
-        );
-        let target = fit_best(&self.target_shape, &pts, &inits, Dof::Upright)
-            .expect("four starts")
-            .pose
-            .translation
-            .vector;
-        let b = self.see_box(seen)?;
-        let mut a = yaw_of(&b);
-        if (yaw(a) * Vector3::y()).dot(&(target - b.translation.vector)) < 0.0 {
-            a += std::f64::consts::PI;
-        }
-        self.root_rot = yaw(a);
-        self.seen_target = Some(target);
-        Ok(())
-    }
-
-    /// The expert reads the box's centre and the marker's (the push's remaining length and the hands'
-    /// places): the box fitted at every keypose, the marker as seen at the start.
-    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        let target = self
-            .seen_target
-            .ok_or_else(|| anyhow::anyhow!("the target marker was not seen at the start"))?;
-        belief.xpos[self.target_body] = target.into();
-        set_body_pose(belief, self.box_body, &self.see_box(seen)?);
-        Ok(())
-    }
-
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
-        let box_pos = Vector3::from(state.xpos[self.box_body]);
-        let target = Vector3::from(state.xpos[self.target_body]);
-        let push_axis = self.root_rot * Vector3::y();
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for PushBoxExpert {
+    type Inputs = Inputs;
+    fn keypose(&mut self, inputs: &Inputs, _arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        let (box_pos, target, root_rot) = (inputs.box_centre, inputs.target, inputs.task_yaw);
+        let push_axis = root_rot * Vector3::y();
         let remaining = (target - box_pos).dot(&push_axis);
         // Where the box should be after this keypose: the approach poses sit behind the box as it is, each
         // push moves it one step on toward the target.
         let advance = match step {
             0 | 1 => -APPROACH_GAP - PRESS,
             _ if step - 2 < MAX_PUSHES && remaining > DONE_TOL => remaining.min(PUSH_STEP),
-            _ => return None,
+            _ => return Ok(None),
         };
         let z = if step == 0 { APPROACH_Z } else { PUSH_Z };
         // The hands are placed in the task frame around the box's goal for this keypose, so a box that
@@ -220,15 +226,15 @@ impl Task for PushBox {
         let goal = box_pos + push_axis * advance;
         let behind = -(self.box_half[1] + HAND_HALF_DEPTH - PRESS);
         let hand = |x: f64| {
-            let mut p = goal + self.root_rot * Vector3::new(x, behind, 0.0);
+            let mut p = goal + root_rot * Vector3::new(x, behind, 0.0);
             p.z = TABLE_TOP + z;
             p
         };
         // Pointing down, fingers opening along the box's long side.
-        let rot = tool_orientation(-Vector3::z(), self.root_rot * Vector3::x());
-        Some(Action {
+        let rot = tool_orientation(-Vector3::z(), root_rot * Vector3::x());
+        Ok(Some(Action {
             right: keypose(hand(RIGHT_PUSH_X), &rot, true),
             left: keypose(hand(LEFT_PUSH_X), &rot, true),
-        })
+        }))
     }
 }

@@ -3,8 +3,6 @@
 //! episode's success condition checked the way the harness checks it.
 #![allow(dead_code)] // each test file uses its own subset
 
-pub mod perceiving;
-
 use contract::{Action, CameraObservation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -1,0 +1,8 @@
+//! One estimator per task: what that task's expert reads (`tasks::<task>::Inputs`), from the views.
+//!
+//! Every prior an estimator uses (knowledge not read from the current views) is named in its module's
+//! documentation with the reason a real robot would have it, and listed in README.md, "What the
+//! perception policy knows".
+
+pub mod lift_ball;
+pub mod push_box;
