@@ -43,9 +43,16 @@ pub trait EpisodeObserver: Send {
     fn on_start(&mut self, _sim: &Sim) -> Result<()> {
         Ok(())
     }
-    /// Called after `on_start` with what the policy is told about the episode, the names of the task's stages
-    /// (`tasks::Stages`, the staged score) and the state it starts from.
-    fn on_episode(&mut self, _info: &EpisodeInfo, _stages: &[&'static str], _state: &SimState) -> Result<()> {
+    /// Called after `on_start` with what the policy is told about the episode, the seed its scene was set up
+    /// from (which the policy is not told), the names of the task's stages (`tasks::Stages`, the staged
+    /// score) and the state it starts from.
+    fn on_episode(
+        &mut self,
+        _info: &EpisodeInfo,
+        _seed: u64,
+        _stages: &[&'static str],
+        _state: &SimState,
+    ) -> Result<()> {
         Ok(())
     }
     /// The views of a step as rendered, before the depth corruption changes them (`wants_clean_views`).
@@ -248,11 +255,10 @@ impl Worker {
             task: self.spec.name.into(),
             variation: episode.variation,
             episode: index,
-            seed: ep_seed,
             instruction: episode.instruction.clone(),
         };
         if let Some(o) = &mut self.observer {
-            o.on_episode(&info, stages.names(), &self.sim.state()?)?;
+            o.on_episode(&info, ep_seed, stages.names(), &self.sim.state()?)?;
         }
         let mut record = EpisodeRecord {
             task: self.spec.name.into(),

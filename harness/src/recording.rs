@@ -236,6 +236,7 @@ mod imp {
         fn on_episode(
             &mut self,
             info: &EpisodeInfo,
+            seed: u64,
             stages: &[&'static str],
             state: &SimState,
         ) -> Result<()> {
@@ -261,7 +262,7 @@ mod imp {
             rec.instruction(&info.instruction)?;
             rec.info(&format!(
                 "task {} episode {} (seed {}), variation {}",
-                info.task, info.episode, info.seed, info.variation
+                info.task, info.episode, seed, info.variation
             ))?;
             rec.info(&format!(
                 "stages: {}",

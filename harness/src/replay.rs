@@ -315,10 +315,16 @@ impl EpisodeObserver for FrameWriter {
     fn on_start(&mut self, sim: &Sim) -> Result<()> {
         self.inner.as_mut().map_or(Ok(()), |o| o.on_start(sim))
     }
-    fn on_episode(&mut self, info: &EpisodeInfo, stages: &[&'static str], state: &SimState) -> Result<()> {
+    fn on_episode(
+        &mut self,
+        info: &EpisodeInfo,
+        seed: u64,
+        stages: &[&'static str],
+        state: &SimState,
+    ) -> Result<()> {
         self.inner
             .as_mut()
-            .map_or(Ok(()), |o| o.on_episode(info, stages, state))
+            .map_or(Ok(()), |o| o.on_episode(info, seed, stages, state))
     }
     fn on_clean_views(&mut self, step: u32, views: &[CameraObservation]) -> Result<()> {
         self.inner

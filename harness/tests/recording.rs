@@ -108,10 +108,11 @@ impl EpisodeObserver for Tee {
     fn on_episode(
         &mut self,
         info: &EpisodeInfo,
+        seed: u64,
         stages: &[&'static str],
         state: &SimState,
     ) -> anyhow::Result<()> {
-        self.inner.on_episode(info, stages, state)
+        self.inner.on_episode(info, seed, stages, state)
     }
     fn on_clean_views(&mut self, step: u32, views: &[CameraObservation]) -> anyhow::Result<()> {
         self.inner.on_clean_views(step, views)

@@ -11,7 +11,6 @@ fn info(task: &str) -> EpisodeInfo {
         task: task.into(),
         variation: 0,
         episode: 0,
-        seed: 0,
         instruction: String::new(),
     }
 }

@@ -207,13 +207,14 @@ pub struct ObservationNeeds {
     pub segmentation: bool,
 }
 
-/// Facts about the episode a policy is reset for.
+/// Facts about the episode a policy is reset for: what RLBench tells an agent (the task, its variation and
+/// instruction) and the episode's index. Not the seed the scene was set up from: a policy that knew it could
+/// replay the task's randomisation (the records keep it).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EpisodeInfo {
     pub task: String,
     pub variation: u32,
     pub episode: u64,
-    pub seed: u64,
     pub instruction: String,
 }
 
