@@ -1,6 +1,8 @@
 //! Staged scores (MV-Actor's Table 2): every task's stages, tracked at every control tick as the harness
-//! tracks them, advance in order along the expert's episode; an episode cut short after a stage was
-//! reached stands at that stage and not the next; a successful one reached them all.
+//! tracks them, on episodes that fail partway: the expert drives an episode until its first stage holds,
+//! then the arms let go, and the episode stands at stage 1 (the later stages' conditions read the scene,
+//! which no longer meets them); lift_ball's stages are reached at the keyposes its plan reaches them at;
+//! the buttons' stages follow which button is pressed; noop reaches none.
 
 mod common;
 
@@ -48,34 +50,85 @@ fn staged_expert(task: &str) -> (Vec<usize>, bool, usize) {
     (after, false, n)
 }
 
-fn check(task: &str, expect_stages: usize) {
-    let (after, success, n) = staged_expert(task);
-    assert_eq!(n, expect_stages, "{task} declares {expect_stages} stages");
-    assert!(success, "{task}: the expert succeeds ({after:?})");
-    assert!(
-        after.windows(2).all(|w| w[0] <= w[1]),
-        "{task}: stages never go back: {after:?}"
-    );
+/// Both arms open their grippers where they are: a scripted policy that abandons the task.
+fn let_go(r: &common::Rig) -> contract::Action {
+    let now = r.exec.robot.arm_states(&r.state());
+    let up = |s: &contract::ArmState| contract::ArmKeypose {
+        position: s.position,
+        quat_xyzw: s.quat_xyzw,
+        gripper_open: true,
+        ignore_collisions: true,
+    };
+    contract::Action {
+        left: up(&now[0]),
+        right: up(&now[1]),
+    }
+}
+
+/// An episode that reaches a stage short of success and is then abandoned: the expert drives it until a
+/// first stage holds, then both arms open their grippers where they are (two keyposes). It stands at the stage it had
+/// reached: reached while the expert worked (not at its first keypose, an approach), and the later stages
+/// not reached once the arms let go (a stage condition that held whatever the scene did would count them).
+fn check(task: &str, expect_stages: usize, expect_first: usize) {
+    let mut r = rig(task);
+    r.setup_drawn(0);
+    let mut stages = Stages::new(r.task.stages());
+    r.episode
+        .as_mut()
+        .unwrap()
+        .begin_with_stages(&mut r.sim, &mut stages)
+        .unwrap();
     assert_eq!(
-        *after.last().unwrap(),
-        n,
-        "{task}: a successful episode reached every stage"
+        stages.len(),
+        expect_stages,
+        "{task} declares {expect_stages} stages"
     );
+    let run = |r: &mut common::Rig, stages: &mut Stages, action: &contract::Action| {
+        let condition = &mut r.episode.as_mut().unwrap().success;
+        let out = r
+            .exec
+            .execute(
+                &mut r.sim,
+                action,
+                &mut |s| {
+                    stages.check(s);
+                    condition.check(s)
+                },
+                &mut Timer::default(),
+            )
+            .unwrap();
+        out.success
+    };
+    let mut at = None;
+    for step in 0..MAX_KEYPOSES {
+        let Some(action) = r.expert(&r.state(), step) else {
+            break;
+        };
+        assert!(
+            !run(&mut r, &mut stages, &action),
+            "{task}: succeeded before stage 1 was seen"
+        );
+        if stages.reached(false) > 0 {
+            at = Some(step);
+            break;
+        }
+    }
+    let at = at.unwrap_or_else(|| panic!("{task}: the expert never reached a stage"));
+    assert!(at > 0, "{task}: the first keypose (an approach) reached a stage");
+    let k = stages.reached(false);
     assert_eq!(
-        after[0], 0,
-        "{task}: the first keypose (an approach) reaches no stage: {after:?}"
+        k, expect_first,
+        "{task}: stages reached at the first keypose that reached one"
     );
-    // A partial episode: ended after the first keypose that reached stage k < n, it stands at k, not k + 1.
-    let (cut, &k) = after
-        .iter()
-        .enumerate()
-        .find(|(_, &k)| k > 0 && k < n)
-        .unwrap_or_else(|| panic!("{task}: some keypose ends partway: {after:?}"));
-    assert!(
-        k < n && after[..cut].iter().all(|&j| j < k),
-        "{task}: stage {k} first reached at keypose {cut}: {after:?}"
+    for _ in 0..2 {
+        let action = let_go(&r);
+        assert!(!run(&mut r, &mut stages, &action), "{task}: letting go succeeded");
+    }
+    assert_eq!(
+        stages.reached(false),
+        k,
+        "{task}: after letting go at stage {k} the episode stands at stage {k}"
     );
-    assert!(Stages::score(k, n) < 1.0 && Stages::score(k, n) > 0.0);
 }
 
 #[test]
@@ -105,19 +158,20 @@ fn lift_ball_squeezed_is_stage_one_of_two() {
 
 #[test]
 fn handover_stages_in_order() {
-    check("handover_item", 3);
-    check("handover_item_easy", 3);
+    check("handover_item", 3, 1);
+    check("handover_item_easy", 3, 1);
 }
 
 #[test]
 fn lift_tray_and_pick_plate_stages() {
-    check("lift_tray", 3);
-    check("pick_plate", 3);
+    // The two grippers pinch the tray in one keypose: one holds it and both hold it at once.
+    check("lift_tray", 3, 2);
+    check("pick_plate", 3, 1);
 }
 
 #[test]
 fn push_box_and_buttons_stages() {
-    check("push_box", 2);
+    check("push_box", 2, 1);
     // The expert presses both buttons in one keypose; a state with only the first pressed is stage 1 of 2.
     let (after, success, n) = staged_expert("dual_push_buttons");
     assert!(success && n == 2 && after.last() == Some(&2), "{after:?}");
@@ -168,18 +222,20 @@ fn noop_reaches_no_stage() {
 
 #[test]
 fn drawer_and_fridge_stages() {
-    check("put_item_in_drawer", 3);
-    check("put_bottle_in_fridge", 3);
+    // The two arms work at once: the first keypose to reach a stage reaches two (the drawer opened, the
+    // item held; the door opened, the bottle held).
+    check("put_item_in_drawer", 3, 2);
+    check("put_bottle_in_fridge", 3, 2);
 }
 
 #[test]
 fn laptop_and_rope_stages() {
-    check("pick_laptop", 3);
-    check("straighten_rope", 3);
+    check("pick_laptop", 3, 1);
+    check("straighten_rope", 3, 1);
 }
 
 #[test]
 fn sweep_and_oven_stages() {
-    check("sweep_to_dustpan", 3);
-    check("take_tray_out_of_oven", 3);
+    check("sweep_to_dustpan", 3, 1);
+    check("take_tray_out_of_oven", 3, 1);
 }
