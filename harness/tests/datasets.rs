@@ -1,9 +1,11 @@
 //! `harness collect` and `harness offline-eval` end to end: lift_ball demos in both formats, read back by the
 //! real readers in their own Python environment (zarr-python 2.18 as 3DFA's loader opens it, pyarrow for
 //! LeRobot v2.1), checked against a `harness run` of the same episodes, with 3DFA's chain (action = next
-//! proprioception); the offline metrics of the oracle (perfect against what it commanded) and noop (not) on
-//! the 3DFA export; staged scores in a run's records and summary.
+//! proprioception); the offline metrics of a policy a known offset from the demo (that offset), the oracle
+//! against what the arms reached and noop on the 3DFA export; staged scores in a run's records and summary.
 
+use contract::{Action, EpisodeInfo, Observation, ObservationNeeds, Policy, PolicyError};
+use harness::offline::Against;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -139,26 +141,33 @@ fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
         ]);
         serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
     };
-    // Against what it commanded the oracle is perfect; against what the arms reached (3DFA's action) it is
-    // not: the squeeze presses the pads into the ball short of the commanded keypose, and the episode ends
-    // partway through the lift, at the first tick the task succeeds.
-    let commanded = metrics("oracle", "commanded");
-    assert!(
-        commanded["scored_against"]
-            .as_str()
-            .unwrap()
-            .contains("action_commanded"),
-        "{commanded}"
-    );
-    let oracle = &commanded["pooled"];
-    assert_eq!(oracle["rows"], 8, "2 demos of 4 keyframe rows: {oracle}");
-    assert!(
-        oracle["pos_l2"].as_f64().unwrap() < 1e-6 && oracle["rot_l1"].as_f64().unwrap() < 1e-6,
-        "{oracle}"
-    );
-    for k in ["pos_acc", "rot_acc", "gripper_acc"] {
-        assert_eq!(oracle[k], 1.0, "oracle {k}: {oracle}");
+    // The scores measure the distance from the demo: a policy whose keyposes are the demo's commanded ones
+    // moved by a known offset scores that offset, on every row and both hands (to 1e-6: the zarr holds
+    // float32, as 3DFA's does).
+    for (offset, acc) in [([0.003, 0.004, 0.0], 1.0), ([0.009, 0.012, 0.0], 0.0)] {
+        let report = harness::offline::offline_eval(&data, "shifted", Against::Commanded, &|| {
+            Ok(Box::new(Shifted { offset }) as Box<dyn Policy>)
+        })
+        .unwrap();
+        assert!(
+            report.scored_against.contains("action_commanded"),
+            "{}",
+            report.scored_against
+        );
+        let m = &report.pooled;
+        let norm = (offset[0] * offset[0] + offset[1] * offset[1]).sqrt();
+        assert_eq!((m.rows, m.failed), (8, 0), "2 demos of 4 keyframe rows: {m:?}");
+        assert!(
+            (m.pos_l2 - norm).abs() < 1e-6,
+            "pos_l2 {} for an offset of {norm} m",
+            m.pos_l2
+        );
+        assert_eq!((m.pos_acc, m.rot_acc, m.gripper_acc), (acc, 1.0, 1.0), "{m:?}");
+        assert!(m.rot_l1 < 1e-6, "{m:?}");
     }
+    // Against what the arms reached (3DFA's action) the oracle is not perfect: the squeeze presses the pads
+    // into the ball short of the commanded keypose, and the episode ends partway through the lift, at the
+    // first tick the task succeeds.
     let reached = metrics("oracle", "action");
     assert!(
         reached["scored_against"].as_str().unwrap().contains("reached"),
@@ -289,4 +298,35 @@ fn runs_record_stages_and_summaries_their_mean() {
             && table.contains("LB: both grippers squeeze the ball (0.50) → the ball lifted (1.00)"),
         "{table}"
     );
+}
+
+/// The expert's keypose (offline-eval re-simulates each demo, so this is the demo's commanded action)
+/// moved by `offset` on both hands.
+struct Shifted {
+    offset: [f64; 3],
+}
+
+impl Policy for Shifted {
+    fn name(&self) -> String {
+        "shifted".into()
+    }
+    fn needs(&self) -> ObservationNeeds {
+        ObservationNeeds {
+            cameras: false,
+            expert: true,
+            segmentation: false,
+        }
+    }
+    fn reset(&mut self, _: &EpisodeInfo) -> Result<(), PolicyError> {
+        Ok(())
+    }
+    fn act(&mut self, obs: &Observation) -> Result<Action, PolicyError> {
+        let mut a = obs
+            .expert
+            .ok_or_else(|| PolicyError::Stop("plan complete".into()))?;
+        for k in [&mut a.left, &mut a.right] {
+            (0..3).for_each(|i| k.position[i] += self.offset[i]);
+        }
+        Ok(a)
+    }
 }
