@@ -27,6 +27,91 @@ fn cited_rows() -> Vec<Value> {
     data()["table1_peract2"]["rows"].as_array().unwrap().clone()
 }
 
+/// One row of the paper's Table 1 as its LaTeX source prints it.
+struct PaperRow {
+    method: String,
+    category: String,
+    /// The printed average (first half only).
+    avg: f64,
+    /// Per task abbreviation: the printed value, None where the paper prints `\pending` (not reported).
+    cells: BTreeMap<String, Option<f64>>,
+}
+
+/// The paper's Table 1 read from its LaTeX rows (`tests/table/paper_table1.tex`), not from the JSON the
+/// library embeds: a transcription error in either shows as a difference. Method names as the data names
+/// them (`π0-keypose` is `pi0-keypose`, the paper's "Ours" is MV-Actor); a `\multirow` category holds for
+/// the rows below it.
+fn paper_rows() -> Vec<PaperRow> {
+    let text = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/table/paper_table1.tex")).unwrap();
+    let strip = |c: &str| -> String {
+        let mut c = c.trim().trim_end_matches("\\\\").trim().to_string();
+        for m in ["\\best{", "\\second{", "\\textbf{", "\\mbox{"] {
+            while let Some(i) = c.find(m) {
+                let j = i + c[i..].find('}').unwrap();
+                c = format!("{}{}{}", &c[..i], &c[i + m.len()..j], &c[j + 1..]);
+            }
+        }
+        c.trim().to_string()
+    };
+    let (mut rows, mut header, mut category): (Vec<PaperRow>, Vec<String>, String) = (Vec::new(), Vec::new(), String::new());
+    let mut half = 0;
+    for line in text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('%') && !l.starts_with("\\midrule")) {
+        let cells: Vec<String> = if let Some(args) = line.strip_prefix("\\oursbar{") {
+            // \oursbar{name}{category}{v1}...: the braces' contents, in order.
+            let mut out = vec![String::new()];
+            let mut depth = 1;
+            for ch in args.chars() {
+                match ch {
+                    '{' if depth == 0 => { depth = 1; out.push(String::new()); }
+                    '{' => { depth += 1; out.last_mut().unwrap().push(ch); }
+                    '}' if depth == 1 => depth = 0,
+                    '}' => { depth -= 1; out.last_mut().unwrap().push(ch); }
+                    _ if depth > 0 => out.last_mut().unwrap().push(ch),
+                    _ => {}
+                }
+            }
+            out.iter().map(|c| strip(c)).collect()
+        } else {
+            line.split('&').map(strip).collect()
+        };
+        if cells[0] == "Method" {
+            header = cells[2..].to_vec();
+            half += 1;
+            continue;
+        }
+        let method = match cells[0].split('~').next().unwrap().trim() {
+            "$\\pi_0$-keypose" => "pi0-keypose".to_string(),
+            "Ours" => "MV-Actor".to_string(),
+            m => m.to_string(),
+        };
+        if let Some(c) = cells[1].strip_prefix("\\multirow{") {
+            category = c.split("}{*}{").nth(1).unwrap().trim_end_matches('}').to_string();
+        } else if !cells[1].is_empty() {
+            category = cells[1].clone();
+        }
+        let values: Vec<Option<f64>> = cells[2..]
+            .iter()
+            .map(|c| (c != "\\pending").then(|| c.parse().unwrap_or_else(|_| panic!("{method}: `{c}`"))))
+            .collect();
+        assert_eq!(values.len(), header.len(), "{method}: {cells:?}");
+        if half == 1 {
+            let mut cells = BTreeMap::new();
+            for (h, v) in header.iter().zip(&values).skip(1) {
+                cells.insert(h.clone(), *v);
+            }
+            rows.push(PaperRow { method, category: category.clone(), avg: values[0].unwrap(), cells });
+        } else {
+            let row = rows.iter_mut().find(|r| r.method == method).unwrap();
+            for (h, v) in header.iter().zip(&values) {
+                row.cells.insert(h.clone(), *v);
+            }
+        }
+    }
+    assert_eq!(rows.len(), 11, "the paper's eleven rows");
+    assert!(rows.iter().all(|r| r.cells.len() == 13));
+    rows
+}
+
 /// The paper's column order, read from the data file (not from the library).
 fn paper_order() -> Vec<String> {
     let d = data();
@@ -103,10 +188,6 @@ fn markdown_cells(md: &str, method: &str) -> std::collections::HashMap<String, S
 
 fn unmark(s: &str) -> String {
     s.replace("**", "").replace("<u>", "").replace("</u>", "")
-}
-
-fn one_decimal(v: &Value) -> String {
-    v.as_f64().map(|x| format!("{x:.1}")).unwrap_or_default()
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -263,21 +344,19 @@ fn registered_tasks_must_not_clash_with_the_paper() {
 #[test]
 fn csv_reproduces_every_cited_row() {
     let records = csv_records(&Table::cited_only());
-    let cited = cited_rows();
-    assert_eq!(records.len(), cited.len());
-    for (rec, row) in records.iter().zip(&cited) {
-        assert_eq!(rec["method"], row["method"].as_str().unwrap());
-        assert_eq!(rec["category"], row["category"].as_str().unwrap());
-        assert_eq!(rec["avg_cited"], one_decimal(&row["avg_cited"]));
+    let paper = paper_rows();
+    assert_eq!(records.len(), paper.len());
+    for (rec, row) in records.iter().zip(&paper) {
+        assert_eq!(rec["method"], row.method);
+        assert_eq!(rec["category"], row.category);
+        assert_eq!(rec["avg_cited"], format!("{:.1}", row.avg));
         assert!(rec["source"].contains("tab:main_results"), "{}", rec["source"]);
         assert_eq!(rec["episodes"], "");
-        let mut n = 0;
-        for abbr in paper_order() {
-            let abbr = abbr.as_str();
-            let v = &row["per_task"][abbr];
-            assert_eq!(rec[abbr], one_decimal(v), "{} {abbr}", rec["method"]);
-            n += v.is_number() as usize;
+        for (abbr, v) in &row.cells {
+            let want = v.map_or(String::new(), |x| format!("{x:.1}"));
+            assert_eq!(rec[abbr.as_str()], want, "{} {abbr}", row.method);
         }
+        let n = row.cells.values().filter(|v| v.is_some()).count();
         assert_eq!(rec["avg_over_tasks"], n.to_string());
     }
 }
@@ -285,18 +364,13 @@ fn csv_reproduces_every_cited_row() {
 #[test]
 fn markdown_reproduces_every_cited_row() {
     let md = Table::cited_only().to_markdown();
-    for row in cited_rows() {
-        let method = row["method"].as_str().unwrap();
-        let cells = markdown_cells(&md, method);
-        assert_eq!(cells.len(), 3 + 13, "{method}: {cells:?}");
-        assert_eq!(cells["Category"], row["category"].as_str().unwrap());
-        for abbr in paper_order() {
-            let abbr = abbr.as_str();
-            let want = match row["per_task"][abbr].as_f64() {
-                Some(x) => format!("{x:.1}"),
-                None => "-".to_string(),
-            };
-            assert_eq!(unmark(&cells[abbr]), want, "{method} {abbr}");
+    for row in paper_rows() {
+        let cells = markdown_cells(&md, &row.method);
+        assert_eq!(cells.len(), 3 + 13, "{}: {cells:?}", row.method);
+        assert_eq!(cells["Category"], row.category);
+        for (abbr, v) in &row.cells {
+            let want = v.map_or("-".to_string(), |x| format!("{x:.1}"));
+            assert_eq!(unmark(&cells[abbr.as_str()]), want, "{} {abbr}", row.method);
         }
     }
     // Two halves, laid out as in the paper.

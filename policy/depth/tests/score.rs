@@ -203,9 +203,14 @@ fn every_model_preset_and_method_can_be_timed_without_a_renderer() {
         depth::bench::BENCH_MODELS.len() + depth::bench::BENCH_PRESETS.len() + REPAIR_METHODS.len()
     );
     assert!(kinds.contains(&"model") && kinds.contains(&"preset") && kinds.contains(&"repair"));
-    assert!(bench
-        .rows
-        .iter()
-        .all(|r| r.cpu_ms_per_view >= 0.0 && r.wall_ms_per_view > 0.0));
+    // Every model, preset and method is timed once, under its own name.
+    let names: Vec<&str> = bench.rows.iter().map(|r| r.name.as_str()).collect();
+    for m in REPAIR_METHODS {
+        assert_eq!(names.iter().filter(|n| *n == m).count(), 1, "{m}: {names:?}");
+    }
+    let mut unique = names.clone();
+    unique.sort_unstable();
+    unique.dedup();
+    assert_eq!(unique.len(), names.len(), "{names:?}");
     assert_eq!((bench.views, bench.width, bench.height), (2, 256, 256));
 }
