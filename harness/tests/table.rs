@@ -42,7 +42,8 @@ struct PaperRow {
 /// them (`π0-keypose` is `pi0-keypose`, the paper's "Ours" is MV-Actor); a `\multirow` category holds for
 /// the rows below it.
 fn paper_rows() -> Vec<PaperRow> {
-    let text = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/table/paper_table1.tex")).unwrap();
+    let text = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/table/paper_table1.tex"))
+        .unwrap();
     let strip = |c: &str| -> String {
         let mut c = c.trim().trim_end_matches("\\\\").trim().to_string();
         for m in ["\\best{", "\\second{", "\\textbf{", "\\mbox{"] {
@@ -53,19 +54,33 @@ fn paper_rows() -> Vec<PaperRow> {
         }
         c.trim().to_string()
     };
-    let (mut rows, mut header, mut category): (Vec<PaperRow>, Vec<String>, String) = (Vec::new(), Vec::new(), String::new());
+    let (mut rows, mut header, mut category): (Vec<PaperRow>, Vec<String>, String) =
+        (Vec::new(), Vec::new(), String::new());
     let mut half = 0;
-    for line in text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('%') && !l.starts_with("\\midrule")) {
+    for line in text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('%') && !l.starts_with("\\midrule"))
+    {
         let cells: Vec<String> = if let Some(args) = line.strip_prefix("\\oursbar{") {
             // \oursbar{name}{category}{v1}...: the braces' contents, in order.
             let mut out = vec![String::new()];
             let mut depth = 1;
             for ch in args.chars() {
                 match ch {
-                    '{' if depth == 0 => { depth = 1; out.push(String::new()); }
-                    '{' => { depth += 1; out.last_mut().unwrap().push(ch); }
+                    '{' if depth == 0 => {
+                        depth = 1;
+                        out.push(String::new());
+                    }
+                    '{' => {
+                        depth += 1;
+                        out.last_mut().unwrap().push(ch);
+                    }
                     '}' if depth == 1 => depth = 0,
-                    '}' => { depth -= 1; out.last_mut().unwrap().push(ch); }
+                    '}' => {
+                        depth -= 1;
+                        out.last_mut().unwrap().push(ch);
+                    }
                     _ if depth > 0 => out.last_mut().unwrap().push(ch),
                     _ => {}
                 }
@@ -99,7 +114,12 @@ fn paper_rows() -> Vec<PaperRow> {
             for (h, v) in header.iter().zip(&values).skip(1) {
                 cells.insert(h.clone(), *v);
             }
-            rows.push(PaperRow { method, category: category.clone(), avg: values[0].unwrap(), cells });
+            rows.push(PaperRow {
+                method,
+                category: category.clone(),
+                avg: values[0].unwrap(),
+                cells,
+            });
         } else {
             let row = rows.iter_mut().find(|r| r.method == method).unwrap();
             for (h, v) in header.iter().zip(&values) {
