@@ -4,16 +4,16 @@
 //! with button1.
 
 use crate::conditions::{Condition, JointMoved, Ordered};
+use crate::expert::{oracle_keypose, Arms, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{
     choose_instruction, keypose, nearest_half_turn, tool_orientation, SpawnBoundary, TABLE_TOP, TASK_CENTER,
 };
-use crate::perceive::{match_colours, require_points, track, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
 use nalgebra::{UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
-use robot::{ArmIds, Robot};
+use robot::Robot;
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
 use std::f64::consts::PI;
 
@@ -26,8 +26,8 @@ pub const SPEC: TaskSpec = TaskSpec {
     build,
 };
 
-/// PerAct2's base colours (its list omits red, the colour of every cap).
-const COLOURS: [(&str, [f32; 3]); 18] = [
+/// PerAct2's base colours, by name and RGB albedo (its list omits red, the colour of every cap).
+pub const COLOURS: [(&str, [f32; 3]); 18] = [
     ("maroon", [0.5, 0.0, 0.0]),
     ("green", [0.0, 0.5, 0.0]),
     ("blue", [0.0, 0.0, 1.0]),
@@ -140,6 +140,33 @@ const FINGERTIP: f64 = 0.0035;
 const HOVER: f64 = 0.04;
 const PRESS_DEPTH: f64 = 0.006;
 
+/// What the expert reads: the caps of the two buttons the instruction names, in its order: the first
+/// (button0, in the right half: the right arm's), then the second (button1, the left's). It uses their x
+/// and y; the press heights are from the table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub caps: [Vector3<f64>; 2],
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        vec![
+            Field::new("first named button's cap", Value::Horizontal(self.caps[0])),
+            Field::new("second named button's cap", Value::Horizontal(self.caps[1])),
+        ]
+    }
+}
+
+/// The expert: both grippers closed above their buttons' caps, then pressing them together. It needs no
+/// model facts beyond the constants here.
+pub struct DualPushButtonsExpert;
+
+impl DualPushButtonsExpert {
+    pub fn new(_m: &ModelInfo) -> Result<DualPushButtonsExpert> {
+        Ok(DualPushButtonsExpert)
+    }
+}
+
 struct DualPushButtons {
     button_joints: [usize; 3],
     base_geoms: [usize; 3],
@@ -148,13 +175,8 @@ struct DualPushButtons {
     travel_adr: [usize; 3],
     /// Half extents of a button's base block (from the MJCF; all three are alike).
     base_half: [f64; 3],
-    /// The two arms (left, right), for their present orientations.
-    arms: [ArmIds; 2],
-    /// The perception policy's model of a base (from the MJCF; all three are alike), the base geoms it took
-    /// for button0 and button1, and where it last saw their caps.
-    base_shape: Shape,
-    seen_bases: Option<[usize; 2]>,
-    seen_caps: [Option<nalgebra::Isometry3<f64>>; 2],
+    expert: DualPushButtonsExpert,
+    robot: Robot,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -169,15 +191,20 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         cap_bodies: ids(ObjKind::Body, "cap")?,
         travel_adr: ids(ObjKind::Joint, "joint")?.map(|j| m.jnt_qposadr[j]),
         base_half: m.geom_size[base_geoms[0]],
-        arms: robot.arms.clone(),
-        base_shape: Shape::of_geoms(m, &[base_geoms[0]])?,
-        seen_bases: None,
-        seen_caps: [None; 2],
+        expert: DualPushButtonsExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
-/// Fewer points of a base than this and the perception policy says it cannot see it.
-const MIN_POINTS: usize = 40;
+impl DualPushButtons {
+    /// The oracle's reading of the expert's inputs: button0's and button1's caps (the instruction names
+    /// their colours in that order).
+    fn read(&self, state: &SimState) -> Inputs {
+        Inputs {
+            caps: [0, 1].map(|i| Vector3::from(state.xpos[self.cap_bodies[i]])),
+        }
+    }
+}
 
 /// button0 pressed, then button1 (or both at once): RLBench's ConditionSet([joint0, joint1], order_matters).
 fn pressed_in_order(travel_adr: [usize; 3]) -> Ordered {
@@ -261,78 +288,33 @@ impl Task for DualPushButtons {
         })
     }
 
-    /// `setup` caches nothing the expert reads, but which base is which button has to be seen, and is seen
-    /// here, before the hands come over the buttons: the variation names the three base colours (as the
-    /// instruction names two of them), and of the six ways to give the three colours to the three bases
-    /// seen in one view, the one a common lighting explains best is taken (`match_colours`). The bases'
-    /// geoms (the detector's instance ids) are kept for the episode.
-    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
-        self.seen_caps = [None; 2];
-        let colours = VARIATION_COLOURS
-            .get(seen.variation as usize)
-            .ok_or_else(|| anyhow::anyhow!("variation {} has no colours", seen.variation))?;
-        let expected: Vec<Vector3<f64>> = colours
-            .iter()
-            .map(|&c| Vector3::from(COLOURS[c].1.map(|x| x as f64)))
-            .collect();
-        // Colours compare within one view (`Seen::median_rgb_in`): the front camera's when it shows all
-        // three bases, else the first view that does.
-        let seen_rgb: Vec<Vector3<f64>> = seen
-            .views
-            .iter()
-            .find_map(|v| {
-                self.base_geoms
-                    .iter()
-                    .map(|&g| seen.median_rgb_in(&v.name, &[g]))
-                    .collect::<Option<Vec<_>>>()
-            })
-            .ok_or_else(|| anyhow::anyhow!("no view shows all three button bases"))?;
-        let which = match_colours(&seen_rgb, &expected).expect("three bases, three colours");
-        self.seen_bases = Some([self.base_geoms[which[0]], self.base_geoms[which[1]]]);
-        Ok(())
-    }
-
-    /// The expert reads the caps' positions (horizontally) of button0 and button1: each base (as told
-    /// apart at the start) is its model box fitted upright to its points (four starting yaws over its
-    /// quarter-turn symmetry), and a cap sits on its travel joint straight above its base's centre. A base
-    /// whose points still lie where it was last seen stays there (`track`: the hands above it hide most of
-    /// its top at keypose 1, and a box seen in part can slide in a fit), as does one the hands hide.
-    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        let bases = self
-            .seen_bases
-            .ok_or_else(|| anyhow::anyhow!("the buttons were not told apart at the start"))?;
-        for (button, &base) in bases.iter().enumerate() {
-            let pts = seen.points(&[base]);
-            let pose = match self.seen_caps[button] {
-                Some(last) if pts.len() < MIN_POINTS => last,
-                last => {
-                    let pts = require_points(seen, &[base], MIN_POINTS, &format!("button {button}'s base"))?;
-                    let inits = upright_inits(
-                        &pts,
-                        Some(TABLE_TOP + self.base_half[2]),
-                        std::f64::consts::FRAC_PI_2,
-                        4,
-                    );
-                    track(&self.base_shape, &pts, last, &inits, Dof::Upright)
-                }
-            };
-            let top = pose.translation.vector + Vector3::z() * self.base_half[2];
-            self.seen_caps[button] = Some(pose);
-            belief.xpos[self.cap_bodies[button]] = top.into();
-        }
-        Ok(())
-    }
-
-    /// PerAct2's two zipped steps: both grippers close above their buttons, then both descend and press.
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for DualPushButtonsExpert {
+    type Inputs = Inputs;
+    /// PerAct2's two zipped steps: both grippers close above their buttons, then both descend and press.
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
         let above = match step {
             0 => HOVER,
             1 => -PRESS_DEPTH,
-            _ => return None,
+            _ => return Ok(None),
         };
         // Placed over each cap where it is now (a base nudged by the approach is still pressed centrally).
         let over = |i: usize| {
-            let mut p = Vector3::from(state.xpos[self.cap_bodies[i]]);
+            let mut p = inputs.caps[i];
             p.z = TABLE_TOP + PLATE_TOP + FINGERTIP + above;
             p
         };
@@ -343,10 +325,10 @@ impl Task for DualPushButtons {
         // and two buttons near the middle line (their centres are at least 0.118 m apart in y) cannot bring
         // the hands into each other. Each arm gets the half turn nearest its present orientation.
         let down = tool_orientation(-Vector3::z(), Vector3::x());
-        let rot = |arm: usize| nearest_half_turn(&down, &self.arms[arm].tip_quat(state));
-        Some(Action {
+        let rot = |arm: usize| nearest_half_turn(&down, &arms.tips[arm].rotation);
+        Ok(Some(Action {
             right: keypose(over(0), &rot(1), false),
             left: keypose(over(1), &rot(0), false),
-        })
+        }))
     }
 }

@@ -7,12 +7,12 @@
 //! item at world z ≥ 1.2, the tray held by both grippers.
 
 use crate::conditions::{held_by, All, Any, Condition, LiftedAbove};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, yaw, TABLE_TOP};
-use crate::perceive::{require_points, set_body_pose, track, turned, upright_inits, Dof, Seen, Shape};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -38,7 +38,7 @@ const SUCCESS_Z: f64 = 1.2;
 const TRAY_OFFSET: [f64; 2] = [-0.0035, 0.0563];
 /// Tray centre above the table top: the stand's posts end 0.107 above it (the MJCF), plus the plate's half
 /// thickness [TTM: the tray at root z 0.1165 settles onto legs ending at 0.1046, 0.1096 above the table].
-const TRAY_HEIGHT: f64 = 0.110;
+pub const TRAY_HEIGHT: f64 = 0.110;
 /// Expert geometry. PerAct2's grasp: each gripper pinches the middle of its short end, approaching along the
 /// tray's long axis, the tcp this far in from the end (the 2.1 cm long pads then cover 1–3 cm of the end, as
 /// PerAct2's grasps 1.7 cm in); the pre-grasp stands this far further out along the approach (PerAct2's,
@@ -163,6 +163,68 @@ impl Pinch {
     }
 }
 
+/// What the expert reads: the tray's pose (centre and orientation), at keyposes 0–2 only (the lift holds the
+/// pinches fixed at 2, so an estimator may leave it unknown after). Its frame matters whole, half turns
+/// included: the expert gives the tray's +y end to the left arm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub tray: Estimate<Isometry3<f64>>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        vec![Field::new(
+            "tray",
+            self.tray.value(|pose| Value::Pose { pose, z_period: None }),
+        )]
+    }
+}
+
+/// The expert: each arm pinches an end of the tray, chosen for its reach at the first keypose, and both
+/// lift. Built from the tray's size and the arms' fixed bases (the model's).
+pub struct LiftTrayExpert {
+    /// Half extents of the tray (long axis y; from the MJCF).
+    tray_half: [f64; 3],
+    /// The arms' bases (link0, welded to the world: the model's body positions), left then right.
+    bases: [Vector3<f64>; 2],
+    /// The pinches the tray allows, PerAct2's first, then in `TURNS_DEG`'s order of preference.
+    pinches: Vec<Pinch>,
+    /// Each arm's pinch (left, right), chosen at the first keypose and kept, so that the grasp goes in along
+    /// the pre-grasp's line.
+    chosen: Option<[Pinch; 2]>,
+    /// The pinch poses (left, right), fixed when the grippers close so that the lift raises exactly them.
+    pinch: Option<[Pose; 2]>,
+}
+
+impl LiftTrayExpert {
+    pub fn new(m: &ModelInfo) -> Result<LiftTrayExpert> {
+        let tray_half = m.geom_size_of("tray")?;
+        let pinches = TURNS_DEG
+            .iter()
+            .filter_map(|d| Pinch::nearest_clear(d.to_radians(), [tray_half[0], tray_half[1]]))
+            .collect::<Vec<_>>();
+        anyhow::ensure!(
+            pinches.first().is_some_and(|p| p.turn == 0.0),
+            "lift_tray: no clear pinch along the tray's axis"
+        );
+        let base = |name: &str| -> Result<Vector3<f64>> {
+            let b = m.id(ObjKind::Body, name)?;
+            anyhow::ensure!(
+                m.body_parentid[b] == 0,
+                "lift_tray: {name} is not fixed in the world"
+            );
+            Ok(Vector3::from(m.body_pos[b]))
+        };
+        Ok(LiftTrayExpert {
+            tray_half,
+            bases: [base("left_link0")?, base("right_link0")?],
+            pinches,
+            chosen: None,
+            pinch: None,
+        })
+    }
+}
+
 struct LiftTray {
     stand_joint: usize,
     tray_joint: usize,
@@ -175,33 +237,11 @@ struct LiftTray {
     item_half: [f64; 3],
     /// Left then right.
     arms: [ArmIds; 2],
-    /// The arms' bases (link0), left then right.
-    bases: [usize; 2],
-    /// The pinches the tray allows, PerAct2's first, then in `TURNS_DEG`'s order of preference.
-    pinches: Vec<Pinch>,
-    /// Each arm's pinch (left, right), chosen at the first keypose and kept, so that the grasp goes in along
-    /// the pre-grasp's line.
-    chosen: Option<[Pinch; 2]>,
-    /// The pinch poses (left, right), fixed when the grippers close so that the lift raises exactly them.
-    pinch: Option<[Pose; 2]>,
-    /// The perception policy's model of the tray (from the MJCF) and its last estimate.
-    tray_shape: Shape,
-    seen_tray: Option<nalgebra::Isometry3<f64>>,
+    expert: LiftTrayExpert,
+    robot: Robot,
 }
 
-/// Fewer of the tray's points than this and the perception policy says it cannot see it.
-const MIN_POINTS: usize = 60;
-
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
-    let tray_half = m.geom_size_of("tray")?;
-    let pinches = TURNS_DEG
-        .iter()
-        .filter_map(|d| Pinch::nearest_clear(d.to_radians(), [tray_half[0], tray_half[1]]))
-        .collect::<Vec<_>>();
-    anyhow::ensure!(
-        pinches.first().is_some_and(|p| p.turn == 0.0),
-        "lift_tray: no clear pinch along the tray's axis"
-    );
     Ok(Box::new(LiftTray {
         stand_joint: m.id(ObjKind::Joint, "stand_joint")?,
         tray_joint: m.id(ObjKind::Joint, "tray_joint")?,
@@ -209,40 +249,37 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         tray_body: m.id(ObjKind::Body, "tray")?,
         item_body: m.id(ObjKind::Body, "item")?,
         tray_geoms: vec![m.id(ObjKind::Geom, "tray")?],
-        tray_half,
+        tray_half: m.geom_size_of("tray")?,
         item_half: m.geom_size_of("item")?,
         arms: robot.arms.clone(),
-        bases: [
-            m.id(ObjKind::Body, "left_link0")?,
-            m.id(ObjKind::Body, "right_link0")?,
-        ],
-        pinches,
-        chosen: None,
-        pinch: None,
-        tray_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "tray")?])?,
-        seen_tray: None,
+        expert: LiftTrayExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
 impl LiftTray {
-    /// The tray's centre and rotation as it lies now.
-    fn tray_pose(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    /// The oracle's reading of the expert's inputs: the tray's pose, at every step.
+    fn read(&self, s: &SimState) -> Inputs {
         let [w, x, y, z] = s.xquat[self.tray_body];
-        (
-            Vector3::from(s.xpos[self.tray_body]),
-            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-        )
+        Inputs {
+            tray: Estimate::Known(Isometry3::from_parts(
+                Translation3::from(Vector3::from(s.xpos[self.tray_body])),
+                UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+            )),
+        }
+    }
+}
+
+impl LiftTrayExpert {
+    /// The pinch poses of `pinch` on the tray at `tray`, left then right: the left takes the +y end, the
+    /// right the −y end (PerAct2's), fingers opening along the plate's normal.
+    fn pinch_poses(&self, tray: &Isometry3<f64>, pinch: &Pinch) -> [Pose; 2] {
+        self.placed(tray, [*pinch; 2])
     }
 
-    /// The pinch poses of `pinch` on the tray as it lies now, left then right: the left takes the +y end,
-    /// the right the −y end (PerAct2's), fingers opening along the plate's normal.
-    fn pinch_poses(&self, s: &SimState, pinch: &Pinch) -> [Pose; 2] {
-        self.placed(s, [*pinch; 2])
-    }
-
-    /// Each arm's pinch placed on the tray as it lies now, left then right.
-    fn placed(&self, s: &SimState, pinches: [Pinch; 2]) -> [Pose; 2] {
-        let (center, rot) = self.tray_pose(s);
+    /// Each arm's pinch placed on the tray at `tray`, left then right.
+    fn placed(&self, tray: &Isometry3<f64>, pinches: [Pinch; 2]) -> [Pose; 2] {
+        let (center, rot) = (tray.translation.vector, tray.rotation);
         let (long, normal) = (rot * Vector3::y(), rot * Vector3::z());
         [(-1.0, pinches[0]), (1.0, pinches[1])].map(|(sign, pinch)| {
             let inward = long * sign;
@@ -256,8 +293,8 @@ impl LiftTray {
     /// How far the keyposes of `pose` (above the pre-grasp, pre-grasp, pinch, lifted) take `arm`'s wrist
     /// outside its reach band (0 when every one is inside): `REACH_BAND` where the arm holds the tray,
     /// `APPROACH_BAND` on the way in.
-    fn reach_excess(&self, s: &SimState, arm: usize, (p, r): Pose) -> f64 {
-        let shoulder = Vector3::from(s.xpos[self.bases[arm]]) + Vector3::z() * SHOULDER_HEIGHT;
+    fn reach_excess(&self, arm: usize, (p, r): Pose) -> f64 {
+        let shoulder = self.bases[arm] + Vector3::z() * SHOULDER_HEIGHT;
         let a = r * Vector3::z();
         let standoff = p - a * STANDOFF;
         [
@@ -276,10 +313,10 @@ impl LiftTray {
 
     /// Each arm's pinch: the first in order of preference that keeps it in comfortable reach, else the one
     /// that strays least outside it.
-    fn choose(&self, s: &SimState) -> [Pinch; 2] {
-        let poses: Vec<[Pose; 2]> = self.pinches.iter().map(|p| self.pinch_poses(s, p)).collect();
+    fn choose(&self, tray: &Isometry3<f64>) -> [Pinch; 2] {
+        let poses: Vec<[Pose; 2]> = self.pinches.iter().map(|p| self.pinch_poses(tray, p)).collect();
         [0, 1].map(|arm| {
-            let excess: Vec<f64> = poses.iter().map(|p| self.reach_excess(s, arm, p[arm])).collect();
+            let excess: Vec<f64> = poses.iter().map(|p| self.reach_excess(arm, p[arm])).collect();
             let i = excess.iter().position(|&e| e == 0.0).unwrap_or_else(|| {
                 (0..excess.len())
                     .min_by(|&a, &b| excess[a].total_cmp(&excess[b]))
@@ -345,8 +382,7 @@ impl Task for LiftTray {
         // RLBench resets the item onto the tray's centre every episode.
         let item = tray + Vector3::z() * (self.tray_half[2] + self.item_half[2]);
         scene.place_free(self.item_joint, item, &rot)?;
-        self.chosen = None;
-        self.pinch = None;
+        self.expert.reset();
         let success = self.success();
         Ok(Episode {
             variation: 0,
@@ -355,39 +391,26 @@ impl Task for LiftTray {
         })
     }
 
-    /// `setup` clears the expert's chosen pinches; so does the perception policy's episode start.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        self.chosen = None;
-        self.pinch = None;
-        self.seen_tray = None;
-        Ok(())
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
     }
 
-    /// The expert reads the tray's pose at keyposes 0–2 (and the arms' bases, which the belief has); the
-    /// lift holds the pinches it fixed. The tray's model box is fitted upright to its points (the item on
-    /// it hides the middle, the plate's edges and the rest of its top fix it) from four starting yaws over
-    /// its half-turn symmetry; of the two frames that look alike the one whose +y end faces the left arm's
-    /// side of the table (+y) is taken, the end the expert gives the left arm. A tray whose points still lie
-    /// where it was last seen stays there (`track`: the approaching hands hide its ends).
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        if step > 2 {
-            return Ok(());
-        }
-        let pts = require_points(seen, &self.tray_geoms, MIN_POINTS, "the tray")?;
-        let inits = upright_inits(&pts, Some(TABLE_TOP + TRAY_HEIGHT), std::f64::consts::PI, 4);
-        let mut pose = track(
-            &self.tray_shape,
-            &pts,
-            if step == 0 { None } else { self.seen_tray },
-            &inits,
-            Dof::Upright,
-        );
-        if (pose.rotation * Vector3::y()).y < 0.0 {
-            pose = turned(&pose, std::f64::consts::PI);
-        }
-        self.seen_tray = Some(pose);
-        set_body_pose(belief, self.tray_body, &pose);
-        Ok(())
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for LiftTrayExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.chosen = None;
+        self.pinch = None;
     }
 
     /// PerAct2's three zipped steps, with the pre-grasp entered from above (the executor's joint-space
@@ -395,17 +418,22 @@ impl Task for LiftTray {
     /// pre-grasp; down to it, outside the tray's ends; in to the ends, close; lift. The pinch is chosen at
     /// the first keypose and placed on the tray as it lies at each of the first three (a tray nudged by the
     /// fingers is followed), then kept for the lift.
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
         if step == 0 {
-            self.chosen = Some(self.choose(s));
+            self.chosen = Some(self.choose(inputs.tray.need("the tray's pose")?));
         }
         if step <= 2 {
-            self.pinch = Some(self.placed(s, self.chosen?));
+            let Some(chosen) = self.chosen else {
+                return Ok(None);
+            };
+            self.pinch = Some(self.placed(inputs.tray.need("the tray's pose")?, chosen));
         }
         // Each arm is asked for the half turn of its grasp nearest its present orientation (the tray is
         // pinched the same either way), so that no keypose rolls a wrist that holds the tray.
-        let [left, right] = self.pinch?;
-        let near = |i: usize, (p, r): Pose| (p, nearest_half_turn(&r, &self.arms[i].tip_quat(s)));
+        let Some([left, right]) = self.pinch else {
+            return Ok(None);
+        };
+        let near = |i: usize, (p, r): Pose| (p, nearest_half_turn(&r, &arms.tips[i].rotation));
         let (left, right) = (near(0, left), near(1, right));
         let standoff = |(p, r): Pose| p - (r * Vector3::z()) * STANDOFF;
         let above = |(p, r): Pose| keypose(standoff((p, r)) + Vector3::z() * ABOVE_STANDOFF, &r, true);
@@ -418,12 +446,12 @@ impl Task for LiftTray {
                 right: f(right),
             })
         };
-        match step {
+        Ok(match step {
             0 => both(&above),
             1 => both(&down),
             2 => both(&pinched),
             3 => both(&lifted),
             _ => None,
-        }
+        })
     }
 }

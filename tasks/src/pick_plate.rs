@@ -4,10 +4,8 @@
 //! at world z ≥ 1.0.
 
 use crate::conditions::{body_geoms, gripper_geoms, held_by, Condition, LiftedAbove, TouchedBy};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{keypose, nearest_half_turn, place_root, tool_orientation, TABLE_TOP};
-use crate::perceive::{
-    fit_best, require_points, set_body_pose, track, turned, upright_inits, wrap, yaw_of, Dof, Seen, Shape,
-};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::Action;
@@ -27,7 +25,7 @@ pub const SPEC: TaskSpec = TaskSpec {
 
 /// Plate centre relative to the task root ([TTM]); the plate's origin is this high above its bottom.
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
-const ORIGIN_HEIGHT: f64 = 0.008;
+pub const ORIGIN_HEIGHT: f64 = 0.008;
 const SUCCESS_Z: f64 = 1.0;
 /// The task's model bounding box in the root frame (x, y), from PerAct2's model (RLBench's
 /// `rlbench/task_ttms/bimanual_pick_plate.ttm`;
@@ -51,7 +49,7 @@ const FOOT_EDGE: f64 = 0.046;
 /// Raising the rim one foot face round, at −45°, makes the right approach the plate
 /// obliquely (along −x and +y) and the left press at 135°, on the side that faces the left base; every
 /// placement is then in reach.
-const RAISED: f64 = -std::f64::consts::FRAC_PI_4;
+pub const RAISED: f64 = -std::f64::consts::FRAC_PI_4;
 /// Where the left gripper presses: on the rim at this radius (PerAct2's waypoint2: 0.067).
 const PRESS_RADIUS: f64 = 0.062;
 /// How far the closed fingertips reach beyond the tool centre point along the approach: RLBench's tip frame
@@ -86,24 +84,61 @@ const LEFT_RETREAT: [f64; 3] = [0.0, 0.0, 0.15];
 /// A tilt (rad, about 3°) below which the plate counts as lying flat.
 const MIN_TILT: f64 = 0.05;
 
-struct PickPlate {
-    plate_body: usize,
-    plate_joint: usize,
-    /// The two arms (left, right), for their present orientations.
-    arms: [ArmIds; 2],
+/// The plate looks the same turned by an eighth of a turn about its axis (the foot's octagon; the rim's 24
+/// boxes repeat every 15°): the rim azimuths the expert aims at refer to any of the eight frames alike.
+pub const PLATE_SYMMETRY: f64 = std::f64::consts::FRAC_PI_4;
+
+/// What the expert reads: the plate's pose (centre and orientation, up to its eighth-turn symmetry), at
+/// keyposes 0–2 only: the press is aimed at the plate lying flat (0, 1), the grasp at the plate as it
+/// tilted (2); the later keyposes hold the grasp fixed then, so an estimator may leave it unknown there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub plate: Estimate<Isometry3<f64>>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        vec![Field::new(
+            "plate",
+            self.plate.value(|pose| Value::Pose {
+                pose,
+                z_period: Some(PLATE_SYMMETRY),
+            }),
+        )]
+    }
+}
+
+/// The expert: the left presses one rim down, the right takes the raised rim and lifts. It remembers, per
+/// episode, where the press was aimed and the grasp it made.
+pub struct PickPlateExpert {
     /// Where the left fingertips press (world) and the rim's tangent there, fixed once the press starts
     /// (step 1).
     press_at: Vector3<f64>,
     press_tangent: Vector3<f64>,
     /// The right tcp's grasp pose, fixed when the grasp is made.
     grasp: (Vector3<f64>, UnitQuaternion<f64>),
+}
+
+impl PickPlateExpert {
+    pub fn new(_m: &ModelInfo) -> Result<PickPlateExpert> {
+        Ok(PickPlateExpert {
+            press_at: Vector3::zeros(),
+            press_tangent: Vector3::y(),
+            grasp: (Vector3::zeros(), UnitQuaternion::identity()),
+        })
+    }
+}
+
+struct PickPlate {
+    plate_body: usize,
+    plate_joint: usize,
+    /// The two arms (left, right), for the staged score.
+    arms: [ArmIds; 2],
     /// Geoms of the left gripper and of the plate, for the staged score.
     left_gripper: Vec<usize>,
     plate_geoms: Vec<usize>,
-    /// The perception policy's model of the plate (its foot and rim boxes, from the MJCF) and the pose it
-    /// last estimated.
-    plate_shape: Shape,
-    seen_plate: Option<Isometry3<f64>>,
+    expert: PickPlateExpert,
+    robot: Robot,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -114,19 +149,23 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         plate_body,
         plate_joint: m.id(ObjKind::Joint, "plate_joint")?,
         arms: robot.arms.clone(),
-        press_at: Vector3::zeros(),
-        press_tangent: Vector3::y(),
-        grasp: (Vector3::zeros(), UnitQuaternion::identity()),
-        plate_shape: Shape::of_geoms(m, &body_geoms(m, plate_body))?,
-        seen_plate: None,
+        expert: PickPlateExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
-/// Fewer of the plate's points than this and the perception policy says it cannot see it.
-const MIN_POINTS: usize = 60;
-/// The plate looks the same turned by an eighth of a turn about its axis (the foot's octagon; the rim's 24
-/// boxes repeat every 15°).
-const PLATE_SYMMETRY: f64 = std::f64::consts::FRAC_PI_4;
+impl PickPlate {
+    /// The oracle's reading of the expert's inputs: the plate's pose, at every step.
+    fn read(&self, state: &SimState) -> Inputs {
+        let [w, x, y, z] = state.xquat[self.plate_body];
+        Inputs {
+            plate: Estimate::Known(Isometry3::from_parts(
+                Translation3::from(Vector3::from(state.xpos[self.plate_body])),
+                UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+            )),
+        }
+    }
+}
 
 /// The right grasp on the rim at angle `theta` about the plate's axis from its +x, for a plate at `pos` with
 /// orientation `rot`: the tcp on the rim's mid-surface GRASP_DEPTH in from the edge, approaching inward
@@ -164,7 +203,11 @@ fn rim_frame(rot: &UnitQuaternion<f64>, theta: f64) -> UnitQuaternion<f64> {
 /// The plate at `pos`, `rot` (lying flat) as it will be once pressed opposite the rim at `theta`: pivoted
 /// about the foot's face there until the pressed rim's underside lies on the table (a tilt equal to the
 /// rim's slope), raising the rim at `theta`.
-fn tilted(pos: Vector3<f64>, rot: &UnitQuaternion<f64>, theta: f64) -> (Vector3<f64>, UnitQuaternion<f64>) {
+pub fn tilted(
+    pos: Vector3<f64>,
+    rot: &UnitQuaternion<f64>,
+    theta: f64,
+) -> (Vector3<f64>, UnitQuaternion<f64>) {
     let f = rim_frame(rot, theta);
     let tilt = f * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -RIM_SLOPE) * f.inverse();
     let pivot = pos + f * Vector3::new(-FOOT_EDGE, 0.0, -ORIGIN_HEIGHT);
@@ -211,6 +254,7 @@ impl Task for PickPlate {
             TABLE_TOP + ORIGIN_HEIGHT,
         );
         scene.place_free(self.plate_joint, pos, &UnitQuaternion::identity())?;
+        self.expert.reset();
         Ok(Episode {
             variation: 0,
             instruction: "pick up the plate".into(),
@@ -221,50 +265,27 @@ impl Task for PickPlate {
         })
     }
 
-    /// `setup` caches nothing the expert reads (it fixes its press and grasp itself, from the plate's pose);
-    /// the estimator forgets the plate.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        self.seen_plate = None;
-        Ok(())
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
     }
 
-    /// The expert reads the plate's pose at keyposes 0–2 (the press is aimed at the plate lying flat, the
-    /// grasp at the plate as it tilted); later keyposes hold the grasp it fixed, so nothing is estimated
-    /// then. The plate's model (foot and rim boxes) is fitted to its points: lying flat, upright from three
-    /// starting yaws over its eighth-turn symmetry, the yaw then taken within ±22.5° (the plate's frame
-    /// that the expert's rim azimuths refer to is any of the eight that look alike; the nearest to the
-    /// world's is as good as the true one), and kept while the plate's points still lie on it (`track`);
-    /// tilted (keypose 2, pressed down on one side), the full pose
-    /// from the last estimate and from the tilt the expert's press predicts (`tilted`), whichever fits
-    /// better.
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        if step > 2 {
-            return Ok(());
-        }
-        let pts = require_points(seen, &self.plate_geoms, MIN_POINTS, "the plate")?;
-        let pose = match (step, self.seen_plate) {
-            (0 | 1, last) | (_, last @ None) => {
-                let inits = upright_inits(&pts, Some(TABLE_TOP + ORIGIN_HEIGHT), PLATE_SYMMETRY, 3);
-                let fit = track(
-                    &self.plate_shape,
-                    &pts,
-                    last.filter(|_| step > 0),
-                    &inits,
-                    Dof::Upright,
-                );
-                turned(&fit, wrap(yaw_of(&fit), PLATE_SYMMETRY) - yaw_of(&fit))
-            }
-            (_, Some(prev)) => {
-                let (p, r) = tilted(prev.translation.vector, &prev.rotation, RAISED);
-                let inits = [prev, Isometry3::from_parts(Translation3::from(p), r)];
-                fit_best(&self.plate_shape, &pts, &inits, Dof::Full)
-                    .expect("two starts")
-                    .pose
-            }
-        };
-        self.seen_plate = Some(pose);
-        set_body_pose(belief, self.plate_body, &pose);
-        Ok(())
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for PickPlateExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.press_at = Vector3::zeros();
+        self.press_tangent = Vector3::y();
+        self.grasp = (Vector3::zeros(), UnitQuaternion::identity());
     }
 
     /// PerAct2's four zipped steps, the last split in two: (0) left above the rim it presses, closing, right
@@ -272,14 +293,18 @@ impl Task for PickPlate {
     /// closer; (2) right takes the raised rim and closes, left holds; (3) left withdraws up while the right
     /// holds the rim; (4) right lifts, pitching to point down. Withdrawing first keeps the left hand out of
     /// the plate's path as it is lifted.
-    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
-        let pos = Vector3::from(state.xpos[self.plate_body]);
-        let [w, x, y, z] = state.xquat[self.plate_body];
-        let rot = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        // The plate as it lies now, which keyposes 0–2 read (the later ones hold the grasp made at 2).
+        let plate = || {
+            inputs
+                .plate
+                .need("the plate's pose")
+                .map(|p| (p.translation.vector, p.rotation))
+        };
         // The pressed rim, opposite the rim to raise: its top at PRESS_RADIUS, aimed at the plate where it
-        // lies
-        // until the press starts, then held there while the plate tilts.
+        // lies until the press starts, then held there while the plate tilts.
         if step <= 1 {
+            let (pos, rot) = plate()?;
             let press_frame = rim_frame(&rot, RAISED + std::f64::consts::PI);
             let rim_top = RIM_EDGE_Z - (RIM_EDGE - PRESS_RADIUS) * RIM_SLOPE.tan()
                 + RIM_HALF_THICKNESS / RIM_SLOPE.cos();
@@ -291,32 +316,34 @@ impl Task for PickPlate {
         // over the plate toward the right hand.
         let down = nearest_half_turn(
             &tool_orientation(-Vector3::z(), self.press_tangent),
-            &self.arms[0].tip_quat(state),
+            &arms.tips[0].rotation,
         );
         let left =
             |fingertips: Vector3<f64>| keypose(fingertips + Vector3::new(0.0, 0.0, FINGERTIP), &down, false);
         // The right hand keeps the half turn of its grasp nearest its present orientation, so that no keypose
         // rolls the wrist that holds the rim.
-        let right_now = self.arms[1].tip_quat(state);
+        let right_now = arms.tips[1].rotation;
         let pressed = Vector3::new(self.press_at.x, self.press_at.y, TABLE_TOP + PRESS_DOWN_Z);
         // Before the press the right hand lines up with where the raised rim will be.
-        let pre_grasp = |back: f64| {
+        let pre_grasp = |back: f64| -> Result<_, Unknown> {
+            let (pos, rot) = plate()?;
             let (p, r) = tilted(pos, &rot, RAISED);
             let (g, gr) = rim_grasp(p, &r, RAISED);
-            keypose(
+            Ok(keypose(
                 g + gr * Vector3::new(0.0, 0.0, -back),
                 &nearest_half_turn(&gr, &right_now),
                 true,
-            )
+            ))
         };
         let (left, right) = match step {
             0 => (
                 left(self.press_at + Vector3::new(0.0, 0.0, PRESS_HOVER)),
-                pre_grasp(PRE_GRASP_FAR),
+                pre_grasp(PRE_GRASP_FAR)?,
             ),
-            1 => (left(pressed), pre_grasp(PRE_GRASP_NEAR)),
+            1 => (left(pressed), pre_grasp(PRE_GRASP_NEAR)?),
             2 => {
                 // The grasp follows the plate as it actually tilted.
+                let (pos, rot) = plate()?;
                 let (g, gr) = rim_grasp(pos, &rot, uphill(&rot));
                 self.grasp = (g, nearest_half_turn(&gr, &right_now));
                 (left(pressed), keypose(self.grasp.0, &self.grasp.1, false))
@@ -339,8 +366,8 @@ impl Task for PickPlate {
                     ),
                 )
             }
-            _ => return None,
+            _ => return Ok(None),
         };
-        Some(Action { left, right })
+        Ok(Some(Action { left, right }))
     }
 }

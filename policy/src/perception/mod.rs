@@ -108,6 +108,18 @@ pub fn perceiver(spec: &TaskSpec, m: &ModelInfo, _robot: &Robot) -> anyhow::Resu
             tasks::push_box::BoxAndTarget::new(m)?,
             t::push_box::PushBoxExpert::new(m)?,
         ),
+        "dual_push_buttons" => paired(
+            tasks::dual_push_buttons::Buttons::new(m)?,
+            t::dual_push_buttons::DualPushButtonsExpert::new(m)?,
+        ),
+        "pick_plate" => paired(
+            tasks::pick_plate::Plate::new(m)?,
+            t::pick_plate::PickPlateExpert::new(m)?,
+        ),
+        "lift_tray" => paired(
+            tasks::lift_tray::Tray::new(m)?,
+            t::lift_tray::LiftTrayExpert::new(m)?,
+        ),
         other => anyhow::bail!("task {other} has no estimator"),
     })
 }

@@ -143,6 +143,29 @@ pub fn assert_fields_match(est: &[Field], truth: &[Field], loosen: &[(&str, f64)
 /// true state drives the episode, so a wrong estimate is caught at the step it happens, not through the
 /// failures it causes.
 pub fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, loosen: &[(&str, f64)]) {
+    estimates_follow_the_expert_with(task, eps, loosen, Unknowns::Fail);
+}
+
+/// Whether an estimate may leave a field `Unknown` (`estimates_follow_the_expert_with`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unknowns {
+    /// Never: every field is compared at every step (the views of these tests show every object).
+    Fail,
+    /// Only at a step where the perceiver's expert, given that estimate, still made its keypose (or ended
+    /// its plan): it did not need the field then. An expert that reads a field it was given as unknown
+    /// fails its keypose naming it (`Estimate::need`), and so does the test. The known fields are compared
+    /// as ever. For estimators that, like the old ones, stop estimating an object once the expert's plan
+    /// no longer reads it (a plate or a tray held up between the hands, its pose fixed in the grasp).
+    WhereUnneeded,
+}
+
+/// `estimates_follow_the_expert`, with `unknowns` saying whether a field left unknown fails.
+pub fn estimates_follow_the_expert_with(
+    task: &str,
+    eps: std::ops::Range<u64>,
+    loosen: &[(&str, f64)],
+    unknowns: Unknowns,
+) {
     let (mut r, mut p) = perceiving(task);
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
@@ -152,7 +175,27 @@ pub fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, loosen
             let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
             let what = format!("{task} episode {ep} step {step}");
             let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert_fields_match(&fields, &r.task.expert_fields(&truth), loosen, &what);
+            let truth_fields = r.task.expert_fields(&truth);
+            if unknowns == Unknowns::WhereUnneeded {
+                if let Err(e) = &got.action {
+                    panic!("{what}: the expert could not make its keypose from the estimate: {e}");
+                }
+                assert_eq!(
+                    fields.iter().map(|f| &f.name).collect::<Vec<_>>(),
+                    truth_fields.iter().map(|f| &f.name).collect::<Vec<_>>(),
+                    "{what}: the estimator's fields are the oracle's"
+                );
+                let (est, tru): (Vec<Field>, Vec<Field>) = fields
+                    .into_iter()
+                    .zip(truth_fields)
+                    .filter(|(e, _)| e.value != Value::Unknown)
+                    .unzip();
+                if !est.is_empty() {
+                    assert_fields_match(&est, &tru, loosen, &what);
+                }
+            } else {
+                assert_fields_match(&fields, &truth_fields, loosen, &what);
+            }
             let Some(expert) = r.expert(&truth, step) else {
                 break;
             };

@@ -4,5 +4,8 @@
 //! documentation with the reason a real robot would have it, and listed in README.md, "What the
 //! perception policy knows".
 
+pub mod dual_push_buttons;
 pub mod lift_ball;
+pub mod lift_tray;
+pub mod pick_plate;
 pub mod push_box;
