@@ -38,9 +38,18 @@ impl Arms {
         }
     }
 
-    /// From true state (the oracle), through the robot's own proprioception.
+    /// From true state (the oracle): the tool frames the robot's proprioception reports
+    /// (`Robot::arm_states`), taken before they are written out as numbers. `from_proprio` re-normalises
+    /// the quaternion it reads, which moves its last bits; the oracle's expert must see exactly the
+    /// orientation the task's expert read from state before (an arm held where it is, an orientation's
+    /// nearest half turn), or its records would change.
     pub fn from_state(state: &SimState, robot: &Robot) -> Arms {
-        Arms::from_proprio(&robot.arm_states(state))
+        Arms {
+            tips: robot
+                .arms
+                .each_ref()
+                .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(state)), a.tip_quat(state))),
+        }
     }
 }
 

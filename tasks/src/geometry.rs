@@ -168,3 +168,19 @@ impl SpawnBoundary {
 pub fn choose_instruction(rng: &mut ChaCha8Rng, templates: &[String]) -> String {
     templates[rng.random_range(0..templates.len())].clone()
 }
+
+/// Where the model fixes `body` in the world: its MJCF position, for a body on the world with no joint (a
+/// robot's base, welded there). MuJoCo's `xpos` of such a body is that position itself, so an expert built
+/// from the model reads what the state would say.
+pub fn world_fixed_position(m: &scenes::ModelInfo, body: usize) -> anyhow::Result<Vector3<f64>> {
+    let name = m.name(scenes::ObjKind::Body, body);
+    anyhow::ensure!(
+        m.body_parentid[body] == 0,
+        "body {name} is not on the world (its position in the world is not a constant of the model)"
+    );
+    anyhow::ensure!(
+        !m.jnt_bodyid.contains(&body),
+        "body {name} has a joint (its position is not fixed)"
+    );
+    Ok(Vector3::from(m.body_pos[body]))
+}

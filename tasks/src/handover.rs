@@ -3,14 +3,17 @@
 //! go. Success (both tasks): the item held by the right gripper, not by the left, centre at world
 //! z ≥ 0.8. The tasks differ only in what stands on the table (`ItemLayout`) and in the item's shape
 //! (`Handover`).
+//!
+//! The expert of both (`HandoverExpert`) reads the item's pose and the other items' (`Inputs`), the arms'
+//! tool frames and the left arm's base (fixed in the model).
 
 use crate::conditions::{held_by, not_held_by, All, Condition, LiftedAbove};
-use crate::geometry::{keypose, nearest_half_turn, tool_orientation};
-use crate::perceive::{fit_best, fit_shape, require_points, set_body_pose, upright_inits, Dof, Seen, Shape};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
+use crate::geometry::{keypose, nearest_half_turn, tool_orientation, world_fixed_position};
 use crate::{Episode, Stage, Task};
 use anyhow::Result;
 use contract::Action;
-use nalgebra::{Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -65,10 +68,38 @@ pub(crate) trait ItemLayout: Send {
     /// Places the items for a new episode (the handover item is `HandoverTask::item`) and says which
     /// variation and instruction it drew.
     fn place(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32) -> Result<Placed>;
-    /// For the perception policy, at the episode's start: which geom seen is the item to hand over, and
-    /// which are the other items (as many as `HandoverTask::neighbours`), told apart by what the cameras
-    /// and the instruction show.
-    fn seen_items(&self, seen: &Seen<'_>) -> Result<(usize, Vec<usize>)>;
+}
+
+/// What the expert of both handover tasks reads: the item's pose (its centre and axes: the plan's pick at
+/// keyposes 0 and 1, the right's take when it closes) and the other items' (HO's four other cubes, none in
+/// HE; their centres and yaws, which the pick keeps its fingers off, at keyposes 0 and 1), in the model's
+/// order. The expert reads neither at the other keyposes (it holds the plan and the take it fixed), so an
+/// estimator may leave them unknown there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub item: Estimate<Isometry3<f64>>,
+    pub others: Vec<Estimate<Isometry3<f64>>>,
+}
+
+/// Both tasks' items look the same after a quarter turn about their own z (HO's cube, HE's upright square
+/// cuboid); the expert chooses among their side faces itself.
+const ITEM_Z_PERIOD: f64 = std::f64::consts::FRAC_PI_2;
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        let pose = |p: Isometry3<f64>| Value::Pose {
+            pose: p,
+            z_period: Some(ITEM_Z_PERIOD),
+        };
+        std::iter::once(Field::new("item", self.item.value(pose)))
+            .chain(
+                self.others
+                    .iter()
+                    .enumerate()
+                    .map(|(k, o)| Field::new(format!("other item {k}"), o.value(pose))),
+            )
+            .collect()
+    }
 }
 
 /// What a layout drew for an episode.
@@ -88,35 +119,42 @@ struct Plan {
     late: bool,
 }
 
+/// The expert of both handover tasks: the handover's geometry (the task's), the left arm's base (where the
+/// model fixes it), and what it fixes during an episode.
+pub struct HandoverExpert {
+    geometry: Handover,
+    left_base: Vector3<f64>,
+    plan: Option<Plan>,
+    /// The right gripper's take, fixed when it closes so that later keyposes hold it.
+    take: Option<Pose>,
+    /// The right's tool pose at the start, which a late plan holds until the item is presented.
+    start_right: Option<Pose>,
+}
+
+impl HandoverExpert {
+    pub(crate) fn new(geometry: Handover, m: &ModelInfo) -> Result<HandoverExpert> {
+        Ok(HandoverExpert {
+            geometry,
+            left_base: world_fixed_position(m, m.id(ObjKind::Body, "left_link0")?)?,
+            plan: None,
+            take: None,
+            start_right: None,
+        })
+    }
+}
+
 /// A handover task: a layout, the item to hand over, and the shared expert and success condition.
 pub(crate) struct HandoverTask<L: ItemLayout> {
     layout: L,
-    geometry: Handover,
     item: usize,
     item_geoms: Vec<usize>,
     /// Bodies of the other items on the table (the pick keeps its fingers off them).
     neighbours: Vec<usize>,
     /// Left then right.
     arms: [ArmIds; 2],
-    left_base: usize,
-    plan: Option<Plan>,
-    /// The right gripper's take, fixed when it closes so that later keyposes hold it.
-    take: Option<Pose>,
-    /// The right's tool pose at the start, which a late plan holds until the item is presented.
-    start_right: Option<Pose>,
-    /// The perception policy's model of the items (all alike, from the MJCF), their height when resting,
-    /// the geoms it took for the item and the others at the start, and its last estimate of the item (with
-    /// the left's tool pose then, when the left held it).
-    item_shape: Shape,
-    rest_z: f64,
-    seen_ids: Option<(usize, Vec<usize>)>,
-    seen_item: Option<(Isometry3<f64>, Option<Isometry3<f64>>)>,
-    seen_others: Vec<Isometry3<f64>>,
+    expert: HandoverExpert,
+    robot: Robot,
 }
-
-/// Fewer of an item's points than this and the perception policy says it cannot see it (resting; a held
-/// item follows the left's hand when the fingers hide it).
-const MIN_POINTS: usize = 20;
 
 impl<L: ItemLayout> HandoverTask<L> {
     pub fn new(
@@ -128,28 +166,40 @@ impl<L: ItemLayout> HandoverTask<L> {
         item_geoms: Vec<usize>,
         neighbours: Vec<usize>,
     ) -> Result<Self> {
-        let left_base = m.id(ObjKind::Body, "left_link0")?;
-        let item_shape = Shape::of_geoms(m, &item_geoms)?;
-        let rest_z = crate::geometry::TABLE_TOP + m.geom_size[item_geoms[0]][2];
         Ok(HandoverTask {
             layout,
-            geometry,
             item,
             item_geoms,
             neighbours,
             arms: robot.arms.clone(),
-            left_base,
-            plan: None,
-            take: None,
-            start_right: None,
-            item_shape,
-            rest_z,
-            seen_ids: None,
-            seen_item: None,
-            seen_others: Vec::new(),
+            expert: HandoverExpert::new(geometry, m)?,
+            robot: robot.clone(),
         })
     }
 
+    /// The oracle's reading of the expert's inputs: the item's and the other items' poses.
+    fn read(&self, state: &SimState) -> Inputs {
+        Inputs {
+            item: Estimate::Known(body_pose(state, self.item)),
+            others: self
+                .neighbours
+                .iter()
+                .map(|&b| Estimate::Known(body_pose(state, b)))
+                .collect(),
+        }
+    }
+}
+
+/// A body's pose in the world (its frame: position and orientation).
+fn body_pose(s: &SimState, body: usize) -> Isometry3<f64> {
+    let [w, x, y, z] = s.xquat[body];
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(s.xpos[body])),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    )
+}
+
+impl HandoverExpert {
     /// The plan for the item as it stands now.
     ///
     /// The pick comes straight down (PerAct2's) and closes the fingers on a pair of side faces: the pair
@@ -158,10 +208,17 @@ impl<L: ItemLayout> HandoverTask<L> {
     /// straight down everywhere in both tasks' boundaries, which start 0.26 m out from its base). The
     /// presentation turns the left gripper to face −y by the smaller of the two ways (fingers opening
     /// along x or along z), and the right waits with its fingers across the left's.
-    fn plan(&self, s: &SimState) -> Plan {
-        let center = Vector3::from(s.xpos[self.item]);
-        let axes = body_axes(s, self.item);
-        let base = Vector3::from(s.xpos[self.left_base]);
+    fn plan(&self, inputs: &Inputs) -> Result<Plan, Unknown> {
+        let item = inputs.item.need("the item")?;
+        let others = inputs
+            .others
+            .iter()
+            .enumerate()
+            .map(|(k, o)| o.need(&format!("other item {k}")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let center = item.translation.vector;
+        let axes = body_axes(item);
+        let base = self.left_base;
         let to_base = Vector3::new(base.x - center.x, base.y - center.y, 0.0);
         let clearance = |u: &Vector3<f64>| {
             let fingers = [-1.0, 1.0].map(|side| Rect {
@@ -169,12 +226,12 @@ impl<L: ItemLayout> HandoverTask<L> {
                 axis: *u,
                 half: FINGER_HALF,
             });
-            self.neighbours
+            others
                 .iter()
                 .flat_map(|&b| {
                     let cube = Rect {
-                        center: Vector3::from(s.xpos[b]),
-                        axis: body_axes(s, b).column(0).into_owned(),
+                        center: b.translation.vector,
+                        axis: body_axes(b).column(0).into_owned(),
                         half: [NEIGHBOUR_HALF; 2],
                     };
                     fingers.each_ref().map(|f| f.gap(&cube))
@@ -226,19 +283,20 @@ impl<L: ItemLayout> HandoverTask<L> {
         let along = ((center - wait.0).dot(&back) / back.norm_squared()).clamp(0.0, 1.0);
         let gap = center - (wait.0 + back * along);
         let late = Vector3::new(gap.x, gap.y, 0.0).norm() < WAIT_CLEARANCE;
-        Plan {
+        Ok(Plan {
             pick,
             present,
             wait,
             late,
-        }
+        })
     }
 
     /// The right gripper's grasp of the item as the left holds it now: along the item's axis that points
     /// most nearly away from the left gripper, fingers on the pair of faces the left's fingers leave free.
-    fn take_pose(&self, s: &SimState) -> Pose {
-        let center = Vector3::from(s.xpos[self.item]);
-        let axes = body_axes(s, self.item);
+    fn take_pose(&self, inputs: &Inputs, arms: &Arms) -> Result<Pose, Unknown> {
+        let item = inputs.item.need("the item")?;
+        let center = item.translation.vector;
+        let axes = body_axes(item);
         let nearest = |dir: Vector3<f64>, skip: Option<usize>| {
             (0..3)
                 .filter(|&a| Some(a) != skip)
@@ -252,12 +310,13 @@ impl<L: ItemLayout> HandoverTask<L> {
         };
         let along = nearest(LEFT_APPROACH, None);
         let free_end = axes.column(along).into_owned() * axes.column(along).dot(&LEFT_APPROACH).signum();
-        let left_squeeze = nearest(self.arms[0].tip_rot(s).column(1).into_owned(), Some(along));
+        // The left's finger opening: its tool frame's y axis.
+        let left_squeeze = nearest(arms.tips[0].rotation * Vector3::y(), Some(along));
         let opening = axes.column(3 - along - left_squeeze).into_owned();
-        (
+        Ok((
             center + free_end * self.geometry.take_beyond_center,
             tool_orientation(-free_end, opening),
-        )
+        ))
     }
 }
 
@@ -294,11 +353,8 @@ impl Rect {
 }
 
 /// A body's rotation matrix (columns = its axes in the world).
-fn body_axes(s: &SimState, body: usize) -> Matrix3<f64> {
-    let [w, x, y, z] = s.xquat[body];
-    *UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
-        .to_rotation_matrix()
-        .matrix()
+fn body_axes(pose: &Isometry3<f64>) -> Matrix3<f64> {
+    *pose.rotation.to_rotation_matrix().matrix()
 }
 
 impl<L: ItemLayout> HandoverTask<L> {
@@ -350,9 +406,7 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
             variation,
             instruction,
         } = self.layout.place(scene, rng, variation)?;
-        self.plan = None;
-        self.take = None;
-        self.start_right = None;
+        self.expert.reset();
         let success = self.success();
         Ok(Episode {
             variation,
@@ -361,82 +415,29 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
         })
     }
 
-    /// `setup` clears the expert's plan and take; so does the perception policy's episode start, which also
-    /// tells the item from the others (`ItemLayout::seen_items`) and keeps their geoms (the detector's
-    /// instance ids) for the rest of the episode.
-    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for HandoverExpert {
+    type Inputs = Inputs;
+
+    /// The start of an episode: the plan, the take and the right's start pose are the episode's.
+    fn reset(&mut self) {
         self.plan = None;
         self.take = None;
         self.start_right = None;
-        self.seen_item = None;
-        self.seen_others.clear();
-        let ids = self.layout.seen_items(seen)?;
-        anyhow::ensure!(
-            ids.1.len() == self.neighbours.len(),
-            "{} other items seen, {} expected",
-            ids.1.len(),
-            self.neighbours.len()
-        );
-        self.seen_ids = Some(ids);
-        Ok(())
-    }
-
-    /// The expert reads the item's pose and the others' (keyposes 0 and 1: the plan, while they rest on the
-    /// table) and the item's pose when the right takes it from the left. Resting items (the left open): the
-    /// model box fitted upright from four starting yaws over its quarter-turn symmetry. The item once the
-    /// left has closed on it: the full pose, fitted from the last estimate carried along by the left hand's
-    /// motion since (a held item moves with the hand); when the fingers hide it, that carried estimate
-    /// stands. Once the left has let go nothing is estimated (the expert holds the take it fixed).
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        let (item_geom, others) = self
-            .seen_ids
-            .clone()
-            .ok_or_else(|| anyhow::anyhow!("the items were not told apart at the start"))?;
-        let left_closed = !seen.proprio[2][0].gripper_open;
-        let upright = |geom: usize, what: &str| -> Result<Isometry3<f64>> {
-            let pts = require_points(seen, &[geom], MIN_POINTS, what)?;
-            let inits = upright_inits(&pts, Some(self.rest_z), std::f64::consts::FRAC_PI_2, 4);
-            Ok(fit_best(&self.item_shape, &pts, &inits, Dof::Upright)
-                .expect("four starts")
-                .pose)
-        };
-        let item = match self.seen_item {
-            Some((prev, then)) if left_closed && step > 1 => {
-                let tip = seen.tip(0);
-                let carried = match then {
-                    Some(then) => tip * then.inverse() * prev,
-                    None => prev,
-                };
-                let pts = seen.points(&[item_geom]);
-                if pts.len() >= MIN_POINTS {
-                    fit_shape(&self.item_shape, &pts, carried, Dof::Full).pose
-                } else {
-                    carried
-                }
-            }
-            _ if step <= 1 => upright(item_geom, "the item")?,
-            // The left has let go (the right holds the item, or it is on its way): the expert reads its
-            // take, fixed when the right closed, not the item.
-            _ => return Ok(()),
-        };
-        self.seen_item = Some((item, left_closed.then(|| seen.tip(0))));
-        set_body_pose(belief, self.item, &item);
-        if step <= 1 {
-            for (k, (&body, &geom)) in self.neighbours.iter().zip(&others).enumerate() {
-                // An item the descending hand hides at keypose 1 is where it was seen at keypose 0 (nothing
-                // has touched it yet).
-                let pose = match self.seen_others.get(k) {
-                    Some(&last) if step == 1 && seen.points(&[geom]).len() < MIN_POINTS => last,
-                    _ => upright(geom, &format!("other item {k}"))?,
-                };
-                if self.seen_others.len() <= k {
-                    self.seen_others.push(pose);
-                }
-                self.seen_others[k] = pose;
-                set_body_pose(belief, body, &pose);
-            }
-        }
-        Ok(())
     }
 
     /// PerAct2's six zipped steps, with the right's close and the left's release as two keyposes:
@@ -444,25 +445,29 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
     /// at the handover point; 4 right moves in and closes; 5 left opens; 6 left retreats. With a `late`
     /// plan the right holds its start pose through 0–3 and moves to its wait in a keypose of its own
     /// before 4.
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        let tip = |arm: usize| (arms.tips[arm].translation.vector, arms.tips[arm].rotation);
         if step == 0 {
-            self.start_right = Some((self.arms[1].tip_pos(s), self.arms[1].tip_quat(s)));
+            self.start_right = Some(tip(1));
         }
         // The plan follows the item until the left closes on it (a nudge by the descending fingers is
         // followed), then stays fixed.
         if step <= 1 {
             let late = self.plan.map(|p| p.late);
-            let mut plan = self.plan(s);
+            let mut plan = self.plan(inputs)?;
             // Whether the right waits late is decided once, at the first keypose.
             plan.late = late.unwrap_or(plan.late);
             self.plan = Some(plan);
         }
-        let Plan {
+        let Some(Plan {
             pick,
             present,
             wait,
             late,
-        } = self.plan?;
+        }) = self.plan
+        else {
+            return Ok(None);
+        };
         // The late plan's extra keypose, then the rest as PerAct2's.
         let phase = match (late, step) {
             (true, 4) => None,
@@ -470,33 +475,37 @@ impl<L: ItemLayout> Task for HandoverTask<L> {
             (_, k) => Some(k),
         };
         if phase == Some(4) {
-            self.take = Some(self.take_pose(s));
+            self.take = Some(self.take_pose(inputs, arms)?);
         }
         // Each arm is asked for the half turn of its grasp nearest its present orientation, so that no
         // keypose rolls a wrist that holds the item.
-        let pose = |arm: usize, (p, r): Pose, open: bool| {
-            keypose(p, &nearest_half_turn(&r, &self.arms[arm].tip_quat(s)), open)
-        };
+        let pose =
+            |arm: usize, (p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &tip(arm).1), open);
         let approach = pick.1 * Vector3::z();
         let above = (pick.0 - approach * ABOVE_PICK, pick.1);
         let lifted = (pick.0 + Vector3::z() * LIFT, pick.1);
         let retreat = (present.0 - LEFT_APPROACH * STANDOFF, present.1);
         let waiting = if late {
-            pose(1, self.start_right?, true)
+            let Some(start) = self.start_right else {
+                return Ok(None);
+            };
+            pose(1, start, true)
         } else {
             pose(1, wait, true)
         };
-        let (left, right) = match phase {
-            None => (pose(0, present, false), pose(1, wait, true)),
-            Some(0) => (pose(0, above, true), waiting),
-            Some(1) => (pose(0, pick, false), waiting),
-            Some(2) => (pose(0, lifted, false), waiting),
-            Some(3) => (pose(0, present, false), waiting),
-            Some(4) => (pose(0, present, false), pose(1, self.take?, false)),
-            Some(5) => (pose(0, present, true), pose(1, self.take?, false)),
-            Some(6) => (pose(0, retreat, true), pose(1, self.take?, false)),
-            _ => return None,
+        // The right's take, from phase 4 on (fixed there).
+        let taking = self.take.map(|t| pose(1, t, false));
+        let (left, right) = match (phase, taking) {
+            (None, _) => (pose(0, present, false), pose(1, wait, true)),
+            (Some(0), _) => (pose(0, above, true), waiting),
+            (Some(1), _) => (pose(0, pick, false), waiting),
+            (Some(2), _) => (pose(0, lifted, false), waiting),
+            (Some(3), _) => (pose(0, present, false), waiting),
+            (Some(4), Some(take)) => (pose(0, present, false), take),
+            (Some(5), Some(take)) => (pose(0, present, true), take),
+            (Some(6), Some(take)) => (pose(0, retreat, true), take),
+            _ => return Ok(None),
         };
-        Some(Action { left, right })
+        Ok(Some(Action { left, right }))
     }
 }

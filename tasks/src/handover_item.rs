@@ -2,11 +2,12 @@
 //! arm picks the one of the variation's colour and hands it to the right. A static workspace: only the
 //! cubes are placed, each at a random position and yaw inside RLBench's `handover_item_boundary`.
 
+use crate::expert::{Arms, Expert, Unknown};
 use crate::geometry::{choose_instruction, SpawnBoundary, TABLE_TOP};
-use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
-use crate::perceive::{match_colours, Seen};
+use crate::handover::{Handover, HandoverExpert, HandoverTask, ItemLayout, Placed};
 use crate::TaskSpec;
 use anyhow::{bail, Result};
+use contract::Action;
 use nalgebra::{Vector2, Vector3};
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -23,8 +24,12 @@ pub const SPEC: TaskSpec = TaskSpec {
     build,
 };
 
-/// RLBench's colour list of this task; variation k gives item0 colour k.
-const COLORS: [(&str, [f32; 4]); 5] = [
+/// What the expert reads: the item's pose and the four other cubes' (the handover tasks' shared `Inputs`).
+pub use crate::handover::Inputs;
+
+/// RLBench's colour list of this task (names and RGBA); variation k gives item0 colour k. The names and
+/// their colours are the task's vocabulary: what an instruction's colour word means.
+pub const COLORS: [(&str, [f32; 4]); 5] = [
     ("red", [1.0, 0.0, 0.0, 1.0]),
     ("green", [0.0, 1.0, 0.0, 1.0]),
     ("blue", [0.0, 0.0, 1.0, 1.0]),
@@ -49,6 +54,25 @@ const HANDOVER: Handover = Handover {
     pick_above_center: 0.005,
     take_beyond_center: 0.0,
 };
+
+/// The expert: the handover tasks' shared one, at this task's handover point and grasps.
+pub struct HandoverItemExpert(HandoverExpert);
+
+impl HandoverItemExpert {
+    pub fn new(m: &ModelInfo) -> Result<HandoverItemExpert> {
+        Ok(HandoverItemExpert(HandoverExpert::new(HANDOVER, m)?))
+    }
+}
+
+impl Expert for HandoverItemExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.0.reset()
+    }
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        self.0.keypose(inputs, arms, step)
+    }
+}
 
 struct Cubes {
     joints: [usize; 5],
@@ -107,38 +131,6 @@ impl ItemLayout for Cubes {
             variation,
             instruction: choose_instruction(rng, &templates),
         })
-    }
-
-    /// The item is the cube of the colour the instruction names. The five cubes wear the five colours once
-    /// each, so the cubes seen in one view (the first that shows all five: their median colours,
-    /// `Seen::median_rgb_in`) are given the five colours in the way a common lighting explains best
-    /// (`match_colours`), and the named colour's cube is the item.
-    fn seen_items(&self, seen: &Seen<'_>) -> Result<(usize, Vec<usize>)> {
-        let named = COLORS
-            .iter()
-            .position(|(n, _)| {
-                seen.instruction
-                    .split(|c: char| !c.is_alphanumeric())
-                    .any(|w| w == *n)
-            })
-            .ok_or_else(|| anyhow::anyhow!("the instruction `{}` names no colour", seen.instruction))?;
-        let rgb = seen
-            .views
-            .iter()
-            .find_map(|v| {
-                self.geoms
-                    .iter()
-                    .map(|&g| seen.median_rgb_in(&v.name, &[g]))
-                    .collect::<Option<Vec<_>>>()
-            })
-            .ok_or_else(|| anyhow::anyhow!("no view shows all five cubes"))?;
-        let expected: Vec<Vector3<f64>> = COLORS
-            .iter()
-            .map(|(_, c)| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64))
-            .collect();
-        let which = match_colours(&rgb, &expected).expect("five cubes, five colours");
-        let item = self.geoms[which[named]];
-        Ok((item, self.geoms.iter().copied().filter(|&g| g != item).collect()))
     }
 }
 

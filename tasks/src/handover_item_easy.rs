@@ -3,11 +3,12 @@
 //! RLBench's boundary root here is the item's own plane, so the placement moves only the item (position
 //! and yaw ±22.5°); the handover waypoints stay where they are.
 
+use crate::expert::{Arms, Expert, Unknown};
 use crate::geometry::{choose_instruction, place_root, TABLE_TOP};
-use crate::handover::{Handover, HandoverTask, ItemLayout, Placed};
-use crate::perceive::Seen;
+use crate::handover::{Handover, HandoverExpert, HandoverTask, ItemLayout, Placed};
 use crate::TaskSpec;
 use anyhow::Result;
+use contract::Action;
 use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
@@ -21,6 +22,9 @@ pub const SPEC: TaskSpec = TaskSpec {
     graspables: &["item"],
     build,
 };
+
+/// What the expert reads: the item's pose (the handover tasks' shared `Inputs`; no other items here).
+pub use crate::handover::Inputs;
 
 const INSTRUCTIONS: [&str; 2] = ["bring me the item", "hand over the object"];
 /// The item's offset from its boundary plane's centre [TTM: item (0.0002, 0.2249), plane centre (0, 0.25)].
@@ -41,9 +45,27 @@ const HANDOVER: Handover = Handover {
     take_beyond_center: 0.02,
 };
 
+/// The expert: the handover tasks' shared one, at this task's handover point and grasps.
+pub struct HandoverItemEasyExpert(HandoverExpert);
+
+impl HandoverItemEasyExpert {
+    pub fn new(m: &ModelInfo) -> Result<HandoverItemEasyExpert> {
+        Ok(HandoverItemEasyExpert(HandoverExpert::new(HANDOVER, m)?))
+    }
+}
+
+impl Expert for HandoverItemEasyExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.0.reset()
+    }
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        self.0.keypose(inputs, arms, step)
+    }
+}
+
 struct Cuboid {
     joint: usize,
-    geom: usize,
     /// Half height of the upright cuboid (from the MJCF).
     half_height: f64,
 }
@@ -52,7 +74,6 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn crate::Task>> {
     let item = m.id(ObjKind::Body, "item")?;
     let layout = Cuboid {
         joint: m.id(ObjKind::Joint, "item_joint")?,
-        geom: m.id(ObjKind::Geom, "item")?,
         half_height: m.geom_size_of("item")?[2],
     };
     Ok(Box::new(HandoverTask::new(
@@ -82,10 +103,5 @@ impl ItemLayout for Cuboid {
             variation: 0,
             instruction,
         })
-    }
-
-    /// The one item on the table.
-    fn seen_items(&self, _seen: &Seen<'_>) -> Result<(usize, Vec<usize>)> {
-        Ok((self.geom, Vec::new()))
     }
 }

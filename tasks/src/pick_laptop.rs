@@ -11,14 +11,14 @@
 //! every placement is worked.
 
 use crate::conditions::{Any, Condition, GraspedBy, LiftedAbove};
-use crate::geometry::{keypose, nearest_half_turn, place_root_turned, tool_orientation, yaw, TABLE_TOP};
-use crate::perceive::{
-    enough_points, set_body_pose, track, turned, upright_inits, Dof, Jointed, Seen, Shape,
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
+use crate::geometry::{
+    keypose, nearest_half_turn, place_root_turned, tool_orientation, world_fixed_position, yaw, TABLE_TOP,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -111,20 +111,32 @@ struct Plan {
     lean: f64,
 }
 
-struct PickLaptop {
-    holder_joint: usize,
-    laptop_joint: usize,
-    lid_joint: usize,
-    laptop_body: usize,
-    lid_body: usize,
-    /// Half extents of the base, the lid and the holder (from the MJCF).
+/// What the expert reads: the laptop base's pose (its centre, and its frame, whose −y points to the front
+/// edge the lifter pinches) at keyposes 0–5 (the plan, the push, the pre-grasp and the pinch). From the
+/// pinch on it holds the grip and the pivot it fixed then and reads nothing of the laptop, so an estimator
+/// may leave it unknown there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub laptop: Estimate<Isometry3<f64>>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        // No symmetry counted: which end of the base is its front matters to the expert.
+        vec![Field::new(
+            "laptop",
+            self.laptop.value(|pose| Value::Pose { pose, z_period: None }),
+        )]
+    }
+}
+
+/// The expert: PerAct2's push and pinch, one arm after the other, placed on the laptop as it lies.
+pub struct PickLaptopExpert {
+    /// Half extents of the base and the lid (from the MJCF).
     base_half: [f64; 3],
     lid_half: [f64; 3],
-    holder_half: [f64; 3],
-    /// The base's and the lid's geoms (what a pinch of the stacked edge touches).
-    laptop_geoms: Vec<usize>,
-    arms: [ArmIds; 2],
-    bases: [usize; 2],
+    /// The arms' bases (link0, left then right) where the model fixes them.
+    bases: [Vector3<f64>; 2],
     /// The episode's plan, chosen at the first keypose.
     plan: Plan,
     /// Where the pusher started (its home), to go back to.
@@ -135,63 +147,60 @@ struct PickLaptop {
     grip: Option<Pose>,
     pivot: Vector3<f64>,
     across: Vector3<f64>,
-    /// The perception policy's models (the base with the closed lid on it, the holder; from the MJCF) and
-    /// their last estimates.
-    holder_geoms: Vec<usize>,
-    laptop_shape: Shape,
-    holder_shape: Shape,
-    seen_laptop: Option<nalgebra::Isometry3<f64>>,
-    seen_holder: Option<nalgebra::Isometry3<f64>>,
 }
 
-/// Fewer points than these of the laptop or its holder and the perception policy says it cannot see them.
-const MIN_POINTS: usize = 60;
-/// At most this many points of the base and of the lid (`Seen::points_balanced`).
-const POINTS_PER_PART: usize = 300;
+impl PickLaptopExpert {
+    pub fn new(m: &ModelInfo) -> Result<PickLaptopExpert> {
+        Ok(PickLaptopExpert {
+            base_half: m.geom_size_of("base")?,
+            lid_half: m.geom_size_of("lid")?,
+            bases: [
+                world_fixed_position(m, m.id(ObjKind::Body, "left_link0")?)?,
+                world_fixed_position(m, m.id(ObjKind::Body, "right_link0")?)?,
+            ],
+            plan: Plan {
+                lifter: 1,
+                turn: 0.0,
+                lean: 0.0,
+            },
+            pusher_home: None,
+            push_to: None,
+            grip: None,
+            pivot: Vector3::zeros(),
+            across: Vector3::x(),
+        })
+    }
+}
+
+struct PickLaptop {
+    holder_joint: usize,
+    laptop_joint: usize,
+    lid_joint: usize,
+    laptop_body: usize,
+    lid_body: usize,
+    /// Half extents of the base and the holder (from the MJCF).
+    base_half: [f64; 3],
+    holder_half: [f64; 3],
+    /// The base's and the lid's geoms (what a pinch of the stacked edge touches).
+    laptop_geoms: Vec<usize>,
+    arms: [ArmIds; 2],
+    expert: PickLaptopExpert,
+    robot: Robot,
+}
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
-    // The laptop as a camera sees it before it is lifted: the base, and the lid closed on it (its geom placed
-    // by the lid's hinge at LID_CLOSED, the model's kinematics).
-    let lid_body = m.id(ObjKind::Body, "lid")?;
-    let mut laptop_shape = Shape::of_geoms(m, &[m.id(ObjKind::Geom, "base")?])?;
-    let lid = Shape::of_geoms(m, &[m.id(ObjKind::Geom, "lid")?])?;
-    let lid_in_base = Jointed::of_body(m, lid_body)?.in_parent(LID_CLOSED);
-    laptop_shape.parts.extend(
-        lid.parts
-            .into_iter()
-            .map(|(pose, prim)| (lid_in_base * pose, prim)),
-    );
-    let holder = m.id(ObjKind::Geom, "laptop_holder")?;
     Ok(Box::new(PickLaptop {
-        holder_geoms: vec![holder],
-        laptop_shape,
-        holder_shape: Shape::of_geoms(m, &[holder])?,
-        seen_laptop: None,
-        seen_holder: None,
         holder_joint: m.id(ObjKind::Joint, "holder_joint")?,
         laptop_joint: m.id(ObjKind::Joint, "laptop_joint")?,
         lid_joint: m.id(ObjKind::Joint, "lid_joint")?,
         laptop_body: m.id(ObjKind::Body, "laptop")?,
         lid_body: m.id(ObjKind::Body, "lid")?,
         base_half: m.geom_size_of("base")?,
-        lid_half: m.geom_size_of("lid")?,
         holder_half: m.geom_size_of("laptop_holder")?,
         laptop_geoms: vec![m.id(ObjKind::Geom, "base")?, m.id(ObjKind::Geom, "lid")?],
         arms: robot.arms.clone(),
-        bases: [
-            m.id(ObjKind::Body, "left_link0")?,
-            m.id(ObjKind::Body, "right_link0")?,
-        ],
-        plan: Plan {
-            lifter: 1,
-            turn: 0.0,
-            lean: 0.0,
-        },
-        pusher_home: None,
-        push_to: None,
-        grip: None,
-        pivot: Vector3::zeros(),
-        across: Vector3::x(),
+        expert: PickLaptopExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
@@ -201,23 +210,32 @@ fn about(axis: Vector3<f64>, angle: f64) -> UnitQuaternion<f64> {
 }
 
 impl PickLaptop {
-    /// The laptop base's centre and rotation as it lies now.
-    fn base_pose(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    /// The oracle's reading of the expert's inputs: the laptop base's pose.
+    fn read(&self, s: &SimState) -> Inputs {
         let [w, x, y, z] = s.xquat[self.laptop_body];
-        (
-            Vector3::from(s.xpos[self.laptop_body]),
-            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-        )
+        Inputs {
+            laptop: Estimate::Known(Isometry3::from_parts(
+                Translation3::from(Vector3::from(s.xpos[self.laptop_body])),
+                UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+            )),
+        }
     }
+}
 
-    fn shoulder(&self, s: &SimState, arm: usize) -> Vector3<f64> {
-        Vector3::from(s.xpos[self.bases[arm]]) + Vector3::z() * SHOULDER_HEIGHT
+/// The laptop base's centre and rotation.
+fn base_pose(laptop: &Isometry3<f64>) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    (laptop.translation.vector, laptop.rotation)
+}
+
+impl PickLaptopExpert {
+    fn shoulder(&self, arm: usize) -> Vector3<f64> {
+        self.bases[arm] + Vector3::z() * SHOULDER_HEIGHT
     }
 
     /// The pusher's tcp behind the rear edge (at the base's mid-height), pointing down leaned by `lean`
     /// about the push direction, the closed fingers opening along it (PerAct2's waypoint2).
-    fn behind(&self, s: &SimState, lean: f64) -> Pose {
-        let (c, r) = self.base_pose(s);
+    fn behind(&self, laptop: &Isometry3<f64>, lean: f64) -> Pose {
+        let (c, r) = base_pose(laptop);
         let push = r * -Vector3::y();
         let tcp = c + r * Vector3::new(ACROSS, self.base_half[1] + FINGER_FACE + PUSH_GAP, 0.0);
         (tcp, tool_orientation(about(push, lean) * -Vector3::z(), push))
@@ -226,8 +244,8 @@ impl PickLaptop {
     /// The lifter's pinch of the front edge as the laptop lies now, `back` out from it: approaching it
     /// horizontally (along the base's +y turned by `turn` about the vertical), fingers opening vertically, on
     /// the stack's mid-height.
-    fn front_pinch(&self, s: &SimState, turn: f64, back: f64) -> Pose {
-        let (c, r) = self.base_pose(s);
+    fn front_pinch(&self, laptop: &Isometry3<f64>, turn: f64, back: f64) -> Pose {
+        let (c, r) = base_pose(laptop);
         let approach = about(Vector3::z(), turn) * (r * Vector3::y());
         // The stack runs from the base's bottom to the lid's top (a lid's thickness above the base's top):
         // its middle is half a lid above the base's centre.
@@ -236,8 +254,8 @@ impl PickLaptop {
     }
 
     /// The rear bottom edge's point behind the pinch (the laptop tilts about it) and the edge's direction.
-    fn pivot(&self, s: &SimState) -> (Vector3<f64>, Vector3<f64>) {
-        let (c, r) = self.base_pose(s);
+    fn pivot(&self, laptop: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let (c, r) = base_pose(laptop);
         (
             c + r * Vector3::new(ACROSS, self.base_half[1] + PIVOT_BEHIND, -self.base_half[2]),
             r * Vector3::x(),
@@ -256,34 +274,34 @@ impl PickLaptop {
     /// lifted), the laptop as it
     /// lies now (before the push: the push moves it PUSH toward its front). PerAct2's sharing (the lifter is
     /// the arm the front faces: the right at yaw 0) and smaller angles first among equals.
-    fn choose_plan(&self, s: &SimState) -> Plan {
-        let (c, r) = self.base_pose(s);
+    fn choose_plan(&self, laptop: &Isometry3<f64>) -> Plan {
+        let (c, r) = base_pose(laptop);
         let front = r * -Vector3::y();
         let pushed = front * PUSH;
         let excess = |arm: usize, (tcp, q): Pose, far: f64| {
-            let d = (tcp - (q * Vector3::z()) * WRIST_BEHIND_TCP - self.shoulder(s, arm)).norm();
+            let d = (tcp - (q * Vector3::z()) * WRIST_BEHIND_TCP - self.shoulder(arm)).norm();
             (REACH_BAND[0] - d).max(d - far).max(0.0)
         };
         let facing = |arm: usize| {
-            let d = self.shoulder(s, arm) - c;
+            let d = self.shoulder(arm) - c;
             front.dot(&Vector3::new(d.x, d.y, 0.0).normalize())
         };
         let natural = if facing(0) > facing(1) { 0 } else { 1 };
-        let (pivot, across) = self.pivot(s);
+        let (pivot, across) = self.pivot(laptop);
         let mut best: Option<(f64, Plan)> = None;
         for lifter in [natural, 1 - natural] {
             let pusher = 1 - lifter;
             for lean in LEANS_DEG.map(f64::to_radians) {
-                let (b, bq) = self.behind(s, lean);
+                let (b, bq) = self.behind(laptop, lean);
                 let push_cost = excess(pusher, (b, bq), PUSH_REACH).max(excess(
                     pusher,
                     (b + front * (PUSH_GAP + PUSH), bq),
                     PUSH_REACH,
                 ));
                 for turn in TURNS_DEG.map(f64::to_radians) {
-                    let (g, gq) = self.front_pinch(s, turn, 0.0);
+                    let (g, gq) = self.front_pinch(laptop, turn, 0.0);
                     let grip = (g + pushed, gq);
-                    let (pre, _) = self.front_pinch(s, turn, PRE_GRASP);
+                    let (pre, _) = self.front_pinch(laptop, turn, PRE_GRASP);
                     let (pre, above) = (
                         (pre + pushed, gq),
                         (pre + pushed + Vector3::z() * PRE_GRASP_ABOVE, gq),
@@ -364,9 +382,7 @@ impl Task for PickLaptop {
             &rot,
         )?;
         scene.set_joint(self.lid_joint, LID_CLOSED)?;
-        self.pusher_home = None;
-        self.push_to = None;
-        self.grip = None;
+        self.expert.reset();
         Ok(Episode {
             variation: 0,
             instruction: "pick up the laptop".into(),
@@ -377,59 +393,30 @@ impl Task for PickLaptop {
         })
     }
 
-    /// `setup` clears the pusher's home, the push's end and the grip (the expert sets them, and chooses its
-    /// plan at the first keypose); so does the perception policy's episode start, which also forgets the
-    /// laptop and the holder.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for PickLaptopExpert {
+    type Inputs = Inputs;
+
+    /// The start of an episode: the pusher's home, the push's end and the grip are the episode's (the plan
+    /// is chosen at its first keypose).
+    fn reset(&mut self) {
         self.pusher_home = None;
         self.push_to = None;
         self.grip = None;
-        self.seen_laptop = None;
-        self.seen_holder = None;
-        Ok(())
-    }
-
-    /// The expert reads the laptop base's pose at keyposes 0–5 (the plan, the push, the pre-grasp and the
-    /// pinch); from the pinch on it holds the grip and pivot it fixed, so nothing is estimated then. The base
-    /// with its closed lid is fitted upright from four starting yaws over its half-turn symmetry, and kept
-    /// while its points still lie on it (`track`). Which of its two ends is the front (−y, the edge the
-    /// expert pinches) the box does not say; the holder does: the laptop rests toward the holder's front
-    /// (their front edges flush, the holder reaching 4 cm behind the laptop), and the push takes it further
-    /// that way. So of the two frames, the one whose front points from the holder's centre (its box fitted
-    /// upright) toward the laptop's.
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        if step > 5 {
-            return Ok(());
-        }
-        let rest = TABLE_TOP + 2.0 * self.holder_half[2] + self.base_half[2];
-        // The lid's top fills most pixels; the base's 1.5 cm sides fix the laptop across: points taken
-        // evenly from both (a fit on the lid's top alone slid 4.7 mm after the push).
-        let pts = seen.points_balanced(&self.laptop_geoms, POINTS_PER_PART);
-        enough_points(&pts, MIN_POINTS, "the laptop")?;
-        let inits = upright_inits(&pts, Some(rest), std::f64::consts::PI, 4);
-        let mut laptop = track(&self.laptop_shape, &pts, self.seen_laptop, &inits, Dof::Upright);
-        let hpts = seen.points(&self.holder_geoms);
-        let holder = match self.seen_holder {
-            Some(last) if hpts.len() < MIN_POINTS => last,
-            last => {
-                enough_points(&hpts, MIN_POINTS, "the laptop's holder")?;
-                let inits = upright_inits(
-                    &hpts,
-                    Some(TABLE_TOP + self.holder_half[2]),
-                    std::f64::consts::PI,
-                    4,
-                );
-                track(&self.holder_shape, &hpts, last, &inits, Dof::Upright)
-            }
-        };
-        self.seen_holder = Some(holder);
-        let forward = laptop.translation.vector - holder.translation.vector;
-        if (laptop.rotation * -Vector3::y()).dot(&forward) < 0.0 {
-            laptop = turned(&laptop, std::f64::consts::PI);
-        }
-        self.seen_laptop = Some(laptop);
-        set_body_pose(belief, self.laptop_body, &laptop);
-        Ok(())
     }
 
     /// PerAct2's demonstration, the two arms one after the other: (0) the pusher, closed, over the rear
@@ -438,60 +425,71 @@ impl Task for PickLaptop {
     /// in front of the front edge; (5) the lifter goes in to the pushed edge and closes; (6–10) it tilts the
     /// laptop up about its rear edge to 75°; (11) it lifts. Each pose is placed on the laptop as it lies
     /// when the keypose starts (the push's end and the tilt once they begin).
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
         if step == 0 {
-            self.plan = self.choose_plan(s);
+            self.plan = self.choose_plan(inputs.laptop.need("the laptop")?);
         }
         let Plan { lifter, turn, lean } = self.plan;
         let pusher = 1 - lifter;
-        let (pusher_tip, pusher_now) = (self.arms[pusher].tip_pos(s), self.arms[pusher].tip_quat(s));
-        let (lifter_tip, lifter_now) = (self.arms[lifter].tip_pos(s), self.arms[lifter].tip_quat(s));
+        let tip = |arm: usize| (arms.tips[arm].translation.vector, arms.tips[arm].rotation);
+        let (pusher_tip, pusher_now) = tip(pusher);
+        let (lifter_tip, lifter_now) = tip(lifter);
         if step == 0 {
             self.pusher_home = Some((pusher_tip, pusher_now));
-        }
-        let (b, bq) = self.behind(s, lean);
-        let bq = nearest_half_turn(&bq, &pusher_now);
-        let (_, r) = self.base_pose(s);
-        let front = r * -Vector3::y();
-        if step == 2 {
-            self.push_to = Some((b + front * (PUSH_GAP + PUSH), bq));
-        }
-        let near = |(p, q): Pose| (p, nearest_half_turn(&q, &lifter_now));
-        let (pre, pre_q) = near(self.front_pinch(s, turn, PRE_GRASP));
-        if step == 5 {
-            self.grip = Some(near(self.front_pinch(s, turn, 0.0)));
-            (self.pivot, self.across) = self.pivot(s);
         }
         let kp = |(p, q): Pose, open: bool| keypose(p, &q, open);
         let stay = |p: Vector3<f64>, q: UnitQuaternion<f64>, open: bool| keypose(p, &q, open);
         let (push_kp, lift_kp): (ArmKeypose, ArmKeypose) = match step {
-            0 => (
-                kp((b + Vector3::z() * PUSH_ABOVE, bq), false),
-                stay(lifter_tip, lifter_now, true),
-            ),
-            1 => (kp((b, bq), false), stay(lifter_tip, lifter_now, true)),
-            2 => (kp(self.push_to?, false), stay(lifter_tip, lifter_now, true)),
-            3 => (
-                stay(pusher_tip + Vector3::z() * PUSHER_RISE, pusher_now, false),
-                kp((pre + Vector3::z() * PRE_GRASP_ABOVE, pre_q), true),
-            ),
-            4 => (kp(self.pusher_home?, false), kp((pre, pre_q), true)),
-            5 => (stay(pusher_tip, pusher_now, false), kp(self.grip?, false)),
-            6..=10 => (
-                stay(pusher_tip, pusher_now, false),
-                kp(
-                    Self::tilted(&self.pivot, &self.across, self.grip?, step - 5),
-                    false,
-                ),
-            ),
-            11 => {
-                let (p, q) = Self::tilted(&self.pivot, &self.across, self.grip?, TILT_STEPS);
-                (
-                    stay(pusher_tip, pusher_now, false),
-                    kp((p + Vector3::z() * LIFT, q), false),
-                )
+            // Keyposes 0–5 are placed on the laptop as it lies now.
+            0..=5 => {
+                let laptop = inputs.laptop.need("the laptop")?;
+                let (b, bq) = self.behind(laptop, lean);
+                let bq = nearest_half_turn(&bq, &pusher_now);
+                let (_, r) = base_pose(laptop);
+                let front = r * -Vector3::y();
+                if step == 2 {
+                    self.push_to = Some((b + front * (PUSH_GAP + PUSH), bq));
+                }
+                let near = |(p, q): Pose| (p, nearest_half_turn(&q, &lifter_now));
+                let (pre, pre_q) = near(self.front_pinch(laptop, turn, PRE_GRASP));
+                if step == 5 {
+                    self.grip = Some(near(self.front_pinch(laptop, turn, 0.0)));
+                    (self.pivot, self.across) = self.pivot(laptop);
+                }
+                match (step, self.push_to, self.pusher_home, self.grip) {
+                    (0, ..) => (
+                        kp((b + Vector3::z() * PUSH_ABOVE, bq), false),
+                        stay(lifter_tip, lifter_now, true),
+                    ),
+                    (1, ..) => (kp((b, bq), false), stay(lifter_tip, lifter_now, true)),
+                    (2, Some(push_to), ..) => (kp(push_to, false), stay(lifter_tip, lifter_now, true)),
+                    (3, ..) => (
+                        stay(pusher_tip + Vector3::z() * PUSHER_RISE, pusher_now, false),
+                        kp((pre + Vector3::z() * PRE_GRASP_ABOVE, pre_q), true),
+                    ),
+                    (4, _, Some(home), _) => (kp(home, false), kp((pre, pre_q), true)),
+                    (5, .., Some(grip)) => (stay(pusher_tip, pusher_now, false), kp(grip, false)),
+                    _ => return Ok(None),
+                }
             }
-            _ => return None,
+            6..=11 => {
+                let Some(grip) = self.grip else {
+                    return Ok(None);
+                };
+                if step <= 10 {
+                    (
+                        stay(pusher_tip, pusher_now, false),
+                        kp(Self::tilted(&self.pivot, &self.across, grip, step - 5), false),
+                    )
+                } else {
+                    let (p, q) = Self::tilted(&self.pivot, &self.across, grip, TILT_STEPS);
+                    (
+                        stay(pusher_tip, pusher_now, false),
+                        kp((p + Vector3::z() * LIFT, q), false),
+                    )
+                }
+            }
+            _ => return Ok(None),
         };
         let action = if lifter == 1 {
             Action {
@@ -504,6 +502,6 @@ impl Task for PickLaptop {
                 right: push_kp,
             }
         };
-        Some(action)
+        Ok(Some(action))
     }
 }

@@ -108,6 +108,18 @@ pub fn perceiver(spec: &TaskSpec, m: &ModelInfo, _robot: &Robot) -> anyhow::Resu
             tasks::push_box::BoxAndTarget::new(m)?,
             t::push_box::PushBoxExpert::new(m)?,
         ),
+        "handover_item" => paired(
+            tasks::handover_item::Cubes::new(m)?,
+            t::handover_item::HandoverItemExpert::new(m)?,
+        ),
+        "handover_item_easy" => paired(
+            tasks::handover_item_easy::Cuboid::new(m)?,
+            t::handover_item_easy::HandoverItemEasyExpert::new(m)?,
+        ),
+        "pick_laptop" => paired(
+            tasks::pick_laptop::Laptop::new(m)?,
+            t::pick_laptop::PickLaptopExpert::new(m)?,
+        ),
         other => anyhow::bail!("task {other} has no estimator"),
     })
 }

@@ -4,5 +4,9 @@
 //! documentation with the reason a real robot would have it, and listed in README.md, "What the
 //! perception policy knows".
 
+pub mod handover;
+pub mod handover_item;
+pub mod handover_item_easy;
 pub mod lift_ball;
+pub mod pick_laptop;
 pub mod push_box;
