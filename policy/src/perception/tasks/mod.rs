@@ -5,7 +5,11 @@
 //! perception policy knows".
 
 pub mod dual_push_buttons;
+pub mod handover;
+pub mod handover_item;
+pub mod handover_item_easy;
 pub mod lift_ball;
 pub mod lift_tray;
+pub mod pick_laptop;
 pub mod pick_plate;
 pub mod push_box;
