@@ -16,7 +16,7 @@ use tasks::expert::{Field, Value};
 fn handover_item_estimates() {
     // The item (of the named colour; the variations draw the colour) at every keypose until the left lets
     // go, the four other cubes at keyposes 0 and 1 (the expert's plan); the expert reads neither later.
-    estimates_follow_the_expert_where_read("handover_item", 0..5, &[]);
+    estimates_follow_the_expert_with("handover_item", 0..5, &[], Unknowns::WhereUnneeded);
 }
 
 #[test]
@@ -26,7 +26,7 @@ fn handover_item_perception_succeeds() {
 
 #[test]
 fn handover_item_easy_estimates() {
-    estimates_follow_the_expert_where_read("handover_item_easy", 0..3, &[]);
+    estimates_follow_the_expert_with("handover_item_easy", 0..3, &[], Unknowns::WhereUnneeded);
 }
 
 #[test]
@@ -41,7 +41,7 @@ fn pick_laptop_estimates() {
     // still covers the base's pushed end and its estimate was measured 4.9 mm off; the grasp that follows
     // is aimed at the lid's front from the holder side, which the executor reaches to 5 mm anyway. The
     // laptop is unknown from keypose 6 on (the expert holds the pinch it fixed at 5).
-    estimates_follow_the_expert_where_read("pick_laptop", 0..4, &[("laptop", 0.006)]);
+    estimates_follow_the_expert_with("pick_laptop", 0..4, &[("laptop", 0.006)], Unknowns::WhereUnneeded);
 }
 
 #[test]

@@ -154,8 +154,9 @@ pub enum Unknowns {
     /// Only at a step where the perceiver's expert, given that estimate, still made its keypose (or ended
     /// its plan): it did not need the field then. An expert that reads a field it was given as unknown
     /// fails its keypose naming it (`Estimate::need`), and so does the test. The known fields are compared
-    /// as ever. For estimators that, like the old ones, stop estimating an object once the expert's plan
-    /// no longer reads it (a plate or a tray held up between the hands, its pose fixed in the grasp).
+    /// as ever, and every field must be known at the first keypose. For estimators that stop following an
+    /// object once the expert's plan no longer reads it (a plate or a tray held up between the hands, its
+    /// pose fixed in the grasp; the handover item once the left has let go).
     WhereUnneeded,
 }
 
@@ -177,6 +178,15 @@ pub fn estimates_follow_the_expert_with(
             let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
             let truth_fields = r.task.expert_fields(&truth);
             if unknowns == Unknowns::WhereUnneeded {
+                let unknown: Vec<&str> = fields
+                    .iter()
+                    .filter(|f| f.value == Value::Unknown)
+                    .map(|f| f.name.as_str())
+                    .collect();
+                assert!(
+                    step > 0 || unknown.is_empty(),
+                    "{what}: unknown at the first keypose: {unknown:?}"
+                );
                 if let Err(e) = &got.action {
                     panic!("{what}: the expert could not make its keypose from the estimate: {e}");
                 }
@@ -239,67 +249,4 @@ pub fn perception_succeeds(task: &str, eps: std::ops::Range<u64>) {
 /// A pose from a translation only (for tests that build fields).
 pub fn at(p: Vector3<f64>) -> Isometry3<f64> {
     Isometry3::translation(p.x, p.y, p.z)
-}
-
-/// `estimates_follow_the_expert` for an estimator that leaves a field `Unknown` at keyposes where its
-/// task's expert does not read it (`Estimate`: an object the estimator stops following once the expert has
-/// fixed what it read of it, as the handover item once the left has let go). An `Unknown` field passes
-/// only at a keypose the expert made from that very estimate: the experts `need` every `Estimate` they
-/// read, so an `Unknown` they read fails their keypose, and one that did not fail it was not read. Every
-/// field must be known at the first keypose; every known field is compared with the oracle's reading as in
-/// `estimates_follow_the_expert`.
-pub fn estimates_follow_the_expert_where_read(task: &str, eps: std::ops::Range<u64>, loosen: &[(&str, f64)]) {
-    let (mut r, mut p) = perceiving(task);
-    for ep in eps {
-        let (variation, instruction) = r.setup_drawn(ep);
-        let mut history = [r.exec.robot.arm_states(&r.state()); 3];
-        for step in 0..MAX_KEYPOSES {
-            let truth = r.state();
-            let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
-            let what = format!("{task} episode {ep} (variation {variation}) step {step}");
-            let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
-            let truths = r.task.expert_fields(&truth);
-            assert_eq!(
-                fields.iter().map(|f| &f.name).collect::<Vec<_>>(),
-                truths.iter().map(|f| &f.name).collect::<Vec<_>>(),
-                "{what}: the estimator's fields are the oracle's"
-            );
-            assert!(!truths.is_empty(), "{what}: the task's expert reads nothing?");
-            let unknown: Vec<&str> = fields
-                .iter()
-                .filter(|f| f.value == Value::Unknown)
-                .map(|f| f.name.as_str())
-                .collect();
-            assert!(
-                step > 0 || unknown.is_empty(),
-                "{what}: unknown at the first keypose: {unknown:?}"
-            );
-            if let Err(e) = &got.action {
-                assert!(
-                    unknown.is_empty(),
-                    "{what}: {unknown:?} unknown, and the expert needed it: {e}"
-                );
-            }
-            for (e, t) in fields.iter().zip(&truths) {
-                if e.value == Value::Unknown {
-                    continue;
-                }
-                let (err, how) = field_error(e, t, loosen);
-                assert!(
-                    err <= 1.0,
-                    "{what}: {} off ({:.2}× its tolerance): {how}",
-                    e.name,
-                    err
-                );
-            }
-            let Some(expert) = r.expert(&truth, step) else {
-                break;
-            };
-            let done = r.execute(&expert).1;
-            history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
-            if done {
-                break;
-            }
-        }
-    }
 }
