@@ -4,19 +4,22 @@
 //! boxes are). Nothing is graspable in RLBench: the ends are pinched by friction. The whole task root is
 //! yawed ±π. Expert (PerAct2's demonstration): each arm pinches one end, drags it onto its target,
 //! releases.
+//!
+//! The two ends look alike (material `rope_end`), and so do the two targets (`target_green`): the expert
+//! reads the ends as two (end, its target) pairs, never as a head and a tail. The oracle pairs them as
+//! RLBench's success does (the head with `success_head`'s target); a camera policy pairs them by where
+//! they lie (each end with the nearer target: the start lays each end nearer its own box).
 
 use crate::conditions::{All, Any, Condition, Detected, GraspedBy, Not, Ordered};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{
     choose_instruction, keypose, nearest_half_turn, place_root_turned, shoulder_to_wrist, tool_orientation,
-    uniform, yaw, TABLE_TOP,
-};
-use crate::perceive::{
-    enough_points, require_points, set_body_pose, track, upright_inits, Dof, Primitive, Seen, Shape,
+    uniform, yaw, ARM_BASES, TABLE_TOP,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -132,6 +135,202 @@ enum Phase {
     Done,
 }
 
+/// An end link as the expert reads it: its centre (of which the expert reads x and y: the pinch's height
+/// is the table's) and its axis (up to sign: the fingers close across it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EndLink {
+    pub centre: Vector3<f64>,
+    pub axis: Vector3<f64>,
+}
+
+/// One end of the rope and the target it goes to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct End {
+    /// The end link as it lies now. A camera policy may not know it while a hand holds it: the expert
+    /// reads the ends only while they lie free (the first keyposes, the approach and close, the check
+    /// after the release), and reads the hands in between.
+    pub link: Estimate<EndLink>,
+    /// The centre of the target box this end goes to (of which the expert reads x and y).
+    pub target: Vector3<f64>,
+}
+
+/// What the expert reads: the rope's two ends, each with the target it goes to, in the order of
+/// `left_first`. Which arm takes which end is the expert's own choice (`assign`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs {
+    pub ends: [End; 2],
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        self.ends
+            .iter()
+            .enumerate()
+            .flat_map(|(k, e)| {
+                [
+                    Field::new(format!("end {k}"), e.link.value(|l| Value::Horizontal(l.centre))),
+                    Field::new(
+                        format!("end {k} axis"),
+                        e.link.value(|l| Value::Direction {
+                            dir: l.axis,
+                            signless: true,
+                        }),
+                    ),
+                    Field::new(format!("end {k} target"), Value::Horizontal(e.target)),
+                ]
+            })
+            .collect()
+    }
+}
+
+/// The order both readers of `Inputs` give the ends in, so that their fields compare end by end: the end
+/// whose target lies nearer the left arm's base first. The expert's plan does not depend on it (its
+/// choices compare the two ends' geometry; only an exact tie between them would be decided by the order).
+pub fn left_first(mut ends: [End; 2]) -> [End; 2] {
+    let d = |e: &End| (e.target - Vector3::from(ARM_BASES[0])).xy().norm();
+    if d(&ends[1]) < d(&ends[0]) {
+        ends.swap(0, 1);
+    }
+    ends
+}
+
+/// Where an end's centre goes: `GOAL_INSET` from its box's centre (`own`) toward the other box's.
+fn goal_between(own: Vector3<f64>, other: Vector3<f64>) -> Vector3<f64> {
+    own + (other - own).normalize() * GOAL_INSET
+}
+
+/// The left can take an end lying at `l.0` (table plane) to its goal `l.1`, and the right `r.0` to `r.1`:
+/// each end and its goal within the arm's `REACH_BAND`, pinched pointing down.
+fn workable(radius: f64, l: (Vector3<f64>, Vector3<f64>), r: (Vector3<f64>, Vector3<f64>)) -> bool {
+    let z = Vector3::z() * (radius + PINCH_ABOVE_AXIS);
+    let reach = |arm: usize, p: Vector3<f64>| {
+        (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(
+            arm,
+            Vector3::new(p.x, p.y, TABLE_TOP) + z,
+            -Vector3::z(),
+        ))
+    };
+    reach(0, l.0) && reach(0, l.1) && reach(1, r.0) && reach(1, r.1)
+}
+
+/// A tcp's position and orientation.
+type Pinch = (Vector3<f64>, UnitQuaternion<f64>);
+
+/// The expert: each arm pinches one end, drags it onto its target, releases; a second pass when an end
+/// slipped.
+pub struct StraightenRopeExpert {
+    /// The rope's radius (from the MJCF) and the arms' bases (the robot's, fixed to the world).
+    radius: f64,
+    bases: [Vector3<f64>; 2],
+    /// Which end (of `Inputs::ends`) each arm takes (left, right).
+    ends: [usize; 2],
+    phase: Phase,
+    /// Drag keyposes so far.
+    drags: u32,
+    /// Each arm's grasp orientation, fixed when it pinches.
+    grips: Option<[UnitQuaternion<f64>; 2]>,
+}
+
+impl StraightenRopeExpert {
+    pub fn new(m: &ModelInfo) -> Result<StraightenRopeExpert> {
+        let base = |name: &str| -> Result<Vector3<f64>> {
+            let b = m.id(ObjKind::Body, name)?;
+            anyhow::ensure!(
+                m.body_parentid[b] == 0,
+                "{name} is not a child of the world: its model position is not its place"
+            );
+            Ok(Vector3::from(m.body_pos[b]))
+        };
+        Ok(StraightenRopeExpert {
+            radius: m.geom_size_of("head")?[0],
+            bases: [base("left_link0")?, base("right_link0")?],
+            ends: [1, 0],
+            phase: Phase::Retreat,
+            drags: 0,
+            grips: None,
+        })
+    }
+
+    fn link<'a>(&self, inputs: &'a Inputs, end: usize) -> Result<&'a EndLink, Unknown> {
+        inputs.ends[end].link.need("the rope's ends")
+    }
+
+    /// Where end `end`'s centre goes.
+    fn goal(&self, inputs: &Inputs, end: usize) -> Vector3<f64> {
+        goal_between(inputs.ends[end].target, inputs.ends[1 - end].target)
+    }
+
+    /// The pinch on an end link as it lies now: pointing down, the fingers opening across the link.
+    fn pinch(&self, end: &EndLink) -> Pinch {
+        let axis = end.axis;
+        let across = Vector3::new(-axis.y, axis.x, 0.0);
+        let mut p = end.centre;
+        p.z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
+        (p, tool_orientation(-Vector3::z(), across))
+    }
+
+    /// Which end each arm takes (left, right). PerAct2's left takes the tail and the right the head; here,
+    /// as the root turns by up to a half turn: the one assignment within both arms' reach when only one is
+    /// (`workable`); otherwise the arms take the ends so that they keep apart: of the two
+    /// assignments, the one whose arms' lines (each base to its end and to that end's goal, in the table
+    /// plane) keep the farther from the other arm's; when both keep `CLEAR` apart, the one where each arm
+    /// takes the end lying (with its goal) nearer its own base along the line between the bases.
+    fn assign(&self, inputs: &Inputs) -> Result<[usize; 2], Unknown> {
+        let (left, right) = (self.bases[0].xy(), self.bases[1].xy());
+        let centres = [self.link(inputs, 0)?.centre, self.link(inputs, 1)?.centre];
+        let end = |e: usize| centres[e].xy();
+        let clearance = |l: usize, r: usize| {
+            let (lp, rp) = (
+                [end(l), self.goal(inputs, l).xy()],
+                [end(r), self.goal(inputs, r).xy()],
+            );
+            lp.iter()
+                .flat_map(|a| rp.iter().map(move |b| segment_distance(left, *a, right, *b)))
+                .fold(f64::MAX, f64::min)
+        };
+        let along = (right - left).normalize();
+        let at = |e: usize| (end(e) + self.goal(inputs, e).xy()).dot(&along);
+        let by_base = if at(1) <= at(0) { [1, 0] } else { [0, 1] };
+        let other = [by_base[1], by_base[0]];
+        let workable = |[l, r]: [usize; 2]| {
+            workable(
+                self.radius,
+                (centres[l], self.goal(inputs, l)),
+                (centres[r], self.goal(inputs, r)),
+            )
+        };
+        match (workable(by_base), workable(other)) {
+            (true, false) => return Ok(by_base),
+            (false, true) => return Ok(other),
+            _ => {}
+        }
+        let (c_base, c_other) = (clearance(by_base[0], by_base[1]), clearance(other[0], other[1]));
+        Ok(if c_base >= CLEAR.min(c_other) {
+            by_base
+        } else {
+            other
+        })
+    }
+
+    /// Where each arm's tcp first goes: back over its own side of the table, toward its end, `RETREAT`
+    /// from its base and `HIGH` above the table, so that the arms part before they reach out.
+    fn retreat(&self, inputs: &Inputs, arm: usize) -> Result<Vector3<f64>, Unknown> {
+        let base = self.bases[arm];
+        let mut to = self.link(inputs, self.ends[arm])?.centre - base;
+        to.z = 0.0;
+        let d = to.norm();
+        let p = base + to * (RETREAT.min(d) / d);
+        Ok(Vector3::new(p.x, p.y, TABLE_TOP + HIGH))
+    }
+
+    /// Arm `arm`'s pinch on its end, its orientation the half turn nearest the arm's present one (no wrist
+    /// roll).
+    fn arm_pinch(&self, inputs: &Inputs, arms: &Arms, arm: usize) -> Result<Pinch, Unknown> {
+        let (p, r) = self.pinch(self.link(inputs, self.ends[arm])?);
+        Ok((p, nearest_half_turn(&r, &arms.tips[arm].rotation)))
+    }
+}
+
 struct StraightenRope {
     rope_joint: usize,
     targets_joint: usize,
@@ -144,25 +343,12 @@ struct StraightenRope {
     success_tail: usize,
     radius: f64,
     arms: [ArmIds; 2],
-    bases: [usize; 2],
     /// The root's yaw this episode (targets in the world = root + rot × root-frame offsets).
     root: Vector3<f64>,
     root_rot: UnitQuaternion<f64>,
     root_yaw: f64,
-    /// Which link each arm takes (left, right): 0 (head) or 17 (tail).
-    ends: [usize; 2],
-    phase: Phase,
-    /// Drag keyposes so far.
-    drags: u32,
-    /// Each arm's grasp orientation, fixed when it pinches.
-    grips: Option<[UnitQuaternion<f64>; 2]>,
-    /// The estimator's (perception policy's): the two green markers' geoms, each marker's shape about its
-    /// own centre, the end links' shapes (in their bodies' frames), and the ends' last estimated poses
-    /// [head, tail].
-    markers: [usize; 2],
-    marker_shape: Shape,
-    end_shapes: [Shape; 2],
-    seen_ends: [Option<Isometry3<f64>>; 2],
+    expert: StraightenRopeExpert,
+    robot: Robot,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -176,43 +362,22 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         });
         bodies.push(m.id(ObjKind::Body, &format!("rope{i}"))?);
     }
-    let head_geom = m.id(ObjKind::Geom, "head")?;
-    let tail_geom = m.id(ObjKind::Geom, "tail")?;
-    let marker_half = Vector3::from(m.geom_size_of("head_target")?);
     Ok(Box::new(StraightenRope {
-        markers: [
-            m.id(ObjKind::Geom, "head_target")?,
-            m.id(ObjKind::Geom, "head_tail")?,
-        ],
-        marker_shape: Shape {
-            parts: vec![(Isometry3::identity(), Primitive::Box { half: marker_half })],
-        },
-        end_shapes: [
-            Shape::of_geoms(m, &[head_geom])?,
-            Shape::of_geoms(m, &[tail_geom])?,
-        ],
-        seen_ends: [None, None],
         rope_joint: m.id(ObjKind::Joint, "rope_joint")?,
         targets_joint: m.id(ObjKind::Joint, "targets_joint")?,
         balls,
         bodies,
-        head_geom,
-        tail_geom,
+        head_geom: m.id(ObjKind::Geom, "head")?,
+        tail_geom: m.id(ObjKind::Geom, "tail")?,
         success_head: m.id(ObjKind::Geom, "success_head")?,
         success_tail: m.id(ObjKind::Geom, "success_tail")?,
         radius: m.geom_size_of("head")?[0],
         arms: robot.arms.clone(),
-        bases: [
-            m.id(ObjKind::Body, "left_link0")?,
-            m.id(ObjKind::Body, "right_link0")?,
-        ],
         root: Vector3::zeros(),
         root_rot: UnitQuaternion::identity(),
         root_yaw: 0.0,
-        ends: [LINKS - 1, 0],
-        phase: Phase::Retreat,
-        drags: 0,
-        grips: None,
+        expert: StraightenRopeExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
@@ -341,98 +506,33 @@ impl StraightenRope {
         Vector3::new(self.root.x + v.x, self.root.y + v.y, TABLE_TOP)
     }
 
-    /// Where an end's centre goes: `GOAL_INSET` from its box's centre toward the other box.
+    /// Where link `link`'s centre goes (0: the head's goal, else the tail's).
     fn goal(&self, link: usize) -> Vector3<f64> {
         let (own, other) = if link == 0 {
             (HEAD_TARGET, TAIL_TARGET)
         } else {
             (TAIL_TARGET, HEAD_TARGET)
         };
-        let (own, other) = (self.world(own), self.world(other));
-        own + (other - own).normalize() * GOAL_INSET
+        goal_between(self.world(own), self.world(other))
     }
 
-    /// The pinch on link `link` as it lies now: pointing down, the fingers opening across the link.
-    fn pinch(&self, s: &SimState, link: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        let b = self.bodies[link];
-        let [w, x, y, z] = s.xquat[b];
-        let axis = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)) * Vector3::x();
-        let across = Vector3::new(-axis.y, axis.x, 0.0);
-        let mut p = Vector3::from(s.xpos[b]);
-        p.z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
-        (p, tool_orientation(-Vector3::z(), across))
-    }
-
-    /// Which end each arm takes (left, right). PerAct2's left takes the tail and the right the head; here,
-    /// as the root turns by up to a half turn: the one assignment within both arms' reach when only one is
-    /// (`workable`); otherwise the arms take the ends so that they keep apart: of the two
-    /// assignments, the one whose arms' lines (each base to its end and to that end's goal, in the table
-    /// plane) keep the farther from the other arm's; when both keep `CLEAR` apart, the one where each arm
-    /// takes the end lying (with its goal) nearer its own base along the line between the bases.
-    fn assign(&self, s: &SimState) -> [usize; 2] {
-        let (left, right) = (
-            Vector3::from(s.xpos[self.bases[0]]).xy(),
-            Vector3::from(s.xpos[self.bases[1]]).xy(),
-        );
-        let end = |link: usize| Vector3::from(s.xpos[self.bodies[link]]).xy();
-        let clearance = |l: usize, r: usize| {
-            let (lp, rp) = ([end(l), self.goal(l).xy()], [end(r), self.goal(r).xy()]);
-            lp.iter()
-                .flat_map(|a| rp.iter().map(move |b| segment_distance(left, *a, right, *b)))
-                .fold(f64::MAX, f64::min)
+    /// The oracle's reading of the expert's inputs: the end links as they lie, each with RLBench's target
+    /// for it (the head with `success_head`'s, the tail with `success_tail`'s).
+    fn read(&self, s: &SimState) -> Inputs {
+        let end = |link: usize, target: [f64; 2]| {
+            let b = self.bodies[link];
+            let [w, x, y, z] = s.xquat[b];
+            End {
+                link: Estimate::Known(EndLink {
+                    centre: Vector3::from(s.xpos[b]),
+                    axis: UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)) * Vector3::x(),
+                }),
+                target: self.world(target),
+            }
         };
-        let along = (right - left).normalize();
-        let at = |link: usize| (end(link) + self.goal(link).xy()).dot(&along);
-        let by_base = if at(LINKS - 1) <= at(0) {
-            [LINKS - 1, 0]
-        } else {
-            [0, LINKS - 1]
-        };
-        let other = [by_base[1], by_base[0]];
-        let workable = |[l, r]: [usize; 2]| {
-            self.workable(
-                l,
-                Vector3::from(s.xpos[self.bodies[l]]),
-                r,
-                Vector3::from(s.xpos[self.bodies[r]]),
-            )
-        };
-        match (workable(by_base), workable(other)) {
-            (true, false) => return by_base,
-            (false, true) => return other,
-            _ => {}
+        Inputs {
+            ends: left_first([end(0, HEAD_TARGET), end(LINKS - 1, TAIL_TARGET)]),
         }
-        let (c_base, c_other) = (clearance(by_base[0], by_base[1]), clearance(other[0], other[1]));
-        if c_base >= CLEAR.min(c_other) {
-            by_base
-        } else {
-            other
-        }
-    }
-
-    /// The left can take end `l` lying at `at_l` (table plane) and the right end `r` at `at_r`: each end and
-    /// its goal within the arm's `REACH_BAND`, pinched pointing down.
-    fn workable(&self, l: usize, at_l: Vector3<f64>, r: usize, at_r: Vector3<f64>) -> bool {
-        let z = Vector3::z() * (self.radius + PINCH_ABOVE_AXIS);
-        let reach = |arm: usize, p: Vector3<f64>| {
-            (REACH_BAND[0]..=REACH_BAND[1]).contains(&shoulder_to_wrist(
-                arm,
-                Vector3::new(p.x, p.y, TABLE_TOP) + z,
-                -Vector3::z(),
-            ))
-        };
-        reach(0, at_l) && reach(0, self.goal(l)) && reach(1, at_r) && reach(1, self.goal(r))
-    }
-
-    /// Where each arm's tcp first goes: back over its own side of the table, toward its end, `RETREAT`
-    /// from its base and `HIGH` above the table, so that the arms part before they reach out.
-    fn retreat(&self, s: &SimState, arm: usize) -> Vector3<f64> {
-        let base = Vector3::from(s.xpos[self.bases[arm]]);
-        let mut to = Vector3::from(s.xpos[self.bodies[self.ends[arm]]]) - base;
-        to.z = 0.0;
-        let d = to.norm();
-        let p = base + to * (RETREAT.min(d) / d);
-        Vector3::new(p.x, p.y, TABLE_TOP + HIGH)
     }
 }
 
@@ -523,9 +623,10 @@ impl Task for StraightenRope {
             let headings = draw_curve(rng, self.radius)?;
             let c = lay_out(&headings, PITCH);
             let ends = [0, LINKS - 1].map(|i| self.world([c[i].x, c[i].y]));
+            let at = |link: usize| (ends[usize::from(link != 0)], self.goal(link));
             if [[LINKS - 1, 0], [0, LINKS - 1]]
                 .iter()
-                .any(|&[l, r]| self.workable(l, ends[usize::from(l != 0)], r, ends[usize::from(r != 0)]))
+                .any(|&[l, r]| workable(self.radius, at(l), at(r)))
             {
                 break (root, headings);
             }
@@ -541,9 +642,7 @@ impl Task for StraightenRope {
             Vector3::new(root.x, root.y, TABLE_TOP),
             &self.root_rot,
         )?;
-        self.phase = Phase::Retreat;
-        self.drags = 0;
-        self.grips = None;
+        self.expert.reset();
         let success = All(self.ends_on_targets());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
         Ok(Episode {
@@ -553,111 +652,71 @@ impl Task for StraightenRope {
         })
     }
 
-    /// The task root from the two green markers (the perception policy; `setup` draws it): each marker's
-    /// centre fitted to its points (a thin box lying on the table, four starting yaws over its half-turn
-    /// symmetry), the root's yaw from the head marker to the tail marker (along the root's +y), its origin
-    /// back from the head marker's centre. The markers are told apart by their geoms (the 2-D detector).
-    /// The expert's plan starts over and the ends are forgotten.
-    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
-        let mut centres = [Vector3::zeros(); 2];
-        for (k, what) in [(0, "the head's green target"), (1, "the tail's green target")] {
-            let pts = require_points(seen, &[self.markers[k]], MIN_MARKER_POINTS, what)?;
-            let inits = upright_inits(&pts, Some(TABLE_TOP + MARKER_HALF_HEIGHT), PI, 4);
-            centres[k] = crate::perceive::fit_best(&self.marker_shape, &pts, &inits, Dof::Upright)
-                .expect("four starts")
-                .pose
-                .translation
-                .vector;
-        }
-        let d = centres[1] - centres[0];
-        // Head to tail runs along the root's +y: the root's yaw turns +y onto it.
-        self.root_yaw = d.y.atan2(d.x) - PI / 2.0;
-        self.root_rot = yaw(self.root_yaw);
-        let head = self.root_rot * Vector3::new(HEAD_TARGET[0], HEAD_TARGET[1], 0.0);
-        self.root = Vector3::new(centres[0].x - head.x, centres[0].y - head.y, TABLE_TOP);
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for StraightenRopeExpert {
+    type Inputs = Inputs;
+
+    fn reset(&mut self) {
         self.phase = Phase::Retreat;
         self.drags = 0;
         self.grips = None;
-        self.seen_ends = [None, None];
-        Ok(())
-    }
-
-    /// The expert reads the end links' poses (where to pinch, which end each arm takes, whether an end
-    /// lies on its goal): each end's capsule fitted to its points, position and yaw (`Dof::Upright`: a
-    /// link lies on the table or is held level), from four starting yaws over its half-turn symmetry and
-    /// its last pose, kept while its points still lie on it (`track`). An end a hand hides (fewer than
-    /// `MIN_END_POINTS` points: under the fingers as they close on it) keeps its last pose (the close is
-    /// aimed where the end lay when the hand came down over it). From the lift to the hands' rise after
-    /// the release the ends are left unknown: the expert reads no pinched end then, and a dragged end
-    /// half hidden in a pinch fits worse than a free one.
-    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        if !matches!(
-            self.phase,
-            Phase::Retreat | Phase::High | Phase::Above | Phase::Down | Phase::Close | Phase::Done
-        ) {
-            return Ok(());
-        }
-        for (k, (geom, link, what)) in [
-            (self.head_geom, 0, "the rope's head"),
-            (self.tail_geom, LINKS - 1, "the rope's tail"),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let pts = seen.points(&[geom]);
-            let pose = match self.seen_ends[k] {
-                Some(last) if pts.len() < MIN_END_POINTS => last,
-                last => {
-                    enough_points(&pts, MIN_END_POINTS, what)?;
-                    let inits = upright_inits(&pts, Some(TABLE_TOP + self.radius), PI, 4);
-                    track(&self.end_shapes[k], &pts, last, &inits, Dof::Upright)
-                }
-            };
-            self.seen_ends[k] = Some(pose);
-            set_body_pose(belief, self.bodies[link], &pose);
-        }
-        Ok(())
     }
 
     /// Re-planned from the rope as it lies at every keypose: each arm back over its own side, high above its
     /// end, above it, down to it, close, lift it 2.5 cm, drag it toward its goal in pieces, lower it, open,
     /// up; then, when an end lies off its goal (it slipped out on the drag), above the ends again and a
-    /// second pass.
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
+    /// second pass. The ends are read at the first keypose (which arm takes which), while the hands go to
+    /// them and close, and after the release; from the lift to the rise after the release only the hands
+    /// and the goals are.
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
         if self.phase == Phase::Retreat {
-            self.ends = self.assign(s);
+            self.ends = self.assign(inputs)?;
         }
+        let goals = [0, 1].map(|a| self.goal(inputs, self.ends[a]));
         if self.phase == Phase::Done {
-            let off = (0..2).any(|a| {
-                (Vector3::from(s.xpos[self.bodies[self.ends[a]]]) - self.goal(self.ends[a]))
-                    .xy()
-                    .norm()
-                    > RETRY_TOL
-            });
+            let mut off = false;
+            for (&end, goal) in self.ends.iter().zip(&goals) {
+                if (self.link(inputs, end)?.centre - goal).xy().norm() > RETRY_TOL {
+                    off = true;
+                    break;
+                }
+            }
             if !off || step + SECOND_PASS > KEYPOSE_BUDGET {
-                return None;
+                return Ok(None);
             }
             self.phase = Phase::Above;
             self.drags = 0;
             self.grips = None;
         }
-        let tips = [0, 1].map(|a| self.arms[a].tip_pos(s));
-        // The pinch of each arm, its orientation nearest the arm's present one (no wrist roll).
-        let pinches = [0, 1].map(|a| {
-            let (p, r) = self.pinch(s, self.ends[a]);
-            (p, nearest_half_turn(&r, &self.arms[a].tip_quat(s)))
-        });
+        let tips = arms.tips.map(|t| t.translation.vector);
+        // The pinch of each arm, where the phase reads it (the ends may be unknown in the others).
+        let pinches = [0, 1].map(|a| self.arm_pinch(inputs, arms, a));
+        let pinches = || -> Result<[Pinch; 2], Unknown> { Ok([pinches[0].clone()?, pinches[1].clone()?]) };
         let lift_z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS + LIFT;
         let low_z = TABLE_TOP + self.radius + PINCH_ABOVE_AXIS;
-        let goals = [0, 1].map(|a| self.goal(self.ends[a]));
         let (poses, open): ([Vector3<f64>; 2], bool) = match self.phase {
-            Phase::Retreat => ([self.retreat(s, 0), self.retreat(s, 1)], true),
-            Phase::High => (pinches.map(|(p, _)| p + Vector3::z() * HIGH), true),
-            Phase::Above => (pinches.map(|(p, _)| p + Vector3::z() * ABOVE), true),
-            Phase::Down => (pinches.map(|(p, _)| p), true),
+            Phase::Retreat => ([self.retreat(inputs, 0)?, self.retreat(inputs, 1)?], true),
+            Phase::High => (pinches()?.map(|(p, _)| p + Vector3::z() * HIGH), true),
+            Phase::Above => (pinches()?.map(|(p, _)| p + Vector3::z() * ABOVE), true),
+            Phase::Down => (pinches()?.map(|(p, _)| p), true),
             Phase::Close => {
-                self.grips = Some(pinches.map(|(_, r)| r));
-                (pinches.map(|(p, _)| p), false)
+                let p = pinches()?;
+                self.grips = Some(p.map(|(_, r)| r));
+                (p.map(|(p, _)| p), false)
             }
             Phase::Lift => (tips.map(|t| Vector3::new(t.x, t.y, lift_z)), false),
             Phase::Drag => {
@@ -674,11 +733,11 @@ impl Task for StraightenRope {
             Phase::Lower => (goals.map(|g| Vector3::new(g.x, g.y, low_z)), false),
             Phase::Open => (tips, true),
             Phase::Up => (tips.map(|t| t + Vector3::z() * ABOVE), true),
-            Phase::Done => return None,
+            Phase::Done => return Ok(None),
         };
         let rots = match (self.phase, self.grips) {
             (Phase::Retreat | Phase::High | Phase::Above | Phase::Down, _) | (_, None) => {
-                pinches.map(|(_, r)| r)
+                pinches()?.map(|(_, r)| r)
             }
             (_, Some(g)) => g,
         };
@@ -703,19 +762,12 @@ impl Task for StraightenRope {
             Phase::Up | Phase::Done => Phase::Done,
         };
         let k = |a: usize| -> ArmKeypose { keypose(poses[a], &rots[a], open) };
-        Some(Action {
+        Ok(Some(Action {
             left: k(0),
             right: k(1),
-        })
+        }))
     }
 }
-
-/// Points of a green marker the root's estimate needs (a marker shows about 150 in the front view alone).
-const MIN_MARKER_POINTS: usize = 20;
-/// The markers' half height above the table (MJCF: 0.0001 thick boxes centred 0.0001 up).
-const MARKER_HALF_HEIGHT: f64 = 0.0001;
-/// Points of an end link its fit needs; fewer, and a hand hides it.
-const MIN_END_POINTS: usize = 8;
 
 /// The links' joint-to-joint spacing (PerAct2's 0.0226 m centre to centre).
 pub const PITCH: f64 = 0.0226;

@@ -6,12 +6,9 @@
 //! the dustpan's box; the right grasps the dustpan's handle and holds it.
 
 use crate::conditions::{held_by, All, Any, Condition, Detected};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{
     choose_instruction, keypose, nearest_half_turn, tool_orientation, uniform, yaw, TABLE_TOP,
-};
-use crate::perceive::{
-    enough_points, require_points, set_body_pose, set_site_pose, site_in_body, track, upright_inits,
-    visible_geoms, Dof, Seen, Shape, MAX_FIT_POINTS,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
@@ -94,6 +91,128 @@ enum Phase {
     Done,
 }
 
+/// What the expert reads: the broom's pose and its head's centre (the grasp on the stick, the carry and
+/// the sweep), the dustpan's pose (the grasp on its handle) and where the dirt lies (the sweep starts
+/// behind it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs {
+    /// The broom's frame (its stick along z).
+    pub broom: Isometry3<f64>,
+    /// The centre of the broom's head (its `broom_head` site).
+    pub broom_head: Vector3<f64>,
+    pub dustpan: Isometry3<f64>,
+    /// Each dirt piece's centre, of which the expert reads y: when it places the sweep's start behind the
+    /// dirt, before the broom goes down. A camera policy may not know it once the sweep has begun (the
+    /// pieces move under the broom).
+    pub dirt: [Estimate<Vector3<f64>>; DIRT],
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        let mut f = vec![
+            Field::new(
+                "broom",
+                Value::Pose {
+                    pose: self.broom,
+                    z_period: None,
+                },
+            ),
+            Field::new("broom head", Value::Point(self.broom_head)),
+            Field::new(
+                "dustpan",
+                Value::Pose {
+                    pose: self.dustpan,
+                    z_period: None,
+                },
+            ),
+        ];
+        f.extend(
+            self.dirt
+                .iter()
+                .enumerate()
+                .map(|(i, d)| Field::new(format!("dirt {i}"), d.value(Value::Horizontal))),
+        );
+        f
+    }
+}
+
+/// The expert: the left takes the broom by its stick and sweeps, the right holds the dustpan.
+pub struct SweepToDustpanExpert {
+    /// Half sizes of a dirt cube and of the broom's head (from the MJCF), and the dustpan handle's axis in
+    /// the dustpan's frame.
+    dirt_half: f64,
+    head_half: [f64; 3],
+    handle_geom_offset: Vector3<f64>,
+    phase: Phase,
+    sweeps: u32,
+    /// The broom's orientation when the left closed on it: the sweep keeps it.
+    broom_rot: Option<UnitQuaternion<f64>>,
+    /// The right's hold on the handle, fixed when it closes.
+    right_hold: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
+}
+
+impl SweepToDustpanExpert {
+    pub fn new(m: &ModelInfo) -> Result<SweepToDustpanExpert> {
+        Ok(SweepToDustpanExpert {
+            dirt_half: m.geom_size_of("dirt0")?[0],
+            head_half: m.geom_size_of("broom_head")?,
+            // The handle's axis in the dustpan's frame [MJCF: dustpan_handle at (0.0103, −0.0288)].
+            handle_geom_offset: Vector3::new(0.0103, -0.0288, 0.0),
+            phase: Phase::PreGrasp,
+            sweeps: 0,
+            broom_rot: None,
+            right_hold: None,
+        })
+    }
+
+    /// The left's grasp on the stick as the broom stands now: on the stick's axis at `GRASP_Z`, PerAct2's
+    /// grasp orientation (waypoint1: pointing down, pitched 20° toward +y, the fingers opening along x,
+    /// across the stick). From the side (approach along +x) this arm's elbow swings into the holder when it
+    /// carries the broom.
+    fn stick_grasp(&self, inputs: &Inputs) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let b = inputs.broom;
+        let axis = b.rotation * Vector3::z();
+        let c = b.translation.vector;
+        let p = c + axis * ((GRASP_Z - c.z) / axis.z);
+        let pitch = GRASP_PITCH.to_radians();
+        (
+            p,
+            tool_orientation(Vector3::new(0.0, pitch.sin(), -pitch.cos()), Vector3::x()),
+        )
+    }
+
+    /// The right's grasp on the dustpan's handle: at `GRASP_Z`, approaching along −x, opening along y.
+    fn handle_grasp(&self, inputs: &Inputs) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let d = inputs.dustpan;
+        let mut p = d * nalgebra::Point3::from(self.handle_geom_offset);
+        p.z = GRASP_Z;
+        (p.coords, tool_orientation(-Vector3::x(), Vector3::y()))
+    }
+
+    /// The left tip's pose that puts the broom's head centre at `head` with the broom turned `rot`, the
+    /// broom held as it is held now (the tip's pose in the broom's frame).
+    fn tip_for_head(
+        &self,
+        inputs: &Inputs,
+        arms: &Arms,
+        head: Vector3<f64>,
+        rot: UnitQuaternion<f64>,
+    ) -> (Vector3<f64>, UnitQuaternion<f64>) {
+        let b = inputs.broom;
+        let tip = arms.tips[0];
+        let held = b.inverse() * tip;
+        let head_in_broom = b.inverse() * nalgebra::Point3::from(inputs.broom_head);
+        let broom = Isometry3::from_parts(Translation3::from(head - rot * head_in_broom.coords), rot);
+        let t = broom * held;
+        (t.translation.vector, t.rotation)
+    }
+
+    /// The head's resting centre height above the table, and the sweep's.
+    fn head_z(&self, clearance: f64) -> f64 {
+        TABLE_TOP + clearance + self.head_half[2]
+    }
+}
+
 struct SweepToDustpan {
     dirt_joints: [usize; DIRT],
     dirt_bodies: [usize; DIRT],
@@ -105,26 +224,8 @@ struct SweepToDustpan {
     head_site: usize,
     head_half: [f64; 3],
     dustpan: usize,
-    handle_geom_offset: Vector3<f64>,
     arms: [ArmIds; 2],
-    phase: Phase,
-    sweeps: u32,
-    /// The broom's orientation when the left closed on it: the sweep keeps it.
-    broom_rot: Option<UnitQuaternion<f64>>,
-    /// The right's hold on the handle, fixed when it closes.
-    right_hold: Option<(Vector3<f64>, UnitQuaternion<f64>)>,
-    /// The estimator's (perception policy's): each object's shape and visible geoms, the broom's head
-    /// site in the broom's frame, and the last estimates.
-    broom_shape: Shape,
-    dustpan_geoms: Vec<usize>,
-    dustpan_shape: Shape,
-    dirt_shape: Shape,
-    head_in_broom: Isometry3<f64>,
-    seen_broom: Option<Isometry3<f64>>,
-    /// The left's tool pose when the broom was last estimated (a held broom moves with it).
-    seen_left_tip: Option<Isometry3<f64>>,
-    seen_dustpan: Option<Isometry3<f64>>,
-    seen_dirt: [Option<Isometry3<f64>>; DIRT],
+    expert: SweepToDustpanExpert,
 }
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
@@ -135,40 +236,22 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         Ok(v.try_into().unwrap())
     };
     let dirt_geoms = ids(ObjKind::Geom, "")?;
-    let broom_geoms = vec![
-        m.id(ObjKind::Geom, "broom_stick")?,
-        m.id(ObjKind::Geom, "broom_head")?,
-    ];
-    let dustpan = m.id(ObjKind::Body, "dustpan")?;
-    let dustpan_geoms = visible_geoms(m, dustpan, &[m.id(ObjKind::Geom, "success")?]);
-    let head_site = m.id(ObjKind::Site, "broom_head")?;
     Ok(Box::new(SweepToDustpan {
-        broom_shape: Shape::of_geoms(m, &broom_geoms)?,
-        dustpan_shape: Shape::of_geoms(m, &dustpan_geoms)?,
-        dustpan_geoms,
-        dirt_shape: Shape::of_geoms(m, &[dirt_geoms[0]])?,
-        head_in_broom: site_in_body(m, head_site),
-        seen_broom: None,
-        seen_left_tip: None,
-        seen_dustpan: None,
-        seen_dirt: [None; DIRT],
         dirt_joints: ids(ObjKind::Joint, "_joint")?,
         dirt_bodies: ids(ObjKind::Body, "")?,
         dirt_geoms,
         dirt_half: m.geom_size[dirt_geoms[0]][0],
         sensor: m.id(ObjKind::Geom, "success")?,
         broom: m.id(ObjKind::Body, "broom")?,
-        broom_geoms,
-        head_site,
+        broom_geoms: vec![
+            m.id(ObjKind::Geom, "broom_stick")?,
+            m.id(ObjKind::Geom, "broom_head")?,
+        ],
+        head_site: m.id(ObjKind::Site, "broom_head")?,
         head_half: m.geom_size_of("broom_head")?,
-        dustpan,
-        // The handle's axis in the dustpan's frame [MJCF: dustpan_handle at (0.0103, −0.0288)].
-        handle_geom_offset: Vector3::new(0.0103, -0.0288, 0.0),
+        dustpan: m.id(ObjKind::Body, "dustpan")?,
         arms: robot.arms.clone(),
-        phase: Phase::PreGrasp,
-        sweeps: 0,
-        broom_rot: None,
-        right_hold: None,
+        expert: SweepToDustpanExpert::new(m)?,
     }))
 }
 
@@ -189,57 +272,28 @@ impl SweepToDustpan {
             .collect()
     }
 
-    /// The left's grasp on the stick as the broom stands now: on the stick's axis at `GRASP_Z`, PerAct2's
-    /// grasp orientation (waypoint1: pointing down, pitched 20° toward +y, the fingers opening along x,
-    /// across the stick). From the side (approach along +x) this arm's elbow swings into the holder when it
-    /// carries the broom.
-    fn stick_grasp(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        let b = pose(s, self.broom);
-        let axis = b.rotation * Vector3::z();
-        let c = b.translation.vector;
-        let p = c + axis * ((GRASP_Z - c.z) / axis.z);
-        let pitch = GRASP_PITCH.to_radians();
-        (
-            p,
-            tool_orientation(Vector3::new(0.0, pitch.sin(), -pitch.cos()), Vector3::x()),
-        )
+    /// The arms' tool poses as the kinematics has them (each tip site's frame). Not `Arms::from_state`:
+    /// that passes them through the proprioception's quaternion, renormalised, which moves the left's hold
+    /// on the broom (`tip_for_head`) by an ulp and the oracle's keyposes with it.
+    fn tips(&self, s: &SimState) -> Arms {
+        Arms {
+            tips: self
+                .arms
+                .each_ref()
+                .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
+        }
     }
 
-    /// The right's grasp on the dustpan's handle: at `GRASP_Z`, approaching along −x, opening along y.
-    fn handle_grasp(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        let d = pose(s, self.dustpan);
-        let mut p = d * nalgebra::Point3::from(self.handle_geom_offset);
-        p.z = GRASP_Z;
-        (p.coords, tool_orientation(-Vector3::x(), Vector3::y()))
-    }
-
-    /// The left tip's pose that puts the broom's head centre at `head` with the broom turned `rot`, the
-    /// broom held as it is held now (the tip's pose in the broom's frame, from the state).
-    fn tip_for_head(
-        &self,
-        s: &SimState,
-        head: Vector3<f64>,
-        rot: UnitQuaternion<f64>,
-    ) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        let b = pose(s, self.broom);
-        let tip = Isometry3::from_parts(
-            Translation3::from(self.arms[0].tip_pos(s)),
-            self.arms[0].tip_quat(s),
-        );
-        let held = b.inverse() * tip;
-        let head_in_broom = b.inverse() * nalgebra::Point3::from(Vector3::from(s.site_xpos[self.head_site]));
-        let broom = Isometry3::from_parts(Translation3::from(head - rot * head_in_broom.coords), rot);
-        let t = broom * held;
-        (t.translation.vector, t.rotation)
-    }
-
-    fn head(&self, s: &SimState) -> Vector3<f64> {
-        Vector3::from(s.site_xpos[self.head_site])
-    }
-
-    /// The head's resting centre height above the table, and the sweep's.
-    fn head_z(&self, clearance: f64) -> f64 {
-        TABLE_TOP + clearance + self.head_half[2]
+    /// The oracle's reading of the expert's inputs.
+    fn read(&self, s: &SimState) -> Inputs {
+        Inputs {
+            broom: pose(s, self.broom),
+            broom_head: Vector3::from(s.site_xpos[self.head_site]),
+            dustpan: pose(s, self.dustpan),
+            dirt: self
+                .dirt_bodies
+                .map(|b| Estimate::Known(Vector3::from(s.xpos[b]))),
+        }
     }
 }
 
@@ -303,10 +357,7 @@ impl Task for SweepToDustpan {
                 &yaw(a),
             )?;
         }
-        self.phase = Phase::PreGrasp;
-        self.sweeps = 0;
-        self.broom_rot = None;
-        self.right_hold = None;
+        self.expert.reset();
         let success = All(self.dirt_in());
         let templates: Vec<String> = INSTRUCTIONS.iter().map(|t| t.to_string()).collect();
         Ok(Episode {
@@ -316,113 +367,54 @@ impl Task for SweepToDustpan {
         })
     }
 
-    /// `setup` caches nothing the expert reads; the expert's plan starts over and the estimator forgets
-    /// what it saw.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let (inputs, arms) = (self.read(state), self.tips(state));
+        oracle_keypose(&mut self.expert, &inputs, &arms, step)
+    }
+
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
+    }
+}
+
+impl Expert for SweepToDustpanExpert {
+    type Inputs = Inputs;
+
+    fn reset(&mut self) {
         self.phase = Phase::PreGrasp;
         self.sweeps = 0;
         self.broom_rot = None;
         self.right_hold = None;
-        self.seen_broom = None;
-        self.seen_left_tip = None;
-        self.seen_dustpan = None;
-        self.seen_dirt = [None; DIRT];
-        Ok(())
     }
 
-    /// The expert reads the broom's pose and its head's centre, the dustpan's pose and how far along y the
-    /// dirt lies. The broom (stick and head boxes) gets the full pose: it leans on its holder, then swings
-    /// in the left's hand; first from upright and from leaning `BROOM_LEAN` either way about x and y at the
-    /// stick's points, then from its last pose, kept while its points still lie on it (`track`), and from
-    /// where it would be had it moved with the left's hand since (it does once held). The
-    /// stick and the head count alike (`points_balanced`): near the left's wrist camera the stick shows
-    /// forty times the head's points, and the stick alone leaves the broom free to slide along it. The
-    /// dustpan (its bottom, walls and handle) stands on the table: position and yaw, from its points'
-    /// centre at four starting yaws, then tracked. Each dirt cube: position and yaw on the table, from
-    /// its points' centre, tracked; a piece no camera shows now (under a hand or the broom) keeps its last
-    /// pose. The dirt is estimated only until the broom goes down behind it (the expert reads it to place
-    /// the sweep's start); swept, it is left unknown.
-    fn perceive(&mut self, seen: &Seen<'_>, _step: u32, belief: &mut SimState) -> Result<()> {
-        // At least MIN_POINTS balanced points is at least MIN_POINTS seen (each part keeps up to half the
-        // cap).
-        let pts = seen.points_balanced(&self.broom_geoms, MAX_FIT_POINTS / 2);
-        enough_points(&pts, MIN_POINTS, "the broom")?;
-        let tip = seen.tip(0);
-        let inits: Vec<Isometry3<f64>> = match (self.seen_broom, self.seen_left_tip) {
-            // Where the broom would be had it moved with the left's hand since (it does once held): a
-            // sweep moves it 8 cm between keyposes, farther than a fit from its last pose reaches.
-            (Some(last), Some(last_tip)) => vec![tip * (last_tip.inverse() * last)],
-            (Some(_), None) => Vec::new(),
-            (None, _) => {
-                let stick = seen.points(&self.broom_geoms[..1]);
-                let c = crate::perceive::centroid(if stick.len() >= MIN_POINTS { &stick } else { &pts });
-                let lean = BROOM_LEAN.to_radians();
-                [
-                    Vector3::zeros(),
-                    Vector3::x() * lean,
-                    -Vector3::x() * lean,
-                    Vector3::y() * lean,
-                    -Vector3::y() * lean,
-                ]
-                .iter()
-                .map(|a| Isometry3::from_parts(Translation3::from(c), UnitQuaternion::from_scaled_axis(*a)))
-                .collect()
-            }
-        };
-        let broom = track(&self.broom_shape, &pts, self.seen_broom, &inits, Dof::Full);
-        self.seen_broom = Some(broom);
-        self.seen_left_tip = Some(tip);
-        set_body_pose(belief, self.broom, &broom);
-        set_site_pose(belief, self.head_site, &(broom * self.head_in_broom));
-
-        let pts = require_points(seen, &self.dustpan_geoms, MIN_POINTS, "the dustpan")?;
-        let inits = upright_inits(&pts, Some(TABLE_TOP + 0.002), 2.0 * PI, 4);
-        let dustpan = track(&self.dustpan_shape, &pts, self.seen_dustpan, &inits, Dof::Upright);
-        self.seen_dustpan = Some(dustpan);
-        set_body_pose(belief, self.dustpan, &dustpan);
-
-        if matches!(self.phase, Phase::Lower | Phase::Sweep | Phase::Done) {
-            return Ok(());
-        }
-        for i in 0..DIRT {
-            let pts = seen.points(&[self.dirt_geoms[i]]);
-            let pose = match self.seen_dirt[i] {
-                Some(last) if pts.len() < MIN_DIRT_POINTS => last,
-                last => {
-                    enough_points(&pts, MIN_DIRT_POINTS, &format!("dirt piece {i}"))?;
-                    let inits = upright_inits(&pts, Some(TABLE_TOP + self.dirt_half), PI / 2.0, 3);
-                    track(&self.dirt_shape, &pts, last, &inits, Dof::Upright)
-                }
-            };
-            self.seen_dirt[i] = Some(pose);
-            set_body_pose(belief, self.dirt_bodies[i], &pose);
-        }
-        Ok(())
-    }
-
-    /// Re-planned from the state at every keypose: both pre-grasps; both grasps; close; the broom lifted off
-    /// the holder, carried along x onto the sweep line, back behind the dirt, lowered; then sweeps along −y
-    /// until the head's front face
-    /// is `SWEEP_END` deep in the sensor's box. The right holds the handle from its close on.
-    fn expert(&mut self, s: &SimState, _step: u32) -> Option<Action> {
+    /// Re-planned from the inputs at every keypose: both pre-grasps; both grasps; close; the broom lifted
+    /// off the holder, carried along x onto the sweep line, back behind the dirt, lowered; then sweeps along
+    /// −y until the head's front face is `SWEEP_END` deep in the sensor's box. The right holds the handle
+    /// from its close on. The dirt is read only for the move behind it.
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, _step: u32) -> Result<Option<Action>, Unknown> {
         let near = |arm: usize, (p, r): (Vector3<f64>, UnitQuaternion<f64>)| {
-            (p, nearest_half_turn(&r, &self.arms[arm].tip_quat(s)))
+            (p, nearest_half_turn(&r, &arms.tips[arm].rotation))
         };
-        let stick = near(0, self.stick_grasp(s));
-        let handle = self.right_hold.unwrap_or_else(|| near(1, self.handle_grasp(s)));
+        let stick = near(0, self.stick_grasp(inputs));
+        let handle = self
+            .right_hold
+            .unwrap_or_else(|| near(1, self.handle_grasp(inputs)));
         let back = |(p, r): (Vector3<f64>, UnitQuaternion<f64>)| (p - (r * Vector3::z()) * STANDOFF, r);
-        let head = self.head(s);
-        let rot = self.broom_rot.unwrap_or_else(|| pose(s, self.broom).rotation);
+        let head = inputs.broom_head;
+        let rot = self.broom_rot.unwrap_or(inputs.broom.rotation);
         let sweep_x = ROOT[0] + SWEEP_X;
         // The head's start: behind every dirt piece as they lie now (and no nearer the dustpan than the
         // head stands).
-        let dirt_max_y = self
-            .dirt_bodies
-            .iter()
-            .map(|&b| s.xpos[b][1])
-            .fold(f64::MIN, f64::max);
-        let start_y =
-            (dirt_max_y + self.dirt_half * 2f64.sqrt() + self.head_half[1] + SWEEP_START_MARGIN).max(head.y);
+        let start_y = || -> Result<f64, Unknown> {
+            let mut dirt_max_y = f64::MIN;
+            for d in &inputs.dirt {
+                dirt_max_y = f64::max(dirt_max_y, d.need("the dirt")?.y);
+            }
+            Ok(
+                (dirt_max_y + self.dirt_half * 2f64.sqrt() + self.head_half[1] + SWEEP_START_MARGIN)
+                    .max(head.y),
+            )
+        };
         let end_y = ROOT[1] + SWEEP_END + self.head_half[1];
         let (left, right_open, left_open) = match self.phase {
             Phase::PreGrasp => ((stick.0 - Vector3::y() * STICK_STANDOFF, stick.1), true, true),
@@ -435,7 +427,8 @@ impl Task for SweepToDustpan {
                 self.broom_rot = Some(rot);
                 (
                     self.tip_for_head(
-                        s,
+                        inputs,
+                        arms,
                         Vector3::new(head.x, head.y - OFF_HOLDER, self.head_z(CARRY_CLEARANCE)),
                         rot,
                     ),
@@ -445,7 +438,8 @@ impl Task for SweepToDustpan {
             }
             Phase::Carry => (
                 self.tip_for_head(
-                    s,
+                    inputs,
+                    arms,
                     Vector3::new(sweep_x, head.y, self.head_z(CARRY_CLEARANCE)),
                     rot,
                 ),
@@ -454,8 +448,9 @@ impl Task for SweepToDustpan {
             ),
             Phase::Behind => (
                 self.tip_for_head(
-                    s,
-                    Vector3::new(sweep_x, start_y, self.head_z(CARRY_CLEARANCE)),
+                    inputs,
+                    arms,
+                    Vector3::new(sweep_x, start_y()?, self.head_z(CARRY_CLEARANCE)),
                     rot,
                 ),
                 false,
@@ -463,7 +458,8 @@ impl Task for SweepToDustpan {
             ),
             Phase::Lower => (
                 self.tip_for_head(
-                    s,
+                    inputs,
+                    arms,
                     Vector3::new(sweep_x, head.y, self.head_z(SWEEP_CLEARANCE)),
                     rot,
                 ),
@@ -474,12 +470,17 @@ impl Task for SweepToDustpan {
                 self.sweeps += 1;
                 let y = (head.y - SWEEP_STEP).max(end_y);
                 (
-                    self.tip_for_head(s, Vector3::new(sweep_x, y, self.head_z(SWEEP_CLEARANCE)), rot),
+                    self.tip_for_head(
+                        inputs,
+                        arms,
+                        Vector3::new(sweep_x, y, self.head_z(SWEEP_CLEARANCE)),
+                        rot,
+                    ),
                     false,
                     false,
                 )
             }
-            Phase::Done => return None,
+            Phase::Done => return Ok(None),
         };
         let right = match self.phase {
             Phase::PreGrasp => back(handle),
@@ -498,19 +499,12 @@ impl Task for SweepToDustpan {
             Phase::Done => Phase::Done,
         };
         let (lp, lr) = left;
-        Some(Action {
+        Ok(Some(Action {
             left: keypose(lp, &lr, left_open),
             right: keypose(right.0, &right.1, right_open),
-        })
+        }))
     }
 }
-
-/// Points the broom's and the dustpan's fits need at least.
-const MIN_POINTS: usize = 40;
-/// Points of a dirt cube its fit needs (a 1 cm cube shows a few to a few dozen per view).
-const MIN_DIRT_POINTS: usize = 3;
-/// The broom's lean at the first fit's starts (it rests 24° off upright on its holder).
-const BROOM_LEAN: f64 = 24.0;
 
 /// Where the broom's head rests in the scene (world x, y: the MJCF's resting pose of the broom).
 const HEAD_REST_X: f64 = 0.0792;

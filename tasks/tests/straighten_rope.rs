@@ -113,3 +113,26 @@ fn the_rope_starts_in_a_curve_on_the_table_with_its_ends_off_the_boxes() {
         }
     }
 }
+
+/// The two ends look alike, and so do the two targets: a camera policy pairs each end with a target by
+/// where they lie, the pairing of least total distance (`policy::perception`'s estimator), and tells the
+/// two ends apart by where they lie. Over many starts that pairing is RLBench's (the head with
+/// `success_head`'s target), by a wide margin, and the ends lie well apart.
+#[test]
+fn each_end_starts_nearer_its_own_target_and_the_ends_apart() {
+    let mut r = rig(TASK);
+    let (mut margin, mut apart) = (f64::INFINITY, f64::INFINITY);
+    for ep in 0..300 {
+        r.setup(ep, 0);
+        let s = r.state();
+        let (h, t) = (world(&r, HEAD_TARGET), world(&r, TAIL_TARGET));
+        let end = |i: usize| Vector3::from(s.xpos[r.id(ObjKind::Body, &format!("rope{i}"))]);
+        let (head, tail) = (end(0), end(17));
+        let d = |a: Vector3<f64>, b: Vector3<f64>| (a - b).xy().norm();
+        margin = margin.min(d(head, t) + d(tail, h) - (d(head, h) + d(tail, t)));
+        apart = apart.min(d(head, tail));
+    }
+    println!("least margin {margin:.3} m, ends at least {apart:.3} m apart");
+    assert!(margin > 0.2, "the exchanged pairing is only {margin} m longer");
+    assert!(apart > 0.15, "the ends start {apart} m apart");
+}

@@ -108,6 +108,14 @@ pub fn perceiver(spec: &TaskSpec, m: &ModelInfo, _robot: &Robot) -> anyhow::Resu
             tasks::push_box::BoxAndTarget::new(m)?,
             t::push_box::PushBoxExpert::new(m)?,
         ),
+        "straighten_rope" => paired(
+            tasks::straighten_rope::RopeEnds::new(m)?,
+            t::straighten_rope::StraightenRopeExpert::new(m)?,
+        ),
+        "sweep_to_dustpan" => paired(
+            tasks::sweep_to_dustpan::BroomDustpanDirt::new(m)?,
+            t::sweep_to_dustpan::SweepToDustpanExpert::new(m)?,
+        ),
         other => anyhow::bail!("task {other} has no estimator"),
     })
 }

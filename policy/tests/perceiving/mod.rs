@@ -143,6 +143,26 @@ pub fn assert_fields_match(est: &[Field], truth: &[Field], loosen: &[(&str, f64)
 /// true state drives the episode, so a wrong estimate is caught at the step it happens, not through the
 /// failures it causes.
 pub fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, loosen: &[(&str, f64)]) {
+    follow_the_expert(task, eps, loosen, &[]);
+}
+
+/// `estimates_follow_the_expert` for an estimator that leaves some fields unknown at keyposes where the
+/// expert does not read them (an end a hand holds, dirt moving under the broom): a field named in `unread`
+/// may be `Unknown` at a step after the first where the task's expert made its keypose from that very
+/// estimate (it needed no unknown field then: the perceiver's action is a keypose, not `Unknown`, which the
+/// expert returns the moment it reads an unknown field). Wherever such a field is known it is compared as
+/// every field is, and at the first step it must be known. Every other field is held as
+/// `estimates_follow_the_expert` holds it.
+pub fn estimates_follow_the_expert_unknown_when_unread(
+    task: &str,
+    eps: std::ops::Range<u64>,
+    loosen: &[(&str, f64)],
+    unread: &[&str],
+) {
+    follow_the_expert(task, eps, loosen, unread);
+}
+
+fn follow_the_expert(task: &str, eps: std::ops::Range<u64>, loosen: &[(&str, f64)], unread: &[&str]) {
     let (mut r, mut p) = perceiving(task);
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
@@ -152,7 +172,21 @@ pub fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, loosen
             let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
             let what = format!("{task} episode {ep} step {step}");
             let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert_fields_match(&fields, &r.task.expert_fields(&truth), loosen, &what);
+            let truths = r.task.expert_fields(&truth);
+            // The fields the expert did not read at this step, where they are unknown, are left out.
+            let skip = |f: &Field| {
+                step > 0
+                    && got.action.is_ok()
+                    && unread.contains(&f.name.as_str())
+                    && f.value == Value::Unknown
+            };
+            if fields.len() == truths.len() {
+                let (est, tru): (Vec<Field>, Vec<Field>) =
+                    fields.into_iter().zip(truths).filter(|(e, _)| !skip(e)).unzip();
+                assert_fields_match(&est, &tru, loosen, &what);
+            } else {
+                assert_fields_match(&fields, &truths, loosen, &what);
+            }
             let Some(expert) = r.expert(&truth, step) else {
                 break;
             };
@@ -167,7 +201,13 @@ pub fn estimates_follow_the_expert(task: &str, eps: std::ops::Range<u64>, loosen
 
 /// Episodes driven by the perceiver's keyposes alone succeed.
 pub fn perception_succeeds(task: &str, eps: std::ops::Range<u64>) {
-    let (mut r, mut p) = perceiving(task);
+    let (r, p) = perceiving(task);
+    perception_succeeds_with(r, p, eps);
+}
+
+/// `perception_succeeds` with a given rig and perceiver (one built on another model of the scene).
+pub fn perception_succeeds_with(mut r: Rig, mut p: Box<dyn Perceiver>, eps: std::ops::Range<u64>) {
+    let task = r.spec.name;
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
         let mut history = [r.exec.robot.arm_states(&r.state()); 3];

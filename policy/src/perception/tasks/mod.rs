@@ -6,3 +6,5 @@
 
 pub mod lift_ball;
 pub mod push_box;
+pub mod straighten_rope;
+pub mod sweep_to_dustpan;
