@@ -158,6 +158,8 @@ pub enum Unknowns {
     /// object once the expert's plan no longer reads it (a plate or a tray held up between the hands, its
     /// pose fixed in the grasp; the handover item once the left has let go).
     WhereUnneeded,
+    /// `WhereUnneeded`, for the fields named only.
+    OnlyWhereUnneeded(&'static [&'static str]),
 }
 
 /// `estimates_follow_the_expert`, with `unknowns` saying whether a field left unknown fails.
@@ -177,12 +179,18 @@ pub fn estimates_follow_the_expert_with(
             let what = format!("{task} episode {ep} step {step}");
             let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
             let truth_fields = r.task.expert_fields(&truth);
-            if unknowns == Unknowns::WhereUnneeded {
+            if unknowns != Unknowns::Fail {
                 let unknown: Vec<&str> = fields
                     .iter()
                     .filter(|f| f.value == Value::Unknown)
                     .map(|f| f.name.as_str())
                     .collect();
+                if let Unknowns::OnlyWhereUnneeded(may) = unknowns {
+                    assert!(
+                        unknown.iter().all(|u| may.contains(u)),
+                        "{what}: unknown: {unknown:?}"
+                    );
+                }
                 assert!(
                     step > 0 || unknown.is_empty(),
                     "{what}: unknown at the first keypose: {unknown:?}"
@@ -220,7 +228,13 @@ pub fn estimates_follow_the_expert_with(
 
 /// Episodes driven by the perceiver's keyposes alone succeed.
 pub fn perception_succeeds(task: &str, eps: std::ops::Range<u64>) {
-    let (mut r, mut p) = perceiving(task);
+    let (r, p) = perceiving(task);
+    perception_succeeds_with(r, p, eps);
+}
+
+/// `perception_succeeds` with a given rig and perceiver (one built on another model of the scene).
+pub fn perception_succeeds_with(mut r: Rig, mut p: Box<dyn Perceiver>, eps: std::ops::Range<u64>) {
+    let task = r.spec.name;
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
         let mut history = [r.exec.robot.arm_states(&r.state()); 3];

@@ -13,3 +13,5 @@ pub mod lift_tray;
 pub mod pick_laptop;
 pub mod pick_plate;
 pub mod push_box;
+pub mod straighten_rope;
+pub mod sweep_to_dustpan;
