@@ -6,12 +6,9 @@
 //! holding anything.
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{
     choose_instruction, keypose, nearest_half_turn, tool_orientation, yaw, SpawnBoundary, TABLE_TOP,
-};
-use crate::perceive::{
-    fit_best, fit_joint, fixed_in_parent, require_points, set_body_pose, set_site_pose, site_in_body,
-    visible_geoms, Dof, Jointed, Seen, Shape,
 };
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
@@ -84,7 +81,7 @@ const FRONT_DEPTH: f64 = -0.52;
 /// The middle shelf's top in the fridge frame (shelf1 at 0.3746 plus half its 0.0096 thickness).
 const SHELF1_TOP: f64 = 0.3794;
 /// The bottle's origin above its base (the middle of its 0.155 height, as in the model).
-const BOTTLE_HALF_HEIGHT: f64 = 0.0775;
+pub const BOTTLE_HALF_HEIGHT: f64 = 0.0775;
 
 /// The right's keyposes: it waits at home while the left reaches down past it (the right's way to the
 /// handle crosses over the left's home), then to the handle, close on it, swing, let go, back off.
@@ -95,7 +92,7 @@ const R_RELEASE: u32 = R_SWING_END + 1;
 const R_BACK: u32 = R_RELEASE + 1;
 /// The left's: above the bottle, its pre-grasp, close, lift; then it waits until the right has backed
 /// off, goes round the open door's edge to the fridge's mouth, in, lets go, and backs out.
-const L_GRASP: u32 = 2;
+pub const L_GRASP: u32 = 2;
 const L_LIFT: u32 = 3;
 const L_FRONT: u32 = R_BACK + 1;
 const L_MOUTH: u32 = L_FRONT + 1;
@@ -104,6 +101,73 @@ const L_RELEASE: u32 = L_INSERT + 1;
 const L_OUT: u32 = L_RELEASE + 1;
 
 type Pose = (Vector3<f64>, UnitQuaternion<f64>);
+
+/// What the expert reads: the fridge's pose (its axis and shelf heights place the carry), the top door's
+/// angle (0 closed, 90° open), its orientation and the hinge's position (the door turns about it), the
+/// handle's grasp point (the right's part), and the bottle's position, which the left reads at keyposes
+/// 0..=`L_GRASP` (the pick; it is then held, and carried by the hand's pose alone).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub fridge: Isometry3<f64>,
+    pub door_angle: f64,
+    pub door_rot: UnitQuaternion<f64>,
+    pub hinge: Vector3<f64>,
+    pub handle: Vector3<f64>,
+    pub bottle: Estimate<Vector3<f64>>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        vec![
+            Field::new(
+                "fridge",
+                Value::Pose {
+                    pose: self.fridge,
+                    z_period: None,
+                },
+            ),
+            Field::new("door angle", Value::Angle(self.door_angle)),
+            // The door's orientation about the hinge's position: the two the expert turns the handle with.
+            Field::new(
+                "door",
+                Value::Pose {
+                    pose: Isometry3::from_parts(Translation3::from(self.hinge), self.door_rot),
+                    z_period: None,
+                },
+            ),
+            Field::new("handle", Value::Point(self.handle)),
+            // Its position only: the bottle is round about its axis, and the expert reads no more of it.
+            Field::new("bottle", self.bottle.value(Value::Point)),
+        ]
+    }
+}
+
+/// The expert: the right opens the top door while the left picks the bottle, then the left carries it in
+/// (the module's documentation).
+pub struct PutBottleInFridgeExpert {
+    /// The left's base (link0, welded to the world: the scene's layout).
+    left_base: Vector3<f64>,
+    /// Poses kept from the keypose that set them: the left's lifted pose (it waits there) and the right's
+    /// backed-off pose.
+    lifted: Option<Pose>,
+    backed: Option<Pose>,
+}
+
+impl PutBottleInFridgeExpert {
+    pub fn new(m: &ModelInfo) -> Result<PutBottleInFridgeExpert> {
+        let base = m.id(ObjKind::Body, "left_link0")?;
+        anyhow::ensure!(
+            m.body_parentid[base] == 0 && !m.jnt_bodyid.contains(&base),
+            "put_bottle_in_fridge: the left's base is no longer welded to the world"
+        );
+        Ok(PutBottleInFridgeExpert {
+            // A world body's position is its MJCF position (MuJoCo's xpos of it, to the bit).
+            left_base: Vector3::from(m.body_pos[base]),
+            lifted: None,
+            backed: None,
+        })
+    }
+}
 
 struct PutBottleInFridge {
     bottle_joint: usize,
@@ -117,30 +181,9 @@ struct PutBottleInFridge {
     success_geom: usize,
     /// Left then right.
     arms: [ArmIds; 2],
-    /// The left's base (link0).
-    left_base: usize,
-    /// Poses kept from the keypose that set them: the left's lifted pose (it waits there) and the right's
-    /// backed-off pose.
-    lifted: Option<Pose>,
-    backed: Option<Pose>,
-    /// The perception policy's knowledge: the fridge's pose (a body welded to the world: the scene's
-    /// layout), the top door's hinge and geoms, the sites in their bodies (the MJCF's), the bottle's shape,
-    /// and the door's last estimated angle.
-    fridge_pose: Isometry3<f64>,
-    door_geoms: Vec<usize>,
-    door_shape: Shape,
-    door_hinge: Jointed,
-    handle_in_door: Isometry3<f64>,
-    hinge_in_fridge: Isometry3<f64>,
-    bottle_shape: Shape,
-    seen_angle: Option<f64>,
+    expert: PutBottleInFridgeExpert,
+    robot: Robot,
 }
-
-/// Fewer points than these of the bottle or the door and the perception policy says it cannot see them.
-const MIN_BOTTLE_POINTS: usize = 30;
-const MIN_DOOR_POINTS: usize = 40;
-/// The door's hinge is scanned every 0.75° of its 90° before the golden-section refinement.
-const HINGE_SAMPLES: usize = 121;
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let top_joint = m.id(ObjKind::Joint, "top_joint")?;
@@ -150,21 +193,12 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         "put_bottle_in_fridge: the fridge is no longer welded to the world"
     );
     let door_body = m.id(ObjKind::Body, "door_top")?;
-    let door_geoms = visible_geoms(m, door_body, &[]);
     let bottle_geoms = vec![
         m.id(ObjKind::Geom, "bottle_body")?,
         m.id(ObjKind::Geom, "bottle_base")?,
         m.id(ObjKind::Geom, "bottle_neck")?,
     ];
     Ok(Box::new(PutBottleInFridge {
-        fridge_pose: fixed_in_parent(m, fridge_body),
-        door_shape: Shape::of_geoms(m, &door_geoms)?,
-        door_geoms,
-        door_hinge: Jointed::of_body(m, door_body)?,
-        handle_in_door: site_in_body(m, m.id(ObjKind::Site, "handle_top_grasp")?),
-        hinge_in_fridge: site_in_body(m, m.id(ObjKind::Site, "fridge_hinge")?),
-        bottle_shape: Shape::of_geoms(m, &bottle_geoms)?,
-        seen_angle: None,
         bottle_joint: m.id(ObjKind::Joint, "bottle_joint")?,
         bottle_body: m.id(ObjKind::Body, "bottle")?,
         bottle_geoms,
@@ -175,9 +209,8 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         hinge_site: m.id(ObjKind::Site, "fridge_hinge")?,
         success_geom: m.id(ObjKind::Geom, "success")?,
         arms: robot.arms.clone(),
-        left_base: m.id(ObjKind::Body, "left_link0")?,
-        lifted: None,
-        backed: None,
+        expert: PutBottleInFridgeExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
@@ -186,7 +219,34 @@ fn body_rot(s: &SimState, body: usize) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
 }
 
+/// The arms' tool frames in true state exactly as `ArmIds::tip_pos` and `tip_quat` give them (the oracle's
+/// proprioception): `Arms::from_state` re-normalises the quaternion, which moves its last bits and with them
+/// the oracle's records.
+fn arms_of(s: &SimState, robot: &Robot) -> Arms {
+    Arms {
+        tips: robot
+            .arms
+            .each_ref()
+            .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
+    }
+}
+
 impl PutBottleInFridge {
+    /// The oracle's reading of the expert's inputs.
+    fn read(&self, s: &SimState) -> Inputs {
+        Inputs {
+            fridge: Isometry3::from_parts(
+                Translation3::from(Vector3::from(s.xpos[self.fridge_body])),
+                body_rot(s, self.fridge_body),
+            ),
+            door_angle: s.qpos[self.door_qpos],
+            door_rot: body_rot(s, self.door_body),
+            hinge: Vector3::from(s.site_xpos[self.hinge_site]),
+            handle: Vector3::from(s.site_xpos[self.handle_site]),
+            bottle: Estimate::Known(Vector3::from(s.xpos[self.bottle_body])),
+        }
+    }
+
     /// RLBench's success: the bottle in the `success` box, neither gripper holding it.
     fn success(&self) -> All {
         let [right_released, left_released] =
@@ -197,15 +257,17 @@ impl PutBottleInFridge {
             left_released,
         ])
     }
+}
 
+impl PutBottleInFridgeExpert {
     /// The right's grasp of the top door's handle with the door at `angle`: the tcp just past the bar,
     /// approaching into the door, fingers opening across the bar (along the door's width). Computed from the
     /// door as it is now, turned about the hinge by the difference.
-    fn handle_pose(&self, s: &SimState, angle: f64) -> Pose {
-        let turn = yaw(angle - s.qpos[self.door_qpos]);
-        let rot = turn * body_rot(s, self.door_body);
-        let hinge = Vector3::from(s.site_xpos[self.hinge_site]);
-        let handle = hinge + turn * (Vector3::from(s.site_xpos[self.handle_site]) - hinge);
+    fn handle_pose(inp: &Inputs, angle: f64) -> Pose {
+        let turn = yaw(angle - inp.door_angle);
+        let rot = turn * inp.door_rot;
+        let hinge = inp.hinge;
+        let handle = hinge + turn * (inp.handle - hinge);
         let approach = rot * Vector3::x();
         (
             handle + approach * TCP_PAST_AXIS,
@@ -217,15 +279,15 @@ impl PutBottleInFridge {
     /// approaching along the fridge's axis where the arm's wrist then stays over the table (as PerAct2's
     /// grasp, whose approach points into the fridge: the bottle is carried in without turning the wrist),
     /// else turned toward the table's middle by the least of `PICK_TURNS_DEG` that keeps it there.
-    fn bottle_pose(&self, s: &SimState) -> Pose {
-        let bottle = Vector3::from(s.xpos[self.bottle_body]);
+    fn bottle_pose(&self, inp: &Inputs) -> Result<Pose, Unknown> {
+        let bottle = *inp.bottle.need("the bottle")?;
         let axis_at_grasp = Vector3::new(
             bottle.x,
             bottle.y,
             bottle.z - BOTTLE_HALF_HEIGHT + GRASP_ABOVE_BASE,
         );
-        let fridge_axis = body_rot(s, self.fridge_body) * Vector3::x();
-        let base = Vector3::from(s.xpos[self.left_base]);
+        let fridge_axis = inp.fridge.rotation * Vector3::x();
+        let base = self.left_base;
         let approach_at =
             |turn: f64| yaw(-turn.to_radians()) * Vector3::new(fridge_axis.x, fridge_axis.y, 0.0).normalize();
         let fits = |turn: f64| {
@@ -238,17 +300,17 @@ impl PutBottleInFridge {
             wrist.y >= -max_y && Vector2::new(wrist.x - base.x, wrist.y - base.y).norm() >= WRIST_MIN_REACH
         };
         let approach = approach_at(PICK_TURNS_DEG.iter().copied().find(|&t| fits(t)).unwrap_or(0.0));
-        (
+        Ok((
             axis_at_grasp + approach * TCP_PAST_AXIS,
             tool_orientation(approach, Vector3::z().cross(&approach)),
-        )
+        ))
     }
 
     /// The left's pose with the bottle upright at `depth` on the fridge's axis (fridge frame), its base
     /// `RELEASE_GAP` above the middle shelf, approaching into the fridge.
-    fn fridge_pose(&self, s: &SimState, depth: f64) -> Pose {
-        let rot = body_rot(s, self.fridge_body);
-        let origin = Vector3::from(s.xpos[self.fridge_body]);
+    fn fridge_pose(inp: &Inputs, depth: f64) -> Pose {
+        let rot = inp.fridge.rotation;
+        let origin = inp.fridge.translation.vector;
         let approach = rot * Vector3::x();
         let axis = origin + rot * Vector3::new(depth, 0.0, SHELF1_TOP + RELEASE_GAP + GRASP_ABOVE_BASE);
         (
@@ -257,66 +319,89 @@ impl PutBottleInFridge {
         )
     }
 
-    fn right(&mut self, s: &SimState, step: u32) -> ArmKeypose {
-        let arm = &self.arms[1];
-        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
-        let angle = s.qpos[self.door_qpos];
+    fn right(&mut self, inp: &Inputs, arms: &Arms, step: u32) -> ArmKeypose {
+        let now = arms.tips[1];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &now.rotation), open);
+        let angle = inp.door_angle;
         match step {
-            0 => kp((arm.tip_pos(s), arm.tip_quat(s)), true),
+            0 => kp((now.translation.vector, now.rotation), true),
             R_PRE => {
-                let (p, r) = self.handle_pose(s, angle);
+                let (p, r) = Self::handle_pose(inp, angle);
                 kp((p - (r * Vector3::z()) * STANDOFF, r), true)
             }
-            R_GRASP => kp(self.handle_pose(s, angle), false),
+            R_GRASP => kp(Self::handle_pose(inp, angle), false),
             k if k <= R_SWING_END => {
                 // An equal share of what is left of the swing, from where the door is now.
                 let remaining = (R_SWING_END + 1 - k) as f64;
                 kp(
-                    self.handle_pose(s, angle + (DOOR_OPEN - angle) / remaining),
+                    Self::handle_pose(inp, angle + (DOOR_OPEN - angle) / remaining),
                     false,
                 )
             }
-            R_RELEASE => kp(self.handle_pose(s, angle), true),
+            R_RELEASE => kp(Self::handle_pose(inp, angle), true),
             R_BACK => {
-                let (p, r) = self.handle_pose(s, angle);
+                let (p, r) = Self::handle_pose(inp, angle);
                 let back = (p - (r * Vector3::z()) * BACK_OFF + Vector3::z() * 0.05, r);
                 self.backed = Some(back);
                 kp(back, true)
             }
             _ => kp(
-                self.backed.unwrap_or_else(|| (arm.tip_pos(s), arm.tip_quat(s))),
+                self.backed.unwrap_or((now.translation.vector, now.rotation)),
                 true,
             ),
         }
     }
 
-    fn left(&mut self, s: &SimState, step: u32) -> Option<ArmKeypose> {
-        let arm = &self.arms[0];
-        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
+    fn left(&mut self, inp: &Inputs, arms: &Arms, step: u32) -> Result<Option<ArmKeypose>, Unknown> {
+        let now = arms.tips[0];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &now.rotation), open);
         let standoff = |(p, r): Pose, d: f64| (p - (r * Vector3::z()) * d, r);
-        Some(match step {
+        Ok(Some(match step {
             0 => {
-                let (p, r) = standoff(self.bottle_pose(s), STANDOFF);
+                let (p, r) = standoff(self.bottle_pose(inp)?, STANDOFF);
                 kp((p + Vector3::z() * ABOVE, r), true)
             }
-            1 => kp(standoff(self.bottle_pose(s), STANDOFF), true),
-            L_GRASP => kp(self.bottle_pose(s), false),
+            1 => kp(standoff(self.bottle_pose(inp)?, STANDOFF), true),
+            L_GRASP => kp(self.bottle_pose(inp)?, false),
             L_LIFT => {
                 // Straight up to the height it will carry the bottle in at (and a little more).
-                let (p, r) = (arm.tip_pos(s), arm.tip_quat(s));
-                let z = self.fridge_pose(s, MOUTH_DEPTH).0.z + 0.03;
+                let (p, r) = (now.translation.vector, now.rotation);
+                let z = Self::fridge_pose(inp, MOUTH_DEPTH).0.z + 0.03;
                 let lifted = (Vector3::new(p.x, p.y, z), r);
                 self.lifted = Some(lifted);
                 kp(lifted, false)
             }
-            k if k < L_FRONT => kp(self.lifted?, false),
-            L_FRONT => kp(self.fridge_pose(s, FRONT_DEPTH), false),
-            L_MOUTH => kp(self.fridge_pose(s, MOUTH_DEPTH), false),
-            L_INSERT => kp(self.fridge_pose(s, INSERT_DEPTH), false),
-            L_RELEASE => kp((arm.tip_pos(s), arm.tip_quat(s)), true),
-            L_OUT => kp(self.fridge_pose(s, MOUTH_DEPTH), true),
-            _ => return None,
-        })
+            k if k < L_FRONT => {
+                let Some(lifted) = self.lifted else {
+                    return Ok(None);
+                };
+                kp(lifted, false)
+            }
+            L_FRONT => kp(Self::fridge_pose(inp, FRONT_DEPTH), false),
+            L_MOUTH => kp(Self::fridge_pose(inp, MOUTH_DEPTH), false),
+            L_INSERT => kp(Self::fridge_pose(inp, INSERT_DEPTH), false),
+            L_RELEASE => kp((now.translation.vector, now.rotation), true),
+            L_OUT => kp(Self::fridge_pose(inp, MOUTH_DEPTH), true),
+            _ => return Ok(None),
+        }))
+    }
+}
+
+impl Expert for PutBottleInFridgeExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.lifted = None;
+        self.backed = None;
+    }
+    /// PerAct2's zipped demonstration: the right opens the top door (pre-handle, grasp, swing along the
+    /// door's arc, let go, back off) while the left picks and lifts the bottle; then the left carries it in
+    /// and lets go. Every target is computed from the door's angle and the bottle's pose of the moment.
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        let Some(left) = self.left(inputs, arms, step)? else {
+            return Ok(None);
+        };
+        let right = self.right(inputs, arms, step);
+        Ok(Some(Action { left, right }))
     }
 }
 
@@ -364,8 +449,7 @@ impl Task for PutBottleInFridge {
             Vector3::new(xy.x, xy.y, TABLE_TOP + BOTTLE_HALF_HEIGHT),
             &yaw(a),
         )?;
-        self.lifted = None;
-        self.backed = None;
+        self.expert.reset();
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
         Ok(Episode {
             variation: 0,
@@ -374,73 +458,12 @@ impl Task for PutBottleInFridge {
         })
     }
 
-    /// `setup` clears the left's lifted pose and the right's backed-off pose (the expert sets them); so does
-    /// the perception policy's episode start, which also forgets the door's angle.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        self.lifted = None;
-        self.backed = None;
-        self.seen_angle = None;
-        Ok(())
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(&mut self.expert, &inputs, &arms_of(state, &self.robot), step)
     }
 
-    /// The expert reads the fridge's pose and its hinge site (a body welded to the world: the scene's layout,
-    /// as the arms' bases), the top door's angle, pose and handle at every keypose, and the bottle's position
-    /// at keyposes 0–2 (the pick; it is then held, and carried by the hand's pose alone). The door's angle is
-    /// the value of its hinge (the model's axis in the fridge's frame) that best poses its plate, handle and
-    /// handle mounts on their points (`fit_joint`, with the seen-through-solid penalty); where they do not
-    /// fix it, or the hands hide the door, the last angle stands (at the start the model's: closed). The
-    /// bottle (capsule, base and neck, round about its axis) is fitted upright by its position alone.
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        set_body_pose(belief, self.fridge_body, &self.fridge_pose);
-        set_site_pose(
-            belief,
-            self.hinge_site,
-            &(self.fridge_pose * self.hinge_in_fridge),
-        );
-        let sightings = seen.sightings(&self.door_geoms);
-        let prior = self.seen_angle.unwrap_or(self.door_hinge.reference());
-        let angle = if sightings.len() >= MIN_DOOR_POINTS {
-            fit_joint(
-                &self.door_shape,
-                &sightings,
-                &|q| self.fridge_pose * self.door_hinge.in_parent(q),
-                self.door_hinge.range,
-                HINGE_SAMPLES,
-                prior,
-            )
-            .0
-        } else {
-            self.seen_angle.ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{} points of the top door (at least {MIN_DOOR_POINTS} needed)",
-                    sightings.len()
-                )
-            })?
-        };
-        self.seen_angle = Some(angle);
-        let door = self.fridge_pose * self.door_hinge.in_parent(angle);
-        belief.qpos[self.door_qpos] = angle;
-        set_body_pose(belief, self.door_body, &door);
-        set_site_pose(belief, self.handle_site, &(door * self.handle_in_door));
-        if step <= L_GRASP {
-            let pts = require_points(seen, &self.bottle_geoms, MIN_BOTTLE_POINTS, "the bottle")?;
-            let c = crate::perceive::centroid(&pts);
-            let init = Isometry3::from_parts(
-                Translation3::new(c.x, c.y, TABLE_TOP + BOTTLE_HALF_HEIGHT),
-                UnitQuaternion::identity(),
-            );
-            let fit = fit_best(&self.bottle_shape, &pts, &[init], Dof::Translation).expect("one start");
-            set_body_pose(belief, self.bottle_body, &fit.pose);
-        }
-        Ok(())
-    }
-
-    /// PerAct2's zipped demonstration: the right opens the top door (pre-handle, grasp, swing along the
-    /// door's arc, let go, back off) while the left picks and lifts the bottle; then the left carries it in
-    /// and lets go. Every target is computed from the door's angle and the bottle's pose of the moment.
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
-        let left = self.left(s, step)?;
-        let right = self.right(s, step);
-        Some(Action { left, right })
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
     }
 }

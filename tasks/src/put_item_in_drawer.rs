@@ -6,18 +6,12 @@
 //! drawer); releasing it and closing the drawer are not needed.
 
 use crate::conditions::{held_by, Condition, Detected, JointMoved};
-use crate::geometry::{
-    choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw, TASK_ROOT_Z,
-};
-use crate::perceive::{
-    enough_points, fit_joint, fit_walled, offset_upright_inits, require_points, rms_on, set_body_pose,
-    set_site_pose, site_in_body, upright_inits, visible_geoms, wrap, yaw_of, Dof, Jointed, Seen, Shape,
-    STILL,
-};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
+use crate::geometry::{choose_instruction, keypose, nearest_half_turn, place_root, tool_orientation, yaw};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::Result;
 use contract::{Action, ArmKeypose};
-use nalgebra::{Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -32,7 +26,7 @@ pub const SPEC: TaskSpec = TaskSpec {
 };
 
 /// RLBench's `['bottom', 'middle', 'top'][variation]`: the drawer, its joint, handle and sensor.
-const OPTIONS: [&str; 3] = ["bottom", "middle", "top"];
+pub const OPTIONS: [&str; 3] = ["bottom", "middle", "top"];
 const INSTRUCTIONS: [&str; 4] = [
     "put the item in the {o} drawer",
     "put the block away in the {o} drawer",
@@ -45,7 +39,7 @@ const INSTRUCTIONS: [&str; 4] = [
 const BBOX_MIN: [f64; 2] = [-0.166, -0.439];
 const BBOX_MAX: [f64; 2] = [0.216, 0.195];
 /// RLBench: `base_rotation_bounds` ±π/8.
-const MAX_YAW: f64 = std::f64::consts::FRAC_PI_8;
+pub const MAX_YAW: f64 = std::f64::consts::FRAC_PI_8;
 /// The item on the chest's top [TTM item at (0.05, −0.15)]; the top's surface is 0.466 above the root.
 const ITEM_OFFSET: [f64; 2] = [0.05, -0.15];
 const CHEST_TOP: f64 = 0.466;
@@ -99,18 +93,92 @@ const DRAWER_OPENED: f64 = 0.10;
 /// A tool pose: tcp position and orientation (world).
 type Pose = (Vector3<f64>, UnitQuaternion<f64>);
 
+/// What the expert reads: the chest's height (the carry and the left's first pose are heights above it),
+/// which drawer the episode's is (the variation), that drawer's opening (its slide's travel), pose and
+/// handle (the bar's middle, the pull direction and the drawer's up: the handle site's frame), and the
+/// item's pose, which the right reads at keyposes 0 and 1 (its pick is fixed then).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub chest_z: f64,
+    /// Index into `OPTIONS`.
+    pub drawer: usize,
+    pub drawer_q: f64,
+    pub drawer_pose: Isometry3<f64>,
+    /// The handle site's position and rotation (columns: across, out along the pull, up).
+    pub handle: (Vector3<f64>, Matrix3<f64>),
+    pub item: Estimate<Isometry3<f64>>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        let pose = |pose: Isometry3<f64>| Value::Pose { pose, z_period: None };
+        let (p, r) = self.handle;
+        vec![
+            Field::new("chest height", Value::Length(self.chest_z)),
+            Field::new("drawer", Value::Label(OPTIONS[self.drawer].into())),
+            Field::new("drawer opening", Value::Length(self.drawer_q)),
+            Field::new("drawer pose", pose(self.drawer_pose)),
+            Field::new(
+                "handle",
+                pose(Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::from_matrix(&r),
+                )),
+            ),
+            // A cube: its quarter turns about z look alike (the expert picks the face axis it needs).
+            Field::new(
+                "item",
+                self.item.value(|pose| Value::Pose {
+                    pose,
+                    z_period: Some(std::f64::consts::FRAC_PI_2),
+                }),
+            ),
+        ]
+    }
+}
+
+/// The expert: the left pulls the chosen drawer while the right picks the item and drops it in (the
+/// module's documentation).
+pub struct PutItemInDrawerExpert {
+    /// The arms' shoulders (joint 2's axis above each link0, welded to the world: the scene's layout), left
+    /// then right.
+    shoulders: [Vector3<f64>; 2],
+    item_half: f64,
+    /// The left's turn of its approach about the vertical (TURNS_DEG), chosen at the first keypose.
+    turn: f64,
+    /// The joint position at the grasp (the pull's keyposes are joint targets from it).
+    grasp_q: f64,
+    /// The right's hold on the item, fixed when it closes (the tcp's orientation is kept while carrying).
+    pick: Option<Pose>,
+}
+
+impl PutItemInDrawerExpert {
+    pub fn new(m: &ModelInfo) -> Result<PutItemInDrawerExpert> {
+        let base = |name: &str| -> Result<Vector3<f64>> {
+            let b = m.id(ObjKind::Body, name)?;
+            anyhow::ensure!(
+                m.body_parentid[b] == 0 && !m.jnt_bodyid.contains(&b),
+                "put_item_in_drawer: {name} is no longer welded to the world"
+            );
+            // A world body's position is its MJCF position (MuJoCo's xpos of it, to the bit).
+            Ok(Vector3::from(m.body_pos[b]) + Vector3::z() * SHOULDER_HEIGHT)
+        };
+        Ok(PutItemInDrawerExpert {
+            shoulders: [base("left_link0")?, base("right_link0")?],
+            item_half: m.geom_size_of("item")?[0],
+            turn: 0.0,
+            grasp_q: 0.0,
+            pick: None,
+        })
+    }
+}
+
 struct Drawer {
     body: usize,
     joint: usize,
     qpos_adr: usize,
     handle_site: usize,
     sensor: usize,
-    /// The perception policy's model of the drawer: its visible geoms (walls, handle), its slide in the
-    /// chest's frame and the handle site in its own (the MJCF's).
-    geoms: Vec<usize>,
-    shape: Shape,
-    slide: Jointed,
-    handle_in_drawer: Isometry3<f64>,
 }
 
 struct PutItemInDrawer {
@@ -122,81 +190,38 @@ struct PutItemInDrawer {
     item_half: f64,
     drawers: Vec<Drawer>,
     arms: [ArmIds; 2],
-    /// The arms' bases (link0), left then right.
-    bases: [usize; 2],
-    /// The episode's drawer (index into `drawers`).
+    /// The episode's drawer (index into `drawers`), from the variation.
     chosen: usize,
-    /// The left's turn of its approach about the vertical (TURNS_DEG), chosen at the first keypose.
-    turn: f64,
-    /// The joint position at the grasp (the pull's keyposes are joint targets from it).
-    grasp_q: f64,
-    /// The right's hold on the item, fixed when it closes (the tcp's orientation is kept while carrying).
-    pick: Option<Pose>,
-    /// The perception policy's models (chest shell and legs, the item's cube, from the MJCF) and its last
-    /// estimates: the chest's pose, the chosen drawer's opening, the item's pose.
-    chest_geoms: Vec<usize>,
-    chest_shape: Shape,
-    item_shape: Shape,
-    seen_chest: Option<Isometry3<f64>>,
-    seen_q: Option<f64>,
+    expert: PutItemInDrawerExpert,
+    robot: Robot,
 }
-
-/// Fewer points than these of the chest, the chosen drawer or the item and the perception policy says it
-/// cannot see them (a drawer's front seen at a handful of pixels does not fix its opening).
-const MIN_CHEST_POINTS: usize = 100;
-const MIN_DRAWER_POINTS: usize = 40;
-const MIN_ITEM_POINTS: usize = 30;
-/// At most this many points of each of the chest's plates and legs (`Seen::points_balanced`).
-const POINTS_PER_PART: usize = 60;
-/// The drawer's slide is scanned every 2.5 mm of its 0.30 travel before the golden-section refinement.
-const SLIDE_SAMPLES: usize = 121;
 
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
     let drawers = OPTIONS
         .iter()
         .map(|o| {
             let joint = m.id(ObjKind::Joint, &format!("drawer_joint_{o}"))?;
-            let body = m.id(ObjKind::Body, &format!("drawer_{o}"))?;
-            let sensor = m.id(ObjKind::Geom, &format!("success_{o}"))?;
-            let handle_site = m.id(ObjKind::Site, &format!("handle_{o}"))?;
-            let geoms = visible_geoms(m, body, &[sensor]);
             Ok(Drawer {
-                shape: Shape::of_geoms(m, &geoms)?,
-                geoms,
-                slide: Jointed::of_body(m, body)?,
-                handle_in_drawer: site_in_body(m, handle_site),
-                body,
+                body: m.id(ObjKind::Body, &format!("drawer_{o}"))?,
                 joint,
                 qpos_adr: m.jnt_qposadr[joint],
-                handle_site,
-                sensor,
+                handle_site: m.id(ObjKind::Site, &format!("handle_{o}"))?,
+                sensor: m.id(ObjKind::Geom, &format!("success_{o}"))?,
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    let chest_body = m.id(ObjKind::Body, "chest")?;
-    let chest_geoms = visible_geoms(m, chest_body, &[]);
     Ok(Box::new(PutItemInDrawer {
         chest_joint: m.id(ObjKind::Joint, "chest_joint")?,
-        chest_shape: Shape::of_geoms(m, &chest_geoms)?,
-        chest_geoms,
-        chest_body,
-        item_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "item")?])?,
-        seen_chest: None,
-        seen_q: None,
+        chest_body: m.id(ObjKind::Body, "chest")?,
         item_joint: m.id(ObjKind::Joint, "item_joint")?,
         item_body: m.id(ObjKind::Body, "item")?,
         item_geoms: vec![m.id(ObjKind::Geom, "item")?],
         item_half: m.geom_size_of("item")?[0],
         drawers,
         arms: robot.arms.clone(),
-        bases: [
-            m.id(ObjKind::Body, "left_link0")?,
-            m.id(ObjKind::Body, "right_link0")?,
-        ],
         chosen: 0,
-        turn: 0.0,
-        grasp_q: 0.0,
-        pick: None,
+        expert: PutItemInDrawerExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
@@ -213,19 +238,52 @@ fn site_frame(s: &SimState, site: usize) -> (Vector3<f64>, Matrix3<f64>) {
     )
 }
 
+/// The arms' tool frames in true state exactly as `ArmIds::tip_pos` and `tip_quat` give them (the oracle's
+/// proprioception): `Arms::from_state` re-normalises the quaternion, which moves its last bits and with them
+/// the oracle's records.
+fn arms_of(s: &SimState, robot: &Robot) -> Arms {
+    Arms {
+        tips: robot
+            .arms
+            .each_ref()
+            .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
+    }
+}
+
 /// Distance from a shoulder to the wrist of a tcp pose (the reach measure of lift_tray).
 fn wrist_reach(shoulder: &Vector3<f64>, tcp: &Vector3<f64>, rot: &UnitQuaternion<f64>) -> f64 {
     (tcp - (rot * Vector3::z()) * WRIST_BEHIND_TCP - shoulder).norm()
 }
 
 impl PutItemInDrawer {
-    fn shoulder(&self, s: &SimState, arm: usize) -> Vector3<f64> {
-        Vector3::from(s.xpos[self.bases[arm]]) + Vector3::z() * SHOULDER_HEIGHT
+    /// The oracle's reading of the expert's inputs.
+    fn read(&self, s: &SimState) -> Inputs {
+        let d = &self.drawers[self.chosen];
+        Inputs {
+            chest_z: s.xpos[self.chest_body][2],
+            drawer: self.chosen,
+            drawer_q: s.qpos[d.qpos_adr],
+            drawer_pose: Isometry3::from_parts(
+                Translation3::from(Vector3::from(s.xpos[d.body])),
+                quat(s.xquat[d.body]),
+            ),
+            handle: site_frame(s, d.handle_site),
+            item: Estimate::Known(Isometry3::from_parts(
+                Translation3::from(Vector3::from(s.xpos[self.item_body])),
+                quat(s.xquat[self.item_body]),
+            )),
+        }
+    }
+}
+
+impl PutItemInDrawerExpert {
+    fn shoulder(&self, arm: usize) -> Vector3<f64> {
+        self.shoulders[arm]
     }
 
     /// The chosen drawer's handle as it is now: the bar's middle, the pull direction and the drawer's up.
-    fn handle(&self, s: &SimState) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        let (p, r) = site_frame(s, self.drawers[self.chosen].handle_site);
+    fn handle(inp: &Inputs) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (p, r) = inp.handle;
         (p, r.column(1).into_owned(), r.column(2).into_owned())
     }
 
@@ -242,9 +300,9 @@ impl PutItemInDrawer {
     /// The left's turn for this episode: the first of TURNS_DEG that keeps its wrist within reach at the
     /// grasp
     /// and at the end of the pull, else the one that strays least.
-    fn choose_turn(&self, s: &SimState) -> f64 {
-        let (p, out, up) = self.handle(s);
-        let shoulder = self.shoulder(s, 0);
+    fn choose_turn(&self, inp: &Inputs) -> f64 {
+        let (p, out, up) = Self::handle(inp);
+        let shoulder = self.shoulder(0);
         let worst = |turn: f64| {
             let rot = Self::handle_rot(&out, &up, turn);
             [p, p + out * PULL]
@@ -269,8 +327,8 @@ impl PutItemInDrawer {
     /// The right pointing down, fingers opening along the horizontal `opening`, its approach tipped away from
     /// its base (about `opening`) by the least of TIPS_DEG that keeps its wrist within reach at every one of
     /// `tcps`, else the most.
-    fn right_rot(&self, s: &SimState, tcps: &[Vector3<f64>], opening: &Vector3<f64>) -> UnitQuaternion<f64> {
-        let shoulder = self.shoulder(s, 1);
+    fn right_rot(&self, tcps: &[Vector3<f64>], opening: &Vector3<f64>) -> UnitQuaternion<f64> {
+        let shoulder = self.shoulder(1);
         let away = tcps[0] - shoulder;
         let away = Vector3::new(away.x, away.y, 0.0);
         let away = (away - opening * opening.dot(&away))
@@ -289,8 +347,8 @@ impl PutItemInDrawer {
 
     /// The horizontal axis across the line from the right's shoulder to `tcp` (tipping about it reaches
     /// farthest).
-    fn across_from_right(&self, s: &SimState, tcp: &Vector3<f64>) -> Vector3<f64> {
-        let d = tcp - self.shoulder(s, 1);
+    fn across_from_right(&self, tcp: &Vector3<f64>) -> Vector3<f64> {
+        let d = tcp - self.shoulder(1);
         Vector3::new(-d.y, d.x, 0.0).normalize()
     }
 
@@ -300,28 +358,25 @@ impl PutItemInDrawer {
     /// PerAct2's waypoint3, opening along the root's x, where the item is in front of the right's base),
     /// tipped
     /// as its reach at the pick and at the carry height needs.
-    fn item_grasp(&self, s: &SimState, carry_z: f64) -> Pose {
-        let p = Vector3::from(s.xpos[self.item_body]);
-        let item = quat(s.xquat[self.item_body]);
-        let across = self.across_from_right(s, &p);
+    fn item_grasp(&self, inp: &Inputs, carry_z: f64) -> Result<Pose, Unknown> {
+        let pose = inp.item.need("the item")?;
+        let p = pose.translation.vector;
+        let item = pose.rotation;
+        let across = self.across_from_right(&p);
         let opening = [Vector3::x(), Vector3::y()]
             .map(|a| item * a)
             .into_iter()
             .max_by(|a, b| a.dot(&across).abs().total_cmp(&b.dot(&across).abs()))
             .unwrap();
         let opening = Vector3::new(opening.x, opening.y, 0.0).normalize();
-        (
-            p,
-            self.right_rot(s, &[p, Vector3::new(p.x, p.y, carry_z)], &opening),
-        )
+        Ok((p, self.right_rot(&[p, Vector3::new(p.x, p.y, carry_z)], &opening)))
     }
 
     /// Where the right releases the item: DROP in the chosen drawer's frame, for the drawer pulled to `q`
     /// (from where it is now, along its joint).
-    fn drop_point(&self, s: &SimState, q: f64) -> Vector3<f64> {
-        let d = &self.drawers[self.chosen];
-        let r = quat(s.xquat[d.body]);
-        let now = s.qpos[d.qpos_adr];
+    fn drop_point(&self, inp: &Inputs, q: f64) -> Vector3<f64> {
+        let r = inp.drawer_pose.rotation;
+        let now = inp.drawer_q;
         // Out from the drawer's middle by PerAct2's 0.085, or, for a drawer pulled out less than 0.225, by
         // the
         // middle of what is open of it: between its front wall (less the cube's half and 1 cm) and the front
@@ -330,7 +385,114 @@ impl PutItemInDrawer {
         let open_from = DRAWER_ABOVE_FRONT - q + self.item_half + 0.03;
         let open_to = DRAWER_INNER_FRONT - self.item_half - 0.01;
         let out = DROP[1].max((open_from + open_to) / 2.0);
-        Vector3::from(s.xpos[d.body]) + r * Vector3::new(DROP[0], out + (q - now), DROP[2])
+        inp.drawer_pose.translation.vector + r * Vector3::new(DROP[0], out + (q - now), DROP[2])
+    }
+}
+
+impl Expert for PutItemInDrawerExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.turn = 0.0;
+        self.grasp_q = 0.0;
+        self.pick = None;
+    }
+
+    /// PerAct2's demonstration, both arms at once, each keypose from the state it starts in: (0) the left
+    /// well out before the chest above its top, the right above the item; (1) the left down to the handle's
+    /// height, the right closes on the item; (2) the left at its pre-grasp, the right lifts the item; (3)
+    /// the left closes on the handle; (4–6) it pulls the drawer along its joint in three steps to 0.225 m,
+    /// the right carrying the item over the drawer's release point at the last; (7) the left lets go of the
+    /// handle; (8) the left backs off while the right lowers the item into the drawer; (9) the right opens;
+    /// (10) the right withdraws.
+    fn keypose(&mut self, inp: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        let q_now = inp.drawer_q;
+        let carry_z = inp.chest_z + CARRY_Z;
+        if step == 0 {
+            self.turn = self.choose_turn(inp);
+        }
+        let (handle, out, up) = Self::handle(inp);
+        let (left_tip, left_now) = (arms.tips[0].translation.vector, arms.tips[0].rotation);
+        let (right_tip, right_now) = (arms.tips[1].translation.vector, arms.tips[1].rotation);
+        let left_rot = nearest_half_turn(&Self::handle_rot(&out, &up, self.turn), &left_now);
+        let approach = left_rot * Vector3::z();
+        if step == 3 {
+            self.grasp_q = q_now;
+        }
+        if step == 1 {
+            let (p, r) = self.item_grasp(inp, carry_z)?;
+            self.pick = Some((p, nearest_half_turn(&r, &right_now)));
+        }
+        // The pull's keypose k (1..=PULL_STEPS): the handle where the joint at grasp_q + PULL·k/PULL_STEPS
+        // puts
+        // it, from where it is now along the joint's axis (the tcp holds the bar, so it goes there too).
+        let pull = |k: u32| -> ArmKeypose {
+            let target_q = self.grasp_q + PULL * k as f64 / PULL_STEPS as f64;
+            keypose(handle + out * (target_q - q_now), &left_rot, false)
+        };
+        // Over the release point at the carry height, and the release point: the fingers opening across the
+        // drawer (PerAct2's waypoint5, along the root's x), so that the hand's long side stays parallel to
+        // the chest's front while it goes down past the drawers above, tipped as its reach needs.
+        let across_drawer = inp.drawer_pose.rotation * Vector3::x();
+        let right_at = |tcp: Vector3<f64>| {
+            keypose(
+                tcp,
+                &nearest_half_turn(&self.right_rot(&[tcp], &across_drawer), &right_now),
+                false,
+            )
+        };
+        let over = |q: f64| {
+            let p = self.drop_point(inp, q);
+            Vector3::new(p.x, p.y, carry_z)
+        };
+        let carry = |(p, r): Pose| keypose(Vector3::new(p.x, p.y, carry_z), &r, false);
+        let pick = self.pick;
+        let (left, right) = match (step, pick) {
+            (0, _) => {
+                let (p, r) = self.item_grasp(inp, carry_z)?;
+                let out_high = handle - approach * PRE_GRASP_FAR;
+                let high = inp.chest_z + CHEST_TOP + ABOVE_CHEST;
+                (
+                    keypose(Vector3::new(out_high.x, out_high.y, high), &left_rot, true),
+                    keypose(
+                        p + Vector3::z() * ABOVE_ITEM,
+                        &nearest_half_turn(&r, &right_now),
+                        true,
+                    ),
+                )
+            }
+            (1, Some(pick)) => (
+                keypose(handle - approach * PRE_GRASP_FAR, &left_rot, true),
+                keypose(pick.0, &pick.1, false),
+            ),
+            (2, Some(pick)) => (
+                keypose(handle - approach * PRE_GRASP, &left_rot, true),
+                carry(pick),
+            ),
+            (3, Some(pick)) => (keypose(handle, &left_rot, false), carry(pick)),
+            (4 | 5, Some(pick)) => (pull(step - 3), carry(pick)),
+            // The pick is fixed at keypose 1; without it the plan is over (as the expert's `self.pick?` was).
+            (1..=5, None) => return Ok(None),
+            (6, _) => (pull(3), right_at(over(self.grasp_q + PULL))),
+            (7, _) => (keypose(left_tip, &left_now, true), right_at(over(q_now))),
+            (8, _) => (
+                keypose(
+                    left_tip - approach * LEFT_RETREAT[0] + Vector3::z() * LEFT_RETREAT[1],
+                    &left_now,
+                    true,
+                ),
+                right_at(self.drop_point(inp, q_now)),
+            ),
+            (9, _) => (
+                keypose(left_tip, &left_now, true),
+                keypose(right_tip, &right_now, true),
+            ),
+            (10, _) => (
+                keypose(left_tip, &left_now, true),
+                keypose(right_tip + Vector3::z() * RIGHT_RETREAT, &right_now, true),
+            ),
+            _ => return Ok(None),
+        };
+        Ok(Some(Action { left, right }))
     }
 }
 
@@ -380,9 +542,7 @@ impl Task for PutItemInDrawer {
         let item = root + rot * Vector3::new(ITEM_OFFSET[0], ITEM_OFFSET[1], CHEST_TOP + self.item_half);
         scene.place_free(self.item_joint, item, &rot)?;
         self.chosen = variation as usize;
-        self.turn = 0.0;
-        self.grasp_q = 0.0;
-        self.pick = None;
+        self.expert.reset();
         let templates = INSTRUCTIONS.map(|t| t.replace("{o}", OPTIONS[self.chosen]));
         let instruction = choose_instruction(rng, &templates);
         let success = Detected::new(self.item_geoms.clone(), self.drawers[self.chosen].sensor);
@@ -393,200 +553,12 @@ impl Task for PutItemInDrawer {
         })
     }
 
-    /// What `setup` caches for the expert: the drawer, from the variation (RLBench's
-    /// `['bottom', 'middle', 'top'][variation]`, which the instruction names); the left's turn, the grasp's
-    /// joint position and the pick, cleared (the expert sets them). The estimator forgets what it saw.
-    fn perceive_episode(&mut self, seen: &Seen<'_>) -> Result<()> {
-        let chosen = seen.variation as usize;
-        anyhow::ensure!(
-            chosen < OPTIONS.len(),
-            "variation {} of {} drawers",
-            seen.variation,
-            OPTIONS.len()
-        );
-        anyhow::ensure!(
-            seen.instruction.contains(OPTIONS[chosen]),
-            "variation {chosen} is the {} drawer, the instruction says {:?}",
-            OPTIONS[chosen],
-            seen.instruction
-        );
-        self.chosen = chosen;
-        self.turn = 0.0;
-        self.grasp_q = 0.0;
-        self.pick = None;
-        self.seen_chest = None;
-        self.seen_q = None;
-        Ok(())
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(&mut self.expert, &inputs, &arms_of(state, &self.robot), step)
     }
 
-    /// The expert reads the chest's pose (its height for the carry), the chosen drawer's opening, pose and
-    /// handle at every keypose, and the item's pose at keyposes 0 and 1 (its pick is fixed then). The
-    /// chest's shell and legs are fitted upright from three starting yaws over RLBench's ±π/8 (kept while
-    /// its points still lie on it: `track`); the drawer's opening is the value of its slide (the model's axis
-    /// in the chest's frame) that best poses the drawer's walls and handle on their points (`fit_joint`); its
-    /// pose and the handle's follow from the chest's and the model's kinematics. A drawer the left's hand
-    /// hides keeps its last opening; one seen only along its slide (closed, a side's edge showing between
-    /// the drawers, its front facing away from every camera at the start) the opening nearest its last, at
-    /// the start the model's (closed, as RLBench's drawers start). The item's cube is fitted upright over its
-    /// quarter-turn symmetry.
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        // A chest the arms hide from every camera (it happened at keypose 6 of 100 episodes) is where it was
-        // last seen: 40 kg, it does not move.
-        // The points are taken evenly from each of its parts: its top and a side fill most pixels, while
-        // along the slide the chest is fixed only by its legs and its plates' edges (at one placement the
-        // top and the side alone let the fit slide 8 mm along it).
-        let pts = seen.points_balanced(&self.chest_geoms, POINTS_PER_PART);
-        let chest = match self.seen_chest {
-            Some(last) if pts.len() < MIN_CHEST_POINTS || rms_on(&self.chest_shape, &pts, &last) < STILL => {
-                last
-            }
-            _ => {
-                enough_points(&pts, MIN_CHEST_POINTS, "the chest")?;
-                let a = MAX_YAW;
-                let inits =
-                    offset_upright_inits(&self.chest_shape, &pts, TASK_ROOT_Z, &[-a / 2.0, 0.0, a / 2.0]);
-                fit_walled(&self.chest_shape, &pts, &inits, Dof::Upright)
-                    .expect("three starts")
-                    .pose
-            }
-        };
-        self.seen_chest = Some(chest);
-        set_body_pose(belief, self.chest_body, &chest);
-        let d = &self.drawers[self.chosen];
-        let dpts = seen.sightings(&d.geoms);
-        let q = if dpts.len() >= MIN_DRAWER_POINTS {
-            fit_joint(
-                &d.shape,
-                &dpts,
-                &|q| chest * d.slide.in_parent(q),
-                d.slide.range,
-                SLIDE_SAMPLES,
-                self.seen_q.unwrap_or(d.slide.reference()),
-            )
-            .0
-        } else {
-            self.seen_q.ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{} points of the {} drawer (at least {MIN_DRAWER_POINTS} needed)",
-                    dpts.len(),
-                    OPTIONS[self.chosen]
-                )
-            })?
-        };
-        self.seen_q = Some(q);
-        let drawer = chest * d.slide.in_parent(q);
-        belief.qpos[d.qpos_adr] = q;
-        set_body_pose(belief, d.body, &drawer);
-        set_site_pose(belief, d.handle_site, &(drawer * d.handle_in_drawer));
-        if step <= 1 {
-            let pts = require_points(seen, &self.item_geoms, MIN_ITEM_POINTS, "the item")?;
-            let inits = upright_inits(&pts, None, std::f64::consts::FRAC_PI_2, 3);
-            let fit = crate::perceive::fit_best(&self.item_shape, &pts, &inits, Dof::Upright)
-                .expect("three starts")
-                .pose;
-            // Any of the cube's four yaws is the same cube: the one nearest the chest's.
-            let item = crate::perceive::turned(
-                &fit,
-                wrap(yaw_of(&fit) - yaw_of(&chest), std::f64::consts::FRAC_PI_2)
-                    - (yaw_of(&fit) - yaw_of(&chest)),
-            );
-            set_body_pose(belief, self.item_body, &item);
-        }
-        Ok(())
-    }
-
-    /// PerAct2's demonstration, both arms at once, each keypose from the state it starts in: (0) the left
-    /// well out before the chest above its top, the right above the item; (1) the left down to the handle's
-    /// height, the right closes on the item; (2) the left at its pre-grasp, the right lifts the item; (3)
-    /// the left closes on the handle; (4–6) it pulls the drawer along its joint in three steps to 0.225 m,
-    /// the right carrying the item over the drawer's release point at the last; (7) the left lets go of the
-    /// handle; (8) the left backs off while the right lowers the item into the drawer; (9) the right opens;
-    /// (10) the right withdraws.
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
-        let q_now = s.qpos[self.drawers[self.chosen].qpos_adr];
-        let carry_z = s.xpos[self.chest_body][2] + CARRY_Z;
-        if step == 0 {
-            self.turn = self.choose_turn(s);
-        }
-        let (handle, out, up) = self.handle(s);
-        let (left_tip, left_now) = (self.arms[0].tip_pos(s), self.arms[0].tip_quat(s));
-        let (right_tip, right_now) = (self.arms[1].tip_pos(s), self.arms[1].tip_quat(s));
-        let left_rot = nearest_half_turn(&Self::handle_rot(&out, &up, self.turn), &left_now);
-        let approach = left_rot * Vector3::z();
-        if step == 3 {
-            self.grasp_q = q_now;
-        }
-        if step == 1 {
-            let (p, r) = self.item_grasp(s, carry_z);
-            self.pick = Some((p, nearest_half_turn(&r, &right_now)));
-        }
-        // The pull's keypose k (1..=PULL_STEPS): the handle where the joint at grasp_q + PULL·k/PULL_STEPS
-        // puts
-        // it, from where it is now along the joint's axis (the tcp holds the bar, so it goes there too).
-        let pull = |k: u32| -> ArmKeypose {
-            let target_q = self.grasp_q + PULL * k as f64 / PULL_STEPS as f64;
-            keypose(handle + out * (target_q - q_now), &left_rot, false)
-        };
-        // Over the release point at the carry height, and the release point: the fingers opening across the
-        // drawer (PerAct2's waypoint5, along the root's x), so that the hand's long side stays parallel to
-        // the chest's front while it goes down past the drawers above, tipped as its reach needs.
-        let across_drawer = quat(s.xquat[self.drawers[self.chosen].body]) * Vector3::x();
-        let right_at = |tcp: Vector3<f64>| {
-            keypose(
-                tcp,
-                &nearest_half_turn(&self.right_rot(s, &[tcp], &across_drawer), &right_now),
-                false,
-            )
-        };
-        let over = |q: f64| {
-            let p = self.drop_point(s, q);
-            Vector3::new(p.x, p.y, carry_z)
-        };
-        let carry = |(p, r): Pose| keypose(Vector3::new(p.x, p.y, carry_z), &r, false);
-        let (left, right) = match step {
-            0 => {
-                let (p, r) = self.item_grasp(s, carry_z);
-                let out_high = handle - approach * PRE_GRASP_FAR;
-                let high = s.xpos[self.chest_body][2] + CHEST_TOP + ABOVE_CHEST;
-                (
-                    keypose(Vector3::new(out_high.x, out_high.y, high), &left_rot, true),
-                    keypose(
-                        p + Vector3::z() * ABOVE_ITEM,
-                        &nearest_half_turn(&r, &right_now),
-                        true,
-                    ),
-                )
-            }
-            1 => (
-                keypose(handle - approach * PRE_GRASP_FAR, &left_rot, true),
-                keypose(self.pick?.0, &self.pick?.1, false),
-            ),
-            2 => (
-                keypose(handle - approach * PRE_GRASP, &left_rot, true),
-                carry(self.pick?),
-            ),
-            3 => (keypose(handle, &left_rot, false), carry(self.pick?)),
-            4 | 5 => (pull(step - 3), carry(self.pick?)),
-            6 => (pull(3), right_at(over(self.grasp_q + PULL))),
-            7 => (keypose(left_tip, &left_now, true), right_at(over(q_now))),
-            8 => (
-                keypose(
-                    left_tip - approach * LEFT_RETREAT[0] + Vector3::z() * LEFT_RETREAT[1],
-                    &left_now,
-                    true,
-                ),
-                right_at(self.drop_point(s, q_now)),
-            ),
-            9 => (
-                keypose(left_tip, &left_now, true),
-                keypose(right_tip, &right_now, true),
-            ),
-            10 => (
-                keypose(left_tip, &left_now, true),
-                keypose(right_tip + Vector3::z() * RIGHT_RETREAT, &right_now, true),
-            ),
-            _ => return None,
-        };
-        Some(Action { left, right })
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
     }
 }

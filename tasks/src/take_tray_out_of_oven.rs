@@ -9,18 +9,15 @@
 //! the door lies nearly flat below the tray's height when the left reaches in.
 
 use crate::conditions::{held_by, All, Condition, Detected, JointMoved, NothingGrasped};
+use crate::expert::{oracle_keypose, Arms, Estimate, Expert, ExpertInputs, Field, Unknown, Value};
 use crate::geometry::{
     choose_instruction, half_turn, keypose, nearest_half_turn, place_root, shoulder_to_wrist,
     tool_orientation, yaw, ARM_BASES,
 };
-use crate::perceive::{
-    enough_points, fit_best, fit_joint, fit_shape, fit_walled, offset_upright_inits, rms_on, set_body_pose,
-    set_site_pose, site_in_body, turned, upright_inits, visible_geoms, Dof, Jointed, Seen, Shape, STILL,
-};
 use crate::{Episode, Stage, Task, TaskSpec};
 use anyhow::{bail, Result};
 use contract::{Action, ArmKeypose};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robot::{ArmIds, Robot};
 use scenes::{ModelInfo, ObjKind, SceneWriter, SimState};
@@ -54,9 +51,9 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 /// 0.20 of the left's base, or the pulled-out tray beyond the left's reach, since the workspace shrunk by the
 /// oven's bounding box leaves the root only about 0.1 × 0.03 m to move in): the yaws of the episodes spread
 /// over about 62.6°–80°.
-const ROOT_YAW: f64 = 52.6 * DEG;
-const YAW_OFFSET: f64 = 25.0 * DEG;
-const MAX_YAW: f64 = 15.0 * DEG;
+pub const ROOT_YAW: f64 = 52.6 * DEG;
+pub const YAW_OFFSET: f64 = 25.0 * DEG;
+pub const MAX_YAW: f64 = 15.0 * DEG;
 /// The boundary root's model bounding box (the plane and the oven, x and y along the world axes at the
 /// middle of the drawn yaws, relative to the root), from the MJCF's boxes (which follow the model's AABB).
 const BBOX_MIN: [f64; 2] = [-0.309, -0.210];
@@ -102,7 +99,7 @@ const DOOR_HEIGHT: f64 = 0.342;
 const PUSH_ANGLES: [f64; 2] = [20.0 * DEG, 2.0 * DEG];
 /// The door closed (the joint's `ref`: RLBench's 90°), and the staged score's first stage: swung down from
 /// there by more than this (half its range; the expert lets go of the handle at 50°).
-const DOOR_CLOSED: f64 = 90.0 * DEG;
+pub const DOOR_CLOSED: f64 = 90.0 * DEG;
 const DOOR_OPENED: f64 = 45.0 * DEG;
 /// The door plate's half thickness (MJCF) and how far the closed fingertips reach past the tcp.
 const DOOR_HALF_THICKNESS: f64 = 0.006;
@@ -136,19 +133,69 @@ const R_ABOVE_DOOR: u32 = R_OVER + 1;
 const R_PRESS_START: u32 = R_ABOVE_DOOR + 1;
 const R_RETREAT: u32 = R_PRESS_START + PUSH_ANGLES.len() as u32;
 const R_PARK: u32 = R_RETREAT + 1;
-const L_ABOVE: u32 = R_PARK + 1;
-/// How much worse (rms, metres) the tray's fit from its last pose may be than the best from fresh starts
-/// and still be taken (`perceive`).
-const PRIOR_SLACK: f64 = 0.0005;
-const L_PRE: u32 = L_ABOVE + 1;
-const L_GRASP: u32 = L_PRE + 1;
-const L_LIFT: u32 = L_GRASP + 1;
+pub const L_ABOVE: u32 = R_PARK + 1;
+pub const L_PRE: u32 = L_ABOVE + 1;
+pub const L_GRASP: u32 = L_PRE + 1;
+pub const L_LIFT: u32 = L_GRASP + 1;
 const L_PULL_END: u32 = L_LIFT + PULL_STEPS;
 const L_RAISE: u32 = L_PULL_END + 1;
 const L_OVER: u32 = L_RAISE + 1;
 const L_RELEASE: u32 = L_OVER + 1;
 
 type Pose = (Vector3<f64>, UnitQuaternion<f64>);
+
+/// The tray's place on the rack in the oven's frame [TTM tray: (0.3173, −0.0625, 0.2955)].
+pub const TRAY_IN_OVEN: [f64; 3] = [0.3173, -0.0625, 0.2955];
+/// The handle grasp in the oven's frame with the door closed (the MJCF's site), for the placement's check.
+const HANDLE_IN_OVEN: [f64; 3] = [0.1226, -0.1570, 0.394];
+
+/// What the expert reads: the oven's pose (its depth axis and height place the pull and the carry), the
+/// door's angle (RLBench's: 90° closed, 0 open), its pose (the hinge's frame) and the handle's grasp point
+/// (the right's part), and the tray's pose, which the left reads at its approach and grasp (keyposes
+/// `L_ABOVE`..=`L_GRASP`; the pull and carry are offsets from the grasp it fixed).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inputs {
+    pub oven: Isometry3<f64>,
+    pub door_angle: f64,
+    pub door: Isometry3<f64>,
+    pub handle: Vector3<f64>,
+    pub tray: Estimate<Isometry3<f64>>,
+}
+
+impl ExpertInputs for Inputs {
+    fn fields(&self) -> Vec<Field> {
+        let pose = |pose: Isometry3<f64>| Value::Pose { pose, z_period: None };
+        vec![
+            Field::new("oven", pose(self.oven)),
+            Field::new("door angle", Value::Angle(self.door_angle)),
+            Field::new("door", pose(self.door)),
+            Field::new("handle", Value::Point(self.handle)),
+            // The tray's front edge is its −x one, toward the oven's mouth: no symmetry counted.
+            Field::new("tray", self.tray.value(pose)),
+        ]
+    }
+}
+
+/// The expert: the right opens the door and presses it flat, then the left takes the tray out (the module's
+/// documentation).
+pub struct TakeTrayOutOfOvenExpert {
+    /// The tray's half extents (MJCF).
+    tray_half: [f64; 3],
+    /// Poses kept from the keypose that set them: where the right pressed last (it retreats up from there),
+    /// where the left took the tray (the pull and lift are offsets from it).
+    pressed: Option<Pose>,
+    taken: Option<Pose>,
+}
+
+impl TakeTrayOutOfOvenExpert {
+    pub fn new(m: &ModelInfo) -> Result<TakeTrayOutOfOvenExpert> {
+        Ok(TakeTrayOutOfOvenExpert {
+            tray_half: m.geom_size_of("tray")?,
+            pressed: None,
+            taken: None,
+        })
+    }
+}
 
 struct TakeTrayOutOfOven {
     oven_joint: usize,
@@ -163,48 +210,12 @@ struct TakeTrayOutOfOven {
     success_geom: usize,
     /// Left then right.
     arms: [ArmIds; 2],
-    /// Poses kept from the keypose that set them: where the right pressed last (it retreats up from there),
-    /// where the left took the tray (the pull and lift are offsets from it).
-    pressed: Option<Pose>,
-    taken: Option<Pose>,
-    /// The perception policy's models (the oven's walls, its door on its hinge with the handle, the tray;
-    /// from the MJCF) and its last estimates.
-    oven_geoms: Vec<usize>,
-    oven_shape: Shape,
-    door_geoms: Vec<usize>,
-    door_shape: Shape,
-    door_hinge: Jointed,
-    handle_in_door: nalgebra::Isometry3<f64>,
-    tray_shape: Shape,
-    seen_oven: Option<nalgebra::Isometry3<f64>>,
-    seen_angle: Option<f64>,
-    seen_tray: Option<nalgebra::Isometry3<f64>>,
+    expert: TakeTrayOutOfOvenExpert,
+    robot: Robot,
 }
 
-/// Fewer points than these of the oven, its door or the tray and the perception policy says it cannot see
-/// them; at most `POINTS_PER_PART` of each of the oven's walls are fitted (`Seen::points_balanced`).
-const MIN_OVEN_POINTS: usize = 100;
-const MIN_DOOR_POINTS: usize = 40;
-const MIN_TRAY_POINTS: usize = 40;
-const POINTS_PER_PART: usize = 100;
-/// The door's hinge is scanned every 0.75° of its 90° before the golden-section refinement.
-const HINGE_SAMPLES: usize = 121;
-
 fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
-    let oven_geoms = visible_geoms(m, m.id(ObjKind::Body, "oven")?, &[]);
-    let door_body = m.id(ObjKind::Body, "oven_door")?;
-    let door_geoms = visible_geoms(m, door_body, &[]);
     Ok(Box::new(TakeTrayOutOfOven {
-        oven_shape: Shape::of_geoms(m, &oven_geoms)?,
-        oven_geoms,
-        door_shape: Shape::of_geoms(m, &door_geoms)?,
-        door_geoms,
-        door_hinge: Jointed::of_body(m, door_body)?,
-        handle_in_door: site_in_body(m, m.id(ObjKind::Site, "oven_handle_grasp")?),
-        tray_shape: Shape::of_geoms(m, &[m.id(ObjKind::Geom, "tray")?])?,
-        seen_oven: None,
-        seen_angle: None,
-        seen_tray: None,
         oven_joint: m.id(ObjKind::Joint, "oven_joint")?,
         oven_body: m.id(ObjKind::Body, "oven")?,
         door_body: m.id(ObjKind::Body, "oven_door")?,
@@ -216,8 +227,8 @@ fn build(m: &ModelInfo, robot: &Robot) -> Result<Box<dyn Task>> {
         tray_half: m.geom_size_of("tray")?,
         success_geom: m.id(ObjKind::Geom, "success")?,
         arms: robot.arms.clone(),
-        pressed: None,
-        taken: None,
+        expert: TakeTrayOutOfOvenExpert::new(m)?,
+        robot: robot.clone(),
     }))
 }
 
@@ -226,12 +237,38 @@ fn rot_of(q: [f64; 4]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
 }
 
-/// The tray's place on the rack in the oven's frame [TTM tray: (0.3173, −0.0625, 0.2955)].
-const TRAY_IN_OVEN: [f64; 3] = [0.3173, -0.0625, 0.2955];
-/// The handle grasp in the oven's frame with the door closed (the MJCF's site), for the placement's check.
-const HANDLE_IN_OVEN: [f64; 3] = [0.1226, -0.1570, 0.394];
+/// A body's pose in true state (its frame's position and orientation, as the expert read them before).
+fn body_pose(s: &SimState, body: usize) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(s.xpos[body])),
+        rot_of(s.xquat[body]),
+    )
+}
+
+/// The arms' tool frames in true state exactly as `ArmIds::tip_pos` and `tip_quat` give them (the oracle's
+/// proprioception): `Arms::from_state` re-normalises the quaternion, which moves its last bits and with them
+/// the oracle's records.
+fn arms_of(s: &SimState, robot: &Robot) -> Arms {
+    Arms {
+        tips: robot
+            .arms
+            .each_ref()
+            .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
+    }
+}
 
 impl TakeTrayOutOfOven {
+    /// The oracle's reading of the expert's inputs.
+    fn read(&self, s: &SimState) -> Inputs {
+        Inputs {
+            oven: body_pose(s, self.oven_body),
+            door_angle: s.qpos[self.door_qpos],
+            door: body_pose(s, self.door_body),
+            handle: Vector3::from(s.site_xpos[self.handle_site]),
+            tray: Estimate::Known(body_pose(s, self.tray_body)),
+        }
+    }
+
     /// RLBench's success: the tray out of the rack's `success` box, neither gripper holding it.
     fn success(&self) -> All {
         let [right_released, left_released] = NothingGrasped::both(&self.arms, vec![self.tray_geoms.clone()]);
@@ -241,20 +278,20 @@ impl TakeTrayOutOfOven {
             left_released,
         ])
     }
+}
 
+impl TakeTrayOutOfOvenExpert {
     /// The right's grasp of the handle with the door at `angle` (RLBench's: 90° closed): the tcp just past
     /// the bar, approaching into the door's outer face, fingers opening across the bar (along the door's
     /// height). From the door as it is now, turned about the hinge by the difference.
-    fn handle_pose(&self, s: &SimState, angle: f64) -> Pose {
-        let door = rot_of(s.xquat[self.door_body]);
-        let hinge = Vector3::from(s.xpos[self.door_body]);
+    fn handle_pose(inp: &Inputs, angle: f64) -> Pose {
+        let door = inp.door.rotation;
+        let hinge = inp.door.translation.vector;
         let axis = door * Vector3::y();
-        let turn = UnitQuaternion::from_axis_angle(
-            &nalgebra::Unit::new_normalize(axis),
-            angle - s.qpos[self.door_qpos],
-        );
+        let turn =
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle - inp.door_angle);
         let rot = turn * door;
-        let handle = hinge + turn * (Vector3::from(s.site_xpos[self.handle_site]) - hinge);
+        let handle = hinge + turn * (inp.handle - hinge);
         let approach = rot * Vector3::x();
         (
             handle + approach * HANDLE_TCP_PAST,
@@ -265,14 +302,12 @@ impl TakeTrayOutOfOven {
     /// The right's press on the door's inner face `PUSH_ALONG` from the hinge with the door at `angle`: the
     /// tcp above that point of the face by `FINGERTIP_PAST_TCP` + `gap`, pointing straight down, fingers
     /// opening along the hinge (a closed gripper presses with its fingertips).
-    fn press_pose(&self, s: &SimState, angle: f64, gap: f64) -> Pose {
-        let door = rot_of(s.xquat[self.door_body]);
-        let hinge = Vector3::from(s.xpos[self.door_body]);
+    fn press_pose(inp: &Inputs, angle: f64, gap: f64) -> Pose {
+        let door = inp.door.rotation;
+        let hinge = inp.door.translation.vector;
         let axis = door * Vector3::y();
-        let turn = UnitQuaternion::from_axis_angle(
-            &nalgebra::Unit::new_normalize(axis),
-            angle - s.qpos[self.door_qpos],
-        );
+        let turn =
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle - inp.door_angle);
         let rot = turn * door;
         let face = hinge + rot * Vector3::new(DOOR_HALF_THICKNESS, 0.0, PUSH_ALONG);
         (
@@ -285,11 +320,11 @@ impl TakeTrayOutOfOven {
     /// the edge, fingers opening vertically (across the tray), approaching along the oven's depth turned
     /// toward the left's own line of reach (its base to the edge) by at most `MAX_TRAY_TURN`: straight in,
     /// the left's elbow rides over the oven's top when the oven faces away from it.
-    fn tray_pose(&self, s: &SimState) -> Pose {
-        let tray = rot_of(s.xquat[self.tray_body]);
+    fn tray_pose(&self, tray_pose: &Isometry3<f64>) -> Pose {
+        let tray = tray_pose.rotation;
         let inward = tray * Vector3::x();
         let inward = Vector3::new(inward.x, inward.y, 0.0).normalize();
-        let edge = Vector3::from(s.xpos[self.tray_body]) - inward * self.tray_half[0];
+        let edge = tray_pose.translation.vector - inward * self.tray_half[0];
         let reach = Vector3::new(edge.x - ARM_BASES[0][0], edge.y - ARM_BASES[0][1], 0.0).normalize();
         let angle = inward
             .cross(&reach)
@@ -303,33 +338,25 @@ impl TakeTrayOutOfOven {
         )
     }
 
-    fn oven_frame(&self, s: &SimState) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        (
-            Vector3::from(s.xpos[self.oven_body]),
-            rot_of(s.xquat[self.oven_body]),
-        )
-    }
-
-    fn right(&mut self, s: &SimState, step: u32) -> ArmKeypose {
-        let arm = self.arms[1].clone();
-        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
-        let here = (arm.tip_pos(s), arm.tip_quat(s));
-        let angle = s.qpos[self.door_qpos];
+    fn right(&mut self, inp: &Inputs, arms: &Arms, step: u32) -> ArmKeypose {
+        let now = arms.tips[1];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &now.rotation), open);
+        let here = (now.translation.vector, now.rotation);
+        let angle = inp.door_angle;
         let back = |(p, r): Pose, d: f64| (p - (r * Vector3::z()) * d, r);
-        let (_, oven) = self.oven_frame(s);
+        let oven = inp.oven.rotation;
         let out = -(oven * Vector3::x());
         // The door's top edge as it is now (its middle), and the pointing-down orientation of the press.
-        let edge = Vector3::from(s.xpos[self.door_body])
-            + rot_of(s.xquat[self.door_body]) * Vector3::z() * DOOR_HEIGHT;
-        let down = self.press_pose(s, angle, 0.0).1;
+        let edge = inp.door.translation.vector + inp.door.rotation * Vector3::z() * DOOR_HEIGHT;
+        let down = Self::press_pose(inp, angle, 0.0).1;
         match step {
-            0 => kp(back(self.handle_pose(s, angle), STANDOFF), true),
-            R_GRASP => kp(self.handle_pose(s, angle), false),
+            0 => kp(back(Self::handle_pose(inp, angle), STANDOFF), true),
+            R_GRASP => kp(Self::handle_pose(inp, angle), false),
             k if k <= R_SWING_END => {
                 // An equal share of what is left of the swing, from where the door is now; the last lets go.
                 let remaining = (R_SWING_END + 1 - k) as f64;
                 kp(
-                    self.handle_pose(s, angle + (RELEASE_ANGLE - angle) / remaining),
+                    Self::handle_pose(inp, angle + (RELEASE_ANGLE - angle) / remaining),
                     k == R_SWING_END,
                 )
             }
@@ -350,16 +377,16 @@ impl TakeTrayOutOfOven {
                 // orientation only, and from here its IK reaches only this one (measured: the oracle's IK
                 // choice
                 // was this half turn in all 100 episodes of seed 9797, the nearer one in none).
-                let turned = half_turn(&nearest_half_turn(&down, &arm.tip_quat(s)));
+                let turned = half_turn(&nearest_half_turn(&down, &now.rotation));
                 keypose(
                     edge + sideways + out * OVER_EDGE_OUT + Vector3::z() * OVER_EDGE,
                     &turned,
                     false,
                 )
             }
-            R_ABOVE_DOOR => kp(self.press_pose(s, angle, PUSH_ABOVE), false),
+            R_ABOVE_DOOR => kp(Self::press_pose(inp, angle, PUSH_ABOVE), false),
             k if k < R_RETREAT => {
-                let pose = self.press_pose(s, PUSH_ANGLES[(k - R_PRESS_START) as usize].min(angle), 0.0);
+                let pose = Self::press_pose(inp, PUSH_ANGLES[(k - R_PRESS_START) as usize].min(angle), 0.0);
                 self.pressed = Some(pose);
                 kp(pose, false)
             }
@@ -372,22 +399,23 @@ impl TakeTrayOutOfOven {
         }
     }
 
-    fn left(&mut self, s: &SimState, step: u32) -> Option<ArmKeypose> {
-        let arm = &self.arms[0];
-        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &arm.tip_quat(s)), open);
-        let here = (arm.tip_pos(s), arm.tip_quat(s));
-        let (origin, oven) = self.oven_frame(s);
+    fn left(&mut self, inp: &Inputs, arms: &Arms, step: u32) -> Result<Option<ArmKeypose>, Unknown> {
+        let now = arms.tips[0];
+        let kp = |(p, r): Pose, open: bool| keypose(p, &nearest_half_turn(&r, &now.rotation), open);
+        let here = (now.translation.vector, now.rotation);
+        let (origin, oven) = (inp.oven.translation.vector, inp.oven.rotation);
         let back = |(p, r): Pose, d: f64| (p - (r * Vector3::z()) * d, r);
         let taken = |this: &Self| this.taken.unwrap_or(here);
-        Some(match step {
+        let tray = || inp.tray.need("the tray");
+        Ok(Some(match step {
             k if k < L_ABOVE => kp(here, true),
             L_ABOVE => {
-                let (p, r) = back(self.tray_pose(s), STANDOFF);
+                let (p, r) = back(self.tray_pose(tray()?), STANDOFF);
                 kp((p + Vector3::z() * 0.12, r), true)
             }
-            L_PRE => kp(back(self.tray_pose(s), STANDOFF), true),
+            L_PRE => kp(back(self.tray_pose(tray()?), STANDOFF), true),
             L_GRASP => {
-                let pose = self.tray_pose(s);
+                let pose = self.tray_pose(tray()?);
                 self.taken = Some(pose);
                 kp(pose, false)
             }
@@ -416,10 +444,30 @@ impl TakeTrayOutOfOven {
                 kp((Vector3::new(over.x, over.y, origin.z + CARRY_Z), r), false)
             }
             L_RELEASE => kp(here, true),
-            _ => return None,
-        })
+            _ => return Ok(None),
+        }))
     }
+}
 
+impl Expert for TakeTrayOutOfOvenExpert {
+    type Inputs = Inputs;
+    fn reset(&mut self) {
+        self.pressed = None;
+        self.taken = None;
+    }
+    /// PerAct2's demonstration, zipped: the right opens the door (pre-handle, grasp, swing along the door's
+    /// arc, let go, then presses it flat) while the left waits; then the left takes the tray out and lays it
+    /// on the stove. Every target comes from the door's angle and the tray's pose of the moment.
+    fn keypose(&mut self, inputs: &Inputs, arms: &Arms, step: u32) -> Result<Option<Action>, Unknown> {
+        let Some(left) = self.left(inputs, arms, step)? else {
+            return Ok(None);
+        };
+        let right = self.right(inputs, arms, step);
+        Ok(Some(Action { left, right }))
+    }
+}
+
+impl TakeTrayOutOfOven {
     /// Whether a placement of the oven's frame is one the arms can work: the footprint clear of both bases
     /// and
     /// on the table, the handle in the right's comfortable reach and the tray's edge in the left's.
@@ -499,8 +547,7 @@ impl Task for TakeTrayOutOfOven {
         };
         scene.place_free(self.oven_joint, root, &rot)?;
         scene.place_free(self.tray_joint, root + rot * Vector3::from(TRAY_IN_OVEN), &rot)?;
-        self.pressed = None;
-        self.taken = None;
+        self.expert.reset();
         let instruction = choose_instruction(rng, &INSTRUCTIONS.map(String::from));
         Ok(Episode {
             variation: 0,
@@ -509,117 +556,12 @@ impl Task for TakeTrayOutOfOven {
         })
     }
 
-    /// `setup` clears where the right pressed and where the left took the tray (the expert sets them); so
-    /// does the perception policy's episode start, which also forgets the oven, its door and the tray.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        self.pressed = None;
-        self.taken = None;
-        self.seen_oven = None;
-        self.seen_angle = None;
-        self.seen_tray = None;
-        Ok(())
+    fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
+        let inputs = self.read(state);
+        oracle_keypose(&mut self.expert, &inputs, &arms_of(state, &self.robot), step)
     }
 
-    /// The expert reads the oven's pose, the door's angle, pose and handle (the right's part and the left's
-    /// carry), and the tray's pose at the left's approach and grasp (keyposes `L_ABOVE`..=`L_GRASP`; the
-    /// pull and carry are offsets from the grasp it fixed). The oven's walls are fitted upright (as a solid
-    /// hull first, then its walls: `fit_walled`, on points taken evenly from each wall) from three starting
-    /// yaws over its placements, and kept while its points still lie on it, or where the arms hide it; the
-    /// door's angle is the value of its hinge (the model's axis in the oven's frame) that best poses the
-    /// plate and handle on their points (`fit_joint`), the last angle standing where they do not fix it (at
-    /// the start the model's: closed). The tray's box is fitted upright over its half-turn symmetry, the
-    /// frame whose +x points into the oven taken (the expert's front edge is its −x one); a tray no camera
-    /// shows is where it was last seen, else on the rack where the model places it in the oven's frame.
-    fn perceive(&mut self, seen: &Seen<'_>, step: u32, belief: &mut SimState) -> Result<()> {
-        let pts = seen.points_balanced(&self.oven_geoms, POINTS_PER_PART);
-        let oven = match self.seen_oven {
-            Some(last) if pts.len() < MIN_OVEN_POINTS || rms_on(&self.oven_shape, &pts, &last) < STILL => {
-                last
-            }
-            _ => {
-                enough_points(&pts, MIN_OVEN_POINTS, "the oven")?;
-                let mid = ROOT_YAW + YAW_OFFSET;
-                let inits = offset_upright_inits(
-                    &self.oven_shape,
-                    &pts,
-                    crate::geometry::TASK_ROOT_Z,
-                    &[mid - MAX_YAW, mid, mid + MAX_YAW],
-                );
-                fit_walled(&self.oven_shape, &pts, &inits, Dof::Upright)
-                    .expect("three starts")
-                    .pose
-            }
-        };
-        self.seen_oven = Some(oven);
-        set_body_pose(belief, self.oven_body, &oven);
-        let sightings = seen.sightings(&self.door_geoms);
-        let prior = self.seen_angle.unwrap_or(self.door_hinge.reference());
-        let angle = if sightings.len() >= MIN_DOOR_POINTS {
-            fit_joint(
-                &self.door_shape,
-                &sightings,
-                &|q| oven * self.door_hinge.in_parent(q),
-                self.door_hinge.range,
-                HINGE_SAMPLES,
-                prior,
-            )
-            .0
-        } else {
-            self.seen_angle.ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{} points of the oven's door (at least {MIN_DOOR_POINTS} needed)",
-                    sightings.len()
-                )
-            })?
-        };
-        self.seen_angle = Some(angle);
-        let door = oven * self.door_hinge.in_parent(angle);
-        belief.qpos[self.door_qpos] = angle;
-        set_body_pose(belief, self.door_body, &door);
-        set_site_pose(belief, self.handle_site, &(door * self.handle_in_door));
-        if (L_ABOVE..=L_GRASP).contains(&step) {
-            // A tray no camera shows (inside the oven, the left's wrist camera not yet looking in) is where
-            // it
-            // was last seen, else where the model places it on the rack (its place in the oven's frame, the
-            // task's layout, as a closed drawer's or door's reference).
-            let pts = seen.points(&self.tray_geoms);
-            let placed =
-                || oven * nalgebra::Isometry3::translation(TRAY_IN_OVEN[0], TRAY_IN_OVEN[1], TRAY_IN_OVEN[2]);
-            if self.seen_tray.is_none() {
-                self.seen_tray = Some(placed());
-            }
-            let mut tray = if pts.len() >= MIN_TRAY_POINTS {
-                let z = oven.translation.vector.z + TRAY_IN_OVEN[2];
-                let inits = upright_inits(&pts, Some(z), std::f64::consts::PI, 4);
-                // A tray seen only along its front edge (the wrist camera's first look in) fits about as
-                // well slid anywhere its box still covers those points; the fit from its last pose (or
-                // the rack's place) is taken unless another fits clearly better.
-                let best = fit_best(&self.tray_shape, &pts, &inits, Dof::Upright).expect("four starts");
-                match self
-                    .seen_tray
-                    .map(|last| fit_shape(&self.tray_shape, &pts, last, Dof::Upright))
-                {
-                    Some(near) if near.rms <= best.rms + PRIOR_SLACK => near.pose,
-                    _ => best.pose,
-                }
-            } else {
-                self.seen_tray.unwrap_or_else(placed)
-            };
-            if (tray.rotation * Vector3::x()).dot(&(oven.rotation * Vector3::x())) < 0.0 {
-                tray = turned(&tray, std::f64::consts::PI);
-            }
-            self.seen_tray = Some(tray);
-            set_body_pose(belief, self.tray_body, &tray);
-        }
-        Ok(())
-    }
-
-    /// PerAct2's demonstration, zipped: the right opens the door (pre-handle, grasp, swing along the door's
-    /// arc, let go, then presses it flat) while the left waits; then the left takes the tray out and lays it
-    /// on the stove. Every target comes from the door's angle and the tray's pose of the moment.
-    fn expert(&mut self, s: &SimState, step: u32) -> Option<Action> {
-        let left = self.left(s, step)?;
-        let right = self.right(s, step);
-        Some(Action { left, right })
+    fn expert_fields(&self, state: &SimState) -> Vec<Field> {
+        self.read(state).fields()
     }
 }

@@ -108,6 +108,18 @@ pub fn perceiver(spec: &TaskSpec, m: &ModelInfo, _robot: &Robot) -> anyhow::Resu
             tasks::push_box::BoxAndTarget::new(m)?,
             t::push_box::PushBoxExpert::new(m)?,
         ),
+        "put_bottle_in_fridge" => paired(
+            tasks::put_bottle_in_fridge::FridgeDoorBottle::new(m)?,
+            t::put_bottle_in_fridge::PutBottleInFridgeExpert::new(m)?,
+        ),
+        "put_item_in_drawer" => paired(
+            tasks::put_item_in_drawer::ChestDrawerItem::new(m)?,
+            t::put_item_in_drawer::PutItemInDrawerExpert::new(m)?,
+        ),
+        "take_tray_out_of_oven" => paired(
+            tasks::take_tray_out_of_oven::OvenDoorTray::new(m)?,
+            t::take_tray_out_of_oven::TakeTrayOutOfOvenExpert::new(m)?,
+        ),
         other => anyhow::bail!("task {other} has no estimator"),
     })
 }

@@ -197,3 +197,34 @@ pub fn perception_succeeds(task: &str, eps: std::ops::Range<u64>) {
 pub fn at(p: Vector3<f64>) -> Isometry3<f64> {
     Isometry3::translation(p.x, p.y, p.z)
 }
+
+/// `estimates_follow_the_expert` with tolerances that depend on the keypose: `loosen_at(step)` overrides a
+/// field's position or angle tolerance by name at keypose `step` (a field whose estimate is looser at some
+/// keyposes only, where the expert does not read it or where it stands on memory; the test says why). Every
+/// field is still compared at every keypose, and an `Unknown` still fails.
+pub fn estimates_follow_the_expert_loosened_at(
+    task: &str,
+    eps: std::ops::Range<u64>,
+    loosen_at: &dyn Fn(u32) -> Vec<(&'static str, f64)>,
+) {
+    let (mut r, mut p) = perceiving(task);
+    for ep in eps {
+        let (variation, instruction) = r.setup_drawn(ep);
+        let mut history = [r.exec.robot.arm_states(&r.state()); 3];
+        for step in 0..MAX_KEYPOSES {
+            let truth = r.state();
+            let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
+            let what = format!("{task} episode {ep} step {step}");
+            let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert_fields_match(&fields, &r.task.expert_fields(&truth), &loosen_at(step), &what);
+            let Some(expert) = r.expert(&truth, step) else {
+                break;
+            };
+            let done = r.execute(&expert).1;
+            history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
+            if done {
+                break;
+            }
+        }
+    }
+}

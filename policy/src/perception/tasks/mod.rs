@@ -6,3 +6,6 @@
 
 pub mod lift_ball;
 pub mod push_box;
+pub mod put_bottle_in_fridge;
+pub mod put_item_in_drawer;
+pub mod take_tray_out_of_oven;
