@@ -13,5 +13,8 @@ pub mod lift_tray;
 pub mod pick_laptop;
 pub mod pick_plate;
 pub mod push_box;
+pub mod put_bottle_in_fridge;
+pub mod put_item_in_drawer;
 pub mod straighten_rope;
 pub mod sweep_to_dustpan;
+pub mod take_tray_out_of_oven;
