@@ -80,7 +80,7 @@ pub struct ModelInfo {
     pub geom_size: Vec<[f64; 3]>,
     /// MuJoCo's `mjtGeom` of each geom (`GEOM_SPHERE`, `GEOM_CAPSULE`, `GEOM_CYLINDER`, `GEOM_BOX`, ...) and
     /// its pose in its body's frame (position; quaternion w,x,y,z): the shapes a camera policy may know
-    /// as CAD models (`tasks::perceive` fits them to point clouds).
+    /// as CAD models (`policy::perception` fits them to point clouds).
     pub geom_type: Vec<i64>,
     pub geom_pos: Vec<[f64; 3]>,
     pub geom_quat: Vec<[f64; 4]>,
@@ -89,7 +89,7 @@ pub struct ModelInfo {
     /// Each body's frame in its parent's at the model's reference configuration (position; quaternion
     /// w,x,y,z), each joint's anchor and axis in its body's frame and the reference joint positions
     /// (`qpos0`, a hinge's `ref`), each site's frame in its body's: the static kinematics a camera policy may
-    /// know from the MJCF (`tasks::perceive` places an articulated part from its estimated joint value).
+    /// know from the MJCF (`policy::perception::joints` places an articulated part from its estimated joint value).
     pub body_pos: Vec<[f64; 3]>,
     pub body_quat: Vec<[f64; 4]>,
     pub jnt_pos: Vec<[f64; 3]>,

@@ -15,7 +15,7 @@
 
 use contract::{Action, ArmState};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use robot::Robot;
+use robot::{ArmIds, Robot};
 use scenes::SimState;
 
 /// The arms' proprioception at a keypose: each tool frame (RLBench's tip), `[left, right]`.
@@ -38,15 +38,19 @@ impl Arms {
         }
     }
 
-    /// From true state (the oracle): the tool frames the robot's proprioception reports
-    /// (`Robot::arm_states`), taken before they are written out as numbers. `from_proprio` re-normalises
-    /// the quaternion it reads, which moves its last bits; the oracle's expert must see exactly the
-    /// orientation the task's expert read from state before (an arm held where it is, an orientation's
-    /// nearest half turn), or its records would change.
+    /// From true state (the oracle): `from_arms` with the robot's arms.
     pub fn from_state(state: &SimState, robot: &Robot) -> Arms {
+        Arms::from_arms(state, &robot.arms)
+    }
+
+    /// From true state: each arm's tip site's frame exactly as the kinematics has it, the tool frame the
+    /// proprioception reports (`Robot::arm_states`) before it is written out as numbers. Not through
+    /// `from_proprio`, which re-normalises the quaternion it reads: that moves its last bits, and the
+    /// oracle's expert must see exactly the orientation the experts read from state before (an arm held
+    /// where it is, an orientation's nearest half turn), or its records would change.
+    pub fn from_arms(state: &SimState, arms: &[ArmIds; 2]) -> Arms {
         Arms {
-            tips: robot
-                .arms
+            tips: arms
                 .each_ref()
                 .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(state)), a.tip_quat(state))),
         }

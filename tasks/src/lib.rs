@@ -12,7 +12,6 @@ pub mod handover_item;
 pub mod handover_item_easy;
 pub mod lift_ball;
 pub mod lift_tray;
-pub mod perceive;
 pub mod pick_laptop;
 pub mod pick_plate;
 pub mod push_box;
@@ -25,7 +24,6 @@ pub mod take_tray_out_of_oven;
 use anyhow::Result;
 use conditions::Condition;
 use contract::Action;
-use perceive::Seen;
 use rand_chacha::ChaCha8Rng;
 use robot::Robot;
 use scenes::{ModelInfo, SceneWriter, SimState};
@@ -46,32 +44,18 @@ pub trait Task: Send {
     /// state through `scene`; the harness recomputes derived state (mj_forward) afterwards.
     fn setup(&mut self, scene: &mut SceneWriter<'_>, rng: &mut ChaCha8Rng, variation: u32)
         -> Result<Episode>;
-    /// The expert's keypose for step `step` of the current episode, from true simulator state; None when
-    /// the expert's plan is complete.
+    /// The oracle: the expert's keypose for step `step` of the current episode, its inputs read from true
+    /// simulator state (`expert`: the task's `Inputs` and its expert); None when the expert's plan is
+    /// complete.
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action>;
     /// The oracle's reading of what the expert reads (the task's `Inputs`) from `state`, field by field:
     /// what the perception policy's estimates are compared with.
-    fn expert_fields(&self, _state: &SimState) -> Vec<expert::Field> {
-        Vec::new()
-    }
+    fn expert_fields(&self, state: &SimState) -> Vec<expert::Field>;
     /// The stages of the current episode's staged score (MV-Actor's Table 2), in order, each a named
     /// condition; the last one is the task's success. Called right after `setup`. The default declares none:
     /// the success condition is then the only stage (score 0 or 1).
     fn stages(&self) -> Vec<Stage> {
         Vec::new()
-    }
-    /// Starts an episode seen only through the cameras (the `perception` policy's task instance, whose
-    /// `setup` never runs): re-derives from the first views, the variation and the instruction whatever
-    /// `setup` caches for the expert, and clears what the estimator remembers. The default: this task has
-    /// no estimator.
-    fn perceive_episode(&mut self, _seen: &Seen<'_>) -> Result<()> {
-        anyhow::bail!("this task has no estimator")
-    }
-    /// Fills `belief` (`Seen::belief`: NaN except the arms) with what the expert reads at keypose `step`,
-    /// estimated from `seen` alone (never from simulator state); an error says what could not be seen. The
-    /// default: this task has no estimator.
-    fn perceive(&mut self, _seen: &Seen<'_>, _step: u32, _belief: &mut SimState) -> Result<()> {
-        anyhow::bail!("this task has no estimator")
     }
 }
 

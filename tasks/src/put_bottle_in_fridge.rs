@@ -219,18 +219,6 @@ fn body_rot(s: &SimState, body: usize) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
 }
 
-/// The arms' tool frames in true state exactly as `ArmIds::tip_pos` and `tip_quat` give them (the oracle's
-/// proprioception): `Arms::from_state` re-normalises the quaternion, which moves its last bits and with them
-/// the oracle's records.
-fn arms_of(s: &SimState, robot: &Robot) -> Arms {
-    Arms {
-        tips: robot
-            .arms
-            .each_ref()
-            .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
-    }
-}
-
 impl PutBottleInFridge {
     /// The oracle's reading of the expert's inputs.
     fn read(&self, s: &SimState) -> Inputs {
@@ -460,7 +448,12 @@ impl Task for PutBottleInFridge {
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
         let inputs = self.read(state);
-        oracle_keypose(&mut self.expert, &inputs, &arms_of(state, &self.robot), step)
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
     }
 
     fn expert_fields(&self, state: &SimState) -> Vec<Field> {

@@ -238,18 +238,6 @@ fn site_frame(s: &SimState, site: usize) -> (Vector3<f64>, Matrix3<f64>) {
     )
 }
 
-/// The arms' tool frames in true state exactly as `ArmIds::tip_pos` and `tip_quat` give them (the oracle's
-/// proprioception): `Arms::from_state` re-normalises the quaternion, which moves its last bits and with them
-/// the oracle's records.
-fn arms_of(s: &SimState, robot: &Robot) -> Arms {
-    Arms {
-        tips: robot
-            .arms
-            .each_ref()
-            .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
-    }
-}
-
 /// Distance from a shoulder to the wrist of a tcp pose (the reach measure of lift_tray).
 fn wrist_reach(shoulder: &Vector3<f64>, tcp: &Vector3<f64>, rot: &UnitQuaternion<f64>) -> f64 {
     (tcp - (rot * Vector3::z()) * WRIST_BEHIND_TCP - shoulder).norm()
@@ -555,7 +543,12 @@ impl Task for PutItemInDrawer {
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
         let inputs = self.read(state);
-        oracle_keypose(&mut self.expert, &inputs, &arms_of(state, &self.robot), step)
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
     }
 
     fn expert_fields(&self, state: &SimState) -> Vec<Field> {

@@ -272,18 +272,6 @@ impl SweepToDustpan {
             .collect()
     }
 
-    /// The arms' tool poses as the kinematics has them (each tip site's frame). Not `Arms::from_state`:
-    /// that passes them through the proprioception's quaternion, renormalised, which moves the left's hold
-    /// on the broom (`tip_for_head`) by an ulp and the oracle's keyposes with it.
-    fn tips(&self, s: &SimState) -> Arms {
-        Arms {
-            tips: self
-                .arms
-                .each_ref()
-                .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
-        }
-    }
-
     /// The oracle's reading of the expert's inputs.
     fn read(&self, s: &SimState) -> Inputs {
         Inputs {
@@ -368,7 +356,7 @@ impl Task for SweepToDustpan {
     }
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
-        let (inputs, arms) = (self.read(state), self.tips(state));
+        let (inputs, arms) = (self.read(state), Arms::from_arms(state, &self.arms));
         oracle_keypose(&mut self.expert, &inputs, &arms, step)
     }
 

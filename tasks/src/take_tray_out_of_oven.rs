@@ -245,18 +245,6 @@ fn body_pose(s: &SimState, body: usize) -> Isometry3<f64> {
     )
 }
 
-/// The arms' tool frames in true state exactly as `ArmIds::tip_pos` and `tip_quat` give them (the oracle's
-/// proprioception): `Arms::from_state` re-normalises the quaternion, which moves its last bits and with them
-/// the oracle's records.
-fn arms_of(s: &SimState, robot: &Robot) -> Arms {
-    Arms {
-        tips: robot
-            .arms
-            .each_ref()
-            .map(|a| Isometry3::from_parts(Translation3::from(a.tip_pos(s)), a.tip_quat(s))),
-    }
-}
-
 impl TakeTrayOutOfOven {
     /// The oracle's reading of the expert's inputs.
     fn read(&self, s: &SimState) -> Inputs {
@@ -558,7 +546,12 @@ impl Task for TakeTrayOutOfOven {
 
     fn expert(&mut self, state: &SimState, step: u32) -> Option<Action> {
         let inputs = self.read(state);
-        oracle_keypose(&mut self.expert, &inputs, &arms_of(state, &self.robot), step)
+        oracle_keypose(
+            &mut self.expert,
+            &inputs,
+            &Arms::from_state(state, &self.robot),
+            step,
+        )
     }
 
     fn expert_fields(&self, state: &SimState) -> Vec<Field> {
