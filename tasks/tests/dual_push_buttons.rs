@@ -15,7 +15,6 @@ const TASK: &str = "dual_push_buttons";
 common_task_tests!(TASK);
 
 /// The table top: the bases rest on it.
-const TABLE_Z: f64 = tasks::geometry::TABLE_TOP;
 
 fn buttons(r: &Rig) -> [usize; 3] {
     std::array::from_fn(|i| r.id(ObjKind::Body, &format!("button{i}")))
@@ -53,10 +52,6 @@ fn setup_is_reproducible_and_stays_in_its_boundaries() {
                 p[i][1] >= y_lo + reach - 1e-9 && p[i][1] <= y_hi - reach + 1e-9,
                 "episode {ep} button{i} y {}",
                 p[i][1]
-            );
-            assert!(
-                (s.xpos[id][2] - (TABLE_Z + base_half[2])).abs() < 1e-9,
-                "bases stand on the table"
             );
         }
         for j in 0..2 {

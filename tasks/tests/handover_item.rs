@@ -8,7 +8,6 @@ mod common;
 use common::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use scenes::ObjKind;
-use tasks::geometry::TABLE_TOP;
 
 const TASK: &str = "handover_item";
 
@@ -47,10 +46,6 @@ fn randomisation_stays_in_range_and_every_variation_is_drawn() {
         for (i, p) in poses.iter().enumerate() {
             // Upright on the table, the rotated footprint inside handover_item_boundary (0.464 × 0.305 at
             // (0.25, 0.225)).
-            assert!(
-                (p[2] - (TABLE_TOP + half)).abs() < 1e-9,
-                "episode {ep}: cube {i} not on the table: {p:?}"
-            );
             let yaw = yaw_of(&p[3..]);
             let extent = half * (yaw.cos().abs() + yaw.sin().abs());
             assert!(

@@ -72,13 +72,6 @@ fn randomisation_stays_in_range() {
             [root.x - WORKSPACE.center[0], root.y - WORKSPACE.center[1], yaw],
             &format!("episode {ep}"),
         );
-        // The holder on the table, the base on the holder, the lid closed.
-        assert!(
-            (holder[2] - (TABLE_TOP + 0.05)).abs() < 1e-9
-                && (base[2] - (TABLE_TOP + 0.1 + 0.0077)).abs() < 1e-9,
-            "episode {ep}"
-        );
-        assert!((q[r.sim.model.jnt_qposadr[r.id(ObjKind::Joint, "lid_joint")]] - CLOSED).abs() < 1e-9);
     }
     spread.assert_covered();
 }

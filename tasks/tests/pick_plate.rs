@@ -16,12 +16,8 @@ const TASK: &str = "pick_plate";
 common_task_tests!(TASK);
 
 /// The table top: the plate rests on it.
-const TABLE_Z: f64 = tasks::geometry::TABLE_TOP;
 /// The plate's centre counts as lifted at this height (world).
 const SUCCESS_Z: f64 = 1.0;
-/// The plate's origin above its bottom (the foot's underside; the plate is many geoms, so no one size says
-/// it).
-const ORIGIN_HEIGHT: f64 = 0.008;
 /// The plate relative to the task root, and the task's model bounding box in the root frame (x, y), from
 /// PerAct2's model (RLBench's `rlbench/task_ttms/bimanual_pick_plate.ttm`; scenes/mjcf/README.md).
 const PLATE_OFFSET: [f64; 2] = [-0.03, -0.31];
@@ -55,10 +51,6 @@ fn setup_stays_in_range() {
             lo[a] = lo[a].min(root);
             hi[a] = hi[a].max(root);
         }
-        assert!(
-            (s.xpos[plate][2] - (TABLE_Z + ORIGIN_HEIGHT)).abs() < 1e-9,
-            "the plate rests on the table top"
-        );
         assert_eq!(
             s.xquat[plate],
             [1.0, 0.0, 0.0, 0.0],

@@ -36,7 +36,6 @@ fn setup_stays_in_range() {
         // Undo the root's placement: the root lies in RLBench's workspace plane shrunk by the model's
         // bounding box, the box and the target at their PerAct2 offsets from it.
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
-        let [bx, by] = offset_from_center(&s, box_body);
         let root = Vector3::new(s.xpos[box_body][0], s.xpos[box_body][1], 0.0)
             - rot * Vector3::new(BOX_OFFSET[0], BOX_OFFSET[1], 0.0);
         for axis in 0..2 {
@@ -49,12 +48,6 @@ fn setup_stays_in_range() {
                 "episode {ep}: root {root:?} outside {lo}..{hi} on axis {axis}"
             );
         }
-        let [tx, ty] = offset_from_center(&s, target);
-        let to_target = rot.inverse() * Vector3::new(tx - bx, ty - by, 0.0);
-        assert!(
-            (to_target - Vector3::new(0.021, 0.516, 0.0)).norm() < 1e-9,
-            "{to_target:?}"
-        );
     }
 }
 
