@@ -7,7 +7,7 @@
 //! a centre.
 
 use super::shapes::{parts_centre, Shape};
-use super::view::MAX_FIT_POINTS;
+use super::view::{thin, MAX_FIT_POINTS};
 use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// The degrees of freedom a fit frees. World-frame increments, the rotation about the body's origin.
@@ -47,15 +47,6 @@ pub struct Fit {
     /// Root mean square of the points' distances to the posed shape (metres).
     pub rms: f64,
     pub points: usize,
-}
-
-/// At most `max` of `points`, by an even stride.
-pub fn thin(points: &[Vector3<f64>], max: usize) -> Vec<Vector3<f64>> {
-    if points.len() <= max {
-        return points.to_vec();
-    }
-    let stride = points.len() as f64 / max as f64;
-    (0..max).map(|i| points[(i as f64 * stride) as usize]).collect()
 }
 
 /// Huber threshold of the fits (metres): residuals beyond it count linearly.

@@ -1,7 +1,6 @@
 //! What a camera-only policy sees at one keypose (`Seen`), and the point and colour queries the estimators
 //! make of it.
 
-use super::fit::thin;
 use contract::{ArmState, CameraObservation};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use tasks::expert::Unknown;
@@ -155,4 +154,13 @@ pub fn enough_points(pts: &[Vector3<f64>], min: usize, what: &str) -> Result<(),
         )));
     }
     Ok(())
+}
+
+/// At most `max` of `points`, by an even stride.
+pub fn thin(points: &[Vector3<f64>], max: usize) -> Vec<Vector3<f64>> {
+    if points.len() <= max {
+        return points.to_vec();
+    }
+    let stride = points.len() as f64 / max as f64;
+    (0..max).map(|i| points[(i as f64 * stride) as usize]).collect()
 }
