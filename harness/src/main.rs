@@ -42,6 +42,10 @@ enum Cmd {
     /// Run the expert and write its successful demonstrations as a dataset: 3DFA's PerAct2 zarr (keyframe
     /// rows) or LeRobot v2.1 (dense frames with keyframe flags, images embedded as PNG).
     Collect(cli::collect::CollectArgs),
+    /// Training data for a learned depth repair: expert episodes' views from every camera at and between
+    /// keyposes, each with its clean depth and several corruptions of it (masks and corrupted depth), as
+    /// safetensors shards split by episode into train, val and test (docs/depth.md).
+    RepairData(cli::repair_data::RepairDataArgs),
     /// Offline action metrics (the MV-Actor paper's Table 3) of a policy on a collected 3dfa dataset.
     OfflineEval(cli::offline_eval::OfflineEvalArgs),
     /// Success against depth corruption × repair: one resumable run directory per grid cell, then
@@ -100,6 +104,7 @@ fn main() {
         Cmd::Report(a) => cli::report::run(a),
         Cmd::Collect(a) => cli::collect::run(a),
         Cmd::OfflineEval(a) => cli::offline_eval::run(a),
+        Cmd::RepairData(a) => cli::repair_data::run(a),
         Cmd::Sweep(a) => cli::sweep::run(a),
         Cmd::BenchWorkers(a) => cli::bench_workers::run(a),
         Cmd::WorkerProcess => harness::worker_process::serve(),

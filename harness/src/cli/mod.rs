@@ -9,6 +9,7 @@ pub mod depth_eval;
 pub mod list;
 pub mod merge;
 pub mod offline_eval;
+pub mod repair_data;
 pub mod replay;
 pub mod report;
 pub mod run;
