@@ -14,8 +14,6 @@ const TASK: &str = "dual_push_buttons";
 
 common_task_tests!(TASK);
 
-/// The table top: the bases rest on it.
-
 fn buttons(r: &Rig) -> [usize; 3] {
     std::array::from_fn(|i| r.id(ObjKind::Body, &format!("button{i}")))
 }
