@@ -83,12 +83,6 @@ impl<T> Estimate<T> {
             Estimate::Unknown => Err(Unknown::of(what)),
         }
     }
-    pub fn known(&self) -> Option<&T> {
-        match self {
-            Estimate::Known(v) => Some(v),
-            Estimate::Unknown => None,
-        }
-    }
 }
 
 /// A task's expert: a keypose from the task's inputs and the arms, for step `step` of the episode.

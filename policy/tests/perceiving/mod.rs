@@ -9,7 +9,7 @@ pub mod common;
 
 pub use common::*;
 use contract::{ArmState, CameraObservation};
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use policy::perception::view::Seen;
 use policy::perception::{perceiver, Perceived, Perceiver};
 use scenes::{ObjKind, RenderWhat};
@@ -169,6 +169,17 @@ pub fn estimates_follow_the_expert_with(
     loosen: &[(&str, f64)],
     unknowns: Unknowns,
 ) {
+    follow_the_expert(task, eps, &|_| loosen.to_vec(), unknowns);
+}
+
+/// The drive of every `estimates_follow_the_expert*`: `loosen_at(step)` gives keypose `step`'s loosened
+/// tolerances.
+fn follow_the_expert<'a>(
+    task: &str,
+    eps: std::ops::Range<u64>,
+    loosen_at: &dyn Fn(u32) -> Vec<(&'a str, f64)>,
+    unknowns: Unknowns,
+) {
     let (mut r, mut p) = perceiving(task);
     for ep in eps {
         let (variation, instruction) = r.setup_drawn(ep);
@@ -209,10 +220,10 @@ pub fn estimates_follow_the_expert_with(
                     .filter(|(e, _)| e.value != Value::Unknown)
                     .unzip();
                 if !est.is_empty() {
-                    assert_fields_match(&est, &tru, loosen, &what);
+                    assert_fields_match(&est, &tru, &loosen_at(step), &what);
                 }
             } else {
-                assert_fields_match(&fields, &truth_fields, loosen, &what);
+                assert_fields_match(&fields, &truth_fields, &loosen_at(step), &what);
             }
             let Some(expert) = r.expert(&truth, step) else {
                 break;
@@ -260,11 +271,6 @@ pub fn perception_succeeds_with(mut r: Rig, mut p: Box<dyn Perceiver>, eps: std:
     }
 }
 
-/// A pose from a translation only (for tests that build fields).
-pub fn at(p: Vector3<f64>) -> Isometry3<f64> {
-    Isometry3::translation(p.x, p.y, p.z)
-}
-
 /// `estimates_follow_the_expert` with tolerances that depend on the keypose: `loosen_at(step)` overrides a
 /// field's position or angle tolerance by name at keypose `step` (a field whose estimate is looser at some
 /// keyposes only, where the expert does not read it or where it stands on memory; the test says why). Every
@@ -274,24 +280,5 @@ pub fn estimates_follow_the_expert_loosened_at(
     eps: std::ops::Range<u64>,
     loosen_at: &dyn Fn(u32) -> Vec<(&'static str, f64)>,
 ) {
-    let (mut r, mut p) = perceiving(task);
-    for ep in eps {
-        let (variation, instruction) = r.setup_drawn(ep);
-        let mut history = [r.exec.robot.arm_states(&r.state()); 3];
-        for step in 0..MAX_KEYPOSES {
-            let truth = r.state();
-            let got = perceive_step(&mut r, &mut *p, &history, variation, &instruction, step);
-            let what = format!("{task} episode {ep} step {step}");
-            let fields = got.fields.unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert_fields_match(&fields, &r.task.expert_fields(&truth), &loosen_at(step), &what);
-            let Some(expert) = r.expert(&truth, step) else {
-                break;
-            };
-            let done = r.execute(&expert).1;
-            history = [history[1], history[2], r.exec.robot.arm_states(&r.state())];
-            if done {
-                break;
-            }
-        }
-    }
+    follow_the_expert(task, eps, loosen_at, Unknowns::Fail);
 }
