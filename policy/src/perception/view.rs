@@ -1,6 +1,7 @@
 //! What a camera-only policy sees at one keypose (`Seen`), and the point and colour queries the estimators
 //! make of it.
 
+use super::shapes::Shape;
 use contract::{ArmState, CameraObservation};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use tasks::expert::Unknown;
@@ -129,6 +130,21 @@ impl Seen<'_> {
             Translation3::from(Vector3::from(s.position)),
             UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
         )
+    }
+
+    /// The first arm (0 left, 1 right) whose tool centre (proprioception) lies within `margin` of `shape`
+    /// posed at `at`, or inside it: the arm that touches an object as last estimated.
+    pub fn touching(&self, shape: &Shape, at: &Isometry3<f64>, margin: f64) -> Option<usize> {
+        (0..2).find(|&arm| {
+            let tip = self.tip(arm).translation.vector;
+            shape.sdf(&at.inverse_transform_point(&tip.into()).coords) < margin
+        })
+    }
+
+    /// The tool pose now of `arm`, while its gripper is closed (a hand that holds what it touched).
+    pub fn closed_tip(&self, arm: Option<usize>) -> Option<Isometry3<f64>> {
+        arm.filter(|&a| !self.proprio[2][a].gripper_open)
+            .map(|a| self.tip(a))
     }
 }
 

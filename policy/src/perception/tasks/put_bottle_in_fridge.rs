@@ -130,12 +130,7 @@ impl FridgeDoorBottle {
     fn see_bottle(&mut self, seen: &Seen<'_>) -> Estimate<Isometry3<f64>> {
         if self.holder.is_none() {
             if let Some((last, _)) = self.fitted_bottle {
-                self.holder = (0..2).find(|&arm| {
-                    let tip = seen.tip(arm).translation.vector;
-                    self.bottle_shape
-                        .sdf(&last.inverse_transform_point(&tip.into()).coords)
-                        < TOUCH_MARGIN
-                });
+                self.holder = seen.touching(&self.bottle_shape, &last, TOUCH_MARGIN);
             }
         }
         let pts = seen.points(&self.bottle_geoms);
@@ -181,10 +176,7 @@ impl FridgeDoorBottle {
                     .pose
             }
         };
-        let tip = self
-            .holder
-            .filter(|&arm| !seen.proprio[2][arm].gripper_open)
-            .map(|arm| seen.tip(arm));
+        let tip = seen.closed_tip(self.holder);
         self.fitted_bottle = Some((fit, tip));
         Estimate::Known(fit)
     }

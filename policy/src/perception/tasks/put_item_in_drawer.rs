@@ -195,12 +195,7 @@ impl ChestDrawerItem {
     fn see_item(&mut self, seen: &Seen<'_>, chest: &Isometry3<f64>) -> Estimate<Isometry3<f64>> {
         if self.holder.is_none() {
             if let Some((last, _)) = self.fitted_item {
-                self.holder = (0..2).find(|&arm| {
-                    let tip = seen.tip(arm).translation.vector;
-                    self.item_shape
-                        .sdf(&last.inverse_transform_point(&tip.into()).coords)
-                        < TOUCH_MARGIN
-                });
+                self.holder = seen.touching(&self.item_shape, &last, TOUCH_MARGIN);
             }
         }
         let pts = seen.points(&self.item_geoms);
@@ -239,10 +234,7 @@ impl ChestDrawerItem {
                 turned(&fit, wrap(d, std::f64::consts::FRAC_PI_2) - d)
             }
         };
-        let tip = self
-            .holder
-            .filter(|&arm| !seen.proprio[2][arm].gripper_open)
-            .map(|arm| seen.tip(arm));
+        let tip = seen.closed_tip(self.holder);
         self.fitted_item = Some((item, tip));
         Estimate::Known(item)
     }

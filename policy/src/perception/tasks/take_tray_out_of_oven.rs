@@ -168,12 +168,7 @@ impl OvenDoorTray {
         // the rack's place.
         if self.holder.is_none() {
             let last = self.fitted_tray.map_or(placed, |f| f.0);
-            self.holder = (0..2).find(|&arm| {
-                let tip = seen.tip(arm).translation.vector;
-                self.tray_shape
-                    .sdf(&last.inverse_transform_point(&tip.into()).coords)
-                    < TOUCH_MARGIN
-            });
+            self.holder = seen.touching(&self.tray_shape, &last, TOUCH_MARGIN);
         }
         let pts = seen.points(&self.tray_geoms);
         if pts.len() < MIN_TRAY_POINTS {
@@ -213,10 +208,7 @@ impl OvenDoorTray {
         if (tray.rotation * Vector3::x()).dot(&(oven.rotation * Vector3::x())) < 0.0 {
             tray = turned(&tray, std::f64::consts::PI);
         }
-        let tip = self
-            .holder
-            .filter(|&arm| !seen.proprio[2][arm].gripper_open)
-            .map(|arm| seen.tip(arm));
+        let tip = seen.closed_tip(self.holder);
         self.fitted_tray = Some((tray, tip));
         Estimate::Known(tray)
     }
