@@ -39,7 +39,7 @@ pub fn stage_for_run(config: &RunConfig, model: &ModelInfo) -> Result<DepthStage
 
 /// The `--depth-repair` method of a run, with the valid names in the error.
 pub fn repair_for_run(name: &str) -> Result<policy::repair::Repair> {
-    policy::repair::Repair::parse(name).map_err(|e| anyhow::anyhow!("bad --depth-repair: {e}"))
+    policy::repair::parse(name).map_err(|e| anyhow::anyhow!("bad --depth-repair: {e}"))
 }
 
 /// What a run's table row says about the depth its policy saw (None for clean, unrepaired depth):

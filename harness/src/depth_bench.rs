@@ -19,6 +19,7 @@ pub fn run_depth_bench(
     episodes: u64,
     reps: usize,
     repair_input: &Spec,
+    repairs: &[depth::repair::Repair],
 ) -> Result<DepthBench> {
     let mut config = config.clone();
     config.segmentation = true;
@@ -45,7 +46,8 @@ pub fn run_depth_bench(
         }
         .seed(camera, model)
     };
-    let mut bench = depth::bench::run_depth_bench(&views, &tags, ALL_CAMERAS, reps, repair_input, &seeds)?;
+    let mut bench =
+        depth::bench::run_depth_bench(&views, &tags, ALL_CAMERAS, reps, repair_input, repairs, &seeds)?;
     bench.source = "real renders along expert episodes".into();
     Ok(bench)
 }

@@ -73,11 +73,13 @@ pub fn for_each_expert_observation(
 }
 
 pub struct DepthEvalRequest {
-    pub spec: &'static TaskSpec,
+    /// The tasks whose expert episodes are scored, pooled into one report (`all`: the 13).
+    pub specs: Vec<&'static TaskSpec>,
     /// Cameras, image size and seed; its depth_corruption is ignored (the worker renders clean depth).
     pub config: RunConfig,
     pub corruption: Spec,
     pub repairs: Vec<Repair>,
+    /// Episodes per task.
     pub episodes: u64,
 }
 
@@ -89,33 +91,43 @@ pub fn run_depth_eval(req: DepthEvalRequest) -> Result<DepthEvalReport> {
         req.repairs.clone(),
         config.cameras.clone(),
     )));
-    let shared = scorer.clone();
-    let (run_seed, task) = (config.seed, req.spec.name);
-    let successes = for_each_expert_observation(
-        req.spec,
-        &config,
-        req.episodes,
-        Box::new(move |obs, tags| {
-            let at = StepKey {
-                run_seed,
-                task,
-                episode: obs.episode,
-                step: obs.step,
-            };
-            let mut scorer = shared.lock().unwrap();
-            obs.cameras
-                .iter()
-                .try_for_each(|clean| scorer.add_view(clean, &|camera, model| at.seed(camera, model), tags))
-        }),
-    )?;
+    let run_seed = config.seed;
+    let mut successes = 0;
+    for spec in &req.specs {
+        let (shared, task) = (scorer.clone(), spec.name);
+        config.task = task.to_string();
+        successes += for_each_expert_observation(
+            spec,
+            &config,
+            req.episodes,
+            Box::new(move |obs, tags| {
+                let at = StepKey {
+                    run_seed,
+                    task,
+                    episode: obs.episode,
+                    step: obs.step,
+                };
+                let mut scorer = shared.lock().unwrap();
+                obs.cameras.iter().try_for_each(|clean| {
+                    scorer.add_view(clean, &|camera, model| at.seed(camera, model), tags)
+                })
+            }),
+        )
+        .with_context(|| format!("depth-eval of {task}"))?;
+    }
     let e = Arc::try_unwrap(scorer)
         .map_err(|_| anyhow::anyhow!("scorer still shared"))?
         .into_inner()
         .unwrap();
+    let task = match &req.specs[..] {
+        [one] => one.name.to_string(),
+        many if many.len() == tasks::REGISTRY.len() => "all".to_string(),
+        many => many.iter().map(|s| s.name).collect::<Vec<_>>().join(","),
+    };
     Ok(DepthEvalReport {
-        task: req.spec.name.into(),
+        task,
         seed: config.seed,
-        episodes: req.episodes,
+        episodes: req.episodes * req.specs.len() as u64,
         expert_successes: successes,
         image_size: [config.render.width, config.render.height],
         corruption: req.corruption.text.clone(),

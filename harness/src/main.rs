@@ -46,6 +46,9 @@ enum Cmd {
     /// keyposes, each with its clean depth and several corruptions of it (masks and corrupted depth), as
     /// safetensors shards split by episode into train, val and test (docs/depth.md).
     RepairData(cli::repair_data::RepairDataArgs),
+    /// Train the learned depth repair (an RGB-guided U-Net) on `repair-data`'s views: AdamW on random crops,
+    /// validation and a checkpoint after every epoch, resumable; weights in safetensors.
+    TrainRepair(cli::train_repair::TrainRepairArgs),
     /// Offline action metrics (the MV-Actor paper's Table 3) of a policy on a collected 3dfa dataset.
     OfflineEval(cli::offline_eval::OfflineEvalArgs),
     /// Success against depth corruption × repair: one resumable run directory per grid cell, then
@@ -105,6 +108,7 @@ fn main() {
         Cmd::Collect(a) => cli::collect::run(a),
         Cmd::OfflineEval(a) => cli::offline_eval::run(a),
         Cmd::RepairData(a) => cli::repair_data::run(a),
+        Cmd::TrainRepair(a) => cli::train_repair::run(a),
         Cmd::Sweep(a) => cli::sweep::run(a),
         Cmd::BenchWorkers(a) => cli::bench_workers::run(a),
         Cmd::WorkerProcess => harness::worker_process::serve(),

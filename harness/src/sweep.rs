@@ -133,18 +133,20 @@ pub fn split_specs(values: &[String]) -> Result<Vec<String>> {
 
 /// A cell's directory name: the spec and the repair, with characters other than letters, digits, `.` and
 /// `-` replaced by `_`, e.g. `holes_0.1__nearest`.
+/// A repair from a weights file (`learned:PATH`) is named by its slug too (no `/` in a directory name).
 pub fn cell_name(spec: &str, repair: &str) -> String {
-    let slug: String = spec
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    format!("{slug}__{repair}")
+    let slug = |s: &str| -> String {
+        s.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    };
+    format!("{}__{}", slug(spec), slug(repair))
 }
 
 pub struct SweepRequest {

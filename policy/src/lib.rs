@@ -4,7 +4,7 @@
 //! contract they implement is the `contract` crate; adapters for external policies are the `adapters` crate.
 pub mod perception;
 pub mod policies;
-pub use depth::repair;
+pub mod repair;
 
 pub use perception::{Perception, Scene};
 pub use policies::{make_builtin, BUILTIN_POLICIES};

@@ -16,6 +16,9 @@ pub struct BenchDepthArgs {
     /// Corruption of the views the repairs are timed on.
     #[arg(long, default_value = "paper")]
     pub depth_corruption: String,
+    /// Repair methods timed (comma-separated; `learned:PATH` for a weights file).
+    #[arg(long = "repair", value_delimiter = ',', default_values_t = ["none", "nearest", "ipbasic", "rgb", "learned"].map(String::from))]
+    pub repairs: Vec<String>,
     #[command(flatten)]
     pub sim: SimArgs,
 }
@@ -28,8 +31,20 @@ pub fn run(a: BenchDepthArgs) -> Result<()> {
         a.sim.image_size,
         a.sim.image_size,
     )?;
+    let repairs = a
+        .repairs
+        .iter()
+        .map(|r| harness::corruption::repair_for_run(r))
+        .collect::<Result<Vec<_>>>()?;
     let config = make_config(spec.name, "oracle", 0, None, &a.sim)?;
-    harness::depth_bench::run_depth_bench(spec, &config, a.episodes.max(1), a.reps.max(1), &corruption)?
-        .print();
+    harness::depth_bench::run_depth_bench(
+        spec,
+        &config,
+        a.episodes.max(1),
+        a.reps.max(1),
+        &corruption,
+        &repairs,
+    )?
+    .print();
     Ok(())
 }

@@ -7,8 +7,10 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct DepthEvalArgs {
+    /// Task name, or `all` (the 13 tasks, pooled into one table).
     #[arg(long)]
     pub task: String,
+    /// Expert episodes per task.
     #[arg(long, default_value_t = 10)]
     pub episodes: u64,
     #[arg(long, default_value_t = 0)]
@@ -16,8 +18,9 @@ pub struct DepthEvalArgs {
     /// Corruption spec or preset (see `run --depth-corruption`).
     #[arg(long, default_value = "paper")]
     pub depth_corruption: String,
-    /// Repair methods to score (comma-separated).
-    #[arg(long, value_delimiter = ',', default_values_t = policy::repair::REPAIR_METHODS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
+    /// Repair methods to score (comma-separated; `learned` is the committed model, `learned:PATH` a weights
+    /// file).
+    #[arg(long, value_delimiter = ',', default_values_t = ["none", "nearest", "ipbasic", "rgb", "learned"].map(String::from))]
     pub repair: Vec<String>,
     /// Where depth_eval.{md,tex,csv,json} go (default: results/depth-eval/<task>-seed<S>).
     #[arg(long)]
@@ -27,7 +30,11 @@ pub struct DepthEvalArgs {
 }
 
 pub fn run(a: DepthEvalArgs) -> Result<()> {
-    let spec = find_task(&a.task)?;
+    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
+        tasks::REGISTRY.iter().collect()
+    } else {
+        vec![find_task(&a.task)?]
+    };
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
@@ -40,15 +47,15 @@ pub fn run(a: DepthEvalArgs) -> Result<()> {
     let repairs = a
         .repair
         .iter()
-        .map(|r| policy::repair::Repair::parse(r).map_err(anyhow::Error::msg))
+        .map(|r| policy::repair::parse(r).map_err(anyhow::Error::msg))
         .collect::<Result<Vec<_>>>()?;
-    let config = make_config(spec.name, "oracle", a.seed, None, &a.sim)?;
+    let config = make_config(specs[0].name, "oracle", a.seed, None, &a.sim)?;
     let out = a
         .out
-        .unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", spec.name, a.seed)));
+        .unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", a.task, a.seed)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let rep = harness::depth_eval::run_depth_eval(harness::depth_eval::DepthEvalRequest {
-        spec,
+        specs,
         config,
         corruption,
         repairs,

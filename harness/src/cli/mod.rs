@@ -16,6 +16,7 @@ pub mod run;
 pub mod snapshot;
 pub mod sweep;
 pub mod table;
+pub mod train_repair;
 
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};

@@ -182,7 +182,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         let label = a
             .label
             .clone()
-            .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name()));
+            .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, &repair.name()));
         let (make_policy, dir, lock) = (make_policy.clone(), dirs[k].clone(), locks[k].take());
         let observe = record.clone().map(recorder_factory);
         let processes = processes.clone();
@@ -228,7 +228,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             label: a
                 .label
                 .clone()
-                .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, repair.name())),
+                .unwrap_or_else(|| default_label(&a.policy, a.sim.grasp, &depth_spec.text, &repair.name())),
             tasks: summaries,
         };
         std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all)?)?;

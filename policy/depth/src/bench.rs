@@ -7,7 +7,7 @@
 //! shared machine the wall time includes waiting for a core, the CPU time is the one-core cost.
 
 use crate::corrupt::{corrupt_view, MaterialTags, Spec};
-use crate::repair::{Repair, RepairInput, REPAIR_METHODS};
+use crate::repair::{Repair, RepairInput};
 use anyhow::Result;
 use contract::CameraObservation;
 use std::time::Instant;
@@ -38,6 +38,28 @@ pub fn thread_cpu_s() -> f64 {
         return f64::NAN;
     }
     ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
+/// CPU time consumed by the whole process (every thread), seconds.
+pub fn process_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime only writes the timespec it is given.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
+/// Wall and process-CPU time of one call (a learned repair runs on a thread of its own; nothing else runs
+/// while a repair is timed).
+pub fn timed_process<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
+    let (t0, c0) = (Instant::now(), process_cpu_s());
+    let r = f();
+    (r, t0.elapsed().as_secs_f64(), process_cpu_s() - c0)
 }
 
 /// Wall and thread-CPU time of one call.
@@ -108,15 +130,17 @@ fn time_corruption(
     })
 }
 
-/// Times every model of `BENCH_MODELS`, every preset of `BENCH_PRESETS` and every repair method over `views`
-/// (clean renders with segmentation, for the material model), `reps` times; the repairs run on the views
-/// corrupted by `repair_input`. `valid_cameras` are the names a spec's camera patterns may use.
+/// Times every model of `BENCH_MODELS`, every preset of `BENCH_PRESETS` and every repair of `repairs` over
+/// `views` (clean renders with segmentation, for the material model), `reps` times; the repairs run on the
+/// views corrupted by `repair_input`, timed as process CPU time (a learned repair's forward pass runs on a
+/// thread of its own). `valid_cameras` are the names a spec's camera patterns may use.
 pub fn run_depth_bench(
     views: &[CameraObservation],
     tags: &MaterialTags,
     valid_cameras: &[&str],
     reps: usize,
     repair_input: &Spec,
+    repairs: &[Repair],
     seeds: &BenchSeeds<'_>,
 ) -> Result<DepthBench> {
     anyhow::ensure!(!views.is_empty(), "no views were rendered");
@@ -144,8 +168,7 @@ pub fn run_depth_bench(
         let models = repair_input.models_for(&v.name);
         corrupt_view(v, models, &|cam, model| seeds(0, i as u64, cam, model), tags)?;
     }
-    for name in REPAIR_METHODS {
-        let method = Repair::parse(name).map_err(anyhow::Error::msg)?;
+    for method in repairs {
         let (wall_ms_per_view, cpu_ms_per_view) = per_view(&corrupted, reps, |_, _, v| {
             let invalid: Vec<bool> = v.depth.iter().map(|&z| z <= 0.0).collect();
             let input = RepairInput {
@@ -155,13 +178,13 @@ pub fn run_depth_bench(
                 rgb: &v.rgb,
                 invalid: &invalid,
             };
-            let (out, w, c) = timed(|| method.repair(&input));
+            let (out, w, c) = timed_process(|| method.repair(&input));
             std::hint::black_box(out);
             Ok((w, c))
         })?;
         rows.push(BenchRow {
             kind: "repair",
-            name: name.to_string(),
+            name: method.name(),
             wall_ms_per_view,
             cpu_ms_per_view,
         });

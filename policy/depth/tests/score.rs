@@ -193,9 +193,16 @@ fn every_model_preset_and_method_can_be_timed_without_a_renderer() {
     views.iter_mut().for_each(|v| assert!(!v.segmentation.is_empty()));
     let input = Spec::parse("paper", CAMERAS).unwrap();
     let all = ["front", "wrist_left", "wrist_right"];
-    let bench = depth::bench::run_depth_bench(&views, &tags, &all, 1, &input, &|rep, view, camera, model| {
-        seeds(rep * 1000 + view)(camera, model)
-    })
+    let repairs: Vec<Repair> = REPAIR_METHODS.iter().map(|m| Repair::parse(m).unwrap()).collect();
+    let bench = depth::bench::run_depth_bench(
+        &views,
+        &tags,
+        &all,
+        1,
+        &input,
+        &repairs,
+        &|rep, view, camera, model| seeds(rep * 1000 + view)(camera, model),
+    )
     .unwrap();
     let kinds: Vec<&str> = bench.rows.iter().map(|r| r.kind).collect();
     assert_eq!(
@@ -206,7 +213,7 @@ fn every_model_preset_and_method_can_be_timed_without_a_renderer() {
     // Every model, preset and method is timed once, under its own name.
     let names: Vec<&str> = bench.rows.iter().map(|r| r.name.as_str()).collect();
     for m in REPAIR_METHODS {
-        assert_eq!(names.iter().filter(|n| *n == m).count(), 1, "{m}: {names:?}");
+        assert_eq!(names.iter().filter(|n| **n == *m).count(), 1, "{m}: {names:?}");
     }
     let mut unique = names.clone();
     unique.sort_unstable();

@@ -10,6 +10,8 @@
 //! - `nearest`: each masked pixel takes the depth of the nearest valid pixel (exact Euclidean distance).
 //! - `ipbasic`: IP-Basic's morphological fill (Ku et al., CRV 2018) rescaled for tabletop depth.
 //! - `rgb`: colorization-style RGB-guided fill (after Levin et al. 2004, the NYUv2 fill) in inverse depth.
+//! - `learned`: a trained network (`LearnedFill`; the `repair-net` crate implements it, and
+//!   `policy::repair::parse` loads it for `learned` and `learned:PATH`).
 mod guided;
 mod input;
 mod ipbasic;
@@ -21,20 +23,45 @@ pub use ipbasic::{ip_basic_fill, IpBasicParams};
 pub use nearest::nearest_fill;
 
 use contract::CameraObservation;
+use std::sync::Arc;
+
+/// A learned repair: a network's output at every pixel of a view (the contract is enforced by `Repair`).
+/// It lives above this crate (no tensor library here); `spec` is its name on the command line.
+pub trait LearnedFill: Send + Sync + std::fmt::Debug {
+    fn fill(&self, input: &RepairInput<'_>) -> Vec<f32>;
+    /// `learned` (the committed model) or `learned:PATH`.
+    fn spec(&self) -> &str;
+}
 
 /// A depth-repair method, by its CLI name.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Repair {
     None,
     Nearest,
     IpBasic(IpBasicParams),
     Rgb(GuidedParams),
+    Learned(Arc<dyn LearnedFill>),
 }
 
-/// The names `Repair::parse` accepts, in the order tables list them.
+impl PartialEq for Repair {
+    fn eq(&self, other: &Repair) -> bool {
+        match (self, other) {
+            (Repair::None, Repair::None) | (Repair::Nearest, Repair::Nearest) => true,
+            (Repair::IpBasic(a), Repair::IpBasic(b)) => a == b,
+            (Repair::Rgb(a), Repair::Rgb(b)) => a == b,
+            (Repair::Learned(a), Repair::Learned(b)) => a.spec() == b.spec(),
+            _ => false,
+        }
+    }
+}
+
+/// The classical methods' names `Repair::parse` accepts, in the order tables list them.
 pub const REPAIR_METHODS: &[&str] = &["none", "nearest", "ipbasic", "rgb"];
+/// Every name a run accepts (`policy::repair::parse` loads the learned ones).
+pub const ALL_REPAIR_NAMES: &str = "none, nearest, ipbasic, rgb, learned, learned:PATH";
 
 impl Repair {
+    /// A classical method by name (the learned ones need their weights: `policy::repair::parse`).
     pub fn parse(name: &str) -> Result<Repair, String> {
         match name.trim() {
             "none" => Ok(Repair::None),
@@ -42,24 +69,25 @@ impl Repair {
             "ipbasic" => Ok(Repair::IpBasic(IpBasicParams::default())),
             "rgb" => Ok(Repair::Rgb(GuidedParams::default())),
             other => Err(format!(
-                "unknown depth-repair method `{other}` (valid: {})",
-                REPAIR_METHODS.join(", ")
+                "unknown depth-repair method `{other}` (valid: {ALL_REPAIR_NAMES})"
             )),
         }
     }
 
-    pub fn name(&self) -> &'static str {
+    /// The name on the command line and in tables (`learned:PATH` for a learned model from a file).
+    pub fn name(&self) -> String {
         match self {
-            Repair::None => "none",
-            Repair::Nearest => "nearest",
-            Repair::IpBasic(_) => "ipbasic",
-            Repair::Rgb(_) => "rgb",
+            Repair::None => "none".into(),
+            Repair::Nearest => "nearest".into(),
+            Repair::IpBasic(_) => "ipbasic".into(),
+            Repair::Rgb(_) => "rgb".into(),
+            Repair::Learned(l) => l.spec().to_string(),
         }
     }
 
     /// Whether the method reads the RGB image.
     pub fn uses_rgb(&self) -> bool {
-        matches!(self, Repair::Rgb(_))
+        matches!(self, Repair::Rgb(_) | Repair::Learned(_))
     }
 
     /// The repaired depth image: `fill` with the contract enforced (observed pixels bit-for-bit the input's,
@@ -84,6 +112,7 @@ impl Repair {
             Repair::Nearest => nearest_fill(input),
             Repair::IpBasic(p) => ip_basic_fill(input, p),
             Repair::Rgb(p) => rgb_guided_fill(input, p),
+            Repair::Learned(l) => l.fill(input),
         }
     }
 }
@@ -247,7 +276,7 @@ mod tests {
         }
         assert!(Repair::parse("bilateral")
             .unwrap_err()
-            .contains("valid: none, nearest, ipbasic, rgb"));
+            .contains("valid: none, nearest, ipbasic, rgb, learned"));
     }
 
     #[test]

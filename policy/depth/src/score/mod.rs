@@ -18,7 +18,7 @@ mod stats;
 pub use report::{cited_rows, Cited, CitedRow, DepthEvalReport, Markup, HEADER};
 pub use stats::{score_view, CameraTruth, MethodStats, RegionStats, REGIONS, WITHIN_M};
 
-use crate::bench::timed;
+use crate::bench::timed_process;
 use crate::corrupt::{corrupt_view, MaterialTags, Seeds, Spec};
 use crate::repair::{Repair, RepairInput};
 use anyhow::{bail, Result};
@@ -49,7 +49,7 @@ impl Scorer {
 
     /// Corrupts one clean view with its camera's models (streams seeded by `seeds`, as in a run), records
     /// what
-    /// the corruption did, repairs it with every method (timed on this thread's CPU clock) and scores each
+    /// the corruption did, repairs it with every method (timed on the process CPU clock: a learned repair runs on a thread of its own) and scores each
     /// repair against the clean depth.
     pub fn add_view(
         &mut self,
@@ -89,7 +89,7 @@ impl Scorer {
             invalid: &invalid,
         };
         for (mi, method) in self.repairs.iter().enumerate() {
-            let (repaired, _, cpu) = timed(|| method.repair(&input));
+            let (repaired, _, cpu) = timed_process(|| method.repair(&input));
             let s = &mut self.stats[mi][ci];
             s.cpu_seconds += cpu;
             s.views += 1;

@@ -1,0 +1,554 @@
+//! Training: AdamW on random crops of the training views, the paper's loss (L1, a higher weight on
+//! corrupted pixels), validation after every epoch, a checkpoint after every epoch and resume from it.
+//!
+//! **Loss.** Over pixels with a true surface (clean depth > 0): `mean((1 + λ·removed) · |pred − truth|)`,
+//! `removed` = the pixel is invalid in the corrupted input, λ = `corrupted_weight` (default 4: a removed
+//! pixel weighs 5 times an observed one). The paper gives the form, not the weight.
+//!
+//! **Determinism.** The initial weights come from ChaCha8(seed); step s's crops from ChaCha8 seeded by
+//! (seed, s), so a resumed run draws exactly what an uninterrupted one would, and the optimizer's moments are
+//! in the checkpoint: same data, options and seed give the same weights, killed and resumed or not, on the
+//! same build and CPU (burn's CPU kernels give the same result on 1 or 2 threads).
+
+use crate::arch::{init_values, Arch, FORMAT};
+use crate::data::{Split, View};
+use crate::model::cpu;
+use crate::net::Params;
+use crate::weights::{TensorFile, Weights};
+use anyhow::{bail, Context, Result};
+use burn_tensor::{Device, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// What a training run is; a checkpoint resumes only a run of the same options.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    pub arch: Arch,
+    pub seed: u64,
+    pub epochs: usize,
+    pub steps_per_epoch: usize,
+    pub batch: usize,
+    /// Side of the square training crops (a multiple of 64).
+    pub crop: usize,
+    /// Peak learning rate (after a linear warm-up, cosine decay to `lr_final`).
+    pub lr: f64,
+    pub lr_final: f64,
+    pub warmup_steps: usize,
+    pub weight_decay: f64,
+    /// λ of the loss.
+    pub corrupted_weight: f32,
+    /// Every k-th training view is used (1: all).
+    pub train_stride: usize,
+    /// Every k-th validation view is scored after each epoch.
+    pub val_stride: usize,
+    /// The data's corruptions trained and validated on (their names; empty: all).
+    #[serde(default)]
+    pub corruptions: Vec<String>,
+}
+
+impl Default for TrainConfig {
+    fn default() -> TrainConfig {
+        TrainConfig {
+            arch: Arch::default(),
+            seed: 0,
+            epochs: 30,
+            steps_per_epoch: 500,
+            batch: 8,
+            crop: 128,
+            lr: 1e-3,
+            lr_final: 2e-5,
+            warmup_steps: 200,
+            weight_decay: 1e-4,
+            corrupted_weight: 4.0,
+            train_stride: 1,
+            val_stride: 8,
+            corruptions: Vec::new(),
+        }
+    }
+}
+
+impl TrainConfig {
+    pub fn total_steps(&self) -> usize {
+        self.epochs * self.steps_per_epoch
+    }
+
+    /// The learning rate at step s (0-based).
+    pub fn lr_at(&self, s: usize) -> f64 {
+        if s < self.warmup_steps {
+            return self.lr * (s + 1) as f64 / self.warmup_steps as f64;
+        }
+        let t = (s - self.warmup_steps) as f64 / (self.total_steps() - self.warmup_steps).max(1) as f64;
+        self.lr_final + 0.5 * (self.lr - self.lr_final) * (1.0 + (std::f64::consts::PI * t.min(1.0)).cos())
+    }
+
+    pub fn check(&self) -> Result<()> {
+        if self.crop == 0 || !self.crop.is_multiple_of(crate::arch::SIDE_MULTIPLE) {
+            bail!(
+                "--crop {} is not a positive multiple of {}",
+                self.crop,
+                crate::arch::SIDE_MULTIPLE
+            );
+        }
+        if self.epochs == 0 || self.steps_per_epoch == 0 || self.batch == 0 {
+            bail!("--epochs, --steps-per-epoch and --batch must be at least 1");
+        }
+        if self.train_stride == 0 || self.val_stride == 0 {
+            bail!("the view strides must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// One epoch's record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpochLog {
+    pub epoch: usize,
+    pub step: usize,
+    /// Mean training loss over the epoch's steps.
+    pub train_loss: f64,
+    /// The loss on the validation views (full views, each view's first corruption).
+    pub val_loss: f64,
+    /// Mean absolute error (m) on the validation views' removed pixels: the network's, and the
+    /// RGB-guided pre-fill's (the network's input) on the same pixels.
+    pub val_mae_removed: f64,
+    pub val_mae_removed_prefill: f64,
+    pub seconds: f64,
+}
+
+/// The training state a checkpoint holds.
+struct State {
+    params: Params,
+    m: BTreeMap<String, Tensor<4>>,
+    v: BTreeMap<String, Tensor<4>>,
+    step: usize,
+    log: Vec<EpochLog>,
+    /// The current epoch's summed training loss (a checkpoint within an epoch keeps it).
+    epoch_loss: f64,
+}
+
+/// Every parameter as a 4-D tensor (biases [C, 1, 1, 1]) for the optimizer's shared code.
+fn as4(p: &Params) -> BTreeMap<String, Tensor<4>> {
+    let mut all = p.weights.clone();
+    for (n, b) in &p.biases {
+        let c = b.dims()[0];
+        all.insert(n.clone(), b.clone().reshape([c, 1, 1, 1]));
+    }
+    all
+}
+
+/// What a caller sees of training.
+pub trait Progress {
+    /// After every step, with the loss of that step.
+    fn step(&mut self, step: usize, total: usize, loss: f64, lr: f64);
+    fn epoch(&mut self, log: &EpochLog);
+    fn resumed(&mut self, step: usize);
+    /// Asked after every step: true stops the training after a checkpoint of that step (a signal, a test).
+    fn stop(&mut self) -> bool {
+        false
+    }
+}
+
+/// The training's working directory beside the output, `<out>.train/` (its checkpoint and lock).
+pub fn work_dir(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".train");
+    PathBuf::from(s)
+}
+
+/// The checkpoint: `<out>.train/checkpoint.safetensors`.
+pub fn checkpoint_path(out: &Path) -> PathBuf {
+    work_dir(out).join("checkpoint.safetensors")
+}
+
+/// One batch of crops: inputs [B,3,S,S], [B,1,S,S] ×2, the truth and the per-pixel loss weight.
+struct Batch {
+    rgb: Tensor<4>,
+    prefill: Tensor<4>,
+    valid: Tensor<4>,
+    truth: Tensor<4>,
+    weight: Tensor<4>,
+    /// Pixels with a true surface.
+    surface: f64,
+}
+
+fn tensor(v: Vec<f32>, shape: [usize; 4], device: &Device) -> Tensor<4> {
+    Tensor::<4>::from_data(TensorData::new(v, shape), device)
+}
+
+/// Step s's crops: view, corruption, position and a horizontal flip, drawn from (seed, s).
+fn batch_at(data: &Split, cfg: &TrainConfig, step: usize, device: &Device) -> Batch {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let (s, b) = (cfg.crop, cfg.batch);
+    let (w, h) = (data.width, data.height);
+    let ss = s * s;
+    let mut rgb = vec![0f32; b * 3 * ss];
+    let (mut pre, mut val, mut tru, mut wei) = (
+        vec![0f32; b * ss],
+        vec![0f32; b * ss],
+        vec![0f32; b * ss],
+        vec![0f32; b * ss],
+    );
+    let mut surface = 0usize;
+    for k in 0..b {
+        let view: &View = &data.views[rng.random_range(0..data.views.len())];
+        let input = &view.inputs[rng.random_range(0..view.inputs.len())];
+        let x0 = rng.random_range(0..=(w - s) / 2) * 2;
+        let y0 = rng.random_range(0..=(h - s) / 2) * 2;
+        let flip = rng.random_bool(0.5);
+        for y in 0..s {
+            for x in 0..s {
+                let sx = if flip { x0 + s - 1 - x } else { x0 + x };
+                let i = sx + (y0 + y) * w;
+                let o = k * ss + y * s + x;
+                pre[o] = input.prefill[i];
+                val[o] = input.valid[i] as f32;
+                tru[o] = view.truth[i];
+                if view.truth[i] > 0.0 {
+                    surface += 1;
+                    wei[o] = 1.0 + cfg.corrupted_weight * (1.0 - val[o]);
+                }
+                for c in 0..3 {
+                    rgb[k * 3 * ss + c * ss + y * s + x] = view.rgb[3 * i + c] as f32 / 255.0;
+                }
+            }
+        }
+    }
+    Batch {
+        rgb: tensor(rgb, [b, 3, s, s], device),
+        prefill: tensor(pre, [b, 1, s, s], device),
+        valid: tensor(val, [b, 1, s, s], device),
+        truth: tensor(tru, [b, 1, s, s], device),
+        weight: tensor(wei, [b, 1, s, s], device),
+        surface: surface.max(1) as f64,
+    }
+}
+
+/// The weighted L1 of a batch (a scalar tensor).
+fn loss_of(pred: Tensor<4>, b: &Batch) -> Tensor<1> {
+    ((pred - b.truth.clone()).abs() * b.weight.clone())
+        .sum()
+        .div_scalar(b.surface as f32)
+}
+
+/// Validation: the loss and the removed pixels' MAE on full views.
+fn validate(params: &Params, val: &Split, cfg: &TrainConfig, device: &Device) -> (f64, f64, f64) {
+    let (w, h) = (val.width, val.height);
+    let (mut loss, mut surface) = (0.0f64, 0.0f64);
+    let (mut err, mut err_pre, mut removed) = (0.0f64, 0.0f64, 0usize);
+    for view in &val.views {
+        let input = &view.inputs[0];
+        let rgb: Vec<f32> = (0..3)
+            .flat_map(|c| (0..w * h).map(move |i| (c, i)))
+            .map(|(c, i)| view.rgb[3 * i + c] as f32 / 255.0)
+            .collect();
+        let valid: Vec<f32> = input.valid.iter().map(|&v| v as f32).collect();
+        let out = params.forward(
+            tensor(rgb, [1, 3, h, w], device),
+            tensor(input.prefill.clone(), [1, 1, h, w], device),
+            tensor(valid, [1, 1, h, w], device),
+        );
+        let out: Vec<f32> = out.into_data().try_to_vec::<f32>().unwrap();
+        for (i, &o) in out.iter().enumerate() {
+            let t = view.truth[i];
+            if t <= 0.0 {
+                continue;
+            }
+            surface += 1.0;
+            let e = (o - t).abs() as f64;
+            if input.valid[i] == 0 {
+                loss += (1.0 + cfg.corrupted_weight as f64) * e;
+                err += e;
+                err_pre += (input.prefill[i] - t).abs() as f64;
+                removed += 1;
+            } else {
+                loss += e;
+            }
+        }
+    }
+    let r = removed.max(1) as f64;
+    (loss / surface.max(1.0), err / r, err_pre / r)
+}
+
+/// The validation numbers of `weights` on `split` (each view's first corruption): the loss, the network's
+/// MAE on removed pixels and its pre-fill's there.
+pub fn evaluate(weights: &Weights, split: &Split, cfg: &TrainConfig) -> (f64, f64, f64) {
+    let device = cpu();
+    validate(&Params::from_weights(weights, &device), split, cfg, &device)
+}
+
+/// The untrained network's weights for a config (`init_values` of its seed).
+pub fn initial_weights(cfg: &TrainConfig) -> Weights {
+    let values = init_values(&cfg.arch, cfg.seed)
+        .into_iter()
+        .map(|(p, v)| (p.name, p.shape, v))
+        .collect();
+    Weights::from_values(&cfg.arch, values)
+}
+
+/// Metadata of a checkpoint or weights file: the format, architecture, config and log.
+fn metadata(
+    cfg: &TrainConfig,
+    log: &[EpochLog],
+    step: usize,
+    extra: &BTreeMap<String, String>,
+) -> BTreeMap<String, String> {
+    let mut m = extra.clone();
+    m.insert("format".into(), FORMAT.into());
+    m.insert("arch".into(), serde_json::to_string(&cfg.arch).unwrap());
+    m.insert("train_config".into(), serde_json::to_string(cfg).unwrap());
+    m.insert("train_log".into(), serde_json::to_string(log).unwrap());
+    m.insert("step".into(), step.to_string());
+    m
+}
+
+/// A stop after a step (`Progress::stop`): the checkpoint is written and the same command resumes it.
+#[derive(Debug)]
+pub struct Stopped {
+    pub step: usize,
+    pub checkpoint: PathBuf,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "training stopped at step {}; {} holds it and the same command resumes from there",
+            self.step,
+            self.checkpoint.display()
+        )
+    }
+}
+
+impl std::error::Error for Stopped {}
+
+fn save_checkpoint(
+    path: &Path,
+    st: &State,
+    cfg: &TrainConfig,
+    extra: &BTreeMap<String, String>,
+) -> Result<()> {
+    let w = st.params.to_weights();
+    let mut file = TensorFile {
+        tensors: w.values.into_iter().map(|(n, s, v)| (n, (s, v))).collect(),
+        metadata: metadata(cfg, &st.log, st.step, extra),
+    };
+    // The exact bits of the running sum, so that a resumed epoch logs what an uninterrupted one would.
+    file.metadata
+        .insert("epoch_loss_bits".into(), st.epoch_loss.to_bits().to_string());
+    for (kind, map) in [("m", &st.m), ("v", &st.v)] {
+        for (n, t) in map {
+            let shape = t.dims().to_vec();
+            file.tensors.insert(
+                format!("adam.{kind}.{n}"),
+                (shape, t.clone().into_data().try_to_vec::<f32>().unwrap()),
+            );
+        }
+    }
+    file.write(path)
+}
+
+fn load_checkpoint(path: &Path, cfg: &TrainConfig, device: &Device) -> Result<State> {
+    let file = TensorFile::read(path)?;
+    let what = format!("the checkpoint {}", path.display());
+    let saved: TrainConfig = file
+        .metadata
+        .get("train_config")
+        .and_then(|t| serde_json::from_str(t).ok())
+        .with_context(|| format!("{what} has no training config"))?;
+    if saved != *cfg {
+        bail!(
+            "{what} is of another training run (its options: {}); give the same options to resume it, or \
+             delete it to start over",
+            serde_json::to_string(&saved).unwrap()
+        );
+    }
+    let weights = Weights::from_file(&file, &what)?;
+    let params = Params::from_weights(&weights, device);
+    let (mut m, mut v) = (BTreeMap::new(), BTreeMap::new());
+    for (n, t) in as4(&params) {
+        for (kind, map) in [("m", &mut m), ("v", &mut v)] {
+            let (shape, values) = file
+                .tensors
+                .get(&format!("adam.{kind}.{n}"))
+                .with_context(|| format!("{what} has no optimizer state for {n}"))?;
+            map.insert(
+                n.clone(),
+                tensor(values.clone(), shape[..].try_into().unwrap_or(t.dims()), device),
+            );
+        }
+    }
+    let step = file
+        .metadata
+        .get("step")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    let log = file
+        .metadata
+        .get("train_log")
+        .and_then(|t| serde_json::from_str(t).ok())
+        .unwrap_or_default();
+    let epoch_loss = file
+        .metadata
+        .get("epoch_loss_bits")
+        .and_then(|b| b.parse().ok())
+        .map_or(0.0, f64::from_bits);
+    Ok(State {
+        params,
+        m,
+        v,
+        step,
+        log,
+        epoch_loss,
+    })
+}
+
+/// The result of a training run.
+pub struct Trained {
+    pub weights: Weights,
+    pub log: Vec<EpochLog>,
+}
+
+/// Trains (or resumes) and writes the weights to `out` with the config, log and `extra` metadata. The
+/// checkpoint is written after every epoch and deleted once `out` is written.
+pub fn train(
+    cfg: &TrainConfig,
+    train: &Split,
+    val: &Split,
+    out: &Path,
+    extra: &BTreeMap<String, String>,
+    progress: &mut dyn Progress,
+) -> Result<Trained> {
+    cfg.check()?;
+    if train.views.is_empty() || val.views.is_empty() {
+        bail!("no training or no validation views");
+    }
+    if cfg.crop > train.width || cfg.crop > train.height {
+        bail!(
+            "--crop {} is larger than the views ({}×{})",
+            cfg.crop,
+            train.width,
+            train.height
+        );
+    }
+    let device = cpu();
+    let ckpt = checkpoint_path(out);
+    let mut st = if ckpt.exists() {
+        let st = load_checkpoint(&ckpt, cfg, &device)?;
+        progress.resumed(st.step);
+        st
+    } else {
+        let params = Params::from_weights(&initial_weights(cfg), &device);
+        let zeros: BTreeMap<String, Tensor<4>> = as4(&params)
+            .into_iter()
+            .map(|(n, t)| (n, t.zeros_like()))
+            .collect();
+        State {
+            params,
+            m: zeros.clone(),
+            v: zeros,
+            step: 0,
+            log: Vec::new(),
+            epoch_loss: 0.0,
+        }
+    };
+    let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-8f64);
+    let total = cfg.total_steps();
+    let mut epoch_start = std::time::Instant::now();
+    while st.step < total {
+        let s = st.step;
+        let batch = batch_at(train, cfg, s, &device);
+        let tracked = Params {
+            arch: st.params.arch.clone(),
+            weights: st
+                .params
+                .weights
+                .iter()
+                .map(|(n, t)| (n.clone(), t.clone().autodiff().require_grad()))
+                .collect(),
+            biases: st
+                .params
+                .biases
+                .iter()
+                .map(|(n, t)| (n.clone(), t.clone().autodiff().require_grad()))
+                .collect(),
+        };
+        let pred = tracked.forward(batch.rgb.clone(), batch.prefill.clone(), batch.valid.clone());
+        let loss = loss_of(pred, &batch);
+        let grads = loss.backward();
+        let loss_value = loss.into_scalar::<f32>() as f64;
+        if !loss_value.is_finite() {
+            bail!("the loss became {loss_value} at step {s}: lower --lr");
+        }
+        let lr = cfg.lr_at(s);
+        let t = (s + 1) as i32;
+        let (c1, c2) = (1.0 - b1.powi(t), 1.0 - b2.powi(t));
+        let mut next = st.params.clone();
+        for (name, p) in as4(&st.params) {
+            let is_bias = st.params.biases.contains_key(&name);
+            let g = if is_bias {
+                let c = p.dims()[0];
+                tracked.biases[&name]
+                    .grad(&grads)
+                    .expect("every bias has a gradient")
+                    .reshape([c, 1, 1, 1])
+            } else {
+                tracked.weights[&name]
+                    .grad(&grads)
+                    .expect("every weight has a gradient")
+            };
+            let m = st.m[&name].clone().mul_scalar(b1 as f32) + g.clone().mul_scalar((1.0 - b1) as f32);
+            let v = st.v[&name].clone().mul_scalar(b2 as f32) + (g.clone() * g).mul_scalar((1.0 - b2) as f32);
+            let update = m.clone().div_scalar(c1 as f32)
+                / (v.clone().div_scalar(c2 as f32).sqrt().add_scalar(eps as f32));
+            let decay = if is_bias { 0.0 } else { cfg.weight_decay };
+            let np = p.clone() - (update + p.mul_scalar(decay as f32)).mul_scalar(lr as f32);
+            if is_bias {
+                let c = np.dims()[0];
+                next.biases.insert(name.clone(), np.reshape([c]));
+            } else {
+                next.weights.insert(name.clone(), np);
+            }
+            st.m.insert(name.clone(), m);
+            st.v.insert(name, v);
+        }
+        st.params = next;
+        st.step += 1;
+        st.epoch_loss += loss_value;
+        progress.step(st.step, total, loss_value, lr);
+        if st.step.is_multiple_of(cfg.steps_per_epoch) {
+            let (val_loss, mae, mae_pre) = validate(&st.params, val, cfg, &device);
+            let log = EpochLog {
+                epoch: st.step / cfg.steps_per_epoch,
+                step: st.step,
+                train_loss: st.epoch_loss / cfg.steps_per_epoch as f64,
+                val_loss,
+                val_mae_removed: mae,
+                val_mae_removed_prefill: mae_pre,
+                seconds: epoch_start.elapsed().as_secs_f64(),
+            };
+            progress.epoch(&log);
+            st.log.push(log);
+            st.epoch_loss = 0.0;
+            save_checkpoint(&ckpt, &st, cfg, extra)?;
+            epoch_start = std::time::Instant::now();
+        }
+        if st.step < total && progress.stop() {
+            save_checkpoint(&ckpt, &st, cfg, extra)?;
+            return Err(Stopped {
+                step: st.step,
+                checkpoint: ckpt,
+            }
+            .into());
+        }
+    }
+    let mut weights = st.params.to_weights();
+    weights.metadata = metadata(cfg, &st.log, st.step, extra);
+    weights.metadata.remove("format");
+    weights.metadata.remove("arch");
+    weights.to_file().write(out)?;
+    let _ = std::fs::remove_file(&ckpt);
+    Ok(Trained { weights, log: st.log })
+}
