@@ -77,6 +77,48 @@ impl Dump {
     }
 }
 
+/// Checks that each camera of `got` is `method`'s repair of `raw`'s (depth and point cloud) and that only
+/// removed pixels changed; returns the pixels filled.
+fn assert_received_repair(raw: &Dump, got_dump: &Dump, method: &Repair) -> usize {
+    let n = raw.h * raw.w;
+    let mut filled_total = 0;
+    for v in 0..raw.cameras.len() {
+        let mut expect = raw.camera(v);
+        let corrupted = expect.depth.clone();
+        assert!(
+            corrupted.iter().filter(|&&z| z == 0.0).count() > n / 50,
+            "{}: the paper corruption removed almost nothing",
+            raw.cameras[v]
+        );
+        repair_camera(&mut expect, method);
+        let got = &got_dump.depth[n * v..n * (v + 1)];
+        for (i, (&g, &e)) in got.iter().zip(&expect.depth).enumerate() {
+            assert!(
+                (g - e).abs() <= 1e-6,
+                "{} pixel {i}: received {g} m, the policy crate's {} gives {e} m",
+                raw.cameras[v],
+                method.name()
+            );
+            for c in 0..3 {
+                let (g, e) = (got_dump.pcd[3 * (n * v + i) + c], expect.point_cloud[i][c]);
+                assert!(
+                    (g.is_nan() && e.is_nan()) || (g - e).abs() <= 1e-5,
+                    "{} pixel {i}: point {g} vs back-projected repair {e}",
+                    raw.cameras[v]
+                );
+            }
+        }
+        let differs = (0..n).filter(|&i| got[i] != corrupted[i]).count();
+        assert!(
+            differs > 0 && (0..n).all(|i| corrupted[i] == 0.0 || got[i] == corrupted[i]),
+            "{}: the repair must change the holes only ({differs} pixels changed)",
+            raw.cameras[v]
+        );
+        filled_total += differs;
+    }
+    filled_total
+}
+
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -97,11 +139,14 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     let tmp = tempfile::tempdir().unwrap();
     let (raw_dump, fixed_dump) = (tmp.path().join("dump-none"), tmp.path().join("dump-nearest"));
     let (raw_run, fixed_run) = (tmp.path().join("run-none"), tmp.path().join("run-nearest"));
-    // The same run (seed, task, episode, step 0, spec) twice: step 0 comes before any action, so both runs
-    // corrupt the same rendered views with the same seeds; one hands them over as corrupted, one repaired.
+    let (learned_dump, learned_run) = (tmp.path().join("dump-learned"), tmp.path().join("run-learned"));
+    // The same run (seed, task, episode, step 0, spec) three times: step 0 comes before any action, so the
+    // runs corrupt the same rendered views with the same seeds; one hands them over as corrupted, two
+    // repaired (the classical nearest fill, and the committed learned model).
     for (repair, dump, out) in [
         ("none", &raw_dump, &raw_run),
         ("nearest", &fixed_dump, &fixed_run),
+        ("learned", &learned_dump, &learned_run),
     ] {
         let arg = format!("out={}", dump.display());
         run_ok(&[
@@ -131,40 +176,14 @@ fn an_external_policy_receives_the_policy_crates_repair_of_the_corrupted_view() 
     assert_eq!(raw.cameras, ["front", "wrist_left", "wrist_right"]);
     let n = raw.h * raw.w;
     assert_eq!(raw.depth.len(), 3 * n);
-    let mut filled_total = 0;
-    for v in 0..raw.cameras.len() {
-        let mut expect = raw.camera(v);
-        let corrupted = expect.depth.clone();
-        assert!(
-            corrupted.iter().filter(|&&z| z == 0.0).count() > n / 50,
-            "{}: the paper corruption removed almost nothing",
-            raw.cameras[v]
-        );
-        repair_camera(&mut expect, &Repair::Nearest);
-        let got = &fixed.depth[n * v..n * (v + 1)];
-        for (i, (&g, &e)) in got.iter().zip(&expect.depth).enumerate() {
-            assert!(
-                (g - e).abs() <= 1e-6,
-                "{} pixel {i}: received {g} m, the policy crate's repair gives {e} m",
-                raw.cameras[v]
-            );
-            for c in 0..3 {
-                let (g, e) = (fixed.pcd[3 * (n * v + i) + c], expect.point_cloud[i][c]);
-                assert!(
-                    (g.is_nan() && e.is_nan()) || (g - e).abs() <= 1e-5,
-                    "{} pixel {i}: point {g} vs back-projected repair {e}",
-                    raw.cameras[v]
-                );
-            }
-        }
-        let differs = (0..n).filter(|&i| got[i] != corrupted[i]).count();
-        assert!(
-            differs > 0 && (0..n).all(|i| corrupted[i] == 0.0 || got[i] == corrupted[i]),
-            "{}: the repair must change the holes only ({differs} pixels changed)",
-            raw.cameras[v]
-        );
-        filled_total += differs;
-    }
+    let filled_total = assert_received_repair(&raw, &fixed, &Repair::Nearest);
+    let learned = policy::repair::parse("learned").unwrap();
+    let learned_filled = assert_received_repair(&raw, &Dump::read(&learned_dump), &learned);
+    assert!(
+        learned_filled > filled_total / 2,
+        "{learned_filled} of {filled_total}"
+    );
+    assert_eq!(json(&learned_run.join("config.json"))["depth_repair"], "learned");
     // The corruption's masks reach the policy unchanged, and the repaired mask names the filled pixels.
     for name in ["hole", "block"] {
         assert_eq!(raw.mask(name).unwrap(), fixed.mask(name).unwrap(), "mask_{name}");
@@ -274,6 +293,40 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
         "{err}"
     );
     assert!(!bad_dir.exists());
+    // A weights file that is missing, or not one, is refused before any episode, naming the file.
+    let junk = tmp.path().join("junk.safetensors");
+    std::fs::write(&junk, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}").unwrap();
+    for (file, why) in [
+        (junk.clone(), "is not a valid safetensors file"),
+        (
+            tmp.path().join("missing.safetensors"),
+            "cannot read the weights file",
+        ),
+    ] {
+        let repair = format!("learned:{}", file.display());
+        let o = harness(&[
+            "run",
+            "--task",
+            "lift_ball",
+            "--episodes",
+            "1",
+            "--policy",
+            DUMP,
+            "--depth-corruption",
+            "paper",
+            "--depth-repair",
+            &repair,
+            "--no-progress",
+            "--out",
+            bad_dir.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(&file.display().to_string()) && err.contains(why),
+            "{err}"
+        );
+        assert!(!bad_dir.exists());
+    }
     // A repair of clean depth is allowed, with a note of what it fills.
     let clean = tmp.path().join("clean");
     let o = harness(&[

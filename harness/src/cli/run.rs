@@ -53,8 +53,9 @@ pub struct RunArgs {
     /// "holes:0.05,blocks:4x(20-48px),axial:d405" (docs/depth.md).
     #[arg(long, default_value = "none")]
     pub depth_corruption: String,
-    /// Depth repair of each view after the corruption, before the policy sees it: none, nearest, ipbasic or
-    /// rgb (docs/depth.md); the point cloud is back-projected from the repair.
+    /// Depth repair of each view after the corruption, before the policy sees it: none, nearest, ipbasic, rgb,
+    /// learned (the committed network) or learned:PATH (weights from `harness train-repair`) (docs/depth.md);
+    /// the point cloud is back-projected from the repair.
     #[arg(long, default_value = "none")]
     pub depth_repair: String,
     #[command(flatten)]

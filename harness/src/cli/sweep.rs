@@ -26,7 +26,7 @@ pub struct SweepArgs {
     /// (0, 1, 2, 3 × the paper preset); levels of your own as e.g. holes:0,0.05,0.1.
     #[arg(long)]
     pub severity: Option<String>,
-    /// Repair methods, comma-separated (none, nearest, ipbasic, rgb).
+    /// Repair methods, comma-separated (none, nearest, ipbasic, rgb, learned, learned:PATH).
     #[arg(long, value_delimiter = ',', default_value = "none")]
     pub depth_repair: Vec<String>,
     /// Episodes per task and cell.

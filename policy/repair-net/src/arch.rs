@@ -192,5 +192,9 @@ mod tests {
         let head = 24 * 9 + 1;
         let refine = 6 * 16 * 9 + 16 + 16 * 9 + 1;
         assert_eq!(a.n_params(), enc(3) + enc(2) + fuse + dec + head + refine);
+        // The engine benchmark's own count of this design (results/reference/engine-benchmark: "(c)").
+        assert_eq!(a.n_params(), 1_110_858);
+        let gmac = a.macs(256, 256) / 1e9;
+        assert!((gmac - 0.381).abs() < 0.0005, "{gmac}");
     }
 }
