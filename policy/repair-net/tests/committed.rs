@@ -24,7 +24,7 @@ fn mae_on_removed(repair: &Repair) -> (f64, usize) {
         &MaterialTags::default(),
     )
     .unwrap();
-    let invalid: Vec<bool> = view.depth.iter().map(|&z| !(z > 0.0)).collect();
+    let invalid: Vec<bool> = view.depth.iter().map(|&z| z <= 0.0 || !z.is_finite()).collect();
     let out = repair.repair(&RepairInput {
         width: 256,
         height: 256,
