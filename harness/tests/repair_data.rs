@@ -3,7 +3,7 @@
 //! of two is killed mid-way and resumed on one; Hugging Face's `safetensors` package (in an environment of
 //! its own, `harness/tests/repair_data/setup_reader_env.sh`) loads every shard, and `check_shards.py` checks
 //! shapes, dtypes, the masks against the depths and the splits against meta.json; bad input is refused
-//! before anything is written.
+//! before anything is written; the committed learned repair's weights load with the same reader.
 
 mod common;
 
@@ -378,4 +378,34 @@ fn bad_input_is_refused_before_anything_is_written() {
         "{e}"
     );
     assert_eq!(shards(&data), before);
+}
+
+/// The committed learned repair's weights, read by Hugging Face's `safetensors` (what a PyTorch user loads):
+/// every parameter by name, F32, the architecture in the metadata.
+#[test]
+fn the_committed_repair_weights_load_in_python_by_name() {
+    let arch = repair_net::Arch::default();
+    let names: Vec<String> = arch.params().into_iter().map(|p| p.name).collect();
+    let script = format!(
+        "import json, sys\nfrom safetensors.numpy import load_file\nfrom safetensors import safe_open\n\
+         p = sys.argv[1]\nt = load_file(p)\nwith safe_open(p, 'np') as f: m = f.metadata()\n\
+         print(json.dumps({{'names': sorted(t), 'values': int(sum(v.size for v in t.values())), \
+         'dtypes': sorted({{str(v.dtype) for v in t.values()}}), 'arch': json.loads(m['arch']), \
+         'format': m['format']}}))"
+    );
+    let o = Command::new("python3")
+        .env("PYTHONPATH", reader_env())
+        .args(["-c", &script])
+        .arg(root().join("policy/repair-net/weights/default.safetensors"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let got: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut want = names.clone();
+    want.sort();
+    assert_eq!(got["names"], serde_json::json!(want));
+    assert_eq!(got["values"], arch.n_params());
+    assert_eq!(got["dtypes"], serde_json::json!(["float32"]));
+    assert_eq!(got["arch"]["widths"], serde_json::json!([24, 48, 48, 96, 96]));
+    assert_eq!(got["format"], repair_net::FORMAT);
 }
