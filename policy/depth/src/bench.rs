@@ -3,8 +3,9 @@
 //! do), one thread. A model is timed through `corrupt_view`, so its cost includes the stage's fixed work
 //! (copying the clean depth, recording masks, recomputing the point cloud); the `(stage overhead)` row is
 //! that fixed work alone (an empty model list is skipped, so it is measured with a hole rate of 0). Costs are
-//! reported as wall time and as this thread's CPU time: on a
-//! shared machine the wall time includes waiting for a core, the CPU time is the one-core cost.
+//! reported as wall time and as CPU time (this thread's; the process's for the repairs, since a learned
+//! repair's network runs on a thread of its own): on a shared machine the wall time includes waiting for a
+//! core, the CPU time is the one-core cost.
 
 use crate::corrupt::{corrupt_view, MaterialTags, Spec};
 use crate::repair::{Repair, RepairInput};
@@ -26,32 +27,28 @@ pub const BENCH_MODELS: &[&str] = &[
 ];
 pub const BENCH_PRESETS: &[&str] = &["paper", "d405", "d435", "realsense"];
 
-/// CPU time consumed by the calling thread, seconds.
-pub fn thread_cpu_s() -> f64 {
+/// The CPU time of a clock (`CLOCK_THREAD_CPUTIME_ID`, `CLOCK_PROCESS_CPUTIME_ID`), seconds.
+fn cpu_clock_s(clock: libc::clockid_t) -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: clock_gettime only writes the timespec it is given.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    let rc = unsafe { libc::clock_gettime(clock, &mut ts) };
     if rc != 0 {
         return f64::NAN;
     }
     ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
+/// CPU time consumed by the calling thread, seconds.
+pub fn thread_cpu_s() -> f64 {
+    cpu_clock_s(libc::CLOCK_THREAD_CPUTIME_ID)
+}
+
 /// CPU time consumed by the whole process (every thread), seconds.
 pub fn process_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime only writes the timespec it is given.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+    cpu_clock_s(libc::CLOCK_PROCESS_CPUTIME_ID)
 }
 
 /// Wall and process-CPU time of one call (a learned repair runs on a thread of its own; nothing else runs
