@@ -42,7 +42,8 @@ pub struct TrainRepairArgs {
     /// λ of the loss mean((1 + λ·removed)·|pred − truth|): the extra weight of pixels the corruption removed.
     #[arg(long, default_value_t = 4.0)]
     pub corrupted_weight: f32,
-    /// Train on every k-th training view (1: all; memory is about 1.1 MB per 256² view with 2 corruptions).
+    /// Train on every k-th training view (1: all; training holds about 1.6 MB per 256² view with two
+    /// corruptions).
     #[arg(long, default_value_t = 1)]
     pub train_stride: usize,
     /// Validate on every k-th validation view after each epoch.
