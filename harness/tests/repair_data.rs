@@ -386,16 +386,15 @@ fn bad_input_is_refused_before_anything_is_written() {
 fn the_committed_repair_weights_load_in_python_by_name() {
     let arch = repair_net::Arch::default();
     let names: Vec<String> = arch.params().into_iter().map(|p| p.name).collect();
-    let script = format!(
+    let script =
         "import json, sys\nfrom safetensors.numpy import load_file\nfrom safetensors import safe_open\n\
          p = sys.argv[1]\nt = load_file(p)\nwith safe_open(p, 'np') as f: m = f.metadata()\n\
-         print(json.dumps({{'names': sorted(t), 'values': int(sum(v.size for v in t.values())), \
-         'dtypes': sorted({{str(v.dtype) for v in t.values()}}), 'arch': json.loads(m['arch']), \
-         'format': m['format']}}))"
-    );
+         print(json.dumps({'names': sorted(t), 'values': int(sum(v.size for v in t.values())), \
+         'dtypes': sorted({str(v.dtype) for v in t.values()}), 'arch': json.loads(m['arch']), \
+         'format': m['format']}))";
     let o = Command::new("python3")
         .env("PYTHONPATH", reader_env())
-        .args(["-c", &script])
+        .args(["-c", script])
         .arg(root().join("policy/repair-net/weights/default.safetensors"))
         .output()
         .unwrap();
