@@ -270,40 +270,36 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
         !other.status.success() && err.contains("different configuration") && err.contains("depth_repair"),
         "{err}"
     );
+    // An unknown name, and a weights file that is missing or not one, are refused before any episode runs
+    // and before the directory is made, naming the method or the file.
     let bad_dir = tmp.path().join("bad");
-    let o = harness(&[
-        "run",
-        "--task",
-        "lift_ball",
-        "--episodes",
-        "1",
-        "--policy",
-        DUMP,
-        "--depth-repair",
-        "bilateral",
-        "--no-progress",
-        "--out",
-        bad_dir.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success()
-            && err.contains("unknown depth-repair method `bilateral`")
-            && err.contains("valid: none, nearest, ipbasic, rgb"),
-        "{err}"
-    );
-    assert!(!bad_dir.exists());
-    // A weights file that is missing, or not one, is refused before any episode, naming the file.
     let junk = tmp.path().join("junk.safetensors");
     std::fs::write(&junk, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}").unwrap();
-    for (file, why) in [
-        (junk.clone(), "is not a valid safetensors file"),
+    let missing = tmp.path().join("missing.safetensors");
+    let refused: [(String, Vec<String>); 3] = [
         (
-            tmp.path().join("missing.safetensors"),
-            "cannot read the weights file",
+            "bilateral".into(),
+            vec![
+                "unknown depth-repair method `bilateral`".into(),
+                "valid: none, nearest, ipbasic, rgb".into(),
+            ],
         ),
-    ] {
-        let repair = format!("learned:{}", file.display());
+        (
+            format!("learned:{}", junk.display()),
+            vec![
+                junk.display().to_string(),
+                "is not a valid safetensors file".into(),
+            ],
+        ),
+        (
+            format!("learned:{}", missing.display()),
+            vec![
+                missing.display().to_string(),
+                "cannot read the weights file".into(),
+            ],
+        ),
+    ];
+    for (repair, says) in &refused {
         let o = harness(&[
             "run",
             "--task",
@@ -315,14 +311,14 @@ fn depth_repair_is_part_of_a_runs_identity_and_bad_names_are_refused() {
             "--depth-corruption",
             "paper",
             "--depth-repair",
-            &repair,
+            repair,
             "--no-progress",
             "--out",
             bad_dir.to_str().unwrap(),
         ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
-            !o.status.success() && err.contains(&file.display().to_string()) && err.contains(why),
+            !o.status.success() && says.iter().all(|s| err.contains(s.as_str())),
             "{err}"
         );
         assert!(!bad_dir.exists());

@@ -108,7 +108,7 @@ impl Arch {
         let conv =
             |cin: usize, cout: usize, k: usize, h: usize, w: usize| (cin * cout * k * k * h * w) as f64;
         let mut sizes = Vec::new();
-        for (branch_in, _) in [(RGB_IN, 0), (DEPTH_IN, 1)] {
+        for branch_in in [RGB_IN, DEPTH_IN] {
             let (mut hh, mut ww, mut cin) = (h, w, branch_in);
             for &wi in &widths {
                 hh /= 2;

@@ -10,7 +10,7 @@
 //! in the checkpoint: same data, options and seed give the same weights, killed and resumed or not, on the
 //! same build and CPU (burn's CPU kernels give the same result on 1 or 2 threads).
 
-use crate::arch::{init_values, Arch, FORMAT};
+use crate::arch::{init_values, Arch};
 use crate::data::{Split, View};
 use crate::model::cpu;
 use crate::net::Params;
@@ -288,7 +288,7 @@ pub fn initial_weights(cfg: &TrainConfig) -> Weights {
     Weights::from_values(&cfg.arch, values)
 }
 
-/// Metadata of a checkpoint or weights file: the format, architecture, config and log.
+/// Metadata of a checkpoint or weights file besides the format and architecture: the config and log.
 fn metadata(
     cfg: &TrainConfig,
     log: &[EpochLog],
@@ -296,8 +296,6 @@ fn metadata(
     extra: &BTreeMap<String, String>,
 ) -> BTreeMap<String, String> {
     let mut m = extra.clone();
-    m.insert("format".into(), FORMAT.into());
-    m.insert("arch".into(), serde_json::to_string(&cfg.arch).unwrap());
     m.insert("train_config".into(), serde_json::to_string(cfg).unwrap());
     m.insert("train_log".into(), serde_json::to_string(log).unwrap());
     m.insert("step".into(), step.to_string());
@@ -330,11 +328,10 @@ fn save_checkpoint(
     cfg: &TrainConfig,
     extra: &BTreeMap<String, String>,
 ) -> Result<()> {
-    let w = st.params.to_weights();
-    let mut file = TensorFile {
-        tensors: w.values.into_iter().map(|(n, s, v)| (n, (s, v))).collect(),
-        metadata: metadata(cfg, &st.log, st.step, extra),
-    };
+    let mut w = st.params.to_weights();
+    w.metadata = metadata(cfg, &st.log, st.step, extra);
+    // `to_file` adds the format and the architecture.
+    let mut file = w.to_file();
     // The exact bits of the running sum, so that a resumed epoch logs what an uninterrupted one would.
     file.metadata
         .insert("epoch_loss_bits".into(), st.epoch_loss.to_bits().to_string());
@@ -546,8 +543,6 @@ pub fn train(
     }
     let mut weights = st.params.to_weights();
     weights.metadata = metadata(cfg, &st.log, st.step, extra);
-    weights.metadata.remove("format");
-    weights.metadata.remove("arch");
     weights.to_file().write(out)?;
     let _ = std::fs::remove_file(&ckpt);
     Ok(Trained { weights, log: st.log })
