@@ -56,6 +56,10 @@ pub struct TrainRepairArgs {
     /// Encoder widths of the five scales (the paper's: 24,48,48,96,96).
     #[arg(long, value_delimiter = ',', default_values_t = [24, 48, 48, 96, 96])]
     pub widths: Vec<usize>,
+    /// Start from these weights (a fine-tune) instead of the seed's initialisation; they must be of the
+    /// architecture --widths names. Their training config and command are kept in the output's metadata.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
     #[arg(long)]
     pub no_progress: bool,
 }
@@ -135,10 +139,13 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
         train_stride: a.train_stride,
         val_stride: a.val_stride,
         corruptions: a.corruptions.clone(),
+        init: a.init.clone(),
     };
     cfg.check()?;
     // Two trainings of one output would overwrite each other's checkpoint: the lock refuses the second.
     let _lock = DirLock::acquire(&work_dir(&a.out))?;
+    // Read (and refuse) the --init weights before the data, which takes minutes to load.
+    let start = repair_net::train::initial_weights(&cfg)?;
     let t0 = std::time::Instant::now();
     eprintln!("train-repair: loading {} …", a.data.display());
     let keep = repair_net::data::corruption_ids(&repair_net::data::read_meta(&a.data)?, &a.corruptions)?;
@@ -165,6 +172,12 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
     extra.insert("data_split_rule".into(), meta["split_rule"].to_string());
     extra.insert("data_corruptions".into(), meta["corruptions"].to_string());
     extra.insert("harness_version".into(), env!("CARGO_PKG_VERSION").into());
+    // A fine-tune's provenance: the start's own training, so its weights can be remade too.
+    for key in ["command", "data_command", "train_config", "train_log"] {
+        if let (Some(_), Some(v)) = (&cfg.init, start.metadata.get(key)) {
+            extra.insert(format!("init_{key}"), v.clone());
+        }
+    }
     let bar = if a.no_progress {
         ProgressBar::hidden()
     } else {

@@ -47,6 +47,10 @@ pub struct TrainConfig {
     /// The data's corruptions trained and validated on (their names; empty: all).
     #[serde(default)]
     pub corruptions: Vec<String>,
+    /// Start from these weights instead of the seed's initialisation (a fine-tune); the file's own
+    /// training config and command are kept in the output's metadata (`init_*`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<PathBuf>,
 }
 
 impl Default for TrainConfig {
@@ -66,6 +70,7 @@ impl Default for TrainConfig {
             train_stride: 1,
             val_stride: 8,
             corruptions: Vec::new(),
+            init: None,
         }
     }
 }
@@ -279,13 +284,26 @@ pub fn evaluate(weights: &Weights, split: &Split, cfg: &TrainConfig) -> (f64, f6
     validate(&Params::from_weights(weights, &device), split, cfg, &device)
 }
 
-/// The untrained network's weights for a config (`init_values` of its seed).
-pub fn initial_weights(cfg: &TrainConfig) -> Weights {
+/// The weights a training starts from: the `init` file's, or the untrained network's of the seed
+/// (`init_values`).
+pub fn initial_weights(cfg: &TrainConfig) -> Result<Weights> {
+    if let Some(path) = &cfg.init {
+        let what = format!("the --init weights {}", path.display());
+        let w = Weights::from_file(&TensorFile::read(path)?, &what)?;
+        if w.arch != cfg.arch {
+            bail!(
+                "{what} are of another architecture ({:?}) than this training's ({:?})",
+                w.arch,
+                cfg.arch
+            );
+        }
+        return Ok(w);
+    }
     let values = init_values(&cfg.arch, cfg.seed)
         .into_iter()
         .map(|(p, v)| (p.name, p.shape, v))
         .collect();
-    Weights::from_values(&cfg.arch, values)
+    Ok(Weights::from_values(&cfg.arch, values))
 }
 
 /// Metadata of a checkpoint or weights file besides the format and architecture: the config and log.
@@ -437,7 +455,7 @@ pub fn train(
         progress.resumed(st.step);
         st
     } else {
-        let params = Params::from_weights(&initial_weights(cfg), &device);
+        let params = Params::from_weights(&initial_weights(cfg)?, &device);
         let zeros: BTreeMap<String, Tensor<4>> = as4(&params)
             .into_iter()
             .map(|(n, t)| (n, t.zeros_like()))

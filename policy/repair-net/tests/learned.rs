@@ -69,6 +69,7 @@ fn small() -> TrainConfig {
         train_stride: 1,
         val_stride: 1,
         corruptions: Vec::new(),
+        init: None,
     }
 }
 
@@ -102,7 +103,7 @@ fn tensors(path: &Path) -> BTreeMap<String, (Vec<usize>, Vec<f32>)> {
 #[test]
 fn a_few_training_steps_lower_the_loss() {
     let (data, cfg) = (split(4), TrainConfig { epochs: 3, ..small() });
-    let untrained = evaluate(&initial_weights(&cfg), &data, &cfg);
+    let untrained = evaluate(&initial_weights(&cfg).unwrap(), &data, &cfg);
     // The untrained network returns its pre-fill: its error on removed pixels is the pre-fill's.
     assert!((untrained.1 - untrained.2).abs() < 1e-9, "{untrained:?}");
     let dir = tempfile::tempdir().unwrap();
@@ -127,6 +128,45 @@ fn a_few_training_steps_lower_the_loss() {
         "the checkpoint outlived the finished training"
     );
     RepairNet::load(&out).unwrap();
+}
+
+#[test]
+fn a_fine_tune_starts_from_its_init_weights_and_refuses_another_architecture() {
+    let (data, cfg) = (split(3), small());
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.safetensors"), dir.path().join("b.safetensors"));
+    repair_net::train(&cfg, &data, &data, &a, &BTreeMap::new(), &mut Quiet::default()).unwrap();
+    // At learning rate 0 a fine-tune changes nothing: its output is its start, the trained weights (the
+    // seed's initialisation would differ from them).
+    let frozen = TrainConfig {
+        lr: 0.0,
+        lr_final: 0.0,
+        epochs: 1,
+        init: Some(a.clone()),
+        ..cfg.clone()
+    };
+    repair_net::train(&frozen, &data, &data, &b, &BTreeMap::new(), &mut Quiet::default()).unwrap();
+    assert_eq!(tensors(&a), tensors(&b));
+    assert_ne!(
+        tensors(&a),
+        initial_weights(&cfg).unwrap().to_file().tensors,
+        "training did not move the weights"
+    );
+    let wider = TrainConfig {
+        arch: Arch {
+            widths: [8, 8, 8, 16, 24],
+            refine: 8,
+        },
+        ..frozen
+    };
+    let err = repair_net::train(&wider, &data, &data, &b, &BTreeMap::new(), &mut Quiet::default())
+        .err()
+        .unwrap();
+    let msg = format!("{err}");
+    assert!(
+        msg.contains(&a.display().to_string()) && msg.contains("another architecture"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -179,7 +219,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
 fn a_corrupt_or_foreign_weights_file_is_refused_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = small();
-    let good = initial_weights(&cfg).to_file().to_bytes();
+    let good = initial_weights(&cfg).unwrap().to_file().to_bytes();
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("truncated", good[..good.len() - 100].to_vec(), "truncated"),
         ("garbage", b"not a safetensors file at all".to_vec(), "header"),
@@ -187,7 +227,7 @@ fn a_corrupt_or_foreign_weights_file_is_refused_naming_the_file() {
         (
             "other-format",
             {
-                let mut f = initial_weights(&cfg).to_file();
+                let mut f = initial_weights(&cfg).unwrap().to_file();
                 f.metadata.insert("format".into(), "something-else/1".into());
                 f.to_bytes()
             },
@@ -196,7 +236,7 @@ fn a_corrupt_or_foreign_weights_file_is_refused_naming_the_file() {
         (
             "missing-tensor",
             {
-                let mut f = initial_weights(&cfg).to_file();
+                let mut f = initial_weights(&cfg).unwrap().to_file();
                 f.tensors.remove("fuse.2.dw5.weight");
                 f.to_bytes()
             },
@@ -206,7 +246,7 @@ fn a_corrupt_or_foreign_weights_file_is_refused_naming_the_file() {
             "other-shape",
             {
                 // Claims the small architecture but holds the paper-width tensors.
-                let mut f = initial_weights(&TrainConfig::default()).to_file();
+                let mut f = initial_weights(&TrainConfig::default()).unwrap().to_file();
                 f.metadata
                     .insert("arch".into(), serde_json::to_string(&cfg.arch).unwrap());
                 f.to_bytes()
