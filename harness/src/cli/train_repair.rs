@@ -80,7 +80,7 @@ impl Bar {
     }
 }
 
-impl Progress for Bar {
+impl Progress<EpochLog> for Bar {
     fn step(&mut self, step: usize, _total: usize, loss: f64, lr: f64) {
         self.running = if self.running == 0.0 {
             loss

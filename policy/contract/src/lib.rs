@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod metrics;
+
 /// Names of the built-in policies (`policy::make_builtin` builds them; keep the two in step): in this crate
 /// so
 /// that the tables and the adapters can name them without linking the policies and the simulator.

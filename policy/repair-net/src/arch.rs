@@ -2,7 +2,8 @@
 //! (`params`), and the seeded initialisation. Names follow the module tree (`rgb.0.c1.weight`,
 //! `fuse.3.dw5.bias`, `refine.c2.weight`), so a PyTorch user can load the weights by name.
 
-use rand::{Rng, SeedableRng};
+pub use nn::ParamSpec;
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +28,15 @@ impl Default for Arch {
     }
 }
 
+impl nn::Architecture for Arch {
+    const FORMAT: &'static str = FORMAT;
+    const KIND: &'static str = "depth-repair";
+    const WRITER: &'static str = "harness train-repair";
+    fn params(&self) -> Vec<ParamSpec> {
+        Arch::params(self)
+    }
+}
+
 /// Input channels of the RGB stream and of the depth stream (pre-filled depth, validity).
 pub const RGB_IN: usize = 3;
 pub const DEPTH_IN: usize = 2;
@@ -34,21 +44,6 @@ pub const DEPTH_IN: usize = 2;
 pub const REFINE_IN: usize = 6;
 /// The image side must be a multiple of this (a 2× pooling, then five halvings); other sizes are padded.
 pub const SIDE_MULTIPLE: usize = 64;
-
-/// One parameter: its name, shape and fan-in (0 for a bias).
-#[derive(Clone, Debug)]
-pub struct ParamSpec {
-    pub name: String,
-    pub shape: Vec<usize>,
-    pub fan_in: usize,
-}
-
-impl ParamSpec {
-    /// Its number of values.
-    pub fn numel(&self) -> usize {
-        self.shape.iter().product()
-    }
-}
 
 fn conv(out: &mut Vec<ParamSpec>, prefix: &str, cin_per_group: usize, cout: usize, k: usize) {
     out.push(ParamSpec {
@@ -96,7 +91,7 @@ impl Arch {
     }
 
     pub fn n_params(&self) -> usize {
-        self.params().iter().map(ParamSpec::numel).sum()
+        nn::Architecture::n_params(self)
     }
 
     /// Multiply-accumulates of one forward pass on an H×W view (the U-Net at H/2×W/2, the refinement at
@@ -149,8 +144,7 @@ pub fn init_values(arch: &Arch, seed: u64) -> Vec<(ParamSpec, Vec<f32>)> {
             let v = if zero {
                 vec![0.0; n]
             } else {
-                let bound = (6.0 / p.fan_in as f64).sqrt() as f32;
-                (0..n).map(|_| rng.random_range(-bound..bound)).collect()
+                nn::params::he_uniform(&mut rng, p.fan_in, n)
             };
             (p, v)
         })

@@ -3,9 +3,9 @@
 //! pre-filled depth and the validity mask the network is given at run time (`model::prefill`).
 
 use crate::model::prefill;
-use crate::weights::RawFile;
 use anyhow::{anyhow, bail, Context, Result};
 use depth::repair::RepairInput;
+use nn::RawFile;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 

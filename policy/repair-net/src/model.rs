@@ -3,17 +3,14 @@
 
 use crate::arch::SIDE_MULTIPLE;
 use crate::net::Params;
-use crate::weights::{TensorFile, Weights};
+use crate::{TensorFile, Weights};
 use anyhow::Result;
 use burn_tensor::{Device, Tensor, TensorData};
 use depth::repair::{GuidedParams, Repair, RepairInput};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The CPU device every tensor lives on: burn's pure-Rust `flex` backend.
-pub fn cpu() -> Device {
-    Device::flex()
-}
+pub use nn::cpu;
 
 impl Params {
     /// Tensors on `device` from checked weights.

@@ -14,9 +14,11 @@ use crate::arch::{init_values, Arch};
 use crate::data::{Split, View};
 use crate::model::cpu;
 use crate::net::Params;
-use crate::weights::{TensorFile, Weights};
-use anyhow::{bail, Context, Result};
+use crate::{TensorFile, Weights};
+use anyhow::{bail, Result};
 use burn_tensor::{Device, Tensor, TensorData};
+pub use nn::train::{checkpoint_path, work_dir, Progress, Stopped};
+use nn::{AdamW, Checkpoint};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -82,11 +84,7 @@ impl TrainConfig {
 
     /// The learning rate at step s (0-based).
     pub fn lr_at(&self, s: usize) -> f64 {
-        if s < self.warmup_steps {
-            return self.lr * (s + 1) as f64 / self.warmup_steps as f64;
-        }
-        let t = (s - self.warmup_steps) as f64 / (self.total_steps() - self.warmup_steps).max(1) as f64;
-        self.lr_final + 0.5 * (self.lr - self.lr_final) * (1.0 + (std::f64::consts::PI * t.min(1.0)).cos())
+        nn::lr_at(self.lr, self.lr_final, self.warmup_steps, self.total_steps(), s)
     }
 
     pub fn check(&self) -> Result<()> {
@@ -123,49 +121,27 @@ pub struct EpochLog {
     pub seconds: f64,
 }
 
-/// The training state a checkpoint holds.
+/// The training's state at a step.
 struct State {
     params: Params,
-    m: BTreeMap<String, Tensor<4>>,
-    v: BTreeMap<String, Tensor<4>>,
+    adam: AdamW,
     step: usize,
     log: Vec<EpochLog>,
     /// The current epoch's summed training loss (a checkpoint within an epoch keeps it).
     epoch_loss: f64,
 }
 
-/// Every parameter as a 4-D tensor (biases [C, 1, 1, 1]) for the optimizer's shared code.
-fn as4(p: &Params) -> BTreeMap<String, Tensor<4>> {
-    let mut all = p.weights.clone();
-    for (n, b) in &p.biases {
-        let c = b.dims()[0];
-        all.insert(n.clone(), b.clone().reshape([c, 1, 1, 1]));
+impl State {
+    fn save(&self, path: &Path, cfg: &TrainConfig, extra: &BTreeMap<String, String>) -> Result<()> {
+        Checkpoint {
+            weights: self.params.to_weights(),
+            adam: self.adam.clone(),
+            step: self.step,
+            log: self.log.clone(),
+            epoch_loss: self.epoch_loss,
+        }
+        .save(path, cfg, extra)
     }
-    all
-}
-
-/// What a caller sees of training.
-pub trait Progress {
-    /// After every step, with the loss of that step.
-    fn step(&mut self, step: usize, total: usize, loss: f64, lr: f64);
-    fn epoch(&mut self, log: &EpochLog);
-    fn resumed(&mut self, step: usize);
-    /// Asked after every step: true stops the training after a checkpoint of that step (a signal, a test).
-    fn stop(&mut self) -> bool {
-        false
-    }
-}
-
-/// The training's working directory beside the output, `<out>.train/` (its checkpoint and lock).
-pub fn work_dir(out: &Path) -> PathBuf {
-    let mut s = out.as_os_str().to_owned();
-    s.push(".train");
-    PathBuf::from(s)
-}
-
-/// The checkpoint: `<out>.train/checkpoint.safetensors`.
-pub fn checkpoint_path(out: &Path) -> PathBuf {
-    work_dir(out).join("checkpoint.safetensors")
 }
 
 /// One batch of crops: inputs [B,3,S,S], [B,1,S,S] ×2, the truth and the per-pixel loss weight.
@@ -306,120 +282,6 @@ pub fn initial_weights(cfg: &TrainConfig) -> Result<Weights> {
     Ok(Weights::from_values(&cfg.arch, values))
 }
 
-/// Metadata of a checkpoint or weights file besides the format and architecture: the config and log.
-fn metadata(
-    cfg: &TrainConfig,
-    log: &[EpochLog],
-    step: usize,
-    extra: &BTreeMap<String, String>,
-) -> BTreeMap<String, String> {
-    let mut m = extra.clone();
-    m.insert("train_config".into(), serde_json::to_string(cfg).unwrap());
-    m.insert("train_log".into(), serde_json::to_string(log).unwrap());
-    m.insert("step".into(), step.to_string());
-    m
-}
-
-/// A stop after a step (`Progress::stop`): the checkpoint is written and the same command resumes it.
-#[derive(Debug)]
-pub struct Stopped {
-    pub step: usize,
-    pub checkpoint: PathBuf,
-}
-
-impl std::fmt::Display for Stopped {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "training stopped at step {}; {} holds it and the same command resumes from there",
-            self.step,
-            self.checkpoint.display()
-        )
-    }
-}
-
-impl std::error::Error for Stopped {}
-
-fn save_checkpoint(
-    path: &Path,
-    st: &State,
-    cfg: &TrainConfig,
-    extra: &BTreeMap<String, String>,
-) -> Result<()> {
-    let mut w = st.params.to_weights();
-    w.metadata = metadata(cfg, &st.log, st.step, extra);
-    // `to_file` adds the format and the architecture.
-    let mut file = w.to_file();
-    // The exact bits of the running sum, so that a resumed epoch logs what an uninterrupted one would.
-    file.metadata
-        .insert("epoch_loss_bits".into(), st.epoch_loss.to_bits().to_string());
-    for (kind, map) in [("m", &st.m), ("v", &st.v)] {
-        for (n, t) in map {
-            let shape = t.dims().to_vec();
-            file.tensors.insert(
-                format!("adam.{kind}.{n}"),
-                (shape, t.clone().into_data().try_to_vec::<f32>().unwrap()),
-            );
-        }
-    }
-    file.write(path)
-}
-
-fn load_checkpoint(path: &Path, cfg: &TrainConfig, device: &Device) -> Result<State> {
-    let file = TensorFile::read(path)?;
-    let what = format!("the checkpoint {}", path.display());
-    let saved: TrainConfig = file
-        .metadata
-        .get("train_config")
-        .and_then(|t| serde_json::from_str(t).ok())
-        .with_context(|| format!("{what} has no training config"))?;
-    if saved != *cfg {
-        bail!(
-            "{what} is of another training run (its options: {}); give the same options to resume it, or \
-             delete it to start over",
-            serde_json::to_string(&saved).unwrap()
-        );
-    }
-    let weights = Weights::from_file(&file, &what)?;
-    let params = Params::from_weights(&weights, device);
-    let (mut m, mut v) = (BTreeMap::new(), BTreeMap::new());
-    for (n, t) in as4(&params) {
-        for (kind, map) in [("m", &mut m), ("v", &mut v)] {
-            let (shape, values) = file
-                .tensors
-                .get(&format!("adam.{kind}.{n}"))
-                .with_context(|| format!("{what} has no optimizer state for {n}"))?;
-            map.insert(
-                n.clone(),
-                tensor(values.clone(), shape[..].try_into().unwrap_or(t.dims()), device),
-            );
-        }
-    }
-    let step = file
-        .metadata
-        .get("step")
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
-    let log = file
-        .metadata
-        .get("train_log")
-        .and_then(|t| serde_json::from_str(t).ok())
-        .unwrap_or_default();
-    let epoch_loss = file
-        .metadata
-        .get("epoch_loss_bits")
-        .and_then(|b| b.parse().ok())
-        .map_or(0.0, f64::from_bits);
-    Ok(State {
-        params,
-        m,
-        v,
-        step,
-        log,
-        epoch_loss,
-    })
-}
-
 /// The result of a training run.
 pub struct Trained {
     pub weights: Weights,
@@ -434,7 +296,7 @@ pub fn train(
     val: &Split,
     out: &Path,
     extra: &BTreeMap<String, String>,
-    progress: &mut dyn Progress,
+    progress: &mut dyn Progress<EpochLog>,
 ) -> Result<Trained> {
     cfg.check()?;
     if train.views.is_empty() || val.views.is_empty() {
@@ -451,25 +313,24 @@ pub fn train(
     let device = cpu();
     let ckpt = checkpoint_path(out);
     let mut st = if ckpt.exists() {
-        let st = load_checkpoint(&ckpt, cfg, &device)?;
-        progress.resumed(st.step);
-        st
-    } else {
-        let params = Params::from_weights(&initial_weights(cfg)?, &device);
-        let zeros: BTreeMap<String, Tensor<4>> = as4(&params)
-            .into_iter()
-            .map(|(n, t)| (n, t.zeros_like()))
-            .collect();
+        let c = Checkpoint::<Arch, EpochLog>::load(&ckpt, cfg, &device)?;
+        progress.resumed(c.step);
         State {
-            params,
-            m: zeros.clone(),
-            v: zeros,
+            params: Params::from_weights(&c.weights, &device),
+            adam: c.adam,
+            step: c.step,
+            log: c.log,
+            epoch_loss: c.epoch_loss,
+        }
+    } else {
+        State {
+            params: Params::from_weights(&initial_weights(cfg)?, &device),
+            adam: AdamW::new(),
             step: 0,
             log: Vec::new(),
             epoch_loss: 0.0,
         }
     };
-    let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-8f64);
     let total = cfg.total_steps();
     let mut epoch_start = std::time::Instant::now();
     while st.step < total {
@@ -498,36 +359,20 @@ pub fn train(
             bail!("the loss became {loss_value} at step {s}: lower --lr");
         }
         let lr = cfg.lr_at(s);
-        let t = (s + 1) as i32;
-        let (c1, c2) = (1.0 - b1.powi(t), 1.0 - b2.powi(t));
         let mut next = st.params.clone();
-        for (name, p) in as4(&st.params) {
-            let is_bias = st.params.biases.contains_key(&name);
-            let g = if is_bias {
-                let c = p.dims()[0];
-                tracked.biases[&name]
-                    .grad(&grads)
-                    .expect("every bias has a gradient")
-                    .reshape([c, 1, 1, 1])
-            } else {
-                tracked.weights[&name]
-                    .grad(&grads)
-                    .expect("every weight has a gradient")
-            };
-            let m = st.m[&name].clone().mul_scalar(b1 as f32) + g.clone().mul_scalar((1.0 - b1) as f32);
-            let v = st.v[&name].clone().mul_scalar(b2 as f32) + (g.clone() * g).mul_scalar((1.0 - b2) as f32);
-            let update = m.clone().div_scalar(c1 as f32)
-                / (v.clone().div_scalar(c2 as f32).sqrt().add_scalar(eps as f32));
-            let decay = if is_bias { 0.0 } else { cfg.weight_decay };
-            let np = p.clone() - (update + p.mul_scalar(decay as f32)).mul_scalar(lr as f32);
-            if is_bias {
-                let c = np.dims()[0];
-                next.biases.insert(name.clone(), np.reshape([c]));
-            } else {
-                next.weights.insert(name.clone(), np);
-            }
-            st.m.insert(name.clone(), m);
-            st.v.insert(name, v);
+        for (name, p) in &st.params.weights {
+            let g = tracked.weights[name]
+                .grad(&grads)
+                .expect("every weight has a gradient");
+            let np = st.adam.update(name, p.clone(), g, s, lr, cfg.weight_decay);
+            next.weights.insert(name.clone(), np);
+        }
+        for (name, p) in &st.params.biases {
+            let g = tracked.biases[name]
+                .grad(&grads)
+                .expect("every bias has a gradient");
+            next.biases
+                .insert(name.clone(), st.adam.update(name, p.clone(), g, s, lr, 0.0));
         }
         st.params = next;
         st.step += 1;
@@ -547,11 +392,11 @@ pub fn train(
             progress.epoch(&log);
             st.log.push(log);
             st.epoch_loss = 0.0;
-            save_checkpoint(&ckpt, &st, cfg, extra)?;
+            st.save(&ckpt, cfg, extra)?;
             epoch_start = std::time::Instant::now();
         }
         if st.step < total && progress.stop() {
-            save_checkpoint(&ckpt, &st, cfg, extra)?;
+            st.save(&ckpt, cfg, extra)?;
             return Err(Stopped {
                 step: st.step,
                 checkpoint: ckpt,
@@ -560,7 +405,7 @@ pub fn train(
         }
     }
     let mut weights = st.params.to_weights();
-    weights.metadata = metadata(cfg, &st.log, st.step, extra);
+    weights.metadata = nn::train::metadata(cfg, &st.log, st.step, extra);
     weights.to_file().write(out)?;
     let _ = std::fs::remove_file(&ckpt);
     Ok(Trained { weights, log: st.log })

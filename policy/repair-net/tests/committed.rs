@@ -40,6 +40,16 @@ fn mae_on_removed(repair: &Repair) -> (f64, usize) {
 }
 
 #[test]
+fn the_committed_file_reads_and_writes_back_to_the_same_bytes() {
+    let file = repair_net::TensorFile::from_bytes(repair_net::DEFAULT_WEIGHTS, "learned").unwrap();
+    assert!(
+        file.to_bytes() == repair_net::DEFAULT_WEIGHTS,
+        "the weights file does not round-trip"
+    );
+    repair_net::Weights::from_file(&file, "learned").unwrap();
+}
+
+#[test]
 fn the_committed_model_reproduces_its_stored_error_on_a_fixed_view() {
     let learned = Repair::Learned(repair_net::default_model().unwrap());
     assert_eq!(learned.name(), "learned");

@@ -81,7 +81,7 @@ struct Quiet {
     step: usize,
 }
 
-impl Progress for Quiet {
+impl Progress<EpochLog> for Quiet {
     fn step(&mut self, step: usize, _: usize, _: f64, _: f64) {
         self.step = step;
     }

@@ -1,11 +1,7 @@
 //! Weights files: safetensors (little-endian F32 tensors by name, a JSON header with `__metadata__`), read
 //! and written here so that the bytes are a function of the tensors alone (names in sorted order, no
 //! random map order) and so that every way a file can be wrong is named with the file's path.
-//!
-//! A weights file's metadata holds `format` (`FORMAT`) and `arch` (the `Arch` as JSON); a checkpoint also
-//! holds the optimizer's moments (`adam.m.<name>`, `adam.v.<name>`) and its own metadata.
 
-use crate::arch::{Arch, FORMAT};
 use anyhow::{anyhow, bail, Context, Result};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
@@ -87,81 +83,6 @@ impl TensorFile {
         std::fs::write(&tmp, self.to_bytes()).with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, path)
             .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
-    }
-}
-
-/// The network's weights as values by name, checked against the architecture the file declares.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Weights {
-    pub arch: Arch,
-    /// In `Arch::params` order.
-    pub values: Vec<(String, Vec<usize>, Vec<f32>)>,
-    /// The file's metadata (training provenance among it).
-    pub metadata: BTreeMap<String, String>,
-}
-
-impl Weights {
-    pub fn from_values(arch: &Arch, values: Vec<(String, Vec<usize>, Vec<f32>)>) -> Weights {
-        Weights {
-            arch: arch.clone(),
-            values,
-            metadata: BTreeMap::new(),
-        }
-    }
-
-    /// Reads the network's weights from a tensor file: its format and architecture from the metadata, then
-    /// every parameter by name with its shape. Extra tensors (a checkpoint's optimizer state) are ignored.
-    pub fn from_file(file: &TensorFile, what: &str) -> Result<Weights> {
-        let format = file.metadata.get("format").map(String::as_str);
-        if format != Some(FORMAT) {
-            bail!(
-                "{what} is not a depth-repair weights file: its metadata `format` is {} (want `{FORMAT}`; \
-                 `harness train-repair` writes them)",
-                format.map_or("missing".to_string(), |f| format!("`{f}`"))
-            );
-        }
-        let arch: Arch = file
-            .metadata
-            .get("arch")
-            .and_then(|a| serde_json::from_str(a).ok())
-            .ok_or_else(|| anyhow!("{what}: its metadata has no valid `arch`"))?;
-        let mut values = Vec::new();
-        for p in arch.params() {
-            let Some((shape, v)) = file.tensors.get(&p.name) else {
-                bail!(
-                    "{what}: tensor `{}` is missing (a file of another architecture?)",
-                    p.name
-                )
-            };
-            if *shape != p.shape {
-                bail!(
-                    "{what}: tensor `{}` has shape {shape:?}, the architecture needs {:?}",
-                    p.name,
-                    p.shape
-                );
-            }
-            values.push((p.name, shape.clone(), v.clone()));
-        }
-        Ok(Weights {
-            arch,
-            values,
-            metadata: file.metadata.clone(),
-        })
-    }
-
-    /// The weights as a tensor file, with `format`, `arch` and the extra metadata.
-    pub fn to_file(&self) -> TensorFile {
-        let mut metadata = self.metadata.clone();
-        metadata.insert("format".into(), FORMAT.into());
-        metadata.insert("arch".into(), serde_json::to_string(&self.arch).unwrap());
-        TensorFile {
-            tensors: self
-                .values
-                .iter()
-                .map(|(n, s, v)| (n.clone(), (s.clone(), v.clone())))
-                .collect(),
-            metadata,
-        }
     }
 }
 

@@ -1,0 +1,139 @@
+//! What a training loop shares: the caller's view of it (`Progress`), its working directory and
+//! checkpoint beside the output, and the checkpoint itself: the weights, the optimizer's moments, the step,
+//! the epoch log and the exact bits of the running epoch loss, with the training's config, so that a stopped
+//! training resumes to what an uninterrupted one gives and a checkpoint of other options is refused.
+
+use crate::optim::AdamW;
+use crate::params::{Architecture, Weights};
+use crate::safetensors::TensorFile;
+use anyhow::{bail, Context, Result};
+use burn_tensor::Device;
+use serde::{de::DeserializeOwned, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// What a caller sees of training; `L` is the network's per-epoch record.
+pub trait Progress<L> {
+    /// After every step, with the loss of that step.
+    fn step(&mut self, step: usize, total: usize, loss: f64, lr: f64);
+    fn epoch(&mut self, log: &L);
+    fn resumed(&mut self, step: usize);
+    /// Asked after every step: true stops the training after a checkpoint of that step (a signal, a test).
+    fn stop(&mut self) -> bool {
+        false
+    }
+}
+
+/// The training's working directory beside the output, `<out>.train/` (its checkpoint and lock).
+pub fn work_dir(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".train");
+    PathBuf::from(s)
+}
+
+/// The checkpoint: `<out>.train/checkpoint.safetensors`.
+pub fn checkpoint_path(out: &Path) -> PathBuf {
+    work_dir(out).join("checkpoint.safetensors")
+}
+
+/// A stop after a step (`Progress::stop`): the checkpoint is written and the same command resumes it.
+#[derive(Debug)]
+pub struct Stopped {
+    pub step: usize,
+    pub checkpoint: PathBuf,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "training stopped at step {}; {} holds it and the same command resumes from there",
+            self.step,
+            self.checkpoint.display()
+        )
+    }
+}
+
+impl std::error::Error for Stopped {}
+
+/// Metadata of a checkpoint or weights file besides the format and architecture: the config, the log and
+/// the step, over `extra` (the provenance the caller adds).
+pub fn metadata<C: Serialize, L: Serialize>(
+    cfg: &C,
+    log: &[L],
+    step: usize,
+    extra: &BTreeMap<String, String>,
+) -> BTreeMap<String, String> {
+    let mut m = extra.clone();
+    m.insert("train_config".into(), serde_json::to_string(cfg).unwrap());
+    m.insert("train_log".into(), serde_json::to_string(log).unwrap());
+    m.insert("step".into(), step.to_string());
+    m
+}
+
+/// A training's state at a step: what a checkpoint holds.
+pub struct Checkpoint<A, L> {
+    pub weights: Weights<A>,
+    pub adam: AdamW,
+    pub step: usize,
+    pub log: Vec<L>,
+    /// The current epoch's summed training loss (a checkpoint within an epoch keeps it).
+    pub epoch_loss: f64,
+}
+
+impl<A: Architecture, L: Serialize + DeserializeOwned> Checkpoint<A, L> {
+    /// Writes the checkpoint of a training of config `cfg` (its weights' metadata is replaced by `metadata`
+    /// of the config, log and step over `extra`).
+    pub fn save<C: Serialize>(&self, path: &Path, cfg: &C, extra: &BTreeMap<String, String>) -> Result<()> {
+        let mut w = self.weights.clone();
+        w.metadata = metadata(cfg, &self.log, self.step, extra);
+        // `to_file` adds the format and the architecture.
+        let mut file = w.to_file();
+        // The exact bits of the running sum, so that a resumed epoch logs what an uninterrupted one would.
+        file.metadata
+            .insert("epoch_loss_bits".into(), self.epoch_loss.to_bits().to_string());
+        self.adam.write_into(&mut file);
+        file.write(path)
+    }
+
+    /// Reads a checkpoint; one of a training of another config than `cfg` is refused.
+    pub fn load<C: Serialize + DeserializeOwned + PartialEq>(
+        path: &Path,
+        cfg: &C,
+        device: &Device,
+    ) -> Result<Checkpoint<A, L>> {
+        let file = TensorFile::read(path)?;
+        let what = format!("the checkpoint {}", path.display());
+        let saved: C = file
+            .metadata
+            .get("train_config")
+            .and_then(|t| serde_json::from_str(t).ok())
+            .with_context(|| format!("{what} has no training config"))?;
+        if saved != *cfg {
+            bail!(
+                "{what} is of another training run (its options: {}); give the same options to resume it, or \
+                 delete it to start over",
+                serde_json::to_string(&saved).unwrap()
+            );
+        }
+        let weights = Weights::<A>::from_file(&file, &what)?;
+        let names: Vec<(String, usize)> = weights
+            .values
+            .iter()
+            .map(|(n, _, v)| (n.clone(), v.len()))
+            .collect();
+        let adam = AdamW::read_from(&file, &names, &what, device)?;
+        let get = |key: &str| file.metadata.get(key);
+        Ok(Checkpoint {
+            weights,
+            adam,
+            step: get("step").and_then(|s| s.parse().ok()).unwrap_or(0),
+            log: get("train_log")
+                .and_then(|t| serde_json::from_str(t).ok())
+                .unwrap_or_default(),
+            epoch_loss: get("epoch_loss_bits")
+                .and_then(|b| b.parse().ok())
+                .map_or(0.0, f64::from_bits),
+        })
+    }
+}
