@@ -319,3 +319,106 @@ pub fn bench_adapters(config: &RunConfig, ws_url: Option<&str>, iters: usize) ->
     }
     Ok(AdapterBench { rows })
 }
+
+/// Every observation of an episode, in order.
+#[derive(Clone, Default)]
+struct AllObservations(Arc<Mutex<Vec<contract::Observation>>>);
+
+impl EpisodeObserver for AllObservations {
+    fn wants_views(&self) -> bool {
+        true
+    }
+    fn on_observation(&mut self, obs: &contract::Observation) -> Result<()> {
+        self.0.lock().unwrap().push(obs.clone());
+        Ok(())
+    }
+}
+
+/// A policy's cost on the observations of the expert's episodes: per keypose (its `act`) and per episode
+/// (the sum over the episode's keyposes).
+pub struct PolicyCost {
+    pub policy: String,
+    pub episodes: usize,
+    pub keyposes: usize,
+    /// Mean, min and max of one `act`, seconds.
+    pub per_keypose_s: (f64, f64, f64),
+    /// The process's CPU time of one `act` (every thread's: a policy's own pool too), mean, seconds.
+    pub per_keypose_cpu_s: f64,
+    /// Mean over the episodes of the sum of their keyposes' `act`, seconds.
+    pub per_episode_s: f64,
+}
+
+/// Runs `episodes` expert (oracle) episodes of `spec` with `config`'s cameras, keeps every keypose's
+/// observation, then times each policy's `act` on them (after one untimed call, which loads what it loads
+/// lazily). The policies see the views clean, as rendered.
+pub fn bench_policies(
+    spec: &'static TaskSpec,
+    config: &RunConfig,
+    policies: &[String],
+    episodes: usize,
+) -> Result<Vec<PolicyCost>> {
+    let seen = AllObservations::default();
+    let mut oracle_config = config.clone();
+    oracle_config.policy = "oracle".into();
+    let mut w = Worker::with_observer(
+        spec,
+        policy::make_builtin("oracle").expect("oracle is built in"),
+        &oracle_config,
+        Some(Box::new(seen.clone())),
+    )?;
+    let mut runs: Vec<Vec<contract::Observation>> = Vec::new();
+    for ep in 0..episodes as u64 {
+        w.run_episode(ep)?;
+        runs.push(std::mem::take(&mut *seen.0.lock().unwrap()));
+    }
+    let mut out = Vec::new();
+    for name in policies {
+        let mut p = crate::policies::make(&adapters::PolicySpec {
+            spec: name.clone(),
+            args: vec![],
+            timeout: std::time::Duration::from_secs(300),
+        })
+        .map_err(anyhow::Error::msg)?;
+        let info = |o: &contract::Observation| contract::EpisodeInfo {
+            task: o.task.clone(),
+            variation: o.variation,
+            episode: o.episode,
+            instruction: o.instruction.clone(),
+        };
+        if let Some(o) = runs.iter().flatten().next() {
+            p.reset(&info(o)).map_err(|e| anyhow::anyhow!("{e}"))?;
+            p.act(o).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        }
+        let (mut times, mut per_episode, mut cpu) = (Vec::new(), Vec::new(), 0.0);
+        for run in &runs {
+            let mut sum = 0.0;
+            for (k, o) in run.iter().enumerate() {
+                if k == 0 {
+                    p.reset(&info(o)).map_err(|e| anyhow::anyhow!("{e}"))?;
+                }
+                let (t0, c0) = (Instant::now(), depth::bench::process_cpu_s());
+                // A policy's failure (an action refused) is timed like any other answer.
+                let _ = std::hint::black_box(p.act(o));
+                let s = t0.elapsed().as_secs_f64();
+                cpu += depth::bench::process_cpu_s() - c0;
+                times.push(s);
+                sum += s;
+            }
+            per_episode.push(sum);
+        }
+        let n = times.len().max(1) as f64;
+        out.push(PolicyCost {
+            policy: name.clone(),
+            episodes: runs.len(),
+            keyposes: times.len(),
+            per_keypose_s: (
+                times.iter().sum::<f64>() / n,
+                times.iter().cloned().fold(f64::INFINITY, f64::min),
+                times.iter().cloned().fold(0.0, f64::max),
+            ),
+            per_keypose_cpu_s: cpu / n,
+            per_episode_s: per_episode.iter().sum::<f64>() / per_episode.len().max(1) as f64,
+        });
+    }
+    Ok(out)
+}

@@ -325,6 +325,9 @@ pub struct CollectInfo {
     pub fps: u32,
     pub split: String,
     pub tasks: Vec<CollectedTask>,
+    /// The command line of the process that collected it (absent in datasets collected before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -455,6 +458,7 @@ pub fn collect(req: CollectRequest) -> Result<CollectInfo> {
         fps: if req.format == Format::LeRobot { req.fps } else { 0 },
         split: req.split.clone(),
         tasks: Vec::new(),
+        command: Some(crate::stop::command_line()),
     };
     let mut rows_total = 0u64;
     let mut lerobot_episodes = 0u64;
@@ -772,12 +776,22 @@ pub struct Zarr3dfaData {
 
 impl Zarr3dfaData {
     pub fn read(path: &Path) -> Result<Zarr3dfaData> {
+        Zarr3dfaData::read_range(path, None)
+    }
+
+    /// The rows start…stop of every array (a demo's rows: a large export is read a demo at a time).
+    pub fn read_rows(path: &Path, start: u64, stop: u64) -> Result<Zarr3dfaData> {
+        Zarr3dfaData::read_range(path, Some((start, stop)))
+    }
+
+    fn read_range(path: &Path, rows: Option<(u64, u64)>) -> Result<Zarr3dfaData> {
         init_writers()?;
         let arrays = Python::attach(|py| -> PyResult<BTreeMap<String, RawArray>> {
             let m = io_module(py)?;
+            let (start, stop) = (rows.map(|r| r.0), rows.map(|r| r.1));
             let raw: BTreeMap<String, (Bound<'_, PyBytes>, Vec<usize>, String)> = m
                 .getattr("read_3dfa")?
-                .call1((path.to_string_lossy().to_string(),))?
+                .call1((path.to_string_lossy().to_string(), start, stop))?
                 .extract()?;
             Ok(raw
                 .into_iter()

@@ -57,9 +57,9 @@ class Zarr3dfa:
         return int(self.root["action"].shape[0])
 
 
-def read_3dfa(path):
-    """Every array of a 3DFA zarr, opened as 3DFA's loader opens it (DirectoryStore), as (bytes, shape,
-    dtype) per key."""
+def read_3dfa(path, start=None, stop=None):
+    """Every array of a 3DFA zarr (its rows start…stop, all by default), opened as 3DFA's loader opens it
+    (DirectoryStore), as (bytes, shape, dtype) per key."""
     import zarr
     from zarr.storage import DirectoryStore
 
@@ -69,7 +69,7 @@ def read_3dfa(path):
     for k in ["rgb", "depth", "proprioception", "action", "action_commanded", "extrinsics", "intrinsics", "task_id", "variation"]:
         if k not in g:
             continue
-        a = np.ascontiguousarray(g[k][:])
+        a = np.ascontiguousarray(g[k][start:stop])
         out[k] = (a.tobytes(), list(a.shape), str(a.dtype))
     return out
 

@@ -7,6 +7,7 @@ pub mod dataset;
 pub mod depth_bench;
 pub mod depth_eval;
 pub mod episode;
+pub mod keypose_data;
 pub mod observe;
 pub mod offline;
 pub mod policies;

@@ -28,7 +28,8 @@ enum Cmd {
     /// Per-episode time split by stage, and the overhead against the same MuJoCo calls made bare.
     Bench(cli::bench::BenchArgs),
     /// Per-step cost of the external-policy adapters (in-process Python, openpi websocket) against a
-    /// direct call, on a real 3-view observation.
+    /// direct call, on a real 3-view observation; with --policy, given policies' cost per keypose and per
+    /// episode on the expert's observations.
     BenchPolicy(cli::bench_policy::BenchPolicyArgs),
     /// List tasks, policies and cameras.
     List,
@@ -49,6 +50,10 @@ enum Cmd {
     /// Train the learned depth repair (an RGB-guided U-Net) on `repair-data`'s views: AdamW on random crops,
     /// validation and a checkpoint after every epoch, resumable; weights in safetensors.
     TrainRepair(cli::train_repair::TrainRepairArgs),
+    /// Train the learned keypose policy (a point-cloud network scoring the scene's points per arm) on a
+    /// `collect --format 3dfa` export: AdamW on augmented samples, validation (loss and offline metrics) and
+    /// a checkpoint after every epoch, resumable; weights in safetensors (docs/learned-policy.md).
+    TrainPolicy(cli::train_policy::TrainPolicyArgs),
     /// Offline action metrics (the MV-Actor paper's Table 3) of a policy on a collected 3dfa dataset.
     OfflineEval(cli::offline_eval::OfflineEvalArgs),
     /// Success against depth corruption × repair: one resumable run directory per grid cell, then
@@ -84,10 +89,14 @@ fn cli_reference() -> String {
 
 fn main() {
     let cli = Cli::parse();
-    // Run and sweep stop on SIGINT and SIGTERM after their episodes in flight (harness::stop); the handlers
-    // go in before anything starts Python, whose own SIGINT handler is then never installed. Other commands
-    // keep the signals' usual effect (a worker process installs its own: worker_process::serve).
-    if matches!(cli.cmd, Cmd::Run(_) | Cmd::Sweep(_)) {
+    // Run and sweep stop on SIGINT and SIGTERM after their episodes in flight (harness::stop), the trainings
+    // after their step in flight, with a checkpoint; the handlers go in before anything starts Python, whose
+    // own SIGINT handler is then never installed. Other commands keep the signals' usual effect (a worker
+    // process installs its own: worker_process::serve).
+    if matches!(
+        cli.cmd,
+        Cmd::Run(_) | Cmd::Sweep(_) | Cmd::TrainRepair(_) | Cmd::TrainPolicy(_)
+    ) {
         harness::stop::install();
     }
     let r = match cli.cmd {
@@ -109,6 +118,7 @@ fn main() {
         Cmd::OfflineEval(a) => cli::offline_eval::run(a),
         Cmd::RepairData(a) => cli::repair_data::run(a),
         Cmd::TrainRepair(a) => cli::train_repair::run(a),
+        Cmd::TrainPolicy(a) => cli::train_policy::run(a),
         Cmd::Sweep(a) => cli::sweep::run(a),
         Cmd::BenchWorkers(a) => cli::bench_workers::run(a),
         Cmd::WorkerProcess => harness::worker_process::serve(),

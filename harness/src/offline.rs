@@ -87,11 +87,11 @@ impl OfflineReport {
 }
 
 /// The observation data of one keyframe row, as the dataset holds it.
-struct Row {
-    cameras: Vec<CameraObservation>,
-    proprio: [[ArmState; 2]; 3],
+pub(crate) struct Row {
+    pub cameras: Vec<CameraObservation>,
+    pub proprio: [[ArmState; 2]; 3],
     /// The keypose the expert commanded (what the demo executed).
-    commanded: [f32; 16],
+    pub commanded: [f32; 16],
 }
 
 #[derive(Default)]
@@ -192,7 +192,7 @@ impl Policy for Replay {
 }
 
 /// The dataset's arrays, widened to f32 once.
-struct Arrays<'a> {
+pub(crate) struct Arrays<'a> {
     shape: [usize; 3],
     rgb: &'a [u8],
     depth: Vec<f32>,
@@ -200,13 +200,13 @@ struct Arrays<'a> {
     action: Vec<f32>,
     /// `action_commanded`, or `action` in a dataset collected before it existed.
     commanded: Vec<f32>,
-    has_commanded: bool,
+    pub has_commanded: bool,
     extr: Vec<f32>,
     intr: Vec<f32>,
 }
 
 impl<'a> Arrays<'a> {
-    fn new(data: &'a Zarr3dfaData) -> Arrays<'a> {
+    pub fn new(data: &'a Zarr3dfaData) -> Arrays<'a> {
         let [ncam, _, h, w] = data.shape("rgb")[1..] else {
             panic!("rgb rows are (cams, 3, H, W)")
         };
@@ -229,7 +229,7 @@ impl<'a> Arrays<'a> {
 }
 
 /// The rows of one demo; the camera views only when the policy sees cameras (`with_views`).
-fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bool) -> Vec<Row> {
+pub(crate) fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], with_views: bool) -> Vec<Row> {
     let [ncam, h, w] = a.shape;
     let (rgb, depth, prop, commanded, extr, intr) =
         (a.rgb, &a.depth, &a.prop, &a.commanded, &a.extr, &a.intr);

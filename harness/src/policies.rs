@@ -27,8 +27,8 @@ pub fn make_for_worker(p: &PolicySpec, worker: usize) -> Result<Box<dyn Policy>,
             p.spec
         ));
     }
-    policy::make_builtin(&p.spec).ok_or_else(|| {
-        format!("unknown policy `{}`; valid policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT", p.spec, policy::BUILTIN_POLICIES.join(", "))
+    policy::build_builtin(&p.spec).unwrap_or_else(|| {
+        Err(format!("unknown policy `{}`; valid policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT", p.spec, policy::builtin_forms()))
     })
 }
 

@@ -9,7 +9,7 @@ pub fn run() {
     }
     println!(
         "policies: {}, python:PATH.py:ClassName, python:module.path:ClassName, ws://HOST:PORT",
-        policy::BUILTIN_POLICIES.join(", ")
+        policy::builtin_forms()
     );
     println!(
         "cameras: {} (default: {})",

@@ -16,7 +16,9 @@ pub mod run;
 pub mod snapshot;
 pub mod sweep;
 pub mod table;
+pub mod train_policy;
 pub mod train_repair;
+pub mod training;
 
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};

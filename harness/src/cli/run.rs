@@ -17,8 +17,9 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 100)]
     pub episodes: u64,
     /// Policy: oracle (the task expert), noop, perception (the task expert on what the cameras show:
-    /// estimated from segmented depth, never from simulator state; renders segmentation),
-    /// python:PATH.py:ClassName, python:module.path:ClassName,
+    /// estimated from segmented depth, never from simulator state; renders segmentation), learned (the
+    /// committed keypose network, docs/learned-policy.md), learned:PATH.safetensors (a network
+    /// `harness train-policy` wrote), python:PATH.py:ClassName, python:module.path:ClassName,
     /// ws://HOST:PORT (an openpi-protocol policy server), or ws://HOST1:PORT,ws://HOST2:PORT (several servers
     /// of one policy: worker w uses server w mod S; a lost server's episodes are run again on another).
     #[arg(long, default_value = "oracle")]

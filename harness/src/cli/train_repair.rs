@@ -1,11 +1,11 @@
 //! `harness train-repair`: trains the learned depth repair on `harness repair-data`'s views.
 
+use super::training::{stopped, Bar};
 use anyhow::{Context, Result};
 use clap::Args;
 use harness::records::DirLock;
-use indicatif::{ProgressBar, ProgressStyle};
 use repair_net::data::load_split;
-use repair_net::train::{work_dir, EpochLog, Progress, TrainConfig};
+use repair_net::train::{work_dir, EpochLog, TrainConfig};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -14,8 +14,8 @@ pub struct TrainRepairArgs {
     /// A directory `harness repair-data` wrote (its train and val splits are used).
     #[arg(long)]
     pub data: PathBuf,
-    /// The weights file to write (safetensors). The checkpoint, written after every epoch, is in
-    /// `<out>.train/`; a rerun with the same options resumes from it.
+    /// The weights file to write (safetensors). The checkpoint, written after every epoch and on a stop
+    /// (SIGINT, SIGTERM), is in `<out>.train/`; a rerun with the same options resumes from it.
     #[arg(long)]
     pub out: PathBuf,
     #[arg(long, default_value_t = 0)]
@@ -62,57 +62,6 @@ pub struct TrainRepairArgs {
     pub init: Option<PathBuf>,
     #[arg(long)]
     pub no_progress: bool,
-}
-
-struct Bar {
-    bar: ProgressBar,
-    running: f64,
-}
-
-impl Bar {
-    /// A line above the bar, or on stderr without one (--no-progress, a log file).
-    fn say(&self, line: String) {
-        if self.bar.is_hidden() {
-            eprintln!("{line}");
-        } else {
-            self.bar.println(line);
-        }
-    }
-}
-
-impl Progress<EpochLog> for Bar {
-    fn step(&mut self, step: usize, _total: usize, loss: f64, lr: f64) {
-        self.running = if self.running == 0.0 {
-            loss
-        } else {
-            0.98 * self.running + 0.02 * loss
-        };
-        self.bar.set_position(step as u64);
-        self.bar.set_message(format!(
-            "loss {:.4} (running {:.4}) · lr {lr:.1e}",
-            loss, self.running
-        ));
-    }
-    fn epoch(&mut self, l: &EpochLog) {
-        self.say(format!(
-            "epoch {:>3} (step {}): train loss {:.4} · val loss {:.4} · val MAE on removed pixels {:.4} m \
-             (its RGB-guided pre-fill {:.4} m) · {:.0} s",
-            l.epoch,
-            l.step,
-            l.train_loss,
-            l.val_loss,
-            l.val_mae_removed,
-            l.val_mae_removed_prefill,
-            l.seconds
-        ));
-    }
-    fn stop(&mut self) -> bool {
-        harness::stop::requested().is_some()
-    }
-    fn resumed(&mut self, step: usize) {
-        self.say(format!("resumed from the checkpoint at step {step}"));
-        self.bar.set_position(step as u64);
-    }
 }
 
 pub fn run(a: TrainRepairArgs) -> Result<()> {
@@ -178,21 +127,22 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
             extra.insert(format!("init_{key}"), v.clone());
         }
     }
-    let bar = if a.no_progress {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(cfg.total_steps() as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "train-repair [{bar:30}] {pos}/{len} steps · {msg} · {elapsed_precise} (ETA {eta})",
+    let epoch_line = |l: &EpochLog| {
+        format!(
+            "epoch {:>3} (step {}): train loss {:.4} · val loss {:.4} · val MAE on removed pixels {:.4} m \
+             (its RGB-guided pre-fill {:.4} m) · {:.0} s",
+            l.epoch,
+            l.step,
+            l.train_loss,
+            l.val_loss,
+            l.val_mae_removed,
+            l.val_mae_removed_prefill,
+            l.seconds
         )
-        .unwrap()
-        .progress_chars("=> "),
-    );
-    let mut progress = Bar { bar, running: 0.0 };
-    let trained = repair_net::train(&cfg, &train, &val, &a.out, &extra, &mut progress)?;
-    progress.bar.finish_and_clear();
+    };
+    let mut progress = Bar::new("train-repair", cfg.total_steps(), a.no_progress, epoch_line);
+    let trained = repair_net::train(&cfg, &train, &val, &a.out, &extra, &mut progress).map_err(stopped)?;
+    progress.finish();
     let log_path = a.out.with_extension("json");
     let doc = serde_json::json!({
         "weights": a.out.display().to_string(),

@@ -11,7 +11,9 @@ pub mod train;
 pub use optim::{lr_at, AdamW};
 pub use params::{Architecture, ParamSpec, Weights};
 pub use safetensors::{RawFile, RawTensor, TensorFile};
-pub use train::{checkpoint_path, work_dir, Checkpoint, Progress, Stopped};
+pub use train::{
+    checkpoint_path, work_dir, Checkpoint, EpochEnd, Parameters, Plan, Progress, Session, Stopped,
+};
 
 /// The CPU device every tensor lives on: burn's pure-Rust `flex` backend.
 pub fn cpu() -> burn_tensor::Device {

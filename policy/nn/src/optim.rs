@@ -3,7 +3,7 @@
 
 use crate::safetensors::TensorFile;
 use anyhow::{bail, Result};
-use burn_tensor::{Device, Tensor};
+use burn_tensor::{Device, Gradients, Tensor};
 use std::collections::BTreeMap;
 
 /// The learning rate at step `s` (0-based) of `total`: linear from `lr / warmup` up to `lr` over `warmup`
@@ -59,6 +59,28 @@ impl AdamW {
         self.m.insert(name.to_string(), m);
         self.v.insert(name.to_string(), v);
         np.reshape(dims)
+    }
+
+    /// Every parameter of `params` after one step (`update`), its gradient that of the parameter of the same
+    /// name in `tracked` (the parameters as leaves that recorded `grads`), its weight decay `decay(name)`.
+    pub fn update_all<const D: usize>(
+        &mut self,
+        params: &BTreeMap<String, Tensor<D>>,
+        tracked: &BTreeMap<String, Tensor<D>>,
+        grads: &Gradients,
+        s: usize,
+        lr: f64,
+        decay: impl Fn(&str) -> f64,
+    ) -> BTreeMap<String, Tensor<D>> {
+        params
+            .iter()
+            .map(|(name, p)| {
+                let g = tracked[name]
+                    .grad(grads)
+                    .unwrap_or_else(|| panic!("parameter {name} has no gradient"));
+                (name.clone(), self.update(name, p.clone(), g, s, lr, decay(name)))
+            })
+            .collect()
     }
 
     /// The moments into `file` as `adam.m.<name>` and `adam.v.<name>`, shaped as the parameters of the same

@@ -127,6 +127,13 @@ pub fn values<const D: usize>(t: &Tensor<D>) -> Vec<f32> {
     t.clone().into_data().try_to_vec::<f32>().unwrap()
 }
 
+/// The same tensors as leaves that record gradients.
+pub fn tracked<const D: usize>(m: &BTreeMap<String, Tensor<D>>) -> BTreeMap<String, Tensor<D>> {
+    m.iter()
+        .map(|(n, t)| (n.clone(), t.clone().autodiff().require_grad()))
+        .collect()
+}
+
 /// He-uniform values for a layer of fan-in `fan_in`: uniform in ±√(6 / fan_in).
 pub fn he_uniform(rng: &mut impl rand::Rng, fan_in: usize, n: usize) -> Vec<f32> {
     let bound = (6.0 / fan_in as f64).sqrt() as f32;

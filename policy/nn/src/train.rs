@@ -137,3 +137,149 @@ impl<A: Architecture, L: Serialize + DeserializeOwned> Checkpoint<A, L> {
         })
     }
 }
+
+/// A network's parameters as tensors, made from and back into checked weights.
+pub trait Parameters: Clone {
+    type Arch: Architecture;
+    fn to_weights(&self) -> Weights<Self::Arch>;
+    fn from_weights(w: &Weights<Self::Arch>, device: &Device) -> Self;
+}
+
+/// What a training run is, for its session: its config `C` (a checkpoint of another is refused), its
+/// length, and the metadata its files get besides the config and log.
+pub struct Plan<'a, C> {
+    /// The weights file the training writes; its checkpoint is `checkpoint_path(out)`.
+    pub out: &'a Path,
+    pub cfg: &'a C,
+    pub total_steps: usize,
+    pub steps_per_epoch: usize,
+    pub extra: &'a BTreeMap<String, String>,
+}
+
+/// What an epoch's record is made from (besides the network's own validation).
+#[derive(Clone, Copy, Debug)]
+pub struct EpochEnd {
+    pub epoch: usize,
+    pub step: usize,
+    /// Mean training loss over the epoch's steps.
+    pub train_loss: f64,
+    /// Wall time since the epoch (or the resumed part of it) began, its validation included.
+    pub seconds: f64,
+}
+
+/// A training in progress: the parameters, the optimizer, the step and the log, with the checkpoint after
+/// every epoch and on a stop (`Progress::stop`) and the resume from it. The caller runs each step (its batch,
+/// loss and `AdamW::update`s on `params`) and then `finish_step`.
+pub struct Session<P: Parameters, L, C> {
+    pub params: P,
+    pub adam: AdamW,
+    /// Steps done.
+    pub step: usize,
+    pub log: Vec<L>,
+    epoch_loss: f64,
+    epoch_start: std::time::Instant,
+    checkpoint: PathBuf,
+    cfg: C,
+    total_steps: usize,
+    steps_per_epoch: usize,
+    extra: BTreeMap<String, String>,
+}
+
+impl<P, L, C> Session<P, L, C>
+where
+    P: Parameters,
+    L: Serialize + DeserializeOwned + Clone,
+    C: Serialize + DeserializeOwned + PartialEq + Clone,
+{
+    /// Resumes from the output's checkpoint (one of another config is refused) or starts from `initial`.
+    pub fn open(
+        plan: Plan<'_, C>,
+        initial: impl FnOnce() -> Result<Weights<P::Arch>>,
+        device: &Device,
+        progress: &mut dyn Progress<L>,
+    ) -> Result<Session<P, L, C>> {
+        let checkpoint = checkpoint_path(plan.out);
+        let (weights, adam, step, log, epoch_loss) = if checkpoint.exists() {
+            let c = Checkpoint::<P::Arch, L>::load(&checkpoint, plan.cfg, device)?;
+            progress.resumed(c.step);
+            (c.weights, c.adam, c.step, c.log, c.epoch_loss)
+        } else {
+            (initial()?, AdamW::new(), 0, Vec::new(), 0.0)
+        };
+        Ok(Session {
+            params: P::from_weights(&weights, device),
+            adam,
+            step,
+            log,
+            epoch_loss,
+            epoch_start: std::time::Instant::now(),
+            checkpoint,
+            cfg: plan.cfg.clone(),
+            total_steps: plan.total_steps,
+            steps_per_epoch: plan.steps_per_epoch,
+            extra: plan.extra.clone(),
+        })
+    }
+
+    pub fn done(&self) -> bool {
+        self.step >= self.total_steps
+    }
+
+    fn save(&self) -> Result<()> {
+        Checkpoint {
+            weights: self.params.to_weights(),
+            adam: self.adam.clone(),
+            step: self.step,
+            log: self.log.clone(),
+            epoch_loss: self.epoch_loss,
+        }
+        .save(&self.checkpoint, &self.cfg, &self.extra)
+    }
+
+    /// After a step whose loss was `loss` at learning rate `lr` (`params` already updated): tells `progress`;
+    /// at an epoch's end makes its record (`epoch_log`: the network's validation of `params`), logs it and
+    /// writes the checkpoint; on a stop writes the checkpoint and returns `Stopped`.
+    pub fn finish_step(
+        &mut self,
+        loss: f64,
+        lr: f64,
+        progress: &mut dyn Progress<L>,
+        epoch_log: impl FnOnce(&P, EpochEnd) -> L,
+    ) -> Result<()> {
+        self.step += 1;
+        self.epoch_loss += loss;
+        progress.step(self.step, self.total_steps, loss, lr);
+        if self.step.is_multiple_of(self.steps_per_epoch) {
+            let end = EpochEnd {
+                epoch: self.step / self.steps_per_epoch,
+                step: self.step,
+                train_loss: self.epoch_loss / self.steps_per_epoch as f64,
+                seconds: self.epoch_start.elapsed().as_secs_f64(),
+            };
+            let log = epoch_log(&self.params, end);
+            progress.epoch(&log);
+            self.log.push(log);
+            self.epoch_loss = 0.0;
+            self.save()?;
+            self.epoch_start = std::time::Instant::now();
+        }
+        if !self.done() && progress.stop() {
+            self.save()?;
+            return Err(Stopped {
+                step: self.step,
+                checkpoint: self.checkpoint.clone(),
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// Writes the weights to the output with the config, log and extra metadata, and deletes the checkpoint.
+    pub fn finish(self, out: &Path) -> Result<(Weights<P::Arch>, Vec<L>)> {
+        let mut weights = self.params.to_weights();
+        weights.metadata = metadata(&self.cfg, &self.log, self.step, &self.extra);
+        weights.to_file().write(out)?;
+        let _ = std::fs::remove_file(&self.checkpoint);
+        Ok((weights, self.log))
+    }
+}

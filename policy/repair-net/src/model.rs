@@ -58,6 +58,16 @@ impl Params {
     }
 }
 
+impl nn::Parameters for Params {
+    type Arch = crate::Arch;
+    fn to_weights(&self) -> Weights {
+        Params::to_weights(self)
+    }
+    fn from_weights(w: &Weights, device: &Device) -> Params {
+        Params::from_weights(w, device)
+    }
+}
+
 /// The depth stream's inputs of one view: the sensor depth pre-filled by the classical RGB-guided fill
 /// (observed pixels unchanged) and the validity mask (1 where the sensor measured the pixel).
 pub fn prefill(input: &RepairInput<'_>) -> (Vec<f32>, Vec<f32>) {

@@ -18,7 +18,7 @@ use crate::{TensorFile, Weights};
 use anyhow::{bail, Result};
 use burn_tensor::{Device, Tensor, TensorData};
 pub use nn::train::{checkpoint_path, work_dir, Progress, Stopped};
-use nn::{AdamW, Checkpoint};
+use nn::Session;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -119,29 +119,6 @@ pub struct EpochLog {
     pub val_mae_removed: f64,
     pub val_mae_removed_prefill: f64,
     pub seconds: f64,
-}
-
-/// The training's state at a step.
-struct State {
-    params: Params,
-    adam: AdamW,
-    step: usize,
-    log: Vec<EpochLog>,
-    /// The current epoch's summed training loss (a checkpoint within an epoch keeps it).
-    epoch_loss: f64,
-}
-
-impl State {
-    fn save(&self, path: &Path, cfg: &TrainConfig, extra: &BTreeMap<String, String>) -> Result<()> {
-        Checkpoint {
-            weights: self.params.to_weights(),
-            adam: self.adam.clone(),
-            step: self.step,
-            log: self.log.clone(),
-            epoch_loss: self.epoch_loss,
-        }
-        .save(path, cfg, extra)
-    }
 }
 
 /// One batch of crops: inputs [B,3,S,S], [B,1,S,S] ×2, the truth and the per-pixel loss weight.
@@ -311,45 +288,22 @@ pub fn train(
         );
     }
     let device = cpu();
-    let ckpt = checkpoint_path(out);
-    let mut st = if ckpt.exists() {
-        let c = Checkpoint::<Arch, EpochLog>::load(&ckpt, cfg, &device)?;
-        progress.resumed(c.step);
-        State {
-            params: Params::from_weights(&c.weights, &device),
-            adam: c.adam,
-            step: c.step,
-            log: c.log,
-            epoch_loss: c.epoch_loss,
-        }
-    } else {
-        State {
-            params: Params::from_weights(&initial_weights(cfg)?, &device),
-            adam: AdamW::new(),
-            step: 0,
-            log: Vec::new(),
-            epoch_loss: 0.0,
-        }
+    let plan = nn::Plan {
+        out,
+        cfg,
+        total_steps: cfg.total_steps(),
+        steps_per_epoch: cfg.steps_per_epoch,
+        extra,
     };
-    let total = cfg.total_steps();
-    let mut epoch_start = std::time::Instant::now();
-    while st.step < total {
+    let mut st =
+        Session::<Params, EpochLog, TrainConfig>::open(plan, || initial_weights(cfg), &device, progress)?;
+    while !st.done() {
         let s = st.step;
         let batch = batch_at(train, cfg, s, &device);
         let tracked = Params {
             arch: st.params.arch.clone(),
-            weights: st
-                .params
-                .weights
-                .iter()
-                .map(|(n, t)| (n.clone(), t.clone().autodiff().require_grad()))
-                .collect(),
-            biases: st
-                .params
-                .biases
-                .iter()
-                .map(|(n, t)| (n.clone(), t.clone().autodiff().require_grad()))
-                .collect(),
+            weights: nn::params::tracked(&st.params.weights),
+            biases: nn::params::tracked(&st.params.biases),
         };
         let pred = tracked.forward(batch.rgb.clone(), batch.prefill.clone(), batch.valid.clone());
         let loss = loss_of(pred, &batch);
@@ -359,54 +313,30 @@ pub fn train(
             bail!("the loss became {loss_value} at step {s}: lower --lr");
         }
         let lr = cfg.lr_at(s);
-        let mut next = st.params.clone();
-        for (name, p) in &st.params.weights {
-            let g = tracked.weights[name]
-                .grad(&grads)
-                .expect("every weight has a gradient");
-            let np = st.adam.update(name, p.clone(), g, s, lr, cfg.weight_decay);
-            next.weights.insert(name.clone(), np);
-        }
-        for (name, p) in &st.params.biases {
-            let g = tracked.biases[name]
-                .grad(&grads)
-                .expect("every bias has a gradient");
-            next.biases
-                .insert(name.clone(), st.adam.update(name, p.clone(), g, s, lr, 0.0));
-        }
-        st.params = next;
-        st.step += 1;
-        st.epoch_loss += loss_value;
-        progress.step(st.step, total, loss_value, lr);
-        if st.step.is_multiple_of(cfg.steps_per_epoch) {
-            let (val_loss, mae, mae_pre) = validate(&st.params, val, cfg, &device);
-            let log = EpochLog {
-                epoch: st.step / cfg.steps_per_epoch,
-                step: st.step,
-                train_loss: st.epoch_loss / cfg.steps_per_epoch as f64,
+        st.params = Params {
+            arch: st.params.arch.clone(),
+            weights: st
+                .adam
+                .update_all(&st.params.weights, &tracked.weights, &grads, s, lr, |_| {
+                    cfg.weight_decay
+                }),
+            biases: st
+                .adam
+                .update_all(&st.params.biases, &tracked.biases, &grads, s, lr, |_| 0.0),
+        };
+        st.finish_step(loss_value, lr, progress, |params, end| {
+            let (val_loss, mae, mae_pre) = validate(params, val, cfg, &device);
+            EpochLog {
+                epoch: end.epoch,
+                step: end.step,
+                train_loss: end.train_loss,
                 val_loss,
                 val_mae_removed: mae,
                 val_mae_removed_prefill: mae_pre,
-                seconds: epoch_start.elapsed().as_secs_f64(),
-            };
-            progress.epoch(&log);
-            st.log.push(log);
-            st.epoch_loss = 0.0;
-            st.save(&ckpt, cfg, extra)?;
-            epoch_start = std::time::Instant::now();
-        }
-        if st.step < total && progress.stop() {
-            st.save(&ckpt, cfg, extra)?;
-            return Err(Stopped {
-                step: st.step,
-                checkpoint: ckpt,
+                seconds: end.seconds,
             }
-            .into());
-        }
+        })?;
     }
-    let mut weights = st.params.to_weights();
-    weights.metadata = nn::train::metadata(cfg, &st.log, st.step, extra);
-    weights.to_file().write(out)?;
-    let _ = std::fs::remove_file(&ckpt);
-    Ok(Trained { weights, log: st.log })
+    let (weights, log) = st.finish(out)?;
+    Ok(Trained { weights, log })
 }
