@@ -340,3 +340,21 @@ fn an_observation_gives_a_fixed_input_of_its_views_and_the_network_acts_on_it() 
         "the same observation, another action"
     );
 }
+
+#[test]
+fn the_committed_model_loads_when_the_build_has_one_and_is_refused_saying_how_to_train_one_when_not() {
+    match keypose_net::committed_model() {
+        Ok(net) => {
+            assert!(keypose_net::has_committed_model());
+            assert_eq!(net.source, "learned");
+        }
+        Err(e) => {
+            assert!(!keypose_net::has_committed_model());
+            let msg = format!("{e:#}");
+            assert!(
+                msg.contains("no committed learned policy") && msg.contains("train-policy"),
+                "{msg}"
+            );
+        }
+    }
+}
