@@ -152,8 +152,9 @@ pub fn run(a: TrainPolicyArgs) -> Result<()> {
                 "validation",
             )?,
             format!(
-                "every {every}-th demo of each task of {} validates",
-                a.dataset.display()
+                "the demos i of each task of {} with i mod {every} = {} (demos.jsonl order) validate",
+                a.dataset.display(),
+                every - 1
             ),
         ),
         Some(v) => (
