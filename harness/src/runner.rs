@@ -57,9 +57,12 @@ pub struct RunResult {
     pub out: PathBuf,
 }
 
-pub fn run(req: RunRequest) -> Result<RunResult> {
+pub fn run(mut req: RunRequest) -> Result<RunResult> {
     // A stop requested before this run (or sweep cell) began: nothing starts.
     crate::stop::check()?;
+    // The learned repair's name says which file, not which weights: the digest pins the model.
+    req.config.depth_repair_weights =
+        crate::corruption::repair_for_run(&req.config.depth_repair)?.weights_digest();
     let started = std::time::SystemTime::now();
     let lock = match req.lock {
         Some(l) => l,

@@ -98,6 +98,38 @@ fn trained_weights_repair_a_run_and_bad_input_is_refused() {
     let config: Value =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["depth_repair"], repair.as_str());
+    let digest = config["depth_repair_weights"].as_str().unwrap().to_string();
+    assert!(digest.starts_with("fnv1a64:"), "{digest}");
+
+    // Other weights at the same path (another seed's) do not resume that directory: it is pinned to the
+    // model it ran, by digest.
+    let o = train(&["--corruptions", "paper:1,paper:4", "--seed", "33"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let again = harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "2",
+        "--image-size",
+        "64",
+        "--policy",
+        "oracle",
+        "--depth-corruption",
+        "paper",
+        "--depth-repair",
+        &repair,
+        "--no-progress",
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && err.contains("depth_repair_weights") && err.contains(&digest),
+        "{err}"
+    );
+    let kept = std::fs::read_to_string(run_dir.join("episodes.jsonl")).unwrap();
+    assert_eq!(kept.lines().count(), 1, "the refused run touched the records");
 
     // Bad input: a corruption the data lacks, a directory repair-data did not write.
     let o = train(&["--corruptions", "paper:3"]);

@@ -54,6 +54,11 @@ pub struct RunConfig {
     /// written before repair existed resumes as it was, and one of another repair is refused.
     #[serde(default = "no_depth_repair", skip_serializing_if = "is_no_depth_repair")]
     pub depth_repair: String,
+    /// The learned repair's weights digest (`fnv1a64:…` of its tensors by name): a directory is pinned to
+    /// one model, so a retrained `learned` or another file at the same `learned:PATH` is refused, not mixed
+    /// in. Absent for the classical repairs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_repair_weights: Option<String>,
     pub control: ControlConfig,
     pub harness_version: String,
     pub mujoco_version: String,
@@ -122,6 +127,7 @@ impl RunConfig {
             segmentation: false,
             depth_corruption: no_depth_corruption(),
             depth_repair: no_depth_repair(),
+            depth_repair_weights: None,
             control: ControlConfig::default(),
             harness_version: HARNESS_VERSION.into(),
             mujoco_version: mujoco_version.into(),

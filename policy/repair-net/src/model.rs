@@ -83,6 +83,8 @@ pub struct RepairNet {
     pool: rayon::ThreadPool,
     /// Where the weights came from (`learned` for the committed model, else the path).
     pub source: String,
+    /// `Weights::digest` of the network.
+    pub digest: String,
     pub metadata: BTreeMap<String, String>,
 }
 
@@ -98,6 +100,7 @@ impl RepairNet {
                 .build()
                 .expect("a one-thread pool starts"),
             source: source.to_string(),
+            digest: w.digest(),
             metadata: w.metadata.clone(),
         }
     }
@@ -164,5 +167,8 @@ impl depth::repair::LearnedFill for RepairNet {
     }
     fn spec(&self) -> &str {
         &self.source
+    }
+    fn weights_digest(&self) -> String {
+        self.digest.clone()
     }
 }

@@ -149,6 +149,28 @@ impl Weights {
         })
     }
 
+    /// FNV-1a (64-bit) over the architecture and every tensor's name, shape and values in order: equal
+    /// digests, equal networks (the metadata, e.g. the training log, is left out).
+    pub fn digest(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for &b in bytes {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        eat(serde_json::to_string(&self.arch).unwrap().as_bytes());
+        for (name, shape, values) in &self.values {
+            eat(name.as_bytes());
+            for &d in shape {
+                eat(&(d as u64).to_le_bytes());
+            }
+            for v in values {
+                eat(&v.to_le_bytes());
+            }
+        }
+        format!("fnv1a64:{h:016x}")
+    }
+
     /// The weights as a tensor file, with `format`, `arch` and the extra metadata.
     pub fn to_file(&self) -> TensorFile {
         let mut metadata = self.metadata.clone();

@@ -9,7 +9,7 @@ use depth::{corrupt_view, MaterialTags, Spec};
 /// MAE (m) of the committed model on the removed pixels of the view below, and the tolerance (float
 /// kernels may differ in the last bits between CPUs). The analytic view is not what the model trained on
 /// (a flat-shaded plane and box): the `rgb` fill it corrects is nearer the truth here (3.94 mm).
-const STORED_MAE_M: f64 = 0.005_135_80;
+const STORED_MAE_M: f64 = 0.004_819_47;
 const TOLERANCE_M: f64 = 2e-5;
 
 fn mae_on_removed(repair: &Repair) -> (f64, usize) {

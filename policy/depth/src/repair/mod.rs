@@ -31,6 +31,9 @@ pub trait LearnedFill: Send + Sync + std::fmt::Debug {
     fn fill(&self, input: &RepairInput<'_>) -> Vec<f32>;
     /// `learned` (the committed model) or `learned:PATH`.
     fn spec(&self) -> &str;
+    /// A digest of the weights (not of the file's name): a run records it, so a directory of one model is
+    /// not resumed with another of the same name.
+    fn weights_digest(&self) -> String;
 }
 
 /// A depth-repair method, by its CLI name.
@@ -75,6 +78,15 @@ impl Repair {
     }
 
     /// The name on the command line and in tables (`learned:PATH` for a learned model from a file).
+    /// The learned repair's weights digest (`LearnedFill::weights_digest`); None for the classical methods,
+    /// which the name alone identifies.
+    pub fn weights_digest(&self) -> Option<String> {
+        match self {
+            Repair::Learned(l) => Some(l.weights_digest()),
+            _ => None,
+        }
+    }
+
     pub fn name(&self) -> String {
         match self {
             Repair::None => "none".into(),
