@@ -60,7 +60,8 @@ pub struct RunResult {
 pub fn run(mut req: RunRequest) -> Result<RunResult> {
     // A stop requested before this run (or sweep cell) began: nothing starts.
     crate::stop::check()?;
-    // The learned repair's name says which file, not which weights: the digest pins the model.
+    // A learned policy's or repair's name says which file, not which weights: the digests pin the models.
+    req.config.policy_weights = policy::weights_digest(&req.config.policy).map_err(anyhow::Error::msg)?;
     req.config.depth_repair_weights =
         crate::corruption::repair_for_run(&req.config.depth_repair)?.weights_digest();
     let started = std::time::SystemTime::now();

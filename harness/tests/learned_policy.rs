@@ -175,6 +175,10 @@ fn a_one_step_model_runs_on_worker_processes_and_offline_eval_scores_it() {
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert!(summary.to_string().contains("harness-keypose-net/1"), "{summary}");
+    let config: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    let digest = config["policy_weights"].as_str().unwrap().to_string();
+    assert!(digest.starts_with("fnv1a64:"), "{config}");
 
     let report = tmp.path().join("offline.json");
     run_ok(&[
@@ -191,6 +195,37 @@ fn a_one_step_model_runs_on_worker_processes_and_offline_eval_scores_it() {
     let rep: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(rep["pooled"]["rows"], 8, "{rep}");
     assert_eq!(rep["pooled"]["failed"], 0, "{rep}");
+
+    // Other weights at the same path (another learning rate's) do not resume the run directory: it is pinned to the
+    // weights it ran, by digest, and its records stay as they were.
+    let o = train(
+        &model,
+        &["--epochs", "1", "--steps-per-epoch", "1", "--lr", "3e-3"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let again = harness(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--episodes",
+        "3",
+        "--image-size",
+        "64",
+        "--seed",
+        "2542",
+        "--policy",
+        &policy,
+        "--no-progress",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && err.contains("policy_weights") && err.contains(&digest),
+        "{err}"
+    );
+    let kept = std::fs::read_to_string(run.join("episodes.jsonl")).unwrap();
+    assert_eq!(kept.lines().count(), 2, "the refused run touched the records");
 }
 
 #[test]

@@ -8,4 +8,4 @@ pub mod policies;
 pub mod repair;
 
 pub use perception::{Perception, Scene};
-pub use policies::{build_builtin, builtin_forms, make_builtin, BUILTIN_POLICIES};
+pub use policies::{build_builtin, builtin_forms, make_builtin, weights_digest, BUILTIN_POLICIES};

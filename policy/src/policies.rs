@@ -23,28 +23,38 @@ pub fn builtin_forms() -> String {
 /// built (`learned` in a build without a committed model; `learned:PATH` of a file that is missing, corrupt
 /// or of another network, named in the error).
 pub fn build_builtin(spec: &str) -> Option<Result<Box<dyn Policy>, String>> {
-    let learned = |net: anyhow::Result<Arc<keypose_net::KeyposeNet>>| -> Result<Box<dyn Policy>, String> {
-        let net = net.map_err(|e| format!("--policy {spec}: {e:#}"))?;
-        Ok(Box::new(keypose_net::LearnedPolicy::new(net, spec)))
-    };
     match spec {
         "oracle" => Some(Ok(Box::new(Oracle))),
         "noop" => Some(Ok(Box::new(Noop))),
         // Unbound: the harness binds it to each worker's scene (`Policy::bind_scene`).
         "perception" => Some(Ok(Box::new(crate::perception::Perception::new()))),
-        "learned" => Some(learned(keypose_net::committed_model())),
-        _ => {
-            let path = spec.strip_prefix("learned:")?;
-            if path.is_empty() {
+        _ => Some(
+            learned_net(spec)?
+                .map(|net| Box::new(keypose_net::LearnedPolicy::new(net, spec)) as Box<dyn Policy>),
+        ),
+    }
+}
+
+/// The network of a learned spec (`learned`: the committed one; `learned:PATH`); None for another spec.
+fn learned_net(spec: &str) -> Option<Result<Arc<keypose_net::KeyposeNet>, String>> {
+    let net = match spec {
+        "learned" => keypose_net::committed_model(),
+        _ => match spec.strip_prefix("learned:")? {
+            "" => {
                 return Some(Err(
                     "`learned:` needs a weights file: learned:PATH.safetensors".into()
-                ));
+                ))
             }
-            Some(learned(
-                keypose_net::KeyposeNet::load(Path::new(path)).map(Arc::new),
-            ))
-        }
-    }
+            path => keypose_net::KeyposeNet::load(Path::new(path)).map(Arc::new),
+        },
+    };
+    Some(net.map_err(|e| format!("--policy {spec}: {e:#}")))
+}
+
+/// The weights digest of a learned policy's spec (None for every other policy): a run records it, so a
+/// directory is pinned to the weights it ran, not to their file's name.
+pub fn weights_digest(spec: &str) -> Result<Option<String>, String> {
+    learned_net(spec).transpose().map(|n| n.map(|n| n.digest.clone()))
 }
 
 /// Builds a built-in policy by name; None for an unknown name or one that cannot be built

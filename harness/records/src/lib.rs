@@ -35,6 +35,10 @@ pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
 pub struct RunConfig {
     pub task: String,
     pub policy: String,
+    /// A learned policy's weights digest (`fnv1a64:…` of its tensors by name), as `depth_repair_weights`
+    /// for the learned repair: a directory is pinned to the weights it ran. Absent for other policies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_weights: Option<String>,
     /// `--policy-arg` pairs of a python: policy.
     pub policy_args: Vec<(String, String)>,
     pub policy_timeout_s: f64,
@@ -117,6 +121,7 @@ impl RunConfig {
         RunConfig {
             task: task.into(),
             policy: policy.into(),
+            policy_weights: None,
             policy_args: Vec::new(),
             policy_timeout_s: 300.0,
             seed: 0,

@@ -19,6 +19,8 @@ pub struct KeyposeNet {
     device: Device,
     /// Where the weights came from (the path, or the committed model's name).
     pub source: String,
+    /// `nn::Weights::digest` of the network.
+    pub digest: String,
     pub metadata: BTreeMap<String, String>,
 }
 
@@ -29,6 +31,7 @@ impl KeyposeNet {
             params: Params::from_weights(w, &device),
             device,
             source: source.to_string(),
+            digest: w.digest(),
             metadata: w.metadata.clone(),
         }
     }
