@@ -113,14 +113,16 @@ pub fn run(a: TrainPolicyArgs) -> Result<()> {
             },
             ..Arch::default()
         },
-        seed: a.seed,
-        epochs: a.epochs,
-        steps_per_epoch: a.steps_per_epoch,
-        batch: a.batch,
-        lr: a.lr,
-        lr_final: a.lr_final,
-        warmup_steps: a.warmup_steps,
-        weight_decay: a.weight_decay,
+        schedule: nn::Schedule {
+            seed: a.seed,
+            epochs: a.epochs,
+            steps_per_epoch: a.steps_per_epoch,
+            batch: a.batch,
+            lr: a.lr,
+            lr_final: a.lr_final,
+            warmup_steps: a.warmup_steps,
+            weight_decay: a.weight_decay,
+        },
         sigma: a.sigma,
         yaw_deg: a.yaw,
         shift: a.shift,
@@ -187,8 +189,8 @@ pub fn run(a: TrainPolicyArgs) -> Result<()> {
         train.samples.len(),
         val.samples.len(),
         nn::Architecture::n_params(&cfg.arch),
-        cfg.total_steps(),
-        cfg.batch
+        cfg.schedule.total_steps(),
+        cfg.schedule.batch
     );
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let collect = serde_json::to_string(&train.info)?;
@@ -215,7 +217,12 @@ pub fn run(a: TrainPolicyArgs) -> Result<()> {
             l.seconds
         )
     };
-    let mut progress = Bar::new("train-policy", cfg.total_steps(), a.no_progress, epoch_line);
+    let mut progress = Bar::new(
+        "train-policy",
+        cfg.schedule.total_steps(),
+        a.no_progress,
+        epoch_line,
+    );
     let trained = keypose_net::train(&cfg, &train.samples, &val.samples, &a.out, &extra, &mut progress)
         .map_err(stopped)?;
     progress.finish();

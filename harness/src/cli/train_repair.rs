@@ -75,15 +75,17 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
             widths,
             ..Default::default()
         },
-        seed: a.seed,
-        epochs: a.epochs,
-        steps_per_epoch: a.steps_per_epoch,
-        batch: a.batch,
+        schedule: nn::Schedule {
+            seed: a.seed,
+            epochs: a.epochs,
+            steps_per_epoch: a.steps_per_epoch,
+            batch: a.batch,
+            lr: a.lr,
+            lr_final: a.lr_final,
+            warmup_steps: a.warmup_steps,
+            weight_decay: a.weight_decay,
+        },
         crop: a.crop,
-        lr: a.lr,
-        lr_final: a.lr_final,
-        warmup_steps: a.warmup_steps,
-        weight_decay: a.weight_decay,
         corrupted_weight: a.corrupted_weight,
         train_stride: a.train_stride,
         val_stride: a.val_stride,
@@ -109,8 +111,8 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
         train.height,
         t0.elapsed().as_secs_f64(),
         cfg.arch.n_params(),
-        cfg.total_steps(),
-        cfg.batch,
+        cfg.schedule.total_steps(),
+        cfg.schedule.batch,
         cfg.crop
     );
     let meta = &train.meta;
@@ -140,7 +142,12 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
             l.seconds
         )
     };
-    let mut progress = Bar::new("train-repair", cfg.total_steps(), a.no_progress, epoch_line);
+    let mut progress = Bar::new(
+        "train-repair",
+        cfg.schedule.total_steps(),
+        a.no_progress,
+        epoch_line,
+    );
     let trained = repair_net::train(&cfg, &train, &val, &a.out, &extra, &mut progress).map_err(stopped)?;
     progress.finish();
     let log_path = a.out.with_extension("json");

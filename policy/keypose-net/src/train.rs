@@ -20,7 +20,7 @@ use burn_tensor::Device;
 use contract::metrics::{Metrics, Sums};
 pub use nn::train::{checkpoint_path, work_dir, Progress, Stopped};
 use nn::Session;
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -30,16 +30,9 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
     pub arch: Arch,
-    pub seed: u64,
-    pub epochs: usize,
-    pub steps_per_epoch: usize,
-    /// Samples per step.
-    pub batch: usize,
-    /// Peak learning rate (after a linear warm-up, cosine decay to `lr_final`).
-    pub lr: f64,
-    pub lr_final: f64,
-    pub warmup_steps: usize,
-    pub weight_decay: f64,
+    /// Seed, length, batch, learning rate and weight decay.
+    #[serde(flatten)]
+    pub schedule: nn::Schedule,
     /// σ of the position labels (m).
     pub sigma: f32,
     /// Weights of the offset (per cm), rotation and gripper terms; the score cross-entropy's is 1.
@@ -55,14 +48,16 @@ impl Default for TrainConfig {
     fn default() -> TrainConfig {
         TrainConfig {
             arch: Arch::default(),
-            seed: 0,
-            epochs: 20,
-            steps_per_epoch: 1000,
-            batch: 16,
-            lr: 1e-3,
-            lr_final: 1e-5,
-            warmup_steps: 200,
-            weight_decay: 1e-4,
+            schedule: nn::Schedule {
+                seed: 0,
+                epochs: 20,
+                steps_per_epoch: 1000,
+                batch: 16,
+                lr: 1e-3,
+                lr_final: 1e-5,
+                warmup_steps: 200,
+                weight_decay: 1e-4,
+            },
             sigma: 0.025,
             offset_weight: 1.0,
             rotation_weight: 1.0,
@@ -74,19 +69,8 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    pub fn total_steps(&self) -> usize {
-        self.epochs * self.steps_per_epoch
-    }
-
-    /// The learning rate at step s (0-based).
-    pub fn lr_at(&self, s: usize) -> f64 {
-        nn::lr_at(self.lr, self.lr_final, self.warmup_steps, self.total_steps(), s)
-    }
-
     pub fn check(&self) -> Result<()> {
-        if self.epochs == 0 || self.steps_per_epoch == 0 || self.batch == 0 {
-            bail!("--epochs, --steps-per-epoch and --batch must be at least 1");
-        }
+        self.schedule.check()?;
         let i = &self.arch.input;
         let positive = |x: f32| x > 0.0;
         if i.points == 0
@@ -138,12 +122,12 @@ pub struct EpochLog {
 
 /// Step s's samples, drawn from (seed, s) with their augmentation.
 fn batch_at(data: &[Sample], cfg: &TrainConfig, step: usize) -> Vec<Sample> {
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut rng = cfg.schedule.step_rng(step);
     let [lo, hi] = cfg.arch.input.bounds;
     let centre = [0.5 * (lo[0] + hi[0]) as f64, 0.5 * (lo[1] + hi[1]) as f64];
     let yaw = cfg.yaw_deg.to_radians() as f64;
     let shift = cfg.shift as f64;
-    (0..cfg.batch)
+    (0..cfg.schedule.batch)
         .map(|_| {
             let i = rng.random_range(0..data.len());
             let t = YawShift {
@@ -173,7 +157,7 @@ fn validate(
     device: &Device,
 ) -> (f64, [f64; 4], Metrics) {
     let (mut total, mut terms, mut sums) = (0.0, [0.0; 4], Sums::default());
-    for chunk in samples.chunks(cfg.batch.max(1)) {
+    for chunk in samples.chunks(cfg.schedule.batch.max(1)) {
         let inputs: Vec<&Input> = chunk.iter().map(|s| &s.input).collect();
         let keys: Vec<[[f32; 8]; 2]> = chunk.iter().map(|s| s.target).collect();
         let out = params.forward(&batch(&params.arch, &inputs, device));
@@ -210,7 +194,7 @@ pub fn evaluate(
 
 /// The untrained network's weights of the seed (`init_values`).
 pub fn initial_weights(cfg: &TrainConfig) -> nn::Weights<Arch> {
-    let values = init_values(&cfg.arch, cfg.seed)
+    let values = init_values(&cfg.arch, cfg.schedule.seed)
         .into_iter()
         .map(|(p, v)| (p.name, p.shape, v))
         .collect();
@@ -254,8 +238,7 @@ pub fn train(
     let plan = nn::Plan {
         out,
         cfg,
-        total_steps: cfg.total_steps(),
-        steps_per_epoch: cfg.steps_per_epoch,
+        schedule: &cfg.schedule,
         extra,
     };
     let mut st =
@@ -275,13 +258,13 @@ pub fn train(
         if !loss_value.is_finite() {
             bail!("the loss became {loss_value} at step {s}: lower --lr");
         }
-        let lr = cfg.lr_at(s);
+        let lr = cfg.schedule.lr_at(s);
         // No decay of the biases and the embeddings.
         let decay = |name: &str| {
             if name.starts_with("ctx.words") || name.starts_with("ctx.step") {
                 0.0
             } else {
-                cfg.weight_decay
+                cfg.schedule.weight_decay
             }
         };
         st.params = Params {

@@ -71,16 +71,25 @@ fn small() -> TrainConfig {
             },
             vocabulary: keypose_net::input::vocabulary(["reach and open", "reach and close"]),
         },
-        seed: 2501,
-        epochs: 2,
-        steps_per_epoch: 15,
-        batch: 4,
-        lr: 3e-3,
-        lr_final: 3e-3,
-        warmup_steps: 1,
-        weight_decay: 0.0,
+        schedule: nn::Schedule {
+            seed: 2501,
+            epochs: 2,
+            steps_per_epoch: 15,
+            batch: 4,
+            lr: 3e-3,
+            lr_final: 3e-3,
+            warmup_steps: 1,
+            weight_decay: 0.0,
+        },
         ..TrainConfig::default()
     }
+}
+
+/// `cfg` with its schedule changed by `f`.
+fn scheduled(cfg: &TrainConfig, f: impl FnOnce(&mut nn::Schedule)) -> TrainConfig {
+    let mut c = cfg.clone();
+    f(&mut c.schedule);
+    c
 }
 
 #[derive(Default)]
@@ -113,7 +122,7 @@ fn tensors(path: &Path) -> BTreeMap<String, (Vec<usize>, Vec<f32>)> {
 #[test]
 fn a_few_training_steps_lower_the_loss_and_the_position_error() {
     let (data, val) = (samples(24, 1), samples(8, 2));
-    let cfg = TrainConfig { epochs: 4, ..small() };
+    let cfg = scheduled(&small(), |s| s.epochs = 4);
     let untrained = evaluate(&initial_weights(&cfg), &val, &cfg);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("w.safetensors");
@@ -157,10 +166,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
         .unwrap();
     assert!(format!("{err}").contains("stopped at step 22"), "{err}");
     assert!(checkpoint_path(&b).exists() && !b.exists());
-    let other = TrainConfig {
-        lr: 2e-3,
-        ..cfg.clone()
-    };
+    let other = scheduled(&cfg, |s| s.lr = 2e-3);
     let refused = keypose_net::train(&other, &data, &val, &b, &BTreeMap::new(), &mut Quiet::default())
         .err()
         .unwrap();
@@ -179,7 +185,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
         strip(&[&first.epochs[..], &rest.epochs[..]].concat())
     );
     let c = dir.path().join("c.safetensors");
-    let seeded = TrainConfig { seed: 2502, ..cfg };
+    let seeded = scheduled(&cfg, |s| s.seed = 2502);
     keypose_net::train(&seeded, &data, &val, &c, &BTreeMap::new(), &mut Quiet::default()).unwrap();
     assert_ne!(tensors(&a), tensors(&c));
 }

@@ -151,8 +151,7 @@ pub struct Plan<'a, C> {
     /// The weights file the training writes; its checkpoint is `checkpoint_path(out)`.
     pub out: &'a Path,
     pub cfg: &'a C,
-    pub total_steps: usize,
-    pub steps_per_epoch: usize,
+    pub schedule: &'a crate::Schedule,
     pub extra: &'a BTreeMap<String, String>,
 }
 
@@ -215,8 +214,8 @@ where
             epoch_start: std::time::Instant::now(),
             checkpoint,
             cfg: plan.cfg.clone(),
-            total_steps: plan.total_steps,
-            steps_per_epoch: plan.steps_per_epoch,
+            total_steps: plan.schedule.total_steps(),
+            steps_per_epoch: plan.schedule.steps_per_epoch,
             extra: plan.extra.clone(),
         })
     }

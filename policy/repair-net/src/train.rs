@@ -19,8 +19,7 @@ use anyhow::{bail, Result};
 use burn_tensor::{Device, Tensor, TensorData};
 pub use nn::train::{checkpoint_path, work_dir, Progress, Stopped};
 use nn::Session;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -29,17 +28,11 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
     pub arch: Arch,
-    pub seed: u64,
-    pub epochs: usize,
-    pub steps_per_epoch: usize,
-    pub batch: usize,
+    /// Seed, length, batch, learning rate and weight decay.
+    #[serde(flatten)]
+    pub schedule: nn::Schedule,
     /// Side of the square training crops (a multiple of 64).
     pub crop: usize,
-    /// Peak learning rate (after a linear warm-up, cosine decay to `lr_final`).
-    pub lr: f64,
-    pub lr_final: f64,
-    pub warmup_steps: usize,
-    pub weight_decay: f64,
     /// λ of the loss.
     pub corrupted_weight: f32,
     /// Every k-th training view is used (1: all).
@@ -59,15 +52,17 @@ impl Default for TrainConfig {
     fn default() -> TrainConfig {
         TrainConfig {
             arch: Arch::default(),
-            seed: 0,
-            epochs: 30,
-            steps_per_epoch: 500,
-            batch: 8,
+            schedule: nn::Schedule {
+                seed: 0,
+                epochs: 30,
+                steps_per_epoch: 500,
+                batch: 8,
+                lr: 1e-3,
+                lr_final: 2e-5,
+                warmup_steps: 200,
+                weight_decay: 1e-4,
+            },
             crop: 128,
-            lr: 1e-3,
-            lr_final: 2e-5,
-            warmup_steps: 200,
-            weight_decay: 1e-4,
             corrupted_weight: 4.0,
             train_stride: 1,
             val_stride: 8,
@@ -78,15 +73,6 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    pub fn total_steps(&self) -> usize {
-        self.epochs * self.steps_per_epoch
-    }
-
-    /// The learning rate at step s (0-based).
-    pub fn lr_at(&self, s: usize) -> f64 {
-        nn::lr_at(self.lr, self.lr_final, self.warmup_steps, self.total_steps(), s)
-    }
-
     pub fn check(&self) -> Result<()> {
         if self.crop == 0 || !self.crop.is_multiple_of(crate::arch::SIDE_MULTIPLE) {
             bail!(
@@ -95,9 +81,7 @@ impl TrainConfig {
                 crate::arch::SIDE_MULTIPLE
             );
         }
-        if self.epochs == 0 || self.steps_per_epoch == 0 || self.batch == 0 {
-            bail!("--epochs, --steps-per-epoch and --batch must be at least 1");
-        }
+        self.schedule.check()?;
         if self.train_stride == 0 || self.val_stride == 0 {
             bail!("the view strides must be at least 1");
         }
@@ -138,8 +122,8 @@ fn tensor(v: Vec<f32>, shape: [usize; 4], device: &Device) -> Tensor<4> {
 
 /// Step s's crops: view, corruption, position and a horizontal flip, drawn from (seed, s).
 fn batch_at(data: &Split, cfg: &TrainConfig, step: usize, device: &Device) -> Batch {
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let (s, b) = (cfg.crop, cfg.batch);
+    let mut rng = cfg.schedule.step_rng(step);
+    let (s, b) = (cfg.crop, cfg.schedule.batch);
     let (w, h) = (data.width, data.height);
     let ss = s * s;
     let mut rgb = vec![0f32; b * 3 * ss];
@@ -252,7 +236,7 @@ pub fn initial_weights(cfg: &TrainConfig) -> Result<Weights> {
         }
         return Ok(w);
     }
-    let values = init_values(&cfg.arch, cfg.seed)
+    let values = init_values(&cfg.arch, cfg.schedule.seed)
         .into_iter()
         .map(|(p, v)| (p.name, p.shape, v))
         .collect();
@@ -291,8 +275,7 @@ pub fn train(
     let plan = nn::Plan {
         out,
         cfg,
-        total_steps: cfg.total_steps(),
-        steps_per_epoch: cfg.steps_per_epoch,
+        schedule: &cfg.schedule,
         extra,
     };
     let mut st =
@@ -312,13 +295,13 @@ pub fn train(
         if !loss_value.is_finite() {
             bail!("the loss became {loss_value} at step {s}: lower --lr");
         }
-        let lr = cfg.lr_at(s);
+        let lr = cfg.schedule.lr_at(s);
         st.params = Params {
             arch: st.params.arch.clone(),
             weights: st
                 .adam
                 .update_all(&st.params.weights, &tracked.weights, &grads, s, lr, |_| {
-                    cfg.weight_decay
+                    cfg.schedule.weight_decay
                 }),
             biases: st
                 .adam

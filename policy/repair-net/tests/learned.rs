@@ -56,21 +56,30 @@ fn small() -> TrainConfig {
             widths: [8, 8, 8, 16, 16],
             refine: 8,
         },
-        seed: 3,
-        epochs: 2,
-        steps_per_epoch: 20,
-        batch: 4,
+        schedule: nn::Schedule {
+            seed: 3,
+            epochs: 2,
+            steps_per_epoch: 20,
+            batch: 4,
+            lr: 1e-3,
+            lr_final: 1e-3,
+            warmup_steps: 1,
+            weight_decay: 0.0,
+        },
         crop: 64,
-        lr: 1e-3,
-        lr_final: 1e-3,
-        warmup_steps: 1,
-        weight_decay: 0.0,
         corrupted_weight: 4.0,
         train_stride: 1,
         val_stride: 1,
         corruptions: Vec::new(),
         init: None,
     }
+}
+
+/// `cfg` with its schedule changed by `f`.
+fn scheduled(cfg: &TrainConfig, f: impl FnOnce(&mut nn::Schedule)) -> TrainConfig {
+    let mut c = cfg.clone();
+    f(&mut c.schedule);
+    c
 }
 
 #[derive(Default)]
@@ -102,7 +111,7 @@ fn tensors(path: &Path) -> BTreeMap<String, (Vec<usize>, Vec<f32>)> {
 
 #[test]
 fn a_few_training_steps_lower_the_loss() {
-    let (data, cfg) = (split(4), TrainConfig { epochs: 3, ..small() });
+    let (data, cfg) = (split(4), scheduled(&small(), |s| s.epochs = 3));
     let untrained = evaluate(&initial_weights(&cfg).unwrap(), &data, &cfg);
     // The untrained network returns its pre-fill: its error on removed pixels is the pre-fill's.
     assert!((untrained.1 - untrained.2).abs() < 1e-9, "{untrained:?}");
@@ -139,11 +148,8 @@ fn a_fine_tune_starts_from_its_init_weights_and_refuses_another_architecture() {
     // At learning rate 0 a fine-tune changes nothing: its output is its start, the trained weights (the
     // seed's initialisation would differ from them).
     let frozen = TrainConfig {
-        lr: 0.0,
-        lr_final: 0.0,
-        epochs: 1,
         init: Some(a.clone()),
-        ..cfg.clone()
+        ..scheduled(&cfg, |s| (s.lr, s.lr_final, s.epochs) = (0.0, 0.0, 1))
     };
     repair_net::train(&frozen, &data, &data, &b, &BTreeMap::new(), &mut Quiet::default()).unwrap();
     assert_eq!(tensors(&a), tensors(&b));
@@ -187,10 +193,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
     assert!(format!("{err}").contains("stopped at step 28"), "{err}");
     assert!(checkpoint_path(&b).exists() && !b.exists());
     // Other options do not resume it.
-    let other = TrainConfig {
-        lr: 2e-3,
-        ..cfg.clone()
-    };
+    let other = scheduled(&cfg, |s| s.lr = 2e-3);
     let refused = repair_net::train(&other, &data, &data, &b, &BTreeMap::new(), &mut Quiet::default())
         .err()
         .unwrap();
@@ -210,7 +213,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
     );
     // Another seed, other weights.
     let c = dir.path().join("c.safetensors");
-    let seeded = TrainConfig { seed: 4, ..cfg };
+    let seeded = scheduled(&cfg, |s| s.seed = 4);
     repair_net::train(&seeded, &data, &data, &c, &BTreeMap::new(), &mut Quiet::default()).unwrap();
     assert_ne!(tensors(&a), tensors(&c));
 }
