@@ -1,8 +1,8 @@
 //! `harness train-policy`: trains the learned keypose policy on a 3dfa export (`harness collect --format
 //! 3dfa`).
 
-use super::training::{stopped, Bar};
-use anyhow::{bail, Context, Result};
+use super::training::{finish, stopped, Bar};
+use anyhow::{bail, Result};
 use clap::Args;
 use harness::keypose_data::{is_held_out, read_samples, Samples};
 use harness::records::DirLock;
@@ -226,7 +226,6 @@ pub fn run(a: TrainPolicyArgs) -> Result<()> {
     let trained = keypose_net::train(&cfg, &train.samples, &val.samples, &a.out, &extra, &mut progress)
         .map_err(stopped)?;
     progress.finish();
-    let log_path = a.out.with_extension("json");
     let doc = serde_json::json!({
         "weights": a.out.display().to_string(),
         "command": command,
@@ -240,15 +239,11 @@ pub fn run(a: TrainPolicyArgs) -> Result<()> {
         "demos": {"train": train.demos.len(), "val": val.demos.len()},
         "seconds": t0.elapsed().as_secs_f64(),
     });
-    std::fs::write(&log_path, serde_json::to_string_pretty(&doc)? + "\n")
-        .with_context(|| format!("cannot write {}", log_path.display()))?;
-    let _ = std::fs::remove_dir_all(work_dir(&a.out));
-    println!(
-        "train-policy: wrote {} ({} parameters) and {} in {:.0} s",
-        a.out.display(),
+    finish(
+        "train-policy",
+        &a.out,
         nn::Architecture::n_params(&cfg.arch),
-        log_path.display(),
-        t0.elapsed().as_secs_f64()
-    );
-    Ok(())
+        doc,
+        t0,
+    )
 }

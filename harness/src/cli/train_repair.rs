@@ -1,7 +1,7 @@
 //! `harness train-repair`: trains the learned depth repair on `harness repair-data`'s views.
 
-use super::training::{stopped, Bar};
-use anyhow::{Context, Result};
+use super::training::{finish, stopped, Bar};
+use anyhow::Result;
 use clap::Args;
 use harness::records::DirLock;
 use repair_net::data::load_split;
@@ -150,7 +150,6 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
     );
     let trained = repair_net::train(&cfg, &train, &val, &a.out, &extra, &mut progress).map_err(stopped)?;
     progress.finish();
-    let log_path = a.out.with_extension("json");
     let doc = serde_json::json!({
         "weights": a.out.display().to_string(),
         "config": cfg,
@@ -158,15 +157,5 @@ pub fn run(a: TrainRepairArgs) -> Result<()> {
         "metadata": trained.weights.metadata,
         "seconds": t0.elapsed().as_secs_f64(),
     });
-    std::fs::write(&log_path, serde_json::to_string_pretty(&doc)? + "\n")
-        .with_context(|| format!("cannot write {}", log_path.display()))?;
-    let _ = std::fs::remove_dir_all(work_dir(&a.out));
-    println!(
-        "train-repair: wrote {} ({} parameters) and {} in {:.0} s",
-        a.out.display(),
-        cfg.arch.n_params(),
-        log_path.display(),
-        t0.elapsed().as_secs_f64()
-    );
-    Ok(())
+    finish("train-repair", &a.out, cfg.arch.n_params(), doc, t0)
 }

@@ -91,6 +91,29 @@ impl<L, F: Fn(&L) -> String> nn::Progress<L> for Bar<F> {
     }
 }
 
+/// The end of a finished training: its log `doc` to `<out>.json`, the working directory `<out>.train/` (its
+/// lock aside, which the caller still holds) removed, and a line saying what was written.
+pub fn finish(
+    command: &str,
+    out: &std::path::Path,
+    n_params: usize,
+    doc: serde_json::Value,
+    t0: std::time::Instant,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let log_path = out.with_extension("json");
+    std::fs::write(&log_path, serde_json::to_string_pretty(&doc)? + "\n")
+        .with_context(|| format!("cannot write {}", log_path.display()))?;
+    let _ = std::fs::remove_dir_all(nn::work_dir(out));
+    println!(
+        "{command}: wrote {} ({n_params} parameters) and {} in {:.0} s",
+        out.display(),
+        log_path.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 /// A training's error, or, when a stop signal ended it after a checkpoint (`nn::Stopped`), its one-line
 /// report and the signal's exit status.
 pub fn stopped(e: anyhow::Error) -> anyhow::Error {
