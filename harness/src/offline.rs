@@ -276,14 +276,27 @@ pub(crate) fn rows_of(a: &Arrays<'_>, demo: &DemoRecord, cameras: &[String], wit
         .collect()
 }
 
-/// Scores `make_policy`'s policy on every keyframe of the 3DFA dataset in `dir`.
+/// Scores `make_policy`'s policy on every keyframe of the 3DFA dataset in `dir`, of the tasks in `only`
+/// (all of the dataset's when empty; one the dataset lacks is an error naming those it holds).
 pub fn offline_eval(
     dir: &Path,
+    only: &[String],
     policy_name: &str,
     against: Against,
     make_policy: &dyn Fn() -> Result<Box<dyn Policy>>,
 ) -> Result<OfflineReport> {
-    let (info, demos) = read_info(dir)?;
+    let (mut info, demos) = read_info(dir)?;
+    if !only.is_empty() {
+        if let Some(missing) = only.iter().find(|t| !info.tasks.iter().any(|d| &d.task == *t)) {
+            let held: Vec<&str> = info.tasks.iter().map(|d| d.task.as_str()).collect();
+            bail!(
+                "{} holds no demos of task {missing}; its tasks: {}",
+                dir.display(),
+                held.join(", ")
+            );
+        }
+        info.tasks.retain(|d| only.contains(&d.task));
+    }
     if info.format != Format::Dfa3 {
         bail!(
             "offline-eval reads a 3dfa dataset; {} holds a {:?} one",

@@ -145,7 +145,7 @@ fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
     // moved by a known offset scores that offset, on every row and both hands (to 1e-6: the zarr holds
     // float32, as 3DFA's does).
     for (offset, acc) in [([0.003, 0.004, 0.0], 1.0), ([0.009, 0.012, 0.0], 0.0)] {
-        let report = harness::offline::offline_eval(&data, "shifted", Against::Commanded, &|| {
+        let report = harness::offline::offline_eval(&data, &[], "shifted", Against::Commanded, &|| {
             Ok(Box::new(Shifted { offset }) as Box<dyn Policy>)
         })
         .unwrap();
@@ -210,6 +210,24 @@ fn lift_ball_3dfa_export_loads_as_3dfa_reads_it_and_scores_offline() {
         "{err}"
     );
     assert!(!out.exists(), "nothing written");
+    // `--task` scores a subset: the dataset's one task gives the same rows; a task it lacks is refused,
+    // naming the tasks it holds.
+    let only = harness::offline::offline_eval(&data, &["lift_ball".into()], "noop", Against::Action, &|| {
+        Ok(policy::make_builtin("noop").unwrap())
+    })
+    .unwrap();
+    assert_eq!(only.pooled.rows, 8);
+    assert_eq!(only.pooled.pos_l2, noop["pos_l2"].as_f64().unwrap());
+    let err = harness::offline::offline_eval(&data, &["push_box".into()], "noop", Against::Action, &|| {
+        Ok(policy::make_builtin("noop").unwrap())
+    })
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("no demos of task push_box") && err.contains("its tasks: lift_ball"),
+        "{err}"
+    );
 }
 
 #[test]

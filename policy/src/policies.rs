@@ -8,7 +8,8 @@ use std::sync::Arc;
 
 /// The reference policies' names, for CLI help and error messages: defined in `contract`, so the tables
 /// (which mark these as reference rows) and the adapters (whose errors name them) need not link this crate.
-/// `learned` is not among them: its rows are ranked with the other learned policies'.
+/// `learned` is not among them (it is a network, not a hand-written bound), though its committed model's
+/// rows are references too (`contract::REFERENCE_POLICIES`); a `learned:PATH` row is ranked.
 pub use contract::BUILTIN_POLICIES;
 
 /// Every form `build_builtin` takes, for CLI help and error messages.

@@ -11,6 +11,10 @@ pub struct OfflineEvalArgs {
     /// A directory `harness collect --format 3dfa` wrote.
     #[arg(long)]
     pub dataset: PathBuf,
+    /// Score these tasks of the dataset only, comma-separated (default: all it holds; the pooled row pools
+    /// these).
+    #[arg(long, value_delimiter = ',')]
+    pub task: Vec<String>,
     /// Policy (as `run --policy`).
     #[arg(long, default_value = "oracle")]
     pub policy: String,
@@ -28,7 +32,7 @@ pub struct OfflineEvalArgs {
 pub fn run(a: OfflineEvalArgs) -> Result<()> {
     let pspec = a.ext.spec(&a.policy)?;
     let make = policy_factory(&pspec)?;
-    let rep = harness::offline::offline_eval(&a.dataset, &a.policy, a.against, &|| make(0))?;
+    let rep = harness::offline::offline_eval(&a.dataset, &a.task, &a.policy, a.against, &|| make(0))?;
     print!("{}", rep.to_markdown());
     if let Some(out) = a.out {
         std::fs::write(&out, serde_json::to_string_pretty(&rep)?)

@@ -30,9 +30,10 @@
 //!   measured learned policies) with reported entries; all rows sharing the
 //!   best value are best, and second best is the next distinct value. On the
 //!   cited rows this reproduces every mark the paper prints.
-//! * Reference rows (the built-in `oracle`, which reads true simulator state,
-//!   and `noop`) bound what a policy can score; they are not methods, so they
-//!   go last under a rule and category of their own and are never marked.
+//! * Reference rows (`contract::REFERENCE_POLICIES`: the built-in `oracle`,
+//!   which reads true simulator state, `perception` and `noop`, which bound what
+//!   a policy can score, and the committed `learned` baseline) are not methods,
+//!   so they go last under a rule and category of their own and are never marked.
 //! * Several run directories of one row and task that differ only in the seed
 //!   make one cell: the mean of the per-seed success rates ± their sample
 //!   standard deviation (n − 1, as papers report), e.g. `62.5 ± 17.7`. Avg. is
@@ -74,10 +75,11 @@ pub const REFERENCE_CATEGORY: &str = "Reference (not ranked)";
 /// Marker on a cited average that disagrees with the mean of its cells.
 pub const DAGGER: &str = "†";
 
-/// Policies whose rows are references, not methods: the built-in ones
-/// (`oracle` reads true simulator state: an upper bound; `noop`: the floor).
+/// Policies whose rows are references, not methods (`contract::REFERENCE_POLICIES`): the built-in ones
+/// (`oracle` reads true simulator state: an upper bound; `noop`: the floor) and the committed `learned`
+/// baseline.
 pub fn is_reference_policy(policy: &str) -> bool {
-    contract::BUILTIN_POLICIES.contains(&policy)
+    contract::REFERENCE_POLICIES.contains(&policy)
 }
 
 /// Best / second-best mark of one cell.
@@ -265,7 +267,7 @@ fn resolve(layout: &Layout, cells: &[MeasuredCell]) -> Result<Vec<usize>> {
 impl Table {
     /// Cited rows, then one row per distinct measured `method` (in order of
     /// first appearance): learned policies, then reference rows (ordered as
-    /// `contract::BUILTIN_POLICIES`: oracle, noop). Several cells of one row and
+    /// `contract::REFERENCE_POLICIES`: oracle, noop, perception, learned). Several cells of one row and
     /// task are seeds of one run, averaged. Errors on unknown tasks, invalid
     /// rates, a task given twice for one row by runs that differ in more than
     /// the seed (or by the same seed), or a row mixing a reference policy with a
@@ -339,9 +341,9 @@ impl Table {
                 row.source.push_str(&src);
             }
         }
-        // Stable: learned rows keep their order, then reference rows by built-in policy.
-        let builtin = |p: &str| contract::BUILTIN_POLICIES.iter().position(|b| *b == p);
-        measured_rows.sort_by_key(|(r, c)| (r.kind == RowKind::Reference, builtin(&c.policy)));
+        // Stable: learned rows keep their order, then reference rows by reference policy.
+        let reference = |p: &str| contract::REFERENCE_POLICIES.iter().position(|b| *b == p);
+        measured_rows.sort_by_key(|(r, c)| (r.kind == RowKind::Reference, reference(&c.policy)));
         rows.extend(measured_rows.into_iter().map(|(r, _)| r));
         rank(&mut rows);
         Ok(Table {
@@ -426,7 +428,7 @@ impl Table {
         }
         if self.rows.iter().any(|r| r.kind == RowKind::Reference) {
             notes.push(format!(
-                "{REFERENCE_CATEGORY}: the built-in policies (oracle: the task expert, reading true simulator state; perception: the same expert on poses fitted to the cameras' segmented depth with the objects' models; noop: holds still) bound what a policy can score; they are not methods and get no marks."
+                "{REFERENCE_CATEGORY}: the built-in policies (oracle: the task expert, reading true simulator state; perception: the same expert on poses fitted to the cameras' segmented depth with the objects' models; noop: holds still) bound what a policy can score, and learned (the keypose network committed with this harness, trained here on its own exported demos) is the baseline of the collect-train-evaluate loop; they are not methods and get no marks."
             ));
         }
         notes
@@ -485,5 +487,54 @@ fn rank(rows: &mut [Row]) {
                 _ => Mark::Plain,
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn cell(method: &str, policy: &str, task: &str, pct: f64) -> MeasuredCell {
+        MeasuredCell {
+            method: method.into(),
+            policy: policy.into(),
+            task: task.into(),
+            success_pct: pct,
+            episodes: 100,
+            source: PathBuf::from(format!("{method}/{task}/summary.json")),
+            seed: Some(1),
+            config: serde_json::json!({}),
+        }
+    }
+
+    #[test]
+    fn the_committed_learned_baseline_is_a_reference_row_and_a_model_of_ones_own_is_ranked() {
+        // Both beat every cited PB cell (96.7 at best): only the ranked one takes the mark.
+        let t = Table::build(
+            &Layout::paper(),
+            &[
+                cell("learned (ours, 100 demos)", "learned", "PB", 99.0),
+                cell("my model", "learned:/m.safetensors", "PB", 98.0),
+                cell("oracle", "oracle", "PB", 100.0),
+            ],
+        )
+        .unwrap();
+        let row = |m: &str| t.rows().iter().find(|r| r.method == m).unwrap();
+        let ours = row("learned (ours, 100 demos)");
+        assert_eq!(
+            (ours.kind, ours.category.as_str()),
+            (RowKind::Reference, REFERENCE_CATEGORY)
+        );
+        assert!(ours.marks.iter().all(|m| *m == Mark::Plain));
+        let mine = row("my model");
+        assert_eq!(mine.kind, RowKind::Measured);
+        assert_eq!(
+            mine.marks[1 + Layout::paper().task_index("PB").unwrap()],
+            Mark::Best
+        );
+        // Reference rows go last, oracle before the learned baseline.
+        let order: Vec<&str> = t.rows().iter().rev().take(2).map(|r| r.method.as_str()).collect();
+        assert_eq!(order, ["learned (ours, 100 demos)", "oracle"]);
     }
 }

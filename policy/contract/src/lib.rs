@@ -14,6 +14,12 @@ pub mod metrics;
 /// that the tables and the adapters can name them without linking the policies and the simulator.
 pub const BUILTIN_POLICIES: &[&str] = &["oracle", "noop", "perception"];
 
+/// The policies whose table rows are references, shown and never ranked: the built-in ones, and `learned`,
+/// the keypose network committed with the harness (trained here on its own exported demos: a baseline of the
+/// collect-train-evaluate loop, not a method to rank against the paper's). A model of one's own
+/// (`learned:PATH`) is a learned policy like any other and is ranked.
+pub const REFERENCE_POLICIES: &[&str] = &["oracle", "noop", "perception", "learned"];
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Arm {
