@@ -74,6 +74,23 @@ pub fn find_task(name: &str) -> Result<&'static tasks::TaskSpec> {
     })
 }
 
+/// The tasks of a `--task` value: `all` (the 13 in the paper's order), one name, or several names
+/// comma-separated (in that order; a name given twice is refused).
+pub fn find_tasks(spec: &str) -> Result<Vec<&'static tasks::TaskSpec>> {
+    if spec == "all" {
+        return Ok(tasks::REGISTRY.iter().collect());
+    }
+    let mut out: Vec<&'static tasks::TaskSpec> = Vec::new();
+    for name in spec.split(',').map(str::trim) {
+        let t = find_task(name)?;
+        if out.iter().any(|o| o.name == t.name) {
+            anyhow::bail!("--task names {name} twice");
+        }
+        out.push(t);
+    }
+    Ok(out)
+}
+
 pub fn parse_grasp(s: &str) -> Result<robot::GraspMode, String> {
     robot::GraspMode::parse(s).ok_or_else(|| format!("`{s}` is not a grasp mode; valid: physical, rlbench"))
 }

@@ -196,6 +196,14 @@ fn bad_input_is_refused_without_touching_results() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["run", "--task", "lift_bal", "--out", d], &valid_tasks),
         (
+            vec!["run", "--task", "push_box,lift_bal", "--out", d],
+            &valid_tasks,
+        ),
+        (
+            vec!["run", "--task", "lift_ball,push_box,lift_ball", "--out", d],
+            "--task names lift_ball twice",
+        ),
+        (
             vec!["run", "--task", "lift_ball", "--policy", "oracel", "--out", d],
             "valid policies: oracle, noop",
         ),
@@ -362,6 +370,27 @@ fn table_of_a_measured_run() {
     assert!(String::from_utf8_lossy(&o.stdout)
         .lines()
         .any(|l| l.starts_with("oracle (this harness),")));
+}
+
+#[test]
+fn a_task_list_runs_those_tasks_in_its_order_with_a_combined_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("two");
+    run_ok(&[
+        "run",
+        "--task",
+        "lift_ball,push_box",
+        "--episodes",
+        "1",
+        "--no-progress",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let all: harness::records::RunAllSummary =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let ran: Vec<&str> = all.tasks.iter().map(|t| t.task.as_str()).collect();
+    assert_eq!(ran, ["lift_ball", "push_box"]);
+    assert!(dir.join("push_box/episodes.jsonl").exists() && !dir.join("pick_plate").exists());
 }
 
 /// The CI smoke evaluation: every registered task, 2 oracle episodes each, with the combined summary that

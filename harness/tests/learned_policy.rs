@@ -385,8 +385,16 @@ fn the_committed_model_acts_on_a_real_observation_or_its_absence_says_how_to_tra
                 .unwrap(),
         )
         .unwrap();
-        let reason = record["failure_reason"].as_str().unwrap_or("");
-        assert!(!reason.contains("policy error"), "{reason}");
+        // The committed model lifts the ball (it does in 100 of 100 episodes at its measurement seed:
+        // docs/learned-policy.md), from the cameras alone: the record names the policy and its weights.
+        assert_eq!(record["success"], true, "{record}");
+        let config: Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+        assert_eq!(config["policy"], "learned");
+        assert!(
+            config["policy_weights"].as_str().is_some_and(|d| !d.is_empty()),
+            "{config}"
+        );
     } else {
         assert!(
             !o.status.success()

@@ -2,12 +2,12 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use harness::config::{find_task, make_config, SimArgs};
+use harness::config::{find_tasks, make_config, SimArgs};
 use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct CollectArgs {
-    /// Task name, or `all`.
+    /// Task name, several comma-separated, or `all`.
     #[arg(long)]
     pub task: String,
     /// Successful demonstrations per task.
@@ -41,11 +41,7 @@ pub fn run(a: CollectArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
-        tasks::REGISTRY.iter().collect()
-    } else {
-        vec![find_task(&a.task)?]
-    };
+    let specs = find_tasks(&a.task)?;
     let tasks = specs
         .iter()
         .map(|s| Ok((*s, make_config(s.name, "oracle", a.seed, None, &a.sim)?)))

@@ -2,12 +2,12 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use harness::config::{find_task, make_config, SimArgs};
+use harness::config::{find_tasks, make_config, SimArgs};
 use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct DepthEvalArgs {
-    /// Task name, or `all` (the 13 tasks, pooled into one table).
+    /// Task name, several comma-separated, or `all` (the 13 tasks; the tasks are pooled into one table).
     #[arg(long)]
     pub task: String,
     /// Expert episodes per task.
@@ -30,11 +30,7 @@ pub struct DepthEvalArgs {
 }
 
 pub fn run(a: DepthEvalArgs) -> Result<()> {
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
-        tasks::REGISTRY.iter().collect()
-    } else {
-        vec![find_task(&a.task)?]
-    };
+    let specs = find_tasks(&a.task)?;
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
@@ -50,9 +46,9 @@ pub fn run(a: DepthEvalArgs) -> Result<()> {
         .map(|r| policy::repair::parse(r).map_err(anyhow::Error::msg))
         .collect::<Result<Vec<_>>>()?;
     let config = make_config(specs[0].name, "oracle", a.seed, None, &a.sim)?;
-    let out = a
-        .out
-        .unwrap_or_else(|| PathBuf::from("results/depth-eval").join(format!("{}-seed{}", a.task, a.seed)));
+    let out = a.out.unwrap_or_else(|| {
+        PathBuf::from("results/depth-eval").join(format!("{}-seed{}", a.task.replace(',', "+"), a.seed))
+    });
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let rep = harness::depth_eval::run_depth_eval(harness::depth_eval::DepthEvalRequest {
         specs,

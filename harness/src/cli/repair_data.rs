@@ -3,14 +3,14 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use harness::config::{find_task, make_config, parse_grasp, SimArgs};
+use harness::config::{find_tasks, make_config, parse_grasp, SimArgs};
 use harness::observe::ALL_CAMERAS;
 use harness::repair_data::{self, RepairDataRequest, SPLITS};
 use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct RepairDataArgs {
-    /// Task name, or `all` (the 13 tasks in the paper's order).
+    /// Task name, several comma-separated, or `all` (the 13 tasks in the paper's order).
     #[arg(long)]
     pub task: String,
     /// Expert episodes per task (indices 0..N; each episode's views are kept whether the expert succeeds or
@@ -88,11 +88,7 @@ fn list(v: &[String]) -> Vec<String> {
 }
 
 pub fn run(a: RepairDataArgs) -> Result<()> {
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
-        tasks::REGISTRY.iter().collect()
-    } else {
-        vec![find_task(&a.task)?]
-    };
+    let specs = find_tasks(&a.task)?;
     let workers = a
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));

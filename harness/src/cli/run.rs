@@ -3,7 +3,7 @@
 use super::{recorder_factory, stopped, worker_processes, ExternalPolicyArgs, RecordArgs, WorkerMode};
 use anyhow::{bail, Result};
 use clap::Args;
-use harness::config::{default_label, find_task, make_config, SimArgs};
+use harness::config::{default_label, find_tasks, make_config, SimArgs};
 use harness::policies::policy_factory;
 use harness::records::{DirLock, RunAllSummary, Shard};
 use harness::runner::{self, RunRequest};
@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct RunArgs {
-    /// Task name (see `harness list`), or `all`.
+    /// Task name (see `harness list`), several comma-separated, or `all`.
     #[arg(long)]
     pub task: String,
     #[arg(long, default_value_t = 100)]
@@ -74,11 +74,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
-        tasks::REGISTRY.iter().collect()
-    } else {
-        vec![find_task(&a.task)?]
-    };
+    let specs = find_tasks(&a.task)?;
     a.ext.check()?;
     // The simulation flags are checked before a policy is loaded or a server is reached.
     make_config(specs[0].name, &a.policy, a.seed, a.variation, &a.sim)?;
@@ -116,7 +112,12 @@ pub fn run(a: RunArgs) -> Result<()> {
         .map(|s| format!("-shard{}of{}", s.index, s.count))
         .unwrap_or_default();
     let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("results/runs").join(format!("{}-{}-seed{}{shard_slug}", a.task, policy_slug, a.seed))
+        PathBuf::from("results/runs").join(format!(
+            "{}-{}-seed{}{shard_slug}",
+            a.task.replace(',', "+"),
+            policy_slug,
+            a.seed
+        ))
     });
     let dirs: Vec<PathBuf> = if specs.len() > 1 {
         specs.iter().map(|s| out.join(s.name)).collect()

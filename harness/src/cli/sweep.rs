@@ -3,14 +3,14 @@
 use super::{stopped, worker_processes, ExternalPolicyArgs, WorkerMode};
 use anyhow::{bail, Result};
 use clap::Args;
-use harness::config::{default_label, find_task, make_config, SimArgs};
+use harness::config::{default_label, find_tasks, make_config, SimArgs};
 use harness::policies::policy_factory;
 use harness::records::DirLock;
 use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct SweepArgs {
-    /// Task name, or `all`.
+    /// Task name, several comma-separated, or `all`.
     #[arg(long)]
     pub task: String,
     /// A camera policy (as `run --policy`; the oracle and noop see no cameras).
@@ -56,11 +56,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
     if a.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let specs: Vec<&'static tasks::TaskSpec> = if a.task == "all" {
-        tasks::REGISTRY.iter().collect()
-    } else {
-        vec![find_task(&a.task)?]
-    };
+    let specs = find_tasks(&a.task)?;
     let ladder = match (&a.severity, a.depth_corruption.is_empty()) {
         (Some(s), true) => Ladder::severity(s)?,
         (None, false) => Ladder::specs(&split_specs(&a.depth_corruption)?),
