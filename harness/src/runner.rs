@@ -253,17 +253,26 @@ pub fn run(mut req: RunRequest) -> Result<RunResult> {
     }
     let mut summary = Summary::from_records(&records, &req.config, req.spec.abbr, full, policy_metadata);
     summary.label = req.label.clone();
-    // A resumed run that ran nothing now keeps the stage names its earlier summary had.
-    summary.stage_names = if stage_names.is_empty() {
-        previous_stage_names(&req.out)
+    let newly_run = share.len() as u64 - resumed;
+    // A resumed run that ran nothing keeps what its earlier summary said of the episodes: their stage names
+    // and the provenance (commit, versions, times) of the invocation that ran them.
+    let previous = if newly_run == 0 {
+        previous_summary(&req.out)
     } else {
-        stage_names
+        None
     };
-    summary.provenance = Some(Provenance::collect(started, crate::config::versions()?));
+    summary.stage_names = match (&previous, stage_names.is_empty()) {
+        (Some(p), true) => p.stage_names.clone(),
+        _ => stage_names,
+    };
+    summary.provenance = match previous.and_then(|p| p.provenance) {
+        Some(p) => Some(p),
+        None => Some(Provenance::collect(started, crate::config::versions()?)),
+    };
     dir.write_summary(&summary)?;
     Ok(RunResult {
         summary,
-        newly_run: share.len() as u64 - resumed,
+        newly_run,
         resumed,
         out: req.out,
     })
@@ -278,10 +287,8 @@ fn next_episode(stop: &AtomicBool, next: &AtomicUsize, pending: &[u64]) -> Optio
     pending.get(next.fetch_add(1, Ordering::Relaxed)).copied()
 }
 
-fn previous_stage_names(dir: &std::path::Path) -> Vec<String> {
+fn previous_summary(dir: &std::path::Path) -> Option<Summary> {
     std::fs::read_to_string(dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<Summary>(&t).ok())
-        .map(|s| s.stage_names)
-        .unwrap_or_default()
 }

@@ -568,4 +568,25 @@ fn summary_records_the_commit_versions_cpu_and_times_of_the_run() {
         before <= a && a <= b && b <= after,
         "{before} <= {a} <= {b} <= {after}"
     );
+    // A rerun that has nothing left to run keeps the provenance of the invocation that ran the episodes.
+    std::thread::sleep(std::time::Duration::from_millis(1100));
+    run_ok(&[
+        "run",
+        "--task",
+        "lift_ball",
+        "--policy",
+        "noop",
+        "--episodes",
+        "1",
+        "--seed",
+        "8181",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let again: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(again["provenance"], s["provenance"]);
 }

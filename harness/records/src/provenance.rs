@@ -37,7 +37,8 @@ pub struct Provenance {
     pub cpu_model: String,
     /// `std::thread::available_parallelism` (cores this process may use).
     pub cpu_cores: usize,
-    /// When the invocation that wrote the summary started its run (a resumed run: when the resume started),
+    /// When the invocation that wrote the summary started its run (a resumed run: when the resume started; a
+    /// rerun that had nothing left to run keeps the provenance of the one before),
     /// UTC, RFC 3339.
     pub started_at: String,
     /// When the summary was written, UTC, RFC 3339.
