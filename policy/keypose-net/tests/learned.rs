@@ -3,7 +3,7 @@
 //! of an observation is a fixed function of its views.
 
 use contract::{ArmState, CameraObservation, Observation};
-use keypose_net::train::{checkpoint_path, evaluate, initial_weights, EpochLog, Progress, TrainConfig};
+use keypose_net::train::{checkpoint_path, evaluate, initial_weights, EpochLog, TrainConfig};
 use keypose_net::{Arch, Input, InputSpec, KeyposeNet, Sample, TensorFile, Weights};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -92,28 +92,8 @@ fn scheduled(cfg: &TrainConfig, f: impl FnOnce(&mut nn::Schedule)) -> TrainConfi
     c
 }
 
-#[derive(Default)]
-struct Quiet {
-    epochs: Vec<EpochLog>,
-    stop_at: Option<usize>,
-    resumed_at: Option<usize>,
-    step: usize,
-}
-
-impl Progress<EpochLog> for Quiet {
-    fn step(&mut self, step: usize, _: usize, _: f64, _: f64) {
-        self.step = step;
-    }
-    fn epoch(&mut self, log: &EpochLog) {
-        self.epochs.push(log.clone());
-    }
-    fn resumed(&mut self, step: usize) {
-        self.resumed_at = Some(step);
-    }
-    fn stop(&mut self) -> bool {
-        self.stop_at == Some(self.step)
-    }
-}
+/// Training without a terminal: the epoch logs, the resume step, a stop after a given step.
+type Quiet = nn::Collect<EpochLog>;
 
 fn tensors(path: &Path) -> BTreeMap<String, (Vec<usize>, Vec<f32>)> {
     TensorFile::read(path).unwrap().tensors
@@ -157,10 +137,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
     let mut whole = Quiet::default();
     keypose_net::train(&cfg, &data, &val, &a, &BTreeMap::new(), &mut whole).unwrap();
     // Stopped within the second epoch (step 22 of 30), then run again with the same options.
-    let mut first = Quiet {
-        stop_at: Some(22),
-        ..Quiet::default()
-    };
+    let mut first = Quiet::stopping_at(22);
     let err = keypose_net::train(&cfg, &data, &val, &b, &BTreeMap::new(), &mut first)
         .err()
         .unwrap();

@@ -14,7 +14,7 @@ pub use params::{Architecture, ParamSpec, Weights};
 pub use safetensors::{RawFile, RawTensor, TensorFile};
 pub use schedule::Schedule;
 pub use train::{
-    checkpoint_path, work_dir, Checkpoint, EpochEnd, Parameters, Plan, Progress, Session, Stopped,
+    checkpoint_path, work_dir, Checkpoint, Collect, EpochEnd, Parameters, Plan, Progress, Session, Stopped,
 };
 
 /// The CPU device every tensor lives on: burn's pure-Rust `flex` backend.

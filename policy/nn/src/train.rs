@@ -24,6 +24,52 @@ pub trait Progress<L> {
     }
 }
 
+/// A `Progress` without a terminal (scripts, tests): keeps the epoch logs and the step a resume started
+/// from, and stops after step `stop_at` when that is set.
+#[derive(Debug)]
+pub struct Collect<L> {
+    pub epochs: Vec<L>,
+    pub resumed_at: Option<usize>,
+    pub stop_at: Option<usize>,
+    step: usize,
+}
+
+impl<L> Default for Collect<L> {
+    fn default() -> Self {
+        Collect {
+            epochs: Vec::new(),
+            resumed_at: None,
+            stop_at: None,
+            step: 0,
+        }
+    }
+}
+
+impl<L> Collect<L> {
+    /// One that stops after step `step` (with its checkpoint, as a signal would).
+    pub fn stopping_at(step: usize) -> Self {
+        Collect {
+            stop_at: Some(step),
+            ..Collect::default()
+        }
+    }
+}
+
+impl<L: Clone> Progress<L> for Collect<L> {
+    fn step(&mut self, step: usize, _: usize, _: f64, _: f64) {
+        self.step = step;
+    }
+    fn epoch(&mut self, log: &L) {
+        self.epochs.push(log.clone());
+    }
+    fn resumed(&mut self, step: usize) {
+        self.resumed_at = Some(step);
+    }
+    fn stop(&mut self) -> bool {
+        self.stop_at == Some(self.step)
+    }
+}
+
 /// The training's working directory beside the output, `<out>.train/` (its checkpoint and lock).
 pub fn work_dir(out: &Path) -> PathBuf {
     let mut s = out.as_os_str().to_owned();

@@ -3,7 +3,7 @@
 
 use depth::synthetic::tabletop_view;
 use repair_net::data::{input_of, Split, View};
-use repair_net::train::{checkpoint_path, evaluate, initial_weights, EpochLog, Progress, TrainConfig};
+use repair_net::train::{checkpoint_path, evaluate, initial_weights, EpochLog, TrainConfig};
 use repair_net::{Arch, RepairNet, TensorFile, Weights};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -82,28 +82,8 @@ fn scheduled(cfg: &TrainConfig, f: impl FnOnce(&mut nn::Schedule)) -> TrainConfi
     c
 }
 
-#[derive(Default)]
-struct Quiet {
-    epochs: Vec<EpochLog>,
-    stop_at: Option<usize>,
-    resumed_at: Option<usize>,
-    step: usize,
-}
-
-impl Progress<EpochLog> for Quiet {
-    fn step(&mut self, step: usize, _: usize, _: f64, _: f64) {
-        self.step = step;
-    }
-    fn epoch(&mut self, log: &EpochLog) {
-        self.epochs.push(log.clone());
-    }
-    fn resumed(&mut self, step: usize) {
-        self.resumed_at = Some(step);
-    }
-    fn stop(&mut self) -> bool {
-        self.stop_at == Some(self.step)
-    }
-}
+/// Training without a terminal: the epoch logs, the resume step, a stop after a given step.
+type Quiet = nn::Collect<EpochLog>;
 
 fn tensors(path: &Path) -> BTreeMap<String, (Vec<usize>, Vec<f32>)> {
     TensorFile::read(path).unwrap().tensors
@@ -183,10 +163,7 @@ fn training_is_deterministic_and_a_stopped_training_resumes_to_the_same_weights(
     let mut whole = Quiet::default();
     repair_net::train(&cfg, &data, &data, &a, &BTreeMap::new(), &mut whole).unwrap();
     // Stopped within the second epoch (step 28 of 40), then run again with the same options.
-    let mut first = Quiet {
-        stop_at: Some(28),
-        ..Quiet::default()
-    };
+    let mut first = Quiet::stopping_at(28);
     let err = repair_net::train(&cfg, &data, &data, &b, &BTreeMap::new(), &mut first)
         .err()
         .unwrap();
