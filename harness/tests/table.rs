@@ -877,12 +877,13 @@ fn committed_reference_tables_are_regenerated() {
         .collect();
     dirs.sort();
     // The reference runs of results/README.md: the oracle in both grasp modes and noop on every task of
-    // `run --task all` at seed 9797 (all 13 tasks).
+    // `run --task all` at seed 9797 (all 13 tasks), and the committed learned policy on its six tasks.
     let names: Vec<String> = dirs
         .iter()
         .map(|d| d.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
     for run in [
+        "learned-seed8585",
         "noop-seed9797",
         "oracle-physical-seed9797",
         "oracle-rlbench-seed9797",
