@@ -501,7 +501,7 @@ fn summary_records_the_commit_versions_cpu_and_times_of_the_run() {
             .as_secs()
     };
     let before = now();
-    run_ok(&[
+    let args = [
         "run",
         "--task",
         "lift_ball",
@@ -516,7 +516,8 @@ fn summary_records_the_commit_versions_cpu_and_times_of_the_run() {
         "--no-progress",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    run_ok(&args);
     let after = now();
     let s: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let p = &s["provenance"];
@@ -570,22 +571,7 @@ fn summary_records_the_commit_versions_cpu_and_times_of_the_run() {
     );
     // A rerun that has nothing left to run keeps the provenance of the invocation that ran the episodes.
     std::thread::sleep(std::time::Duration::from_millis(1100));
-    run_ok(&[
-        "run",
-        "--task",
-        "lift_ball",
-        "--policy",
-        "noop",
-        "--episodes",
-        "1",
-        "--seed",
-        "8181",
-        "--workers",
-        "1",
-        "--no-progress",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    run_ok(&args);
     let again: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(again["provenance"], s["provenance"]);
