@@ -77,7 +77,6 @@ impl Repair {
         }
     }
 
-    /// The name on the command line and in tables (`learned:PATH` for a learned model from a file).
     /// The learned repair's weights digest (`LearnedFill::weights_digest`); None for the classical methods,
     /// which the name alone identifies.
     pub fn weights_digest(&self) -> Option<String> {
@@ -87,6 +86,7 @@ impl Repair {
         }
     }
 
+    /// The name on the command line and in tables (`learned:PATH` for a learned model from a file).
     pub fn name(&self) -> String {
         match self {
             Repair::None => "none".into(),
